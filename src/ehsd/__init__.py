@@ -1,0 +1,79 @@
+"""ehsd: model, simulate, analyse and tune an electrohydraulic servo drive (EHSD) with
+throttle regulation, and choose its correcting link.
+
+The public API, in the order of the engineering: drive parameters and presets, correcting
+links, the structural scheme and its transfer function, exact simulation, transient
+quality, parameter studies, and the configuration boundary.
+
+Examples
+--------
+>>> import ehsd
+>>> q = ehsd.step_quality(ehsd.preset("paper"), ehsd.RealPD(k=6, T=0.04))
+>>> str(q.character), round(float(q.steady_state), 6)
+('oscillatory', 0.25)
+"""
+
+from ._config import Config, config_from_dict, load_config, override
+from ._errors import ConfigError, EhsdError, ParameterError, UnitError
+from ._links import LINK_TYPES, PID, IdealPD, LeadLag, Link, NoLink, RealPD, make_link
+from ._parameters import DRIVE_UNITS, PRESETS, DriveParameters, preset
+from ._quality import CHARACTERS, METRICS, StepQuality, following_error, step_quality
+from ._scheme import StateSpace, closed_loop
+from ._simulation import Response, forced_response, ramp_response, step_response
+from ._sweep import SweepResult, sweep
+from ._transfer import PoleTable, TransferFunction, poles, to_control, transfer_function
+from ._units import to_si
+
+__all__ = [
+    "CHARACTERS",
+    "DRIVE_UNITS",
+    "LINK_TYPES",
+    "METRICS",
+    "PID",
+    "PRESETS",
+    "Config",
+    "ConfigError",
+    "DriveParameters",
+    "EhsdError",
+    "IdealPD",
+    "LeadLag",
+    "Link",
+    "NoLink",
+    "ParameterError",
+    "PoleTable",
+    "RealPD",
+    "Response",
+    "StateSpace",
+    "StepQuality",
+    "SweepResult",
+    "TransferFunction",
+    "UnitError",
+    "closed_loop",
+    "config_from_dict",
+    "following_error",
+    "forced_response",
+    "load_config",
+    "make_link",
+    "override",
+    "poles",
+    "preset",
+    "ramp_response",
+    "step_quality",
+    "step_response",
+    "sweep",
+    "symbolic_transfer_function",
+    "to_control",
+    "to_si",
+    "transfer_function",
+]
+
+__version__ = "0.1.0"
+
+
+def __getattr__(name: str) -> object:
+    # sympy is slow to import: load the symbolic module on first use only
+    if name == "symbolic_transfer_function":
+        from ._symbolic import symbolic_transfer_function
+
+        return symbolic_transfer_function
+    raise AttributeError(f"module 'ehsd' has no attribute {name!r}")

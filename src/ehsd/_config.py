@@ -1,0 +1,542 @@
+"""Configuration files: one TOML document to a validated :class:`Config` of SI values.
+
+This is the outer boundary where units are parsed (:func:`ehsd._units.to_si`) and where
+every mistake in a file or a command-line flag becomes one :class:`~ehsd._errors.ConfigError`
+line that names the file, the dotted key, the value as written and what is expected::
+
+    config.toml: drive.T_cw = '-10 ms': expected a number > 0
+    config.toml: drive.T_cv: unknown key; did you mean 'T_cw'?
+
+A file has the sections ``[drive]``, ``[link]``, ``[input]`` and ``[quality]``, all
+optional (the paper's drive, link, 27 V step and default quality tolerances fill in).
+The sections ``[study]``, ``[criterion]``, ``[tolerances]`` and ``[tune]`` are kept
+unread in :attr:`Config.raw` for the code that uses them.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import difflib
+import os
+import re
+import tomllib
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ._batch import as_field
+from ._errors import ConfigError, ParameterError, UnitError
+from ._links import LINK_TYPES, Link, make_link
+from ._parameters import DRIVE_UNITS, PRESETS, DriveParameters, preset
+from ._units import describe_unit, to_si
+
+__all__ = ["Config", "config_from_dict", "load_config", "override"]
+
+#: Sections this module reads.
+_SECTIONS = ("drive", "link", "input", "quality")
+#: Sections kept in ``Config.raw`` for later readers, not validated here.
+_RESERVED = ("study", "criterion", "tolerances", "tune")
+#: The preset a file without ``[drive]`` uses, and the one suggested when keys are missing.
+_DEFAULT_PRESET = "paper"
+#: The paper's correcting link (section 4): real PD with k = 6, T = 0.04 s, T_in = 0.
+_DEFAULT_LINK: tuple[str, dict[str, float]] = ("real-pd", {"k": 6.0, "T": 0.04, "T_in": 0.0})
+#: SI unit of every scalar option outside [drive] and [link], and its dotted key.
+_OPTION_UNITS: dict[str, str] = {"step": "V", "ramp": "V/s", "band": "", "reversal_tol": ""}
+_OPTION_KEYS: dict[str, str] = {
+    "step": "input.step",
+    "ramp": "input.ramp",
+    "band": "quality.band",
+    "reversal_tol": "quality.reversal_tol",
+}
+
+
+def _paper_drive() -> DriveParameters:
+    return preset(_DEFAULT_PRESET)
+
+
+def _paper_link() -> Link:
+    kind, parameters = _DEFAULT_LINK
+    return make_link(kind, **parameters)
+
+
+def _scalar(key: str, value: object) -> float:
+    """A finite scalar float, or ParameterError naming ``key``."""
+    checked = as_field(key, value)  # type: ignore[arg-type]
+    if np.ndim(checked) != 0:
+        raise ParameterError(key, value, "a single number")
+    return float(checked)
+
+
+@dataclass(frozen=True, eq=False)
+class Config:
+    """A validated configuration: the drive, its correcting link, the input and tolerances.
+
+    All numbers are SI floats.  Construction validates the scalar options, so a
+    ``Config`` built by hand or by :func:`dataclasses.replace` is as checked as one read
+    from a file.
+
+    Parameters
+    ----------
+    drive
+        The drive (default: the ``paper`` preset).
+    link
+        The correcting link (default: real PD, k = 6, T = 0.04 s, T_in = 0).
+    step
+        Height of the control-voltage step [V], > 0 (default 27 V, the paper's ΔU).
+    ramp
+        Rate of a ramp input for the following error [V/s], > 0, or None for no ramp.
+    band
+        Settling band as a fraction of the steady value [-], 0 < band < 1 (default 0.02).
+    reversal_tol
+        Tolerance for a reversal of the output's speed, as a fraction of the steady value
+        [-], 0 <= reversal_tol < 1 (default 0.001).
+    source
+        Where the configuration came from (a file name, ``"<dict>"``), for messages.
+    raw
+        The document as read, all sections, untouched; later readers take ``study``,
+        ``criterion``, ``tolerances`` and ``tune`` from here.
+
+    Raises
+    ------
+    ParameterError
+        If an option is out of range; its key is dotted (``"quality.band"``).
+
+    Examples
+    --------
+    >>> c = Config()
+    >>> c.drive.k_eb, c.link.describe(), c.step, c.band
+    (1.754, {'type': 'real-pd', 'k': 6.0, 'T': 0.04, 'T_in': 0.0}, 27.0, 0.02)
+    """
+
+    drive: DriveParameters = field(default_factory=_paper_drive)
+    link: Link = field(default_factory=_paper_link)
+    step: float = 27.0
+    ramp: float | None = None
+    band: float = 0.02
+    reversal_tol: float = 0.001
+    source: str = "<defaults>"
+    raw: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        step = _scalar("input.step", self.step)
+        if not step > 0:
+            raise ParameterError("input.step", self.step, "a voltage > 0, e.g. '27 V'")
+        object.__setattr__(self, "step", step)
+        if self.ramp is not None:
+            ramp = _scalar("input.ramp", self.ramp)
+            if not ramp > 0:
+                raise ParameterError("input.ramp", self.ramp, "a rate > 0, e.g. '10 V/s'")
+            object.__setattr__(self, "ramp", ramp)
+        band = _scalar("quality.band", self.band)
+        if not 0 < band < 1:
+            raise ParameterError(
+                "quality.band", self.band, "a fraction with 0 < band < 1, e.g. 0.02 or '2 %'"
+            )
+        object.__setattr__(self, "band", band)
+        tol = _scalar("quality.reversal_tol", self.reversal_tol)
+        if not 0 <= tol < 1:
+            raise ParameterError(
+                "quality.reversal_tol",
+                self.reversal_tol,
+                "a fraction with 0 <= reversal_tol < 1, e.g. 0.001 or '0.1 %'",
+            )
+        object.__setattr__(self, "reversal_tol", tol)
+
+
+# --------------------------------------------------------------------------- messages
+
+
+def _typo_distance(a: str, b: str) -> int:
+    """Edits (insert, delete, substitute, swap neighbours) that turn ``a`` into ``b``."""
+    prev2: list[int] = []
+    prev = list(range(len(b) + 1))
+    for i, ca in enumerate(a, 1):
+        row = [i]
+        for j, cb in enumerate(b, 1):
+            cost = min(prev[j] + 1, row[j - 1] + 1, prev[j - 1] + (ca != cb))
+            if i > 1 and j > 1 and ca == b[j - 2] and a[i - 2] == cb:
+                cost = min(cost, prev2[j - 2] + 1)
+            row.append(cost)
+        prev2, prev = prev, row
+    return prev[-1]
+
+
+def _suggest(word: str, choices: Iterable[str]) -> list[str]:
+    """The likely intended spellings of ``word`` among ``choices`` (case-insensitive).
+
+    A choice spelled the same but for case; else the one or two choices that have
+    ``word`` as a part (``"pd"`` -> ``ideal-pd``, ``real-pd``); else the one closest by
+    typing edits (ties: same length first) among difflib's close matches.
+    """
+    by_lower = {c.lower(): c for c in choices}
+    low = word.lower()
+    if low in by_lower:
+        return [by_lower[low]]
+    parts = [c for c in by_lower if low in re.split(r"[-_.\s]", c)]
+    if 0 < len(parts) <= 2:
+        return [by_lower[c] for c in parts]
+    close = difflib.get_close_matches(low, list(by_lower), n=3, cutoff=0.6)
+    if close:
+        best = min(close, key=lambda c: (_typo_distance(low, c), abs(len(c) - len(low))))
+        return [by_lower[best]]
+    return []
+
+
+def _did_you_mean(word: str, choices: Iterable[str], *, fallback: bool = True) -> str:
+    """``"; did you mean 'x'?"``, else ``"; expected one of a, b"`` (or ``""``)."""
+    options = list(choices)
+    found = _suggest(word, options)
+    if found:
+        return "; did you mean " + " or ".join(f"'{c}'" for c in found) + "?"
+    return "; expected one of " + ", ".join(options) if fallback else ""
+
+
+class _Reader:
+    """Reads one document, raising ConfigError lines prefixed by its source."""
+
+    def __init__(self, source: str) -> None:
+        self.source = source
+
+    def error(self, message: str) -> ConfigError:
+        return ConfigError(f"{self.source}: {message}")
+
+    def invalid(self, key: str, value: object, expected: str) -> ConfigError:
+        return self.error(str(ParameterError(key, value, expected)))
+
+    def quantity(self, key: str, value: object, unit: str) -> float:
+        try:
+            return to_si(key, value, unit)
+        except UnitError as exc:
+            raise self.error(str(exc)) from None
+
+    def rethrow(
+        self, exc: ParameterError, where: Mapping[str, tuple[str, object]], prefix: str = ""
+    ) -> ConfigError:
+        """``exc`` from a record, re-keyed to the dotted key and the value as written."""
+        key, value = where.get(exc.key, (prefix + exc.key, exc.value))
+        return self.invalid(key, value, exc.expected)
+
+    def section(self, data: Mapping[str, Any], name: str) -> dict[str, Any] | None:
+        value = data.get(name)
+        if value is None:
+            return None
+        if not isinstance(value, Mapping):
+            raise self.invalid(name, value, f"a table [{name}]")
+        return dict(value)
+
+    def check_keys(
+        self, table: Mapping[str, Any], section: str, allowed: Iterable[str], what: str = ""
+    ) -> None:
+        options = list(allowed)
+        for key in table:
+            if key not in options:
+                hint = _did_you_mean(str(key), options)
+                raise self.error(f"{section}.{key}: unknown key{what}{hint}")
+
+    # ---------------------------------------------------------------- sections
+
+    def top_level(self, data: Mapping[str, Any]) -> None:
+        homes: dict[str, str] = {k: "drive" for k in ("preset", *DRIVE_UNITS)}
+        homes.update({"type": "link"})
+        for cls in LINK_TYPES.values():
+            homes.update({k: "link" for k in cls.UNITS})
+        homes.update({k: key.split(".")[0] for k, key in _OPTION_KEYS.items()})
+        for name, value in data.items():
+            if name in _SECTIONS or name in _RESERVED:
+                continue
+            if name in homes and not isinstance(value, Mapping):
+                raise self.error(f"{name}: unknown top-level key; put it under [{homes[name]}]")
+            hint = _did_you_mean(str(name), (*_SECTIONS, *_RESERVED))
+            raise self.error(f"{name}: unknown section{hint}")
+
+    def drive(self, data: Mapping[str, Any]) -> DriveParameters:
+        table = self.section(data, "drive")
+        if table is None:
+            return preset(_DEFAULT_PRESET)
+        self.check_keys(table, "drive", ("preset", *DRIVE_UNITS))
+        si = {
+            name: self.quantity(f"drive.{name}", table[name], unit)
+            for name, unit in DRIVE_UNITS.items()
+            if name in table
+        }
+        where = {name: (f"drive.{name}", table[name]) for name in si}
+        if "preset" in table:
+            name = table["preset"]
+            if not isinstance(name, str) or name not in PRESETS:
+                expected = "one of " + ", ".join(sorted(PRESETS))
+                if isinstance(name, str):
+                    expected += _did_you_mean(name, PRESETS, fallback=False)
+                raise self.invalid("drive.preset", name, expected)
+            base = preset(name)
+            try:
+                return base.replace(**si)
+            except ParameterError as exc:
+                raise self.rethrow(exc, where, "drive.") from None
+        for name, unit in DRIVE_UNITS.items():
+            if name not in table:
+                raise self.error(
+                    f"drive.{name}: missing; expected {describe_unit(unit)} "
+                    f'(or set preset = "{_DEFAULT_PRESET}")'
+                )
+        try:
+            return DriveParameters(**si)
+        except ParameterError as exc:
+            raise self.rethrow(exc, where, "drive.") from None
+
+    def link(self, data: Mapping[str, Any]) -> Link:
+        table = self.section(data, "link")
+        if table is None:
+            return _paper_link()
+        kinds = ", ".join(LINK_TYPES)
+        if "type" not in table:
+            raise self.error(f"link.type: missing; expected one of {kinds}")
+        kind = table["type"]
+        if not isinstance(kind, str) or kind not in LINK_TYPES:
+            expected = f"one of {kinds}"
+            if isinstance(kind, str):
+                expected += _did_you_mean(kind, LINK_TYPES, fallback=False)
+            raise self.invalid("link.type", kind, expected)
+        units = LINK_TYPES[kind].UNITS
+        if not units and (extra := [k for k in table if k != "type"]):
+            raise self.error(f"link.{extra[0]}: unknown key; link type {kind} has no parameters")
+        self.check_keys(table, "link", ("type", *units), what=f" for {kind}")
+        si = {
+            name: self.quantity(f"link.{name}", table[name], unit)
+            for name, unit in units.items()
+            if name in table
+        }
+        try:
+            return make_link(kind, **si)
+        except ParameterError as exc:
+            name = exc.key.removeprefix("link.")
+            if name in units and name not in table:
+                raise self.error(
+                    f"link.{name}: missing; expected {describe_unit(units[name])} for {kind}"
+                ) from None
+            raise self.rethrow(exc, {f"link.{n}": (f"link.{n}", table[n]) for n in si}) from None
+
+    def options(
+        self, data: Mapping[str, Any]
+    ) -> tuple[dict[str, float], dict[str, tuple[str, object]]]:
+        """SI values of [input] and [quality], and where each came from."""
+        si: dict[str, float] = {}
+        where: dict[str, tuple[str, object]] = {}
+        for section in ("input", "quality"):
+            table = self.section(data, section)
+            if table is None:
+                continue
+            names = [k for k, dotted in _OPTION_KEYS.items() if dotted.startswith(section + ".")]
+            self.check_keys(table, section, names)
+            for name in names:
+                if name in table:
+                    dotted = _OPTION_KEYS[name]
+                    si[name] = self.quantity(dotted, table[name], _OPTION_UNITS[name])
+                    where[dotted] = (dotted, table[name])
+        return si, where
+
+
+# --------------------------------------------------------------------------- public API
+
+
+def config_from_dict(data: Mapping[str, Any], source: str = "<dict>") -> Config:
+    """Validate a parsed configuration document and convert it to SI.
+
+    Parameters
+    ----------
+    data
+        The document as :func:`tomllib.loads` returns it: a table of sections.  Values
+        are numbers (SI) or strings with units (``"10 ms"``).
+    source
+        Name used as the prefix of error messages (the file name).
+
+    Returns
+    -------
+    Config
+        The configuration; ``raw`` holds a deep copy of ``data``.
+
+    Raises
+    ------
+    ConfigError
+        One line, ``"{source}: {dotted key} ..."``, for the first problem found: an
+        unknown section or key (with a suggestion), a missing parameter, a value of the
+        wrong type or unit, a value out of range, an unknown link type or preset.
+
+    Examples
+    --------
+    >>> c = config_from_dict({"drive": {"preset": "paper", "T_cw": "12 ms"},
+    ...                       "link": {"type": "lead-lag", "k": 2, "T_1": "50 ms",
+    ...                                "T_2": "5 ms"}})
+    >>> c.drive.T_cw, c.link.describe()
+    (0.012, {'type': 'lead-lag', 'k': 2.0, 'T_1': 0.05, 'T_2': 0.005})
+    >>> config_from_dict({"drive": {"preset": "paper", "T_cv": "12 ms"}}, "my.toml")
+    Traceback (most recent call last):
+    ...
+    ehsd._errors.ConfigError: my.toml: drive.T_cv: unknown key; did you mean 'T_cw'?
+    """
+    reader = _Reader(source)
+    if not isinstance(data, Mapping):
+        raise reader.error(f"expected a table of sections, got {type(data).__name__}")
+    reader.top_level(data)
+    drive = reader.drive(data)
+    link = reader.link(data)
+    options, where = reader.options(data)
+    try:
+        return Config(
+            drive=drive, link=link, source=source, raw=copy.deepcopy(dict(data)), **options
+        )
+    except ParameterError as exc:
+        raise reader.rethrow(exc, where) from None
+
+
+def load_config(path: str | os.PathLike[str]) -> Config:
+    """Read a TOML configuration file.
+
+    Parameters
+    ----------
+    path
+        The file; its name as given prefixes every error message.
+
+    Returns
+    -------
+    Config
+        The validated configuration in SI units (see :func:`config_from_dict`).
+
+    Raises
+    ------
+    ConfigError
+        ``"{path}: cannot read file (...)"``, ``"{path}: line N: invalid TOML (...)"``,
+        or any error of :func:`config_from_dict`.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     path = Path(tmp) / "config.toml"
+    ...     _ = path.write_text('[drive]\\npreset = "paper"\\nk_eb = "1754 mA/V"\\n'
+    ...                         '[link]\\ntype = "real-pd"\\nk = 6\\nT = "40 ms"\\n')
+    ...     config = load_config(path)
+    >>> config.drive.k_eb, config.link.T, config.step
+    (1.754, 0.04, 27.0)
+    """
+    source = os.fspath(path)
+    try:
+        blob = Path(path).read_bytes()
+    except OSError as exc:
+        raise ConfigError(f"{source}: cannot read file ({exc.strerror or exc})") from None
+    try:
+        text = blob.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = blob[: exc.start].count(b"\n") + 1
+        raise ConfigError(
+            f"{source}: line {line}: invalid TOML (not UTF-8: byte 0x{blob[exc.start]:02x})"
+        ) from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{source}: {_toml_problem(exc, text)}") from None
+    return config_from_dict(data, source=source)
+
+
+_TOML_AT = re.compile(r"\s*\(at line (\d+), column (\d+)\)\s*$")
+_TOML_END = re.compile(r"\s*\(at end of document\)\s*$")
+
+
+def _toml_problem(exc: tomllib.TOMLDecodeError, text: str) -> str:
+    """``"line N: invalid TOML (reason at column C)"`` from tomllib's error."""
+    message = str(exc).splitlines()[0] if str(exc) else "syntax error"
+    lineno: int | None = getattr(exc, "lineno", None)  # Python >= 3.14
+    colno: int | None = getattr(exc, "colno", None)
+    reason = getattr(exc, "msg", None) if lineno is not None else None
+    if reason is None:
+        if m := _TOML_AT.search(message):
+            lineno, colno = int(m.group(1)), int(m.group(2))
+            reason = message[: m.start()]
+        elif m := _TOML_END.search(message):
+            lineno, colno = max(1, len(text.splitlines())), None
+            reason = message[: m.start()] + " at end of file"
+        else:
+            reason = message
+    where = f" at column {colno}" if colno is not None else ""
+    prefix = f"line {lineno}: " if lineno is not None else ""
+    return f"{prefix}invalid TOML ({reason}{where})"
+
+
+def override(config: Config, **changes: object) -> Config:
+    """A copy of ``config`` with options changed from the command line.
+
+    Parameters
+    ----------
+    config
+        The configuration to start from.
+    **changes
+        New values, SI numbers or strings with units, by option name: any parameter of
+        the config's link type (``k``, ``T``, ``T_in`` for ``real-pd``), ``step``,
+        ``ramp``, ``band``, ``reversal_tol``.  Dashes may replace underscores
+        (``"T-in"``).  A value of None leaves that option unchanged, so unset CLI flags
+        can be passed through.
+
+    Returns
+    -------
+    Config
+        The changed configuration (validated again); ``source`` and ``raw`` are kept.
+
+    Raises
+    ------
+    ConfigError
+        One line naming the flag as spelled on the command line (``--T-in``): a value of
+        the wrong unit or out of range, or an option the link type does not have.
+
+    Examples
+    --------
+    >>> c = override(Config(), k=4, T="25 ms", T_in=0, band="5 %")
+    >>> c.link.describe(), c.band
+    ({'type': 'real-pd', 'k': 4.0, 'T': 0.025, 'T_in': 0.0}, 0.05)
+    >>> override(Config(), T_in="-1 ms")
+    Traceback (most recent call last):
+    ...
+    ehsd._errors.ConfigError: --T-in = '-1 ms': expected a number >= 0
+    """
+    link = config.link
+    kind, units = link.kind, link.UNITS
+    link_si: dict[str, float] = {}
+    option_si: dict[str, float] = {}
+    flags: dict[str, tuple[str, object]] = {}
+    for key, value in changes.items():
+        if value is None:
+            continue
+        name = key.replace("-", "_")
+        flag = "--" + name.replace("_", "-")
+        if name in _OPTION_UNITS:
+            option_si[name] = _flag_quantity(flag, value, _OPTION_UNITS[name])
+            flags[_OPTION_KEYS[name]] = (flag, value)
+        elif name in units:
+            link_si[name] = _flag_quantity(flag, value, units[name])
+            flags[f"link.{name}"] = (flag, value)
+        elif any(name in cls.UNITS for cls in LINK_TYPES.values()):
+            has = f"it has {', '.join(units)}" if units else "it has no parameters"
+            raise ConfigError(f"{flag}: {kind} has no parameter '{name}' ({has})")
+        else:
+            known = [*units, *_OPTION_UNITS]
+            spelled = ["--" + k.replace("_", "-") for k in known]
+            hint = _did_you_mean(flag, spelled)
+            raise ConfigError(f"{flag}: unknown option{hint}")
+    try:
+        if link_si:
+            current: dict[str, Any] = {n: getattr(link, n) for n in units}
+            link = make_link(kind, **{**current, **link_si})
+        return dataclasses.replace(config, link=link, **option_si)  # type: ignore[arg-type]
+    except ParameterError as exc:
+        flag, value = flags.get(exc.key, (exc.key, exc.value))
+        raise ConfigError(str(ParameterError(flag, value, exc.expected))) from None
+
+
+def _flag_quantity(flag: str, value: object, unit: str) -> float:
+    try:
+        return to_si(flag, value, unit)
+    except UnitError as exc:
+        raise ConfigError(str(exc)) from None

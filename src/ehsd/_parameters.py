@@ -1,0 +1,146 @@
+"""Parameters of the drive's linear model (Fig. 2 of the reference paper) and presets.
+
+Reference: V. Sokolov, O. Krol, O. Stepanova, "Choice of Correcting Link for
+Electrohydraulic Servo Drive of Technological Equipment" (the paper), section 4.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ._batch import BatchRecord, FloatArray, as_field
+from ._errors import ParameterError
+
+__all__ = ["DRIVE_UNITS", "PRESETS", "DriveParameters", "preset"]
+
+#: SI unit of every drive parameter, as pint understands it.
+DRIVE_UNITS: dict[str, str] = {
+    "k_eb": "A/V",
+    "T_cw": "s",
+    "k_Qi": "m^3/(s*A)",
+    "T_2a": "s",
+    "T_1a": "s",
+    "F": "m^2",
+    "T_c": "s",
+    "zeta_c": "",
+    "k_fb": "V/m",
+}
+
+
+@dataclass(frozen=True, eq=False)
+class DriveParameters(BatchRecord):
+    r"""Linear model of the electrohydraulic servo drive, structural scheme of Fig. 2.
+
+    The control signal passes the electronic block :math:`k_{eb}`, the control winding
+    :math:`1/(T_{cw}s+1)`, the electrohydraulic amplifier
+    :math:`k_{Qi}/(T_{2a}^2s^2+T_{1a}s+1)` and the hydraulic cylinder
+    :math:`1/(F s (T_c^2s^2+2\zeta_cT_cs+1))`; the feedback gauge :math:`k_{fb}` closes the
+    loop.  Every field may be a scalar or an array (a batch of drives).
+
+    Parameters
+    ----------
+    k_eb
+        Transfer coefficient of the electronic block [A/V].
+    T_cw
+        Time constant of the control winding [s].
+    k_Qi
+        Flow-rate gain of the electrohydraulic amplifier [m^3/(s*A)].
+    T_2a, T_1a
+        Time constants of the electrohydraulic amplifier [s].
+    F
+        Effective area of the hydraulic cylinder [m^2].
+    T_c
+        Hydromechanical time constant of the cylinder [s].
+    zeta_c
+        Relative damping coefficient of the cylinder [-].
+    k_fb
+        Transfer coefficient of the feedback gauge [V/m].
+
+    Examples
+    --------
+    >>> d = preset("paper")
+    >>> round(d.D_EHSD, 3)
+    10.683
+    >>> d.k_yu
+    0.009259259259259259
+    """
+
+    k_eb: float | FloatArray
+    T_cw: float | FloatArray
+    k_Qi: float | FloatArray
+    T_2a: float | FloatArray
+    T_1a: float | FloatArray
+    F: float | FloatArray
+    T_c: float | FloatArray
+    zeta_c: float | FloatArray
+    k_fb: float | FloatArray
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            object.__setattr__(self, f.name, as_field(f.name, getattr(self, f.name), positive=True))
+        _ = self.shape  # fields must broadcast together
+
+    @property
+    def D_EHSD(self) -> float | FloatArray:
+        """Open-loop gain (quality factor) :math:`D = k_{eb}k_{Qi}k_{fb}/F` [1/s]."""
+        return self.k_eb * self.k_Qi * self.k_fb / self.F
+
+    @property
+    def k_yu(self) -> float | FloatArray:
+        """Transfer coefficient by the control signal, :math:`1/k_{fb}` [m/V]."""
+        return 1.0 / self.k_fb
+
+    @property
+    def T_min(self) -> float | FloatArray:
+        """Smallest time constant of the drive's links, min(T_cw, T_2a, T_1a, T_c) [s].
+
+        Condition (3) of the paper asks the correcting link's inertia T_in to stay well
+        below this value.
+        """
+        m = np.minimum(np.minimum(self.T_cw, self.T_2a), np.minimum(self.T_1a, self.T_c))
+        return float(m) if np.ndim(m) == 0 else m
+
+    def replace(self, **changes: ArrayLike) -> DriveParameters:
+        """A copy with some parameters changed (validated again)."""
+        unknown = set(changes) - set(DRIVE_UNITS)
+        if unknown:
+            name = sorted(unknown)[0]
+            raise ParameterError(name, changes[name], f"one of {', '.join(DRIVE_UNITS)}")
+        return dataclasses.replace(self, **changes)  # type: ignore[arg-type]
+
+
+#: The drive of section 4 of the paper.  The paper prints ``k_eb = 1754 Ω⁻¹``; taken as
+#: 1754 A/V the closed loop is unstable at every link setting the paper shows (the tests
+#: prove it), while 1754 mA/V = 1.754 A/V (D_EHSD ≈ 10.68 1/s) reproduces its transients.
+_PAPER = DriveParameters(
+    k_eb=1.754,
+    T_cw=0.01,
+    k_Qi=5.16e-4,
+    T_2a=1.27e-3,
+    T_1a=1.17e-3,
+    F=9.15e-3,
+    T_c=2.62e-3,
+    zeta_c=0.25,
+    k_fb=108.0,
+)
+
+#: Built-in drives by name.
+PRESETS: dict[str, DriveParameters] = {"paper": _PAPER}
+
+
+def preset(name: str) -> DriveParameters:
+    """The built-in drive ``name`` (``"paper"``: section 4, with k_eb = 1.754 A/V).
+
+    Raises
+    ------
+    ParameterError
+        If no preset has that name.
+    """
+    try:
+        return PRESETS[name]
+    except KeyError:
+        raise ParameterError("preset", name, f"one of {', '.join(sorted(PRESETS))}") from None

@@ -1,0 +1,74 @@
+"""Batched polynomial arithmetic on coefficient arrays (highest power first).
+
+Used to form transfer functions from block polynomials.  Only products and sums of the
+blocks' low-order factors are formed (no cancellation-prone conversions); simulation never
+goes through these polynomials.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ._batch import FloatArray
+
+__all__ = ["polyadd", "polymul", "polyval", "strip_common_s", "trim"]
+
+
+def polymul(a: ArrayLike, b: ArrayLike) -> FloatArray:
+    """Product of polynomials batched over leading axes.
+
+    Examples
+    --------
+    >>> polymul([1.0, 2.0], [1.0, 3.0])
+    array([1., 5., 6.])
+    """
+    a = np.asarray(a, dtype=np.float64)
+    b = np.asarray(b, dtype=np.float64)
+    shape = np.broadcast_shapes(a.shape[:-1], b.shape[:-1])
+    na, nb = a.shape[-1], b.shape[-1]
+    out = np.zeros((*shape, na + nb - 1))
+    for i in range(na):
+        out[..., i : i + nb] += a[..., i : i + 1] * b
+    return out
+
+
+def polyadd(a: ArrayLike, b: ArrayLike) -> FloatArray:
+    """Sum of polynomials (right-aligned), batched over leading axes.
+
+    Examples
+    --------
+    >>> polyadd([1.0, 0.0, 0.0], [2.0, 3.0])
+    array([1., 2., 3.])
+    """
+    a = np.asarray(a, dtype=np.float64)
+    b = np.asarray(b, dtype=np.float64)
+    n = max(a.shape[-1], b.shape[-1])
+    pad_a = np.concatenate([np.zeros((*a.shape[:-1], n - a.shape[-1])), a], axis=-1)
+    pad_b = np.concatenate([np.zeros((*b.shape[:-1], n - b.shape[-1])), b], axis=-1)
+    return pad_a + pad_b
+
+
+def polyval(p: ArrayLike, s: ArrayLike) -> np.ndarray:
+    """Evaluate batched polynomials ``p`` (..., m) at points ``s`` broadcast against (...)."""
+    p = np.asarray(p)
+    s = np.asarray(s)
+    out = np.zeros(np.broadcast_shapes(p.shape[:-1], s.shape), dtype=np.result_type(p, s))
+    for j in range(p.shape[-1]):
+        out = out * s + p[..., j]
+    return out
+
+
+def trim(p: ArrayLike) -> FloatArray:
+    """Drop leading coefficients that are zero in every polynomial of the batch."""
+    p = np.asarray(p, dtype=np.float64)
+    nz = np.flatnonzero(np.any(p.reshape(-1, p.shape[-1]) != 0, axis=0))
+    start = int(nz[0]) if nz.size else p.shape[-1] - 1
+    return p[..., start:]
+
+
+def strip_common_s(num: FloatArray, den: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Cancel powers of ``s`` common to numerator and denominator in all designs."""
+    while num.shape[-1] > 1 and np.all(num[..., -1] == 0) and np.all(den[..., -1] == 0):
+        num, den = num[..., :-1], den[..., :-1]
+    return num, den

@@ -1,0 +1,298 @@
+r"""Transient quality of the step response: one definition of each metric.
+
+All figures are computed on the exact solution, not on a sample grid: the response is
+propagated exactly between samples (``e^{A h}``), and every event time (a level crossing,
+an extremum, the last exit from the band, a zero of the error) is a root of the exact
+solution between two samples.  A figure therefore changes by far less than 1e-6
+(relative) when the internal grid is refined.  Conventions follow MATLAB's ``stepinfo``
+where it defines the metric; with ``ỹ = y/y_ss`` (so a negative step is measured the same
+way) the definitions are:
+
+``stable``
+    All closed-loop poles in the open left half-plane (Routh–Hurwitz on the
+    characteristic polynomial).  Unstable designs get no other figures (NaN in arrays,
+    ``null`` in JSON) besides their poles.
+``steady_state``
+    :math:`y_{ss} = -C A^{-1} B\,ΔU` [m] (analytic).
+``rise_time``
+    Time from the first reach of 10 % to the first reach of 90 % of ``y_ss`` [s].
+``settling_time``
+    Last exit from the band :math:`|y - y_{ss}| \le \text{band}\,|y_{ss}|` [s]; band 2 %
+    by default (5 % is common in the Russian literature).
+``overshoot_percent``
+    :math:`100\max(0, \max_t ỹ - 1)` [%].
+``undershoot_percent``
+    :math:`100\max(0, -\min_t ỹ)` [%] (motion against the step before it advances).
+``peak``, ``peak_time``
+    The largest displacement in the direction of the step [m] and when it occurs [s].
+    Without overshoot the supremum is ``y_ss``, approached but never attained:
+    ``peak = y_ss`` and ``peak_time = inf`` (``null`` in JSON).
+``velocity_reversals``
+    Turning points of the piston's motion counted with hysteresis
+    ``reversal_tol·|y_ss|`` (default 0.001): a turning point counts when the piston, after
+    it, moves back by more than the tolerance before it turns again; the limit ``y_ss``
+    closes the count.  Smaller wiggles are not reversals.
+``character``
+    ``monotonic`` (0 reversals), ``aperiodic`` (1), ``oscillatory`` (>= 2), ``unstable``.
+``itae``
+    :math:`\int_0^\infty t\,|y - y_{ss}|\,dt` [m·s²], exact via the antiderivative
+    :math:`C(tA^{-1} - A^{-2})e^{At}d_0` between zeros of the error.
+``ise``
+    :math:`\int_0^\infty (y - y_{ss})^2\,dt` [m²·s], exact per sample interval.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ._batch import FloatArray
+from ._errors import ParameterError
+from ._kernels import step_metrics
+from ._links import Link
+from ._parameters import DriveParameters
+from ._scheme import closed_loop, structure_groups
+from ._simulation import CHUNK, balance
+from ._transfer import loop_polynomials, poles
+
+__all__ = ["CHARACTERS", "METRICS", "StepQuality", "following_error", "step_quality"]
+
+#: Names of the transient characters, indexed by ``min(reversals, 2)``; last: unstable.
+CHARACTERS = ("monotonic", "aperiodic", "oscillatory", "unstable")
+
+#: Metric names in output order (``character`` and ``stable`` included).
+METRICS = (
+    "stable",
+    "character",
+    "steady_state",
+    "rise_time",
+    "settling_time",
+    "overshoot_percent",
+    "undershoot_percent",
+    "peak",
+    "peak_time",
+    "velocity_reversals",
+    "itae",
+    "ise",
+)
+
+def _decay_span(band: float, reversal_tol: float) -> float:
+    """Span in units of the slowest time constant 1/σ*: the slowest mode has decayed to
+    1 % of the smaller of the band and the reversal tolerance (at least e^-12)."""
+    smallest = min(band, reversal_tol) if reversal_tol > 0 else band
+    return float(min(40.0, max(12.0, math.log(100.0 / smallest))))
+
+
+#: Sample step target ``h·ρ`` (ρ ≥ spectral radius): about 6 samples per period of the
+#: fastest mode, so no pair of extrema falls between two samples.
+RHO_H = 1.0
+MIN_INTERVALS = 64
+MAX_INTERVALS = 1 << 22
+
+
+@dataclass(frozen=True, eq=False)
+class StepQuality:
+    """Step-response figures of a batch of designs (arrays of the batch's shape).
+
+    See the module documentation for each definition; units are SI.
+    """
+
+    stable: np.ndarray
+    steady_state: FloatArray
+    rise_time: FloatArray
+    settling_time: FloatArray
+    overshoot_percent: FloatArray
+    undershoot_percent: FloatArray
+    peak: FloatArray
+    peak_time: FloatArray
+    velocity_reversals: np.ndarray
+    itae: FloatArray
+    ise: FloatArray
+    settled: np.ndarray
+    t_end: FloatArray
+    intervals: np.ndarray
+    band: float
+    reversal_tol: float
+    step: float
+    _character: np.ndarray = field(repr=False)
+
+    @property
+    def character(self) -> np.ndarray:
+        """``monotonic``, ``aperiodic``, ``oscillatory`` or ``unstable`` per design."""
+        return np.asarray(CHARACTERS, dtype=object)[self._character]
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        """Batch shape."""
+        return tuple(self.stable.shape)
+
+    def metric(self, name: str) -> np.ndarray:
+        """One metric by name (one of :data:`METRICS`)."""
+        if name not in METRICS:
+            raise ParameterError("metric", name, f"one of {', '.join(METRICS)}")
+        return np.asarray(getattr(self, name))
+
+    def record(self, index: int | tuple[int, ...] = ()) -> dict[str, Any]:
+        """Figures of one design as plain Python values (NaN/inf become ``None``)."""
+        out: dict[str, Any] = {}
+        for name in METRICS:
+            value = self.metric(name)[index]
+            out[name] = _plain(value)
+        out["band"] = self.band
+        out["reversal_tol"] = self.reversal_tol
+        return out
+
+
+def _plain(value: Any) -> Any:
+    if isinstance(value, np.ndarray):
+        return [_plain(v) for v in value]
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    if isinstance(value, (int, np.integer)):
+        return int(value)
+    if isinstance(value, str):
+        return value
+    v = float(value)
+    return v if math.isfinite(v) else None
+
+
+def step_quality(
+    drive: DriveParameters,
+    link: Link,
+    *,
+    step: float = 27.0,
+    band: float = 0.02,
+    reversal_tol: float = 1e-3,
+    t_final: float | None = None,
+    intervals: int | None = None,
+    refine: int = 1,
+    progress: Callable[[int, int], None] | None = None,
+) -> StepQuality:
+    """Exact step-response figures of every design of the batch.
+
+    Parameters
+    ----------
+    drive, link
+        The designs; their shapes broadcast together.
+    step
+        Step of the control voltage ΔU [V].
+    band
+        Settling band as a fraction of ``|y_ss|`` (0.02 = 2 %).
+    reversal_tol
+        Hysteresis of the velocity-reversal count, fraction of ``|y_ss|``.
+    t_final, intervals
+        Override the automatic internal grid (span and number of sample intervals).
+        The figures do not depend on them as long as the span covers the transient.
+    refine
+        Multiply the automatic number of sample intervals (a check of grid independence).
+    progress
+        Called as ``progress(done, total)`` after each chunk of designs.
+
+    Examples
+    --------
+    >>> from ehsd import preset, RealPD
+    >>> q = step_quality(preset("paper"), RealPD(k=6, T=0.04))
+    >>> str(q.character), round(float(q.settling_time), 4), round(float(q.overshoot_percent), 2)
+    ('oscillatory', 0.0426, 1.12)
+    """
+    for name, value, lo, hi in (("band", band, 0.0, 1.0), ("reversal_tol", reversal_tol, 0.0, 1.0)):
+        if not (isinstance(value, (int, float)) and math.isfinite(value) and lo < value < hi):
+            if not (name == "reversal_tol" and value == 0.0):
+                raise ParameterError(name, value, f"a number in ({lo:g}, {hi:g})")
+    if not (math.isfinite(step) and step != 0.0):
+        raise ParameterError("step", step, "a finite, non-zero voltage")
+    if refine < 1 or int(refine) != refine:
+        raise ParameterError("refine", refine, "a whole number >= 1")
+    shape, groups = structure_groups(drive, link)
+    size = int(np.prod(shape, dtype=np.int64))
+    f = np.full((size, 13), np.nan)
+    iv = np.zeros((size, 5), dtype=np.int64)
+    tf = 0.0 if t_final is None else float(t_final)
+    ni = 0 if intervals is None else int(intervals) * refine
+    done = 0
+    for idx, d, lk in groups:
+        _, den, err = loop_polynomials(d, lk)
+        k_yu = 1.0 / d.flat()["k_fb"]
+        for start in range(0, idx.size, CHUNK):
+            sl = slice(start, min(start + CHUNK, idx.size))
+            sub = np.arange(sl.start, sl.stop)
+            ss = closed_loop(d.take(sub), lk.take(sub, lk.shape if lk.shape else None))
+            C = np.stack([ss.row("y"), ss.row("v")], axis=1)
+            A, B, C = balance(ss.A, ss.B * step, C)
+            n = sub.size
+            of = np.empty((n, 13))
+            oi = np.empty((n, 5), dtype=np.int64)
+            step_metrics(
+                A, np.ascontiguousarray(B), np.ascontiguousarray(C[:, 0]),
+                np.ascontiguousarray(C[:, 1]), np.ascontiguousarray(den[sl]),
+                np.ascontiguousarray(err[sl]), np.ascontiguousarray(k_yu[sl] * step),
+                np.full(n, tf), np.full(n, ni, dtype=np.int64), float(band),
+                float(reversal_tol), _decay_span(band, reversal_tol), RHO_H / refine, MIN_INTERVALS * refine,
+                MAX_INTERVALS, of, oi,
+            )
+            f[idx[sl]] = of
+            iv[idx[sl]] = oi
+            done += n
+            if progress is not None:
+                progress(done, size)
+    stable = iv[:, 0] == 1
+    yss = f[:, 0]
+    mx, mn = f[:, 5], f[:, 7]
+    attained = mx >= 1.0
+    peak = np.where(stable, np.where(attained, mx, 1.0) * yss, np.nan)
+    peak_time = np.where(stable, np.where(attained, f[:, 6], np.inf), np.nan)
+    rev = np.where(stable, iv[:, 1], -1)
+    char = np.where(stable, np.minimum(iv[:, 1], 2), 3)
+
+    def r(a: np.ndarray) -> np.ndarray:
+        return a.reshape(shape)
+
+    return StepQuality(
+        stable=r(stable),
+        steady_state=r(yss),
+        rise_time=r(f[:, 1]),
+        settling_time=r(f[:, 4]),
+        overshoot_percent=r(np.where(stable, 100.0 * np.maximum(0.0, mx - 1.0), np.nan)),
+        undershoot_percent=r(np.where(stable, 100.0 * np.maximum(0.0, -mn), np.nan)),
+        peak=r(peak),
+        peak_time=r(peak_time),
+        velocity_reversals=r(rev),
+        itae=r(f[:, 8]),
+        ise=r(f[:, 9]),
+        settled=r(iv[:, 2] == 1),
+        t_end=r(f[:, 10]),
+        intervals=r(iv[:, 3]),
+        band=float(band),
+        reversal_tol=float(reversal_tol),
+        step=float(step),
+        _character=r(char),
+    )
+
+
+def following_error(drive: DriveParameters, link: Link, *, rate: float = 1.0) -> FloatArray:
+    r"""Steady following error of a ramp ``ΔU = rate·t`` [m], for stable designs.
+
+    With :math:`G(s) = C(sI - A)^{-1}B` and :math:`G(0) = k_{yu}`, the displacement lags the
+    commanded :math:`k_{yu}\,ΔU(t)` by :math:`ε = \text{rate}\cdot C A^{-2} B` (for a PD link
+    :math:`ε = V/(D_{EHSD}\,k)` with the steady velocity :math:`V = k_{yu}\,\text{rate}`).
+    NaN for unstable designs; ``inf`` where the loop has no integrator.
+    """
+    shape, groups = structure_groups(drive, link)
+    size = int(np.prod(shape, dtype=np.int64))
+    out = np.full(size, np.nan)
+    stable = np.asarray(poles(drive, link).stable).ravel()
+    for idx, d, lk in groups:
+        ss = closed_loop(d, lk)
+        x1 = np.linalg.solve(ss.A, ss.B[..., None])
+        x2 = np.linalg.solve(ss.A, x1)[..., 0]
+        g0 = -np.einsum("ni,ni->n", ss.C, x1[..., 0])
+        eps = float(rate) * np.einsum("ni,ni->n", ss.C, x2)
+        k_yu = 1.0 / d.flat()["k_fb"]
+        eps = np.where(np.isclose(g0, k_yu, rtol=1e-9), eps, np.inf)
+        out[idx] = eps
+    out[~stable] = np.nan
+    return out.reshape(shape) if shape else np.float64(out[0])  # type: ignore[return-value]

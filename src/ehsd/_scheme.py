@@ -1,0 +1,187 @@
+r"""The structural scheme of Fig. 3, realised block by block in state space.
+
+Signal path (deviations from an operating point, SI units)::
+
+    U ─(+)─ e ─ k_eb ─ W_c ─ 1/(T_cw s+1) ─ k_Qi/(T_2a² s²+T_1a s+1) ─ 1/(F s (T_c² s²+2ζ_c T_c s+1)) ─┬─ y
+        (−)                                                                                             │
+         └──────────────────────────────────────── k_fb ────────────────────────────────────────────────┘
+
+Each block has its own small realisation with physical states; blocks are connected by
+:func:`series` and the loop is closed by :func:`feedback`.  The states of the closed loop
+are, in order: the link's states, the control-winding current ``i`` [A], the amplifier's
+flow per unit area ``q = Q/F`` [m/s] and ``q_d = T_2a·dq/dt`` [m/s], the piston velocity
+``v`` [m/s] and ``v_d = T_c·dv/dt`` [m/s], and the piston displacement ``y`` [m].
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ._batch import FloatArray
+from ._links import Link, LinkRealisation
+from ._parameters import DriveParameters
+
+__all__ = ["StateSpace", "closed_loop", "feedback", "forward_path", "series", "structure_groups"]
+
+
+@dataclass(frozen=True, eq=False)
+class StateSpace:
+    """A flat batch of SISO systems ``x' = A x + B u``, ``y = C x + D u``.
+
+    Shapes: ``A`` (N, n, n), ``B`` (N, n), ``C`` (N, n), ``D`` (N,); ``states`` names the
+    n states.
+    """
+
+    A: FloatArray
+    B: FloatArray
+    C: FloatArray
+    D: FloatArray
+    states: tuple[str, ...]
+
+    @property
+    def order(self) -> int:
+        """Number of states."""
+        return int(self.A.shape[-1])
+
+    def row(self, state: str) -> FloatArray:
+        """Output row (N, n) that selects one named state."""
+        c = np.zeros((self.A.shape[0], self.order))
+        c[:, self.states.index(state)] = 1.0
+        return c
+
+
+def series(first: StateSpace, second: StateSpace) -> StateSpace:
+    """``second ∘ first``: the output of ``first`` drives ``second``."""
+    n1, n2 = first.order, second.order
+    N = max(first.A.shape[0], second.A.shape[0])
+    A = np.zeros((N, n1 + n2, n1 + n2))
+    A[:, :n1, :n1] = first.A
+    A[:, n1:, n1:] = second.A
+    A[:, n1:, :n1] = second.B[:, :, None] * first.C[:, None, :]
+    B = np.concatenate(
+        [np.broadcast_to(first.B, (N, n1)), second.B * first.D[:, None]], axis=1
+    )
+    C = np.concatenate(
+        [second.D[:, None] * first.C, np.broadcast_to(second.C, (N, n2))], axis=1
+    )
+    return StateSpace(A, B, C, second.D * first.D, first.states + second.states)
+
+
+def feedback(forward: StateSpace, gain: FloatArray) -> StateSpace:
+    """Close ``forward`` (strictly proper) by negative feedback through ``gain``.
+
+    The input of the result is the reference ``U``; ``forward`` is driven by
+    ``U - gain·y``.
+    """
+    if np.any(forward.D != 0):
+        raise ValueError("feedback() expects a strictly proper forward path")
+    A = forward.A - gain[:, None, None] * forward.B[:, :, None] * forward.C[:, None, :]
+    return StateSpace(A, forward.B.copy(), forward.C.copy(), forward.D.copy(), forward.states)
+
+
+def _gain(k: FloatArray) -> StateSpace:
+    n = k.size
+    return StateSpace(np.zeros((n, 0, 0)), np.zeros((n, 0)), np.zeros((n, 0)), k, ())
+
+
+def _link_and_winding(link: LinkRealisation, T_cw: FloatArray) -> StateSpace:
+    r"""Correcting link in series with the control winding :math:`1/(T_{cw}s+1)`.
+
+    The link's derivative feed-through :math:`E\dot u` (ideal PD) is absorbed by the
+    winding: with :math:`\xi = i - (E/T_{cw})u` the pair is proper, and the winding current
+    is :math:`i = \xi + (E/T_{cw})u` (it jumps on a step of ``u`` when ``E > 0``).
+    """
+    m = link.A.shape[-1]
+    N = T_cw.size
+    link = LinkRealisation(
+        *(np.broadcast_to(a, (N, *np.shape(a)[1:])) for a in link)  # NoLink is a batch of one
+    )
+    A = np.zeros((N, m + 1, m + 1))
+    A[:, :m, :m] = link.A
+    A[:, m, :m] = link.C / T_cw[:, None]
+    A[:, m, m] = -1.0 / T_cw
+    e_over = link.E / T_cw
+    B = np.concatenate([link.B, ((link.D - e_over) / T_cw)[:, None]], axis=1)
+    C = np.zeros((N, m + 1))
+    C[:, m] = 1.0
+    names = tuple(f"link{j}" for j in range(m)) + ("i",)
+    # with E > 0 the state is xi = i - (E/T_cw) u; the output row adds the jump back
+    return StateSpace(A, B, C, e_over.copy(), names)
+
+
+def _amplifier(g: FloatArray, T_2a: FloatArray, T_1a: FloatArray) -> StateSpace:
+    """Electrohydraulic amplifier ``q = Q/F = (k_Qi/F)/(T_2a² s² + T_1a s + 1) · i``."""
+    N = g.size
+    A = np.zeros((N, 2, 2))
+    A[:, 0, 1] = 1.0 / T_2a
+    A[:, 1, 0] = -1.0 / T_2a
+    A[:, 1, 1] = -T_1a / T_2a**2
+    B = np.zeros((N, 2))
+    B[:, 1] = g / T_2a
+    C = np.zeros((N, 2))
+    C[:, 0] = 1.0
+    return StateSpace(A, B, C, np.zeros(N), ("q", "q_d"))
+
+
+def _cylinder(T_c: FloatArray, zeta_c: FloatArray) -> StateSpace:
+    """Hydraulic cylinder ``y = 1/(s (T_c² s² + 2ζ_c T_c s + 1)) · q``."""
+    N = T_c.size
+    A = np.zeros((N, 3, 3))
+    A[:, 0, 1] = 1.0 / T_c
+    A[:, 1, 0] = -1.0 / T_c
+    A[:, 1, 1] = -2.0 * zeta_c / T_c
+    A[:, 2, 0] = 1.0
+    B = np.zeros((N, 3))
+    B[:, 1] = 1.0 / T_c
+    C = np.zeros((N, 3))
+    C[:, 2] = 1.0
+    return StateSpace(A, B, C, np.zeros(N), ("v", "v_d", "y"))
+
+
+def forward_path(drive: dict[str, FloatArray], link: LinkRealisation) -> StateSpace:
+    """Open chain from the error voltage ``e`` to the displacement ``y`` (flat batch)."""
+    chain = _gain(drive["k_eb"])
+    for block in (
+        _link_and_winding(link, drive["T_cw"]),
+        _amplifier(drive["k_Qi"] / drive["F"], drive["T_2a"], drive["T_1a"]),
+        _cylinder(drive["T_c"], drive["zeta_c"]),
+    ):
+        chain = series(chain, block)
+    return chain
+
+
+def closed_loop(drive: DriveParameters, link: Link) -> StateSpace:
+    """Closed-loop realisation from ``ΔU`` [V] to ``Δy`` [m] of a flat batch of designs.
+
+    ``drive`` and ``link`` broadcast together; the link must have one structure (see
+    :meth:`ehsd.Link.structure`).  The result has ``N = broadcast size`` systems.
+
+    Examples
+    --------
+    >>> from ehsd import preset, RealPD
+    >>> sys = closed_loop(preset("paper"), RealPD(k=6, T=0.04))
+    >>> sys.order, sys.states
+    (6, ('i', 'q', 'q_d', 'v', 'v_d', 'y'))
+    """
+    shape = np.broadcast_shapes(drive.shape, link.shape)
+    d = drive.flat(shape)
+    lk = link.take(np.arange(int(np.prod(shape, dtype=np.int64))), shape).realise()
+    return feedback(forward_path(d, lk), d["k_fb"])
+
+
+def structure_groups(
+    drive: DriveParameters, link: Link
+) -> tuple[tuple[int, ...], list[tuple[np.ndarray, DriveParameters, Link]]]:
+    """Split a broadcast batch into groups of one realisation structure.
+
+    Returns the broadcast shape and a list of ``(flat_indices, drive_subset, link_subset)``.
+    """
+    shape = np.broadcast_shapes(drive.shape, link.shape)
+    codes = np.broadcast_to(link.structure(), shape).ravel()
+    groups = []
+    for code in np.unique(codes):
+        idx = np.flatnonzero(codes == code)
+        groups.append((idx, drive.take(idx, shape), link.take(idx, shape)))
+    return shape, groups

@@ -1,0 +1,238 @@
+"""Exact, batched simulation of the closed loop: step, ramp and sampled inputs.
+
+Every response is computed on the block realisation (:mod:`ehsd._scheme`) with the
+matrix exponential: exact at the samples for steps and ramps (first-order hold), and for
+an arbitrary sampled input exact for its linear interpolation.  Designs are processed in
+chunks by a compiled kernel, in parallel, with no Python loop per design or time step.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ._batch import FloatArray
+from ._errors import ParameterError
+from ._kernels import grid_response, poly_decay_rate, poly_hurwitz, poly_rho_bound
+from ._links import Link
+from ._parameters import DriveParameters
+from ._scheme import StateSpace, closed_loop, structure_groups
+from ._transfer import closed_loop_polynomials
+
+__all__ = [
+    "CHUNK",
+    "Response",
+    "balance",
+    "default_time",
+    "forced_response",
+    "ramp_response",
+    "step_response",
+]
+
+#: Designs per compiled call: bounds the memory of a batch to a few MB per chunk.
+CHUNK = 8192
+
+Progress = Callable[[int, int], None]
+
+
+def balance(A: FloatArray, B: FloatArray, C: FloatArray) -> tuple[FloatArray, ...]:
+    """Diagonal similarity by powers of two that equalises row and column norms.
+
+    Returns copies ``(A', B', C')`` with ``A' = S⁻¹AS``, ``B' = S⁻¹B``, ``C' = CS``
+    (``C`` may hold several rows, shape (N, p, n)).  Keeps ``‖A h‖`` close to the spectral
+    radius, which the series evaluations between samples rely on; exact in floating point.
+    """
+    A = A.copy()
+    B = B.copy()
+    C = C.copy()
+    n = A.shape[-1]
+    for _ in range(6):
+        changed = False
+        for j in range(n):
+            col = np.abs(A[:, :, j]).sum(axis=1) - np.abs(A[:, j, j])
+            row = np.abs(A[:, j, :]).sum(axis=1) - np.abs(A[:, j, j])
+            ok = (col > 0) & (row > 0)
+            f = np.ones_like(col)
+            f[ok] = np.exp2(np.round(0.5 * np.log2(row[ok] / col[ok])))
+            if np.any(f != 1.0):
+                changed = True
+                A[:, :, j] *= f[:, None]
+                A[:, j, :] /= f[:, None]
+                B[:, j] /= f
+                C[:, ..., j] *= f[:, None] if C.ndim == 3 else f
+        if not changed:
+            break
+    return A, B, C
+
+
+def default_time(
+    drive: DriveParameters, link: Link, *, decay: float = 10.0, samples: int = 1001
+) -> FloatArray:
+    """A common time grid for a batch: ``decay`` time constants of its slowest stable pole.
+
+    The span is ``decay / min σ*`` over the stable designs (σ* = −max Re λ); if no design
+    is stable, the span of the fastest-growing pole's ``1/|Re λ|`` times ``decay`` is used.
+    """
+    _, den = closed_loop_polynomials(drive, link)
+    den = den.reshape(-1, den.shape[-1])
+    spans = []
+    for p in den:
+        if poly_hurwitz(p):
+            spans.append(decay / poly_decay_rate(p, poly_rho_bound(p)))
+    if spans:
+        t_end = max(spans)
+    else:
+        lam = np.concatenate([np.roots(p[np.flatnonzero(p)[0]:]) for p in den])
+        growth = lam.real[lam.real >= 0].max(initial=0.0)
+        t_end = decay / max(growth, 1e-3)
+    return np.linspace(0.0, float(t_end), samples)
+
+
+@dataclass(frozen=True, eq=False)
+class Response:
+    """Sampled response of a batch of designs.
+
+    Attributes
+    ----------
+    t
+        Sample times [s], shape (K,).
+    u
+        Input voltage ΔU [V], shape ``batch_shape + (K,)`` (broadcast).
+    y
+        Piston displacement Δy [m], shape ``batch_shape + (K,)``.
+    v
+        Piston velocity [m/s], same shape as ``y``.
+    """
+
+    t: FloatArray
+    u: FloatArray
+    y: FloatArray
+    v: FloatArray
+
+
+def _uniform_step(t: FloatArray) -> float:
+    if t.ndim != 1 or t.size < 2:
+        raise ParameterError("t", f"an array of shape {t.shape}", "at least 2 sample times")
+    dt = np.diff(t)
+    h = float(dt.mean())
+    if not (np.all(np.isfinite(t)) and h > 0 and np.allclose(dt, h, rtol=1e-9, atol=0)):
+        raise ParameterError("t", "non-uniform or decreasing times", "uniformly spaced times")
+    if t[0] != 0.0:
+        raise ParameterError("t", float(t[0]), "a grid that starts at t = 0 (the design at rest)")
+    return h
+
+
+def _simulate(
+    ss: StateSpace, t: FloatArray, u: FloatArray, progress: Progress | None, done: int, total: int
+) -> tuple[FloatArray, FloatArray]:
+    h = _uniform_step(t)
+    N = ss.A.shape[0]
+    C = np.stack([ss.row("y"), ss.row("v")], axis=1)
+    A, B, C = balance(ss.A, ss.B, C)
+    y = np.empty((N, t.size))
+    v = np.empty((N, t.size))
+    for start in range(0, N, CHUNK):
+        sl = slice(start, min(start + CHUNK, N))
+        n = sl.stop - sl.start
+        out = np.empty((n, 2, t.size))
+        uu = np.ascontiguousarray(np.broadcast_to(u[sl] if u.shape[0] > 1 else u, (n, t.size)))
+        grid_response(
+            np.ascontiguousarray(A[sl]), np.ascontiguousarray(B[sl]),
+            np.ascontiguousarray(C[sl]), np.full(n, h), uu, out,
+        )
+        y[sl] = out[:, 0]
+        v[sl] = out[:, 1]
+        if progress is not None:
+            progress(done + sl.stop, total)
+    return y, v
+
+
+def forced_response(
+    drive: DriveParameters,
+    link: Link,
+    t: ArrayLike,
+    u: ArrayLike,
+    *,
+    progress: Progress | None = None,
+) -> Response:
+    """Response from rest to a sampled input voltage ``u(t)`` (linear between samples).
+
+    Parameters
+    ----------
+    drive, link
+        The designs (broadcast together).
+    t
+        Uniform sample times starting at 0 [s], shape (K,).
+    u
+        Input ΔU [V] at the samples: shape (K,) for all designs, or
+        ``batch_shape + (K,)``.
+    progress
+        Called as ``progress(done, total)`` after each chunk of designs.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from ehsd import preset, RealPD
+    >>> t = np.linspace(0, 1, 501)
+    >>> r = forced_response(preset("paper"), RealPD(k=6, T=0.04), t, 27 * np.ones_like(t))
+    >>> round(float(r.y[-1]), 6)
+    0.25
+    """
+    t = np.asarray(t, dtype=np.float64)
+    u = np.asarray(u, dtype=np.float64)
+    shape, groups = structure_groups(drive, link)
+    size = int(np.prod(shape, dtype=np.int64))
+    if u.shape[-1] != t.size:
+        raise ParameterError("u", f"{u.shape[-1]} samples", f"{t.size} samples, as many as t")
+    if not np.all(np.isfinite(u)):
+        raise ParameterError("u", "non-finite samples", "finite input voltages")
+    uf = u.reshape(1, t.size) if u.ndim == 1 else np.broadcast_to(u, (*shape, t.size))
+    uf = uf.reshape(-1, t.size)
+    y = np.empty((size, t.size))
+    v = np.empty((size, t.size))
+    done = 0
+    for idx, d, lk in groups:
+        ss = closed_loop(d, lk)
+        ug = uf if uf.shape[0] == 1 else uf[idx]
+        y[idx], v[idx] = _simulate(ss, t, ug, progress, done, size)
+        done += idx.size
+    u_out = np.broadcast_to(u, (*shape, t.size)) if u.ndim > 1 else u
+    return Response(t, u_out, y.reshape(*shape, t.size), v.reshape(*shape, t.size))
+
+
+def step_response(
+    drive: DriveParameters,
+    link: Link,
+    *,
+    step: float = 27.0,
+    t: ArrayLike | None = None,
+    progress: Progress | None = None,
+) -> Response:
+    """Exact response from rest to a step ``ΔU = step`` [V] (27 V: Δy = 0.25 m on the paper
+    drive).  Without ``t``, :func:`default_time` chooses a grid from the slowest pole.
+
+    Examples
+    --------
+    >>> from ehsd import preset, NoLink
+    >>> r = step_response(preset("paper"), NoLink())
+    >>> round(float(r.y[-1]), 4)
+    0.25
+    """
+    tt = default_time(drive, link) if t is None else np.asarray(t, dtype=np.float64)
+    return forced_response(drive, link, tt, np.full(tt.size, float(step)), progress=progress)
+
+
+def ramp_response(
+    drive: DriveParameters,
+    link: Link,
+    *,
+    rate: float,
+    t: ArrayLike | None = None,
+    progress: Progress | None = None,
+) -> Response:
+    """Exact response from rest to a ramp ``ΔU = rate·t`` [V/s]."""
+    tt = default_time(drive, link) if t is None else np.asarray(t, dtype=np.float64)
+    return forced_response(drive, link, tt, float(rate) * tt, progress=progress)

@@ -1,0 +1,218 @@
+r"""Closed-loop transfer function, eq. (4) of the paper, its poles and stability.
+
+With :math:`W_c = N_c/D_c` and
+:math:`P(s) = (T_{cw}s+1)(T_{2a}^2s^2+T_{1a}s+1)(T_c^2s^2+2\zeta_cT_cs+1)` the closed loop is
+
+.. math:: W(s) = \frac{\Delta y}{\Delta U}
+          = k_{yu}\,\frac{N_c(s)}{N_c(s) + s\,P(s)\,D_c(s)/D_{EHSD}},
+
+which for :math:`W_c = Ts + k` is eq. (4): constant term of the denominator :math:`a_0 = k`,
+:math:`a_1 = T + 1/D_{EHSD}`, …  The polynomials are formed from the blocks' factors (sums
+of products, no cancellation); simulation never uses them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from ._batch import FloatArray
+from ._links import Link
+from ._parameters import DriveParameters
+from ._poly import polyadd, polymul, strip_common_s, trim
+from ._scheme import closed_loop, structure_groups
+
+if TYPE_CHECKING:
+    import control
+
+__all__ = [
+    "PoleTable",
+    "TransferFunction",
+    "closed_loop_polynomials",
+    "loop_polynomials",
+    "poles",
+    "to_control",
+    "transfer_function",
+]
+
+
+def drive_polynomial(drive: DriveParameters, shape: tuple[int, ...] | None = None) -> FloatArray:
+    """:math:`P(s)`, the product of the drive's lag factors (highest power first)."""
+    d = drive.flat(shape)
+    p = polymul(
+        polymul(np.stack([d["T_cw"], np.ones_like(d["T_cw"])], -1),
+                np.stack([d["T_2a"] ** 2, d["T_1a"], np.ones_like(d["T_1a"])], -1)),
+        np.stack([d["T_c"] ** 2, 2 * d["zeta_c"] * d["T_c"], np.ones_like(d["T_c"])], -1),
+    )
+    return p
+
+
+def loop_polynomials(
+    drive: DriveParameters, link: Link
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Flat ``(num, den, err)``: ``N_c``, ``N_c + s P D_c/D`` and ``P D_c/D``.
+
+    ``err`` is the numerator of the step error: ``(W(s) − W(0))/s = −k_yu·err/den`` when
+    ``den(0) = num(0)`` (a loop with an integrator).  Common factors ``s`` of the link's
+    numerator and denominator (a PID without integral action) are cancelled first.
+    Shapes ``(size, m)``, zero-padded on the left to a common degree.
+    """
+    shape = np.broadcast_shapes(drive.shape, link.shape)
+    size = int(np.prod(shape, dtype=np.int64))
+    num_c, den_c = link.polynomials()
+    num_c = np.broadcast_to(num_c, (*shape, num_c.shape[-1])).reshape(size, -1)
+    den_c = np.broadcast_to(den_c, (*shape, den_c.shape[-1])).reshape(size, -1)
+    num_c, den_c = strip_common_s(num_c, den_c)
+    P = drive_polynomial(drive, shape)
+    D = np.broadcast_to(np.asarray(drive.D_EHSD, dtype=float), shape).ravel()
+    err = polymul(P / D[:, None], den_c)
+    den = polyadd(num_c, np.concatenate([err, np.zeros((size, 1))], axis=1))
+    return trim(num_c), trim(den), trim(err)
+
+
+def closed_loop_polynomials(
+    drive: DriveParameters, link: Link
+) -> tuple[FloatArray, FloatArray]:
+    """Numerator ``N_c`` and denominator ``N_c + s P D_c / D`` for the broadcast batch.
+
+    Shapes ``shape + (m,)``, highest power first.
+    """
+    shape = np.broadcast_shapes(drive.shape, link.shape)
+    num, den, _ = loop_polynomials(drive, link)
+    return num.reshape(*shape, -1), den.reshape(*shape, -1)
+
+
+@dataclass(frozen=True, eq=False)
+class TransferFunction:
+    r"""Closed-loop :math:`W(s) = k_{yu}\,b(s)/a(s)` normalised as in eq. (4).
+
+    Attributes
+    ----------
+    numerator, denominator
+        Coefficients of :math:`b(s)` and :math:`a(s)`, highest power first; shape
+        ``batch_shape + (m,)``.  For a PD link :math:`a_0 = k`.
+    k_yu
+        Transfer coefficient by the control signal, :math:`1/k_{fb}` [m/V].
+    D_EHSD
+        Open-loop gain [1/s].
+
+    Examples
+    --------
+    >>> from ehsd import preset, RealPD
+    >>> tf = transfer_function(preset("paper"), RealPD(k=6, T=0.04))
+    >>> tf.denominator[-2:].round(6).tolist()   # a1 = T + 1/D, a0 = k
+    [0.133608, 6.0]
+    """
+
+    numerator: FloatArray
+    denominator: FloatArray
+    k_yu: float | FloatArray
+    D_EHSD: float | FloatArray
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain lists, SI units (for JSON)."""
+
+        def plain(v: Any) -> Any:
+            return np.asarray(v).tolist()
+
+        return {
+            "numerator": plain(self.numerator),
+            "denominator": plain(self.denominator),
+            "k_yu": plain(self.k_yu),
+            "D_EHSD": plain(self.D_EHSD),
+        }
+
+    def __call__(self, s: complex | np.ndarray) -> np.ndarray:
+        """Evaluate :math:`W(s)` at complex frequencies ``s`` (broadcast with the batch)."""
+        from ._poly import polyval
+
+        return np.asarray(self.k_yu) * polyval(self.numerator, s) / polyval(self.denominator, s)
+
+
+def transfer_function(drive: DriveParameters, link: Link) -> TransferFunction:
+    """Closed-loop transfer function from ``ΔU`` [V] to ``Δy`` [m], eq. (4)."""
+    num, den = closed_loop_polynomials(drive, link)
+    shape = np.broadcast_shapes(drive.shape, link.shape)
+    if shape == ():
+        num, den = num.reshape(-1), den.reshape(-1)
+    k_yu = np.broadcast_to(np.asarray(drive.k_yu), shape)
+    D = np.broadcast_to(np.asarray(drive.D_EHSD), shape)
+    return TransferFunction(
+        num, den, float(k_yu) if shape == () else k_yu.copy(), float(D) if shape == () else D.copy()
+    )
+
+
+@dataclass(frozen=True, eq=False)
+class PoleTable:
+    """Closed-loop poles with natural frequency and damping of each.
+
+    ``poles`` has shape ``batch_shape + (n,)``, sorted by increasing natural frequency;
+    designs of lower order than the largest in the batch are padded with NaN.
+    """
+
+    poles: np.ndarray
+
+    @property
+    def natural_frequency(self) -> FloatArray:
+        """:math:`\\omega_n = |\\lambda|` [rad/s]."""
+        return np.abs(self.poles)
+
+    @property
+    def damping(self) -> FloatArray:
+        """:math:`\\zeta = -\\mathrm{Re}\\,\\lambda/|\\lambda|` [-]."""
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return -self.poles.real / np.abs(self.poles)
+
+    @property
+    def stable(self) -> np.ndarray:
+        """True where every pole has a negative real part."""
+        return np.all(np.isnan(self.poles.real) | (self.poles.real < 0), axis=-1)
+
+
+def poles(drive: DriveParameters, link: Link) -> PoleTable:
+    """Eigenvalues of the block realisation of the closed loop (LAPACK, batched).
+
+    Examples
+    --------
+    >>> from ehsd import preset, NoLink
+    >>> pt = poles(preset("paper"), NoLink())
+    >>> bool(pt.stable), round(float(pt.poles[0].real), 2)
+    (True, -12.6)
+    """
+    shape, groups = structure_groups(drive, link)
+    size = int(np.prod(shape, dtype=np.int64))
+    results = []
+    for idx, d, lk in groups:
+        ss = closed_loop(d, lk)
+        lam = np.linalg.eigvals(ss.A)
+        order = np.argsort(np.abs(lam) + 1e-300 * lam.imag, axis=-1, kind="stable")
+        lam = np.take_along_axis(lam, order, -1)
+        # conjugate pairs: negative imaginary part first for equal modulus
+        results.append((idx, lam))
+    n = max(r[1].shape[-1] for r in results)
+    out = np.full((size, n), np.nan + 0j)
+    for idx, lam in results:
+        out[idx, : lam.shape[-1]] = lam
+    return PoleTable(out.reshape(*shape, n))
+
+
+def to_control(drive: DriveParameters, link: Link) -> control.StateSpace:
+    """The closed loop of one design as a python-control ``StateSpace`` (``ΔU`` → ``Δy``).
+
+    Requires the ``control`` package (``pip install control``).
+    """
+    try:
+        import control
+    except ImportError:  # pragma: no cover - depends on the environment
+        from ._errors import EhsdError
+
+        raise EhsdError("to_control() needs python-control: pip install control") from None
+    shape = np.broadcast_shapes(drive.shape, link.shape)
+    if shape != ():
+        from ._errors import ParameterError
+
+        raise ParameterError("design", f"a batch of shape {shape}", "a single design")
+    ss = closed_loop(drive, link)
+    return control.ss(ss.A[0], ss.B[0][:, None], ss.C[0][None, :], ss.D[0])
