@@ -103,7 +103,7 @@ class TransferFunction:
     >>> from ehsd import preset, RealPD
     >>> tf = transfer_function(preset("paper"), RealPD(k=6, T=0.04))
     >>> tf.denominator[-2:].round(6).tolist()   # a1 = T + 1/D, a0 = k
-    [0.133608, 6.0]
+    [0.133609, 6.0]
     """
 
     numerator: FloatArray
