@@ -103,38 +103,85 @@ def _norm1(A):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True)
-def _expm(A):  # type: ignore[no-untyped-def]
-    """Matrix exponential by [7/7] Padé with scaling and squaring."""
+def _expm_ws(A, W, out):  # type: ignore[no-untyped-def]
+    """out = e^A by [7/7] Padé with scaling and squaring; W is a (6, n, n) workspace."""
     n = A.shape[0]
     nrm = _norm1(A)
     s = 0
     if nrm > _THETA7:
         s = int(math.ceil(math.log2(nrm / _THETA7)))
     scale = 0.5**s
-    X = A * scale
-    X2 = np.empty((n, n))
-    X4 = np.empty((n, n))
-    X6 = np.empty((n, n))
+    X = W[0]
+    X2 = W[1]
+    X4 = W[2]
+    X6 = W[3]
+    T = W[4]
+    U = W[5]
+    for i in range(n):
+        for j in range(n):
+            X[i, j] = A[i, j] * scale
     _matmul(X, X, X2)
     _matmul(X2, X2, X4)
     _matmul(X4, X2, X6)
     b = _PADE7
-    T = b[7] * X6 + b[5] * X4 + b[3] * X2
-    V = b[6] * X6 + b[4] * X4 + b[2] * X2
     for i in range(n):
+        for j in range(n):
+            T[i, j] = b[7] * X6[i, j] + b[5] * X4[i, j] + b[3] * X2[i, j]
+            out[i, j] = b[6] * X6[i, j] + b[4] * X4[i, j] + b[2] * X2[i, j]  # V
         T[i, i] += b[1]
-        V[i, i] += b[0]
-    U = np.empty((n, n))
+        out[i, i] += b[0]
     _matmul(X, T, U)
-    P = V + U
-    Q = V - U
-    _lu_solve(Q, P)
-    R = P
-    tmp = np.empty((n, n))
+    # P = V + U into out, Q = V - U into X2; solve Q R = P
+    for i in range(n):
+        for j in range(n):
+            v = out[i, j]
+            out[i, j] = v + U[i, j]
+            X2[i, j] = v - U[i, j]
+    _lu_solve(X2, out)
     for _ in range(s):
-        _matmul(R, R, tmp)
-        R, tmp = tmp, R
-    return R
+        _matmul(out, out, T)
+        for i in range(n):
+            for j in range(n):
+                out[i, j] = T[i, j]
+
+
+@njit(cache=True)
+def _expm(A):  # type: ignore[no-untyped-def]
+    """Matrix exponential by [7/7] Padé with scaling and squaring."""
+    n = A.shape[0]
+    out = np.empty((n, n))
+    _expm_ws(A, np.empty((6, n, n)), out)
+    return out
+
+
+@njit(cache=True)
+def _balance(A, B, C):  # type: ignore[no-untyped-def]
+    """In place: diagonal similarity by powers of two that equalises row and column norms
+    (Osborne/LAPACK-style); ``B`` (n,) and the rows ``C`` (p, n) follow.  Exact in floating
+    point; keeps ‖A h‖ near the spectral radius for the series between samples."""
+    n = A.shape[0]
+    for _ in range(8):
+        changed = False
+        for j in range(n):
+            col = 0.0
+            row = 0.0
+            for r in range(n):
+                if r != j:
+                    col += abs(A[r, j])
+                    row += abs(A[j, r])
+            if col == 0.0 or row == 0.0:
+                continue
+            f = 2.0 ** round(0.5 * math.log2(row / col))
+            if f != 1.0:
+                changed = True
+                for r in range(n):
+                    A[r, j] *= f
+                    A[j, r] /= f
+                B[j] /= f
+                for p_ in range(C.shape[0]):
+                    C[p_, j] *= f
+        if not changed:
+            break
 
 
 # ---------------------------------------------------------------- polynomial tests
@@ -336,11 +383,21 @@ def _dot(a, b):  # type: ignore[no-untyped-def]
 
 @njit(cache=True)
 def _coeffs(R, d, J, out):  # type: ignore[no-untyped-def]
+    """out[j] = R[j]·d; returns the degree beyond which the terms are below 1e-18 of the
+    largest (the series evaluated on θ ∈ [0, 1] needs no more)."""
+    big = 0.0
     for j in range(J + 1):
         s = 0.0
         for i in range(d.size):
             s += R[j, i] * d[i]
         out[j] = s
+        big = max(big, abs(s))
+    tail = 0.0
+    for j in range(J, 0, -1):
+        tail += abs(out[j])
+        if tail > 1e-18 * big:
+            return j
+    return 0
 
 
 @njit(cache=True, inline="always")
@@ -354,10 +411,14 @@ def _horner(c, J, th):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True)
-def _root(c, J, level, lo, hi, flo):  # type: ignore[no-untyped-def]
-    """Root of poly(c) − level on [lo, hi] (bracketing), safeguarded Newton."""
+def _root(c, J, level, lo, hi, flo, fhi):  # type: ignore[no-untyped-def]
+    """Root of poly(c) − level on [lo, hi] where the values at the ends bracket it;
+    Newton from the secant point, safeguarded by bisection."""
     slo = flo - level
-    th = 0.5 * (lo + hi)
+    den = fhi - flo
+    th = lo + (hi - lo) * (level - flo) / den if den != 0.0 else 0.5 * (lo + hi)
+    if not lo < th < hi:
+        th = 0.5 * (lo + hi)
     for _ in range(100):
         f, g = _horner(c, J, th)
         f -= level
@@ -377,6 +438,19 @@ def _root(c, J, level, lo, hi, flo):  # type: ignore[no-untyped-def]
         else:
             th = 0.5 * (lo + hi)
     return th
+
+
+@njit(cache=True)
+def _t_integral(c, J, tk, h, th):  # type: ignore[no-untyped-def]
+    """∫_0^θ (t_k + h u) poly(c)(u) du, the ITAE antiderivative's increment (÷ h)."""
+    s1 = 0.0
+    s2 = 0.0
+    p = th
+    for j in range(J + 1):
+        s1 += c[j] * p / (j + 1)
+        s2 += c[j] * p * th / (j + 2)
+        p *= th
+    return tk * s1 + h * s2
 
 
 @njit(cache=True)
@@ -452,22 +526,89 @@ def _zigzag(yv, rtol, st):  # type: ignore[no-untyped-def]
             st[1] = yv
 
 
+#: Padded size of the hot stepping loop: a compile-time constant lets LLVM unroll and
+#: vectorise it (measured 2× faster than a loop over the runtime order n).
+_NP = 8
+
+
+@njit(cache=True)
+def _step8(PT, d, dn, ry, rv):  # type: ignore[no-untyped-def]
+    """dn = Φ d with PT = Φᵀ zero-padded to 8×8; returns (ry·dn, rv·dn)."""
+    for r in range(_NP):
+        dn[r] = 0.0
+    for c in range(_NP):
+        dc = d[c]
+        for r in range(_NP):
+            dn[r] += PT[c, r] * dc
+    e = 0.0
+    v = 0.0
+    for r in range(_NP):
+        e += ry[r] * dn[r]
+        v += rv[r] * dn[r]
+    return e, v
+
+
+@njit(cache=True)
+def _stepn(PT, d, dn, ry, rv):  # type: ignore[no-untyped-def]
+    """As :func:`_step8` for any order (PT is n×n)."""
+    n = PT.shape[0]
+    for r in range(n):
+        dn[r] = 0.0
+    for c in range(n):
+        dc = d[c]
+        for r in range(n):
+            dn[r] += PT[c, r] * dc
+    e = 0.0
+    v = 0.0
+    for r in range(n):
+        e += ry[r] * dn[r]
+        v += rv[r] * dn[r]
+    return e, v
+
+
+#: Largest Taylor degree of the series between samples (the automatic grid needs ~30).
+JMAX = 199
+
+
 @njit(cache=True)
 def _one_design(  # type: ignore[no-untyped-def]
-    Ai, bi, cyi, cvi, p, e, yscale, t_final, n_int, band, rtol, decay_L, rho_h, k_min, k_max,
-    of, oi,
+    A0, b0, cy0, cv0, p, e, yscale, t_final, n_int, band, rtol, decay_L, rho_h, k_min, k_max,
+    of, oi, WM, WV, WT, WC, PM, PV,
 ):
-    n = Ai.shape[0]
+    """Figures of one design (see :func:`step_metrics`); WM (11, n, n), WV (12, n),
+    WT (2, JMAX + 1, n), WC (2, JMAX + 1), PM (p, p) and PV (4, p) with p = max(n, 8) are
+    the calling thread's workspaces."""
+    n = A0.shape[0]
     nan = np.nan
     if not poly_hurwitz(p):
         return
-    M = Ai.copy()
-    rhs = np.empty((n, 1))
+    Ai = WM[6]
+    Phi = WM[7]
+    Ah = WM[8]
+    M = WM[9]
+    R = WM[10]
+    bi = WV[0]
+    rows_ = WV[1:3]
+    for r in range(n):
+        bi[r] = b0[r]
+        rows_[0, r] = cy0[r]
+        rows_[1, r] = cv0[r]
+        for c in range(n):
+            Ai[r, c] = A0[r, c]
+    _balance(Ai, bi, rows_)
+    cyi = rows_[0]
+    cvi = rows_[1]
+    for r in range(n):
+        for c in range(n):
+            M[r, c] = Ai[r, c]
+    rhs = R[:, 0:1]
     for r in range(n):
         rhs[r, 0] = -bi[r]
     if not _lu_solve(M, rhs):
         return
-    xss = rhs[:, 0].copy()
+    xss = WV[3]
+    for r in range(n):
+        xss[r] = rhs[r, 0]
     yss = _dot(cyi, xss)
     if yss == 0.0 or not math.isfinite(yss):
         return
@@ -480,32 +621,49 @@ def _one_design(  # type: ignore[no-untyped-def]
     else:
         K = int(min(max(math.ceil(t_end * rho / rho_h), k_min), k_max))
     h = t_end / K
-    Ah = Ai * h
-    Phi = _expm(Ah)
-    J = _taylor_order(_norm1(Ah))
+    for r in range(n):
+        for c in range(n):
+            Ah[r, c] = Ai[r, c] * h
+    _expm_ws(Ah, WM[0:6], Phi)
+    J = min(_taylor_order(_norm1(Ah)), JMAX)
     # Taylor rows of the normalised error and velocity: R[j] = c (A h)^j / j! / y_ss
-    Ry = np.empty((J + 1, n))
-    Rv = np.empty((J + 1, n))
+    Ry = WT[0]
+    Rv = WT[1]
     _rows_table(cyi, Ah, J, 1.0 / yss, Ry)
     _rows_table(cvi, Ah, J, 1.0 / yss, Rv)
-    R1 = np.empty((J + 1, n))
-    R2 = np.empty((J + 1, n))
+    r1 = WV[4]
+    r2 = WV[5]
     have_r12 = False
-    r1 = np.empty(n)
-    r2 = np.empty(n)
 
-    d = -xss
-    dn = np.empty(n)
-    ce = np.empty(J + 1)
-    cw = np.empty(J + 1)
-    c1 = np.empty(J + 1)
-    c2 = np.empty(J + 1)
-    pa = np.empty(2)
-    pb = np.empty(2)
-    pea = np.empty(2)
-    peb = np.empty(2)
-    zz = np.zeros(5)  # zigzag state
+    # padded copies for the stepping loop (pad entries stay exactly zero)
+    npad = PM.shape[0]
+    PT = PM
+    d8 = PV[0]
+    dn8 = PV[1]
+    ry8 = PV[2]
+    rv8 = PV[3]
+    for r in range(npad):
+        d8[r] = 0.0
+        ry8[r] = 0.0
+        rv8[r] = 0.0
+        for c in range(npad):
+            PT[r, c] = 0.0
+    for r in range(n):
+        d8[r] = -xss[r]
+        ry8[r] = Ry[0, r]
+        rv8[r] = Rv[0, r]
+        for c in range(n):
+            PT[c, r] = Phi[r, c]
+    d = d8[:n]
+    ce = WC[0]
+    cw = WC[1]
+    pa = WV[8]
+    pb = WV[9]
+    pea = WV[10]
+    peb = WV[11]
+    zz = np.zeros(5)  # zigzag state: direction, extreme, min, max, count
     e0 = -1.0
+    v0 = 0.0
     vsign = 0.0
     t10 = nan
     t90 = nan
@@ -514,20 +672,14 @@ def _one_design(  # type: ignore[no-untyped-def]
     mx = 0.0
     mx_t = nan
     mn = 0.0
-    Fprev = nan  # ITAE antiderivative at the last zero of the error (set lazily)
+    Fprev = 0.0  # ITAE antiderivative F(t) = C(tA^-1 - A^-2)d(t) at the last zero of e
     itae = 0.0
     next_ = 0
     for k in range(K):
-        for r in range(n):
-            s = 0.0
-            for c_ in range(n):
-                s += Phi[r, c_] * d[c_]
-            dn[r] = s
-        e1 = 0.0
-        v1 = 0.0
-        for r in range(n):
-            e1 += Ry[0, r] * dn[r]
-            v1 += Rv[0, r] * dn[r]
+        if npad == _NP:
+            e1, v1 = _step8(PT, d8, dn8, ry8, rv8)
+        else:
+            e1, v1 = _stepn(PT, d8, dn8, ry8, rv8)
         turn = vsign != 0.0 and v1 * vsign < 0.0
         if not (
             turn
@@ -541,7 +693,7 @@ def _one_design(  # type: ignore[no-untyped-def]
             if abs(e1) > band:
                 pending = True
         else:
-            _coeffs(Ry, d, J, ce)
+            Je = _coeffs(Ry, d, J, ce)
             npieces = 1
             pa[0] = 0.0
             pb[0] = 1.0
@@ -550,9 +702,9 @@ def _one_design(  # type: ignore[no-untyped-def]
             the = -1.0
             ee = 0.0
             if turn:
-                _coeffs(Rv, d, J, cw)
-                the = _root(cw, J, 0.0, 0.0, 1.0, vsign)
-                ee, _g = _horner(ce, J, the)
+                Jw = _coeffs(Rv, d, J, cw)
+                the = _root(cw, Jw, 0.0, 0.0, 1.0, v0 if v0 != 0.0 else vsign, v1)
+                ee, _g = _horner(ce, Je, the)
                 npieces = 2
                 pb[0] = the
                 peb[0] = ee
@@ -566,41 +718,39 @@ def _one_design(  # type: ignore[no-untyped-def]
                 ea = pea[pc]
                 eb = peb[pc]
                 if math.isnan(t10) and ea < -0.9 <= eb:
-                    t10 = (k + _root(ce, J, -0.9, ta, tb, ea)) * h
+                    t10 = (k + _root(ce, Je, -0.9, ta, tb, ea, eb)) * h
                 if math.isnan(t90) and ea < -0.1 <= eb:
-                    t90 = (k + _root(ce, J, -0.1, ta, tb, ea)) * h
+                    t90 = (k + _root(ce, Je, -0.1, ta, tb, ea, eb)) * h
                 if (ea < 0.0 and eb >= 0.0) or (ea > 0.0 and eb <= 0.0):
                     if not have_r12:
-                        # rows c A^-1 and c A^-2 of the ITAE antiderivative, first time only
-                        MT = Ai.T.copy()
-                        rr = np.empty((n, 1))
+                        # rows C A^-1 and C A^-2 of the ITAE antiderivative, once
                         for r in range(n):
-                            rr[r, 0] = cyi[r]
-                        _lu_solve(MT, rr)
+                            for c in range(n):
+                                M[r, c] = Ai[c, r]
+                            rhs[r, 0] = cyi[r]
+                        _lu_solve(M, rhs)
                         for r in range(n):
-                            r1[r] = rr[r, 0]
-                        MT = Ai.T.copy()
-                        _lu_solve(MT, rr)
+                            r1[r] = rhs[r, 0]
+                            for c in range(n):
+                                M[r, c] = Ai[c, r]
+                        _lu_solve(M, rhs)
                         for r in range(n):
-                            r2[r] = rr[r, 0]
-                        _rows_table(r1, Ah, J, 1.0, R1)
-                        _rows_table(r2, Ah, J, 1.0, R2)
+                            r2[r] = rhs[r, 0]
                         have_r12 = True
-                        Fprev = _dot(r2, xss)  # F(0) = -r2·d0 with d0 = -x_ss
-                    thz = _root(ce, J, 0.0, ta, tb, ea)
-                    _coeffs(R1, d, J, c1)
-                    _coeffs(R2, d, J, c2)
-                    f1, _g = _horner(c1, J, thz)
-                    f2, _g = _horner(c2, J, thz)
-                    tz = (k + thz) * h
-                    Fz = tz * f1 - f2
+                        Fprev = _dot(r2, xss)  # F(0) = -C A^-2 d0 with d0 = -x_ss
+                    thz = _root(ce, Je, 0.0, ta, tb, ea, eb)
+                    tk = k * h
+                    Fz = (
+                        tk * _dot(r1, d) - _dot(r2, d)
+                        + yss * h * _t_integral(ce, Je, tk, h, thz)
+                    )
                     itae += abs(Fz - Fprev)
                     Fprev = Fz
                 if abs(eb) > band:
                     pending = True
                 elif abs(ea) > band:
                     lvl = band if ea > 0.0 else -band
-                    ts = (k + _root(ce, J, lvl, ta, tb, ea)) * h
+                    ts = (k + _root(ce, Je, lvl, ta, tb, ea, eb)) * h
                     pending = False
                 if pc == 0 and npieces == 2:
                     # an extremum of the displacement at θ = the, value y/y_ss = 1 + ee
@@ -613,27 +763,31 @@ def _one_design(  # type: ignore[no-untyped-def]
                     _zigzag(yv, rtol, zz)
         if v1 != 0.0:
             vsign = 1.0 if v1 > 0.0 else -1.0
-        d, dn = dn, d
+        for r in range(npad):
+            d8[r] = dn8[r]
         e0 = e1
+        v0 = v1
     # the limit y/y_ss = 1 closes the zigzag
     if zz[0] > 0.0 and zz[1] - 1.0 > rtol:
         zz[4] += 1.0
     elif zz[0] < 0.0 and 1.0 - zz[1] > rtol:
         zz[4] += 1.0
     if have_r12:
-        itae += abs(Fprev)
+        itae += abs(Fprev)  # F(∞) = 0
     else:
-        # no zero of the error: ∫ t|e| = |F(∞) − F(0)| with F(0) = c A^-2 x_ss
-        MT = Ai.T.copy()
-        rr = np.empty((n, 1))
+        # no zero of the error: ∫ t|e| = |F(∞) − F(0)| = |C A^-2 x_ss|
         for r in range(n):
-            rr[r, 0] = cyi[r]
-        _lu_solve(MT, rr)
-        MT = Ai.T.copy()
-        _lu_solve(MT, rr)
+            for c in range(n):
+                M[r, c] = Ai[c, r]
+            rhs[r, 0] = cyi[r]
+        _lu_solve(M, rhs)
+        for r in range(n):
+            for c in range(n):
+                M[r, c] = Ai[c, r]
+        _lu_solve(M, rhs)
         s = 0.0
         for r in range(n):
-            s += rr[r, 0] * xss[r]
+            s += rhs[r, 0] * xss[r]
         itae = abs(s)
     of[0] = yss
     of[1] = t90 - t10
@@ -657,7 +811,7 @@ def _one_design(  # type: ignore[no-untyped-def]
 @njit(parallel=True, cache=True)
 def step_metrics(  # type: ignore[no-untyped-def]
     A, b, cy, cv, den, errp, yscale, t_final, n_int, band, rtol, decay_L, rho_h, k_min, k_max,
-    out_f, out_i,
+    nthreads, out_f, out_i,
 ):
     """Exact step metrics of N designs; see :mod:`ehsd._quality` for the definitions.
 
@@ -668,15 +822,28 @@ def step_metrics(  # type: ignore[no-untyped-def]
     ``out_i`` (N, 5): stable, reversals, settled, intervals, extrema.
     """
     N = A.shape[0]
-    for i in prange(N):
-        for j in range(out_f.shape[1]):
-            out_f[i, j] = np.nan
-        for j in range(out_i.shape[1]):
-            out_i[i, j] = 0
-        _one_design(
-            A[i], b[i], cy[i], cv[i], den[i], errp[i], yscale[i], t_final[i], n_int[i], band,
-            rtol, decay_L, rho_h, k_min, k_max, out_f[i], out_i[i],
-        )
+    n = A.shape[1]
+    # designs differ widely in cost (the span grows near the stability boundary):
+    # interleave them over the threads instead of giving each thread one contiguous block
+    T = min(N, 4 * nthreads)
+    for t in prange(T):
+        WM = np.empty((11, n, n))
+        WV = np.empty((12, n))
+        WT = np.empty((2, JMAX + 1, n))
+        WC = np.empty((2, JMAX + 1))
+        npad = max(n, _NP)
+        PM = np.empty((npad, npad))
+        PV = np.empty((4, npad))
+        for i in range(t, N, T):
+            for j in range(out_f.shape[1]):
+                out_f[i, j] = np.nan
+            for j in range(out_i.shape[1]):
+                out_i[i, j] = 0
+            _one_design(
+                A[i], b[i], cy[i], cv[i], den[i], errp[i], yscale[i], t_final[i], n_int[i],
+                band, rtol, decay_L, rho_h, k_min, k_max, out_f[i], out_i[i], WM, WV, WT, WC,
+                PM, PV,
+            )
 
 
 # ---------------------------------------------------------------- sampled responses
@@ -696,18 +863,22 @@ def grid_response(A, B, C, h, u, out):  # type: ignore[no-untyped-def]
     P = C.shape[1]
     K = u.shape[1]
     for i in prange(N):
+        Ai = A[i].copy()
+        Bi = B[i].copy()
+        Ci = C[i].copy()
+        _balance(Ai, Bi, Ci)
         M = np.zeros((n + 2, n + 2))
         for r in range(n):
             for c in range(n):
-                M[r, c] = A[i, r, c] * h[i]
-            M[r, n] = B[i, r] * h[i]
+                M[r, c] = Ai[r, c] * h[i]
+            M[r, n] = Bi[r] * h[i]
         M[n, n + 1] = 1.0
         E = _expm(M)
         x = np.zeros(n)
         xn = np.empty(n)
         for k in range(K):
             for p_ in range(P):
-                out[i, p_, k] = _dot(C[i, p_], x)
+                out[i, p_, k] = _dot(Ci[p_], x)
             if k == K - 1:
                 break
             u0 = u[i, k]

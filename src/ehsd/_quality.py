@@ -48,6 +48,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
+import numba
 import numpy as np
 
 from ._batch import FloatArray
@@ -56,7 +57,7 @@ from ._kernels import step_metrics
 from ._links import Link
 from ._parameters import DriveParameters
 from ._scheme import closed_loop, structure_groups
-from ._simulation import CHUNK, balance
+from ._simulation import CHUNK
 from ._transfer import loop_polynomials, poles
 
 __all__ = ["CHARACTERS", "METRICS", "StepQuality", "following_error", "step_quality"]
@@ -87,9 +88,10 @@ def _decay_span(band: float, reversal_tol: float) -> float:
     return float(min(40.0, max(12.0, math.log(100.0 / smallest))))
 
 
-#: Sample step target ``h·ρ`` (ρ ≥ spectral radius): about 6 samples per period of the
-#: fastest mode, so no pair of extrema falls between two samples.
-RHO_H = 1.0
+#: Sample step target ``h·ρ`` (ρ, the bound of the spectral radius, exceeds it by at most
+#: 40 %): at least 4 samples per period of the fastest mode, so no pair of extrema falls
+#: between two samples.
+RHO_H = 1.5
 MIN_INTERVALS = 64
 MAX_INTERVALS = 1 << 22
 
@@ -221,18 +223,15 @@ def step_quality(
             sl = slice(start, min(start + CHUNK, idx.size))
             sub = np.arange(sl.start, sl.stop)
             ss = closed_loop(d.take(sub), lk.take(sub, lk.shape if lk.shape else None))
-            C = np.stack([ss.row("y"), ss.row("v")], axis=1)
-            A, B, C = balance(ss.A, ss.B * step, C)
             n = sub.size
             of = np.empty((n, 13))
             oi = np.empty((n, 5), dtype=np.int64)
             step_metrics(
-                A, np.ascontiguousarray(B), np.ascontiguousarray(C[:, 0]),
-                np.ascontiguousarray(C[:, 1]), np.ascontiguousarray(den[sl]),
+                ss.A, ss.B * step, ss.row("y"), ss.row("v"), np.ascontiguousarray(den[sl]),
                 np.ascontiguousarray(err[sl]), np.ascontiguousarray(k_yu[sl] * step),
                 np.full(n, tf), np.full(n, ni, dtype=np.int64), float(band),
                 float(reversal_tol), _decay_span(band, reversal_tol), RHO_H / refine, MIN_INTERVALS * refine,
-                MAX_INTERVALS, of, oi,
+                MAX_INTERVALS, numba.get_num_threads(), of, oi,
             )
             f[idx[sl]] = of
             iv[idx[sl]] = oi

@@ -25,7 +25,6 @@ from ._transfer import closed_loop_polynomials
 __all__ = [
     "CHUNK",
     "Response",
-    "balance",
     "default_time",
     "forced_response",
     "ramp_response",
@@ -36,36 +35,6 @@ __all__ = [
 CHUNK = 8192
 
 Progress = Callable[[int, int], None]
-
-
-def balance(A: FloatArray, B: FloatArray, C: FloatArray) -> tuple[FloatArray, ...]:
-    """Diagonal similarity by powers of two that equalises row and column norms.
-
-    Returns copies ``(A', B', C')`` with ``A' = S⁻¹AS``, ``B' = S⁻¹B``, ``C' = CS``
-    (``C`` may hold several rows, shape (N, p, n)).  Keeps ``‖A h‖`` close to the spectral
-    radius, which the series evaluations between samples rely on; exact in floating point.
-    """
-    A = A.copy()
-    B = B.copy()
-    C = C.copy()
-    n = A.shape[-1]
-    for _ in range(6):
-        changed = False
-        for j in range(n):
-            col = np.abs(A[:, :, j]).sum(axis=1) - np.abs(A[:, j, j])
-            row = np.abs(A[:, j, :]).sum(axis=1) - np.abs(A[:, j, j])
-            ok = (col > 0) & (row > 0)
-            f = np.ones_like(col)
-            f[ok] = np.exp2(np.round(0.5 * np.log2(row[ok] / col[ok])))
-            if np.any(f != 1.0):
-                changed = True
-                A[:, :, j] *= f[:, None]
-                A[:, j, :] /= f[:, None]
-                B[:, j] /= f
-                C[:, ..., j] *= f[:, None] if C.ndim == 3 else f
-        if not changed:
-            break
-    return A, B, C
 
 
 def default_time(
@@ -131,7 +100,7 @@ def _simulate(
     h = _uniform_step(t)
     N = ss.A.shape[0]
     C = np.stack([ss.row("y"), ss.row("v")], axis=1)
-    A, B, C = balance(ss.A, ss.B, C)
+    A, B = ss.A, ss.B
     y = np.empty((N, t.size))
     v = np.empty((N, t.size))
     for start in range(0, N, CHUNK):
