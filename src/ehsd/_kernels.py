@@ -31,9 +31,7 @@ from numba import njit, prange
 
 __all__ = ["grid_response", "poly_decay_rate", "poly_hurwitz", "poly_rho_bound", "step_metrics"]
 
-_PADE7 = np.array(
-    [17297280.0, 8648640.0, 1995840.0, 277200.0, 25200.0, 1512.0, 56.0, 1.0]
-)
+_PADE7 = np.array([17297280.0, 8648640.0, 1995840.0, 277200.0, 25200.0, 1512.0, 56.0, 1.0])
 _THETA7 = 0.9504178996162932
 
 
@@ -109,7 +107,7 @@ def _expm_ws(A, W, out):  # type: ignore[no-untyped-def]
     nrm = _norm1(A)
     s = 0
     if nrm > _THETA7:
-        s = int(math.ceil(math.log2(nrm / _THETA7)))
+        s = math.ceil(math.log2(nrm / _THETA7))
     scale = 0.5**s
     X = W[0]
     X2 = W[1]
@@ -572,8 +570,29 @@ JMAX = 199
 
 @njit(cache=True)
 def _one_design(  # type: ignore[no-untyped-def]
-    A0, b0, cy0, cv0, p, e, yscale, t_final, n_int, band, rtol, decay_L, rho_h, k_min, k_max,
-    of, oi, WM, WV, WT, WC, PM, PV,
+    A0,
+    b0,
+    cy0,
+    cv0,
+    p,
+    e,
+    yscale,
+    t_final,
+    n_int,
+    band,
+    rtol,
+    decay_L,
+    rho_h,
+    k_min,
+    k_max,
+    of,
+    oi,
+    WM,
+    WV,
+    WT,
+    WC,
+    PM,
+    PV,
 ):
     """Figures of one design (see :func:`step_metrics`); WM (11, n, n), WV (12, n),
     WT (2, JMAX + 1, n), WC (2, JMAX + 1), PM (p, p) and PV (4, p) with p = max(n, 8) are
@@ -740,10 +759,7 @@ def _one_design(  # type: ignore[no-untyped-def]
                         Fprev = _dot(r2, xss)  # F(0) = -C A^-2 d0 with d0 = -x_ss
                     thz = _root(ce, Je, 0.0, ta, tb, ea, eb)
                     tk = k * h
-                    Fz = (
-                        tk * _dot(r1, d) - _dot(r2, d)
-                        + yss * h * _t_integral(ce, Je, tk, h, thz)
-                    )
+                    Fz = tk * _dot(r1, d) - _dot(r2, d) + yss * h * _t_integral(ce, Je, tk, h, thz)
                     itae += abs(Fz - Fprev)
                     Fprev = Fz
                 if abs(eb) > band:
@@ -810,8 +826,24 @@ def _one_design(  # type: ignore[no-untyped-def]
 
 @njit(parallel=True, cache=True)
 def step_metrics(  # type: ignore[no-untyped-def]
-    A, b, cy, cv, den, errp, yscale, t_final, n_int, band, rtol, decay_L, rho_h, k_min, k_max,
-    nthreads, out_f, out_i,
+    A,
+    b,
+    cy,
+    cv,
+    den,
+    errp,
+    yscale,
+    t_final,
+    n_int,
+    band,
+    rtol,
+    decay_L,
+    rho_h,
+    k_min,
+    k_max,
+    nthreads,
+    out_f,
+    out_i,
 ):
     """Exact step metrics of N designs; see :mod:`ehsd._quality` for the definitions.
 
@@ -840,9 +872,29 @@ def step_metrics(  # type: ignore[no-untyped-def]
             for j in range(out_i.shape[1]):
                 out_i[i, j] = 0
             _one_design(
-                A[i], b[i], cy[i], cv[i], den[i], errp[i], yscale[i], t_final[i], n_int[i],
-                band, rtol, decay_L, rho_h, k_min, k_max, out_f[i], out_i[i], WM, WV, WT, WC,
-                PM, PV,
+                A[i],
+                b[i],
+                cy[i],
+                cv[i],
+                den[i],
+                errp[i],
+                yscale[i],
+                t_final[i],
+                n_int[i],
+                band,
+                rtol,
+                decay_L,
+                rho_h,
+                k_min,
+                k_max,
+                out_f[i],
+                out_i[i],
+                WM,
+                WV,
+                WT,
+                WC,
+                PM,
+                PV,
             )
 
 

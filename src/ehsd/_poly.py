@@ -46,7 +46,8 @@ def polyadd(a: ArrayLike, b: ArrayLike) -> FloatArray:
     n = max(a.shape[-1], b.shape[-1])
     pad_a = np.concatenate([np.zeros((*a.shape[:-1], n - a.shape[-1])), a], axis=-1)
     pad_b = np.concatenate([np.zeros((*b.shape[:-1], n - b.shape[-1])), b], axis=-1)
-    return pad_a + pad_b
+    out: FloatArray = pad_a + pad_b
+    return out
 
 
 def polyval(p: ArrayLike, s: ArrayLike) -> np.ndarray:

@@ -81,6 +81,7 @@ METRICS = (
     "ise",
 )
 
+
 def _decay_span(band: float, reversal_tol: float) -> float:
     """Span in units of the slowest time constant 1/σ*: the slowest mode has decayed to
     1 % of the smaller of the band and the reversal tolerance (at least e^-12)."""
@@ -125,7 +126,8 @@ class StepQuality:
     @property
     def character(self) -> np.ndarray:
         """``monotonic``, ``aperiodic``, ``oscillatory`` or ``unstable`` per design."""
-        return np.asarray(CHARACTERS, dtype=object)[self._character]
+        names: np.ndarray = np.asarray(CHARACTERS, dtype=object)[self._character]
+        return names
 
     @property
     def shape(self) -> tuple[int, ...]:
@@ -157,7 +159,7 @@ def _plain(value: Any) -> Any:
     if isinstance(value, (int, np.integer)):
         return int(value)
     if isinstance(value, str):
-        return value
+        return str(value)
     v = float(value)
     return v if math.isfinite(v) else None
 
@@ -227,11 +229,24 @@ def step_quality(
             of = np.empty((n, 13))
             oi = np.empty((n, 5), dtype=np.int64)
             step_metrics(
-                ss.A, ss.B * step, ss.row("y"), ss.row("v"), np.ascontiguousarray(den[sl]),
-                np.ascontiguousarray(err[sl]), np.ascontiguousarray(k_yu[sl] * step),
-                np.full(n, tf), np.full(n, ni, dtype=np.int64), float(band),
-                float(reversal_tol), _decay_span(band, reversal_tol), RHO_H / refine, MIN_INTERVALS * refine,
-                MAX_INTERVALS, numba.get_num_threads(), of, oi,
+                ss.A,
+                ss.B * step,
+                ss.row("y"),
+                ss.row("v"),
+                np.ascontiguousarray(den[sl]),
+                np.ascontiguousarray(err[sl]),
+                np.ascontiguousarray(k_yu[sl] * step),
+                np.full(n, tf),
+                np.full(n, ni, dtype=np.int64),
+                float(band),
+                float(reversal_tol),
+                _decay_span(band, reversal_tol),
+                RHO_H / refine,
+                MIN_INTERVALS * refine,
+                MAX_INTERVALS,
+                numba.get_num_threads(),
+                of,
+                oi,
             )
             f[idx[sl]] = of
             iv[idx[sl]] = oi
@@ -256,7 +271,7 @@ def step_quality(
         rise_time=r(f[:, 1]),
         settling_time=r(f[:, 4]),
         overshoot_percent=r(np.where(stable, 100.0 * np.maximum(0.0, mx - 1.0), np.nan)),
-        undershoot_percent=r(np.where(stable, 100.0 * np.maximum(0.0, -mn), np.nan)),
+        undershoot_percent=r(np.where(stable, 100.0 * np.maximum(0.0, -mn) + 0.0, np.nan)),
         peak=r(peak),
         peak_time=r(peak_time),
         velocity_reversals=r(rev),

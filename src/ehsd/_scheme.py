@@ -2,9 +2,9 @@ r"""The structural scheme of Fig. 3, realised block by block in state space.
 
 Signal path (deviations from an operating point, SI units)::
 
-    U ─(+)─ e ─ k_eb ─ W_c ─ 1/(T_cw s+1) ─ k_Qi/(T_2a² s²+T_1a s+1) ─ 1/(F s (T_c² s²+2ζ_c T_c s+1)) ─┬─ y
-        (−)                                                                                             │
-         └──────────────────────────────────────── k_fb ────────────────────────────────────────────────┘
+    U ─(+)→ e → k_eb → W_c → 1/(T_cw s+1) → k_Qi/(T_2a² s²+T_1a s+1) → Q ─┐
+      −↑                                                                  │
+       └── k_fb ←── y ←── 1/(F s (T_c² s²+2ζ_c T_c s+1)) ←────────────────┘
 
 Each block has its own small realisation with physical states; blocks are connected by
 :func:`series` and the loop is closed by :func:`feedback`.  The states of the closed loop
@@ -60,12 +60,8 @@ def series(first: StateSpace, second: StateSpace) -> StateSpace:
     A[:, :n1, :n1] = first.A
     A[:, n1:, n1:] = second.A
     A[:, n1:, :n1] = second.B[:, :, None] * first.C[:, None, :]
-    B = np.concatenate(
-        [np.broadcast_to(first.B, (N, n1)), second.B * first.D[:, None]], axis=1
-    )
-    C = np.concatenate(
-        [second.D[:, None] * first.C, np.broadcast_to(second.C, (N, n2))], axis=1
-    )
+    B = np.concatenate([np.broadcast_to(first.B, (N, n1)), second.B * first.D[:, None]], axis=1)
+    C = np.concatenate([second.D[:, None] * first.C, np.broadcast_to(second.C, (N, n2))], axis=1)
     return StateSpace(A, B, C, second.D * first.D, first.states + second.states)
 
 
@@ -106,7 +102,7 @@ def _link_and_winding(link: LinkRealisation, T_cw: FloatArray) -> StateSpace:
     B = np.concatenate([link.B, ((link.D - e_over) / T_cw)[:, None]], axis=1)
     C = np.zeros((N, m + 1))
     C[:, m] = 1.0
-    names = tuple(f"link{j}" for j in range(m)) + ("i",)
+    names = (*(f"link{j}" for j in range(m)), "i")
     # with E > 0 the state is xi = i - (E/T_cw) u; the output row adds the jump back
     return StateSpace(A, B, C, e_over.copy(), names)
 

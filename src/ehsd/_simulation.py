@@ -54,7 +54,7 @@ def default_time(
     if spans:
         t_end = max(spans)
     else:
-        lam = np.concatenate([np.roots(p[np.flatnonzero(p)[0]:]) for p in den])
+        lam = np.concatenate([np.roots(p[np.flatnonzero(p)[0] :]) for p in den])
         growth = lam.real[lam.real >= 0].max(initial=0.0)
         t_end = decay / max(growth, 1e-3)
     return np.linspace(0.0, float(t_end), samples)
@@ -109,8 +109,12 @@ def _simulate(
         out = np.empty((n, 2, t.size))
         uu = np.ascontiguousarray(np.broadcast_to(u[sl] if u.shape[0] > 1 else u, (n, t.size)))
         grid_response(
-            np.ascontiguousarray(A[sl]), np.ascontiguousarray(B[sl]),
-            np.ascontiguousarray(C[sl]), np.full(n, h), uu, out,
+            np.ascontiguousarray(A[sl]),
+            np.ascontiguousarray(B[sl]),
+            np.ascontiguousarray(C[sl]),
+            np.full(n, h),
+            uu,
+            out,
         )
         y[sl] = out[:, 0]
         v[sl] = out[:, 1]

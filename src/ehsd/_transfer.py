@@ -42,8 +42,10 @@ def drive_polynomial(drive: DriveParameters, shape: tuple[int, ...] | None = Non
     """:math:`P(s)`, the product of the drive's lag factors (highest power first)."""
     d = drive.flat(shape)
     p = polymul(
-        polymul(np.stack([d["T_cw"], np.ones_like(d["T_cw"])], -1),
-                np.stack([d["T_2a"] ** 2, d["T_1a"], np.ones_like(d["T_1a"])], -1)),
+        polymul(
+            np.stack([d["T_cw"], np.ones_like(d["T_cw"])], -1),
+            np.stack([d["T_2a"] ** 2, d["T_1a"], np.ones_like(d["T_1a"])], -1),
+        ),
         np.stack([d["T_c"] ** 2, 2 * d["zeta_c"] * d["T_c"], np.ones_like(d["T_c"])], -1),
     )
     return p
@@ -72,9 +74,7 @@ def loop_polynomials(
     return trim(num_c), trim(den), trim(err)
 
 
-def closed_loop_polynomials(
-    drive: DriveParameters, link: Link
-) -> tuple[FloatArray, FloatArray]:
+def closed_loop_polynomials(drive: DriveParameters, link: Link) -> tuple[FloatArray, FloatArray]:
     """Numerator ``N_c`` and denominator ``N_c + s P D_c / D`` for the broadcast batch.
 
     Shapes ``shape + (m,)``, highest power first.
@@ -128,7 +128,10 @@ class TransferFunction:
         """Evaluate :math:`W(s)` at complex frequencies ``s`` (broadcast with the batch)."""
         from ._poly import polyval
 
-        return np.asarray(self.k_yu) * polyval(self.numerator, s) / polyval(self.denominator, s)
+        w: np.ndarray = (
+            np.asarray(self.k_yu) * polyval(self.numerator, s) / polyval(self.denominator, s)
+        )
+        return w
 
 
 def transfer_function(drive: DriveParameters, link: Link) -> TransferFunction:
@@ -157,18 +160,21 @@ class PoleTable:
     @property
     def natural_frequency(self) -> FloatArray:
         """:math:`\\omega_n = |\\lambda|` [rad/s]."""
-        return np.abs(self.poles)
+        w: FloatArray = np.abs(self.poles)
+        return w
 
     @property
     def damping(self) -> FloatArray:
         """:math:`\\zeta = -\\mathrm{Re}\\,\\lambda/|\\lambda|` [-]."""
         with np.errstate(invalid="ignore", divide="ignore"):
-            return -self.poles.real / np.abs(self.poles)
+            z: FloatArray = -self.poles.real / np.abs(self.poles)
+        return z
 
     @property
     def stable(self) -> np.ndarray:
         """True where every pole has a negative real part."""
-        return np.all(np.isnan(self.poles.real) | (self.poles.real < 0), axis=-1)
+        ok: np.ndarray = np.all(np.isnan(self.poles.real) | (self.poles.real < 0), axis=-1)
+        return ok
 
 
 def poles(drive: DriveParameters, link: Link) -> PoleTable:
@@ -186,7 +192,7 @@ def poles(drive: DriveParameters, link: Link) -> PoleTable:
     results = []
     for idx, d, lk in groups:
         ss = closed_loop(d, lk)
-        lam = np.linalg.eigvals(ss.A)
+        lam: np.ndarray = np.linalg.eigvals(ss.A).astype(complex)
         order = np.argsort(np.abs(lam) + 1e-300 * lam.imag, axis=-1, kind="stable")
         lam = np.take_along_axis(lam, order, -1)
         # conjugate pairs: negative imaginary part first for equal modulus
