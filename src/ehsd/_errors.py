@@ -41,7 +41,13 @@ class ParameterError(EhsdError, ValueError):
 
 
 class UnitError(ParameterError):
-    """A quantity was given with a unit of the wrong dimension, or an unknown unit."""
+    """A quantity was given with a unit of the wrong dimension, or an unknown unit.
+
+    Parameters
+    ----------
+    key, value, expected
+        As for :class:`ParameterError`.
+    """
 
 
 class ConfigError(EhsdError, ValueError):

@@ -333,6 +333,14 @@ LINK_TYPES: dict[str, type[Link]] = {
 def make_link(kind: str, **parameters: ArrayLike) -> Link:
     """Build a link from its config name and parameters (SI floats or arrays).
 
+    Parameters
+    ----------
+    kind
+        Config name: one of :data:`LINK_TYPES` (``none``, ``ideal-pd``, ``real-pd``,
+        ``lead-lag``, ``pid``).
+    **parameters
+        The link's parameters in SI units.
+
     Examples
     --------
     >>> make_link("real-pd", k=6, T=0.04).describe()

@@ -102,6 +102,34 @@ class StepQuality:
     """Step-response figures of a batch of designs (arrays of the batch's shape).
 
     See the module documentation for each definition; units are SI.
+
+    Attributes
+    ----------
+    stable
+        All closed-loop poles in the open left half-plane (bool).
+    steady_state
+        ``y_ss`` [m].
+    rise_time, settling_time
+        10–90 % rise time and settling time [s].
+    overshoot_percent, undershoot_percent
+        [%] of ``|y_ss|``.
+    peak, peak_time
+        Largest displacement in the step's direction [m] and its time [s] (``inf`` when
+        the response approaches ``y_ss`` without overshoot).
+    velocity_reversals
+        Turning points counted with hysteresis ``reversal_tol`` (-1 where unstable).
+    itae
+        ∫ t|y − y_ss| dt [m·s²].
+    ise
+        ∫ (y − y_ss)² dt [m²·s].
+    settled
+        The response entered the band for good within the simulated span ``t_end``.
+    t_end
+        Simulated span [s] (``16/σ*`` or more, σ* the slowest decay rate).
+    intervals
+        Sample intervals of the internal grid (for diagnostics).
+    band, reversal_tol, step
+        The settings the figures were computed with.
     """
 
     stable: np.ndarray
@@ -294,6 +322,13 @@ def following_error(drive: DriveParameters, link: Link, *, rate: float = 1.0) ->
     commanded :math:`k_{yu}\,ΔU(t)` by :math:`ε = \text{rate}\cdot C A^{-2} B` (for a PD link
     :math:`ε = V/(D_{EHSD}\,k)` with the steady velocity :math:`V = k_{yu}\,\text{rate}`).
     NaN for unstable designs; ``inf`` where the loop has no integrator.
+
+    Parameters
+    ----------
+    drive, link
+        The designs (broadcast together).
+    rate
+        Rate of the input voltage [V/s].
     """
     shape, groups = structure_groups(drive, link)
     size = int(np.prod(shape, dtype=np.int64))

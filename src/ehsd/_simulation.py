@@ -185,7 +185,19 @@ def step_response(
     progress: Progress | None = None,
 ) -> Response:
     """Exact response from rest to a step ``ΔU = step`` [V] (27 V: Δy = 0.25 m on the paper
-    drive).  Without ``t``, :func:`default_time` chooses a grid from the slowest pole.
+    drive).
+
+    Parameters
+    ----------
+    drive, link
+        The designs (broadcast together).
+    step
+        Step of the control voltage [V].
+    t
+        Uniform sample times from 0 [s]; without it, :func:`default_time` chooses a grid
+        from the slowest pole.
+    progress
+        Called as ``progress(done, total)`` after each chunk of designs.
 
     Examples
     --------
@@ -206,6 +218,18 @@ def ramp_response(
     t: ArrayLike | None = None,
     progress: Progress | None = None,
 ) -> Response:
-    """Exact response from rest to a ramp ``ΔU = rate·t`` [V/s]."""
+    """Exact response from rest to a ramp ``ΔU = rate·t``.
+
+    Parameters
+    ----------
+    drive, link
+        The designs (broadcast together).
+    rate
+        Rate of the control voltage [V/s].
+    t
+        Uniform sample times from 0 [s] (default: :func:`default_time`).
+    progress
+        Called as ``progress(done, total)`` after each chunk of designs.
+    """
     tt = default_time(drive, link) if t is None else np.asarray(t, dtype=np.float64)
     return forced_response(drive, link, tt, float(rate) * tt, progress=progress)

@@ -84,6 +84,10 @@ def sweep(
         Parameter name → 1-D values; link parameters, or drive parameters (``"T_c"``).
     fixed
         Values of the link parameters that are not swept (others take their defaults).
+    step, band, reversal_tol
+        As for :func:`ehsd.step_quality`.
+    progress
+        Called as ``progress(done, total)`` after each chunk of designs.
 
     Examples
     --------

@@ -111,6 +111,12 @@ class TransferFunction:
     k_yu: float | FloatArray
     D_EHSD: float | FloatArray
 
+    @property
+    def dc_gain(self) -> float | FloatArray:
+        """Static gain :math:`W(0)` [m/V] (equals ``k_yu`` for a loop with an integrator)."""
+        g = np.asarray(self.k_yu) * self.numerator[..., -1] / self.denominator[..., -1]
+        return float(g) if np.ndim(g) == 0 else g
+
     def to_dict(self) -> dict[str, Any]:
         """Plain lists, SI units (for JSON)."""
 
@@ -135,7 +141,14 @@ class TransferFunction:
 
 
 def transfer_function(drive: DriveParameters, link: Link) -> TransferFunction:
-    """Closed-loop transfer function from ``ΔU`` [V] to ``Δy`` [m], eq. (4)."""
+    """Closed-loop transfer function from ``ΔU`` [V] to ``Δy`` [m], eq. (4).
+
+    Parameters
+    ----------
+    drive, link
+        The designs (broadcast together); batched coefficients have the batch's shape
+        plus one axis of powers.
+    """
     num, den = closed_loop_polynomials(drive, link)
     shape = np.broadcast_shapes(drive.shape, link.shape)
     if shape == ():
@@ -180,6 +193,11 @@ class PoleTable:
 def poles(drive: DriveParameters, link: Link) -> PoleTable:
     """Eigenvalues of the block realisation of the closed loop (LAPACK, batched).
 
+    Parameters
+    ----------
+    drive, link
+        The designs (broadcast together).
+
     Examples
     --------
     >>> from ehsd import preset, NoLink
@@ -208,6 +226,11 @@ def to_control(drive: DriveParameters, link: Link) -> control.StateSpace:
     """The closed loop of one design as a python-control ``StateSpace`` (``ΔU`` → ``Δy``).
 
     Requires the ``control`` package (``pip install control``).
+
+    Parameters
+    ----------
+    drive, link
+        One design (scalar parameters).
     """
     try:
         import control

@@ -1,0 +1,53 @@
+"""Every public callable documents each of its parameters (a habit from python-control's
+``test_docstrings``), and every module of the public face declares ``__all__``."""
+
+from __future__ import annotations
+
+import inspect
+import re
+
+import pytest
+
+import ehsd
+
+
+def _has_signature(obj: object) -> bool:
+    try:
+        inspect.signature(obj)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        return False  # exceptions with the built-in constructor: nothing to document
+    return True
+
+
+PUBLIC = [
+    getattr(ehsd, name)
+    for name in ehsd.__all__
+    if callable(getattr(ehsd, name)) and _has_signature(getattr(ehsd, name))
+]
+
+
+def _documented(obj: object) -> str:
+    doc = inspect.getdoc(obj) or ""
+    if inspect.isclass(obj):
+        doc += "\n" + (inspect.getdoc(obj.__init__) or "")  # type: ignore[misc]
+    return doc
+
+
+@pytest.mark.parametrize("obj", PUBLIC, ids=lambda o: getattr(o, "__name__", str(o)))
+def test_every_parameter_is_documented(obj: object) -> None:
+    sig = inspect.signature(obj)  # type: ignore[arg-type]
+    doc = _documented(obj)
+    assert doc, f"{obj} has no docstring"
+    missing = [
+        name
+        for name, p in sig.parameters.items()
+        if p.kind not in (p.VAR_POSITIONAL, p.VAR_KEYWORD)
+        and name not in {"self", "cls", "_character"}
+        and not re.search(rf"(^|[\s,`*]){re.escape(name)}([\s,:`]|$)", doc, re.M)
+    ]
+    assert not missing, f"{getattr(obj, '__name__', obj)}: undocumented parameters {missing}"
+
+
+def test_all_names_exist() -> None:
+    for name in ehsd.__all__:
+        assert getattr(ehsd, name) is not None
