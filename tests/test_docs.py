@@ -51,3 +51,14 @@ def test_every_parameter_is_documented(obj: object) -> None:
 def test_all_names_exist() -> None:
     for name in ehsd.__all__:
         assert getattr(ehsd, name) is not None
+
+
+def test_every_module_declares_all() -> None:
+    import importlib
+    import pkgutil
+
+    for info in pkgutil.iter_modules(ehsd.__path__):
+        if info.name == "__main__":
+            continue
+        module = importlib.import_module(f"ehsd.{info.name}")
+        assert hasattr(module, "__all__"), f"ehsd.{info.name} has no __all__"
