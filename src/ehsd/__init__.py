@@ -13,22 +13,35 @@ Examples
 ('oscillatory', 0.25)
 """
 
+from typing import TYPE_CHECKING
+
 from ._config import Config, config_from_dict, load_config, override
-from ._errors import ConfigError, EhsdError, ParameterError, UnitError
+from ._errors import ConfigError, EhsdError, OutputError, ParameterError, UnitError
 from ._links import LINK_TYPES, PID, IdealPD, LeadLag, Link, NoLink, RealPD, make_link
 from ._parameters import DRIVE_UNITS, PRESETS, DriveParameters, preset
-from ._quality import CHARACTERS, METRICS, StepQuality, following_error, step_quality
+from ._quality import (
+    CHARACTERS,
+    METRIC_UNITS,
+    METRICS,
+    StepQuality,
+    following_error,
+    step_quality,
+)
 from ._scheme import StateSpace, closed_loop
 from ._simulation import Response, forced_response, ramp_response, step_response
 from ._sweep import SweepResult, sweep
 from ._transfer import PoleTable, TransferFunction, poles, to_control, transfer_function
 from ._units import to_si
 
+if TYPE_CHECKING:  # imported lazily at run time (sympy is slow to import)
+    from ._symbolic import symbolic_transfer_function
+
 __all__ = [
     "CHARACTERS",
     "DRIVE_UNITS",
     "LINK_TYPES",
     "METRICS",
+    "METRIC_UNITS",
     "PID",
     "PRESETS",
     "Config",
@@ -39,6 +52,7 @@ __all__ = [
     "LeadLag",
     "Link",
     "NoLink",
+    "OutputError",
     "ParameterError",
     "PoleTable",
     "RealPD",

@@ -11,6 +11,7 @@ from __future__ import annotations
 __all__ = [
     "ConfigError",
     "EhsdError",
+    "OutputError",
     "ParameterError",
     "UnitError",
 ]
@@ -52,6 +53,10 @@ class UnitError(ParameterError):
 
 class ConfigError(EhsdError, ValueError):
     """A configuration file or command-line option cannot be used as given."""
+
+
+class OutputError(EhsdError, OSError):
+    """A result cannot be written where it was asked to go (missing directory, bad type)."""
 
 
 def _show(value: object) -> str:

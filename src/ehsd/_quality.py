@@ -60,10 +60,43 @@ from ._scheme import closed_loop, structure_groups
 from ._simulation import CHUNK
 from ._transfer import loop_polynomials, poles
 
-__all__ = ["CHARACTERS", "METRICS", "StepQuality", "following_error", "step_quality"]
+__all__ = [
+    "CHARACTERS",
+    "METRICS",
+    "METRIC_UNITS",
+    "METRIC_UNITS_ASCII",
+    "StepQuality",
+    "following_error",
+    "step_quality",
+]
 
 #: Names of the transient characters, indexed by ``min(reversals, 2)``; last: unstable.
 CHARACTERS = ("monotonic", "aperiodic", "oscillatory", "unstable")
+
+#: SI unit of each metric as printed in tables ("" if none); the ASCII (pint) spelling
+#: is in :data:`METRIC_UNITS_ASCII`.
+METRIC_UNITS: dict[str, str] = {
+    "stable": "",
+    "character": "",
+    "steady_state": "m",
+    "rise_time": "s",
+    "settling_time": "s",
+    "overshoot_percent": "%",
+    "undershoot_percent": "%",
+    "peak": "m",
+    "peak_time": "s",
+    "velocity_reversals": "",
+    "itae": "m·s²",
+    "ise": "m²·s",
+}
+
+#: The units of :data:`METRIC_UNITS` in ASCII (pint syntax), for CSV headers.
+METRIC_UNITS_ASCII: dict[str, str] = {
+    **METRIC_UNITS,
+    "velocity_reversals": "-",
+    "itae": "m*s^2",
+    "ise": "m^2*s",
+}
 
 #: Metric names in output order (``character`` and ``stable`` included).
 METRICS = (
@@ -168,11 +201,21 @@ class StepQuality:
             raise ParameterError("metric", name, f"one of {', '.join(METRICS)}")
         return np.asarray(getattr(self, name))
 
+    def plain(self, name: str) -> Any:
+        """One metric as nested lists of plain values: NaN/inf and the reversal count of
+        an unstable design become ``None`` (JSON ``null``)."""
+        value = self.metric(name)
+        if name == "velocity_reversals":
+            value = np.where(self.stable, value, np.nan)
+        return _plain(value)
+
     def record(self, index: int | tuple[int, ...] = ()) -> dict[str, Any]:
-        """Figures of one design as plain Python values (NaN/inf become ``None``)."""
+        """Figures of one design as plain Python values (see :meth:`plain`)."""
         out: dict[str, Any] = {}
         for name in METRICS:
             value = self.metric(name)[index]
+            if name == "velocity_reversals" and not self.stable[index]:
+                value = np.nan
             out[name] = _plain(value)
         out["band"] = self.band
         out["reversal_tol"] = self.reversal_tol
@@ -181,6 +224,8 @@ class StepQuality:
 
 def _plain(value: Any) -> Any:
     if isinstance(value, np.ndarray):
+        if value.ndim == 0:
+            return _plain(value[()])
         return [_plain(v) for v in value]
     if isinstance(value, (bool, np.bool_)):
         return bool(value)

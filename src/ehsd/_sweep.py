@@ -48,9 +48,7 @@ class SweepResult:
 
     def to_dict(self) -> dict[str, Any]:
         """``{"axes": {...}, "metrics": {name: nested lists}}`` with ``null`` for NaN/inf."""
-        from ._quality import _plain
-
-        metrics = {name: _plain(self.quality.metric(name)) for name in METRICS}
+        metrics = {name: self.quality.plain(name) for name in METRICS}
         return {
             "link": {"type": self.link_type, **self.fixed},
             "axes": {k: v.tolist() for k, v in self.axes.items()},

@@ -1,0 +1,738 @@
+"""The ``ehsd`` command line: ``simulate``, ``tf`` and ``sweep``.
+
+A thin layer over the public API: it parses the command line, calls :mod:`ehsd`, and
+prints.  Numbers come from the API; this module only formats them.  Every mistake in a
+configuration file, a flag or a value ends with one line on stderr and exit status 2::
+
+    ehsd: error: config.toml: drive.T_cw = '-10 ms': expected a number > 0
+    ehsd: error: No such option: --kk (did you mean --k?)
+
+An unexpected failure prints ``ehsd: internal error: ...`` and exits with 1 (set
+``EHSD_DEBUG=1`` for the traceback).  An unstable design is a result, not an error.
+
+``--json`` writes only the JSON document to stdout (NaN and infinity become ``null``);
+progress and notes go to stderr.  Output files (``--csv``, ``--plot``) are written
+atomically: either the complete new file or the old one untouched.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import csv
+import io
+import json
+import math
+import os
+import re
+import sys
+import traceback
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from typing import Annotated, Any
+
+import numpy as np
+import typer
+
+import ehsd
+
+from . import _quality
+from ._io import atomic_write, check_output_path
+
+__all__ = ["METRIC_UNITS", "app", "main"]
+
+METRIC_UNITS = _quality.METRIC_UNITS
+_CSV_UNITS = _quality.METRIC_UNITS_ASCII
+
+#: Largest ``num`` of one ``start:stop:num`` axis (the sweep limits the whole grid).
+MAX_AXIS_POINTS = 1_000_000
+
+#: Rows of a sweep printed as a table; longer grids are cut (use --csv or --json).
+MAX_TABLE_ROWS = 1000
+
+_HELP = """Model, simulate and analyse an electrohydraulic servo drive (EHSD) with throttle
+regulation and its correcting link.
+
+Without a CONFIG file the commands use the drive of the paper (preset 'paper') with the
+real PD link k = 6, T = 0.04 s, T_in = 0 and a 27 V step.  Values may carry units:
+--T "40 ms", --step "27 V", --band "5 %".
+"""
+
+_EXAMPLES_ROOT = """Examples:
+
+\b
+  ehsd simulate
+  ehsd simulate --k 1 --T 0 --json
+  ehsd tf --symbolic
+  ehsd sweep --k 1:6:6 --T 0,0.02,0.04 --csv grid.csv
+"""
+
+_EXAMPLES_SIMULATE = """Examples:
+
+\b
+  ehsd simulate                           # the paper's drive and link
+  ehsd simulate --k 1 --T 0               # no derivative action: monotonic, slow
+  ehsd simulate drive.toml --T "25 ms" --json
+  ehsd simulate --band "5 %" --plot step.png
+  ehsd simulate --ramp "10 V/s"           # adds the steady ramp following error
+"""
+
+_EXAMPLES_TF = """Examples:
+
+\b
+  ehsd tf                                 # W(s) of eq. (4) with the paper's numbers
+  ehsd tf --k 4 --T "20 ms" --json
+  ehsd tf --symbolic                      # closed form in the drive's parameters
+  ehsd tf --T-in "0.1 ms" --latex         # real PD with inertia, 7th order
+"""
+
+_EXAMPLES_SWEEP = """Examples:
+
+\b
+  ehsd sweep --k 1:6:6                    # k = 1, 2, ..., 6 (start:stop:num, inclusive)
+  ehsd sweep --k 1,2,4,6 --T 0:40ms:5 --json
+  ehsd sweep drive.toml --k 1:10:10 --T 0,0.02,0.04 --csv grid.csv
+"""
+
+app = typer.Typer(
+    name="ehsd",
+    help=_HELP,
+    epilog=_EXAMPLES_ROOT,
+    rich_markup_mode=None,
+    pretty_exceptions_enable=False,
+    add_completion=False,
+    no_args_is_help=False,
+    invoke_without_command=True,
+    context_settings={"help_option_names": ["-h", "--help"]},
+)
+
+# --------------------------------------------------------------------------- options
+
+ConfigArg = Annotated[
+    str | None,
+    typer.Argument(
+        metavar="CONFIG",
+        help="TOML configuration file (default: the paper's drive and link).",
+        show_default=False,
+    ),
+]
+KOpt = Annotated[
+    str | None, typer.Option("--k", metavar="K", help="Transfer coefficient k of the link [-].")
+]
+TOpt = Annotated[
+    str | None,
+    typer.Option("--T", metavar="T", help="Time constant T of the link [s], e.g. 0.04 or '40 ms'."),
+]
+TinOpt = Annotated[
+    str | None,
+    typer.Option("--T-in", metavar="T_IN", help="Inertia T_in of the real PD link [s]."),
+]
+StepOpt = Annotated[
+    str | None, typer.Option("--step", metavar="U", help="Step of the control voltage [V].")
+]
+BandOpt = Annotated[
+    str | None,
+    typer.Option("--band", metavar="B", help="Settling band, fraction of y_ss (0.02 or '2 %')."),
+]
+ReversalOpt = Annotated[
+    str | None,
+    typer.Option(
+        "--reversal-tol", metavar="R", help="Hysteresis of the velocity-reversal count [-]."
+    ),
+]
+JsonOpt = Annotated[bool, typer.Option("--json", help="Print one JSON object on stdout.")]
+QuietOpt = Annotated[bool, typer.Option("--quiet", "-q", help="No tables, notes or progress.")]
+
+
+def _show_version(value: bool) -> None:
+    if value:
+        typer.echo(f"ehsd {ehsd.__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _root(
+    ctx: typer.Context,
+    version: Annotated[
+        bool,
+        typer.Option(
+            "--version", is_eager=True, callback=_show_version, help="Print the version and exit."
+        ),
+    ] = False,
+) -> None:
+    if ctx.invoked_subcommand is None:
+        commands = ", ".join(getattr(ctx.command, "commands", {}))
+        raise ehsd.ConfigError(f"missing command; expected one of {commands} (see 'ehsd --help')")
+
+
+# --------------------------------------------------------------------------- helpers
+
+
+def _configure(path: str | None, **flags: str | None) -> ehsd.Config:
+    """The configuration file (or the defaults) with the command-line flags applied."""
+    config = ehsd.Config() if path is None else ehsd.load_config(path)
+    return ehsd.override(config, **flags)
+
+
+def _json_ready(value: Any) -> Any:
+    """Plain JSON values: NaN and infinity become None, -0.0 becomes 0.0."""
+    if isinstance(value, Mapping):
+        return {str(k): _json_ready(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_json_ready(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return [_json_ready(v) for v in value.tolist()]
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    if isinstance(value, (int, np.integer)):
+        return int(value)
+    if isinstance(value, (float, np.floating)):
+        x = float(value)
+        return x + 0.0 if math.isfinite(x) else None
+    if isinstance(value, str):
+        return str(value)
+    if value is None:
+        return None
+    raise TypeError(f"cannot write {type(value).__name__} as JSON")
+
+
+def _print_json(value: Any) -> None:
+    """One JSON object on stdout: a top-level key a line, each value compact."""
+    plain = _json_ready(value)
+
+    def dump(v: Any) -> str:
+        return json.dumps(v, allow_nan=False, ensure_ascii=False)
+
+    if isinstance(plain, dict) and plain:
+        body = ",\n".join(f"  {dump(k)}: {dump(v)}" for k, v in plain.items())
+        text = "{\n" + body + "\n}"
+    else:
+        text = dump(plain)
+    sys.stdout.write(text + "\n")
+
+
+def _console(stderr: bool = False) -> Any:
+    from rich.console import Console
+
+    file = sys.stderr if stderr else sys.stdout
+    # a pipe or file has no width: let tables take what they need instead of 80 columns
+    width = None if file.isatty() else 200
+    return Console(file=file, width=width, markup=False, highlight=False, soft_wrap=True)
+
+
+def _note(message: str, quiet: bool) -> None:
+    if not quiet:
+        sys.stderr.write(f"ehsd: {message}\n")
+
+
+def _fmt(value: Any, digits: int = 6) -> str:
+    """A figure for a table: None (NaN, inf) as a dash, -0.0 as 0."""
+    if value is None:
+        return "—"
+    if isinstance(value, (bool, np.bool_)):
+        return "yes" if value else "no"
+    if isinstance(value, (int, np.integer)):
+        return str(int(value))
+    if isinstance(value, (float, np.floating)):
+        x = float(value)
+        return f"{x + 0.0:.{digits}g}" if math.isfinite(x) else "—"
+    return str(value)
+
+
+def _link_text(link: ehsd.Link) -> str:
+    from ._figures import link_label
+
+    return link_label(link)
+
+
+# --------------------------------------------------------------------------- simulate
+
+
+def _simulation_record(
+    config: ehsd.Config, quality: ehsd.StepQuality, table: ehsd.PoleTable
+) -> dict[str, Any]:
+    record = quality.record()
+    lam = np.asarray(table.poles).ravel()
+    keep = ~np.isnan(lam.real)
+    record["poles"] = [[float(p.real), float(p.imag)] for p in lam[keep]]
+    record["natural_frequency"] = np.asarray(table.natural_frequency).ravel()[keep].tolist()
+    record["damping"] = np.asarray(table.damping).ravel()[keep].tolist()
+    record["link"] = config.link.describe()
+    drive: dict[str, Any] = dict(config.drive.as_dict())
+    drive.update(
+        D_EHSD=float(config.drive.D_EHSD),
+        k_yu=float(config.drive.k_yu),
+        T_min=float(config.drive.T_min),
+    )
+    record["drive"] = drive
+    record["step"] = config.step
+    if config.ramp is not None:
+        record["ramp"] = config.ramp
+        error = ehsd.following_error(config.drive, config.link, rate=config.ramp)
+        record["ramp_following_error"] = float(error)
+    return record
+
+
+_ROWS: tuple[tuple[str, str], ...] = (
+    ("character", "character"),
+    ("steady_state", "steady state Δy_ss"),
+    ("rise_time", "rise time (10 → 90 %)"),
+    ("settling_time", "settling time"),
+    ("overshoot_percent", "overshoot"),
+    ("undershoot_percent", "undershoot"),
+    ("peak", "peak"),
+    ("peak_time", "peak time"),
+    ("velocity_reversals", "velocity reversals"),
+    ("itae", "ITAE"),
+    ("ise", "ISE"),
+)
+
+
+def _print_simulation(config: ehsd.Config, record: Mapping[str, Any]) -> None:
+    from rich.table import Table
+
+    console = _console()
+    drive = record["drive"]
+    console.print(f"link: {_link_text(config.link)}")
+    console.print(
+        f"drive: {config.source}; D_EHSD = {_fmt(drive['D_EHSD'])} 1/s, "
+        f"k_yu = {_fmt(drive['k_yu'])} m/V, T_min = {_fmt(drive['T_min'])} s"
+    )
+    console.print(
+        f"input: step ΔU = {_fmt(config.step)} V; band ±{_fmt(100 * config.band)} %, "
+        f"reversal tolerance {_fmt(100 * config.reversal_tol)} %"
+    )
+    if not record["stable"]:
+        unstable = sum(1 for re_, _ in record["poles"] if re_ >= 0)
+        console.print(
+            f"unstable: {unstable} closed-loop pole(s) in the right half-plane; "
+            "no transient figures"
+        )
+    else:
+        figures = Table(title="Step response", title_justify="left")
+        figures.add_column("figure")
+        figures.add_column("value", justify="right")
+        figures.add_column("unit")
+        for name, label in _ROWS:
+            value = record[name]
+            if name == "settling_time":
+                label = f"{label} (±{_fmt(100 * config.band)} %)"
+            shown = _fmt(value)
+            if name == "peak_time" and value is None:
+                shown = "— (no overshoot)"
+            figures.add_row(label, shown, METRIC_UNITS[name])
+        if "ramp_following_error" in record:
+            figures.add_row(
+                f"ramp following error ({_fmt(config.ramp)} V/s)",
+                _fmt(record["ramp_following_error"]),
+                "m",
+            )
+        console.print(figures)
+    poles = Table(title="Closed-loop poles", title_justify="left")
+    headers = ["#", "re [1/s]", "im [rad/s]", "ωn [rad/s]", "ζ"]
+    for header in headers if record["stable"] else [*headers, ""]:
+        poles.add_column(header, justify="right")
+    for i, ((re_, im), wn, zeta) in enumerate(
+        zip(record["poles"], record["natural_frequency"], record["damping"], strict=True), 1
+    ):
+        cells = [str(i), _fmt(re_), _fmt(im), _fmt(wn), _fmt(zeta, 4)]
+        if not record["stable"]:
+            cells.append("unstable" if re_ >= 0 else "")
+        poles.add_row(*cells)
+    console.print(poles)
+
+
+@app.command(epilog=_EXAMPLES_SIMULATE)
+def simulate(
+    config: ConfigArg = None,
+    k: KOpt = None,
+    T: TOpt = None,
+    T_in: TinOpt = None,
+    step: StepOpt = None,
+    band: BandOpt = None,
+    reversal_tol: ReversalOpt = None,
+    ramp: Annotated[
+        str | None,
+        typer.Option(
+            "--ramp", metavar="RATE", help="Ramp rate [V/s]: also report the following error."
+        ),
+    ] = None,
+    json_out: JsonOpt = False,
+    plot: Annotated[
+        str | None,
+        typer.Option("--plot", metavar="FILE", help="Write the step response as .png or .svg."),
+    ] = None,
+    quiet: QuietOpt = False,
+) -> None:
+    """Simulate the step response of one design and report its transient quality.
+
+    Prints the steady state, rise and settling time, overshoot, undershoot, peak,
+    velocity reversals, ITAE and ISE of the exact step response, and the closed-loop
+    poles with their natural frequency and damping.  An unstable design is reported with
+    its poles (exit status 0).
+    """
+    if plot is not None:
+        from ._figures import FIGURE_FORMATS
+
+        check_output_path(plot, what="--plot", suffixes=FIGURE_FORMATS)
+    cfg = _configure(
+        config, k=k, T=T, T_in=T_in, step=step, ramp=ramp, band=band, reversal_tol=reversal_tol
+    )
+    quality = ehsd.step_quality(
+        cfg.drive, cfg.link, step=cfg.step, band=cfg.band, reversal_tol=cfg.reversal_tol
+    )
+    record = _simulation_record(cfg, quality, ehsd.poles(cfg.drive, cfg.link))
+    if plot is not None:
+        from ._figures import save_figure, step_figure
+
+        response = ehsd.step_response(cfg.drive, cfg.link, step=cfg.step)
+        title = f"Step response, ΔU = {_fmt(cfg.step)} V"
+        if not record["stable"]:
+            title += " (unstable)"
+        figure = step_figure(
+            [(_link_text(cfg.link), response)],
+            title=title,
+            steady_state=record["steady_state"],
+            band=cfg.band,
+            velocity=True,
+        )
+        written = save_figure(figure, plot, what="--plot")
+        _note(f"wrote {written}", quiet)
+    if json_out:
+        _print_json(record)
+    elif not quiet:
+        _print_simulation(cfg, record)
+
+
+# --------------------------------------------------------------------------- tf
+
+
+def _poly_text(coefficients: int, letter: str) -> str:
+    terms = []
+    for power in range(coefficients - 1, -1, -1):
+        var = "" if power == 0 else ("·s" if power == 1 else f"·s^{power}")
+        terms.append(f"{letter}{power}{var}")
+    return " + ".join(terms)
+
+
+@app.command(epilog=_EXAMPLES_TF)
+def tf(
+    config: ConfigArg = None,
+    k: KOpt = None,
+    T: TOpt = None,
+    T_in: TinOpt = None,
+    json_out: JsonOpt = False,
+    symbolic: Annotated[
+        bool, typer.Option("--symbolic", help="Print the closed form (plain text).")
+    ] = False,
+    latex: Annotated[bool, typer.Option("--latex", help="Print the closed form as LaTeX.")] = False,
+) -> None:
+    """Print the closed-loop transfer function W(s), eq. (4) of the paper.
+
+    W(s) = Δy(s)/ΔU(s) = k_yu·b(s)/a(s) with the coefficients a_n .. a_0 and
+    b_m .. b_0 for the configured drive and link (for the PD links a0 = k and
+    a1 = T + 1/D_EHSD).  With --symbolic or --latex the coefficients are printed in
+    closed form in terms of the drive's parameters instead.
+    """
+    if json_out and (symbolic or latex):
+        raise ehsd.ConfigError("--json cannot be combined with --symbolic or --latex")
+    cfg = _configure(config, k=k, T=T, T_in=T_in)
+    if symbolic or latex:
+        from ._symbolic import symbolic_transfer_function
+
+        kind = cfg.link.kind
+        inertia = kind == "real-pd" and float(cfg.link.parameters().get("T_in", 0.0)) > 0  # type: ignore[arg-type]
+        closed = symbolic_transfer_function(kind, inertia=inertia)
+        blocks = []
+        if symbolic:
+            blocks.append(str(closed))
+        if latex:
+            blocks.append(closed.latex())
+        sys.stdout.write("\n\n".join(blocks) + "\n")
+        return
+    w = ehsd.transfer_function(cfg.drive, cfg.link)
+    if json_out:
+        _print_json({**w.to_dict(), "link": cfg.link.describe()})
+        return
+    num = np.asarray(w.numerator, dtype=float).tolist()
+    den = np.asarray(w.denominator, dtype=float).tolist()
+    lines = [
+        f"W(s) = Δy(s)/ΔU(s) = k_yu·({_poly_text(len(num), 'b')}) / ({_poly_text(len(den), 'a')})",
+        f"link: {_link_text(cfg.link)}",
+        f"D_EHSD = {_fmt(w.D_EHSD, 10)} 1/s",
+        f"k_yu = {_fmt(w.k_yu, 10)} m/V",
+    ]
+    for letter, coefficients in (("a", den), ("b", num)):
+        n = len(coefficients) - 1
+        for i, c in enumerate(coefficients):
+            lines.append(f"{letter}{n - i} = {_fmt(c, 10)}")
+    sys.stdout.write("\n".join(lines) + "\n")
+
+
+# --------------------------------------------------------------------------- sweep
+
+_SPEC_HELP = "start:stop:num (inclusive, e.g. '1:6:6', '0:40ms:5') or a list ('1,2,4')"
+_SPEC_FLAGS: tuple[tuple[str, str], ...] = (("k", "--k"), ("T", "--T"), ("T_in", "--T-in"))
+
+
+def _spec_values(config: ehsd.Config, name: str, flag: str, spec: str) -> np.ndarray:
+    """The SI values of one sweep axis, each checked as the link's parameter."""
+    units = config.link.UNITS
+    if name not in units:
+        ehsd.override(config, **{name: spec})  # raises the ConfigError naming the flag
+        raise ehsd.ConfigError(f"{flag}: {config.link.kind} has no parameter '{name}'")
+    unit = units[name]
+    text = spec.strip()
+
+    def bad(why: str) -> ehsd.ConfigError:
+        return ehsd.ConfigError(f"{flag} = {spec!r}: {why}; expected {_SPEC_HELP}")
+
+    if ":" in text:
+        parts = [p.strip() for p in text.split(":")]
+        if len(parts) != 3:
+            raise bad(f"{len(parts)} fields")
+        start, stop = (ehsd.to_si(flag, p, unit) for p in parts[:2])
+        if not re.fullmatch(r"\d+", parts[2]) or not 1 <= int(parts[2]) <= MAX_AXIS_POINTS:
+            raise bad(f"num = {parts[2]!r} is not a whole number from 1 to {MAX_AXIS_POINTS}")
+        values = np.linspace(start, stop, int(parts[2]))
+        written = parts[:2]
+    else:
+        written = [p.strip() for p in text.split(",")]
+        if not all(written):
+            raise bad("empty value")
+        values = np.array([ehsd.to_si(flag, p, unit) for p in written], dtype=float)
+    # a linspace lies between its ends: checking the values as written checks them all
+    for item in dict.fromkeys(written):
+        ehsd.override(config, **{name: item})  # range check; the message names the flag
+    return values
+
+
+@contextlib.contextmanager
+def _progress_bar(enabled: bool) -> Iterator[Callable[[int, int], None] | None]:
+    """A progress callback drawing a transient bar on stderr, or None if not enabled."""
+    if not enabled:
+        yield None
+        return
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeRemainingColumn
+
+    with Progress(
+        "sweep",
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeRemainingColumn(),
+        console=_console(stderr=True),
+        transient=True,
+    ) as bar:
+        task = bar.add_task("sweep", total=None)
+
+        def update(done: int, total: int) -> None:
+            bar.update(task, completed=done, total=total)
+
+        yield update
+
+
+def _csv_text(result: ehsd.SweepResult, units: Mapping[str, str]) -> tuple[str, int]:
+    """One row per grid point: axis values, then every metric; header with units."""
+    names = list(result.axes)
+    header = [f"{n} [{units[n] or '-'}]" for n in names]
+    header += [f"{m} [{_CSV_UNITS[m]}]" if _CSV_UNITS[m] else m for m in ehsd.METRICS]
+    grids = np.meshgrid(*result.axes.values(), indexing="ij")
+    columns: list[list[Any]] = [g.ravel().tolist() for g in grids]
+    columns += [
+        np.asarray(result.quality.plain(m), dtype=object).ravel().tolist() for m in ehsd.METRICS
+    ]
+
+    def cell(value: Any) -> str:
+        if value is None:
+            return ""
+        if isinstance(value, bool):
+            return "true" if value else "false"
+        if isinstance(value, float):
+            return repr(value + 0.0) if math.isfinite(value) else ""
+        return str(value)
+
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(header)
+    rows = 0
+    for row in zip(*columns, strict=True):
+        writer.writerow([cell(v) for v in row])
+        rows += 1
+    return buffer.getvalue(), rows
+
+
+def _print_sweep(result: ehsd.SweepResult, units: Mapping[str, str]) -> None:
+    from rich import box
+    from rich.table import Table
+
+    console = _console()
+    fixed = ", ".join(
+        f"{k} = {_fmt(v)}" + (f" {units[k]}" if units.get(k) else "")
+        for k, v in result.fixed.items()
+    )
+    console.print(f"link: {result.link_type}" + (f" with {fixed}" if fixed else ""))
+    columns = {
+        "character": "character",
+        "rise_time": "rise [s]",
+        "settling_time": "settling [s]",
+        "overshoot_percent": "overshoot [%]",
+        "velocity_reversals": "reversals",
+    }
+    shown = tuple(columns)
+    table = Table(box=box.SIMPLE_HEAD)
+    for name in result.axes:
+        table.add_column(f"{name} [{units[name] or '-'}]", justify="right")
+    for header in columns.values():
+        table.add_column(header, justify="right")
+    grids = [g.ravel() for g in np.meshgrid(*result.axes.values(), indexing="ij")]
+    metrics = [np.asarray(result.quality.metric(m)).ravel() for m in shown]
+    stable = np.asarray(result.quality.stable).ravel()
+    total = stable.size
+    for i in range(min(total, MAX_TABLE_ROWS)):
+        cells = [_fmt(g[i]) for g in grids]
+        for name, column in zip(shown, metrics, strict=True):
+            value = column[i]
+            cells.append("—" if not stable[i] and name != "character" else _fmt(value))
+        table.add_row(*cells)
+    console.print(table)
+    if total > MAX_TABLE_ROWS:
+        console.print(f"... {total - MAX_TABLE_ROWS} more rows; use --csv FILE or --json for all")
+
+
+@app.command(epilog=_EXAMPLES_SWEEP)
+def sweep(
+    config: ConfigArg = None,
+    k: Annotated[
+        str | None, typer.Option("--k", metavar="SPEC", help=f"Values of k [-]: {_SPEC_HELP}.")
+    ] = None,
+    T: Annotated[
+        str | None, typer.Option("--T", metavar="SPEC", help="Values of T [s], as for --k.")
+    ] = None,
+    T_in: Annotated[
+        str | None, typer.Option("--T-in", metavar="SPEC", help="Values of T_in [s], as for --k.")
+    ] = None,
+    step: StepOpt = None,
+    band: BandOpt = None,
+    reversal_tol: ReversalOpt = None,
+    json_out: JsonOpt = False,
+    csv_path: Annotated[
+        str | None,
+        typer.Option("--csv", metavar="FILE", help="Write one row per grid point to FILE."),
+    ] = None,
+    quiet: QuietOpt = False,
+) -> None:
+    """Step quality over the grid of all combinations of link parameter values.
+
+    Each of --k, --T, --T-in takes a SPEC, start:stop:num (num values from start to stop
+    inclusive) or a comma list; each value may carry a unit ('40ms').  The link type is
+    the configuration's; its parameters without a SPEC keep their configured values.
+    """
+    if json_out and csv_path is not None:
+        raise ehsd.ConfigError("--json and --csv cannot be used together")
+    specs = [
+        (name, flag, spec)
+        for (name, flag), spec in zip(_SPEC_FLAGS, (k, T, T_in), strict=True)
+        if spec is not None
+    ]
+    if not specs:
+        raise ehsd.ConfigError("nothing to sweep; give at least one of --k, --T, --T-in")
+    if csv_path is not None:
+        check_output_path(csv_path, what="--csv")
+    cfg = _configure(config, step=step, band=band, reversal_tol=reversal_tol)
+    axes = {name: _spec_values(cfg, name, flag, spec) for name, flag, spec in specs}
+    fixed = {n: float(v) for n, v in cfg.link.parameters().items() if n not in axes}  # type: ignore[arg-type]
+    with _progress_bar(not quiet and sys.stderr.isatty()) as progress:
+        result = ehsd.sweep(
+            cfg.drive,
+            cfg.link.kind,
+            axes,
+            fixed=fixed,
+            step=cfg.step,
+            band=cfg.band,
+            reversal_tol=cfg.reversal_tol,
+            progress=progress,
+        )
+    units = cfg.link.UNITS
+    if json_out:
+        _print_json(result.to_dict())
+    elif csv_path is not None:
+        text, rows = _csv_text(result, units)
+        written = atomic_write(csv_path, text, what="--csv")
+        _note(f"wrote {rows} rows to {written}", quiet)
+    elif not quiet:
+        _print_sweep(result, units)
+
+
+# --------------------------------------------------------------------------- entry point
+
+#: Suggestion tails of typer's messages: "... Did you mean 'x'?", "... (Possible options: a, b)".
+_SUGGESTION = re.compile(
+    r"\.?\s*(?:Did you mean (?P<mean>.+?)\?|\(Possible options: (?P<options>.+)\))$"
+)
+
+
+def _one_line(message: str) -> str:
+    return " ".join(message.split())
+
+
+def _option_names(exc: typer.TyperException) -> list[str]:
+    """The options of the command a usage error belongs to (none if unknown)."""
+    command = getattr(getattr(exc, "ctx", None), "command", None)
+    names: list[str] = []
+    for param in getattr(command, "params", ()):
+        names += [
+            o
+            for o in (*getattr(param, "opts", ()), *getattr(param, "secondary_opts", ()))
+            if o.startswith("-")
+        ]
+    return names
+
+
+def _usage_message(exc: typer.TyperException) -> str:
+    """Typer's message on one line, its suggestion as ``(did you mean --k?)``."""
+    message = _one_line(exc.format_message())
+    wrong = getattr(exc, "option_name", None)
+    same = [o for o in _option_names(exc) if isinstance(wrong, str) and o.lower() == wrong.lower()]
+    match = _SUGGESTION.search(message)
+    if match or same:
+        head = message[: match.start()] if match else message
+        if same:
+            options = " or ".join(same)
+        else:
+            assert match is not None
+            options = match.group("mean") or " or ".join(match.group("options").split(", "))
+        message = f"{head.rstrip('.')} (did you mean {options}?)"
+    return message
+
+
+def _fail(message: str, status: int, *, internal: bool = False) -> int:
+    if os.environ.get("EHSD_DEBUG") == "1":
+        traceback.print_exc()
+    kind = "internal error" if internal else "error"
+    sys.stderr.write(f"ehsd: {kind}: {_one_line(message)}\n")
+    return status
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line ``ehsd`` with ``argv`` (default ``sys.argv[1:]``).
+
+    Returns the exit status: 0 on success (an unstable design included), 2 for a wrong
+    configuration, flag or value, 1 for an internal error.
+    """
+    args = sys.argv[1:] if argv is None else list(argv)
+    command = typer.main.get_command(app)
+    try:
+        status = command.main(args=args, prog_name="ehsd", standalone_mode=False)
+    except typer.TyperException as exc:  # typer's usage errors: unknown option, ...
+        return _fail(_usage_message(exc), 2)
+    except typer.Abort:
+        return _fail("aborted", 130)
+    except ehsd.EhsdError as exc:
+        return _fail(str(exc), 2)
+    except BrokenPipeError:
+        # the reader went away (``ehsd ... | head``): not an error worth a message
+        # (point stdout at devnull so the flush at exit does not fail again)
+        with contextlib.suppress(OSError, ValueError):
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 1
+    except Exception as exc:
+        return _fail(f"{type(exc).__name__}: {exc}", 1, internal=True)
+    return status if isinstance(status, int) else 0
