@@ -694,7 +694,20 @@ def _one_design(  # type: ignore[no-untyped-def]
     Fprev = 0.0  # ITAE antiderivative F(t) = C(tA^-1 - A^-2)d(t) at the last zero of e
     itae = 0.0
     next_ = 0
-    for k in range(K):
+    # peak-hold of |e|/|y_ss| leaking at the slowest decay rate: an envelope of the error
+    env = 0.0
+    leak = math.exp(-sigma * h)
+    k = -1
+    while True:
+        k += 1
+        if k >= K:
+            # past the span: if the error still crosses zero, its t-weighted lobes would
+            # cancel in |F(t)|; step on until the envelope bounds the rest of the ITAE,
+            # ∫_t^∞ τ|e| dτ <= env·|y_ss|·(t/σ + 1/σ²), below 1e-9 of it
+            t_now = k * h
+            rest = env * abs(yss) * (t_now / sigma + 1.0 / (sigma * sigma))
+            if not (have_r12 and k < 8 * K and rest > 1e-9 * (itae + abs(Fprev))):
+                break
         if npad == _NP:
             e1, v1 = _step8(PT, d8, dn8, ry8, rv8)
         else:
@@ -783,6 +796,7 @@ def _one_design(  # type: ignore[no-untyped-def]
             d8[r] = dn8[r]
         e0 = e1
         v0 = v1
+        env = max(env * leak, abs(e1))
     # the limit y/y_ss = 1 closes the zigzag
     if zz[0] > 0.0 and zz[1] - 1.0 > rtol:
         zz[4] += 1.0
@@ -815,12 +829,12 @@ def _one_design(  # type: ignore[no-untyped-def]
     of[7] = mn
     of[8] = itae
     of[9] = _ise(p, e) * yscale * yscale
-    of[10] = t_end
+    of[10] = k * h
     of[11] = sigma
     of[12] = rho
     oi[1] = int(zz[4])
     oi[2] = 0 if pending else 1
-    oi[3] = K
+    oi[3] = k
     oi[4] = next_
 
 
