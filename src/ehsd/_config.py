@@ -118,7 +118,7 @@ class Config:
     ramp: float | None = None
     band: float = 0.02
     reversal_tol: float = 0.001
-    source: str = "<defaults>"
+    source: str = "built-in example (preset paper)"
     raw: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
