@@ -236,7 +236,8 @@ ERRORS = [
     ('[input]\nramp = "0 V/s"\n', "input.ramp", "'0 V/s'", "a rate > 0"),
     ("[quality]\nband = 2\n", "quality.band", "= 2:", "0 < band < 1"),
     ('[quality]\nband = "0 %"\n', "quality.band", "'0 %'", "0 < band < 1"),
-    ("[quality]\nreversal_tol = -0.1\n", "quality.reversal_tol", "-0.1", "0 <= reversal_tol < 1"),
+    ("[quality]\nreversal_tol = -0.1\n", "quality.reversal_tol", "-0.1", "0 < reversal_tol < 1"),
+    ("[quality]\nreversal_tol = 0\n", "quality.reversal_tol", "0", "0 < reversal_tol < 1"),
     ('[quality]\nreversal_tol = "100 %"\n', "quality.reversal_tol", "'100 %'", "< 1"),
 ]
 

@@ -93,7 +93,8 @@ class Config:
         Settling band as a fraction of the steady value [-], 0 < band < 1 (default 0.02).
     reversal_tol
         Tolerance for a reversal of the output's speed, as a fraction of the steady value
-        [-], 0 <= reversal_tol < 1 (default 0.001).
+        [-], 0 < reversal_tol < 1 (default 0.001); with no tolerance, ever smaller
+        wiggles of a decaying oscillation would count without end.
     source
         Where the configuration came from (a file name, ``"<dict>"``), for messages.
     raw
@@ -138,11 +139,11 @@ class Config:
             )
         object.__setattr__(self, "band", band)
         tol = _scalar("quality.reversal_tol", self.reversal_tol)
-        if not 0 <= tol < 1:
+        if not 0 < tol < 1:
             raise ParameterError(
                 "quality.reversal_tol",
                 self.reversal_tol,
-                "a fraction with 0 <= reversal_tol < 1, e.g. 0.001 or '0.1 %'",
+                "a fraction with 0 < reversal_tol < 1, e.g. 0.001 or '0.1 %'",
             )
         object.__setattr__(self, "reversal_tol", tol)
 

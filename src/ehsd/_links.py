@@ -201,7 +201,9 @@ class RealPD(Link):
         if np.all(p["T_in"] == 0):
             return LinkRealisation(*_zeros(n, 0), p["k"], p["T"])
         if not np.all(p["T_in"] > 0):
-            raise ValueError("realise() needs one structure: split the batch by structure()")
+            raise ParameterError(
+                "link", "a batch of several structures", "one structure: split it by structure()"
+            )
         A, B, C = _zeros(n, 1)
         A[:, 0, 0] = -1.0 / p["T_in"]
         B[:, 0] = 1.0 / p["T_in"]
@@ -303,7 +305,9 @@ class PID(Link):
         n = p["k_p"].size
         code = np.unique(self.take(np.arange(n)).structure())
         if code.size != 1:
-            raise ValueError("realise() needs one structure: split the batch by structure()")
+            raise ParameterError(
+                "link", "a batch of several structures", "one structure: split it by structure()"
+            )
         has_i, has_f = bool(int(code[0]) & 1), bool(int(code[0]) & 2)
         m = int(has_i) + int(has_f)
         A, B, C = _zeros(n, m)

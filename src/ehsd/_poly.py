@@ -12,7 +12,7 @@ from numpy.typing import ArrayLike
 
 from ._batch import FloatArray
 
-__all__ = ["polyadd", "polymul", "polyval", "strip_common_s", "trim"]
+__all__ = ["polyadd", "polymul", "polyval", "trim"]
 
 
 def polymul(a: ArrayLike, b: ArrayLike) -> FloatArray:
@@ -66,10 +66,3 @@ def trim(p: ArrayLike) -> FloatArray:
     nz = np.flatnonzero(np.any(p.reshape(-1, p.shape[-1]) != 0, axis=0))
     start = int(nz[0]) if nz.size else p.shape[-1] - 1
     return p[..., start:]
-
-
-def strip_common_s(num: FloatArray, den: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """Cancel powers of ``s`` common to numerator and denominator in all designs."""
-    while num.shape[-1] > 1 and np.all(num[..., -1] == 0) and np.all(den[..., -1] == 0):
-        num, den = num[..., :-1], den[..., :-1]
-    return num, den

@@ -118,7 +118,7 @@ METRICS = (
 def _decay_span(band: float, reversal_tol: float) -> float:
     """Span in units of the slowest time constant 1/σ*: the slowest mode has decayed to
     1 % of the smaller of the band and the reversal tolerance (at least e^-12)."""
-    smallest = min(band, reversal_tol) if reversal_tol > 0 else band
+    smallest = min(band, reversal_tol)
     return float(min(40.0, max(12.0, math.log(100.0 / smallest))))
 
 
@@ -276,10 +276,10 @@ def step_quality(
     >>> str(q.character), round(float(q.settling_time), 4), round(float(q.overshoot_percent), 2)
     ('oscillatory', 0.0426, 1.12)
     """
-    for name, value, lo, hi in (("band", band, 0.0, 1.0), ("reversal_tol", reversal_tol, 0.0, 1.0)):
-        if not (isinstance(value, (int, float)) and math.isfinite(value) and lo < value < hi):
-            if not (name == "reversal_tol" and value == 0.0):
-                raise ParameterError(name, value, f"a number in ({lo:g}, {hi:g})")
+    # a zero reversal tolerance would count ever smaller wiggles of a decaying oscillation
+    for name, value in (("band", band), ("reversal_tol", reversal_tol)):
+        if not (isinstance(value, (int, float)) and math.isfinite(value) and 0.0 < value < 1.0):
+            raise ParameterError(name, value, "a fraction in (0, 1)")
     if not (math.isfinite(step) and step != 0.0):
         raise ParameterError("step", step, "a finite, non-zero voltage")
     if refine < 1 or int(refine) != refine:

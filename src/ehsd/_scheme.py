@@ -72,7 +72,9 @@ def feedback(forward: StateSpace, gain: FloatArray) -> StateSpace:
     ``U - gain·y``.
     """
     if np.any(forward.D != 0):
-        raise ValueError("feedback() expects a strictly proper forward path")
+        from ._errors import ParameterError
+
+        raise ParameterError("forward path", "a feed-through D != 0", "a strictly proper path")
     A = forward.A - gain[:, None, None] * forward.B[:, :, None] * forward.C[:, None, :]
     return StateSpace(A, forward.B.copy(), forward.C.copy(), forward.D.copy(), forward.states)
 

@@ -21,7 +21,7 @@ import numpy as np
 from ._batch import FloatArray
 from ._links import Link
 from ._parameters import DriveParameters
-from ._poly import polyadd, polymul, strip_common_s, trim
+from ._poly import polyadd, polymul, trim
 from ._scheme import closed_loop, structure_groups
 
 if TYPE_CHECKING:
@@ -51,6 +51,19 @@ def drive_polynomial(drive: DriveParameters, shape: tuple[int, ...] | None = Non
     return p
 
 
+def _cancel_s(num: FloatArray, den: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Cancel, design by design, powers of ``s`` common to numerator and denominator
+    (rows shift right, zero-padded on the left)."""
+    num, den = num.copy(), den.copy()
+    for _ in range(num.shape[-1] - 1):
+        common = (num[:, -1] == 0) & (den[:, -1] == 0) & np.any(num != 0, axis=1)
+        if not np.any(common):
+            break
+        for p in (num, den):
+            p[common] = np.concatenate([np.zeros((int(common.sum()), 1)), p[common][:, :-1]], 1)
+    return num, den
+
+
 def loop_polynomials(
     drive: DriveParameters, link: Link
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
@@ -66,7 +79,7 @@ def loop_polynomials(
     num_c, den_c = link.polynomials()
     num_c = np.broadcast_to(num_c, (*shape, num_c.shape[-1])).reshape(size, -1)
     den_c = np.broadcast_to(den_c, (*shape, den_c.shape[-1])).reshape(size, -1)
-    num_c, den_c = strip_common_s(num_c, den_c)
+    num_c, den_c = _cancel_s(num_c, den_c)
     P = drive_polynomial(drive, shape)
     D = np.broadcast_to(np.asarray(drive.D_EHSD, dtype=float), shape).ravel()
     err = polymul(P / D[:, None], den_c)
@@ -211,9 +224,9 @@ def poles(drive: DriveParameters, link: Link) -> PoleTable:
     for idx, d, lk in groups:
         ss = closed_loop(d, lk)
         lam: np.ndarray = np.linalg.eigvals(ss.A).astype(complex)
-        order = np.argsort(np.abs(lam) + 1e-300 * lam.imag, axis=-1, kind="stable")
+        # by natural frequency, then the positive imaginary part of a pair first
+        order = np.lexsort((-lam.imag, np.round(np.abs(lam), 10)), axis=-1)
         lam = np.take_along_axis(lam, order, -1)
-        # conjugate pairs: negative imaginary part first for equal modulus
         results.append((idx, lam))
     n = max(r[1].shape[-1] for r in results)
     out = np.full((size, n), np.nan + 0j)

@@ -1,0 +1,118 @@
+"""Shared values, helpers and hypothesis strategies of the model, reference and property tests.
+
+``PAPER`` holds the drive of section 4 of the paper (V. Sokolov, O. Krol, O. Stepanova,
+"Choice of Correcting Link for Electrohydraulic Servo Drive of Technological Equipment"),
+typed in from its text, with ``k_eb = 1.754 A/V`` (the paper prints "1754 Ω⁻¹"; see
+``tests/test_reference.py`` for why the literal value cannot be meant).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import assume
+from hypothesis import strategies as st
+
+import ehsd
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    # When a hypothesis test fails, hypothesis imports libcst to write its patch file, and
+    # libcst subclasses mypy_extensions.TypedDict, which warns; under the project's
+    # filterwarnings = error that warning becomes an INTERNALERROR that hides the
+    # falsifying example.  Ignore exactly that message.
+    config.addinivalue_line(
+        "filterwarnings", "ignore:mypy_extensions.TypedDict is deprecated:DeprecationWarning"
+    )
+
+
+#: Section 4 of the paper, SI units (k_eb read as 1754 mA/V).
+PAPER: dict[str, float] = {
+    "k_eb": 1.754,
+    "T_cw": 0.01,
+    "k_Qi": 5.16e-4,
+    "T_2a": 1.27e-3,
+    "T_1a": 1.17e-3,
+    "F": 9.15e-3,
+    "T_c": 2.62e-3,
+    "zeta_c": 0.25,
+    "k_fb": 108.0,
+}
+
+#: The step of the control voltage of section 4 [V] and the displacement it commands [m].
+STEP_U = 27.0
+STEP_Y = 0.25
+
+
+def rel_err(a: object, b: object) -> float:
+    """Largest ``|a - b| / |b|`` over the arrays (``|b| = 0`` compares absolutely)."""
+    a_ = np.asarray(a)
+    b_ = np.asarray(b)
+    scale = np.where(np.abs(b_) > 0, np.abs(b_), 1.0)
+    return float(np.max(np.abs(a_ - b_) / scale))
+
+
+def random_drive(
+    rng: np.random.Generator, factor: float, size: int | None = None
+) -> ehsd.DriveParameters:
+    """Drive parameters each log-uniform within ``factor`` of the paper's values."""
+    lo, hi = -math.log(factor), math.log(factor)
+    values = {k: v * np.exp(rng.uniform(lo, hi, size)) for k, v in PAPER.items()}
+    if size is None:
+        values = {k: float(v) for k, v in values.items()}
+    return ehsd.DriveParameters(**values)
+
+
+def frequency_response(ss: ehsd.StateSpace, s: np.ndarray) -> np.ndarray:
+    """``C (sI - A)^{-1} B + D`` of every system of a flat batch at the points ``s``.
+
+    Returns shape ``(N, len(s))``.
+    """
+    N, n = ss.A.shape[0], ss.order
+    out = np.empty((N, s.size), dtype=complex)
+    eye = np.eye(n)
+    for j, sj in enumerate(s):
+        x = np.linalg.solve(sj * eye - ss.A, ss.B[..., None].astype(complex))[..., 0]
+        out[:, j] = np.einsum("ni,ni->n", ss.C, x) + ss.D
+    return out
+
+
+# ---------------------------------------------------------------- hypothesis strategies
+
+
+def _scaled(value: float, factor: float) -> st.SearchStrategy[float]:
+    lim = math.log(factor)
+    return st.floats(-lim, lim, allow_nan=False).map(lambda x: value * math.exp(x))
+
+
+@st.composite
+def drives(draw: st.DrawFn, factor: float = 2.0) -> ehsd.DriveParameters:
+    """A single drive, every parameter within ``factor`` of the paper's."""
+    return ehsd.DriveParameters(**{k: draw(_scaled(v, factor)) for k, v in PAPER.items()})
+
+
+@st.composite
+def pd_links(
+    draw: st.DrawFn, k: tuple[float, float] = (1.0, 6.0), T: tuple[float, float] = (0.0, 0.08)
+) -> ehsd.RealPD:
+    """A real PD link; in about a third of the draws with an inertia ``T_in <= 0.3 ms``."""
+    kk = draw(st.floats(*k))
+    TT = draw(st.floats(*T))
+    T_in = draw(st.one_of(st.just(0.0), st.floats(1e-6, 3e-4)))
+    return ehsd.RealPD(k=kk, T=TT, T_in=T_in)
+
+
+@st.composite
+def stable_designs(draw: st.DrawFn) -> tuple[ehsd.DriveParameters, ehsd.RealPD]:
+    """A (drive, link) pair whose closed loop is stable with a clear margin.
+
+    Designs whose slowest pole lies within 1e-6·|λ| of the imaginary axis are rejected, so
+    a borderline Routh–Hurwitz/eigenvalue disagreement cannot decide a property.
+    """
+    drive = draw(drives())
+    link = draw(pd_links())
+    lam = ehsd.poles(drive, link).poles
+    assume(bool(np.all(lam.real < -1e-6 * np.abs(lam))))
+    return drive, link

@@ -1,0 +1,200 @@
+"""Property tests (hypothesis) of the step-quality figures: invariants over random designs.
+
+Designs are drawn around the paper's drive (every parameter within a factor 2 of section 4
+of Sokolov, Krol, Stepanova, "Choice of Correcting Link for Electrohydraulic Servo Drive of
+Technological Equipment") with a real PD link (k in [1, 6], T in [0, 0.08] s, sometimes an
+inertia T_in).  The properties:
+
+* the steady state is ΔU/k_fb (ΔU·k_yu) for every stable design;
+* the figures do not depend on the internal grid (``refine=2`` and ``4``);
+* a batch gives bitwise the same figures as the designs one by one;
+* a negative step mirrors the displacement and keeps every time and percentage;
+* sign and order relations between the figures, and the character follows the reversals;
+* unstable designs give ``stable = False`` and NaN figures, without raising.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from conftest import PAPER, drives, pd_links, stable_designs
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import ehsd
+from ehsd import RealPD
+
+SETTINGS = settings(
+    max_examples=60,
+    deadline=None,
+    database=None,
+    suppress_health_check=[HealthCheck.filter_too_much],
+)
+
+FIGURES = (
+    "rise_time",
+    "settling_time",
+    "overshoot_percent",
+    "peak",
+    "peak_time",
+    "itae",
+    "ise",
+)
+#: Figures in units of time, a percentage or ITAE/ISE (unchanged by the sign of the step).
+EVEN = (
+    "rise_time",
+    "settling_time",
+    "overshoot_percent",
+    "undershoot_percent",
+    "peak_time",
+    "itae",
+    "ise",
+)
+
+steps = st.one_of(st.floats(0.1, 100.0), st.floats(-100.0, -0.1))
+
+
+def _rel(a: float, b: float) -> float:
+    if a == b:  # also inf == inf
+        return 0.0
+    return abs(a - b) / max(abs(b), 1e-300)
+
+
+@SETTINGS
+@given(stable_designs(), steps)
+def test_steady_state_is_step_over_k_fb(
+    design: tuple[ehsd.DriveParameters, RealPD], step: float
+) -> None:
+    drive, link = design
+    q = ehsd.step_quality(drive, link, step=step)
+    assert bool(q.stable)
+    # y_ss = -C A^-1 B ΔU by an LU solve: with an inertia T_in = 1 µs the loop is stiff
+    # (poles from -7 to -1e6 1/s) and the solve loses ~1e-11 (relative)
+    assert float(q.steady_state) == pytest.approx(step / drive.k_fb, rel=1e-9)
+
+
+@settings(SETTINGS, max_examples=40)
+@given(stable_designs())
+def test_figures_do_not_depend_on_the_grid(design: tuple[ehsd.DriveParameters, RealPD]) -> None:
+    drive, link = design
+    base = ehsd.step_quality(drive, link)
+    for refine in (2, 4):
+        fine = ehsd.step_quality(drive, link, refine=refine)
+        assert int(fine.intervals) > int(base.intervals)
+        for name in FIGURES:
+            a, b = float(fine.metric(name)), float(base.metric(name))
+            assert math.isfinite(a) == math.isfinite(b), name
+            assert _rel(a, b) <= 1e-6, (name, refine, a, b)
+        assert int(fine.velocity_reversals) == int(base.velocity_reversals)
+        assert str(fine.character) == str(base.character)
+
+
+@SETTINGS
+@given(st.lists(st.tuples(drives(), pd_links(T=(0.0, 0.2))), min_size=2, max_size=6))
+def test_batch_equals_single_designs_bitwise(
+    designs: list[tuple[ehsd.DriveParameters, RealPD]],
+) -> None:
+    drive = ehsd.DriveParameters(
+        **{k: np.array([d.as_dict()[k] for d, _ in designs]) for k in PAPER}
+    )
+    link = RealPD(
+        k=np.array([lk.k for _, lk in designs]),
+        T=np.array([lk.T for _, lk in designs]),
+        T_in=np.array([lk.T_in for _, lk in designs]),
+    )
+    batch = ehsd.step_quality(drive, link)
+    for i, (d, lk) in enumerate(designs):
+        one = ehsd.step_quality(d, lk)
+        for name in ehsd.METRICS:
+            a, b = np.asarray(batch.metric(name)[i]), np.asarray(one.metric(name))
+            if a.dtype.kind == "f":
+                assert a.tobytes() == b.tobytes() or (np.isnan(a) and np.isnan(b)), name
+            else:
+                assert a == b, name
+
+
+@SETTINGS
+@given(stable_designs(), st.floats(0.1, 100.0))
+def test_negative_step_mirrors_the_response(
+    design: tuple[ehsd.DriveParameters, RealPD], step: float
+) -> None:
+    drive, link = design
+    up = ehsd.step_quality(drive, link, step=step)
+    down = ehsd.step_quality(drive, link, step=-step)
+    assert float(down.steady_state) < 0
+    assert float(down.steady_state) == pytest.approx(-float(up.steady_state), rel=1e-14)
+    assert float(down.peak) == pytest.approx(-float(up.peak), rel=1e-12)
+    for name in EVEN:
+        assert _rel(float(down.metric(name)), float(up.metric(name))) <= 1e-12, name
+    assert int(down.velocity_reversals) == int(up.velocity_reversals)
+    assert str(down.character) == str(up.character)
+
+
+@settings(SETTINGS, max_examples=50)
+@given(stable_designs())
+def test_relations_between_figures(design: tuple[ehsd.DriveParameters, RealPD]) -> None:
+    drive, link = design
+    q = ehsd.step_quality(drive, link)
+    y_ss = float(q.steady_state)
+    os_, us = float(q.overshoot_percent), float(q.undershoot_percent)
+    assert os_ >= 0 and us >= 0
+    assert float(q.rise_time) > 0
+    assert float(q.settling_time) > float(q.rise_time)
+    assert float(q.itae) > 0 and float(q.ise) > 0
+    n = int(q.velocity_reversals)
+    assert n >= 0
+    assert str(q.character) == ehsd.CHARACTERS[min(n, 2)]
+    # a swing beyond the reversal tolerance must be counted
+    if os_ > 100 * q.reversal_tol or us > 100 * q.reversal_tol:
+        assert n >= 1
+    if os_ > 0:
+        assert float(q.peak) == pytest.approx(y_ss * (1 + os_ / 100), rel=1e-12)
+        assert 0 < float(q.peak_time) < float(q.t_end)
+    else:
+        assert float(q.peak) == y_ss and float(q.peak_time) == math.inf
+        # without overshoot the response has reached 90 % before it settles: the end of
+        # the rise (t90) precedes the settling time; t90 from exact samples of the response
+        t = np.linspace(0.0, float(q.t_end), 4001)
+        y = ehsd.step_response(drive, link, t=t).y / y_ss
+        i90 = int(np.argmax(y >= 0.9))
+        assert y[i90] >= 0.9
+        assert float(q.settling_time) >= t[i90 - 1]
+
+
+@SETTINGS
+@given(
+    st.one_of(
+        # the paper's drive with T beyond the stability boundary (T ≈ 0.15 s at k = 6)
+        st.tuples(st.just(ehsd.preset("paper")), pd_links(T=(0.2, 0.6))),
+        # the literal k_eb = 1754 A/V (D_EHSD ≈ 10^4 1/s)
+        st.tuples(
+            st.floats(500.0, 5000.0).map(lambda k_eb: ehsd.preset("paper").replace(k_eb=k_eb)),
+            pd_links(),
+        ),
+    )
+)
+def test_unstable_designs_give_nan_figures(design: tuple[ehsd.DriveParameters, RealPD]) -> None:
+    drive, link = design
+    assert not bool(ehsd.poles(drive, link).stable)
+    q = ehsd.step_quality(drive, link)
+    assert not bool(q.stable)
+    assert str(q.character) == "unstable"
+    assert int(q.velocity_reversals) == -1
+    for name in (*FIGURES, "steady_state", "undershoot_percent"):
+        assert math.isnan(float(q.metric(name))), name
+    rec = q.record()
+    assert rec["stable"] is False and rec["settling_time"] is None
+    assert math.isnan(float(ehsd.following_error(drive, link)))
+
+
+@SETTINGS
+@given(drives(), pd_links(T=(0.0, 0.2)))
+def test_stability_verdicts_agree(drive: ehsd.DriveParameters, link: RealPD) -> None:
+    """Routh–Hurwitz (step_quality) and the eigenvalues (poles) give the same verdict."""
+    lam = ehsd.poles(drive, link).poles
+    margin = np.max(lam.real / np.abs(lam))
+    if abs(margin) < 1e-6:
+        return  # too close to the boundary for either test to be decisive
+    assert bool(ehsd.step_quality(drive, link).stable) == bool(margin < 0)
