@@ -5,11 +5,13 @@ One run:
 (a) warms up ehsd's compiled kernels (not timed), then times ``ehsd.step_quality`` on a
     ``grid × grid`` batch of real-PD links (k in [1, 6], T in [0, 0.1] s) on the paper's
     drive, best of ``--repeat``;
-(b) times python-control's ``control.step_response(27*sys)`` + ``control.step_info(27*sys)``
-    per design on a random ``--sample`` of the same grid (``sys`` is a ``control.ss`` from
-    ``ehsd.to_control``, built before timing); as separate columns, ``step_info`` alone,
-    ehsd called one design at a time, and building the system the way a python-control
-    user would (``ct.tf`` blocks of Fig. 3 and ``ct.feedback``);
+(b) times python-control's ``r = control.step_response(27*sys)`` followed by
+    ``control.step_info(r.outputs, r.time, yfinal=...)`` (the metrics of that same
+    simulation: python-control's cheapest path to a response and its figures) per design
+    on a random ``--sample`` of the same grid (``sys`` is a ``control.ss`` from
+    ``ehsd.to_control``, built before timing); as separate columns, ehsd called one design
+    at a time, and building the system the way a python-control user would (``ct.tf``
+    blocks of Fig. 3 and ``ct.feedback``);
 (c) checks that the two agree on the sample: steady state, settling time within
     python-control's grid step (its SettlingTime is the first sample after the last one
     outside the 2 % band, so it lies in [t_s, t_s + dt]), and the sign of the overshoot
@@ -116,10 +118,11 @@ def main(argv: list[str] | None = None) -> int:
     grids = []
     pc_reversals = []
     for sys_ in systems:
+        y_final = STEP * float(np.real(sys_.dcgain()))
         t0 = time.perf_counter()
         resp = ct.step_response(STEP * sys_)
         t1 = time.perf_counter()
-        info = ct.step_info(STEP * sys_)
+        info = ct.step_info(resp.outputs, resp.time, yfinal=y_final)
         t2 = time.perf_counter()
         t_resp += t1 - t0
         t_info += t2 - t1
@@ -193,13 +196,12 @@ def main(argv: list[str] | None = None) -> int:
     print(f"  ehsd step_quality, batched                 {t_ehsd * 1e6:10.1f} us")
     print(f"  ehsd step_quality, one design per call     {t_single * 1e6:10.1f} us")
     print(f"  control.step_response(27*sys)              {t_resp * 1e6:10.1f} us")
-    print(f"  control.step_info(27*sys)                  {t_info * 1e6:10.1f} us")
+    print(f"  control.step_info(samples of that response){t_info * 1e6:10.1f} us")
     print(f"  control step_response + step_info          {(t_resp + t_info) * 1e6:10.1f} us")
     print(f"  (building sys with ct.tf + ct.feedback     {t_build * 1e6:10.1f} us, not in ratio)")
     print()
     ratio = (t_resp + t_info) / t_ehsd
     print(f"  ratio (step_response + step_info) / ehsd batched : {ratio:8.0f}x")
-    print(f"  ratio step_info alone / ehsd batched             : {t_info / t_ehsd:8.0f}x")
     print(
         f"  ratio (step_response + step_info) / ehsd single  : {(t_resp + t_info) / t_single:8.1f}x"
     )

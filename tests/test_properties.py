@@ -198,3 +198,35 @@ def test_stability_verdicts_agree(drive: ehsd.DriveParameters, link: RealPD) -> 
     if abs(margin) < 1e-6:
         return  # too close to the boundary for either test to be decisive
     assert bool(ehsd.step_quality(drive, link).stable) == bool(margin < 0)
+
+
+def test_grid_independence_on_lightly_damped_drives() -> None:
+    """Refining the internal grid three times changes no figure by more than 1e-6 and no
+    reversal count, on 1500 random drives with cylinder damping down to 0.03 (fast, lightly
+    damped modes whose velocity can dip through zero and back between two samples)."""
+    rng = np.random.default_rng(1)
+    n = 1500
+    p = ehsd.preset("paper").as_dict()
+
+    def spread() -> np.ndarray:
+        return rng.uniform(0.5, 2.0, n)
+
+    drive = ehsd.DriveParameters(
+        **{name: float(value) * spread() for name, value in p.items() if name != "zeta_c"},
+        zeta_c=rng.uniform(0.03, 0.6, n),
+    )
+    t_in = np.where(rng.random(n) < 0.3, rng.uniform(1e-5, 2e-3, n), 0.0)
+    link = ehsd.RealPD(k=rng.uniform(0.5, 8.0, n), T=rng.uniform(0.0, 0.1, n), T_in=t_in)
+    coarse = ehsd.step_quality(drive, link)
+    fine = ehsd.step_quality(drive, link, refine=3)
+    ok = coarse.stable
+    assert ok.sum() > 1000
+    np.testing.assert_array_equal(coarse.velocity_reversals, fine.velocity_reversals)
+    for name in ("rise_time", "settling_time", "peak", "itae", "ise", "peak_time"):
+        a, b = coarse.metric(name)[ok], fine.metric(name)[ok]
+        finite = np.isfinite(b)
+        np.testing.assert_array_equal(np.isfinite(a), finite)
+        np.testing.assert_allclose(a[finite], b[finite], rtol=1e-6, err_msg=name)
+    np.testing.assert_allclose(
+        coarse.overshoot_percent[ok], fine.overshoot_percent[ok], rtol=1e-6, atol=1e-9
+    )

@@ -19,7 +19,10 @@ Numerics (all exact up to rounding):
   ``Φ = e^{A h}``.  Between samples the exact solution is the Taylor series of
   ``e^{Aτ} d_k``, summed to machine precision (``‖A h‖`` is kept small by the choice of
   ``h``); event times (level crossings, extrema, band exits, zero crossings of the
-  error) are roots of that series, found by safeguarded Newton iteration.
+  error) are roots of that series, found by safeguarded Newton iteration.  Extrema are
+  bracketed by sign changes of the velocity at the samples, and, where the velocity keeps
+  its sign but its slope changes sign, by the sign of the velocity at its own extremum
+  (a dip through zero and back between two samples).
 """
 
 from __future__ import annotations
@@ -530,8 +533,8 @@ _NP = 8
 
 
 @njit(cache=True)
-def _step8(PT, d, dn, ry, rv):  # type: ignore[no-untyped-def]
-    """dn = Φ d with PT = Φᵀ zero-padded to 8×8; returns (ry·dn, rv·dn)."""
+def _step8(PT, d, dn, ry, rv, ra):  # type: ignore[no-untyped-def]
+    """dn = Φ d with PT = Φᵀ zero-padded to 8×8; returns (ry·dn, rv·dn, ra·dn)."""
     for r in range(_NP):
         dn[r] = 0.0
     for c in range(_NP):
@@ -540,14 +543,16 @@ def _step8(PT, d, dn, ry, rv):  # type: ignore[no-untyped-def]
             dn[r] += PT[c, r] * dc
     e = 0.0
     v = 0.0
+    a = 0.0
     for r in range(_NP):
         e += ry[r] * dn[r]
         v += rv[r] * dn[r]
-    return e, v
+        a += ra[r] * dn[r]
+    return e, v, a
 
 
 @njit(cache=True)
-def _stepn(PT, d, dn, ry, rv):  # type: ignore[no-untyped-def]
+def _stepn(PT, d, dn, ry, rv, ra):  # type: ignore[no-untyped-def]
     """As :func:`_step8` for any order (PT is n×n)."""
     n = PT.shape[0]
     for r in range(n):
@@ -558,10 +563,12 @@ def _stepn(PT, d, dn, ry, rv):  # type: ignore[no-untyped-def]
             dn[r] += PT[c, r] * dc
     e = 0.0
     v = 0.0
+    a = 0.0
     for r in range(n):
         e += ry[r] * dn[r]
         v += rv[r] * dn[r]
-    return e, v
+        a += ra[r] * dn[r]
+    return e, v, a
 
 
 #: Largest Taylor degree of the series between samples (the automatic grid needs ~30).
@@ -595,7 +602,7 @@ def _one_design(  # type: ignore[no-untyped-def]
     PV,
 ):
     """Figures of one design (see :func:`step_metrics`); WM (11, n, n), WV (12, n),
-    WT (2, JMAX + 1, n), WC (2, JMAX + 1), PM (p, p) and PV (4, p) with p = max(n, 8) are
+    WT (2, JMAX + 1, n), WC (3, JMAX + 1), PM (p, p) and PV (5, p) with p = max(n, 8) are
     the calling thread's workspaces."""
     n = A0.shape[0]
     nan = np.nan
@@ -661,21 +668,25 @@ def _one_design(  # type: ignore[no-untyped-def]
     dn8 = PV[1]
     ry8 = PV[2]
     rv8 = PV[3]
+    ra8 = PV[4]
     for r in range(npad):
         d8[r] = 0.0
         ry8[r] = 0.0
         rv8[r] = 0.0
+        ra8[r] = 0.0
         for c in range(npad):
             PT[r, c] = 0.0
     for r in range(n):
         d8[r] = -xss[r]
         ry8[r] = Ry[0, r]
         rv8[r] = Rv[0, r]
+        ra8[r] = Rv[1, r]  # h·dv/dt: the slope of the velocity series at θ = 0
         for c in range(n):
             PT[c, r] = Phi[r, c]
     d = d8[:n]
     ce = WC[0]
     cw = WC[1]
+    cdw = WC[2]
     pa = WV[8]
     pb = WV[9]
     pea = WV[10]
@@ -683,6 +694,7 @@ def _one_design(  # type: ignore[no-untyped-def]
     zz = np.zeros(5)  # zigzag state: direction, extreme, min, max, count
     e0 = -1.0
     v0 = 0.0
+    a0 = 0.0
     vsign = 0.0
     t10 = nan
     t90 = nan
@@ -703,18 +715,22 @@ def _one_design(  # type: ignore[no-untyped-def]
         if k >= K:
             # past the span: if the error still crosses zero, its t-weighted lobes would
             # cancel in |F(t)|; step on until the envelope bounds the rest of the ITAE,
-            # ∫_t^∞ τ|e| dτ <= env·|y_ss|·(t/σ + 1/σ²), below 1e-9 of it
+            # ∫_t^∞ τ|e| dτ <= env·|y_ss|·(t/σ + 1/σ²), below 1e-7 of it
             t_now = k * h
             rest = env * abs(yss) * (t_now / sigma + 1.0 / (sigma * sigma))
-            if not (have_r12 and k < 8 * K and rest > 1e-9 * (itae + abs(Fprev))):
+            if not (have_r12 and k < 8 * K and rest > 1e-7 * (itae + abs(Fprev))):
                 break
         if npad == _NP:
-            e1, v1 = _step8(PT, d8, dn8, ry8, rv8)
+            e1, v1, a1 = _step8(PT, d8, dn8, ry8, rv8, ra8)
         else:
-            e1, v1 = _stepn(PT, d8, dn8, ry8, rv8)
+            e1, v1, a1 = _stepn(PT, d8, dn8, ry8, rv8, ra8)
         turn = vsign != 0.0 and v1 * vsign < 0.0
+        # the velocity has an extremum inside the interval but the same sign at its ends:
+        # it may dip through zero and back (two turns of the piston between samples)
+        dip = vsign != 0.0 and not turn and a0 * a1 < 0.0 and (a0 * vsign < 0.0)
         if not (
             turn
+            or dip
             or (e0 < -0.9 <= e1)
             or (e0 < -0.1 <= e1)
             or (e0 < 0.0 <= e1)
@@ -731,8 +747,6 @@ def _one_design(  # type: ignore[no-untyped-def]
             pb[0] = 1.0
             pea[0] = e0
             peb[0] = e1
-            the = -1.0
-            ee = 0.0
             if turn:
                 Jw = _coeffs(Rv, d, J, cw)
                 the = _root(cw, Jw, 0.0, 0.0, 1.0, v0 if v0 != 0.0 else vsign, v1)
@@ -744,6 +758,29 @@ def _one_design(  # type: ignore[no-untyped-def]
                 pb[1] = 1.0
                 pea[1] = ee
                 peb[1] = e1
+            elif dip:
+                Jw = _coeffs(Rv, d, J, cw)
+                for j in range(Jw):
+                    cdw[j] = (j + 1) * cw[j + 1]
+                tha = _root(cdw, max(Jw - 1, 0), 0.0, 0.0, 1.0, a0, a1)
+                va, _g = _horner(cw, Jw, tha)
+                if va * vsign < 0.0:
+                    # two sign changes of the velocity: a turn on each side of θa
+                    r1_ = _root(cw, Jw, 0.0, 0.0, tha, v0, va)
+                    r2_ = _root(cw, Jw, 0.0, tha, 1.0, va, v1)
+                    e_r1, _g = _horner(ce, Je, r1_)
+                    e_r2, _g = _horner(ce, Je, r2_)
+                    npieces = 3
+                    pb[0] = r1_
+                    peb[0] = e_r1
+                    pa[1] = r1_
+                    pb[1] = r2_
+                    pea[1] = e_r1
+                    peb[1] = e_r2
+                    pa[2] = r2_
+                    pb[2] = 1.0
+                    pea[2] = e_r2
+                    peb[2] = e1
             for pc in range(npieces):
                 ta = pa[pc]
                 tb = pb[pc]
@@ -781,13 +818,13 @@ def _one_design(  # type: ignore[no-untyped-def]
                     lvl = band if ea > 0.0 else -band
                     ts = (k + _root(ce, Je, lvl, ta, tb, ea, eb)) * h
                     pending = False
-                if pc == 0 and npieces == 2:
-                    # an extremum of the displacement at θ = the, value y/y_ss = 1 + ee
+                if pc < npieces - 1:
+                    # an extremum of the displacement at θ = tb, value y/y_ss = 1 + eb
                     next_ += 1
-                    yv = 1.0 + ee
+                    yv = 1.0 + eb
                     if yv > mx:
                         mx = yv
-                        mx_t = (k + the) * h
+                        mx_t = (k + tb) * h
                     mn = min(mn, yv)
                     _zigzag(yv, rtol, zz)
         if v1 != 0.0:
@@ -796,6 +833,7 @@ def _one_design(  # type: ignore[no-untyped-def]
             d8[r] = dn8[r]
         e0 = e1
         v0 = v1
+        a0 = a1
         env = max(env * leak, abs(e1))
     # the limit y/y_ss = 1 closes the zigzag
     if zz[0] > 0.0 and zz[1] - 1.0 > rtol:
@@ -876,10 +914,10 @@ def step_metrics(  # type: ignore[no-untyped-def]
         WM = np.empty((11, n, n))
         WV = np.empty((12, n))
         WT = np.empty((2, JMAX + 1, n))
-        WC = np.empty((2, JMAX + 1))
+        WC = np.empty((3, JMAX + 1))
         npad = max(n, _NP)
         PM = np.empty((npad, npad))
-        PV = np.empty((4, npad))
+        PV = np.empty((5, npad))
         for i in range(t, N, T):
             for j in range(out_f.shape[1]):
                 out_f[i, j] = np.nan

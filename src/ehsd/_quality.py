@@ -123,9 +123,9 @@ def _decay_span(band: float, reversal_tol: float) -> float:
 
 
 #: Sample step target ``h·ρ`` (ρ, the bound of the spectral radius, exceeds it by at most
-#: 40 %): at least 4 samples per period of the fastest mode, so no pair of extrema falls
-#: between two samples.
-RHO_H = 1.5
+#: 40 %): at least π samples per period of the fastest mode.  A velocity that dips through
+#: zero and back between two samples is caught from the acceleration at the samples.
+RHO_H = 2.0
 MIN_INTERVALS = 64
 MAX_INTERVALS = 1 << 22
 
