@@ -17,6 +17,14 @@ from typing import TYPE_CHECKING
 
 from ._config import Config, config_from_dict, load_config, override
 from ._errors import ConfigError, EhsdError, OutputError, ParameterError, UnitError
+from ._frequency import (
+    Margins,
+    bandwidth,
+    bode_data,
+    closed_loop_response,
+    margins,
+    open_loop_response,
+)
 from ._links import LINK_TYPES, PID, IdealPD, LeadLag, Link, NoLink, RealPD, make_link
 from ._parameters import DRIVE_UNITS, PRESETS, DriveParameters, preset
 from ._quality import (
@@ -29,6 +37,7 @@ from ._quality import (
 )
 from ._scheme import StateSpace, closed_loop
 from ._simulation import Response, forced_response, ramp_response, step_response
+from ._stability import StabilityLimit, stability_limit
 from ._sweep import SweepResult, sweep
 from ._transfer import PoleTable, TransferFunction, poles, to_control, transfer_function
 from ._units import to_si
@@ -51,27 +60,35 @@ __all__ = [
     "IdealPD",
     "LeadLag",
     "Link",
+    "Margins",
     "NoLink",
     "OutputError",
     "ParameterError",
     "PoleTable",
     "RealPD",
     "Response",
+    "StabilityLimit",
     "StateSpace",
     "StepQuality",
     "SweepResult",
     "TransferFunction",
     "UnitError",
+    "bandwidth",
+    "bode_data",
     "closed_loop",
+    "closed_loop_response",
     "config_from_dict",
     "following_error",
     "forced_response",
     "load_config",
     "make_link",
+    "margins",
+    "open_loop_response",
     "override",
     "poles",
     "preset",
     "ramp_response",
+    "stability_limit",
     "step_quality",
     "step_response",
     "sweep",

@@ -32,7 +32,14 @@ import math
 import numpy as np
 from numba import njit, prange
 
-__all__ = ["grid_response", "poly_decay_rate", "poly_hurwitz", "poly_rho_bound", "step_metrics"]
+__all__ = [
+    "grid_response",
+    "hurwitz_many",
+    "poly_decay_rate",
+    "poly_hurwitz",
+    "poly_rho_bound",
+    "step_metrics",
+]
 
 _PADE7 = np.array([17297280.0, 8648640.0, 1995840.0, 277200.0, 25200.0, 1512.0, 56.0, 1.0])
 _THETA7 = 0.9504178996162932
@@ -279,6 +286,13 @@ def poly_hurwitz(p):  # type: ignore[no-untyped-def]
     if w0 == 0.0:
         return False
     return _routh(c)
+
+
+@njit(parallel=True, cache=True)
+def hurwitz_many(den, out):  # type: ignore[no-untyped-def]
+    """out[i] = Routh–Hurwitz stability of the polynomial den[i] (descending)."""
+    for i in prange(den.shape[0]):
+        out[i] = poly_hurwitz(den[i])
 
 
 @njit(cache=True)

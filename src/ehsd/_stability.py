@@ -1,0 +1,164 @@
+"""Stability limits of a link parameter, found by bisection on the stability verdict.
+
+Where a design loses stability as one parameter of its link grows (the time constant T of
+the PD link, for the paper's drive), the limit is bracketed on a grid and refined by
+bisection on the Routh–Hurwitz verdict of the closed-loop characteristic polynomial (all
+poles in the open left half-plane), vectorised over any number of designs (one bisection
+step for all of them at once).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ._batch import FloatArray
+from ._errors import ParameterError
+from ._kernels import hurwitz_many
+from ._links import make_link
+from ._parameters import DriveParameters
+from ._transfer import closed_loop_polynomials
+
+__all__ = ["StabilityLimit", "stability_limit"]
+
+
+@dataclass(frozen=True, eq=False)
+class StabilityLimit:
+    """The largest value of ``parameter`` up to which the loop stays stable.
+
+    Attributes
+    ----------
+    parameter
+        Name of the link parameter that grows (``"T"``).
+    limit
+        Per design: the first loss of stability as the parameter grows from ``start`` —
+        stable on ``[start, limit)``, unstable just above; ``inf`` if stable over the whole
+        searched range, ``nan`` if already unstable at ``start``.  SI units.
+    lower, upper
+        The final bracket (stable at ``lower``, unstable at ``upper``).
+    start, stop
+        The searched range.
+    """
+
+    parameter: str
+    limit: FloatArray
+    lower: FloatArray
+    upper: FloatArray
+    start: float
+    stop: float
+
+    def record(self, index: int | tuple[int, ...] = ()) -> dict[str, Any]:
+        """One design's limit as plain values (``None`` for inf/nan)."""
+
+        def plain(v: float) -> float | None:
+            return float(v) if np.isfinite(v) else None
+
+        return {
+            "parameter": self.parameter,
+            "limit": plain(float(self.limit[index])),
+            "stable_at": plain(float(self.lower[index])),
+            "unstable_at": plain(float(self.upper[index])),
+            "searched": [self.start, self.stop],
+        }
+
+
+def _stable(drive: DriveParameters, kind: str, params: dict[str, Any]) -> np.ndarray:
+    """Routh–Hurwitz verdict on the closed-loop characteristic polynomial (the same test
+    as :func:`ehsd.step_quality`'s ``stable``), batched."""
+    link = make_link(kind, **params)
+    _, den = closed_loop_polynomials(drive, link)
+    flat = np.ascontiguousarray(den.reshape(-1, den.shape[-1]))
+    out = np.empty(flat.shape[0], dtype=np.bool_)
+    hurwitz_many(flat, out)
+    return out.reshape(den.shape[:-1])
+
+
+def stability_limit(
+    drive: DriveParameters,
+    link_type: str,
+    parameter: str,
+    fixed: dict[str, ArrayLike],
+    *,
+    start: float = 0.0,
+    stop: float = 10.0,
+    points: int = 400,
+    rtol: float = 1e-6,
+) -> StabilityLimit:
+    """Limit of stability of ``parameter`` for each design of the ``fixed`` batch.
+
+    Parameters
+    ----------
+    drive
+        A single drive.
+    link_type
+        Config name of the link (``"real-pd"``).
+    parameter
+        The link parameter that grows (``"T"``).
+    fixed
+        The other link parameters; arrays give a batch of designs (e.g. ``k`` over a map).
+    start, stop
+        Range searched for the first loss of stability [SI].
+    points
+        Grid used to bracket the limit (log-spaced above ``start``).
+    rtol
+        Relative width of the final bracket.
+
+    Examples
+    --------
+    >>> from ehsd import preset
+    >>> lim = stability_limit(preset("paper"), "real-pd", "T", {"k": 6.0}, stop=1.0)
+    >>> round(float(lim.limit), 4)
+    0.1485
+    """
+    if not (np.isfinite(start) and np.isfinite(stop) and 0 <= start < stop):
+        raise ParameterError(f"{parameter} range", [start, stop], "0 <= start < stop")
+    if drive.shape != ():
+        raise ParameterError("drive", f"a batch of shape {drive.shape}", "a single drive")
+    shape = np.broadcast_shapes(*(np.shape(v) for v in fixed.values()))
+    size = int(np.prod(shape, dtype=np.int64))
+    flat = {k: np.broadcast_to(np.asarray(v, float), shape).ravel() for k, v in fixed.items()}
+    lo_grid = start if start > 0 else stop * 1e-6
+    grid = np.unique(np.concatenate([[start], np.geomspace(lo_grid, stop, points)]))
+    # stability over the grid for all designs at once: (size, points)
+    params: dict[str, Any] = {k: v[:, None] for k, v in flat.items()}
+    params[parameter] = grid[None, :]
+    stable = np.broadcast_to(_stable(drive, link_type, params), (size, grid.size))
+    limit = np.full(size, np.inf)
+    lower = np.full(size, stop)
+    upper = np.full(size, np.inf)
+    first_unstable = np.argmax(~stable, axis=1)
+    has_loss = ~stable.all(axis=1)
+    at_start = ~stable[:, 0]
+    limit[at_start] = np.nan
+    lower[at_start] = np.nan
+    upper[at_start] = start
+    todo = has_loss & ~at_start
+    lo = np.where(todo, grid[np.maximum(first_unstable - 1, 0)], np.nan)
+    hi = np.where(todo, grid[first_unstable], np.nan)
+    idx = np.flatnonzero(todo)
+    for _ in range(200):
+        if idx.size == 0:
+            break
+        width = hi[idx] - lo[idx]
+        active = width > rtol * hi[idx]
+        if not np.any(active):
+            break
+        ia = idx[active]
+        mid = 0.5 * (lo[ia] + hi[ia])
+        p = {k: v[ia] for k, v in flat.items()}
+        p[parameter] = mid
+        ok = _stable(drive, link_type, p)
+        lo[ia] = np.where(ok, mid, lo[ia])
+        hi[ia] = np.where(ok, hi[ia], mid)
+    limit[todo] = hi[todo]
+    lower[todo] = lo[todo]
+    upper[todo] = hi[todo]
+
+    def r(a: np.ndarray) -> FloatArray:
+        out: FloatArray = a.reshape(shape)
+        return out
+
+    return StabilityLimit(parameter, r(limit), r(lower), r(upper), float(start), float(stop))
