@@ -453,7 +453,9 @@ def test_velocity_reversals_brute_force(k: float, T: float) -> None:
     t = np.linspace(0, float(q.t_end), 400_001)
     y = ehsd.step_response(DRIVE, link, t=t).y / float(q.steady_state)
     assert int(q.velocity_reversals) == _brute_reversals(y, q.reversal_tol)
-    # the largest sample lies below the exact maximum, by O((omega dt)^2)
+    # the largest sample lies below the exact maximum, by O((omega dt)^2); the samples
+    # themselves carry the rounding of 4e5 chained steps (~1e-12 of y_ss, seen 7e-13 at
+    # k = 6, T = 0.03 s, where scipy's expm at ehsd's peak time gives ehsd's value)
     os_samples = 100 * max(0.0, y.max() - 1)
-    assert 0 <= float(q.overshoot_percent) - os_samples <= 1e-5
+    assert -1e-9 <= float(q.overshoot_percent) - os_samples <= 1e-5
     assert math.isfinite(float(q.itae))

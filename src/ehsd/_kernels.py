@@ -62,6 +62,16 @@ def _matmul(A, B, out):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True)
+def _matvec(A, x, out):  # type: ignore[no-untyped-def]
+    n = A.shape[0]
+    for i in range(n):
+        s = 0.0
+        for j in range(n):
+            s += A[i, j] * x[j]
+        out[i] = s
+
+
+@njit(cache=True)
 def _lu_solve(M, R):  # type: ignore[no-untyped-def]
     """Solve ``M X = R`` in place (R is overwritten by X); partial pivoting. Returns ok."""
     n = M.shape[0]
@@ -112,7 +122,7 @@ def _norm1(A):  # type: ignore[no-untyped-def]
 
 @njit(cache=True)
 def _expm_ws(A, W, out):  # type: ignore[no-untyped-def]
-    """out = e^A by [7/7] Padé with scaling and squaring; W is a (6, n, n) workspace."""
+    """out = e^A by [7/7] Padé with scaling and squaring; W is a (5, n, n) workspace."""
     n = A.shape[0]
     nrm = _norm1(A)
     s = 0
@@ -124,7 +134,7 @@ def _expm_ws(A, W, out):  # type: ignore[no-untyped-def]
     X4 = W[2]
     X6 = W[3]
     T = W[4]
-    U = W[5]
+    U = X4  # X4 is free once T and V are formed
     for i in range(n):
         for j in range(n):
             X[i, j] = A[i, j] * scale
@@ -158,7 +168,7 @@ def _expm(A):  # type: ignore[no-untyped-def]
     """Matrix exponential by [7/7] Padé with scaling and squaring."""
     n = A.shape[0]
     out = np.empty((n, n))
-    _expm_ws(A, np.empty((6, n, n)), out)
+    _expm_ws(A, np.empty((5, n, n)), out)
     return out
 
 
@@ -326,13 +336,14 @@ def poly_rho_bound(p):  # type: ignore[no-untyped-def]
 
 @njit(cache=True)
 def poly_decay_rate(p, rho):  # type: ignore[no-untyped-def]
-    """σ* = −max Re λ of a Hurwitz polynomial, from below within 0.5 %, by bisection in
-    log σ on Hurwitz tests of p(s − σ) (σ* only sets the simulated span)."""
+    """σ* = −max Re λ of a Hurwitz polynomial, from below within 3 %, by bisection in
+    log σ on Hurwitz tests of p(s − σ) (σ* only sets the simulated span; below 1e-9 of
+    the spectral radius it is returned as that floor)."""
     c, w0 = _normalised(p)
     q = np.empty_like(c)
     rows = np.zeros((2, c.size // 2 + 2))
     hi = rho / w0
-    lo = hi * 1e-12
+    lo = hi * 1e-9
     _shift_into(c, -lo, q)
     if not _routh_ws(q, rows):
         return lo * w0
@@ -343,7 +354,7 @@ def poly_decay_rate(p, rho):  # type: ignore[no-untyped-def]
             lo = mid
         else:
             hi = mid
-        if hi < 1.005 * lo:
+        if hi < 1.03 * lo:
             break
     return lo * w0
 
@@ -456,16 +467,19 @@ def _root(c, J, level, lo, hi, flo, fhi):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True)
-def _t_integral(c, J, tk, h, th):  # type: ignore[no-untyped-def]
-    """∫_0^θ (t_k + h u) poly(c)(u) du, the ITAE antiderivative's increment (÷ h)."""
+def _t_integral(c, J, tk, h, sz):  # type: ignore[no-untyped-def]
+    """∫_0^θz (t_k + h θ) e(θ) dθ (the ITAE antiderivative's increment ÷ h) for the series
+    e = poly(c)(σ) about the interval's midpoint, σ = 2θ − 1, up to σ = sz."""
     s1 = 0.0
     s2 = 0.0
-    p = th
+    p = sz
+    m = -1.0
     for j in range(J + 1):
-        s1 += c[j] * p / (j + 1)
-        s2 += c[j] * p * th / (j + 2)
-        p *= th
-    return tk * s1 + h * s2
+        s1 += c[j] * (p - m) / (j + 1)
+        s2 += c[j] * (p * sz - m * -1.0) / (j + 2)
+        p *= sz
+        m *= -1.0
+    return 0.5 * ((tk + 0.5 * h) * s1 + 0.5 * h * s2)
 
 
 @njit(cache=True)
@@ -661,16 +675,22 @@ def _one_design(  # type: ignore[no-untyped-def]
     else:
         K = int(min(max(math.ceil(t_end * rho / rho_h), k_min), k_max))
     h = t_end / K
+    # the series between samples are taken about the interval's midpoint: in the
+    # variable σ = 2θ − 1 ∈ [−1, 1] their terms fall like ‖A h/2‖^j / j!
+    Ahh = Ah
     for r in range(n):
         for c in range(n):
-            Ah[r, c] = Ai[r, c] * h
-    _expm_ws(Ah, WM[0:6], Phi)
-    J = min(_taylor_order(_norm1(Ah)), JMAX)
-    # Taylor rows of the normalised error and velocity: R[j] = c (A h)^j / j! / y_ss
+            Ahh[r, c] = Ai[r, c] * (0.5 * h)
+    Phh = WM[5]
+    _expm_ws(Ahh, WM[0:5], Phh)
+    _matmul(Phh, Phh, Phi)
+    J = min(_taylor_order(_norm1(Ahh)), JMAX)
+    # Taylor rows of the normalised error and velocity: R[j] = c (A h/2)^j / j! / y_ss
     Ry = WT[0]
     Rv = WT[1]
-    _rows_table(cyi, Ah, J, 1.0 / yss, Ry)
-    _rows_table(cvi, Ah, J, 1.0 / yss, Rv)
+    _rows_table(cyi, Ahh, J, 1.0 / yss, Ry)
+    _rows_table(cvi, Ahh, J, 1.0 / yss, Rv)
+    dmid = WV[6]
     r1 = WV[4]
     r2 = WV[5]
     have_r12 = False
@@ -742,6 +762,20 @@ def _one_design(  # type: ignore[no-untyped-def]
         # the velocity has an extremum inside the interval but the same sign at its ends:
         # it may dip through zero and back (two turns of the piston between samples)
         dip = vsign != 0.0 and not turn and a0 * a1 < 0.0 and (a0 * vsign < 0.0)
+        Jw = 0
+        tha = 0.0
+        va = 0.0
+        have_mid = False
+        if dip:
+            # the velocity at its own extremum σa decides (the series of v, then of v')
+            _matvec(Phh, d, dmid)
+            have_mid = True
+            Jw = _coeffs(Rv, dmid, J, cw)
+            for j in range(Jw):
+                cdw[j] = (j + 1) * cw[j + 1]
+            tha = _root(cdw, max(Jw - 1, 0), 0.0, -1.0, 1.0, a0, a1)
+            va, _g = _horner(cw, Jw, tha)
+            dip = va * vsign < 0.0
         if not (
             turn
             or dip
@@ -755,15 +789,17 @@ def _one_design(  # type: ignore[no-untyped-def]
             if abs(e1) > band:
                 pending = True
         else:
-            Je = _coeffs(Ry, d, J, ce)
+            if not have_mid:
+                _matvec(Phh, d, dmid)
+            Je = _coeffs(Ry, dmid, J, ce)
             npieces = 1
-            pa[0] = 0.0
+            pa[0] = -1.0
             pb[0] = 1.0
             pea[0] = e0
             peb[0] = e1
             if turn:
-                Jw = _coeffs(Rv, d, J, cw)
-                the = _root(cw, Jw, 0.0, 0.0, 1.0, v0 if v0 != 0.0 else vsign, v1)
+                Jw = _coeffs(Rv, dmid, J, cw)
+                the = _root(cw, Jw, 0.0, -1.0, 1.0, v0 if v0 != 0.0 else vsign, v1)
                 ee, _g = _horner(ce, Je, the)
                 npieces = 2
                 pb[0] = the
@@ -773,37 +809,31 @@ def _one_design(  # type: ignore[no-untyped-def]
                 pea[1] = ee
                 peb[1] = e1
             elif dip:
-                Jw = _coeffs(Rv, d, J, cw)
-                for j in range(Jw):
-                    cdw[j] = (j + 1) * cw[j + 1]
-                tha = _root(cdw, max(Jw - 1, 0), 0.0, 0.0, 1.0, a0, a1)
-                va, _g = _horner(cw, Jw, tha)
-                if va * vsign < 0.0:
-                    # two sign changes of the velocity: a turn on each side of θa
-                    r1_ = _root(cw, Jw, 0.0, 0.0, tha, v0, va)
-                    r2_ = _root(cw, Jw, 0.0, tha, 1.0, va, v1)
-                    e_r1, _g = _horner(ce, Je, r1_)
-                    e_r2, _g = _horner(ce, Je, r2_)
-                    npieces = 3
-                    pb[0] = r1_
-                    peb[0] = e_r1
-                    pa[1] = r1_
-                    pb[1] = r2_
-                    pea[1] = e_r1
-                    peb[1] = e_r2
-                    pa[2] = r2_
-                    pb[2] = 1.0
-                    pea[2] = e_r2
-                    peb[2] = e1
+                # two sign changes of the velocity: a turn on each side of θa
+                r1_ = _root(cw, Jw, 0.0, -1.0, tha, v0, va)
+                r2_ = _root(cw, Jw, 0.0, tha, 1.0, va, v1)
+                e_r1, _g = _horner(ce, Je, r1_)
+                e_r2, _g = _horner(ce, Je, r2_)
+                npieces = 3
+                pb[0] = r1_
+                peb[0] = e_r1
+                pa[1] = r1_
+                pb[1] = r2_
+                pea[1] = e_r1
+                peb[1] = e_r2
+                pa[2] = r2_
+                pb[2] = 1.0
+                pea[2] = e_r2
+                peb[2] = e1
             for pc in range(npieces):
                 ta = pa[pc]
                 tb = pb[pc]
                 ea = pea[pc]
                 eb = peb[pc]
                 if math.isnan(t10) and ea < -0.9 <= eb:
-                    t10 = (k + _root(ce, Je, -0.9, ta, tb, ea, eb)) * h
+                    t10 = (k + 0.5 * (_root(ce, Je, -0.9, ta, tb, ea, eb) + 1.0)) * h
                 if math.isnan(t90) and ea < -0.1 <= eb:
-                    t90 = (k + _root(ce, Je, -0.1, ta, tb, ea, eb)) * h
+                    t90 = (k + 0.5 * (_root(ce, Je, -0.1, ta, tb, ea, eb) + 1.0)) * h
                 if (ea < 0.0 and eb >= 0.0) or (ea > 0.0 and eb <= 0.0):
                     if not have_r12:
                         # rows C A^-1 and C A^-2 of the ITAE antiderivative, once
@@ -830,15 +860,15 @@ def _one_design(  # type: ignore[no-untyped-def]
                     pending = True
                 elif abs(ea) > band:
                     lvl = band if ea > 0.0 else -band
-                    ts = (k + _root(ce, Je, lvl, ta, tb, ea, eb)) * h
+                    ts = (k + 0.5 * (_root(ce, Je, lvl, ta, tb, ea, eb) + 1.0)) * h
                     pending = False
                 if pc < npieces - 1:
-                    # an extremum of the displacement at θ = tb, value y/y_ss = 1 + eb
+                    # an extremum of the displacement at σ = tb, value y/y_ss = 1 + eb
                     next_ += 1
                     yv = 1.0 + eb
                     if yv > mx:
                         mx = yv
-                        mx_t = (k + tb) * h
+                        mx_t = (k + 0.5 * (tb + 1.0)) * h
                     mn = min(mn, yv)
                     _zigzag(yv, rtol, zz)
         if v1 != 0.0:
