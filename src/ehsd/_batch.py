@@ -7,6 +7,7 @@ single design is a batch of shape ``()``.  Records validate themselves on constr
 from __future__ import annotations
 
 import dataclasses
+import math
 from typing import Any, Self
 
 import numpy as np
@@ -31,6 +32,11 @@ def as_field(
     """
     if isinstance(value, bool):
         raise ParameterError(name, value, "a number, not a boolean")
+    if type(value) is float and math.isfinite(value):  # the common scalar case, fast
+        if (positive and not value > 0) or (nonnegative and not value >= 0):
+            expected = "a number > 0" if positive else "a number >= 0"
+            raise ParameterError(name, value, expected)
+        return value
     try:
         arr = np.array(value, dtype=np.float64)
     except (TypeError, ValueError):

@@ -293,12 +293,16 @@ def step_quality(
     done = 0
     for idx, d, lk in groups:
         _, den, err = loop_polynomials(d, lk)
-        k_yu = 1.0 / d.flat()["k_fb"]
+        gshape = np.broadcast_shapes(d.shape, lk.shape)
+        k_yu = 1.0 / d.flat(gshape)["k_fb"]
         for start in range(0, idx.size, CHUNK):
             sl = slice(start, min(start + CHUNK, idx.size))
-            sub = np.arange(sl.start, sl.stop)
-            ss = closed_loop(d.take(sub), lk.take(sub, lk.shape if lk.shape else None))
-            n = sub.size
+            if sl.stop - sl.start == idx.size:
+                ss = closed_loop(d, lk)  # the whole group in one chunk: no copies
+            else:
+                sub = np.arange(sl.start, sl.stop)
+                ss = closed_loop(d.take(sub, gshape), lk.take(sub, gshape))
+            n = sl.stop - sl.start
             of = np.empty((n, 13))
             oi = np.empty((n, 5), dtype=np.int64)
             step_metrics(

@@ -174,10 +174,15 @@ def structure_groups(
 ) -> tuple[tuple[int, ...], list[tuple[np.ndarray, DriveParameters, Link]]]:
     """Split a broadcast batch into groups of one realisation structure.
 
-    Returns the broadcast shape and a list of ``(flat_indices, drive_subset, link_subset)``.
+    Returns the broadcast shape and a list of ``(flat_indices, drive_subset, link_subset)``;
+    with a single structure the subsets are the records themselves (broadcasting to the
+    whole batch, flat order = ``flat_indices``).
     """
     shape = np.broadcast_shapes(drive.shape, link.shape)
     codes = np.broadcast_to(link.structure(), shape).ravel()
+    if codes.size == 0 or np.all(codes == codes[0]):
+        # one structure: the records themselves, in broadcast order
+        return shape, [(np.arange(codes.size), drive, link)]
     groups = []
     for code in np.unique(codes):
         idx = np.flatnonzero(codes == code)
