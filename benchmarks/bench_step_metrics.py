@@ -85,7 +85,7 @@ def main(argv: list[str] | None = None) -> int:
         "--sample", type=int, default=200, help="designs timed with python-control (default 200)"
     )
     parser.add_argument("--seed", type=int, default=0, help="seed of the sample (default 0)")
-    parser.add_argument("--repeat", type=int, default=7, help="ehsd timings, best of (default 3)")
+    parser.add_argument("--repeat", type=int, default=7, help="ehsd timings, best of (default 7)")
     args = parser.parse_args(argv)
     if args.grid < 2 or args.sample < 1 or args.repeat < 1:
         parser.error("--grid must be >= 2, --sample and --repeat >= 1")
