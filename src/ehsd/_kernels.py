@@ -560,43 +560,39 @@ def _zigzag(yv, rtol, st):  # type: ignore[no-untyped-def]
 _NP = 8
 
 
-@njit(cache=True)
-def _step8(PT, d, dn, ry, rv, ra):  # type: ignore[no-untyped-def]
-    """dn = Φ d with PT = Φᵀ zero-padded to 8×8; returns (ry·dn, rv·dn, ra·dn)."""
-    for r in range(_NP):
+@njit(cache=True, inline="always")
+def _step_m(PT, d, dn, ry, rv, ra, m):  # type: ignore[no-untyped-def]
+    """dn = Φ d with PT = Φᵀ (m×m used); returns (ry·dn, rv·dn, ra·dn).  Called with a
+    literal m the loops unroll (measured: 12 ns a step at m = 6, 20 ns at 8 padded)."""
+    for r in range(m):
         dn[r] = 0.0
-    for c in range(_NP):
+    for c in range(m):
         dc = d[c]
-        for r in range(_NP):
+        for r in range(m):
             dn[r] += PT[c, r] * dc
     e = 0.0
     v = 0.0
     a = 0.0
-    for r in range(_NP):
+    for r in range(m):
         e += ry[r] * dn[r]
         v += rv[r] * dn[r]
         a += ra[r] * dn[r]
     return e, v, a
+
+
+@njit(cache=True)
+def _step6(PT, d, dn, ry, rv, ra):  # type: ignore[no-untyped-def]
+    return _step_m(PT, d, dn, ry, rv, ra, 6)
+
+
+@njit(cache=True)
+def _step8(PT, d, dn, ry, rv, ra):  # type: ignore[no-untyped-def]
+    return _step_m(PT, d, dn, ry, rv, ra, _NP)
 
 
 @njit(cache=True)
 def _stepn(PT, d, dn, ry, rv, ra):  # type: ignore[no-untyped-def]
-    """As :func:`_step8` for any order (PT is n×n)."""
-    n = PT.shape[0]
-    for r in range(n):
-        dn[r] = 0.0
-    for c in range(n):
-        dc = d[c]
-        for r in range(n):
-            dn[r] += PT[c, r] * dc
-    e = 0.0
-    v = 0.0
-    a = 0.0
-    for r in range(n):
-        e += ry[r] * dn[r]
-        v += rv[r] * dn[r]
-        a += ra[r] * dn[r]
-    return e, v, a
+    return _step_m(PT, d, dn, ry, rv, ra, PT.shape[0])
 
 
 #: Largest Taylor degree of the series between samples (the automatic grid needs ~30).
@@ -754,7 +750,9 @@ def _one_design(  # type: ignore[no-untyped-def]
             rest = env * abs(yss) * (t_now / sigma + 1.0 / (sigma * sigma))
             if not (have_r12 and k < 8 * K and rest > 1e-7 * (itae + abs(Fprev))):
                 break
-        if npad == _NP:
+        if npad == 6:
+            e1, v1, a1 = _step6(PT, d8, dn8, ry8, rv8, ra8)
+        elif npad == _NP:
             e1, v1, a1 = _step8(PT, d8, dn8, ry8, rv8, ra8)
         else:
             e1, v1, a1 = _stepn(PT, d8, dn8, ry8, rv8, ra8)
@@ -959,7 +957,7 @@ def step_metrics(  # type: ignore[no-untyped-def]
         WV = np.empty((12, n))
         WT = np.empty((2, JMAX + 1, n))
         WC = np.empty((3, JMAX + 1))
-        npad = max(n, _NP)
+        npad = n if n == 6 else max(n, _NP)  # the paper's order runs unpadded
         PM = np.empty((npad, npad))
         PV = np.empty((5, npad))
         for i in range(t, N, T):
