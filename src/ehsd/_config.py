@@ -32,9 +32,10 @@ from ._batch import as_field
 from ._errors import ConfigError, ParameterError, UnitError
 from ._links import LINK_TYPES, Link, make_link
 from ._parameters import DRIVE_UNITS, PRESETS, DriveParameters, preset
+from ._study import StudySettings
 from ._units import describe_unit, to_si
 
-__all__ = ["Config", "config_from_dict", "load_config", "override"]
+__all__ = ["Config", "config_from_dict", "load_config", "override", "study_settings"]
 
 #: Sections this module reads.
 _SECTIONS = ("drive", "link", "input", "quality")
@@ -541,3 +542,89 @@ def _flag_quantity(flag: str, value: object, unit: str) -> float:
         return to_si(flag, value, unit)
     except UnitError as exc:
         raise ConfigError(str(exc)) from None
+
+
+# --------------------------------------------------------------------------- [study]
+
+#: Keys of ``[study]``: kind of value and the SI unit of its numbers.
+_STUDY_KEYS: dict[str, tuple[str, str]] = {
+    "k_family": ("list", ""),
+    "T_family": ("list", "s"),
+    "T_family_k": ("number", ""),
+    "t_in_range": ("list", ""),
+    "t_in_points": ("int", ""),
+    "t_in_tolerance": ("number", ""),
+    "map_k": ("axis", ""),
+    "map_T": ("axis", "s"),
+    "limit_rtol": ("number", ""),
+    "samples": ("int", ""),
+}
+
+
+def study_settings(config: Config) -> StudySettings:
+    """The ``[study]`` section of a configuration as validated :class:`StudySettings`.
+
+    Every key is optional (the paper's families and ranges by default)::
+
+        [study]
+        k_family = [1, 2, 3, 4, 5, 6]           # Fig. 5, at T = 0
+        T_family = ["10 ms", "20 ms", "40 ms"]  # Fig. 6, at T_family_k
+        T_family_k = 6                          # default: the configured link's k
+        t_in_range = [0.001, 10]                # multiples of T_min
+        t_in_points = 41
+        t_in_tolerance = "5 %"
+        map_k = [0.5, 8, 200]                   # start, stop, points
+        map_T = ["0 s", "0.6 s", 200]
+
+    Parameters
+    ----------
+    config
+        A loaded configuration; its ``raw["study"]`` table is read.
+
+    Raises
+    ------
+    ConfigError
+        One line naming the dotted key, the value as written and what is expected.
+
+    Examples
+    --------
+    >>> cfg = config_from_dict({"study": {"k_family": [1, 3], "map_T": ["0 s", "0.2 s", 50]}})
+    >>> s = study_settings(cfg)
+    >>> s.k_family, s.map_T
+    ((1.0, 3.0), (0.0, 0.2, 50))
+    """
+    reader = _Reader(config.source)
+    table = reader.section(config.raw, "study")
+    if table is None:
+        return StudySettings()
+    reader.check_keys(table, "study", _STUDY_KEYS)
+    values: dict[str, Any] = {}
+    for name, raw in table.items():
+        kind, unit = _STUDY_KEYS[name]
+        key = f"study.{name}"
+        if kind in ("list", "axis"):
+            if not isinstance(raw, list):
+                expected = "[start, stop, points]" if kind == "axis" else "a list of values"
+                raise reader.invalid(key, raw, expected)
+            if kind == "axis":
+                if len(raw) != 3:
+                    raise reader.invalid(key, raw, "[start, stop, points]")
+                start = reader.quantity(key, raw[0], unit)
+                stop = reader.quantity(key, raw[1], unit)
+                points = raw[2]
+                if isinstance(points, bool) or not isinstance(points, int):
+                    raise reader.invalid(key, raw, "a whole number of points as the third item")
+                values[name] = (start, stop, points)
+            else:
+                values[name] = tuple(reader.quantity(key, v, unit) for v in raw)
+        elif kind == "int":
+            if isinstance(raw, bool) or not isinstance(raw, int):
+                raise reader.invalid(key, raw, "a whole number")
+            values[name] = raw
+        else:
+            values[name] = reader.quantity(key, raw, unit)
+    try:
+        return StudySettings(**values)
+    except ParameterError as exc:
+        written = table.get(exc.key.removeprefix("study."), exc.value)
+        raise reader.invalid(exc.key, written, exc.expected) from None
