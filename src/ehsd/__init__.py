@@ -15,7 +15,7 @@ Examples
 
 from typing import TYPE_CHECKING
 
-from ._config import Config, config_from_dict, load_config, override
+from ._config import Config, config_from_dict, load_config, override, study_settings
 from ._errors import ConfigError, EhsdError, OutputError, ParameterError, UnitError
 from ._frequency import (
     Margins,
@@ -38,6 +38,7 @@ from ._quality import (
 from ._scheme import StateSpace, closed_loop
 from ._simulation import Response, forced_response, ramp_response, step_response
 from ._stability import StabilityLimit, stability_limit
+from ._study import StudyResult, StudySettings, run_study
 from ._sweep import SweepResult, sweep
 from ._transfer import PoleTable, TransferFunction, poles, to_control, transfer_function
 from ._units import to_si
@@ -70,6 +71,8 @@ __all__ = [
     "StabilityLimit",
     "StateSpace",
     "StepQuality",
+    "StudyResult",
+    "StudySettings",
     "SweepResult",
     "TransferFunction",
     "UnitError",
@@ -88,9 +91,11 @@ __all__ = [
     "poles",
     "preset",
     "ramp_response",
+    "run_study",
     "stability_limit",
     "step_quality",
     "step_response",
+    "study_settings",
     "sweep",
     "symbolic_transfer_function",
     "to_control",

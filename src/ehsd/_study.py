@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -318,7 +318,6 @@ class StudyResult:
     inertia: InertiaStudy
     map: StabilityMap
     frequency: FrequencyStudy
-    extra: dict[str, Any] = field(default_factory=dict)
 
     def summary(self) -> dict[str, Any]:
         """JSON-ready summary (plain floats, ``None`` for inf/nan), deterministic."""
