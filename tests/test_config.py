@@ -13,6 +13,7 @@ import math
 from pathlib import Path
 
 import pytest
+from conftest import PAPER
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -47,17 +48,7 @@ band = 0.02
 reversal_tol = 0.001
 """
 
-PAPER_SI = {
-    "k_eb": 1.754,
-    "T_cw": 0.01,
-    "k_Qi": 5.16e-4,
-    "T_2a": 1.27e-3,
-    "T_1a": 1.17e-3,
-    "F": 9.15e-3,
-    "T_c": 2.62e-3,
-    "zeta_c": 0.25,
-    "k_fb": 108.0,
-}
+PAPER_SI = PAPER  # section 4 of the paper, SI (tests/conftest.py)
 
 
 def write(tmp_path: Path, text: str, name: str = "config.toml") -> Path:

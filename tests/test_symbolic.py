@@ -15,6 +15,7 @@ import time
 import numpy as np
 import pytest
 import sympy as sp
+from conftest import PAPER
 
 from ehsd import _symbolic
 from ehsd._errors import ParameterError
@@ -47,18 +48,7 @@ PAPER_EQ4 = {
     "a6": T_2a**2 * T_c**2 * T_cw / D,
 }
 
-#: Section 4 of the paper (k_eb read as 1.754 A/V, see ehsd._parameters), k = 6, T = 0.04 s.
-SECTION4 = {
-    "k_eb": 1.754,
-    "T_cw": 0.01,
-    "k_Qi": 5.16e-4,
-    "T_2a": 1.27e-3,
-    "T_1a": 1.17e-3,
-    "F": 9.15e-3,
-    "T_c": 2.62e-3,
-    "zeta_c": 0.25,
-    "k_fb": 108.0,
-}
+SECTION4 = PAPER  # section 4 of the paper, SI (tests/conftest.py)
 PD = {"k": 6.0, "T": 0.04}
 
 
