@@ -85,10 +85,11 @@ def test_map_boundary_and_fastest_monotonic(study: ehsd._study.StudyResult) -> N
             assert np.all(col[m.T < t_star * (1 - 1e-3)])
     fm = m.fastest_monotonic
     assert fm is not None
-    mono = np.asarray(m.quality.character == "monotonic")
+    mono = np.asarray(m.quality.character == "monotonic") & (m.quality.overshoot_percent == 0)
     assert fm["settling_time"] == pytest.approx(np.min(m.quality.settling_time[mono]))
     q = ehsd.step_quality(DRIVE, ehsd.RealPD(k=fm["k"], T=fm["T"]))
     assert str(q.character) == "monotonic"
+    assert float(q.overshoot_percent) == 0
 
 
 def test_frequency_study_matches_margins(study: ehsd._study.StudyResult) -> None:

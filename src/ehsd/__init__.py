@@ -41,6 +41,7 @@ from ._stability import StabilityLimit, stability_limit
 from ._study import StudyResult, StudySettings, run_study
 from ._sweep import SweepResult, sweep
 from ._transfer import PoleTable, TransferFunction, poles, to_control, transfer_function
+from ._tuning import Constraints, TuneResult, default_bounds, tune
 from ._units import to_si
 
 if TYPE_CHECKING:  # imported lazily at run time (sympy is slow to import)
@@ -56,6 +57,7 @@ __all__ = [
     "PRESETS",
     "Config",
     "ConfigError",
+    "Constraints",
     "DriveParameters",
     "EhsdError",
     "IdealPD",
@@ -75,12 +77,14 @@ __all__ = [
     "StudySettings",
     "SweepResult",
     "TransferFunction",
+    "TuneResult",
     "UnitError",
     "bandwidth",
     "bode_data",
     "closed_loop",
     "closed_loop_response",
     "config_from_dict",
+    "default_bounds",
     "following_error",
     "forced_response",
     "load_config",
@@ -101,6 +105,7 @@ __all__ = [
     "to_control",
     "to_si",
     "transfer_function",
+    "tune",
 ]
 
 __version__ = "0.1.0"

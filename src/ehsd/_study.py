@@ -234,8 +234,8 @@ class StabilityMap:
         Per k: the stability limit T*(k) in the map's T range (inf: stable throughout;
         nan: unstable at the smallest T), refined by bisection.
     fastest_monotonic
-        The grid point with the shortest settling time among monotonic designs
-        (``{"k", "T", "settling_time"}``), or ``None``.
+        The grid point with the shortest settling time among monotonic designs without
+        any overshoot (``{"k", "T", "settling_time"}``), or ``None``.
     """
 
     k: FloatArray
@@ -528,7 +528,9 @@ def run_study(
         stop=s.map_T[1],
         rtol=s.limit_rtol,
     )
-    mono = np.asarray(mq.character == "monotonic")
+    # machining forbids overshoot outright: a "monotonic" design whose overshoot stays
+    # below the reversal tolerance is not a candidate
+    mono = np.asarray(mq.character == "monotonic") & (np.asarray(mq.overshoot_percent) == 0)
     fastest = None
     if np.any(mono):
         ts = np.where(mono, mq.settling_time, np.inf)
