@@ -25,7 +25,18 @@ from ._frequency import (
     margins,
     open_loop_response,
 )
-from ._links import LINK_TYPES, PID, IdealPD, LeadLag, Link, NoLink, RealPD, make_link
+from ._links import (
+    LINK_TYPES,
+    PID,
+    AccelerationFeedback,
+    IdealPD,
+    LeadLag,
+    Link,
+    NoLink,
+    RealPD,
+    VelocityFeedback,
+    make_link,
+)
 from ._parameters import DRIVE_UNITS, PRESETS, DriveParameters, preset
 from ._quality import (
     CHARACTERS,
@@ -55,6 +66,7 @@ __all__ = [
     "METRIC_UNITS",
     "PID",
     "PRESETS",
+    "AccelerationFeedback",
     "Config",
     "ConfigError",
     "Constraints",
@@ -79,6 +91,7 @@ __all__ = [
     "TransferFunction",
     "TuneResult",
     "UnitError",
+    "VelocityFeedback",
     "bandwidth",
     "bode_data",
     "closed_loop",

@@ -26,12 +26,15 @@ from ._errors import ParameterError
 __all__ = [
     "LINK_TYPES",
     "PID",
+    "AccelerationFeedback",
+    "FeedbackBlock",
     "IdealPD",
     "LeadLag",
     "Link",
     "LinkRealisation",
     "NoLink",
     "RealPD",
+    "VelocityFeedback",
     "make_link",
 ]
 
@@ -47,6 +50,21 @@ class LinkRealisation(NamedTuple):
     C: FloatArray
     D: FloatArray
     E: FloatArray
+
+
+class FeedbackBlock(NamedTuple):
+    """Additional feedback from a measured signal of the drive into the electronic block's
+    input: ``z' = A z + B s``, ``u_f = C z + D s`` with ``s`` the named signal
+    (``"velocity"`` [m/s] or ``"acceleration"`` [m/s²]).
+
+    Shapes: ``A`` (N, m, m), ``B`` (N, m), ``C`` (N, m), ``D`` (N,).
+    """
+
+    signal: str
+    A: FloatArray
+    B: FloatArray
+    C: FloatArray
+    D: FloatArray
 
 
 def _zeros(n: int, m: int) -> tuple[FloatArray, FloatArray, FloatArray]:
@@ -93,6 +111,15 @@ class Link(BatchRecord):
     def parameters(self) -> dict[str, float | list[float]]:
         """The link's parameters in SI units."""
         return self.as_dict()
+
+    def feedback_polynomials(self) -> tuple[FloatArray, FloatArray]:
+        """Additional feedback into the electronic block's input, ``u_f = (N_f/D_f)·y``
+        [V]; shapes ``self.shape + (m,)``.  Series links have none: ``0/1``."""
+        return np.zeros((*self.shape, 1)), np.ones((*self.shape, 1))
+
+    def feedback_block(self) -> FeedbackBlock | None:
+        """Realisation of the additional feedback (flat batch), or ``None``."""
+        return None
 
     def describe(self) -> dict[str, object]:
         """Type and parameters, as written to JSON output."""
@@ -328,9 +355,115 @@ class PID(Link):
         return LinkRealisation(A, B, C, D, E)
 
 
+class _FeedbackLink(Link):
+    """A correction by additional feedback: no series link (``W_c = 1``)."""
+
+    def polynomials(self) -> tuple[FloatArray, FloatArray]:
+        return np.ones((*self.shape, 1)), np.ones((*self.shape, 1))
+
+    def realise(self) -> LinkRealisation:
+        n = self.size
+        return LinkRealisation(*_zeros(n, 0), np.ones(n), np.zeros(n))
+
+
+@dataclass(frozen=True, eq=False)
+class AccelerationFeedback(_FeedbackLink):
+    r"""Negative feedback of the piston's acceleration, through a real differentiating
+    link, into the electronic block's input: :math:`u_f = k_a s^2/(T_a s + 1)\,y`.
+
+    The paper names it the one additional feedback that lowers the oscillation without
+    reacting to the steady speed (it vanishes at constant velocity).
+
+    Parameters
+    ----------
+    k_a
+        Gain [V·s²/m], >= 0.
+    T_a
+        Time constant of the real differentiating link [s], > 0.
+
+    Examples
+    --------
+    >>> AccelerationFeedback(k_a=0.5, T_a=0.002).feedback_polynomials()
+    (array([0.5, 0. , 0. ]), array([0.002, 1.   ]))
+    """
+
+    kind: ClassVar[str] = "acceleration-fb"
+    UNITS: ClassVar[dict[str, str]] = {"k_a": "V*s^2/m", "T_a": "s"}
+    k_a: float | FloatArray
+    T_a: float | FloatArray
+
+    def __post_init__(self) -> None:
+        self._check(positive=("T_a",), nonnegative=("k_a",))
+
+    def feedback_polynomials(self) -> tuple[FloatArray, FloatArray]:
+        z = np.zeros(self.shape)
+        return _stack(self.k_a, z, z), _stack(self.T_a, np.ones(self.shape))
+
+    def feedback_block(self) -> FeedbackBlock:
+        p = self.flat()
+        n = p["k_a"].size
+        A, B, C = _zeros(n, 1)
+        A[:, 0, 0] = -1.0 / p["T_a"]
+        B[:, 0] = p["k_a"] / p["T_a"]
+        C[:, 0] = 1.0
+        return FeedbackBlock("acceleration", A, B, C, np.zeros(n))
+
+
+@dataclass(frozen=True, eq=False)
+class VelocityFeedback(_FeedbackLink):
+    r"""Negative feedback of the piston's velocity into the electronic block's input,
+    :math:`u_f = k_v s/(T_v s + 1)\,y` (``T_v = 0``: an ideal velocity gauge).
+
+    For comparison: it reacts to the steady speed, so a ramp is followed with an error
+    that grows with :math:`k_v` (see :func:`ehsd.following_error`).
+
+    Parameters
+    ----------
+    k_v
+        Gain [V·s/m], >= 0.
+    T_v
+        Filter time constant [s], >= 0.
+
+    Examples
+    --------
+    >>> VelocityFeedback(k_v=2.0).feedback_polynomials()
+    (array([2., 0.]), array([0., 1.]))
+    """
+
+    kind: ClassVar[str] = "velocity-fb"
+    UNITS: ClassVar[dict[str, str]] = {"k_v": "V*s/m", "T_v": "s"}
+    k_v: float | FloatArray
+    T_v: float | FloatArray = 0.0
+
+    def __post_init__(self) -> None:
+        self._check(nonnegative=("k_v", "T_v"))
+
+    def structure(self) -> FloatArray:
+        return np.broadcast_to(np.asarray(self.T_v) > 0, self.shape).astype(float)
+
+    def feedback_polynomials(self) -> tuple[FloatArray, FloatArray]:
+        return _stack(self.k_v, np.zeros(self.shape)), _stack(self.T_v, np.ones(self.shape))
+
+    def feedback_block(self) -> FeedbackBlock:
+        p = self.flat()
+        n = p["k_v"].size
+        if np.all(p["T_v"] == 0):
+            return FeedbackBlock("velocity", *_zeros(n, 0), p["k_v"].copy())
+        if not np.all(p["T_v"] > 0):
+            raise ParameterError(
+                "link", "a batch of several structures", "one structure: split it by structure()"
+            )
+        A, B, C = _zeros(n, 1)
+        A[:, 0, 0] = -1.0 / p["T_v"]
+        B[:, 0] = p["k_v"] / p["T_v"]
+        C[:, 0] = 1.0
+        return FeedbackBlock("velocity", A, B, C, np.zeros(n))
+
+
 #: Link classes by their config name.
 LINK_TYPES: dict[str, type[Link]] = {
-    cls.kind: cls for cls in (NoLink, IdealPD, RealPD, LeadLag, PID)
+    cls.kind: cls
+    for cls in (NoLink, IdealPD, RealPD, LeadLag, PID, AccelerationFeedback, VelocityFeedback)
 }
 
 

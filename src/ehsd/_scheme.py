@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._batch import FloatArray
-from ._links import Link, LinkRealisation
+from ._links import FeedbackBlock, Link, LinkRealisation
 from ._parameters import DriveParameters
 
 __all__ = ["StateSpace", "closed_loop", "feedback", "forward_path", "series", "structure_groups"]
@@ -165,8 +165,36 @@ def closed_loop(drive: DriveParameters, link: Link) -> StateSpace:
     """
     shape = np.broadcast_shapes(drive.shape, link.shape)
     d = drive.flat(shape)
-    lk = link.take(np.arange(int(np.prod(shape, dtype=np.int64))), shape).realise()
-    return feedback(forward_path(d, lk), d["k_fb"])
+    flat = link.take(np.arange(int(np.prod(shape, dtype=np.int64))), shape)
+    forward = forward_path(d, flat.realise())
+    extra = flat.feedback_block()
+    if extra is None:
+        return feedback(forward, d["k_fb"])
+    return _feedback_with(forward, d, extra)
+
+
+def _feedback_with(forward: StateSpace, d: dict[str, FloatArray], fb: FeedbackBlock) -> StateSpace:
+    r"""Close the loop through the gauge ``k_fb`` and an additional feedback ``fb``.
+
+    The electronic block sees :math:`e = U - k_{fb}y - u_f`, :math:`u_f = C_z z + D_z s`,
+    :math:`z' = A_z z + B_z s`, with the signal ``s`` a row of the cylinder's states
+    (velocity ``v``, or acceleration :math:`\dot v = v_d/T_c`).
+    """
+    N, n, m = forward.A.shape[0], forward.order, fb.A.shape[-1]
+    sig = forward.row("v")
+    if fb.signal == "acceleration":
+        sig = forward.row("v_d") / d["T_c"][:, None]
+    A = np.zeros((N, n + m, n + m))
+    Bf = forward.B[:, :, None]
+    out_rows = d["k_fb"][:, None] * forward.C + fb.D[:, None] * sig
+    A[:, :n, :n] = forward.A - Bf * out_rows[:, None, :]
+    A[:, :n, n:] = -Bf * fb.C[:, None, :]
+    A[:, n:, :n] = fb.B[:, :, None] * sig[:, None, :]
+    A[:, n:, n:] = fb.A
+    B = np.concatenate([forward.B, np.zeros((N, m))], axis=1)
+    C = np.concatenate([forward.C, np.zeros((N, m))], axis=1)
+    names = (*forward.states, *(f"fb{j}" for j in range(m)))
+    return StateSpace(A, B, C, forward.D.copy(), names)
 
 
 def structure_groups(

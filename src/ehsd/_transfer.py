@@ -67,7 +67,9 @@ def _cancel_s(num: FloatArray, den: FloatArray) -> tuple[FloatArray, FloatArray]
 def loop_polynomials(
     drive: DriveParameters, link: Link
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """Flat ``(num, den, err)``: ``N_c``, ``N_c + s P D_c/D`` and ``P D_c/D``.
+    """Flat ``(num, den, err)``: ``N_c D_f``, ``N_c (D_f + N_f/k_fb) + s P D_c D_f/D`` and
+    ``(den - num)/s`` (for a series link, ``N_f = 0``, ``D_f = 1``: ``N_c``,
+    ``N_c + s P D_c/D`` and ``P D_c/D``).
 
     ``err`` is the numerator of the step error: ``(W(s) − W(0))/s = −k_yu·err/den`` when
     ``den(0) = num(0)`` (a loop with an integrator).  Common factors ``s`` of the link's
@@ -82,9 +84,17 @@ def loop_polynomials(
     num_c, den_c = _cancel_s(num_c, den_c)
     P = drive_polynomial(drive, shape)
     D = np.broadcast_to(np.asarray(drive.D_EHSD, dtype=float), shape).ravel()
-    err = polymul(P / D[:, None], den_c)
-    den = polyadd(num_c, np.concatenate([err, np.zeros((size, 1))], axis=1))
-    return trim(num_c), trim(den), trim(err)
+    # additional feedback u_f = (N_f/D_f)·y (zero for series links); N_f has a factor s
+    n_f, d_f = link.feedback_polynomials()
+    k_fb = np.broadcast_to(np.asarray(drive.k_fb, dtype=float), shape).ravel()
+    n_f = np.broadcast_to(n_f, (*shape, n_f.shape[-1])).reshape(size, -1) / k_fb[:, None]
+    d_f = np.broadcast_to(d_f, (*shape, d_f.shape[-1])).reshape(size, -1)
+    num = polymul(num_c, d_f)
+    err = polyadd(
+        polymul(num_c, n_f[:, :-1]), polymul(polymul(P / D[:, None], den_c), d_f)
+    )  # (den - num)/s, formed without cancellation
+    den = polyadd(num, np.concatenate([err, np.zeros((size, 1))], axis=1))
+    return trim(num), trim(den), trim(err)
 
 
 def closed_loop_polynomials(drive: DriveParameters, link: Link) -> tuple[FloatArray, FloatArray]:
