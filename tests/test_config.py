@@ -209,7 +209,8 @@ ERRORS = [
         '[link]\ntype = "pd"\n',
         "link.type",
         "'pd'",
-        "one of none, ideal-pd, real-pd, lead-lag, pid, acceleration-fb, velocity-fb; did you mean 'ideal-pd' or 'real-pd'?",
+        "one of none, ideal-pd, real-pd, lead-lag, pid, acceleration-fb, velocity-fb;"
+        " did you mean 'ideal-pd' or 'real-pd'?",
     ),
     ('[link]\ntype = "Real-PD"\n', "link.type", "'Real-PD'", "did you mean 'real-pd'?"),
     ("[link]\ntype = 3\n", "link.type", "= 3:", "one of none, ideal-pd"),
@@ -289,7 +290,8 @@ MISSING = [
     ("[drive]\n", 'drive.k_eb: missing; expected a quantity in A/V (or set preset = "paper")'),
     (
         "[link]\nk = 6\n",
-        "link.type: missing; expected one of none, ideal-pd, real-pd, lead-lag, pid, acceleration-fb, velocity-fb",
+        "link.type: missing; expected one of none, ideal-pd, real-pd, lead-lag, pid,"
+        " acceleration-fb, velocity-fb",
     ),
     ('[link]\ntype = "real-pd"\n', "link.k: missing; expected a dimensionless number for real-pd"),
     (
