@@ -420,3 +420,56 @@ def test_atomic_write_keeps_permissions(files: Path) -> None:
 def test_json_ready() -> None:
     value = {"a": [float("nan"), float("inf"), -0.0, 1], "b": (True, "x", None)}
     assert _cli._json_ready(value) == {"a": [None, None, 0.0, 1], "b": [True, "x", None]}
+
+
+# --------------------------------------------------------------------------- study, sweep --plot
+
+
+def test_sweep_plot_draws_the_map(capsys: pytest.CaptureFixture[str], files: Path) -> None:
+    status, out, err = run(capsys, "sweep", "--k", "1:6:8", "--T", "0:0.2:8", "--plot", "map.svg")
+    assert status == 0 and "wrote map.svg" in err
+    assert "settling [s]" in out  # the table is still printed
+    svg = (files / "map.svg").read_text(encoding="utf-8")
+    assert "<svg" in svg[:1000] and "<image" in svg  # regions as a raster image
+    assert "stability limit T*(k)" in svg  # the refined boundary is in the legend
+    status, out, err = run(
+        capsys, "sweep", "--k", "1,6", "--T-in", "0:1ms:3", "--plot", "m.png", "--quiet"
+    )
+    assert (status, out, err) == (0, "", "")
+    assert (files / "m.png").read_bytes().startswith(PNG_SIGNATURE)
+
+
+STUDY_ERRORS = [
+    (["sweep", "--k", "1:6:3", "--plot", "m.png"], ["--plot", "two swept parameters", "--k"]),
+    (
+        ["sweep", "--k", "1:6:3", "--T", "0", "--plot", "m.png"],
+        ["--plot: --T = '0'", "2 increasing"],
+    ),
+    (["sweep", "--k", "1:6:3", "--T", "0,1", "--plot", "m.jpg"], ["--plot m.jpg", "'.jpg'"]),
+    (["study", "--k", "nan"], ["--k = 'nan'"]),
+    (["study", "-o", "no/such/dir"], ["-o no/such/dir", "does not exist"]),
+    (["study", "bad.toml"], ["bad.toml: line 1: invalid TOML"]),
+    (["study", "--jsn"], ["No such option: --jsn", "--json"]),
+]
+
+
+@pytest.mark.parametrize(
+    ("args", "parts"), STUDY_ERRORS, ids=[" ".join(a) for a, _ in STUDY_ERRORS]
+)
+def test_study_and_plot_errors_are_one_line(
+    capsys: pytest.CaptureFixture[str], files: Path, args: list[str], parts: list[str]
+) -> None:
+    status, out, err = run(capsys, *args)
+    assert out == ""
+    assert_error_line(status, err, *parts)
+    assert not [p for p in files.iterdir() if p.name.startswith(("m.", "ehsd-study"))]
+
+
+def test_study_help(capsys: pytest.CaptureFixture[str]) -> None:
+    status, out, err = run(capsys, "study", "--help")
+    assert status == 0 and err == ""
+    assert "Examples:" in out and "ehsd study" in out
+    for option in ("--output", "-o", "--force", "--json", "--quiet"):
+        assert option in out
+    status, out, _ = run(capsys, "--help")
+    assert "ehsd study" in out and "study" in out

@@ -1,4 +1,4 @@
-"""The ``ehsd`` command line: ``simulate``, ``tf`` and ``sweep``.
+"""The ``ehsd`` command line: ``study`` (the main job), ``simulate``, ``tf`` and ``sweep``.
 
 A thin layer over the public API: it parses the command line, calls :mod:`ehsd`, and
 prints.  Numbers come from the API; this module only formats them.  Every mistake in a
@@ -12,14 +12,13 @@ An unexpected failure prints ``ehsd: internal error: ...`` and exits with 1 (set
 
 ``--json`` writes only the JSON document to stdout (NaN and infinity become ``null``);
 progress and notes go to stderr.  Output files (``--csv``, ``--plot``) are written
-atomically: either the complete new file or the old one untouched.
+atomically: either the complete new file or the old one untouched; ``ehsd study`` builds
+its whole report directory aside and swaps it into place the same way.
 """
 
 from __future__ import annotations
 
 import contextlib
-import csv
-import io
 import json
 import math
 import os
@@ -34,13 +33,12 @@ import typer
 
 import ehsd
 
-from . import _quality
+from . import _quality, _report
 from ._io import atomic_write, check_output_path
 
 __all__ = ["METRIC_UNITS", "app", "main"]
 
 METRIC_UNITS = _quality.METRIC_UNITS
-_CSV_UNITS = _quality.METRIC_UNITS_ASCII
 
 #: Largest ``num`` of one ``start:stop:num`` axis (the sweep limits the whole grid).
 MAX_AXIS_POINTS = 1_000_000
@@ -59,6 +57,7 @@ real PD link k = 6, T = 0.04 s, T_in = 0 and a 27 V step.  Values may carry unit
 _EXAMPLES_ROOT = """Examples:
 
 \b
+  ehsd study                              # the whole study, report in ./ehsd-study
   ehsd simulate
   ehsd simulate --k 1 --T 0 --json
   ehsd tf --symbolic
@@ -90,6 +89,16 @@ _EXAMPLES_SWEEP = """Examples:
   ehsd sweep --k 1:6:6                    # k = 1, 2, ..., 6 (start:stop:num, inclusive)
   ehsd sweep --k 1,2,4,6 --T 0:40ms:5 --json
   ehsd sweep drive.toml --k 1:10:10 --T 0,0.02,0.04 --csv grid.csv
+  ehsd sweep --k 1:6:60 --T 0:0.1:60 --plot map.png --quiet
+"""
+
+_EXAMPLES_STUDY = """Examples:
+
+\b
+  ehsd study                              # the paper's drive and link, into ./ehsd-study
+  ehsd study drive.toml -o report --force # replace an earlier report in ./report
+  ehsd study --T "30 ms" --json           # summary.json on stdout as well
+  ehsd study --quiet                      # no progress, no paragraph
 """
 
 app = typer.Typer(
@@ -531,32 +540,8 @@ def _progress_bar(enabled: bool) -> Iterator[Callable[[int, int], None] | None]:
 
 def _csv_text(result: ehsd.SweepResult, units: Mapping[str, str]) -> tuple[str, int]:
     """One row per grid point: axis values, then every metric; header with units."""
-    names = list(result.axes)
-    header = [f"{n} [{units[n] or '-'}]" for n in names]
-    header += [f"{m} [{_CSV_UNITS[m]}]" if _CSV_UNITS[m] else m for m in ehsd.METRICS]
-    grids = np.meshgrid(*result.axes.values(), indexing="ij")
-    columns: list[list[Any]] = [g.ravel().tolist() for g in grids]
-    columns += [
-        np.asarray(result.quality.plain(m), dtype=object).ravel().tolist() for m in ehsd.METRICS
-    ]
-
-    def cell(value: Any) -> str:
-        if value is None:
-            return ""
-        if isinstance(value, bool):
-            return "true" if value else "false"
-        if isinstance(value, float):
-            return repr(value + 0.0) if math.isfinite(value) else ""
-        return str(value)
-
-    buffer = io.StringIO()
-    writer = csv.writer(buffer, lineterminator="\n")
-    writer.writerow(header)
-    rows = 0
-    for row in zip(*columns, strict=True):
-        writer.writerow([cell(v) for v in row])
-        rows += 1
-    return buffer.getvalue(), rows
+    axes = {name: (values, units[name]) for name, values in result.axes.items()}
+    return _report.metrics_csv(axes, result.quality)
 
 
 def _print_sweep(result: ehsd.SweepResult, units: Mapping[str, str]) -> None:
@@ -617,6 +602,15 @@ def sweep(
         str | None,
         typer.Option("--csv", metavar="FILE", help="Write one row per grid point to FILE."),
     ] = None,
+    plot: Annotated[
+        str | None,
+        typer.Option(
+            "--plot",
+            metavar="FILE",
+            help="Write the map of a 2-D sweep (character, contours, stability boundary) "
+            "as .png or .svg.",
+        ),
+    ] = None,
     quiet: QuietOpt = False,
 ) -> None:
     """Step quality over the grid of all combinations of link parameter values.
@@ -624,6 +618,9 @@ def sweep(
     Each of --k, --T, --T-in takes a SPEC, start:stop:num (num values from start to stop
     inclusive) or a comma list; each value may carry a unit ('40ms').  The link type is
     the configuration's; its parameters without a SPEC keep their configured values.
+    With two SPECs, --plot draws the grid as a map (the figure of 'ehsd study'): the
+    character of the transient, contours of settling time and overshoot, and the
+    stability limit of the second parameter for each value of the first.
     """
     if json_out and csv_path is not None:
         raise ehsd.ConfigError("--json and --csv cannot be used together")
@@ -636,8 +633,24 @@ def sweep(
         raise ehsd.ConfigError("nothing to sweep; give at least one of --k, --T, --T-in")
     if csv_path is not None:
         check_output_path(csv_path, what="--csv")
+    if plot is not None:
+        from ._figures import FIGURE_FORMATS
+
+        if len(specs) != 2:
+            flags = ", ".join(flag for _, flag, _ in specs)
+            raise ehsd.ConfigError(
+                f"--plot draws a map of two swept parameters; got {len(specs)} ({flags}); "
+                "give exactly two of --k, --T, --T-in"
+            )
+        check_output_path(plot, what="--plot", suffixes=FIGURE_FORMATS)
     cfg = _configure(config, step=step, band=band, reversal_tol=reversal_tol)
     axes = {name: _spec_values(cfg, name, flag, spec) for name, flag, spec in specs}
+    if plot is not None:
+        for (_, flag, spec), values in zip(specs, axes.values(), strict=True):
+            if values.size < 2 or not np.all(np.diff(values) > 0):
+                raise ehsd.ConfigError(
+                    f"--plot: {flag} = {spec!r}: a map needs at least 2 increasing values"
+                )
     fixed = {n: float(v) for n, v in cfg.link.parameters().items() if n not in axes}  # type: ignore[arg-type]
     with _progress_bar(not quiet and sys.stderr.isatty()) as progress:
         result = ehsd.sweep(
@@ -651,6 +664,9 @@ def sweep(
             progress=progress,
         )
     units = cfg.link.UNITS
+    if plot is not None:
+        written = _sweep_map(cfg, result, plot)
+        _note(f"wrote {written}", quiet)
     if json_out:
         _print_json(result.to_dict())
     elif csv_path is not None:
@@ -659,6 +675,173 @@ def sweep(
         _note(f"wrote {rows} rows to {written}", quiet)
     elif not quiet:
         _print_sweep(result, units)
+
+
+def _sweep_map(cfg: ehsd.Config, result: ehsd.SweepResult, plot: str) -> Any:
+    """The map figure of a 2-D sweep, written to ``plot``."""
+    from ._figures import map_figure, save_figure
+
+    (x_name, x), (y_name, y) = result.axes.items()
+    units = cfg.link.UNITS
+    limit = ehsd.stability_limit(
+        cfg.drive,
+        result.link_type,
+        y_name,
+        {x_name: x, **result.fixed},
+        start=float(y[0]),
+        stop=float(y[-1]),
+        rtol=1e-4,
+    )
+    marks = []
+    configured = cfg.link.parameters()
+    cx, cy = (float(configured[n]) for n in (x_name, y_name))  # type: ignore[arg-type]
+    if x[0] <= cx <= x[-1] and y[0] <= cy <= y[-1]:
+        marks.append(
+            (f"configured: {x_name} = {_fmt(cx, 4)}, {y_name} = {_fmt(cy, 4)}", cx, cy, "*")
+        )
+    fixed = ", ".join(
+        f"{n} = {_fmt(v, 4)}" + (f" {units[n]}" if units.get(n) else "")
+        for n, v in result.fixed.items()
+    )
+    figure = map_figure(
+        x,
+        y,
+        result.quality,
+        x_name=x_name,
+        y_name=y_name,
+        x_unit=units[x_name],
+        y_unit=units[y_name],
+        boundary=(x, np.asarray(limit.limit, dtype=float)),
+        boundary_label=f"stability limit {y_name}*({x_name})",
+        marks=marks,
+        title=f"{result.link_type} link over ({x_name}, {y_name})"
+        + (f", {fixed}" if fixed else ""),
+    )
+    return save_figure(figure, plot, what="--plot")
+
+
+# --------------------------------------------------------------------------- study
+
+
+@contextlib.contextmanager
+def _stage_bar(enabled: bool) -> Iterator[Callable[[str, float, int], None] | None]:
+    """A progress callback ``(stage, done, total)`` drawing a transient bar on stderr."""
+    if not enabled:
+        yield None
+        return
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    with Progress(
+        TextColumn("{task.description:<28}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+        console=_console(stderr=True),
+        transient=True,
+    ) as bar:
+        task = bar.add_task("study", total=None)
+
+        def update(stage: str, done: float, total: int) -> None:
+            bar.update(task, description=stage, completed=done, total=total)
+
+        yield update
+
+
+def _study_settings(config: ehsd.Config) -> ehsd.StudySettings:
+    """The ``[study]`` section (the paper's defaults without one)."""
+    from . import _config
+
+    reader = getattr(_config, "study_settings", None)
+    if reader is None:  # pragma: no cover - the config layer reads [study] since 0.1
+        return ehsd.StudySettings()
+    settings: ehsd.StudySettings = reader(config)
+    return settings
+
+
+@app.command(epilog=_EXAMPLES_STUDY)
+def study(
+    config: ConfigArg = None,
+    output: Annotated[
+        str,
+        typer.Option(
+            "--output",
+            "-o",
+            metavar="DIR",
+            help="Directory of the report, created or replaced as a whole.",
+        ),
+    ] = _report.DEFAULT_DIRECTORY,
+    force: Annotated[
+        bool, typer.Option("--force", help="Replace DIR even if it is not empty.")
+    ] = False,
+    k: KOpt = None,
+    T: TOpt = None,
+    T_in: TinOpt = None,
+    step: StepOpt = None,
+    band: BandOpt = None,
+    reversal_tol: ReversalOpt = None,
+    json_out: Annotated[
+        bool, typer.Option("--json", help="Print summary.json on stdout instead of the paragraph.")
+    ] = False,
+    quiet: QuietOpt = False,
+) -> None:
+    """The whole study of the correcting link, as the paper does it, and its report.
+
+    Runs the uncorrected drive against the configured link (speed-up), the family over k
+    at T = 0 (Fig. 5), the family over T (Fig. 6) with its stability limit T*, the
+    inertia T_in against condition (3), the (k, T) map with the refined stability
+    boundary and the fastest monotonic design, and the frequency domain (Bode, margins,
+    bandwidth, poles).  Writes DIR/report.html (one self-contained page), DIR/figures
+    (PNG and SVG), DIR/data (CSV) and DIR/summary.json, all at once: a failed run
+    leaves DIR as it was.  The [study] section of CONFIG sets the families and ranges.
+    """
+    import time
+
+    target = _report.check_study_directory(output, force=force)
+    cfg = _configure(config, k=k, T=T, T_in=T_in, step=step, band=band, reversal_tol=reversal_tol)
+    settings = _study_settings(cfg)
+    timings: dict[str, float] = {}
+    with _stage_bar(not quiet and sys.stderr.isatty()) as bar:
+        current: list[Any] = [None, time.perf_counter()]
+
+        def stage(name: str, done: int, total: int) -> None:
+            now = time.perf_counter()
+            if current[0] is not None:
+                timings[current[0]] = now - current[1]
+            current[:] = [name, now]
+            if bar is not None:
+                bar(name, done, total + 1)  # writing the report is one more stage
+
+        result = ehsd.run_study(
+            cfg.drive,
+            cfg.link,
+            step=cfg.step,
+            band=cfg.band,
+            reversal_tol=cfg.reversal_tol,
+            settings=settings,
+            progress=stage,
+        )
+        stage("report", 6, 6)
+        timings.pop("report", None)
+
+        def writing(name: str, done: int, total: int) -> None:
+            if bar is not None:
+                bar(f"report: {name}", 6 + done / total, 7)
+
+        _report.write_study(result, target, force=force, timings=timings, progress=writing)
+    report = target / "report.html"
+    if json_out:
+        sys.stdout.write(_report.summary_json(result))
+    elif not quiet:
+        paragraph = _report.summary_paragraph(result, report)
+        if sys.stdout.isatty():
+            import shutil
+            import textwrap
+
+            width = min(100, shutil.get_terminal_size().columns)
+            paragraph = textwrap.fill(
+                paragraph, width=width, break_long_words=False, break_on_hyphens=False
+            )
+        sys.stdout.write(paragraph + "\n")
 
 
 # --------------------------------------------------------------------------- entry point
