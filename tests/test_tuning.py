@@ -84,3 +84,19 @@ def test_bad_arguments(kwargs: dict[str, str], key: str) -> None:
     with pytest.raises(ehsd.ParameterError) as info:
         tune(DRIVE, **kwargs)  # type: ignore[arg-type]
     assert info.value.key == key
+
+
+def test_robust_tuning_meets_the_constraints_on_every_sample() -> None:
+    """With T_c ±20 %, zeta_c ±30 %, k_Qi ±10 % (uniform): the robust design meets the
+    constraints on all its Monte Carlo drives, the nominal optimum does not."""
+    from ehsd._robust import Tolerances, check_robust
+
+    tol = Tolerances({"T_c": 0.2, "zeta_c": 0.3, "k_Qi": 0.1})
+    robust = tune(DRIVE, robust=tol, robust_samples=64, seed=2, maxiter=30)
+    assert robust.feasible
+    on_samples = check_robust(DRIVE, robust.link, tol, samples=64, seed=2)
+    assert on_samples.violations == {"unstable": 0.0, "max_overshoot": 0.0, "max_reversals": 0.0}
+    assert robust.value == pytest.approx(on_samples.percentiles["settling_time"][-1], rel=1e-9)
+    nominal = tune(DRIVE, seed=2)
+    nominal_check = check_robust(DRIVE, nominal.link, tol, samples=64, seed=2)
+    assert nominal_check.violations["max_overshoot"] > 0.1

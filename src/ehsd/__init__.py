@@ -46,6 +46,7 @@ from ._quality import (
     following_error,
     step_quality,
 )
+from ._robust import RobustCheck, Tolerances, check_robust, sample_drives
 from ._scheme import StateSpace, closed_loop
 from ._simulation import Response, forced_response, ramp_response, step_response
 from ._stability import StabilityLimit, stability_limit
@@ -82,18 +83,21 @@ __all__ = [
     "PoleTable",
     "RealPD",
     "Response",
+    "RobustCheck",
     "StabilityLimit",
     "StateSpace",
     "StepQuality",
     "StudyResult",
     "StudySettings",
     "SweepResult",
+    "Tolerances",
     "TransferFunction",
     "TuneResult",
     "UnitError",
     "VelocityFeedback",
     "bandwidth",
     "bode_data",
+    "check_robust",
     "closed_loop",
     "closed_loop_response",
     "config_from_dict",
@@ -109,6 +113,7 @@ __all__ = [
     "preset",
     "ramp_response",
     "run_study",
+    "sample_drives",
     "stability_limit",
     "step_quality",
     "step_response",

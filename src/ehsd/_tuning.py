@@ -28,6 +28,7 @@ from ._errors import ParameterError
 from ._links import LINK_TYPES, Link, NoLink, make_link
 from ._parameters import DriveParameters
 from ._quality import StepQuality, step_quality
+from ._robust import Tolerances, sample_drives
 from ._stability import stability_limit
 
 __all__ = ["OBJECTIVES", "Constraints", "TuneResult", "default_bounds", "tune"]
@@ -92,7 +93,8 @@ class TuneResult:
     speedup
         Baseline settling time / tuned settling time.
     objective, value
-        What was minimised and its value at the optimum.
+        What was minimised and its value at the optimum (with tolerances: its quantile
+        over the Monte Carlo drives; ``quality`` is the nominal drive's).
     feasible
         The design meets every constraint (else it is the least infeasible point).
     constraints, active
@@ -175,6 +177,9 @@ def tune(
     step: float = 27.0,
     band: float = 0.02,
     reversal_tol: float = 1e-3,
+    robust: Tolerances | None = None,
+    robust_samples: int = 256,
+    robust_quantile: float = 1.0,
 ) -> TuneResult:
     """Best link parameters under hard constraints (global search, then local polish).
 
@@ -199,6 +204,13 @@ def tune(
         Population size multiplier and generations of the differential evolution.
     step, band, reversal_tol
         As for :func:`ehsd.step_quality`.
+    robust
+        Tolerances of the drive's parameters: optimise the ``robust_quantile`` of the
+        objective over ``robust_samples`` Monte Carlo drives (drawn once from ``seed``)
+        and require the constraints on every one of them.
+    robust_samples, robust_quantile
+        Monte Carlo drives, and the quantile of the objective minimised (1.0: the worst
+        case).
 
     Examples
     --------
@@ -223,16 +235,27 @@ def tune(
     opts: dict[str, Any] = {"step": step, "band": band, "reversal_tol": reversal_tol}
     count = [0]
     t0 = time.perf_counter()
+    if not (0.0 < robust_quantile <= 1.0):
+        raise ParameterError("robust_quantile", robust_quantile, "a fraction in (0, 1]")
+    # the Monte Carlo drives, drawn once: a population is scored on all of them at once
+    drives = (
+        sample_drives(drive, robust, robust_samples, seed=seed) if robust is not None else drive
+    )
+    m = robust_samples if robust is not None else 1
 
     def score(x: np.ndarray) -> np.ndarray:
         # x: (n_params, S) — a whole population, scored in one batched call
         x = np.atleast_2d(x)
-        params = {n: x[i] for i, n in enumerate(names)}
-        q = step_quality(drive, make_link(link_type, **params, **fix), **opts)
-        count[0] += x.shape[1]
+        S = x.shape[1]
+        params = {n: x[i][:, None] for i, n in enumerate(names)}  # (S, 1) x drives (m,)
+        q = step_quality(drives, make_link(link_type, **params, **fix), **opts)
+        count[0] += S * m
         value = np.nan_to_num(np.asarray(q.metric(objective), dtype=float), nan=_PENALTY)
-        viol = cons.violation(q)
-        out: np.ndarray = np.where(viol == 0, value, _PENALTY + np.minimum(viol, _PENALTY))
+        viol = cons.violation(q).reshape(S, -1)
+        value = value.reshape(S, -1)
+        worst = np.quantile(value, robust_quantile, axis=1)
+        v = viol.max(axis=1)
+        out: np.ndarray = np.where(v == 0, worst, _PENALTY + np.minimum(v, _PENALTY))
         return out
 
     res = differential_evolution(
@@ -252,8 +275,9 @@ def tune(
     # local polish: batched pattern search on the box, feasible moves only
     rng = np.random.default_rng(seed)
     span = (hi - lo) * 0.02
+    cloud_size = 64 if robust is None else 16  # a robust point costs robust_samples designs
     for _ in range(40):
-        cloud = best[:, None] + span[:, None] * rng.uniform(-1.0, 1.0, (best.size, 64))
+        cloud = best[:, None] + span[:, None] * rng.uniform(-1.0, 1.0, (best.size, cloud_size))
         cloud = np.clip(cloud, lo[:, None], hi[:, None])
         f = score(cloud)
         j = int(np.argmin(f))
@@ -266,7 +290,7 @@ def tune(
     link = make_link(link_type, **{n: float(v) for n, v in zip(names, best, strict=True)}, **fix)
     q = step_quality(drive, link, **opts)
     base = step_quality(drive, NoLink(), **opts)
-    feasible = bool(cons.violation(q) == 0)
+    feasible = bool(best_f < _PENALTY)  # on the nominal drive, or on every sampled one
     ts, tb = float(q.settling_time), float(base.settling_time)
     return TuneResult(
         link=link,
@@ -274,7 +298,7 @@ def tune(
         baseline=base,
         speedup=tb / ts if (bool(q.stable) and ts > 0) else math.nan,
         objective=objective,
-        value=float(q.metric(objective)),
+        value=best_f if (robust is not None and feasible) else float(q.metric(objective)),
         feasible=feasible,
         constraints=cons,
         active=cons.active(q) if bool(q.stable) else {},

@@ -1,0 +1,237 @@
+"""Robustness of a design to the tolerances of the drive's parameters.
+
+A drive is built from parts whose parameters scatter: the hydromechanical time constant,
+the damping, the amplifier's gain.  :class:`Tolerances` states the scatter of each
+parameter (relative, uniform or normal); :func:`sample_drives` draws Monte Carlo drives
+from it (reproducibly); :func:`check_robust` gives the distribution of every figure of a
+design over those drives — in chunks, so 10^5 samples run in bounded memory.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ._errors import ParameterError
+from ._links import Link
+from ._parameters import DRIVE_UNITS, DriveParameters
+from ._quality import StepQuality, _plain, step_quality
+
+__all__ = ["PERCENTILES", "RobustCheck", "Tolerances", "check_robust", "sample_drives"]
+
+#: Percentiles reported by :func:`check_robust`.
+PERCENTILES = (0.0, 1.0, 5.0, 25.0, 50.0, 75.0, 95.0, 99.0, 100.0)
+
+#: Figures summarised by :func:`check_robust`.
+_FIGURES = (
+    "rise_time",
+    "settling_time",
+    "overshoot_percent",
+    "undershoot_percent",
+    "velocity_reversals",
+    "itae",
+    "ise",
+)
+
+#: Samples per call of the core: bounds the memory of a check.
+_CHUNK = 32_768
+
+
+@dataclass(frozen=True)
+class Tolerances:
+    """Relative scatter of drive parameters, e.g. ``{"T_c": 0.2, "zeta_c": 0.3}`` (±20 %,
+    ±30 %).
+
+    Parameters
+    ----------
+    relative
+        Parameter name → half-width of the relative scatter (0.2 = ±20 %), < 1.
+    distribution
+        ``"uniform"`` (on ±width) or ``"normal"`` (width = 3 σ, truncated at ±width so no
+        sample leaves the stated tolerance).
+    """
+
+    relative: dict[str, float]
+    distribution: str = "uniform"
+
+    def __post_init__(self) -> None:
+        for name, width in self.relative.items():
+            if name not in DRIVE_UNITS:
+                raise ParameterError(
+                    f"tolerances.{name}", width, f"a drive parameter ({', '.join(DRIVE_UNITS)})"
+                )
+            if not (isinstance(width, (int, float)) and math.isfinite(width) and 0 <= width < 1):
+                raise ParameterError(
+                    f"tolerances.{name}", width, "a fraction in [0, 1), e.g. ±20 %"
+                )
+        if self.distribution not in ("uniform", "normal"):
+            raise ParameterError("tolerances.distribution", self.distribution, "uniform or normal")
+
+
+def sample_drives(
+    drive: DriveParameters, tolerances: Tolerances, samples: int, *, seed: int = 0
+) -> DriveParameters:
+    """``samples`` drives scattered around ``drive`` within the tolerances (a batch).
+
+    Parameters
+    ----------
+    drive
+        The nominal drive (single).
+    tolerances
+        The scatter of each parameter.
+    samples
+        Number of drives.
+    seed
+        Seed of the generator (the same seed gives the same drives).
+
+    Examples
+    --------
+    >>> from ehsd import preset
+    >>> d = sample_drives(preset("paper"), Tolerances({"T_c": 0.2}), 1000, seed=1)
+    >>> bool(abs(d.T_c / 2.62e-3 - 1).max() <= 0.2)
+    True
+    """
+    if isinstance(samples, bool) or not isinstance(samples, int) or samples < 1:
+        raise ParameterError("samples", samples, "a whole number >= 1")
+    if drive.shape != ():
+        raise ParameterError("drive", f"a batch of shape {drive.shape}", "a single drive")
+    rng = np.random.default_rng(seed)
+    changes: dict[str, Any] = {}
+    for name in sorted(tolerances.relative):  # sorted: the draw does not depend on order
+        width = tolerances.relative[name]
+        if tolerances.distribution == "uniform":
+            u = rng.uniform(-1.0, 1.0, samples)
+        else:
+            u = np.clip(rng.normal(0.0, 1.0 / 3.0, samples), -1.0, 1.0)
+        changes[name] = float(getattr(drive, name)) * (1.0 + width * u)
+    return drive.replace(**changes) if changes else drive
+
+
+@dataclass(frozen=True, eq=False)
+class RobustCheck:
+    """Distribution of a design's figures over Monte Carlo drives.
+
+    Attributes
+    ----------
+    samples
+        Number of drives.
+    stable_fraction
+        Fraction of the drives with a stable loop.
+    percentiles
+        Figure name → values at :data:`PERCENTILES` over the stable drives.
+    violations
+        Constraint name → fraction of drives that violate it (unstable drives count as
+        violating every constraint).
+    histograms
+        Figure name → ``(counts, bin_edges)`` over the stable drives.
+    """
+
+    samples: int
+    stable_fraction: float
+    percentiles: dict[str, list[float]]
+    violations: dict[str, float]
+    histograms: dict[str, tuple[np.ndarray, np.ndarray]]
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON form (``null`` for undefined values)."""
+        return {
+            "samples": self.samples,
+            "stable_fraction": self.stable_fraction,
+            "percentile_levels": list(PERCENTILES),
+            "percentiles": {k: _plain(np.asarray(v)) for k, v in self.percentiles.items()},
+            "violations": self.violations,
+        }
+
+
+def check_robust(
+    drive: DriveParameters,
+    link: Link,
+    tolerances: Tolerances,
+    *,
+    samples: int = 10_000,
+    seed: int = 0,
+    max_overshoot: float = 0.0,
+    max_reversals: int = 0,
+    step: float = 27.0,
+    band: float = 0.02,
+    reversal_tol: float = 1e-3,
+    bins: int = 40,
+    progress: Callable[[int, int], None] | None = None,
+) -> RobustCheck:
+    """Distribution of every figure of ``link`` over ``samples`` drives within tolerance.
+
+    Parameters
+    ----------
+    drive
+        The nominal drive.
+    link
+        The design to check (single).
+    tolerances
+        The scatter of the drive's parameters.
+    samples, seed
+        Monte Carlo drives and the seed of their draw.
+    max_overshoot, max_reversals
+        The constraints whose violation is counted.
+    step, band, reversal_tol
+        As for :func:`ehsd.step_quality`.
+    bins
+        Bins of the histograms.
+    progress
+        Called as ``progress(done, total)`` after each chunk of samples.
+
+    Examples
+    --------
+    >>> from ehsd import preset, RealPD
+    >>> r = check_robust(preset("paper"), RealPD(k=6, T=0.04), Tolerances({"T_c": 0.2}),
+    ...                  samples=200)
+    >>> r.stable_fraction, r.violations["max_overshoot"] > 0.9
+    (1.0, True)
+    """
+    if link.shape != ():
+        raise ParameterError("link", f"a batch of shape {link.shape}", "a single design")
+    drives = sample_drives(drive, tolerances, samples, seed=seed)
+    values: dict[str, list[np.ndarray]] = {name: [] for name in _FIGURES}
+    stable_parts: list[np.ndarray] = []
+    over_parts: list[np.ndarray] = []
+    rev_parts: list[np.ndarray] = []
+    for start in range(0, samples, _CHUNK):
+        idx = np.arange(start, min(start + _CHUNK, samples))
+        part = drives.take(idx) if drives.shape != () else drives
+        q: StepQuality = step_quality(part, link, step=step, band=band, reversal_tol=reversal_tol)
+        st = np.broadcast_to(np.asarray(q.stable), idx.shape)
+        stable_parts.append(st)
+        for name in _FIGURES:
+            values[name].append(np.broadcast_to(np.asarray(q.metric(name), float), idx.shape)[st])
+        with np.errstate(invalid="ignore"):
+            over_parts.append(
+                ~st | (np.nan_to_num(q.overshoot_percent, nan=np.inf) > max_overshoot)
+            )
+            rev_parts.append(~st | (np.asarray(q.velocity_reversals) > max_reversals))
+        if progress is not None:
+            progress(int(idx[-1]) + 1, samples)
+    stable = np.concatenate(stable_parts)
+    pct: dict[str, list[float]] = {}
+    hist: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    for name in _FIGURES:
+        v = np.concatenate(values[name])
+        v = v[np.isfinite(v)]
+        if v.size:
+            pct[name] = [float(x) for x in np.percentile(v, PERCENTILES)]
+            hist[name] = np.histogram(v, bins=bins)
+        else:
+            pct[name] = [math.nan] * len(PERCENTILES)
+    return RobustCheck(
+        samples=samples,
+        stable_fraction=float(stable.mean()),
+        percentiles=pct,
+        violations={
+            "unstable": float(1.0 - stable.mean()),
+            "max_overshoot": float(np.concatenate(over_parts).mean()),
+            "max_reversals": float(np.concatenate(rev_parts).mean()),
+        },
+        histograms=hist,
+    )
