@@ -2,7 +2,8 @@
 
 Reference: closed forms derived by hand from Fig. 3 with the extra feedback path
 e = U − k_fb·y − u_f,
-W(s) = k_yu / (1 + h(s)/k_fb + s P(s)/D_EHSD),  h = k_a s²/(T_a s + 1) or k_v s/(T_v s + 1);
+W(s) = k_yu k / (k (1 + h(s)/k_fb) + s P(s)/D_EHSD),  h = k_a s²/(T_a s + 1) or k_v s/(T_v s + 1),
+with the series gain k;
 the ramp following error ε = V (1/D_EHSD + k_v/k_fb) with V = k_yu·rate (velocity feedback),
 ε = V/D_EHSD (acceleration feedback: it does not react to the steady speed).
 """
@@ -23,6 +24,8 @@ LINKS = [
     ehsd.AccelerationFeedback(k_a=0.1, T_a=0.2),
     ehsd.VelocityFeedback(k_v=2.0),
     ehsd.VelocityFeedback(k_v=0.5, T_v=0.001),
+    ehsd.AccelerationFeedback(k_a=0.1, T_a=0.2, k=4.0),
+    ehsd.VelocityFeedback(k_v=1.0, k=3.0),
 ]
 
 
@@ -33,7 +36,7 @@ def _closed_form(link: ehsd.Link, s: np.ndarray) -> np.ndarray:
         h = link.k_a * s**2 / (link.T_a * s + 1)
     else:
         h = link.k_v * s / (link.T_v * s + 1)
-    return DRIVE.k_yu / (1 + h / k_fb + s * P / D)
+    return DRIVE.k_yu * link.k / (link.k * (1 + h / k_fb) + s * P / D)
 
 
 @pytest.mark.parametrize("link", LINKS, ids=lambda lk: f"{lk.kind}{lk.parameters()}")
@@ -104,6 +107,6 @@ def test_feedback_links_from_a_config() -> None:
     cfg = ehsd.config_from_dict(
         {"link": {"type": "acceleration-fb", "k_a": "0.05 V*s^2/m", "T_a": "2 ms"}}
     )
-    assert cfg.link.describe() == {"type": "acceleration-fb", "k_a": 0.05, "T_a": 0.002}
+    assert cfg.link.describe() == {"type": "acceleration-fb", "k_a": 0.05, "T_a": 0.002, "k": 1.0}
     with pytest.raises(ehsd.ConfigError):
         ehsd.config_from_dict({"link": {"type": "velocity-fb", "k_v": "2 V/m"}})

@@ -356,14 +356,18 @@ class PID(Link):
 
 
 class _FeedbackLink(Link):
-    """A correction by additional feedback: no series link (``W_c = 1``)."""
+    """A correction by additional feedback, with a proportional series gain ``W_c = k``
+    (the feedback lets the gain rise without the oscillation it would bring)."""
+
+    k: float | FloatArray
 
     def polynomials(self) -> tuple[FloatArray, FloatArray]:
-        return np.ones((*self.shape, 1)), np.ones((*self.shape, 1))
+        return _stack(self.k), np.ones((*self.shape, 1))
 
     def realise(self) -> LinkRealisation:
-        n = self.size
-        return LinkRealisation(*_zeros(n, 0), np.ones(n), np.zeros(n))
+        p = self.flat()
+        n = p["k"].size
+        return LinkRealisation(*_zeros(n, 0), p["k"].copy(), np.zeros(n))
 
 
 @dataclass(frozen=True, eq=False)
@@ -380,6 +384,8 @@ class AccelerationFeedback(_FeedbackLink):
         Gain [V·s²/m], >= 0.
     T_a
         Time constant of the real differentiating link [s], > 0.
+    k
+        Proportional series gain [-], > 0 (1: the drive as it is).
 
     Examples
     --------
@@ -388,12 +394,13 @@ class AccelerationFeedback(_FeedbackLink):
     """
 
     kind: ClassVar[str] = "acceleration-fb"
-    UNITS: ClassVar[dict[str, str]] = {"k_a": "V*s^2/m", "T_a": "s"}
+    UNITS: ClassVar[dict[str, str]] = {"k_a": "V*s^2/m", "T_a": "s", "k": ""}
     k_a: float | FloatArray
     T_a: float | FloatArray
+    k: float | FloatArray = 1.0
 
     def __post_init__(self) -> None:
-        self._check(positive=("T_a",), nonnegative=("k_a",))
+        self._check(positive=("T_a", "k"), nonnegative=("k_a",))
 
     def feedback_polynomials(self) -> tuple[FloatArray, FloatArray]:
         z = np.zeros(self.shape)
@@ -423,6 +430,8 @@ class VelocityFeedback(_FeedbackLink):
         Gain [V·s/m], >= 0.
     T_v
         Filter time constant [s], >= 0.
+    k
+        Proportional series gain [-], > 0 (1: the drive as it is).
 
     Examples
     --------
@@ -431,12 +440,13 @@ class VelocityFeedback(_FeedbackLink):
     """
 
     kind: ClassVar[str] = "velocity-fb"
-    UNITS: ClassVar[dict[str, str]] = {"k_v": "V*s/m", "T_v": "s"}
+    UNITS: ClassVar[dict[str, str]] = {"k_v": "V*s/m", "T_v": "s", "k": ""}
     k_v: float | FloatArray
     T_v: float | FloatArray = 0.0
+    k: float | FloatArray = 1.0
 
     def __post_init__(self) -> None:
-        self._check(nonnegative=("k_v", "T_v"))
+        self._check(positive=("k",), nonnegative=("k_v", "T_v"))
 
     def structure(self) -> FloatArray:
         return np.broadcast_to(np.asarray(self.T_v) > 0, self.shape).astype(float)
