@@ -616,6 +616,7 @@ def _one_design(  # type: ignore[no-untyped-def]
     rho_h,
     k_min,
     k_max,
+    max_span,
     of,
     oi,
     WM,
@@ -666,6 +667,13 @@ def _one_design(  # type: ignore[no-untyped-def]
     rho = poly_rho_bound(p)
     sigma = poly_decay_rate(p, rho)
     t_end = t_final if t_final > 0.0 else decay_L / sigma
+    if t_final <= 0.0 and t_end > max_span:
+        # too slow to matter (a tuner's outlier): stable, but no figures beyond y_ss
+        of[0] = yss
+        of[10] = t_end
+        of[11] = sigma
+        of[12] = rho
+        return
     if n_int > 0:
         K = n_int
     else:
@@ -935,6 +943,7 @@ def step_metrics(  # type: ignore[no-untyped-def]
     rho_h,
     k_min,
     k_max,
+    max_span,
     nthreads,
     out_f,
     out_i,
@@ -945,7 +954,8 @@ def step_metrics(  # type: ignore[no-untyped-def]
     the step error ``(W(s) - W(0))/s = -k_yu·err/den``; ``yscale`` (N,) is ``k_yu·ΔU``
     (used for the ISE).  ``out_f`` (N, 13) receives, per design: y_ss, rise_time, t10,
     t90, settling_time, max(y/y_ss), its time, min(y/y_ss), itae, ise, t_end, σ*, ρ.
-    ``out_i`` (N, 5): stable, reversals, settled, intervals, extrema.
+    ``out_i`` (N, 5): stable, reversals, settled, intervals, extrema.  Designs whose
+    automatic span exceeds ``max_span`` [s] get only y_ss (``settled`` = 0).
     """
     N = A.shape[0]
     n = A.shape[1]
@@ -981,6 +991,7 @@ def step_metrics(  # type: ignore[no-untyped-def]
                 rho_h,
                 k_min,
                 k_max,
+                max_span,
                 out_f[i],
                 out_i[i],
                 WM,

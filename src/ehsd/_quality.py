@@ -247,6 +247,7 @@ def step_quality(
     t_final: float | None = None,
     intervals: int | None = None,
     refine: int = 1,
+    max_span: float | None = None,
     progress: Callable[[int, int], None] | None = None,
 ) -> StepQuality:
     """Exact step-response figures of every design of the batch.
@@ -266,6 +267,10 @@ def step_quality(
         The figures do not depend on them as long as the span covers the transient.
     refine
         Multiply the automatic number of sample intervals (a check of grid independence).
+    max_span
+        Designs whose transient lasts longer than this [s] (an automatic span of
+        ``16/σ*`` beyond it) are not simulated: stable, with ``steady_state`` only and
+        ``settled = False`` (a tuner's way to skip hopeless, near-marginal candidates).
     progress
         Called as ``progress(done, total)`` after each chunk of designs.
 
@@ -321,6 +326,7 @@ def step_quality(
                 RHO_H / refine,
                 MIN_INTERVALS * refine,
                 MAX_INTERVALS,
+                math.inf if max_span is None else float(max_span),
                 numba.get_num_threads(),
                 of,
                 oi,

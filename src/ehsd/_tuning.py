@@ -64,8 +64,9 @@ class Constraints:
             raise ParameterError("max_reversals", self.max_reversals, "a whole number >= 0")
 
     def violation(self, q: StepQuality) -> FloatArray:
-        """0 where a design meets every constraint, else a positive measure of how far."""
-        stable = np.asarray(q.stable)
+        """0 where a design meets every constraint, else a positive measure of how far
+        (``inf`` where it is unstable or does not settle)."""
+        stable = np.asarray(q.stable) & np.asarray(q.settled)
         with np.errstate(invalid="ignore"):
             over = np.maximum(0.0, np.nan_to_num(q.overshoot_percent) - self.max_overshoot)
             rev = np.maximum(0, np.asarray(q.velocity_reversals) - self.max_reversals)
@@ -235,6 +236,9 @@ def tune(
     opts: dict[str, Any] = {"step": step, "band": band, "reversal_tol": reversal_tol}
     count = [0]
     t0 = time.perf_counter()
+    base = step_quality(drive, NoLink(), **opts)
+    # a candidate 50 times slower than the uncorrected drive cannot win: skip simulating it
+    opts["max_span"] = 50.0 * float(base.settling_time) if bool(base.stable) else None
     if not (0.0 < robust_quantile <= 1.0):
         raise ParameterError("robust_quantile", robust_quantile, "a fraction in (0, 1]")
     # the Monte Carlo drives, drawn once: a population is scored on all of them at once
@@ -288,8 +292,7 @@ def tune(
         if np.all(span < 1e-9 * np.maximum(np.abs(hi - lo), 1e-12)):
             break
     link = make_link(link_type, **{n: float(v) for n, v in zip(names, best, strict=True)}, **fix)
-    q = step_quality(drive, link, **opts)
-    base = step_quality(drive, NoLink(), **opts)
+    q = step_quality(drive, link, **{**opts, "max_span": None})
     feasible = bool(best_f < _PENALTY)  # on the nominal drive, or on every sampled one
     ts, tb = float(q.settling_time), float(base.settling_time)
     return TuneResult(
