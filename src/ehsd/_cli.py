@@ -1,4 +1,5 @@
-"""The ``ehsd`` command line: ``study`` (the main job), ``simulate``, ``tf`` and ``sweep``.
+"""The ``ehsd`` command line: ``study`` (the main job), ``simulate``, ``tf``, ``sweep``,
+``tune`` and ``check-robust``.
 
 A thin layer over the public API: it parses the command line, calls :mod:`ehsd`, and
 prints.  Numbers come from the API; this module only formats them.  Every mistake in a
@@ -8,7 +9,9 @@ configuration file, a flag or a value ends with one line on stderr and exit stat
     ehsd: error: No such option: --kk (did you mean --k?)
 
 An unexpected failure prints ``ehsd: internal error: ...`` and exits with 1 (set
-``EHSD_DEBUG=1`` for the traceback).  An unstable design is a result, not an error.
+``EHSD_DEBUG=1`` for the traceback).  An unstable design is a result, not an error; a
+tuning that meets no constraint is a result too, but exits with 3 after printing its best
+point.
 
 ``--json`` writes only the JSON document to stdout (NaN and infinity become ``null``);
 progress and notes go to stderr.  Output files (``--csv``, ``--plot``) are written
@@ -35,6 +38,7 @@ import ehsd
 
 from . import _quality, _report
 from ._io import atomic_write, check_output_path
+from ._tuning import OBJECTIVES
 
 __all__ = ["METRIC_UNITS", "app", "main"]
 
@@ -62,6 +66,8 @@ _EXAMPLES_ROOT = """Examples:
   ehsd simulate --k 1 --T 0 --json
   ehsd tf --symbolic
   ehsd sweep --k 1:6:6 --T 0,0.02,0.04 --csv grid.csv
+  ehsd tune                               # fastest design without overshoot or reversal
+  ehsd check-robust drive.toml --samples 10000
 """
 
 _EXAMPLES_SIMULATE = """Examples:
@@ -515,7 +521,9 @@ def _spec_values(config: ehsd.Config, name: str, flag: str, spec: str) -> np.nda
 
 
 @contextlib.contextmanager
-def _progress_bar(enabled: bool) -> Iterator[Callable[[int, int], None] | None]:
+def _progress_bar(
+    enabled: bool, label: str = "sweep"
+) -> Iterator[Callable[[int, int], None] | None]:
     """A progress callback drawing a transient bar on stderr, or None if not enabled."""
     if not enabled:
         yield None
@@ -523,14 +531,14 @@ def _progress_bar(enabled: bool) -> Iterator[Callable[[int, int], None] | None]:
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeRemainingColumn
 
     with Progress(
-        "sweep",
+        label,
         BarColumn(),
         MofNCompleteColumn(),
         TimeRemainingColumn(),
         console=_console(stderr=True),
         transient=True,
     ) as bar:
-        task = bar.add_task("sweep", total=None)
+        task = bar.add_task(label, total=None)
 
         def update(done: int, total: int) -> None:
             bar.update(task, completed=done, total=total)
@@ -844,6 +852,611 @@ def study(
         sys.stdout.write(paragraph + "\n")
 
 
+# --------------------------------------------------------------------------- tune
+
+_EXAMPLES_TUNE = """Examples:
+
+\b
+  ehsd tune                               # real PD: fastest with no overshoot, no reversal
+  ehsd tune --max-overshoot 2 --max-reversals 5
+  ehsd tune --T-in "0.1 ms" --json        # a real device's inertia, held fixed
+  ehsd tune --k-range 1:10 --T-range 0:100ms --objective itae
+  ehsd tune --link lead-lag --range k=1:20 --range T_1=0:0.2 --range T_2=1ms:20ms
+  ehsd tune drive.toml --robust 256 --quantile 0.95   # over the [tolerances] drives
+"""
+
+_EXAMPLES_CHECK_ROBUST = """Examples:
+
+\b
+  ehsd check-robust drive.toml            # the configured link under [tolerances]
+  ehsd check-robust drive.toml --samples 100000 --k 5.3 --T "50 ms"
+  ehsd check-robust drive.toml --max-overshoot 2 --json
+  ehsd check-robust drive.toml --plot robust.png --quiet
+"""
+
+#: Exit status of ``ehsd tune`` when no design meets the constraints.
+EXIT_INFEASIBLE = 3
+
+_RANGE_HELP = "LO:HI, values may carry units ('0:200ms')"
+
+_OBJECTIVE_LABELS = {
+    "settling_time": "settling time",
+    "rise_time": "rise time",
+    "itae": "ITAE",
+}
+
+MaxOvershootOpt = Annotated[
+    str | None,
+    typer.Option(
+        "--max-overshoot",
+        metavar="PERCENT",
+        help="Largest overshoot allowed [%] (default 0: none, as machining asks).",
+    ),
+]
+MaxReversalsOpt = Annotated[
+    int | None,
+    typer.Option(
+        "--max-reversals",
+        metavar="N",
+        min=0,
+        help="Largest number of velocity reversals allowed (default 0: monotonic).",
+    ),
+]
+SeedOpt = Annotated[
+    int | None,
+    typer.Option(
+        "--seed", metavar="S", min=0, help="Seed of the random draws (default: [tune] seed, 0)."
+    ),
+]
+
+
+def _choice(flag: str, value: str, choices: Sequence[str]) -> str:
+    """``value`` if it is one of ``choices``, else a ConfigError with a suggestion."""
+    if value in choices:
+        return value
+    from ._config import _did_you_mean
+
+    hint = _did_you_mean(value, choices, fallback=False)
+    raise ehsd.ConfigError(f"{flag} = {value!r}: expected one of {', '.join(choices)}{hint}")
+
+
+def _parse_range(flag: str, text: str, unit: str) -> tuple[float, float]:
+    """``LO:HI`` (each with an optional unit) as SI floats, LO < HI."""
+    parts = [p.strip() for p in text.split(":")]
+    if len(parts) != 2 or not all(parts):
+        raise ehsd.ConfigError(f"{flag} = {text!r}: expected {_RANGE_HELP}")
+    ends = []
+    for which, part in zip(("LO", "HI"), parts, strict=True):
+        try:
+            ends.append(ehsd.to_si(flag, part, unit))
+        except ehsd.ParameterError as exc:
+            raise ehsd.ConfigError(
+                f"{flag} = {text!r}: {which} = {part!r}: expected {exc.expected}"
+            ) from None
+    lo, hi = ends
+    if not lo < hi:
+        raise ehsd.ConfigError(f"{flag} = {text!r}: expected LO < HI")
+    return lo, hi
+
+
+def _range_flags(
+    kind: str, k_range: str | None, T_range: str | None, ranges: Sequence[str]
+) -> dict[str, tuple[tuple[float, float], str, str]]:
+    """Bounds from the command line: ``{name: ((lo, hi), flag, text)}``."""
+    units = ehsd.LINK_TYPES[kind].UNITS
+    given: list[tuple[str, str, str]] = []
+    for name, flag, text in (("k", "--k-range", k_range), ("T", "--T-range", T_range)):
+        if text is not None:
+            given.append((name, flag, text))
+    for item in ranges:
+        name, sep, text = item.partition("=")
+        name = name.strip()
+        if not sep or not name:
+            raise ehsd.ConfigError(f"--range = {item!r}: expected NAME=LO:HI, e.g. 'k=0.5:10'")
+        given.append((name, f"--range {name}", text))
+    out: dict[str, tuple[tuple[float, float], str, str]] = {}
+    for name, flag, text in given:
+        if name not in units:
+            from ._config import _did_you_mean
+
+            has = ", ".join(units) if units else "no parameters"
+            hint = _did_you_mean(name, units, fallback=False)
+            raise ehsd.ConfigError(f"{flag}: {kind} has no parameter '{name}' (it has {has}){hint}")
+        if name in out:
+            raise ehsd.ConfigError(f"{flag}: bounds of {name} given twice")
+        out[name] = (_parse_range(flag, text, units[name]), flag, text)
+    return out
+
+
+def _tune_problem(
+    cfg: ehsd.Config,
+    settings: Mapping[str, Any],
+    kind: str,
+    T_in: str | None,
+    flag_bounds: Mapping[str, tuple[tuple[float, float], str, str]],
+) -> tuple[dict[str, tuple[float, float]], dict[str, float]]:
+    """The search bounds and the fixed parameters of the link, each checked."""
+    units = ehsd.LINK_TYPES[kind].UNITS
+    origin: dict[str, tuple[str, object]] = {}
+    bounds: dict[str, tuple[float, float]] = {}
+    for name, pair in settings.get("bounds", {}).items():
+        if name in units:  # [tune.bounds] of another link type than --link: not ours
+            bounds[name] = pair
+            origin[name] = (f"{cfg.source}: tune.bounds.{name}", list(pair))
+    for name, (pair, flag, text) in flag_bounds.items():
+        bounds[name] = pair
+        origin[name] = (flag, text)
+    fixed: dict[str, float] = {}
+    if "T_in" in units and "T_in" not in bounds:
+        if T_in is not None:
+            value = ehsd.to_si("--T-in", T_in, "s")
+            origin["T_in"] = ("--T-in", T_in)
+        elif "T_in" in settings:
+            value = settings["T_in"]
+            origin["T_in"] = (f"{cfg.source}: tune.T_in", value)
+        elif cfg.link.kind == kind:
+            value = float(cfg.link.parameters()["T_in"])  # type: ignore[arg-type]
+            origin["T_in"] = ("link.T_in", value)
+        else:
+            value = 0.0
+        fixed["T_in"] = value
+    elif T_in is not None:
+        why = "it is tuned (it has a range)" if "T_in" in units else f"{kind} has no inertia"
+        raise ehsd.ConfigError(f"--T-in: cannot hold T_in fixed: {why}")
+    missing = [n for n in units if n not in bounds and n not in fixed]
+    if missing:
+        if kind in ("real-pd", "ideal-pd"):
+            defaults = ehsd.default_bounds(cfg.drive, kind)
+            for name in missing:
+                bounds[name] = defaults[name]
+        else:
+            name = missing[0]
+            raise ehsd.ConfigError(
+                f"no bounds for {name} of {kind}: give --range {name}=LO:HI "
+                f"({'in ' + units[name] if units[name] else 'dimensionless'}) "
+                f"or [tune.bounds] {name} = [lo, hi]"
+            )
+    ordered = {n: bounds[n] for n in units if n in bounds}
+    # every end must be a valid value of its parameter (the search evaluates the ends)
+    for name, ends in ordered.items():
+        for end in ends:
+            values = {n: hi for n, (_, hi) in ordered.items()}
+            values.update(fixed)
+            values[name] = end
+            try:
+                ehsd.make_link(kind, **values)
+            except ehsd.ParameterError as exc:
+                where, written = origin.get(name, (f"bounds of {name}", list(ends)))
+                shown = repr(written) if isinstance(written, str) else str(written)
+                raise ehsd.ConfigError(
+                    f"{where} = {shown}: {name} must be {exc.expected}"
+                ) from None
+    for name, value in fixed.items():
+        try:
+            ehsd.make_link(kind, **{n: hi for n, (_, hi) in ordered.items()}, **{name: value})
+        except ehsd.ParameterError as exc:
+            where, written = origin.get(name, (name, value))
+            raise ehsd.ConfigError(str(ehsd.ParameterError(where, written, exc.expected))) from None
+    return ordered, fixed
+
+
+def _need_tolerances(cfg: ehsd.Config, what: str) -> ehsd.Tolerances:
+    """The config's ``[tolerances]``, or a ConfigError saying that ``what`` needs them."""
+    from ._config import tolerances
+
+    found = tolerances(cfg)
+    if found is None:
+        where = "the built-in example has none" if not cfg.raw else f"{cfg.source} has none"
+        raise ehsd.ConfigError(
+            f"{what} needs the scatter of the drive's parameters from a [tolerances] section "
+            f"({where}; add e.g. [tolerances] T_c = '±20 %')"
+        )
+    return found
+
+
+@contextlib.contextmanager
+def _spinner(enabled: bool, text: str) -> Iterator[None]:
+    """A transient spinner on stderr while the block runs (nothing if not enabled)."""
+    if not enabled:
+        yield
+        return
+    with _console(stderr=True).status(text):
+        yield
+
+
+def _unit_text(unit: str) -> str:
+    return unit if unit else "-"
+
+
+def _infeasible_message(result: ehsd.TuneResult, robust: int | None) -> str:
+    q = result.quality.record()
+    cons = result.constraints
+    wanted = f"overshoot ≤ {_fmt(cons.max_overshoot)} %, velocity reversals ≤ {cons.max_reversals}"
+    if not q["stable"]:
+        best = "the best point found is unstable"
+    else:
+        best = (
+            f"the best point has overshoot {_fmt(q['overshoot_percent'], 4)} % and "
+            f"{q['velocity_reversals']} reversal(s)"
+        )
+        if robust:
+            best += " on the nominal drive"
+    over = f" on all {robust} drives within tolerance" if robust else ""
+    return (
+        f"no design within the bounds meets {wanted}{over}; {best} "
+        "(widen the ranges or relax --max-overshoot / --max-reversals)"
+    )
+
+
+_TUNE_ROWS: tuple[tuple[str, str], ...] = (
+    ("character", "character"),
+    ("rise_time", "rise time (10 → 90 %)"),
+    ("settling_time", "settling time"),
+    ("overshoot_percent", "overshoot"),
+    ("undershoot_percent", "undershoot"),
+    ("velocity_reversals", "velocity reversals"),
+    ("itae", "ITAE"),
+    ("ise", "ISE"),
+)
+
+
+def _print_tune(
+    cfg: ehsd.Config,
+    result: ehsd.TuneResult,
+    fixed: Mapping[str, float],
+    *,
+    seed: int,
+    robust: tuple[int, float] | None,
+) -> None:
+    from rich import box
+    from rich.table import Table
+
+    console = _console()
+    link = result.link
+    units = link.UNITS
+    tuned = ", ".join(result.bounds)
+    console.print(f"link: {link.kind} (tuned {tuned}); drive: {cfg.source}")
+    label = _OBJECTIVE_LABELS.get(result.objective, result.objective)
+    how = "minimised"
+    if robust is not None:
+        n, quantile = robust
+        level = "worst case" if quantile >= 1 else f"{_fmt(100 * quantile)} % quantile"
+        how = f"{level} over {n} drives within tolerance, minimised"
+    console.print(f"objective: {label}, {how}; value {_fmt(result.value)}")
+    params = Table(title="Tuned parameters", title_justify="left", box=box.SIMPLE_HEAD)
+    for header, justify in (("parameter", "left"), ("value", "right"), ("unit", "left")):
+        params.add_column(header, justify=justify)  # type: ignore[arg-type]
+    params.add_column("search range", justify="left")
+    for name, unit in units.items():
+        value = float(getattr(link, name))
+        if name in result.bounds:
+            lo, hi = result.bounds[name]
+            span = f"{_fmt(lo, 4)} … {_fmt(hi, 4)}"
+        else:
+            span = "fixed"
+        params.add_row(name, _fmt(value), _unit_text(unit), span)
+    console.print(params)
+    tuned_rec, base_rec = result.quality.record(), result.baseline.record()
+    figures = Table(
+        title="Step response: tuned vs uncorrected drive", title_justify="left", box=box.SIMPLE_HEAD
+    )
+    figures.add_column("figure")
+    figures.add_column("tuned", justify="right")
+    figures.add_column("uncorrected", justify="right")
+    figures.add_column("unit")
+    for name, row in _TUNE_ROWS:
+        if name == "settling_time":
+            row = f"{row} (±{_fmt(100 * cfg.band)} %)"
+        cells = []
+        for rec in (tuned_rec, base_rec):
+            stable = bool(rec["stable"])
+            cells.append(_fmt(rec[name]) if stable or name == "character" else "—")
+        figures.add_row(row, *cells, METRIC_UNITS[name])
+    console.print(figures)
+    if math.isfinite(result.speedup):
+        console.print(
+            f"speed-up: {_fmt(result.speedup, 3)}× (settling time "
+            f"{_fmt(base_rec['settling_time'], 4)} s → {_fmt(tuned_rec['settling_time'], 4)} s)"
+        )
+    cons = result.constraints
+    active = result.active
+    parts = [
+        f"overshoot ≤ {_fmt(cons.max_overshoot)} %"
+        + (" (active)" if active.get("max_overshoot") else ""),
+        f"velocity reversals ≤ {cons.max_reversals}"
+        + (" (active)" if active.get("max_reversals") else ""),
+    ]
+    state = "met" if result.feasible else "NOT met"
+    console.print(f"constraints ({state}): {', '.join(parts)}")
+    if link.kind == "ideal-pd" or (link.kind == "real-pd" and fixed.get("T_in") == 0.0):
+        bound = 0.1 * float(cfg.drive.T_min)
+        console.print(
+            "note: T_in = 0 is the ideal PD link, an idealisation: real devices have "
+            f"T_in > 0 (condition (3) of the paper asks T_in ≤ 0.1·T_min = {_fmt(bound, 3)} s); "
+            "tune with --T-in to include it"
+        )
+    console.print(
+        f"search: {result.evaluations} designs scored in {_fmt(result.seconds, 3)} s (seed {seed})"
+    )
+
+
+@app.command(epilog=_EXAMPLES_TUNE)
+def tune(
+    config: ConfigArg = None,
+    link: Annotated[
+        str | None,
+        typer.Option(
+            "--link",
+            metavar="TYPE",
+            help="Link type to tune (default: [tune] link, else the configured link's type).",
+        ),
+    ] = None,
+    objective: Annotated[
+        str | None,
+        typer.Option(
+            "--objective",
+            metavar="NAME",
+            help="What to minimise: settling_time (default), rise_time or itae.",
+        ),
+    ] = None,
+    max_overshoot: MaxOvershootOpt = None,
+    max_reversals: MaxReversalsOpt = None,
+    reversal_tol: ReversalOpt = None,
+    T_in: Annotated[
+        str | None,
+        typer.Option(
+            "--T-in",
+            metavar="T_IN",
+            help="Inertia T_in of the real PD link [s], held fixed (default: the configured).",
+        ),
+    ] = None,
+    k_range: Annotated[
+        str | None,
+        typer.Option("--k-range", metavar="LO:HI", help="Search range of k [-]."),
+    ] = None,
+    T_range: Annotated[
+        str | None,
+        typer.Option("--T-range", metavar="LO:HI", help=f"Search range of T [s]: {_RANGE_HELP}."),
+    ] = None,
+    ranges: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--range",
+            metavar="NAME=LO:HI",
+            help="Search range of any link parameter, in its unit (repeatable).",
+        ),
+    ] = None,
+    seed: SeedOpt = None,
+    robust: Annotated[
+        int | None,
+        typer.Option(
+            "--robust",
+            metavar="N",
+            min=1,
+            help="Tune over N Monte Carlo drives of the config's [tolerances].",
+        ),
+    ] = None,
+    quantile: Annotated[
+        float,
+        typer.Option(
+            "--quantile",
+            metavar="Q",
+            help="With --robust: quantile of the objective minimised (1: worst case).",
+        ),
+    ] = 1.0,
+    json_out: JsonOpt = False,
+    quiet: QuietOpt = False,
+) -> None:
+    """Tune the correcting link: the fastest design that meets the constraints.
+
+    Minimises the objective (settling time by default) of the exact step response over
+    the link's parameters, with no overshoot and no velocity reversal by default (what
+    machining asks), by a global search and a local polish.  For the real and ideal PD
+    links k and T are searched over the drive's stable region unless --k-range /
+    --T-range say otherwise, and T_in is held fixed; for other link types every
+    parameter needs a range (--range NAME=LO:HI or [tune.bounds]).  Prints the tuned
+    parameters and their figures next to the uncorrected drive's.  When no design in
+    the ranges meets the constraints, the best point found is printed and the exit
+    status is 3.  The [tune] section of CONFIG sets defaults for these flags.
+    """
+    from . import _config
+
+    cfg = _configure(config, reversal_tol=reversal_tol)
+    settings = _config.tune_settings(cfg)
+    tunable = [k for k, cls in ehsd.LINK_TYPES.items() if cls.UNITS]
+    kind = (
+        _choice("--link", link, tunable)
+        if link is not None
+        else settings.get("link", cfg.link.kind)
+    )
+    if kind not in tunable:
+        raise ehsd.ConfigError(
+            f"link type {kind} has no parameters to tune; give --link {' or '.join(tunable[:2])}"
+        )
+    goal = (
+        _choice("--objective", objective, OBJECTIVES)
+        if objective is not None
+        else settings.get("objective", "settling_time")
+    )
+    overshoot = (
+        _config.overshoot_percent("--max-overshoot", max_overshoot)
+        if max_overshoot is not None
+        else settings.get("max_overshoot", 0.0)
+    )
+    reversals = max_reversals if max_reversals is not None else settings.get("max_reversals", 0)
+    chosen_seed = seed if seed is not None else settings.get("seed", 0)
+    if not (math.isfinite(quantile) and 0 < quantile <= 1):
+        raise ehsd.ConfigError(f"--quantile = {quantile:g}: expected a fraction in (0, 1]")
+    tolerances = None
+    if robust is not None:
+        tolerances = _need_tolerances(cfg, "--robust")
+    elif quantile != 1.0:
+        raise ehsd.ConfigError("--quantile applies only with --robust N")
+    flag_bounds = _range_flags(kind, k_range, T_range, ranges or [])
+    bounds, fixed = _tune_problem(cfg, settings, kind, T_in, flag_bounds)
+    constraints = ehsd.Constraints(max_overshoot=overshoot, max_reversals=reversals)
+    with _spinner(not quiet and sys.stderr.isatty(), "tuning…"):
+        result = ehsd.tune(
+            cfg.drive,
+            kind,
+            objective=goal,
+            constraints=constraints,
+            bounds=bounds,
+            fixed=fixed,
+            seed=chosen_seed,
+            step=cfg.step,
+            band=cfg.band,
+            reversal_tol=cfg.reversal_tol,
+            robust=tolerances,
+            robust_samples=robust if robust is not None else 256,
+            robust_quantile=quantile,
+        )
+    if json_out:
+        _print_json(result.to_dict())
+    elif not quiet or not result.feasible:
+        _print_tune(
+            cfg,
+            result,
+            fixed,
+            seed=chosen_seed,
+            robust=(robust, quantile) if robust is not None else None,
+        )
+    if not result.feasible:
+        _fail(_infeasible_message(result, robust), EXIT_INFEASIBLE)
+        raise typer.Exit(EXIT_INFEASIBLE)
+
+
+# --------------------------------------------------------------------------- check-robust
+
+#: Figures of the percentile table, in order.
+_ROBUST_ROWS: tuple[tuple[str, str], ...] = (
+    ("rise_time", "rise time"),
+    ("settling_time", "settling time"),
+    ("overshoot_percent", "overshoot"),
+    ("undershoot_percent", "undershoot"),
+    ("velocity_reversals", "velocity reversals"),
+    ("itae", "ITAE"),
+    ("ise", "ISE"),
+)
+
+
+def _print_robust(
+    cfg: ehsd.Config,
+    check: ehsd.RobustCheck,
+    tolerances: ehsd.Tolerances,
+    constraints: tuple[float, int],
+) -> None:
+    from rich import box
+    from rich.table import Table
+
+    from ._robust import PERCENTILES
+
+    console = _console()
+    console.print(f"link: {_link_text(cfg.link)}; drive: {cfg.source}")
+    scatter = ", ".join(f"{n} ±{_fmt(100 * w, 4)} %" for n, w in tolerances.relative.items())
+    console.print(f"tolerances ({tolerances.distribution}): {scatter}; {check.samples} drives")
+    table = Table(
+        title="Percentiles over the stable drives", title_justify="left", box=box.SIMPLE_HEAD
+    )
+    table.add_column("figure")
+    table.add_column("unit")
+    for level in PERCENTILES:
+        table.add_column(f"p{level:g}", justify="right")
+    for name, label in _ROBUST_ROWS:
+        if name not in check.percentiles:
+            continue
+        if name == "settling_time":
+            label = f"{label} (±{_fmt(100 * cfg.band)} %)"
+        values = check.percentiles[name]
+        table.add_row(label, METRIC_UNITS[name], *(_fmt(v, 4) for v in values))
+    console.print(table)
+    over, rev = constraints
+    v = check.violations
+    console.print(f"stable: {_fmt(100 * check.stable_fraction, 4)} % of the drives")
+    console.print(
+        f"violating: overshoot > {_fmt(over)} %: {_fmt(100 * v['max_overshoot'], 4)} %; "
+        f"velocity reversals > {rev}: {_fmt(100 * v['max_reversals'], 4)} % "
+        "(unstable drives count as violating)"
+    )
+
+
+@app.command("check-robust", epilog=_EXAMPLES_CHECK_ROBUST)
+def check_robust(
+    config: ConfigArg = None,
+    samples: Annotated[
+        int,
+        typer.Option("--samples", metavar="N", min=1, help="Monte Carlo drives."),
+    ] = 10_000,
+    k: KOpt = None,
+    T: TOpt = None,
+    T_in: TinOpt = None,
+    seed: SeedOpt = None,
+    max_overshoot: MaxOvershootOpt = None,
+    max_reversals: MaxReversalsOpt = None,
+    step: StepOpt = None,
+    band: BandOpt = None,
+    reversal_tol: ReversalOpt = None,
+    json_out: JsonOpt = False,
+    plot: Annotated[
+        str | None,
+        typer.Option(
+            "--plot", metavar="FILE", help="Write histograms of the figures as .png or .svg."
+        ),
+    ] = None,
+    quiet: QuietOpt = False,
+) -> None:
+    """Robustness of the configured design to the tolerances of the drive's parameters.
+
+    Draws N drives within the [tolerances] of CONFIG (required; e.g. T_c = '±20 %'),
+    simulates the configured link (with --k, --T, --T-in applied) on each, and prints
+    the percentiles of every figure over the stable drives, the stable fraction and the
+    fraction of drives violating each constraint (--max-overshoot, --max-reversals;
+    defaults from [tune], else 0).  Memory stays bounded for any N.
+    """
+    from . import _config
+
+    if plot is not None:
+        from ._figures import FIGURE_FORMATS
+
+        check_output_path(plot, what="--plot", suffixes=FIGURE_FORMATS)
+    cfg = _configure(config, k=k, T=T, T_in=T_in, step=step, band=band, reversal_tol=reversal_tol)
+    tolerances = _need_tolerances(cfg, "check-robust")
+    settings = _config.tune_settings(cfg)
+    overshoot = (
+        _config.overshoot_percent("--max-overshoot", max_overshoot)
+        if max_overshoot is not None
+        else settings.get("max_overshoot", 0.0)
+    )
+    reversals = max_reversals if max_reversals is not None else settings.get("max_reversals", 0)
+    chosen_seed = seed if seed is not None else settings.get("seed", 0)
+    with _progress_bar(not quiet and sys.stderr.isatty(), "drives") as progress:
+        check = ehsd.check_robust(
+            cfg.drive,
+            cfg.link,
+            tolerances,
+            samples=samples,
+            seed=chosen_seed,
+            max_overshoot=overshoot,
+            max_reversals=reversals,
+            step=cfg.step,
+            band=cfg.band,
+            reversal_tol=cfg.reversal_tol,
+            progress=progress,
+        )
+    if plot is not None:
+        from ._figures import robust_histograms_figure, save_figure
+
+        figure = robust_histograms_figure(
+            check, title=f"{_link_text(cfg.link)}, drives within tolerance"
+        )
+        written = save_figure(figure, plot, what="--plot")
+        _note(f"wrote {written}", quiet)
+    if json_out:
+        _print_json(check.to_dict())
+    elif not quiet:
+        _print_robust(cfg, check, tolerances, (overshoot, reversals))
+
+
 # --------------------------------------------------------------------------- entry point
 
 #: Suggestion tails of typer's messages: "... Did you mean 'x'?", "... (Possible options: a, b)".
@@ -898,7 +1511,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line ``ehsd`` with ``argv`` (default ``sys.argv[1:]``).
 
     Returns the exit status: 0 on success (an unstable design included), 2 for a wrong
-    configuration, flag or value, 1 for an internal error.
+    configuration, flag or value, 3 when ``ehsd tune`` finds no feasible design, 1 for
+    an internal error.
     """
     args = sys.argv[1:] if argv is None else list(argv)
     command = typer.main.get_command(app)

@@ -18,6 +18,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import difflib
+import math
 import os
 import re
 import tomllib
@@ -32,10 +33,22 @@ from ._batch import as_field
 from ._errors import ConfigError, ParameterError, UnitError
 from ._links import LINK_TYPES, Link, make_link
 from ._parameters import DRIVE_UNITS, PRESETS, DriveParameters, preset
+from ._robust import Tolerances
 from ._study import StudySettings
+from ._tuning import OBJECTIVES
 from ._units import describe_unit, to_si
 
-__all__ = ["Config", "config_from_dict", "load_config", "override", "study_settings"]
+__all__ = [
+    "Config",
+    "config_from_dict",
+    "load_config",
+    "override",
+    "overshoot_percent",
+    "study_settings",
+    "tolerance_value",
+    "tolerances",
+    "tune_settings",
+]
 
 #: Sections this module reads.
 _SECTIONS = ("drive", "link", "input", "quality")
@@ -628,3 +641,243 @@ def study_settings(config: Config) -> StudySettings:
     except ParameterError as exc:
         written = table.get(exc.key.removeprefix("study."), exc.value)
         raise reader.invalid(exc.key, written, exc.expected) from None
+
+
+# --------------------------------------------------------------------------- [tolerances]
+
+#: Signs a tolerance may be written with: "±20 %", "+-20 %", "+/-20 %".
+_PLUS_MINUS = re.compile(r"^\s*(?:±|\+-|\+/-)\s*")
+_TOLERANCE_EXPECTED = "a relative tolerance in [0, 1), e.g. '±20 %' or 0.2"
+
+
+def tolerance_value(key: str, value: object) -> float:
+    """A relative tolerance as written (``"±20 %"``, ``"+-20 %"``, ``"20 %"``, ``0.2``).
+
+    Parameters
+    ----------
+    key
+        How the user named it (``"tolerances.T_c"``), for the message.
+    value
+        The value as written.
+
+    Returns
+    -------
+    float
+        The half-width of the relative scatter, 0 <= width < 1 (``0.2`` for ±20 %).
+
+    Raises
+    ------
+    ParameterError
+        Naming ``key`` and the value as written.
+
+    Examples
+    --------
+    >>> tolerance_value("T_c", "±20 %"), tolerance_value("T_c", "+-5%"), tolerance_value("T_c", 0.3)
+    (0.2, 0.05, 0.3)
+    """
+    if isinstance(value, bool) or not isinstance(value, (int, float, str)):
+        raise ParameterError(key, value, _TOLERANCE_EXPECTED)
+    text = _PLUS_MINUS.sub("", value) if isinstance(value, str) else value
+    try:
+        width = to_si(key, text, "")
+    except UnitError:
+        raise ParameterError(key, value, _TOLERANCE_EXPECTED) from None
+    if not (math.isfinite(width) and 0 <= width < 1):
+        raise ParameterError(key, value, _TOLERANCE_EXPECTED)
+    return width
+
+
+def tolerances(config: Config) -> Tolerances | None:
+    """The ``[tolerances]`` section of a configuration, or None without one.
+
+    Keys are drive parameters with their relative scatter, and an optional
+    ``distribution``::
+
+        [tolerances]
+        T_c = "±20 %"            # also "+-20 %", "20 %" or 0.2
+        zeta_c = "±30 %"
+        k_eb = 0.1
+        distribution = "normal"  # or "uniform" (the default); normal: width = 3 σ
+
+    Parameters
+    ----------
+    config
+        A loaded configuration; its ``raw["tolerances"]`` table is read.
+
+    Raises
+    ------
+    ConfigError
+        One line naming the dotted key, the value as written and what is expected; an
+        unknown key with a suggestion; an empty section.
+
+    Examples
+    --------
+    >>> cfg = config_from_dict({"tolerances": {"T_c": "±20 %", "zeta_c": 0.3}})
+    >>> tolerances(cfg)
+    Tolerances(relative={'T_c': 0.2, 'zeta_c': 0.3}, distribution='uniform')
+    >>> tolerances(config_from_dict({"tolerances": {"T_c": "±200 %"}}, "my.toml"))
+    Traceback (most recent call last):
+    ...
+    ehsd._errors.ConfigError: my.toml: tolerances.T_c = '±200 %': expected a relative \
+tolerance in [0, 1), e.g. '±20 %' or 0.2
+    """
+    reader = _Reader(config.source)
+    table = reader.section(config.raw, "tolerances")
+    if table is None:
+        return None
+    reader.check_keys(table, "tolerances", (*DRIVE_UNITS, "distribution"))
+    distribution = table.get("distribution", "uniform")
+    if distribution not in ("uniform", "normal"):
+        raise reader.invalid("tolerances.distribution", distribution, "'uniform' or 'normal'")
+    relative: dict[str, float] = {}
+    for name, raw in table.items():
+        if name == "distribution":
+            continue
+        try:
+            relative[name] = tolerance_value(f"tolerances.{name}", raw)
+        except ParameterError as exc:
+            raise reader.error(str(exc)) from None
+    if not relative:
+        raise reader.error(
+            "tolerances: no parameter given; expected drive parameters with their scatter, "
+            "e.g. T_c = '±20 %'"
+        )
+    try:
+        return Tolerances(relative=relative, distribution=str(distribution))
+    except ParameterError as exc:
+        name = exc.key.removeprefix("tolerances.")
+        raise reader.invalid(exc.key, table.get(name, exc.value), exc.expected) from None
+
+
+# --------------------------------------------------------------------------- [tune]
+
+#: Keys of ``[tune]`` besides the ``bounds`` table.
+_TUNE_KEYS = ("link", "objective", "max_overshoot", "max_reversals", "seed", "T_in", "bounds")
+
+
+def overshoot_percent(key: str, value: object) -> float:
+    """A largest overshoot [%] as written: ``"2 %"``, ``"2%"`` or a bare number of percent.
+
+    Raises
+    ------
+    ParameterError
+        Naming ``key`` and the value as written, if it is not a percentage >= 0.
+
+    Examples
+    --------
+    >>> overshoot_percent("max_overshoot", "2 %"), overshoot_percent("max_overshoot", 0)
+    (2.0, 0.0)
+    """
+    expected = "a percentage >= 0, e.g. '0 %' or 2"
+    if isinstance(value, bool) or not isinstance(value, (int, float, str)):
+        raise ParameterError(key, value, expected)
+    try:
+        if isinstance(value, str) and "%" in value:
+            percent = 100.0 * to_si(key, value, "")
+        else:
+            percent = to_si(key, value, "")
+    except UnitError:
+        raise ParameterError(key, value, expected) from None
+    if not (math.isfinite(percent) and percent >= 0):
+        raise ParameterError(key, value, expected)
+    return percent + 0.0
+
+
+def tune_settings(config: Config) -> dict[str, Any]:
+    """The ``[tune]`` section of a configuration, validated, in SI (empty without one).
+
+    Every key is optional; the command line overrides each::
+
+        [tune]
+        link = "real-pd"              # default: the configured link's type
+        objective = "settling_time"   # or rise_time, itae
+        max_overshoot = "0 %"         # percent (a bare number is percent too)
+        max_reversals = 0
+        seed = 0
+        T_in = "0.1 ms"               # the real PD link's inertia, held fixed
+        [tune.bounds]                 # in the units of each link parameter
+        k = [0.5, 10]
+        T = ["0 ms", "200 ms"]
+
+    Parameters
+    ----------
+    config
+        A loaded configuration; its ``raw["tune"]`` table is read.
+
+    Returns
+    -------
+    dict
+        Only the keys given: ``link`` (str), ``objective`` (str), ``max_overshoot``
+        (float, %), ``max_reversals`` (int), ``seed`` (int), ``T_in`` (float, s),
+        ``bounds`` (``{name: (lo, hi)}``, SI).
+
+    Raises
+    ------
+    ConfigError
+        One line naming the dotted key, the value as written and what is expected.
+
+    Examples
+    --------
+    >>> cfg = config_from_dict({"tune": {"max_overshoot": "2 %",
+    ...                                  "bounds": {"T": ["0 ms", "200 ms"]}}})
+    >>> tune_settings(cfg)
+    {'max_overshoot': 2.0, 'bounds': {'T': (0.0, 0.2)}}
+    """
+    reader = _Reader(config.source)
+    table = reader.section(config.raw, "tune")
+    if table is None:
+        return {}
+    reader.check_keys(table, "tune", _TUNE_KEYS)
+    out: dict[str, Any] = {}
+    kind = config.link.kind
+    if "link" in table:
+        kind = table["link"]
+        choices = [k for k, cls in LINK_TYPES.items() if cls.UNITS]
+        if not isinstance(kind, str) or kind not in choices:
+            expected = "one of " + ", ".join(choices)
+            if isinstance(kind, str):
+                expected += _did_you_mean(kind, choices, fallback=False)
+            raise reader.invalid("tune.link", kind, expected)
+        out["link"] = kind
+    if "objective" in table:
+        objective = table["objective"]
+        if not isinstance(objective, str) or objective not in OBJECTIVES:
+            expected = "one of " + ", ".join(OBJECTIVES)
+            if isinstance(objective, str):
+                expected += _did_you_mean(objective, OBJECTIVES, fallback=False)
+            raise reader.invalid("tune.objective", objective, expected)
+        out["objective"] = objective
+    if "max_overshoot" in table:
+        try:
+            out["max_overshoot"] = overshoot_percent("tune.max_overshoot", table["max_overshoot"])
+        except ParameterError as exc:
+            raise reader.error(str(exc)) from None
+    for name in ("max_reversals", "seed"):
+        if name in table:
+            value = table[name]
+            if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+                raise reader.invalid(f"tune.{name}", value, "a whole number >= 0")
+            out[name] = value
+    units = LINK_TYPES[kind].UNITS
+    if "T_in" in table:
+        if "T_in" not in units:
+            raise reader.error(f"tune.T_in: link type {kind} has no inertia T_in")
+        t_in = reader.quantity("tune.T_in", table["T_in"], "s")
+        if not t_in >= 0:
+            raise reader.invalid("tune.T_in", table["T_in"], "a time >= 0, e.g. '0.1 ms'")
+        out["T_in"] = t_in
+    if "bounds" in table:
+        bounds = table["bounds"]
+        if not isinstance(bounds, Mapping):
+            raise reader.invalid("tune.bounds", bounds, "a table [tune.bounds], e.g. k = [0.5, 10]")
+        reader.check_keys(bounds, "tune.bounds", units, what=f" for {kind}")
+        out["bounds"] = {}
+        for name, pair in bounds.items():
+            key = f"tune.bounds.{name}"
+            if not isinstance(pair, list) or len(pair) != 2:
+                raise reader.invalid(key, pair, "[lo, hi]")
+            lo, hi = (reader.quantity(key, v, units[name]) for v in pair)
+            if not lo < hi:
+                raise reader.invalid(key, pair, "[lo, hi] with lo < hi")
+            out["bounds"][name] = (lo, hi)
+    return out

@@ -39,6 +39,7 @@ if TYPE_CHECKING:
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
+    from ._robust import RobustCheck
     from ._study import FrequencyStudy, InertiaStudy
 
 __all__ = [
@@ -53,6 +54,7 @@ __all__ = [
     "poles_figure",
     "render_figure",
     "render_formats",
+    "robust_histograms_figure",
     "save_figure",
     "step_figure",
     "transient_figure",
@@ -687,6 +689,75 @@ def poles_figure(poles: np.ndarray, labels: Sequence[str], *, title: str | None 
     ax.grid(True, linewidth=0.4, alpha=0.5)
     ax.legend(loc="upper left", fontsize="small")
     fig.suptitle(title if title is not None else "Closed-loop poles")
+    return fig
+
+
+#: Panels of :func:`robust_histograms_figure`: figure name → axis label.
+_HISTOGRAM_PANELS: dict[str, str] = {
+    "settling_time": "settling time $t_s$ [s]",
+    "rise_time": "rise time $t_r$ [s]",
+    "overshoot_percent": r"overshoot $\sigma$ [%]",
+    "undershoot_percent": "undershoot [%]",
+    "velocity_reversals": "velocity reversals [-]",
+    "itae": r"ITAE [m·s$^2$]",
+}
+
+
+def robust_histograms_figure(check: RobustCheck, *, title: str | None = None) -> Figure:
+    """Histograms of the figures of a design over Monte Carlo drives (one panel each).
+
+    Draws settling time, rise time, overshoot, undershoot, velocity reversals and ITAE
+    from :attr:`RobustCheck.histograms` (the stable drives), with the median as a dashed
+    line; a figure that is undefined on every drive gets an empty panel saying so.
+
+    Parameters
+    ----------
+    check
+        The result of :func:`ehsd.check_robust`.
+    title
+        Figure title.
+
+    Examples
+    --------
+    >>> import ehsd
+    >>> check = ehsd.check_robust(ehsd.preset("paper"), ehsd.RealPD(k=6, T=0.04),
+    ...                           ehsd.Tolerances({"T_c": 0.2}), samples=100)
+    >>> fig = robust_histograms_figure(check)
+    >>> len(fig.axes), fig.axes[0].get_xlabel()
+    (6, 'settling time $t_s$ [s]')
+    """
+    from ._robust import PERCENTILES
+
+    fig = _new_figure(10.0, 6.0)
+    axes = fig.subplots(2, 3).ravel()
+    median = PERCENTILES.index(50.0)
+    for ax, (name, label) in zip(axes, _HISTOGRAM_PANELS.items(), strict=True):
+        ax.set_xlabel(label)
+        ax.set_ylabel("drives")
+        ax.grid(True, linewidth=0.4, alpha=0.5)
+        if name not in check.histograms:
+            ax.text(
+                0.5,
+                0.5,
+                "undefined on every drive",
+                ha="center",
+                va="center",
+                transform=ax.transAxes,
+                color="0.4",
+            )
+            continue
+        counts, edges = check.histograms[name]
+        ax.stairs(counts, edges, fill=True, color="C0", alpha=0.6)
+        ax.stairs(counts, edges, color="C0", linewidth=1.0)
+        mid = check.percentiles.get(name, [math.nan] * len(PERCENTILES))[median]
+        if math.isfinite(mid):
+            ax.axvline(
+                mid, color="C3", linestyle="--", linewidth=1.0, label=f"median {_number(mid)}"
+            )
+            ax.legend(loc="upper right", fontsize="small")
+    stable = 100.0 * check.stable_fraction
+    heading = title if title is not None else "Figures over the drives within tolerance"
+    fig.suptitle(f"{heading}\n{check.samples} drives, {stable:.4g} % stable")
     return fig
 
 
