@@ -15,7 +15,16 @@ Examples
 
 from typing import TYPE_CHECKING
 
-from ._config import Config, config_from_dict, load_config, override, study_settings
+from ._choice import KINDS, Candidate, Choice, choose
+from ._config import (
+    Config,
+    config_from_dict,
+    load_config,
+    override,
+    study_settings,
+    tolerances,
+    tune_settings,
+)
 from ._errors import ConfigError, EhsdError, OutputError, ParameterError, UnitError
 from ._frequency import (
     Margins,
@@ -46,14 +55,14 @@ from ._quality import (
     following_error,
     step_quality,
 )
-from ._robust import RobustCheck, Tolerances, check_robust, sample_drives
+from ._robust import PERCENTILES, RobustCheck, Tolerances, check_robust, sample_drives
 from ._scheme import StateSpace, closed_loop
 from ._simulation import Response, forced_response, ramp_response, step_response
 from ._stability import StabilityLimit, stability_limit
 from ._study import StudyResult, StudySettings, run_study
 from ._sweep import SweepResult, sweep
 from ._transfer import PoleTable, TransferFunction, poles, to_control, transfer_function
-from ._tuning import Constraints, TuneResult, default_bounds, tune
+from ._tuning import OBJECTIVES, Constraints, TuneResult, default_bounds, tune
 from ._units import to_si
 
 if TYPE_CHECKING:  # imported lazily at run time (sympy is slow to import)
@@ -62,12 +71,17 @@ if TYPE_CHECKING:  # imported lazily at run time (sympy is slow to import)
 __all__ = [
     "CHARACTERS",
     "DRIVE_UNITS",
+    "KINDS",
     "LINK_TYPES",
     "METRICS",
     "METRIC_UNITS",
+    "OBJECTIVES",
+    "PERCENTILES",
     "PID",
     "PRESETS",
     "AccelerationFeedback",
+    "Candidate",
+    "Choice",
     "Config",
     "ConfigError",
     "Constraints",
@@ -98,6 +112,7 @@ __all__ = [
     "bandwidth",
     "bode_data",
     "check_robust",
+    "choose",
     "closed_loop",
     "closed_loop_response",
     "config_from_dict",
@@ -122,8 +137,10 @@ __all__ = [
     "symbolic_transfer_function",
     "to_control",
     "to_si",
+    "tolerances",
     "transfer_function",
     "tune",
+    "tune_settings",
 ]
 
 __version__ = "0.1.0"

@@ -1,0 +1,42 @@
+"""The choice of the kind of correction (issue 4): every kind tuned under the same
+constraints, ranked, with the following error velocity feedback costs."""
+
+from __future__ import annotations
+
+import math
+
+import ehsd
+
+DRIVE = ehsd.preset("paper")
+
+
+def test_ranking_and_recommendation() -> None:
+    kinds = ("none", "ideal-pd", "acceleration-fb", "velocity-fb")
+    choice = ehsd.choose(DRIVE, kinds=kinds, ramp_rate=10.0)
+    assert {c.kind for c in choice.ranking} == set(kinds)
+    feasible = [c for c in choice.ranking if c.feasible]
+    # feasible first, by settling time
+    values = [c.value for c in feasible]
+    assert values == sorted(values)
+    assert choice.ranking[: len(feasible)] == feasible
+    for c in feasible:
+        assert float(c.quality.overshoot_percent) == 0
+        assert int(c.quality.velocity_reversals) == 0
+    best = choice.best
+    assert best.kind == "ideal-pd"
+    assert float(best.quality.settling_time) < float(choice.baseline.settling_time) / 4
+    vel = next(c for c in choice.ranking if c.kind == "velocity-fb")
+    # velocity feedback reacts to the steady speed: its ramp error has the extra term
+    # V k_v/k_fb beside V/(D k) (tests/test_feedback.py derives it)
+    V = DRIVE.k_yu * 10.0
+    link = vel.link
+    assert isinstance(link, ehsd.VelocityFeedback)
+    expected = V * (float(link.k_v) / DRIVE.k_fb + 1.0 / (DRIVE.D_EHSD * float(link.k)))
+    assert math.isclose(vel.following_error, expected, rel_tol=1e-10)
+    assert vel.following_error > best.following_error
+    text = choice.recommendation()
+    assert text.startswith("Recommended: ideal-pd")
+    assert "Velocity feedback follows a 10 V/s ramp" in text
+    d = choice.to_dict()
+    assert d["ranking"][0]["kind"] == "ideal-pd"
+    assert math.isnan(best.robust_violation)
