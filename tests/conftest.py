@@ -8,7 +8,10 @@ typed in from its text, with ``k_eb = 1.754 A/V`` (the paper prints "1754 Ω⁻�
 
 from __future__ import annotations
 
+import json
 import math
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -116,3 +119,33 @@ def stable_designs(draw: st.DrawFn) -> tuple[ehsd.DriveParameters, ehsd.RealPD]:
     lam = ehsd.poles(drive, link).poles
     assume(bool(np.all(lam.real < -1e-6 * np.abs(lam))))
     return drive, link
+
+
+# ---------------------------------------------------------------- CLI helpers
+
+
+def write_files(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, files: dict[str, str]) -> Path:
+    """Write ``files`` (name → text) into a fresh working directory and enter it."""
+    for name, text in files.items():
+        (tmp_path / name).write_text(text, encoding="utf-8")
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.delenv("EHSD_DEBUG", raising=False)
+    return tmp_path
+
+
+def run(capsys: pytest.CaptureFixture[str], *args: str) -> tuple[int, str, str]:
+    """``ehsd *args`` in this process: (exit status, stdout, stderr)."""
+    from ehsd._cli import main
+
+    status = main(list(args))
+    out, err = capsys.readouterr()
+    return status, out, err
+
+
+def run_json(capsys: pytest.CaptureFixture[str], *args: str) -> dict[str, Any]:
+    """``ehsd *args --json``: it must succeed quietly and print one JSON object."""
+    status, out, err = run(capsys, *args, "--json")
+    assert status == 0, err
+    assert err == ""
+    document: dict[str, Any] = json.loads(out)
+    return document

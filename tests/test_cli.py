@@ -19,13 +19,12 @@ import os
 import subprocess
 import sys
 from pathlib import Path
-from typing import Any
 
 import pytest
+from conftest import run, run_json, write_files
 
 import ehsd
 from ehsd import _cli, _io
-from ehsd._cli import main
 
 SRC = Path(__file__).resolve().parents[1] / "src"
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
@@ -49,26 +48,7 @@ FILES = {
 @pytest.fixture
 def files(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
     """A working directory holding :data:`FILES`."""
-    for name, text in FILES.items():
-        (tmp_path / name).write_text(text, encoding="utf-8")
-    monkeypatch.chdir(tmp_path)
-    monkeypatch.delenv("EHSD_DEBUG", raising=False)
-    return tmp_path
-
-
-def run(capsys: pytest.CaptureFixture[str], *args: str) -> tuple[int, str, str]:
-    """``ehsd *args`` in this process: (exit status, stdout, stderr)."""
-    status = main(list(args))
-    out, err = capsys.readouterr()
-    return status, out, err
-
-
-def run_json(capsys: pytest.CaptureFixture[str], *args: str) -> dict[str, Any]:
-    status, out, err = run(capsys, *args, "--json")
-    assert status == 0, err
-    assert err == ""
-    document: dict[str, Any] = json.loads(out)
-    return document
+    return write_files(tmp_path, monkeypatch, FILES)
 
 
 def subprocess_run(cwd: Path, *args: str) -> subprocess.CompletedProcess[str]:

@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from conftest import run, run_json, write_files
 
 from ehsd._cli import main
 
@@ -34,25 +35,7 @@ FILES = {
 
 @pytest.fixture
 def files(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
-    for name, text in FILES.items():
-        (tmp_path / name).write_text(text, encoding="utf-8")
-    monkeypatch.chdir(tmp_path)
-    monkeypatch.delenv("EHSD_DEBUG", raising=False)
-    return tmp_path
-
-
-def run(capsys: pytest.CaptureFixture[str], *args: str) -> tuple[int, str, str]:
-    status = main(list(args))
-    out, err = capsys.readouterr()
-    return status, out, err
-
-
-def run_json(capsys: pytest.CaptureFixture[str], *args: str) -> dict[str, Any]:
-    status, out, err = run(capsys, *args, "--json")
-    assert status == 0, err
-    assert err == ""
-    document: dict[str, Any] = json.loads(out)
-    return document
+    return write_files(tmp_path, monkeypatch, FILES)
 
 
 def assert_usage_error(status: int, out: str, err: str, *needles: str) -> None:
