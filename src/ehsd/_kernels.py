@@ -282,14 +282,6 @@ def _shift_into(c, a, q):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True)
-def _shift(c, a):  # type: ignore[no-untyped-def]
-    """Coefficients of p(x + a)."""
-    q = np.empty_like(c)
-    _shift_into(c, a, q)
-    return q
-
-
-@njit(cache=True)
 def poly_hurwitz(p):  # type: ignore[no-untyped-def]
     """Routh–Hurwitz stability of the polynomial ``p`` (descending coefficients)."""
     c, w0 = _normalised(p)
@@ -480,26 +472,6 @@ def _t_integral(c, J, tk, h, sz):  # type: ignore[no-untyped-def]
         p *= sz
         m *= -1.0
     return 0.5 * ((tk + 0.5 * h) * s1 + 0.5 * h * s2)
-
-
-@njit(cache=True)
-def _state_at(Ah, d, J, th, out, w, tmp):  # type: ignore[no-untyped-def]
-    """out = e^{A h θ} d by its Taylor series."""
-    n = d.size
-    for i in range(n):
-        w[i] = d[i]
-        out[i] = d[i]
-    p = 1.0
-    for j in range(1, J + 1):
-        for i in range(n):
-            s = 0.0
-            for k in range(n):
-                s += Ah[i, k] * w[k]
-            tmp[i] = s / j
-        p *= th
-        for i in range(n):
-            w[i] = tmp[i]
-            out[i] += p * w[i]
 
 
 @njit(cache=True)
