@@ -55,6 +55,7 @@ from ._batch import FloatArray
 from ._errors import ParameterError
 from ._links import Link
 from ._parameters import DriveParameters
+from ._poly import polyadd, polymul, trim
 from ._quality import _plain
 from ._transfer import poles
 
@@ -190,13 +191,29 @@ class _Loop:
         num, den = link.polynomials()
         num = np.broadcast_to(num, (*shape, num.shape[-1])).reshape(self.size, -1)
         den = np.broadcast_to(den, (*shape, den.shape[-1])).reshape(self.size, -1)
-        self.num = _Polynomial(num)
-        self.den = _Polynomial(den)
+        # an additional feedback u_f = (N_f/D_f)·y joins the gauge k_fb: the loop broken
+        # at the error carries (D_f + N_f/k_fb)/D_f, the closed loop the inverse of it
+        n_f, d_f = link.feedback_polynomials()
+        k_fb = np.broadcast_to(np.asarray(drive.k_fb, dtype=float), shape).ravel()
+        n_f = np.broadcast_to(n_f, (*shape, n_f.shape[-1])).reshape(self.size, -1)
+        d_f = np.broadcast_to(d_f, (*shape, d_f.shape[-1])).reshape(self.size, -1)
+        sensed = trim(polyadd(d_f, n_f / k_fb[:, None]))
+        self.num = _Polynomial(trim(polymul(num, sensed)))
+        self.den = _Polynomial(trim(polymul(den, d_f)))
+        self.gauge = _Polynomial(d_f)  # D_f
+        self.sensed = _Polynomial(sensed)  # D_f + N_f/k_fb
         if np.any(self.den.zero):
             raise ParameterError("link", link.describe(), "a link with a non-zero denominator")
         #: integrators of the loop: the cylinder's one, the link's poles at the origin,
         #: less the link's zeros there
         self.type = 1 + self.den.m - self.num.m
+
+    def share(self, w: FloatArray, rows: IntArray) -> ComplexArray:
+        r""":math:`D_f/(D_f + N_f/k_{fb})` at :math:`s = j\omega`: the part of the gauge in
+        the whole feedback (1 without an additional feedback)."""
+        s: ComplexArray = (1j * w).astype(np.complex128)
+        out: ComplexArray = self.gauge.value(s, rows) / self.sensed.value(s, rows)
+        return out
 
     def factors(
         self, w: FloatArray, rows: IntArray
@@ -357,7 +374,8 @@ def closed_loop_response(drive: DriveParameters, link: Link, omega: ArrayLike) -
     rows = np.arange(loop.size)
     with np.errstate(divide="ignore", invalid="ignore"):
         forward, back = loop.terms(_on_batch(loop, w), rows)
-        W: ComplexArray = _col(loop.k_yu, w.ndim + 1) / (1.0 + back / forward)
+        share = loop.share(_on_batch(loop, w), rows)
+        W: ComplexArray = _col(loop.k_yu, w.ndim + 1) * share / (1.0 + back / forward)
     return W.reshape(*loop.shape, *w.shape)
 
 
@@ -647,7 +665,11 @@ def bandwidth(
     def drop(x: FloatArray, r: IntArray) -> FloatArray:
         forward, back = loop.terms(x, r)
         with np.errstate(divide="ignore", invalid="ignore"):
-            g: FloatArray = -np.log(np.abs(1.0 + back / forward)) - np.log(_col(dc[r], x.ndim))
+            g: FloatArray = (
+                np.log(np.abs(loop.share(x, r)))
+                - np.log(np.abs(1.0 + back / forward))
+                - np.log(_col(dc[r], x.ndim))
+            )
         return g - level
 
     brackets: list[tuple[IntArray, FloatArray, FloatArray]] = []
