@@ -230,3 +230,63 @@ def test_grid_independence_on_lightly_damped_drives() -> None:
     np.testing.assert_allclose(
         coarse.overshoot_percent[ok], fine.overshoot_percent[ok], rtol=1e-6, atol=1e-9
     )
+
+
+def test_fast_real_modes_are_sampled_coarsely_but_exactly() -> None:
+    """A lone fast real pole (a link's inertia T_in, a lead-lag's T_2, a PID's filter T_f)
+    is sampled FAST_REAL times more coarsely than an oscillatory mode of its size.  The
+    figures still agree to 1e-6 with a grid 8 times finer (finer than the plain ρ-grid),
+    and the coarse grid really is coarser."""
+    rng = np.random.default_rng(7)
+    n = 600
+    paper = ehsd.preset("paper")
+    t_min = float(paper.T_min)
+    drive = ehsd.DriveParameters(
+        **{name: float(v) * rng.uniform(0.6, 1.6, n) for name, v in paper.as_dict().items()}
+    )
+    fast = t_min * np.exp(rng.uniform(math.log(1 / 300), math.log(1 / 3), n))
+    links: list[ehsd.Link] = [
+        ehsd.RealPD(k=rng.uniform(0.5, 7.0, n), T=rng.uniform(0.0, 0.08, n), T_in=fast),
+        ehsd.LeadLag(k=rng.uniform(0.5, 7.0, n), T_1=rng.uniform(0.0, 0.08, n), T_2=fast),
+        ehsd.PID(
+            k_p=rng.uniform(0.5, 5.0, n),
+            k_i=rng.uniform(0.0, 20.0, n),
+            k_d=rng.uniform(0.0, 0.05, n),
+            T_f=fast,
+        ),
+    ]
+    for link in links:
+        coarse = ehsd.step_quality(drive, link)
+        fine = ehsd.step_quality(drive, link, refine=8)
+        # (a few PIDs with k_i -> 0 and T_f = T_min/300 need more than MAX_INTERVALS on
+        # the fine grid: not computed there, settled = False)
+        ok = coarse.stable & coarse.settled & fine.settled
+        assert ok.sum() > n // 3, type(link).__name__
+        assert np.median(fine.intervals[ok] / coarse.intervals[ok]) > 7.0
+        np.testing.assert_array_equal(coarse.velocity_reversals[ok], fine.velocity_reversals[ok])
+        for name in ("rise_time", "settling_time", "peak", "itae", "ise", "peak_time"):
+            a, b = coarse.metric(name)[ok], fine.metric(name)[ok]
+            finite = np.isfinite(b)
+            np.testing.assert_array_equal(np.isfinite(a), finite)
+            np.testing.assert_allclose(
+                a[finite], b[finite], rtol=1e-6, err_msg=f"{type(link).__name__} {name}"
+            )
+        np.testing.assert_allclose(
+            coarse.overshoot_percent[ok], fine.overshoot_percent[ok], rtol=1e-6, atol=1e-9
+        )
+
+
+def test_step_radius_of_a_lone_fast_real_root() -> None:
+    """(s + 1e4)(s² + 2s + 100)(s + 3): the step is set by |−1e4|/FAST_REAL, not by 1e4;
+    with the fast root complex (a pair of modulus 1e4) the safe bound stays."""
+    from ehsd._kernels import FAST_REAL, poly_rho_bound, poly_step_radius
+
+    slow = np.polymul([1.0, 2.0, 100.0], [1.0, 3.0])
+    p = np.polymul([1.0, 1e4], slow)
+    r = poly_step_radius(p, poly_rho_bound(p))
+    assert r == pytest.approx(1e4 / FAST_REAL, rel=1e-9)
+    q = np.polymul([1.0, 2e3, 1e8], slow)  # roots -1e3 ± 9950j, modulus 1e4
+    assert poly_step_radius(q, poly_rho_bound(q)) == poly_rho_bound(q)
+    # two fast real roots, both deflated
+    w = np.polymul(np.polymul([1.0, 1e4], [1.0, 5e3]), slow)
+    assert poly_step_radius(w, poly_rho_bound(w)) == pytest.approx(1e4 / FAST_REAL, rel=1e-9)

@@ -38,6 +38,7 @@ __all__ = [
     "poly_decay_rate",
     "poly_hurwitz",
     "poly_rho_bound",
+    "poly_step_radius",
     "step_metrics",
 ]
 
@@ -324,6 +325,69 @@ def poly_rho_bound(p):  # type: ignore[no-untyped-def]
             v *= 0.5
         bound = max(bound, v ** (1.0 / k))
     return w0 * (2.0 * bound) ** 0.125
+
+
+#: A fast real mode only has to be sampled this many times more coarsely than an
+#: oscillatory one (h·|λ| <= FAST_REAL·h·ρ): it is monotone, and the Taylor series between
+#: samples stay accurate for ‖A h/2‖ up to ~6 (largest term ~6^6/6! = 65).
+FAST_REAL = 6.0
+
+
+@njit(cache=True)
+def poly_step_radius(p, rho):  # type: ignore[no-untyped-def]
+    """Radius that sets the sample step: ρ (a bound of the spectral radius), unless the
+    fastest roots are real and isolated — a real-PD link's inertia T_in, a lead-lag's T_2
+    or a PID's derivative filter put one far out on the negative real axis.  Such a root r
+    is found by Newton's method from −ρ, checked by its residual and deflated (forward
+    deflation, stable for the largest roots); the radius is then the larger of the rest's
+    bound and |r|/FAST_REAL.  Any failure keeps the safe bound."""
+    c, w0 = _normalised(p)
+    n = c.size - 1
+    if n < 2 or w0 == 0.0:
+        return rho
+    q = c.copy()
+    m = n
+    result = rho / w0
+    floor = 0.0
+    b = np.empty(n + 1)
+    while m >= 2:
+        bound = poly_rho_bound(q[: m + 1])
+        x = -bound
+        ok = False
+        for _ in range(80):
+            f = q[0]
+            df = 0.0
+            for j in range(1, m + 1):
+                df = df * x + f
+                f = f * x + q[j]
+            if df == 0.0:
+                break
+            dx = f / df
+            x -= dx
+            if abs(dx) <= 1e-13 * abs(x):
+                ok = True
+                break
+        if not ok or not x < 0.0:
+            break
+        f = q[0]
+        scale = abs(q[0])
+        b[0] = q[0]
+        for j in range(1, m + 1):
+            f = f * x + q[j]
+            scale = scale * abs(x) + abs(q[j])
+            if j < m:
+                b[j] = f
+        if abs(f) > 1e-10 * scale:
+            break
+        rest = poly_rho_bound(b[:m]) if m >= 2 else 0.0
+        if rest * 1.5 >= -x:
+            break  # not isolated: the fastest modes are not a lone real root
+        floor = max(floor, -x / FAST_REAL)
+        result = max(rest, floor)
+        for j in range(m):
+            q[j] = b[j]
+        m -= 1
+    return result * w0
 
 
 @njit(cache=True)
@@ -638,18 +702,19 @@ def _one_design(  # type: ignore[no-untyped-def]
     oi[0] = 1
     rho = poly_rho_bound(p)
     sigma = poly_decay_rate(p, rho)
+    rho_s = poly_step_radius(p, rho)
     t_end = t_final if t_final > 0.0 else decay_L / sigma
-    if t_final <= 0.0 and t_end > max_span:
-        # too slow to matter (a tuner's outlier): stable, but no figures beyond y_ss
+    need = math.ceil(t_end * rho_s / rho_h) if n_int <= 0 else n_int
+    if t_final <= 0.0 and (t_end > max_span or need > k_max):
+        # too slow to matter (a tuner's outlier), or a mode so slow next to the fastest
+        # that the grid would exceed k_max intervals (a PID's integrator with k_i -> 0):
+        # stable, but no figures beyond y_ss rather than figures from too coarse a grid
         of[0] = yss
         of[10] = t_end
         of[11] = sigma
         of[12] = rho
         return
-    if n_int > 0:
-        K = n_int
-    else:
-        K = int(min(max(math.ceil(t_end * rho / rho_h), k_min), k_max))
+    K = int(max(need, k_min)) if n_int <= 0 else n_int
     h = t_end / K
     # the series between samples are taken about the interval's midpoint: in the
     # variable σ = 2θ − 1 ∈ [−1, 1] their terms fall like ‖A h/2‖^j / j!

@@ -157,6 +157,9 @@ class StepQuality:
         ∫ (y − y_ss)² dt [m²·s].
     settled
         The response entered the band for good within the simulated span ``t_end``.
+        False also where the figures were not computed: the span exceeds ``max_span``,
+        or a mode is so slow next to the fastest that the internal grid would need more
+        than :data:`MAX_INTERVALS` intervals (then only ``steady_state`` is given).
     t_end
         Simulated span [s] (``16/σ*`` or more, σ* the slowest decay rate).
     intervals
