@@ -24,7 +24,7 @@ import numpy as np
 import pytest
 
 import ehsd
-from ehsd import _figures, _report
+from ehsd import _figures, _io, _report
 from ehsd._cli import main
 
 REPO = Path(__file__).resolve().parents[1]
@@ -406,7 +406,7 @@ def test_swap_failure_or_fallback(
             raise PermissionError(13, "Permission denied")
         return False  # no atomic exchange here: rename aside, then move in
 
-    monkeypatch.setattr(_report, "_exchange", refuse)
+    monkeypatch.setattr(_io, "_exchange", refuse)
     status = main(["study", "small.toml", "-o", "out", "--force", "--quiet"])
     out, err = capsys.readouterr()
     if exchange == "fails":

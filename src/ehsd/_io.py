@@ -10,14 +10,26 @@ The core never writes files; this module belongs to the layers around it.
 
 from __future__ import annotations
 
+import contextlib
+import ctypes
+import errno
 import os
+import shutil
+import sys
 import tempfile
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator, Mapping
 from pathlib import Path
 
 from ._errors import OutputError
 
-__all__ = ["atomic_write", "check_output_path"]
+__all__ = [
+    "atomic_write",
+    "check_output_directory",
+    "check_output_path",
+    "staging",
+    "swap_in",
+    "write_directory",
+]
 
 
 def _directory(path: Path) -> Path:
@@ -152,3 +164,135 @@ def atomic_write(path: str | os.PathLike[str], data: bytes | str, *, what: str =
             except OSError:
                 pass
     return p
+
+
+# ---------------------------------------------------------------- whole directories
+
+
+def check_output_directory(
+    directory: str | os.PathLike[str], *, force: bool = False, what: str = "the study"
+) -> Path:
+    """Check before any work that ``what`` may be written to ``directory``.
+
+    Parameters
+    ----------
+    directory
+        The output directory; it may not exist yet (its parent must).
+    force
+        Replace a non-empty directory.
+    what
+        What is written, for the messages.
+
+    Returns
+    -------
+    Path
+        The directory as a path.
+
+    Raises
+    ------
+    OutputError
+        If the parent does not exist, the path is a file, the directory is not empty and
+        ``force`` is not set, or it holds the current working directory.
+    """
+    p = Path(directory)
+    prefix = f"-o {p}"
+    parent = p.parent if str(p.parent) else Path(".")
+    if p.exists() and not p.is_dir():
+        raise OutputError(f"{prefix}: cannot write {what} (it is a file, not a directory)")
+    if not parent.is_dir():
+        raise OutputError(f"{prefix}: cannot write {what} (directory '{parent}' does not exist)")
+    if p.is_dir():
+        here, target = Path.cwd().resolve(), p.resolve()
+        if here == target or target in here.parents:
+            raise OutputError(
+                f"{prefix}: refusing to replace a directory that holds the current directory"
+            )
+        if not force and any(p.iterdir()):
+            raise OutputError(f"{prefix}: directory is not empty; use --force to replace it")
+    return p
+
+
+def _exchange(a: Path, b: Path) -> bool:
+    """Swap two directories atomically (Linux ``renameat2(RENAME_EXCHANGE)``).
+
+    Returns False where the system or file system cannot, so the caller falls back.
+    """
+    if not sys.platform.startswith("linux"):
+        return False
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        renameat2 = libc.renameat2
+    except (OSError, AttributeError):
+        return False
+    renameat2.argtypes = [
+        ctypes.c_int,
+        ctypes.c_char_p,
+        ctypes.c_int,
+        ctypes.c_char_p,
+        ctypes.c_uint,
+    ]
+    renameat2.restype = ctypes.c_int
+    at_fdcwd, rename_exchange = -100, 2
+    if renameat2(at_fdcwd, os.fsencode(a), at_fdcwd, os.fsencode(b), rename_exchange) == 0:
+        return True
+    code = ctypes.get_errno()
+    if code in (errno.ENOSYS, errno.EINVAL, errno.EOPNOTSUPP, errno.EXDEV):
+        return False
+    raise OSError(code, os.strerror(code), os.fspath(b))
+
+
+def swap_in(new: Path, target: Path) -> None:
+    """Put the complete directory ``new`` at ``target``; an old ``target`` is removed."""
+    if not target.exists():
+        os.rename(new, target)
+        return
+    if not any(target.iterdir()):
+        os.replace(new, target)  # POSIX: a directory may replace an empty one
+        return
+    if _exchange(new, target):
+        shutil.rmtree(new, ignore_errors=True)  # now the old content
+        return
+    aside = Path(tempfile.mkdtemp(prefix=f"{target.name}.old-", dir=target.parent))
+    os.replace(target, aside)
+    try:
+        os.replace(new, target)
+    except BaseException:
+        os.replace(aside, target)
+        raise
+    shutil.rmtree(aside, ignore_errors=True)
+
+
+@contextlib.contextmanager
+def staging(target: Path) -> Iterator[Path]:
+    """A temporary sibling ``DIR.tmp-XXXX`` of ``target``, removed unless swapped in."""
+    parent = target.parent if str(target.parent) else Path(".")
+    tmp = Path(tempfile.mkdtemp(prefix=f"{target.name}.tmp-", dir=parent))
+    try:
+        mask = os.umask(0)
+        os.umask(mask)
+        os.chmod(tmp, 0o777 & ~mask)
+        yield tmp
+    finally:
+        if tmp.exists():
+            shutil.rmtree(tmp, ignore_errors=True)
+
+
+def write_directory(
+    target: Path, files: Mapping[str, bytes | str], *, what: str = "the results"
+) -> Path:
+    """Write ``files`` ({relative path: content}) as the whole directory ``target``, at
+    once: staged in a temporary sibling and swapped in (see :func:`swap_in`); a failure
+    leaves the old directory (or none).  Check ``target`` first with
+    :func:`check_output_directory`."""
+    with staging(target) as tmp:
+        for name, data in files.items():
+            path = tmp / name
+            path.parent.mkdir(parents=True, exist_ok=True)
+            atomic_write(path, data)
+        try:
+            swap_in(tmp, target)
+        except OSError as exc:
+            raise OutputError(
+                f"-o {target}: cannot put {what} in place ({exc.strerror or exc})"
+            ) from None
+    return target

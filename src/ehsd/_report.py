@@ -25,10 +25,7 @@ imports it.
 from __future__ import annotations
 
 import base64
-import contextlib
 import csv
-import ctypes
-import errno
 import html
 import inspect
 import io
@@ -37,11 +34,8 @@ import math
 import os
 import platform
 import re
-import shutil
-import sys
-import tempfile
 import time
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -50,7 +44,7 @@ import numpy as np
 
 from . import _frequency, _quality
 from ._errors import OutputError
-from ._io import atomic_write
+from ._io import atomic_write, check_output_directory, staging, swap_in
 from ._links import IdealPD, Link, NoLink, RealPD
 from ._parameters import DRIVE_UNITS, DriveParameters
 from ._quality import METRIC_UNITS_ASCII, METRICS, StepQuality
@@ -1650,107 +1644,9 @@ def report_html(
 
 
 def check_study_directory(directory: str | os.PathLike[str], *, force: bool = False) -> Path:
-    """Check before any work that the study may be written to ``directory``.
-
-    Parameters
-    ----------
-    directory
-        The report's directory; it may not exist yet (its parent must).
-    force
-        Replace a non-empty directory.
-
-    Returns
-    -------
-    Path
-        The directory as a path.
-
-    Raises
-    ------
-    OutputError
-        If the parent does not exist, the path is a file, the directory is not empty and
-        ``force`` is not set, or it holds the current working directory.
-    """
-    p = Path(directory)
-    prefix = f"-o {p}"
-    parent = p.parent if str(p.parent) else Path(".")
-    if p.exists() and not p.is_dir():
-        raise OutputError(f"{prefix}: cannot write the study (it is a file, not a directory)")
-    if not parent.is_dir():
-        raise OutputError(f"{prefix}: cannot write the study (directory '{parent}' does not exist)")
-    if p.is_dir():
-        here, target = Path.cwd().resolve(), p.resolve()
-        if here == target or target in here.parents:
-            raise OutputError(
-                f"{prefix}: refusing to replace a directory that holds the current directory"
-            )
-        if not force and any(p.iterdir()):
-            raise OutputError(f"{prefix}: directory is not empty; use --force to replace it")
-    return p
-
-
-def _exchange(a: Path, b: Path) -> bool:
-    """Swap two directories atomically (Linux ``renameat2(RENAME_EXCHANGE)``).
-
-    Returns False where the system or file system cannot, so the caller falls back.
-    """
-    if not sys.platform.startswith("linux"):
-        return False
-    try:
-        libc = ctypes.CDLL(None, use_errno=True)
-        renameat2 = libc.renameat2
-    except (OSError, AttributeError):
-        return False
-    renameat2.argtypes = [
-        ctypes.c_int,
-        ctypes.c_char_p,
-        ctypes.c_int,
-        ctypes.c_char_p,
-        ctypes.c_uint,
-    ]
-    renameat2.restype = ctypes.c_int
-    at_fdcwd, rename_exchange = -100, 2
-    if renameat2(at_fdcwd, os.fsencode(a), at_fdcwd, os.fsencode(b), rename_exchange) == 0:
-        return True
-    code = ctypes.get_errno()
-    if code in (errno.ENOSYS, errno.EINVAL, errno.EOPNOTSUPP, errno.EXDEV):
-        return False
-    raise OSError(code, os.strerror(code), os.fspath(b))
-
-
-def _swap_in(new: Path, target: Path) -> None:
-    """Put the complete directory ``new`` at ``target``; an old ``target`` is removed."""
-    if not target.exists():
-        os.rename(new, target)
-        return
-    if not any(target.iterdir()):
-        os.replace(new, target)  # POSIX: a directory may replace an empty one
-        return
-    if _exchange(new, target):
-        shutil.rmtree(new, ignore_errors=True)  # now the old content
-        return
-    aside = Path(tempfile.mkdtemp(prefix=f"{target.name}.old-", dir=target.parent))
-    os.replace(target, aside)
-    try:
-        os.replace(new, target)
-    except BaseException:
-        os.replace(aside, target)
-        raise
-    shutil.rmtree(aside, ignore_errors=True)
-
-
-@contextlib.contextmanager
-def _staging(target: Path) -> Iterator[Path]:
-    """A temporary sibling ``DIR.tmp-XXXX`` of ``target``, removed unless swapped in."""
-    parent = target.parent if str(target.parent) else Path(".")
-    tmp = Path(tempfile.mkdtemp(prefix=f"{target.name}.tmp-", dir=parent))
-    try:
-        mask = os.umask(0)
-        os.umask(mask)
-        os.chmod(tmp, 0o777 & ~mask)
-        yield tmp
-    finally:
-        if tmp.exists():
-            shutil.rmtree(tmp, ignore_errors=True)
+    """Check before any work that the study may be written to ``directory``
+    (:func:`ehsd._io.check_output_directory`)."""
+    return check_output_directory(directory, force=force, what="the study")
 
 
 def write_study(
@@ -1802,7 +1698,7 @@ def write_study(
             progress(step, next(done), len(steps))
 
     spent: dict[str, float] = dict(timings or {})
-    with _staging(target) as tmp:
+    with staging(target) as tmp:
         (tmp / "figures").mkdir()
         (tmp / "data").mkdir()
         start = time.perf_counter()
@@ -1830,7 +1726,7 @@ def write_study(
         tick("summary")
         atomic_write(tmp / "summary.json", summary_json(result))
         try:
-            _swap_in(tmp, target)
+            swap_in(tmp, target)
         except OSError as exc:
             raise OutputError(
                 f"-o {target}: cannot put the study in place ({exc.strerror or exc})"
