@@ -6,6 +6,8 @@ beat every grid point), and re-simulation on a 20× finer internal grid.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -100,3 +102,196 @@ def test_robust_tuning_meets_the_constraints_on_every_sample() -> None:
     nominal = tune(DRIVE, seed=2)
     nominal_check = check_robust(DRIVE, nominal.link, tol, samples=64, seed=2)
     assert nominal_check.violations["max_overshoot"] > 0.1
+
+
+# ---------------------------------------------------------------- the complex criterion
+
+
+def test_criterion_is_its_documented_formula() -> None:
+    """J = w_t ts/ts0 + w_o σ + w_r n + w_i ITAE/ITAE0 + w_φ max(0, φmin − φ), by hand."""
+    from ehsd._criterion import references
+
+    c = ehsd.Criterion(settling_time=1.5, overshoot=0.2, reversals=0.3, itae=0.7, phase_margin=0.05)
+    k = np.array([3.0, 6.0, 8.0])
+    link = ehsd.RealPD(k=k, T=0.04)
+    q = ehsd.step_quality(DRIVE, link)
+    m = ehsd.margins(DRIVE, link)
+    base = ehsd.step_quality(DRIVE, ehsd.NoLink())
+    ts0, itae0 = references(base, DRIVE.D_EHSD, 27.0 / DRIVE.k_fb)
+    assert (ts0, itae0) == (float(base.settling_time), float(base.itae))
+    pm = np.asarray(m.phase_margin_deg)
+    by_hand = (
+        1.5 * q.settling_time / ts0
+        + 0.2 * q.overshoot_percent
+        + 0.3 * q.velocity_reversals
+        + 0.7 * q.itae / itae0
+        + 0.05 * np.maximum(0.0, 45.0 - pm)
+    )
+    np.testing.assert_allclose(c.evaluate(q, pm, ts0, itae0), by_hand, rtol=1e-15)
+    assert c.formula() == (
+        "J = 1.5·ts/ts0 + 0.2·overshoot/% + 0.3·reversals + 0.7·ITAE/ITAE0 + "
+        "0.05·max(0, 45° − PM)/°"
+    )
+
+
+def test_criterion_references_without_a_settling_baseline() -> None:
+    from ehsd._criterion import references
+
+    unstable = ehsd.step_quality(DRIVE, ehsd.RealPD(k=40.0, T=0.0))
+    assert not bool(unstable.stable)
+    assert references(unstable, 10.0, 0.25) == (0.4, 0.25 / 100.0)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "key"),
+    [
+        ({"overshoot": -1.0}, "criterion.overshoot"),
+        ({"itae": math.inf}, "criterion.itae"),
+        ({"min_phase_margin": 180.0}, "criterion.min_phase_margin"),
+        (
+            {"settling_time": 0, "overshoot": 0, "reversals": 0, "itae": 0, "phase_margin": 0},
+            "criterion",
+        ),
+    ],
+)
+def test_criterion_rejects_bad_weights(kwargs: dict[str, float], key: str) -> None:
+    with pytest.raises(ehsd.ParameterError) as info:
+        ehsd.Criterion(**kwargs)
+    assert info.value.key == key
+
+
+def test_criterion_tuning_beats_a_grid_of_the_criterion() -> None:
+    """With overshoot and reversals allowed, the criterion optimum is no worse than any
+    point of a 120×120 grid scored by the same criterion (margins included)."""
+    from ehsd._criterion import references
+
+    cons = Constraints(max_overshoot=5.0, max_reversals=3)
+    crit = ehsd.Criterion(
+        overshoot=0.2, reversals=0.05, itae=0.5, phase_margin=0.05, min_phase_margin=75.0
+    )
+    r = tune(DRIVE, objective="criterion", criterion=crit, constraints=cons, seed=1)
+    assert r.feasible and r.criterion == crit
+    k = np.linspace(*r.bounds["k"], 120)[:, None]
+    T = np.linspace(*r.bounds["T"], 120)[None, :]
+    link = ehsd.RealPD(k=k, T=T)
+    q = ehsd.step_quality(DRIVE, link)
+    pm = np.asarray(ehsd.margins(DRIVE, link).phase_margin_deg)
+    j = crit.evaluate(q, pm, *references(r.baseline, DRIVE.D_EHSD, 27.0 / DRIVE.k_fb))
+    ok = cons.violation(q) == 0
+    assert r.value <= float(np.min(np.where(ok, j, np.inf))) * (1 + 1e-9)
+    # the overshoot it accepts is within the constraint, and the weights moved the optimum
+    # away from the plain settling-time optimum under the same constraints
+    assert float(r.quality.overshoot_percent) <= 5.0
+    plain = tune(DRIVE, constraints=cons, seed=1)
+    assert r.link.describe() != plain.link.describe()
+    assert float(plain.quality.settling_time) <= float(r.quality.settling_time)
+    d = r.to_dict()
+    assert d["criterion"]["formula"] == crit.formula()
+    assert d["criterion"]["settling_time_ref"] == pytest.approx(0.32567, rel=1e-4)
+
+
+def test_criterion_needs_its_objective() -> None:
+    with pytest.raises(ehsd.ParameterError) as info:
+        tune(DRIVE, criterion=ehsd.Criterion())
+    assert info.value.key == "criterion"
+
+
+# ---------------------------------------------------------------- margin constraints
+
+
+@pytest.mark.parametrize(
+    ("cons", "field", "limit"),
+    [
+        (Constraints(min_phase_margin=85.0), "phase_margin_deg", 85.0),
+        (Constraints(min_gain_margin=12.0), "gain_margin_db", 12.0),
+    ],
+)
+def test_margin_constraints_hold_and_cost_speed(
+    tuned: ehsd._tuning.TuneResult, cons: Constraints, field: str, limit: float
+) -> None:
+    """The unconstrained optimum has PM 80.3°, GM 9.0 dB: asking for more is active,
+    holds on the final (2000-point) margins, and no 80×80 grid point meeting it is faster."""
+    r = tune(DRIVE, constraints=cons, seed=3)
+    assert r.feasible
+    assert r.margins[field] >= limit - 1e-6
+    assert r.margins[field] == pytest.approx(limit, abs=0.05)  # active
+    assert next(v for k, v in r.active.items() if k.startswith("min_")) is True
+    assert float(r.quality.settling_time) > float(tuned.quality.settling_time)
+    k = np.linspace(*r.bounds["k"], 80)[:, None]
+    T = np.linspace(*r.bounds["T"], 80)[None, :]
+    link = ehsd.RealPD(k=k, T=T)
+    q = ehsd.step_quality(DRIVE, link)
+    m = ehsd.margins(DRIVE, link)
+    ok = cons.violation(q, m.phase_margin_deg, m.gain_margin_db) == 0
+    assert float(r.quality.settling_time) <= float(np.min(q.settling_time[ok]))
+
+
+def test_margin_constraints_need_margins() -> None:
+    q = ehsd.step_quality(DRIVE, ehsd.RealPD(k=5.0, T=0.04))
+    with pytest.raises(ehsd.ParameterError):
+        Constraints(min_phase_margin=45.0).violation(q)
+    for kwargs in ({"min_phase_margin": 180.0}, {"min_gain_margin": -1.0}):
+        with pytest.raises(ehsd.ParameterError):
+            Constraints(**kwargs)  # type: ignore[arg-type]
+
+
+# ---------------------------------------------------------------- boundary optima
+
+
+def test_pid_finds_that_integral_action_forces_an_overshoot() -> None:
+    """The cylinder integrates: with k_i > 0 the loop is of type 2 and its step response
+    must overshoot, so under "no overshoot" the optimum lies on the face k_i = 0 (which
+    the evolution alone never samples); it is then the real PD with T_in = T_f."""
+    from ehsd._choice import kind_bounds
+
+    link_type, bounds, fixed = kind_bounds(DRIVE, "pid")
+    r = tune(DRIVE, link_type, bounds=bounds, fixed=fixed)
+    assert r.feasible
+    assert float(r.link.parameters()["k_i"]) == 0.0  # type: ignore[arg-type]
+    pd = tune(DRIVE, "real-pd", fixed={"T_in": fixed["T_f"]})
+    assert float(r.quality.settling_time) == pytest.approx(
+        float(pd.quality.settling_time), rel=1e-3
+    )
+    # any integral action overshoots
+    q = ehsd.step_quality(DRIVE, r.link.__class__(**{**r.link.parameters(), "k_i": 0.5}))
+    assert float(q.overshoot_percent) > 0
+
+
+# ---------------------------------------------------------------- the Pareto front
+
+
+@pytest.fixture(scope="module")
+def front() -> ehsd.ParetoFront:
+    return ehsd.pareto(DRIVE, levels=(0.0, 0.5, 1.0, 2.0, 5.0), seed=3, cloud=2048)
+
+
+def test_pareto_front_is_monotone_and_within_its_levels(
+    front: ehsd.ParetoFront, tuned: ehsd._tuning.TuneResult
+) -> None:
+    ts = front.settling_time
+    assert np.all(np.isfinite(ts))
+    assert np.all(np.diff(ts) <= 1e-9 * ts[:-1])  # allowing more never costs
+    assert np.all(front.overshoot <= front.levels + 1e-9)
+    assert ts[0] == pytest.approx(float(tuned.quality.settling_time), rel=1e-6)
+    assert ts[-1] < 0.6 * ts[0]  # a few percent of overshoot buy a lot
+    rows = front.rows()
+    assert [r["max_reversals"] for r in rows] == [0, 1, 1, 1, 1]
+
+
+def test_pareto_front_beats_its_sampled_cloud(front: ehsd.ParetoFront) -> None:
+    """No sampled design meeting the other constraints lies below the front."""
+    ok = front.cloud_feasible & np.isfinite(front.cloud_settling_time)
+    assert ok.sum() > 20
+    for level, ts in zip(front.levels, front.settling_time, strict=True):
+        within = ok & (front.cloud_overshoot <= level)
+        if level == 0:
+            within &= front.cloud_overshoot == 0
+        if within.any():
+            assert ts <= float(np.min(front.cloud_settling_time[within])) * (1 + 1e-9)
+
+
+def test_pareto_rejects_bad_levels() -> None:
+    for levels in ((), (1.0, 0.5), (-1.0,)):
+        with pytest.raises(ehsd.ParameterError) as info:
+            ehsd.pareto(DRIVE, levels=levels, cloud=0)
+        assert info.value.key == "levels"

@@ -19,12 +19,14 @@ from ._choice import KINDS, Candidate, Choice, choose
 from ._config import (
     Config,
     config_from_dict,
+    criterion,
     load_config,
     override,
     study_settings,
     tolerances,
     tune_settings,
 )
+from ._criterion import Criterion
 from ._errors import ConfigError, EhsdError, OutputError, ParameterError, UnitError
 from ._frequency import (
     Margins,
@@ -62,7 +64,16 @@ from ._stability import StabilityLimit, stability_limit
 from ._study import StudyResult, StudySettings, run_study
 from ._sweep import SweepResult, sweep
 from ._transfer import PoleTable, TransferFunction, poles, to_control, transfer_function
-from ._tuning import OBJECTIVES, Constraints, TuneResult, default_bounds, tune
+from ._tuning import (
+    OBJECTIVES,
+    PARETO_LEVELS,
+    Constraints,
+    ParetoFront,
+    TuneResult,
+    default_bounds,
+    pareto,
+    tune,
+)
 from ._units import to_si
 
 if TYPE_CHECKING:  # imported lazily at run time (sympy is slow to import)
@@ -76,6 +87,7 @@ __all__ = [
     "METRICS",
     "METRIC_UNITS",
     "OBJECTIVES",
+    "PARETO_LEVELS",
     "PERCENTILES",
     "PID",
     "PRESETS",
@@ -85,6 +97,7 @@ __all__ = [
     "Config",
     "ConfigError",
     "Constraints",
+    "Criterion",
     "DriveParameters",
     "EhsdError",
     "IdealPD",
@@ -94,6 +107,7 @@ __all__ = [
     "NoLink",
     "OutputError",
     "ParameterError",
+    "ParetoFront",
     "PoleTable",
     "RealPD",
     "Response",
@@ -116,6 +130,7 @@ __all__ = [
     "closed_loop",
     "closed_loop_response",
     "config_from_dict",
+    "criterion",
     "default_bounds",
     "following_error",
     "forced_response",
@@ -124,6 +139,7 @@ __all__ = [
     "margins",
     "open_loop_response",
     "override",
+    "pareto",
     "poles",
     "preset",
     "ramp_response",

@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 
 from ._batch import as_field
+from ._criterion import Criterion
 from ._errors import ConfigError, ParameterError, UnitError
 from ._links import LINK_TYPES, Link, make_link
 from ._parameters import DRIVE_UNITS, PRESETS, DriveParameters, preset
@@ -41,7 +42,9 @@ from ._units import describe_unit, to_si
 __all__ = [
     "Config",
     "config_from_dict",
+    "criterion",
     "load_config",
+    "margin_value",
     "override",
     "overshoot_percent",
     "study_settings",
@@ -752,7 +755,52 @@ tolerance in [0, 1), e.g. '±20 %' or 0.2
 # --------------------------------------------------------------------------- [tune]
 
 #: Keys of ``[tune]`` besides the ``bounds`` table.
-_TUNE_KEYS = ("link", "objective", "max_overshoot", "max_reversals", "seed", "T_in", "bounds")
+_TUNE_KEYS = (
+    "link",
+    "objective",
+    "max_overshoot",
+    "max_reversals",
+    "min_phase_margin",
+    "min_gain_margin",
+    "seed",
+    "T_in",
+    "bounds",
+)
+
+_MARGIN_RE = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*([^\s\d].*)?$")
+_MARGIN_UNITS = {"deg": ("deg", "°", "degree", "degrees"), "dB": ("dB", "db")}
+
+
+def margin_value(key: str, value: object, unit: str) -> float:
+    """A stability margin as written: a bare number, or one with its unit (``"45 deg"``,
+    ``"45°"``; ``"6 dB"``).  ``unit`` is ``"deg"`` or ``"dB"``.
+
+    Raises
+    ------
+    ParameterError
+        Naming ``key`` and the value as written, if it is not a number >= 0 in ``unit``.
+
+    Examples
+    --------
+    >>> margin_value("min_phase_margin", "45°", "deg"), margin_value("g", "6 dB", "dB")
+    (45.0, 6.0)
+    """
+    example = "'45 deg' or 45" if unit == "deg" else "'6 dB' or 6"
+    expected = f"a margin >= 0 in {unit}, e.g. {example}"
+    if unit == "deg":
+        expected = f"a margin in [0, 180) deg, e.g. {example}"
+    if isinstance(value, bool) or not isinstance(value, (int, float, str)):
+        raise ParameterError(key, value, expected)
+    if isinstance(value, str):
+        m = _MARGIN_RE.match(value)
+        if m is None or (m.group(2) is not None and m.group(2).strip() not in _MARGIN_UNITS[unit]):
+            raise ParameterError(key, value, expected)
+        number = float(m.group(1))
+    else:
+        number = float(value)
+    if not (math.isfinite(number) and number >= 0 and (unit != "deg" or number < 180)):
+        raise ParameterError(key, value, expected)
+    return number + 0.0
 
 
 def overshoot_percent(key: str, value: object) -> float:
@@ -790,9 +838,11 @@ def tune_settings(config: Config) -> dict[str, Any]:
 
         [tune]
         link = "real-pd"              # default: the configured link's type
-        objective = "settling_time"   # or rise_time, itae
+        objective = "settling_time"   # or rise_time, itae, criterion
         max_overshoot = "0 %"         # percent (a bare number is percent too)
         max_reversals = 0
+        min_phase_margin = "45 deg"   # optional; a bare number is degrees
+        min_gain_margin = "6 dB"      # optional; a bare number is decibels
         seed = 0
         T_in = "0.1 ms"               # the real PD link's inertia, held fixed
         [tune.bounds]                 # in the units of each link parameter
@@ -808,7 +858,8 @@ def tune_settings(config: Config) -> dict[str, Any]:
     -------
     dict
         Only the keys given: ``link`` (str), ``objective`` (str), ``max_overshoot``
-        (float, %), ``max_reversals`` (int), ``seed`` (int), ``T_in`` (float, s),
+        (float, %), ``max_reversals`` (int), ``min_phase_margin`` (float, deg),
+        ``min_gain_margin`` (float, dB), ``seed`` (int), ``T_in`` (float, s),
         ``bounds`` (``{name: (lo, hi)}``, SI).
 
     Raises
@@ -852,6 +903,12 @@ def tune_settings(config: Config) -> dict[str, Any]:
             out["max_overshoot"] = overshoot_percent("tune.max_overshoot", table["max_overshoot"])
         except ParameterError as exc:
             raise reader.error(str(exc)) from None
+    for name, unit in (("min_phase_margin", "deg"), ("min_gain_margin", "dB")):
+        if name in table:
+            try:
+                out[name] = margin_value(f"tune.{name}", table[name], unit)
+            except ParameterError as exc:
+                raise reader.error(str(exc)) from None
     for name in ("max_reversals", "seed"):
         if name in table:
             value = table[name]
@@ -881,3 +938,62 @@ def tune_settings(config: Config) -> dict[str, Any]:
                 raise reader.invalid(key, pair, "[lo, hi] with lo < hi")
             out["bounds"][name] = (lo, hi)
     return out
+
+
+# --------------------------------------------------------------------------- [criterion]
+
+
+def criterion(config: Config) -> Criterion | None:
+    """The ``[criterion]`` section of a configuration (the weights of the complex quality
+    criterion, :class:`ehsd.Criterion`), or None without one.
+
+    Every key is optional (the defaults of :class:`ehsd.Criterion`)::
+
+        [criterion]
+        settling_time = 1.0       # weight of t_s / t_s0 (the uncorrected drive's)
+        overshoot = 0.1           # per percent of overshoot
+        reversals = 0.1           # per velocity reversal
+        itae = 1.0                # weight of ITAE / ITAE_0
+        phase_margin = 0.02       # per degree of phase margin below min_phase_margin
+        min_phase_margin = "45 deg"
+
+    Parameters
+    ----------
+    config
+        A loaded configuration; its ``raw["criterion"]`` table is read.
+
+    Raises
+    ------
+    ConfigError
+        One line naming the dotted key, the value as written and what is expected.
+
+    Examples
+    --------
+    >>> criterion(config_from_dict({"criterion": {"overshoot": 0.5}})).overshoot
+    0.5
+    """
+    reader = _Reader(config.source)
+    table = reader.section(config.raw, "criterion")
+    if table is None:
+        return None
+    names = [f.name for f in dataclasses.fields(Criterion)]
+    reader.check_keys(table, "criterion", names)
+    values: dict[str, float] = {}
+    for name, value in table.items():
+        key = f"criterion.{name}"
+        if name == "min_phase_margin":
+            try:
+                values[name] = margin_value(key, value, "deg")
+            except ParameterError as exc:
+                raise reader.error(str(exc)) from None
+            continue
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise reader.invalid(key, value, "a weight: a number >= 0")
+        if not (math.isfinite(value) and value >= 0):
+            raise reader.invalid(key, value, "a weight: a number >= 0")
+        values[name] = float(value)
+    try:
+        return Criterion(**values)
+    except ParameterError as exc:
+        shown = table if exc.key == "criterion" else exc.value
+        raise reader.invalid(exc.key, shown, exc.expected) from None

@@ -17,24 +17,38 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from collections.abc import Callable
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 from scipy.optimize import differential_evolution
+from scipy.stats import qmc
 
 from ._batch import FloatArray
+from ._criterion import Criterion, references
 from ._errors import ParameterError
+from ._frequency import margins
 from ._links import LINK_TYPES, Link, NoLink, make_link
 from ._parameters import DriveParameters
 from ._quality import StepQuality, step_quality
 from ._robust import Tolerances, sample_drives
 from ._stability import stability_limit
 
-__all__ = ["OBJECTIVES", "Constraints", "TuneResult", "default_bounds", "tune"]
+__all__ = [
+    "OBJECTIVES",
+    "PARETO_LEVELS",
+    "Constraints",
+    "ParetoFront",
+    "TuneResult",
+    "default_bounds",
+    "is_idealised",
+    "pareto",
+    "tune",
+]
 
 #: Objectives that :func:`tune` minimises.
-OBJECTIVES = ("settling_time", "rise_time", "itae")
+OBJECTIVES = ("settling_time", "rise_time", "itae", "criterion")
 
 #: Penalty added to infeasible designs (objectives are in seconds or m·s², far below it).
 _PENALTY = 1e6
@@ -50,10 +64,21 @@ class Constraints:
         Largest overshoot allowed [%] (0: none, as machining asks).
     max_reversals
         Largest number of velocity reversals (0: a monotonic transient).
+    min_phase_margin
+        Smallest phase margin allowed [deg] (``None``: no constraint).
+    min_gain_margin
+        Smallest gain margin allowed [dB] (``None``: no constraint).
+
+    Examples
+    --------
+    >>> Constraints(max_overshoot=1.0, min_phase_margin=60).describe()
+    'overshoot ≤ 1 %, velocity reversals ≤ 0, phase margin ≥ 60°'
     """
 
     max_overshoot: float = 0.0
     max_reversals: int = 0
+    min_phase_margin: float | None = None
+    min_gain_margin: float | None = None
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.max_overshoot) and self.max_overshoot >= 0):
@@ -62,23 +87,83 @@ class Constraints:
             raise ParameterError("max_reversals", self.max_reversals, "a whole number >= 0")
         if self.max_reversals < 0:
             raise ParameterError("max_reversals", self.max_reversals, "a whole number >= 0")
+        pm = self.min_phase_margin
+        if pm is not None and not (math.isfinite(pm) and 0 <= pm < 180):
+            raise ParameterError("min_phase_margin", pm, "degrees in [0, 180)")
+        gm = self.min_gain_margin
+        if gm is not None and not (math.isfinite(gm) and gm >= 0):
+            raise ParameterError("min_gain_margin", gm, "decibels >= 0")
 
-    def violation(self, q: StepQuality) -> FloatArray:
+    @property
+    def needs_margins(self) -> bool:
+        """A margin is constrained (the margins must be computed)."""
+        return self.min_phase_margin is not None or self.min_gain_margin is not None
+
+    def violation(
+        self,
+        q: StepQuality,
+        phase_margin_deg: FloatArray | float | None = None,
+        gain_margin_db: FloatArray | float | None = None,
+    ) -> FloatArray:
         """0 where a design meets every constraint, else a positive measure of how far
-        (``inf`` where it is unstable or does not settle)."""
+        (``inf`` where it is unstable or does not settle).  The margins [deg, dB] are
+        needed when a margin is constrained; ``nan`` there counts as violated."""
         stable = np.asarray(q.stable) & np.asarray(q.settled)
         with np.errstate(invalid="ignore"):
             over = np.maximum(0.0, np.nan_to_num(q.overshoot_percent) - self.max_overshoot)
             rev = np.maximum(0, np.asarray(q.velocity_reversals) - self.max_reversals)
-        v: FloatArray = np.where(stable, over + rev, np.inf)
-        return v
+            v = over + rev
+            for bound, value, name in (
+                (self.min_phase_margin, phase_margin_deg, "phase_margin_deg"),
+                (self.min_gain_margin, gain_margin_db, "gain_margin_db"),
+            ):
+                if bound is None:
+                    continue
+                if value is None:
+                    raise ParameterError(name, None, "the margins of the designs")
+                short = np.nan_to_num(bound - np.asarray(value, dtype=float), nan=1e3)
+                v = v + np.maximum(0.0, short)
+        out: FloatArray = np.where(stable, v, np.inf)
+        return out
 
-    def active(self, q: StepQuality, rtol: float = 1e-3) -> dict[str, bool]:
+    def active(
+        self,
+        q: StepQuality,
+        phase_margin_deg: float = math.nan,
+        gain_margin_db: float = math.nan,
+        rtol: float = 1e-3,
+    ) -> dict[str, bool]:
         """Which constraints a (single) design sits on."""
-        return {
+        out = {
             "max_overshoot": bool(float(q.overshoot_percent) >= self.max_overshoot - rtol),
             "max_reversals": bool(int(q.velocity_reversals) >= self.max_reversals),
         }
+        if self.min_phase_margin is not None:
+            out["min_phase_margin"] = bool(phase_margin_deg <= self.min_phase_margin + 1e-2)
+        if self.min_gain_margin is not None:
+            out["min_gain_margin"] = bool(gain_margin_db <= self.min_gain_margin + 1e-2)
+        return out
+
+    def to_dict(self) -> dict[str, Any]:
+        """The limits as plain values (``None``: not constrained)."""
+        return {
+            "max_overshoot": self.max_overshoot,
+            "max_reversals": int(self.max_reversals),
+            "min_phase_margin": self.min_phase_margin,
+            "min_gain_margin": self.min_gain_margin,
+        }
+
+    def describe(self) -> str:
+        """The constraints as one line of text."""
+        parts = [
+            f"overshoot ≤ {self.max_overshoot:g} %",
+            f"velocity reversals ≤ {int(self.max_reversals)}",
+        ]
+        if self.min_phase_margin is not None:
+            parts.append(f"phase margin ≥ {self.min_phase_margin:g}°")
+        if self.min_gain_margin is not None:
+            parts.append(f"gain margin ≥ {self.min_gain_margin:g} dB")
+        return ", ".join(parts)
 
 
 @dataclass(frozen=True, eq=False)
@@ -100,6 +185,12 @@ class TuneResult:
         The design meets every constraint (else it is the least infeasible point).
     constraints, active
         The constraints and which of them are active at the optimum.
+    margins
+        Stability margins of the tuned design (:meth:`ehsd.Margins.record`).
+    criterion
+        The weights of the ``criterion`` objective (``None`` for the other objectives).
+    references
+        The criterion's references (t_s0 [s], ITAE_0 [m·s²]).
     bounds
         Search bounds per parameter (SI).
     evaluations, seconds
@@ -115,15 +206,24 @@ class TuneResult:
     feasible: bool
     constraints: Constraints
     active: dict[str, bool]
+    margins: dict[str, Any]
+    criterion: Criterion | None
+    references: tuple[float, float]
     bounds: dict[str, tuple[float, float]]
     evaluations: int
     seconds: float
+
+    @property
+    def idealised(self) -> bool:
+        """The tuned link has no inertia (T_in = 0, or the ideal PD): an idealisation of
+        a real device, which always has T_in > 0 (condition (3) of the paper)."""
+        return is_idealised(self.link)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON form: ``link``, ``metrics``, ``baseline``, ``speedup``, ``constraints``, …"""
         from ._quality import _plain
 
-        return {
+        out: dict[str, Any] = {
             "link": self.link.describe(),
             "metrics": self.quality.record(),
             "baseline": self.baseline.record(),
@@ -131,15 +231,28 @@ class TuneResult:
             "objective": self.objective,
             "value": _plain(self.value),
             "feasible": self.feasible,
-            "constraints": {
-                "max_overshoot": self.constraints.max_overshoot,
-                "max_reversals": self.constraints.max_reversals,
-                "active": self.active,
-            },
+            "constraints": {**self.constraints.to_dict(), "active": self.active},
+            "margins": self.margins,
+            "idealised": self.idealised,
             "bounds": {k: list(v) for k, v in self.bounds.items()},
             "evaluations": self.evaluations,
             "seconds": self.seconds,
         }
+        if self.criterion is not None:
+            out["criterion"] = {
+                "weights": self.criterion.to_dict(),
+                "formula": self.criterion.formula(),
+                "settling_time_ref": self.references[0],
+                "itae_ref": self.references[1],
+            }
+        return out
+
+
+def is_idealised(link: Link) -> bool:
+    """The link is an ideal PD (no inertia T_in): see :attr:`TuneResult.idealised`."""
+    if link.kind == "ideal-pd":
+        return True
+    return link.kind == "real-pd" and bool(np.all(np.asarray(link.parameters()["T_in"]) == 0.0))
 
 
 def default_bounds(drive: DriveParameters, link_type: str) -> dict[str, tuple[float, float]]:
@@ -170,6 +283,7 @@ def tune(
     *,
     objective: str = "settling_time",
     constraints: Constraints | None = None,
+    criterion: Criterion | None = None,
     bounds: dict[str, tuple[float, float]] | None = None,
     fixed: dict[str, float] | None = None,
     seed: int = 0,
@@ -191,9 +305,12 @@ def tune(
     link_type
         Config name of the link to tune.
     objective
-        One of :data:`OBJECTIVES`.
+        One of :data:`OBJECTIVES`; ``criterion`` is the weighted sum of
+        :class:`ehsd.Criterion`.
     constraints
         Hard constraints (default: no overshoot, no reversal).
+    criterion
+        Weights of the ``criterion`` objective (default :class:`ehsd.Criterion`).
     bounds
         ``{parameter: (lo, hi)}`` for the tuned parameters (default
         :func:`default_bounds`).
@@ -224,88 +341,419 @@ def tune(
         raise ParameterError("objective", objective, f"one of {', '.join(OBJECTIVES)}")
     if link_type not in LINK_TYPES or link_type == "none":
         raise ParameterError("link.type", link_type, "a link type with parameters")
-    cons = constraints or Constraints()
-    fix = dict(fixed or {})
-    bnds = dict(bounds or default_bounds(drive, link_type))
-    names = list(bnds)
-    for name, (b_lo, b_hi) in bnds.items():
-        if not (math.isfinite(b_lo) and math.isfinite(b_hi) and b_lo < b_hi):
-            raise ParameterError(f"bounds.{name}", [b_lo, b_hi], "lo < hi, both finite")
-    lo = np.array([bnds[n][0] for n in names])
-    hi = np.array([bnds[n][1] for n in names])
-    opts: dict[str, Any] = {"step": step, "band": band, "reversal_tol": reversal_tol}
-    count = [0]
-    t0 = time.perf_counter()
-    base = step_quality(drive, NoLink(), **opts)
-    # a candidate 50 times slower than the uncorrected drive cannot win: skip simulating it
-    opts["max_span"] = 50.0 * float(base.settling_time) if bool(base.stable) else None
+    if criterion is not None and objective != "criterion":
+        raise ParameterError("criterion", criterion, "objective = 'criterion' to use it")
     if not (0.0 < robust_quantile <= 1.0):
         raise ParameterError("robust_quantile", robust_quantile, "a fraction in (0, 1]")
-    # the Monte Carlo drives, drawn once: a population is scored on all of them at once
-    drives = (
-        sample_drives(drive, robust, robust_samples, seed=seed) if robust is not None else drive
+    t0 = time.perf_counter()
+    problem = _Problem(
+        drive,
+        link_type,
+        objective=objective,
+        constraints=constraints or Constraints(),
+        criterion=(criterion or Criterion()) if objective == "criterion" else None,
+        bounds=dict(bounds or default_bounds(drive, link_type)),
+        fixed=dict(fixed or {}),
+        opts={"step": step, "band": band, "reversal_tol": reversal_tol},
+        robust=robust,
+        robust_samples=robust_samples,
+        robust_quantile=robust_quantile,
+        seed=seed,
     )
-    m = robust_samples if robust is not None else 1
+    best, best_f = problem.search(seed=seed, popsize=popsize, maxiter=maxiter)
+    return problem.result(best, best_f, time.perf_counter() - t0)
 
-    def score(x: np.ndarray) -> np.ndarray:
-        # x: (n_params, S) — a whole population, scored in one batched call
-        x = np.atleast_2d(x)
+
+#: Points of the frequency grid that brackets the crossovers while tuning (the final
+#: design's margins use the full default grid).
+_TUNE_MARGIN_POINTS = 400
+
+
+class _Problem:
+    """One tuning problem: the objective and constraints of a population, scored in one
+    batched call, and the search over the box."""
+
+    def __init__(
+        self,
+        drive: DriveParameters,
+        link_type: str,
+        *,
+        objective: str,
+        constraints: Constraints,
+        criterion: Criterion | None,
+        bounds: dict[str, tuple[float, float]],
+        fixed: dict[str, float],
+        opts: dict[str, Any],
+        robust: Tolerances | None,
+        robust_samples: int,
+        robust_quantile: float,
+        seed: int,
+    ) -> None:
+        for name, (b_lo, b_hi) in bounds.items():
+            if not (math.isfinite(b_lo) and math.isfinite(b_hi) and b_lo < b_hi):
+                raise ParameterError(f"bounds.{name}", [b_lo, b_hi], "lo < hi, both finite")
+        self.drive = drive
+        self.link_type = link_type
+        self.objective = objective
+        self.cons = constraints
+        self.criterion = criterion
+        self.names = list(bounds)
+        self.lo = np.array([bounds[n][0] for n in self.names])
+        self.hi = np.array([bounds[n][1] for n in self.names])
+        self.fixed = fixed
+        self.robust = robust
+        self.quantile = robust_quantile
+        self.count = 0
+        self.base = step_quality(drive, NoLink(), **opts)
+        self.references = references(
+            self.base, float(drive.D_EHSD), float(opts["step"]) / float(drive.k_fb)
+        )
+        # a candidate 50 times slower than the uncorrected drive cannot win: skip it
+        base_ts = float(self.base.settling_time)
+        span = 50.0 * base_ts if math.isfinite(base_ts) else 200.0 * self.references[0]
+        self.opts = opts
+        self.search_opts = {**opts, "max_span": span}
+        # the Monte Carlo drives, drawn once: a population is scored on all of them at once
+        self.drives = (
+            sample_drives(drive, robust, robust_samples, seed=seed) if robust is not None else drive
+        )
+        self.m = robust_samples if robust is not None else 1
+        self.need_pm = constraints.min_phase_margin is not None or (
+            criterion is not None and criterion.needs_margins
+        )
+        self.need_gm = constraints.min_gain_margin is not None
+        self.step_cons = Constraints(constraints.max_overshoot, constraints.max_reversals)
+
+    def link(self, x: np.ndarray) -> Link:
+        """The link at parameters ``x`` (n_params,) or a population (n_params, S)."""
+        if x.ndim == 1:
+            return make_link(
+                self.link_type,
+                **{n: float(v) for n, v in zip(self.names, x, strict=True)},
+                **self.fixed,
+            )
+        return make_link(
+            self.link_type, **{n: x[i][:, None] for i, n in enumerate(self.names)}, **self.fixed
+        )
+
+    def evaluate(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, StepQuality]:
+        """Objective and violation (S, m) of a population x (n_params, S)."""
         S = x.shape[1]
-        params = {n: x[i][:, None] for i, n in enumerate(names)}  # (S, 1) x drives (m,)
-        q = step_quality(drives, make_link(link_type, **params, **fix), **opts)
-        count[0] += S * m
-        value = np.nan_to_num(np.asarray(q.metric(objective), dtype=float), nan=_PENALTY)
-        viol = cons.violation(q).reshape(S, -1)
-        value = value.reshape(S, -1)
-        worst = np.quantile(value, robust_quantile, axis=1)
+        link = self.link(x)
+        q = step_quality(self.drives, link, **self.search_opts)
+        self.count += S * self.m
+        pm = gm = None
+        if self.need_pm or self.need_gm:
+            shape = tuple(np.shape(q.stable))
+            # the margins cost ~20 designs' step figures: only for designs that pass the rest
+            ok = np.asarray(q.stable & q.settled).ravel()
+            ok &= np.asarray(self.step_cons.violation(q)).ravel() == 0
+            pm = np.full(ok.size, np.nan)
+            gm = np.full(ok.size, np.nan)
+            idx = np.flatnonzero(ok)
+            if idx.size:
+                mg = margins(
+                    self.drives.take(idx, shape),
+                    link.take(idx, shape),
+                    points=_TUNE_MARGIN_POINTS,
+                )
+                pm[idx] = np.asarray(mg.phase_margin_deg).ravel()
+                gm[idx] = np.asarray(mg.gain_margin_db).ravel()
+            pm, gm = pm.reshape(shape), gm.reshape(shape)
+        if self.criterion is not None:
+            ts_ref, itae_ref = self.references
+            value = self.criterion.evaluate(q, pm if pm is not None else np.nan, ts_ref, itae_ref)
+        else:
+            value = np.asarray(q.metric(self.objective), dtype=float)
+        value = np.nan_to_num(value, nan=_PENALTY).reshape(S, -1)
+        viol = self.cons.violation(q, pm, gm).reshape(S, -1)
+        return value, viol, q
+
+    def score(self, x: np.ndarray) -> np.ndarray:
+        """Penalised objective of a population x (n_params, S): the quantile over the
+        Monte Carlo drives where every one is feasible, else penalty + violation."""
+        x = np.atleast_2d(x)
+        value, viol, _ = self.evaluate(x)
+        worst = np.quantile(value, self.quantile, axis=1)
         v = viol.max(axis=1)
         out: np.ndarray = np.where(v == 0, worst, _PENALTY + np.minimum(v, _PENALTY))
         return out
 
-    res = differential_evolution(
-        score,
-        list(zip(lo, hi, strict=True)),
-        vectorized=True,
-        updating="deferred",
-        seed=seed,
-        popsize=popsize,
-        maxiter=maxiter,
-        tol=1e-8,
-        polish=False,
-        init="sobol",
-    )
-    best = np.asarray(res.x, dtype=float)
-    best_f = float(score(best[:, None])[0])
-    # local polish: batched pattern search on the box, feasible moves only
-    rng = np.random.default_rng(seed)
-    span = (hi - lo) * 0.02
-    cloud_size = 64 if robust is None else 16  # a robust point costs robust_samples designs
-    for _ in range(40):
-        cloud = best[:, None] + span[:, None] * rng.uniform(-1.0, 1.0, (best.size, cloud_size))
-        cloud = np.clip(cloud, lo[:, None], hi[:, None])
-        f = score(cloud)
-        j = int(np.argmin(f))
-        if f[j] < best_f:
-            best, best_f = cloud[:, j], float(f[j])
+    def _evolve(
+        self, score: Callable[[np.ndarray], np.ndarray], lo: np.ndarray, hi: np.ndarray, **de: Any
+    ) -> np.ndarray:
+        res = differential_evolution(
+            score,
+            list(zip(lo, hi, strict=True)),
+            vectorized=True,
+            updating="deferred",
+            tol=1e-8,
+            polish=False,
+            init="sobol",
+            **de,
+        )
+        out: np.ndarray = np.asarray(res.x, dtype=float)
+        return out
+
+    def search(self, *, seed: int, popsize: int, maxiter: int) -> tuple[np.ndarray, float]:
+        """Differential evolution over the box, then a batched pattern-search polish.
+
+        When no feasible point is found, each lower face of the box (one parameter at its
+        lower end) is searched in turn: a feasible region there has measure zero in the
+        box (a PID's k_i = 0 when any integral action forces an overshoot, the loop being
+        of type 2 then) and the evolution would never sample it.
+        """
+        lo, hi = self.lo, self.hi
+        de = {"seed": seed, "popsize": popsize, "maxiter": maxiter}
+        best = self._evolve(self.score, lo, hi, **de)
+        best_f = float(self.score(best[:, None])[0])
+        if best_f >= _PENALTY and lo.size > 1:
+            for i in range(lo.size):
+                keep = np.arange(lo.size) != i
+
+                def on_face(x: np.ndarray, i: int = i, keep: np.ndarray = keep) -> np.ndarray:
+                    full = np.empty((lo.size, np.shape(x)[1] if np.ndim(x) == 2 else 1))
+                    full[keep] = np.reshape(x, (keep.sum(), -1))
+                    full[i] = lo[i]
+                    return self.score(full)
+
+                sub = self._evolve(on_face, lo[keep], hi[keep], **de)
+                point = np.empty(lo.size)
+                point[keep], point[i] = sub, lo[i]
+                f = float(self.score(point[:, None])[0])
+                if f < best_f:
+                    best, best_f = point, f
+        return self._polish(best, best_f, seed)
+
+    def _polish(self, best: np.ndarray, best_f: float, seed: int) -> tuple[np.ndarray, float]:
+        """Batched pattern search on the box from ``best``, improving moves only."""
+        lo, hi = self.lo, self.hi
+        rng = np.random.default_rng(seed)
+        span = (hi - lo) * 0.02
+        cloud_size = 64 if self.robust is None else 16  # a robust point costs m designs
+        for _ in range(40):
+            cloud = best[:, None] + span[:, None] * rng.uniform(-1.0, 1.0, (best.size, cloud_size))
+            cloud = np.clip(cloud, lo[:, None], hi[:, None])
+            f = self.score(cloud)
+            j = int(np.argmin(f))
+            if f[j] < best_f:
+                best, best_f = cloud[:, j], float(f[j])
+            else:
+                span = span * 0.5
+            if np.all(span < 1e-9 * np.maximum(np.abs(hi - lo), 1e-12)):
+                break
+        return best, best_f
+
+    def result(self, best: np.ndarray, best_f: float, seconds: float) -> TuneResult:
+        """The TuneResult of the point ``best`` (re-simulated without the span cut-off)."""
+        link = self.link(best)
+        q = step_quality(self.drive, link, **self.opts)
+        mg = margins(self.drive, link)
+        pm_v, gm_v = float(mg.phase_margin_deg), float(mg.gain_margin_db)
+        feasible = bool(best_f < _PENALTY)  # on the nominal drive, or on every sampled one
+        ts, tb = float(q.settling_time), float(self.base.settling_time)
+        if self.robust is not None and feasible:
+            value = best_f
+        elif self.criterion is not None:
+            value = float(self.criterion.evaluate(q, pm_v, *self.references))
         else:
-            span = span * 0.5
-        if np.all(span < 1e-9 * np.maximum(np.abs(hi - lo), 1e-12)):
-            break
-    link = make_link(link_type, **{n: float(v) for n, v in zip(names, best, strict=True)}, **fix)
-    q = step_quality(drive, link, **{**opts, "max_span": None})
-    feasible = bool(best_f < _PENALTY)  # on the nominal drive, or on every sampled one
-    ts, tb = float(q.settling_time), float(base.settling_time)
-    return TuneResult(
-        link=link,
-        quality=q,
-        baseline=base,
-        speedup=tb / ts if (bool(q.stable) and ts > 0) else math.nan,
-        objective=objective,
-        value=best_f if (robust is not None and feasible) else float(q.metric(objective)),
-        feasible=feasible,
-        constraints=cons,
-        active=cons.active(q) if bool(q.stable) else {},
-        bounds={n: (float(a), float(b)) for n, a, b in zip(names, lo, hi, strict=True)},
-        evaluations=count[0],
-        seconds=time.perf_counter() - t0,
-    )
+            value = float(q.metric(self.objective))
+        return TuneResult(
+            link=link,
+            quality=q,
+            baseline=self.base,
+            speedup=tb / ts if (bool(q.stable) and ts > 0) else math.nan,
+            objective=self.objective,
+            value=value,
+            feasible=feasible,
+            constraints=self.cons,
+            active=self.cons.active(q, pm_v, gm_v) if bool(q.stable) else {},
+            margins=mg.record(),
+            criterion=self.criterion,
+            references=self.references,
+            bounds={
+                n: (float(a), float(b))
+                for n, a, b in zip(self.names, self.lo, self.hi, strict=True)
+            },
+            evaluations=self.count,
+            seconds=seconds,
+        )
+
+
+#: Allowed overshoot [%] at the points of the default Pareto front.
+PARETO_LEVELS = (0.0, 0.5, 1.0, 2.0, 3.0, 5.0, 7.5, 10.0, 15.0, 20.0)
+
+
+@dataclass(frozen=True, eq=False)
+class ParetoFront:
+    """What each percent of allowed overshoot buys: the fastest design at each level.
+
+    Attributes
+    ----------
+    levels
+        Allowed overshoot at each point [%].
+    points
+        The tuned design at each level (:class:`TuneResult`, same order).
+    cloud_settling_time, cloud_overshoot, cloud_feasible
+        A quasi-random (Sobol) sample of the search box: settling time [s], overshoot
+        [%], and whether the design meets every constraint but the overshoot.
+    constraints
+        The constraints of the front apart from the overshoot (its axis).
+    """
+
+    levels: FloatArray
+    points: list[TuneResult]
+    cloud_settling_time: FloatArray
+    cloud_overshoot: FloatArray
+    cloud_feasible: np.ndarray
+    constraints: Constraints
+
+    @property
+    def settling_time(self) -> FloatArray:
+        """Settling time of the design at each level [s] (``nan`` where infeasible)."""
+        out: FloatArray = np.array(
+            [float(p.quality.settling_time) if p.feasible else math.nan for p in self.points]
+        )
+        return out
+
+    @property
+    def overshoot(self) -> FloatArray:
+        """Overshoot of the design at each level [%] (``nan`` where infeasible)."""
+        out: FloatArray = np.array(
+            [float(p.quality.overshoot_percent) if p.feasible else math.nan for p in self.points]
+        )
+        return out
+
+    def rows(self) -> list[dict[str, Any]]:
+        """One record per level: the allowed and attained overshoot, the settling time,
+        the speed-up, the reversals and the link's parameters."""
+        from ._quality import _plain
+
+        out = []
+        for level, p in zip(self.levels, self.points, strict=True):
+            q = p.quality
+            out.append(
+                {
+                    "max_overshoot": float(level),
+                    "max_reversals": int(p.constraints.max_reversals),
+                    "feasible": p.feasible,
+                    "overshoot_percent": _plain(q.overshoot_percent),
+                    "settling_time": _plain(q.settling_time),
+                    "speedup": _plain(p.speedup),
+                    "velocity_reversals": _plain(q.velocity_reversals),
+                    "phase_margin_deg": p.margins["phase_margin_deg"],
+                    "link": p.link.describe(),
+                }
+            )
+        return out
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON form: the constraints, the baseline and the points."""
+        return {
+            "constraints": self.constraints.to_dict(),
+            "baseline": self.points[0].baseline.record() if self.points else None,
+            "points": self.rows(),
+            "evaluations": sum(p.evaluations for p in self.points),
+        }
+
+
+def pareto(
+    drive: DriveParameters,
+    link_type: str = "real-pd",
+    *,
+    levels: tuple[float, ...] = PARETO_LEVELS,
+    constraints: Constraints | None = None,
+    bounds: dict[str, tuple[float, float]] | None = None,
+    fixed: dict[str, float] | None = None,
+    seed: int = 0,
+    popsize: int = 24,
+    maxiter: int = 60,
+    step: float = 27.0,
+    band: float = 0.02,
+    reversal_tol: float = 1e-3,
+    cloud: int = 4096,
+    progress: Callable[[int, int], None] | None = None,
+) -> ParetoFront:
+    """Settling time against overshoot: the fastest design at each allowed overshoot.
+
+    Each point is a :func:`tune` of the settling time with ``max_overshoot`` = the level
+    (the ε-constraint method), so the front is exact where :func:`tune` is.  Every other
+    constraint is kept; as an overshoot is itself one velocity reversal (the piston passes
+    the target and comes back), levels above zero allow one reversal more than
+    ``constraints.max_reversals``.
+
+    Parameters
+    ----------
+    drive, link_type, constraints, bounds, fixed, seed, popsize, maxiter
+        As for :func:`tune` (``constraints.max_overshoot`` is replaced by each level).
+    levels
+        Allowed overshoot at the points of the front [%], increasing.
+    step, band, reversal_tol
+        As for :func:`ehsd.step_quality`.
+    cloud
+        Designs of the quasi-random sample of the box drawn behind the front (0: none).
+    progress
+        Called as ``progress(done, total)`` after each level.
+
+    Examples
+    --------
+    >>> from ehsd import preset
+    >>> f = pareto(preset("paper"), levels=(0.0, 5.0), cloud=0)
+    >>> bool(f.settling_time[1] < f.settling_time[0])
+    True
+    """
+    lv = np.asarray(levels, dtype=float)
+    if lv.ndim != 1 or lv.size == 0 or not np.all(np.isfinite(lv)) or np.any(lv < 0):
+        raise ParameterError("levels", list(levels), "overshoot percentages >= 0")
+    if np.any(np.diff(lv) <= 0):
+        raise ParameterError("levels", list(levels), "increasing overshoot percentages")
+    if isinstance(cloud, bool) or int(cloud) != cloud or cloud < 0:
+        raise ParameterError("cloud", cloud, "a whole number >= 0")
+    cons = constraints or Constraints()
+    bnds = dict(bounds or default_bounds(drive, link_type))
+    opts: dict[str, Any] = {"step": step, "band": band, "reversal_tol": reversal_tol}
+    points = []
+    for i, level in enumerate(lv):
+        extra = 1 if level > 0 else 0
+        c = replace(cons, max_overshoot=float(level), max_reversals=cons.max_reversals + extra)
+        points.append(
+            tune(
+                drive,
+                link_type,
+                constraints=c,
+                bounds=bnds,
+                fixed=fixed,
+                seed=seed,
+                popsize=popsize,
+                maxiter=maxiter,
+                **opts,
+            )
+        )
+        if progress is not None:
+            progress(i + 1, lv.size)
+    ts = np.empty(0)
+    over = np.empty(0)
+    ok = np.zeros(0, dtype=bool)
+    if cloud:
+        rest = replace(cons, max_overshoot=1e6, max_reversals=cons.max_reversals + 1)
+        problem = _Problem(
+            drive,
+            link_type,
+            objective="settling_time",
+            constraints=rest,
+            criterion=None,
+            bounds=bnds,
+            fixed=dict(fixed or {}),
+            opts=opts,
+            robust=None,
+            robust_samples=1,
+            robust_quantile=1.0,
+            seed=seed,
+        )
+        unit = qmc.Sobol(len(bnds), seed=seed).random(int(cloud))
+        x = (problem.lo + unit * (problem.hi - problem.lo)).T
+        _, viol, q = problem.evaluate(x)
+        ts = np.asarray(q.settling_time, dtype=float).ravel()
+        over = np.asarray(q.overshoot_percent, dtype=float).ravel()
+        ok = viol.ravel() == 0
+    return ParetoFront(lv, points, ts, over, ok, cons)
