@@ -10,18 +10,23 @@ it reacts to the steady speed, which costs a following error on a ramp).
 from __future__ import annotations
 
 import math
+import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from ._batch import FloatArray
+from ._criterion import Criterion, references
 from ._errors import ParameterError
 from ._frequency import margins
 from ._links import Link, NoLink
 from ._parameters import DriveParameters
 from ._quality import StepQuality, _plain, following_error, step_quality
-from ._robust import Tolerances, check_robust
-from ._tuning import Constraints, TuneResult, default_bounds, tune
+from ._robust import Tolerances, sample_drives
+from ._simulation import step_response
+from ._tuning import Constraints, TuneResult, default_bounds, is_idealised, tune
 
 __all__ = ["KINDS", "Candidate", "Choice", "choose", "kind_bounds"]
 
@@ -87,15 +92,20 @@ class Candidate:
     quality
         Its step figures on the nominal drive.
     feasible
-        It meets the constraints (on every Monte Carlo drive when tolerances were given).
+        It meets the constraints (on every Monte Carlo drive when tuned robustly).
     value
-        The objective at the optimum (with tolerances: its worst case).
+        The objective at the optimum (tuned robustly: its worst case or quantile).
     following_error
         Steady following error of a ramp of ``ramp_rate`` [m].
     gain_margin_db, phase_margin_deg
         Stability margins of the loop.
+    robust_worst
+        Worst case of the objective over the Monte Carlo drives (``inf`` if one of them
+        is unstable or does not settle; ``nan`` without tolerances).
     robust_violation
         Fraction of Monte Carlo drives that violate a constraint (``nan`` without tolerances).
+    idealised
+        The link has no inertia (an ideal PD): a real device has T_in > 0.
     tuning
         The tuning result (``None`` for ``none``).
     """
@@ -108,7 +118,9 @@ class Candidate:
     following_error: float
     gain_margin_db: float
     phase_margin_deg: float
+    robust_worst: float
     robust_violation: float
+    idealised: bool
     tuning: TuneResult | None
 
     def record(self) -> dict[str, Any]:
@@ -122,7 +134,10 @@ class Candidate:
             "ramp_following_error": _plain(self.following_error),
             "gain_margin_db": _plain(self.gain_margin_db),
             "phase_margin_deg": _plain(self.phase_margin_deg),
+            "robust_worst": _plain(self.robust_worst),
             "robust_violation": _plain(self.robust_violation),
+            "idealised": self.idealised,
+            "evaluations": self.tuning.evaluations if self.tuning is not None else 0,
         }
 
 
@@ -134,19 +149,36 @@ class Choice:
     ----------
     ranking
         Candidates, best first: feasible ones by objective, then the infeasible ones.
-    objective, constraints
-        What was minimised and the constraints.
+    objective, constraints, criterion
+        What was minimised (with the criterion's weights) and the constraints.
     ramp_rate
         The ramp of the following-error column [V/s].
     baseline
         The uncorrected drive's figures.
+    drive
+        The nominal drive.
+    step, band, reversal_tol
+        As for :func:`ehsd.step_quality`.
+    robust_samples, robust_tuned
+        Monte Carlo drives of the robust columns (0 without tolerances), and whether
+        each kind was tuned over them (else tuned on the nominal drive, then checked).
+    seconds
+        Wall time of the whole choice.
     """
 
     ranking: list[Candidate]
     objective: str
     constraints: Constraints
+    criterion: Criterion | None
     ramp_rate: float
     baseline: StepQuality
+    drive: DriveParameters
+    step: float
+    band: float
+    reversal_tol: float
+    robust_samples: int
+    robust_tuned: bool
+    seconds: float
 
     @property
     def best(self) -> Candidate:
@@ -159,27 +191,60 @@ class Choice:
         base_ts = float(self.baseline.settling_time)
         if not best.feasible:
             return (
-                "No kind of correction meets the constraints (overshoot <= "
-                f"{self.constraints.max_overshoot:g} %, reversals <= "
-                f"{self.constraints.max_reversals}) within its bounds; relax them or widen "
-                "the bounds."
+                f"No kind of correction meets the constraints ({self.constraints.describe()}) "
+                "within its bounds; relax them or widen the bounds."
             )
         ts = float(best.quality.settling_time)
         params = ", ".join(
             f"{k} = {v:.4g}" for k, v in best.link.parameters().items() if isinstance(v, float)
         )
         feasible = [c for c in self.ranking if c.feasible]
+        faster = (
+            f"{base_ts / ts:.2f} times faster than the uncorrected drive"
+            if math.isfinite(base_ts)
+            else "where the uncorrected drive does not settle"
+        )
         text = (
-            f"Recommended: {best.kind} ({params}). It settles in {ts:.4g} s, "
-            f"{base_ts / ts:.2f} times faster than the uncorrected drive, with "
+            f"Recommended: {best.kind} ({params}). It settles in {ts:.4g} s, {faster}, with "
             f"{float(best.quality.overshoot_percent):.3g} % overshoot and "
             f"{int(best.quality.velocity_reversals)} velocity reversals"
         )
+        if math.isfinite(best.phase_margin_deg) or math.isfinite(best.gain_margin_db):
+            text += (
+                f" (phase margin {best.phase_margin_deg:.3g}°, "
+                f"gain margin {best.gain_margin_db:.3g} dB)"
+            )
         if len(feasible) > 1:
             second = feasible[1]
             ratio = float(second.quality.settling_time) / ts
             text += f"; the next best, {second.kind}, is {ratio:.2f} times slower"
         text += "."
+        infeasible = [c.kind for c in self.ranking if not c.feasible]
+        if infeasible:
+            text += f" Not within the constraints: {', '.join(infeasible)}."
+        pid = next((c for c in self.ranking if c.kind == "pid" and c.feasible), None)
+        if pid is not None and float(np.asarray(pid.link.parameters()["k_i"])) == 0.0:
+            text += (
+                " The PID's integral gain is tuned to zero: the cylinder already integrates, "
+                "and with k_i > 0 the loop is of type 2, whose step response must overshoot."
+            )
+        idle = [
+            c.kind
+            for c in self.ranking
+            if c.kind == "acceleration-fb"
+            and c.feasible
+            and float(np.asarray(c.link.parameters()["k_a"])) == 0.0
+        ]
+        if idle:
+            text += (
+                " The acceleration feedback is tuned to k_a = 0: under these constraints it "
+                "does not pay on this drive."
+            )
+        if best.idealised:
+            text += (
+                " It has no inertia (T_in = 0), an idealisation: a real device needs "
+                "T_in > 0, as the real-pd row has."
+            )
         vel = next((c for c in self.ranking if c.kind == "velocity-fb"), None)
         if vel is not None and best.kind != "velocity-fb" and math.isfinite(vel.following_error):
             text += (
@@ -188,25 +253,54 @@ class Choice:
                 f"{best.following_error * 1e3:.3g} mm for the recommendation."
             )
         if math.isfinite(best.robust_violation):
+            worst = (
+                f"its worst case {best.robust_worst:.4g}"
+                if math.isfinite(best.robust_worst)
+                else "some of them are unstable or do not settle"
+            )
             text += (
-                f" Over the tolerances, {best.robust_violation * 100:.3g} % of the drives "
-                "violate a constraint."
+                f" Over {self.robust_samples} drives within tolerance, "
+                f"{best.robust_violation * 100:.3g} % violate a constraint ({worst})."
             )
         return text
 
+    def transients(self, points: int = 1201) -> tuple[FloatArray, list[FloatArray | None]]:
+        """The best transient of each ranked kind on one time grid (1.6 times the
+        slowest settling time): the times [s] and y/y_ss (``None`` where unstable)."""
+        finite = [
+            float(c.quality.settling_time)
+            for c in self.ranking
+            if bool(c.quality.stable) and math.isfinite(float(c.quality.settling_time))
+        ]
+        t = np.linspace(0.0, 1.6 * max(finite) if finite else 1.0, points)
+        ys: list[FloatArray | None] = []
+        for cand in self.ranking:
+            if not bool(cand.quality.stable):
+                ys.append(None)
+                continue
+            r = step_response(self.drive, cand.link, t=t, step=self.step)
+            ys.append(np.asarray(r.y, dtype=float) / float(cand.quality.steady_state))
+        return t, ys
+
     def to_dict(self) -> dict[str, Any]:
         """JSON form: the ranking, the baseline and the recommendation."""
-        return {
+        out: dict[str, Any] = {
             "objective": self.objective,
-            "constraints": {
-                "max_overshoot": self.constraints.max_overshoot,
-                "max_reversals": self.constraints.max_reversals,
-            },
+            "constraints": self.constraints.to_dict(),
             "ramp_rate": self.ramp_rate,
+            "robust_samples": self.robust_samples,
+            "robust_tuned": self.robust_tuned,
             "baseline": self.baseline.record(),
             "ranking": [c.record() for c in self.ranking],
             "recommendation": self.recommendation(),
+            "seconds": self.seconds,
         }
+        if self.criterion is not None:
+            out["criterion"] = {
+                "weights": self.criterion.to_dict(),
+                "formula": self.criterion.formula(),
+            }
+        return out
 
 
 def choose(
@@ -215,13 +309,17 @@ def choose(
     kinds: tuple[str, ...] = KINDS,
     objective: str = "settling_time",
     constraints: Constraints | None = None,
+    criterion: Criterion | None = None,
     tolerances: Tolerances | None = None,
     robust_samples: int = 256,
+    robust_tune: bool = False,
+    T_in: float | None = None,
     ramp_rate: float = 1.0,
     seed: int = 0,
     step: float = 27.0,
     band: float = 0.02,
     reversal_tol: float = 1e-3,
+    progress: Callable[[str, int, int], None] | None = None,
 ) -> Choice:
     """Tune each kind of correction under the same objective and constraints, then rank.
 
@@ -231,19 +329,25 @@ def choose(
         A single drive.
     kinds
         The kinds compared (:data:`KINDS`).
-    objective, constraints
+    objective, constraints, criterion
         As for :func:`ehsd.tune`.
     tolerances
-        When given, each kind is tuned robustly over ``robust_samples`` drives and its
-        violation fraction is reported.
+        When given, each tuned design is checked over ``robust_samples`` drives (its
+        worst case and violation fraction); with ``robust_tune`` it is tuned over them.
     robust_samples
         Monte Carlo drives per candidate.
+    robust_tune
+        Tune each kind robustly (worst case over the drives; slower).
+    T_in
+        Inertia of the real PD link [s] (default T_min/10, condition (3) of the paper).
     ramp_rate
         Ramp of the following-error column [V/s].
     seed
         Seed of every tuning and draw.
     step, band, reversal_tol
         As for :func:`ehsd.step_quality`.
+    progress
+        Called as ``progress(kind, done, total)`` before each kind.
 
     Examples
     --------
@@ -252,47 +356,58 @@ def choose(
     >>> c.best.kind, c.best.feasible
     ('real-pd', True)
     """
+    t0 = time.perf_counter()
+    unknown = [k for k in kinds if k not in KINDS]
+    if unknown or not kinds:
+        raise ParameterError("kinds", list(kinds), f"kinds among {', '.join(KINDS)}")
+    if robust_tune and tolerances is None:
+        raise ParameterError("robust_tune", robust_tune, "tolerances to tune over")
     cons = constraints or Constraints()
+    crit = (criterion or Criterion()) if objective == "criterion" else None
     opts: dict[str, Any] = {"step": step, "band": band, "reversal_tol": reversal_tol}
     base = step_quality(drive, NoLink(), **opts)
+    refs = references(base, float(drive.D_EHSD), step / float(drive.k_fb))
+    drives = (
+        sample_drives(drive, tolerances, robust_samples, seed=seed)
+        if tolerances is not None
+        else None
+    )
     rows: list[Candidate] = []
-    for kind in kinds:
+    for i, kind in enumerate(kinds):
+        if progress is not None:
+            progress(kind, i, len(kinds))
         result: TuneResult | None
+        m = margins(drive, NoLink())
         if kind == "none":
             link: Link = NoLink()
             q = base
             result = None
-            value = float(q.metric(objective))
-            feasible = bool(cons.violation(q) == 0)
+            pm, gm = float(m.phase_margin_deg), float(m.gain_margin_db)
+            value = float(_objective(q, objective, crit, pm, refs))
+            feasible = bool(cons.violation(q, pm, gm) == 0)
         else:
             link_type, bounds, fixed = kind_bounds(drive, kind)
+            if kind == "real-pd" and T_in is not None:
+                fixed = {"T_in": float(T_in)}
             result = tune(
                 drive,
                 link_type,
                 objective=objective,
                 constraints=cons,
+                criterion=crit,
                 bounds=bounds,
                 fixed=fixed,
                 seed=seed,
-                robust=tolerances,
+                robust=tolerances if robust_tune else None,
                 robust_samples=robust_samples,
                 **opts,
             )
             link, q, value, feasible = result.link, result.quality, result.value, result.feasible
-        violation = math.nan
-        if tolerances is not None and bool(q.stable):
-            check = check_robust(
-                drive,
-                link,
-                tolerances,
-                samples=robust_samples,
-                seed=seed,
-                max_overshoot=cons.max_overshoot,
-                max_reversals=cons.max_reversals,
-                **opts,
-            )
-            violation = max(check.violations.values())
-        m = margins(drive, link)
+            m = margins(drive, link)
+        pm, gm = float(m.phase_margin_deg), float(m.gain_margin_db)
+        worst = violation = math.nan
+        if drives is not None:
+            worst, violation = _over_drives(drives, link, objective, cons, crit, refs, opts)
         rows.append(
             Candidate(
                 kind=kind,
@@ -301,13 +416,63 @@ def choose(
                 feasible=feasible,
                 value=value,
                 following_error=float(following_error(drive, link, rate=ramp_rate)),
-                gain_margin_db=float(np.asarray(m.gain_margin_db)),
-                phase_margin_deg=float(np.asarray(m.phase_margin_deg)),
+                gain_margin_db=gm,
+                phase_margin_deg=pm,
+                robust_worst=worst,
                 robust_violation=violation,
+                idealised=is_idealised(link),
                 tuning=result,
             )
         )
     ranking = sorted(
         rows, key=lambda c: (not c.feasible, c.value if math.isfinite(c.value) else math.inf)
     )
-    return Choice(ranking, objective, cons, float(ramp_rate), base)
+    return Choice(
+        ranking=ranking,
+        objective=objective,
+        constraints=cons,
+        criterion=crit,
+        ramp_rate=float(ramp_rate),
+        baseline=base,
+        drive=drive,
+        step=float(step),
+        band=float(band),
+        reversal_tol=float(reversal_tol),
+        robust_samples=robust_samples if tolerances is not None else 0,
+        robust_tuned=robust_tune,
+        seconds=time.perf_counter() - t0,
+    )
+
+
+def _objective(
+    q: StepQuality,
+    objective: str,
+    crit: Criterion | None,
+    pm: FloatArray | float,
+    refs: tuple[float, float],
+) -> Any:
+    if crit is not None:
+        return crit.evaluate(q, pm, *refs)
+    return np.asarray(q.metric(objective), dtype=float)
+
+
+def _over_drives(
+    drives: DriveParameters,
+    link: Link,
+    objective: str,
+    cons: Constraints,
+    crit: Criterion | None,
+    refs: tuple[float, float],
+    opts: dict[str, Any],
+) -> tuple[float, float]:
+    """Worst case of the objective and the violating fraction over the drives."""
+    q = step_quality(drives, link, **opts)
+    pm = gm = None
+    if cons.needs_margins or (crit is not None and crit.needs_margins):
+        mg = margins(drives, link)
+        pm, gm = np.asarray(mg.phase_margin_deg), np.asarray(mg.gain_margin_db)
+    value = np.asarray(_objective(q, objective, crit, pm if pm is not None else np.nan, refs))
+    settled = np.asarray(q.stable) & np.asarray(q.settled)
+    worst = float(np.max(value)) if bool(np.all(settled)) else math.inf
+    violation = float(np.mean(cons.violation(q, pm, gm) > 0))
+    return worst, violation

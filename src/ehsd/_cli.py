@@ -22,6 +22,7 @@ its whole report directory aside and swaps it into place the same way.
 from __future__ import annotations
 
 import contextlib
+import itertools
 import json
 import math
 import os
@@ -36,7 +37,7 @@ import typer
 
 import ehsd
 
-from . import _quality, _report
+from . import _io, _quality, _report
 from ._io import atomic_write, check_output_path
 from ._tuning import OBJECTIVES
 
@@ -863,6 +864,9 @@ _EXAMPLES_TUNE = """Examples:
   ehsd tune --k-range 1:10 --T-range 0:100ms --objective itae
   ehsd tune --link lead-lag --range k=1:20 --range T_1=0:0.2 --range T_2=1ms:20ms
   ehsd tune drive.toml --robust 256 --quantile 0.95   # over the [tolerances] drives
+  ehsd tune --min-phase-margin 60 --min-gain-margin "10 dB"
+  ehsd tune drive.toml --objective criterion --max-overshoot 5 --max-reversals 2
+  ehsd tune --pareto -o front --force      # settling time against allowed overshoot
 """
 
 _EXAMPLES_CHECK_ROBUST = """Examples:
@@ -883,6 +887,7 @@ _OBJECTIVE_LABELS = {
     "settling_time": "settling time",
     "rise_time": "rise time",
     "itae": "ITAE",
+    "criterion": "complex quality criterion",
 }
 
 MaxOvershootOpt = Annotated[
@@ -902,6 +907,23 @@ MaxReversalsOpt = Annotated[
         help="Largest number of velocity reversals allowed (default 0: monotonic).",
     ),
 ]
+MinPhaseOpt = Annotated[
+    str | None,
+    typer.Option(
+        "--min-phase-margin",
+        metavar="DEG",
+        help="Smallest phase margin allowed [deg] ('60', '60 deg'; default: none).",
+    ),
+]
+MinGainOpt = Annotated[
+    str | None,
+    typer.Option(
+        "--min-gain-margin",
+        metavar="DB",
+        help="Smallest gain margin allowed [dB] ('10', '10 dB'; default: none).",
+    ),
+]
+ForceOpt = Annotated[bool, typer.Option("--force", help="Replace DIR even if it is not empty.")]
 SeedOpt = Annotated[
     int | None,
     typer.Option(
@@ -1040,6 +1062,39 @@ def _tune_problem(
     return ordered, fixed
 
 
+def _constraints(
+    settings: Mapping[str, Any],
+    max_overshoot: str | None,
+    max_reversals: int | None,
+    min_phase_margin: str | None,
+    min_gain_margin: str | None,
+) -> ehsd.Constraints:
+    """The hard constraints: each flag, else its [tune] key, else the default."""
+    from . import _config
+
+    overshoot = (
+        _config.overshoot_percent("--max-overshoot", max_overshoot)
+        if max_overshoot is not None
+        else settings.get("max_overshoot", 0.0)
+    )
+    reversals = max_reversals if max_reversals is not None else settings.get("max_reversals", 0)
+    margins: dict[str, float | None] = {}
+    for name, flag, text, unit in (
+        ("min_phase_margin", "--min-phase-margin", min_phase_margin, "deg"),
+        ("min_gain_margin", "--min-gain-margin", min_gain_margin, "dB"),
+    ):
+        if text is not None:
+            margins[name] = _config.margin_value(flag, text, unit)
+        else:
+            margins[name] = settings.get(name)
+    return ehsd.Constraints(
+        max_overshoot=overshoot,
+        max_reversals=reversals,
+        min_phase_margin=margins["min_phase_margin"],
+        min_gain_margin=margins["min_gain_margin"],
+    )
+
+
 def _need_tolerances(cfg: ehsd.Config, what: str) -> ehsd.Tolerances:
     """The config's ``[tolerances]``, or a ConfigError saying that ``what`` needs them."""
     from ._config import tolerances
@@ -1071,7 +1126,7 @@ def _unit_text(unit: str) -> str:
 def _infeasible_message(result: ehsd.TuneResult, robust: int | None) -> str:
     q = result.quality.record()
     cons = result.constraints
-    wanted = f"overshoot ≤ {_fmt(cons.max_overshoot)} %, velocity reversals ≤ {cons.max_reversals}"
+    wanted = cons.describe()
     if not q["stable"]:
         best = "the best point found is unstable"
     else:
@@ -1079,12 +1134,19 @@ def _infeasible_message(result: ehsd.TuneResult, robust: int | None) -> str:
             f"the best point has overshoot {_fmt(q['overshoot_percent'], 4)} % and "
             f"{q['velocity_reversals']} reversal(s)"
         )
+        if cons.min_phase_margin is not None:
+            best += f", phase margin {_fmt(result.margins['phase_margin_deg'], 4)}°"
+        if cons.min_gain_margin is not None:
+            best += f", gain margin {_fmt(result.margins['gain_margin_db'], 4)} dB"
         if robust:
             best += " on the nominal drive"
     over = f" on all {robust} drives within tolerance" if robust else ""
+    flags = "--max-overshoot / --max-reversals"
+    if cons.needs_margins:
+        flags += " / the margin limits"
     return (
         f"no design within the bounds meets {wanted}{over}; {best} "
-        "(widen the ranges or relax --max-overshoot / --max-reversals)"
+        f"(widen the ranges or relax {flags})"
     )
 
 
@@ -1123,6 +1185,12 @@ def _print_tune(
         level = "worst case" if quantile >= 1 else f"{_fmt(100 * quantile)} % quantile"
         how = f"{level} over {n} drives within tolerance, minimised"
     console.print(f"objective: {label}, {how}; value {_fmt(result.value)}")
+    if result.criterion is not None:
+        ts0, itae0 = result.references
+        console.print(
+            f"criterion: {result.criterion.formula()} "
+            f"(ts0 = {_fmt(ts0, 4)} s, ITAE0 = {_fmt(itae0, 4)} m·s²)"
+        )
     params = Table(title="Tuned parameters", title_justify="left", box=box.SIMPLE_HEAD)
     for header, justify in (("parameter", "left"), ("value", "right"), ("unit", "left")):
         params.add_column(header, justify=justify)  # type: ignore[arg-type]
@@ -1158,6 +1226,12 @@ def _print_tune(
             f"speed-up: {_fmt(result.speedup, 3)}× (settling time "
             f"{_fmt(base_rec['settling_time'], 4)} s → {_fmt(tuned_rec['settling_time'], 4)} s)"
         )
+    mg = result.margins
+    console.print(
+        f"margins: phase {_fmt(mg['phase_margin_deg'], 4)}° at "
+        f"{_fmt(mg['gain_crossover'], 4)} rad/s, gain {_fmt(mg['gain_margin_db'], 4)} dB at "
+        f"{_fmt(mg['phase_crossover'], 4)} rad/s"
+    )
     cons = result.constraints
     active = result.active
     parts = [
@@ -1166,9 +1240,19 @@ def _print_tune(
         f"velocity reversals ≤ {cons.max_reversals}"
         + (" (active)" if active.get("max_reversals") else ""),
     ]
+    if cons.min_phase_margin is not None:
+        parts.append(
+            f"phase margin ≥ {_fmt(cons.min_phase_margin)}°"
+            + (" (active)" if active.get("min_phase_margin") else "")
+        )
+    if cons.min_gain_margin is not None:
+        parts.append(
+            f"gain margin ≥ {_fmt(cons.min_gain_margin)} dB"
+            + (" (active)" if active.get("min_gain_margin") else "")
+        )
     state = "met" if result.feasible else "NOT met"
     console.print(f"constraints ({state}): {', '.join(parts)}")
-    if link.kind == "ideal-pd" or (link.kind == "real-pd" and fixed.get("T_in") == 0.0):
+    if result.idealised:
         bound = 0.1 * float(cfg.drive.T_min)
         console.print(
             "note: T_in = 0 is the ideal PD link, an idealisation: real devices have "
@@ -1196,11 +1280,14 @@ def tune(
         typer.Option(
             "--objective",
             metavar="NAME",
-            help="What to minimise: settling_time (default), rise_time or itae.",
+            help="What to minimise: settling_time (default), rise_time, itae or criterion "
+            "(the weighted sum of [criterion]).",
         ),
     ] = None,
     max_overshoot: MaxOvershootOpt = None,
     max_reversals: MaxReversalsOpt = None,
+    min_phase_margin: MinPhaseOpt = None,
+    min_gain_margin: MinGainOpt = None,
     reversal_tol: ReversalOpt = None,
     T_in: Annotated[
         str | None,
@@ -1244,6 +1331,33 @@ def tune(
             help="With --robust: quantile of the objective minimised (1: worst case).",
         ),
     ] = 1.0,
+    pareto: Annotated[
+        bool,
+        typer.Option(
+            "--pareto",
+            help="The front of settling time against allowed overshoot, written to DIR.",
+        ),
+    ] = False,
+    levels: Annotated[
+        str | None,
+        typer.Option(
+            "--levels",
+            metavar="P,P,…",
+            help="With --pareto: allowed overshoot of each point [%] "
+            "(default 0,0.5,1,2,3,5,7.5,10,15,20).",
+        ),
+    ] = None,
+    output: Annotated[
+        str | None,
+        typer.Option(
+            "--output",
+            "-o",
+            metavar="DIR",
+            help="With --pareto: directory of pareto.png/.svg/.csv/.json "
+            "(default ehsd-pareto), created or replaced as a whole.",
+        ),
+    ] = None,
+    force: ForceOpt = False,
     json_out: JsonOpt = False,
     quiet: QuietOpt = False,
 ) -> None:
@@ -1255,12 +1369,25 @@ def tune(
     links k and T are searched over the drive's stable region unless --k-range /
     --T-range say otherwise, and T_in is held fixed; for other link types every
     parameter needs a range (--range NAME=LO:HI or [tune.bounds]).  Prints the tuned
-    parameters and their figures next to the uncorrected drive's.  When no design in
-    the ranges meets the constraints, the best point found is printed and the exit
-    status is 3.  The [tune] section of CONFIG sets defaults for these flags.
+    parameters and their figures next to the uncorrected drive's, and the margins.
+    When no design in the ranges meets the constraints, the best point found is
+    printed and the exit status is 3.  The [tune] section of CONFIG sets defaults for
+    these flags, [criterion] the weights of --objective criterion.  With --pareto the
+    fastest design is tuned at each allowed overshoot and the front is written to DIR.
     """
-    from . import _config
+    from . import _config, _tuning_report
 
+    if not pareto:
+        for given, flag in ((levels, "--levels"), (output, "--output"), (force or None, "--force")):
+            if given is not None:
+                raise ehsd.ConfigError(f"{flag} applies only with --pareto")
+    target = None
+    if pareto:
+        if robust is not None:
+            raise ehsd.ConfigError("--pareto and --robust cannot be combined")
+        target = _io.check_output_directory(
+            output or _tuning_report.PARETO_DIRECTORY, force=force, what="the Pareto front"
+        )
     cfg = _configure(config, reversal_tol=reversal_tol)
     settings = _config.tune_settings(cfg)
     tunable = [k for k, cls in ehsd.LINK_TYPES.items() if cls.UNITS]
@@ -1278,12 +1405,14 @@ def tune(
         if objective is not None
         else settings.get("objective", "settling_time")
     )
-    overshoot = (
-        _config.overshoot_percent("--max-overshoot", max_overshoot)
-        if max_overshoot is not None
-        else settings.get("max_overshoot", 0.0)
+    weights = _config.criterion(cfg)
+    if pareto and objective is not None and goal != "settling_time":
+        raise ehsd.ConfigError(
+            f"--objective = {goal!r}: the Pareto front is of the settling time (omit it)"
+        )
+    constraints = _constraints(
+        settings, max_overshoot, max_reversals, min_phase_margin, min_gain_margin
     )
-    reversals = max_reversals if max_reversals is not None else settings.get("max_reversals", 0)
     chosen_seed = seed if seed is not None else settings.get("seed", 0)
     if not (math.isfinite(quantile) and 0 < quantile <= 1):
         raise ehsd.ConfigError(f"--quantile = {quantile:g}: expected a fraction in (0, 1]")
@@ -1294,13 +1423,19 @@ def tune(
         raise ehsd.ConfigError("--quantile applies only with --robust N")
     flag_bounds = _range_flags(kind, k_range, T_range, ranges or [])
     bounds, fixed = _tune_problem(cfg, settings, kind, T_in, flag_bounds)
-    constraints = ehsd.Constraints(max_overshoot=overshoot, max_reversals=reversals)
+    if pareto:
+        assert target is not None
+        _tune_pareto(
+            cfg, kind, constraints, bounds, fixed, chosen_seed, levels, target, quiet, json_out
+        )
+        return
     with _spinner(not quiet and sys.stderr.isatty(), "tuning…"):
         result = ehsd.tune(
             cfg.drive,
             kind,
             objective=goal,
             constraints=constraints,
+            criterion=weights if goal == "criterion" else None,
             bounds=bounds,
             fixed=fixed,
             seed=chosen_seed,
@@ -1324,6 +1459,92 @@ def tune(
     if not result.feasible:
         _fail(_infeasible_message(result, robust), EXIT_INFEASIBLE)
         raise typer.Exit(EXIT_INFEASIBLE)
+
+
+def _parse_levels(text: str) -> tuple[float, ...]:
+    """``0,0.5,1,2`` (percent, optionally with %) as increasing floats."""
+    from . import _config
+
+    parts = [p.strip() for p in text.split(",")]
+    if not all(parts):
+        raise ehsd.ConfigError(f"--levels = {text!r}: expected percentages, e.g. '0,1,2,5'")
+    values = []
+    for part in parts:
+        try:
+            values.append(_config.overshoot_percent("--levels", part.rstrip("%").strip()))
+        except ehsd.ParameterError:
+            raise ehsd.ConfigError(
+                f"--levels = {text!r}: {part!r} is not a percentage >= 0"
+            ) from None
+    if any(b <= a for a, b in itertools.pairwise(values)):
+        raise ehsd.ConfigError(f"--levels = {text!r}: expected increasing percentages")
+    return tuple(values)
+
+
+def _tune_pareto(
+    cfg: ehsd.Config,
+    kind: str,
+    constraints: ehsd.Constraints,
+    bounds: dict[str, tuple[float, float]],
+    fixed: dict[str, float],
+    seed: int,
+    levels: str | None,
+    target: Any,
+    quiet: bool,
+    json_out: bool,
+) -> None:
+    from rich import box
+    from rich.table import Table
+
+    from . import _tuning_report
+
+    points = _parse_levels(levels) if levels is not None else ehsd.PARETO_LEVELS
+    with _progress_bar(not quiet and sys.stderr.isatty(), "Pareto front") as bar:
+        front = ehsd.pareto(
+            cfg.drive,
+            kind,
+            levels=points,
+            constraints=constraints,
+            bounds=bounds,
+            fixed=fixed,
+            seed=seed,
+            step=cfg.step,
+            band=cfg.band,
+            reversal_tol=cfg.reversal_tol,
+            progress=bar,
+        )
+    path = _tuning_report.write_pareto(front, target, force=True)
+    if json_out:
+        _print_json({**front.to_dict(), "directory": str(path)})
+        return
+    if quiet:
+        return
+    console = _console()
+    console.print(
+        f"link: {kind}; drive: {cfg.source}; {constraints.describe().split(', ', 1)[1]} "
+        "(one more above 0 % overshoot: the overshoot itself)"
+    )
+    table = Table(
+        title="Fastest design at each allowed overshoot", title_justify="left", box=box.SIMPLE_HEAD
+    )
+    for header in ("allowed [%]", "overshoot [%]", "settling time [s]", "speed-up", "reversals"):
+        table.add_column(header, justify="right")
+    table.add_column("parameters")
+    for row in front.rows():
+        params = ", ".join(f"{k} = {_fmt(v, 4)}" for k, v in row["link"].items() if k != "type")
+        if not row["feasible"]:
+            table.add_row(_fmt(row["max_overshoot"]), "—", "infeasible", "—", "—", params)
+            continue
+        table.add_row(
+            _fmt(row["max_overshoot"]),
+            _fmt(row["overshoot_percent"], 4),
+            _fmt(row["settling_time"], 4),
+            _fmt(row["speedup"], 3) + "×",
+            str(row["velocity_reversals"]),
+            params,
+        )
+    console.print(table)
+    console.print(f"wrote {path}/pareto.png, pareto.svg, pareto.csv, cloud.csv, pareto.json")
 
 
 # --------------------------------------------------------------------------- check-robust
@@ -1455,6 +1676,229 @@ def check_robust(
         _print_json(check.to_dict())
     elif not quiet:
         _print_robust(cfg, check, tolerances, (overshoot, reversals))
+
+
+# --------------------------------------------------------------------------- choose
+
+_EXAMPLES_CHOOSE = """Examples:
+
+\b
+  ehsd choose                             # every kind on the built-in paper drive
+  ehsd choose drive.toml -o choice --force --quiet
+  ehsd choose --kinds real-pd,lead-lag,acceleration-fb --max-overshoot 1 --max-reversals 1
+  ehsd choose drive.toml --samples 1000   # robust columns over the [tolerances]
+  ehsd choose --objective criterion --min-phase-margin 60 --json
+"""
+
+
+def _parse_kinds(text: str) -> tuple[str, ...]:
+    names = [p.strip() for p in text.split(",")]
+    if not all(names):
+        raise ehsd.ConfigError(f"--kinds = {text!r}: expected names separated by commas")
+    for name in names:
+        _choice("--kinds", name, ehsd.KINDS)
+    if len(set(names)) != len(names):
+        raise ehsd.ConfigError(f"--kinds = {text!r}: a kind is named twice")
+    return tuple(names)
+
+
+def _print_choice(cfg: ehsd.Config, choice: ehsd.Choice, path: Any) -> None:
+    import shutil
+    import textwrap
+
+    from rich import box
+    from rich.table import Table
+
+    console = _console()
+    label = _OBJECTIVE_LABELS.get(choice.objective, choice.objective)
+    console.print(f"drive: {cfg.source}; objective: {label}; {choice.constraints.describe()}")
+    if choice.criterion is not None:
+        console.print(f"criterion: {choice.criterion.formula()}")
+    table = Table(title="Ranking of the corrections", title_justify="left", box=box.SIMPLE_HEAD)
+    headers = [
+        "#",
+        "kind",
+        "parameters",
+        "objective",
+        "settling [s]",
+        "overshoot [%]",
+        "rev.",
+        "ramp error [mm]",
+        "PM [°]",
+        "GM [dB]",
+    ]
+    robust = choice.robust_samples > 0
+    if robust:
+        headers += ["worst case", "violating [%]"]
+    for h in headers:
+        table.add_column(h, justify="left" if h in ("kind", "parameters") else "right")
+    for i, c in enumerate(choice.ranking, start=1):
+        rec = c.quality.record()
+        params = ", ".join(f"{k}={_fmt(v, 4)}" for k, v in c.link.describe().items() if k != "type")
+        if c.idealised:
+            params += " (ideal)"
+        row = [
+            str(i),
+            c.kind + ("" if c.feasible else " ✗"),
+            params or "—",
+            _fmt(c.value, 4),
+            _fmt(rec["settling_time"], 4),
+            _fmt(rec["overshoot_percent"], 3),
+            str(rec["velocity_reversals"]) if rec["stable"] else "—",
+            _fmt(c.following_error * 1e3, 3),
+            _fmt(c.phase_margin_deg, 3),
+            _fmt(c.gain_margin_db, 3),
+        ]
+        if robust:
+            row += [_fmt(c.robust_worst, 4), _fmt(100 * c.robust_violation, 3)]
+        table.add_row(*row)
+    console.print(table)
+    if any(not c.feasible for c in choice.ranking):
+        console.print("✗: does not meet the constraints within its bounds")
+    text = choice.recommendation()
+    if sys.stdout.isatty():
+        width = min(100, shutil.get_terminal_size().columns)
+        text = textwrap.fill(text, width=width, break_long_words=False)
+    sys.stdout.write(text + "\n")
+    console.print(f"wrote {path}/report.html, transients.png/.svg/.csv, ranking.csv, choice.json")
+
+
+@app.command(epilog=_EXAMPLES_CHOOSE)
+def choose(
+    config: ConfigArg = None,
+    kinds: Annotated[
+        str | None,
+        typer.Option(
+            "--kinds",
+            metavar="K,K,…",
+            help=f"Kinds compared (default all: {','.join(ehsd.KINDS)}).",
+        ),
+    ] = None,
+    objective: Annotated[
+        str | None,
+        typer.Option(
+            "--objective",
+            metavar="NAME",
+            help="What to minimise: settling_time (default), rise_time, itae or criterion.",
+        ),
+    ] = None,
+    max_overshoot: MaxOvershootOpt = None,
+    max_reversals: MaxReversalsOpt = None,
+    min_phase_margin: MinPhaseOpt = None,
+    min_gain_margin: MinGainOpt = None,
+    reversal_tol: ReversalOpt = None,
+    T_in: Annotated[
+        str | None,
+        typer.Option(
+            "--T-in",
+            metavar="T_IN",
+            help="Inertia of the real PD link [s] (default T_min/10, condition (3)).",
+        ),
+    ] = None,
+    samples: Annotated[
+        int | None,
+        typer.Option(
+            "--samples",
+            metavar="N",
+            min=1,
+            help="Monte Carlo drives of the robust columns (needs [tolerances]; default 256).",
+        ),
+    ] = None,
+    robust: Annotated[
+        bool,
+        typer.Option("--robust", help="Tune each kind over the drives (worst case; slower)."),
+    ] = False,
+    ramp_rate: Annotated[
+        str,
+        typer.Option(
+            "--ramp-rate",
+            metavar="RATE",
+            help="Ramp of the following-error column [V/s] (default 1).",
+        ),
+    ] = "1",
+    seed: SeedOpt = None,
+    output: Annotated[
+        str,
+        typer.Option(
+            "--output",
+            "-o",
+            metavar="DIR",
+            help="Directory of report.html, the figure and the data, created or replaced "
+            "as a whole.",
+        ),
+    ] = "ehsd-choice",
+    force: ForceOpt = False,
+    json_out: JsonOpt = False,
+    quiet: QuietOpt = False,
+) -> None:
+    """Choose the correcting link: tune every kind of correction, then rank them.
+
+    Each kind (the uncorrected drive, ideal PD, real PD with a realisable inertia, lead-lag,
+    PID, acceleration feedback and velocity feedback) is tuned under the same objective
+    and constraints as `ehsd tune` (defaults from [tune] and [criterion]), over bounds
+    scaled to the drive's stable region.  Prints the ranking with every figure, the
+    stability margins and the steady following error of a ramp, and a recommendation
+    computed from the numbers.  With [tolerances] in CONFIG each tuned design is also
+    checked over N drives (worst case, violating fraction); --robust tunes over them.
+    Writes DIR/report.html, DIR/transients.png/.svg/.csv (the best transient of each
+    kind), DIR/ranking.csv and DIR/choice.json at once.
+    """
+    from . import _config, _tuning_report
+
+    target = _io.check_output_directory(output, force=force, what="the choice")
+    cfg = _configure(config, reversal_tol=reversal_tol)
+    settings = _config.tune_settings(cfg)
+    chosen = _parse_kinds(kinds) if kinds is not None else ehsd.KINDS
+    goal = (
+        _choice("--objective", objective, OBJECTIVES)
+        if objective is not None
+        else settings.get("objective", "settling_time")
+    )
+    constraints = _constraints(
+        settings, max_overshoot, max_reversals, min_phase_margin, min_gain_margin
+    )
+    t_in = None
+    if T_in is not None:
+        t_in = ehsd.to_si("--T-in", T_in, "s")
+        if not t_in >= 0:
+            raise ehsd.ConfigError(f"--T-in = {T_in!r}: expected a time >= 0, e.g. '0.1 ms'")
+    rate = ehsd.to_si("--ramp-rate", ramp_rate, "V/s")
+    if not (math.isfinite(rate) and rate > 0):
+        raise ehsd.ConfigError(f"--ramp-rate = {ramp_rate!r}: expected a rate > 0, e.g. '1 V/s'")
+    tolerances = _config.tolerances(cfg)
+    if tolerances is None and (samples is not None or robust):
+        _need_tolerances(cfg, "--robust" if robust else "--samples")
+    chosen_seed = seed if seed is not None else settings.get("seed", 0)
+    with _stage_bar(not quiet and sys.stderr.isatty()) as bar:
+
+        def stage(kind: str, done: int, total: int) -> None:
+            if bar is not None:
+                bar(f"tuning {kind}", done, total + 1)
+
+        result = ehsd.choose(
+            cfg.drive,
+            kinds=chosen,
+            objective=goal,
+            constraints=constraints,
+            criterion=_config.criterion(cfg) if goal == "criterion" else None,
+            tolerances=tolerances,
+            robust_samples=samples if samples is not None else 256,
+            robust_tune=robust,
+            T_in=t_in,
+            ramp_rate=rate,
+            seed=chosen_seed,
+            step=cfg.step,
+            band=cfg.band,
+            reversal_tol=cfg.reversal_tol,
+            progress=stage,
+        )
+        if bar is not None:
+            bar("writing", len(chosen), len(chosen) + 1)
+        path = _tuning_report.write_choice(result, target, force=True)
+    if json_out:
+        _print_json({**result.to_dict(), "directory": str(path)})
+    elif not quiet:
+        _print_choice(cfg, result, path)
 
 
 # --------------------------------------------------------------------------- entry point

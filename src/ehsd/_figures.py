@@ -39,18 +39,22 @@ if TYPE_CHECKING:
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
+    from ._choice import Choice
     from ._robust import RobustCheck
     from ._study import FrequencyStudy, InertiaStudy
+    from ._tuning import ParetoFront
 
 __all__ = [
     "CHARACTER_COLOURS",
     "DPI",
     "FIGURE_FORMATS",
     "bode_figure",
+    "choice_figure",
     "inertia_figure",
     "link_label",
     "map_figure",
     "parameter_label",
+    "pareto_figure",
     "poles_figure",
     "render_figure",
     "render_formats",
@@ -758,6 +762,124 @@ def robust_histograms_figure(check: RobustCheck, *, title: str | None = None) ->
     stable = 100.0 * check.stable_fraction
     heading = title if title is not None else "Figures over the drives within tolerance"
     fig.suptitle(f"{heading}\n{check.samples} drives, {stable:.4g} % stable")
+    return fig
+
+
+def pareto_figure(front: ParetoFront, *, title: str | None = None) -> Figure:
+    """Settling time against overshoot: the front of :func:`ehsd.pareto` over the sampled
+    designs of the search box.
+
+    The front is drawn as a staircase through the tuned design at each allowed
+    overshoot, each point labelled with its speed-up over the uncorrected drive; grey dots
+    are the sampled designs that meet every constraint but the overshoot, light ones the
+    others that settle.
+
+    Parameters
+    ----------
+    front
+        The result of :func:`ehsd.pareto`.
+    title
+        Figure title.
+
+    Examples
+    --------
+    >>> import ehsd
+    >>> f = ehsd.pareto(ehsd.preset("paper"), levels=(0.0, 2.0), cloud=64)
+    >>> fig = pareto_figure(f)
+    >>> fig.axes[0].get_ylabel()
+    'settling time $t_s$ [s]'
+    """
+    fig = _new_figure(7.0, 4.6)
+    ax = fig.subplots()
+    ts, over, ok = front.cloud_settling_time, front.cloud_overshoot, front.cloud_feasible
+    shown = np.isfinite(ts) & np.isfinite(over)
+    if np.any(shown & ~ok):
+        ax.scatter(
+            over[shown & ~ok], ts[shown & ~ok], s=6, color="0.85", label="sampled designs", lw=0
+        )
+    if np.any(shown & ok):
+        ax.scatter(
+            over[shown & ok],
+            ts[shown & ok],
+            s=8,
+            color="0.45",
+            lw=0,
+            label="sampled, meet the other constraints",
+        )
+    fts, fov = front.settling_time, front.overshoot
+    good = np.isfinite(fts) & np.isfinite(fov)
+    if np.any(good):
+        order = np.argsort(fov[good])
+        x, y = fov[good][order], fts[good][order]
+        ax.step(x, y, where="post", color="C3", lw=1.6, label="front (tuned at each level)")
+        ax.plot(x, y, "o", color="C3", ms=5)
+        base = float(front.points[0].baseline.settling_time) if front.points else math.nan
+        for xi, yi in zip(x, y, strict=True):
+            if math.isfinite(base) and yi > 0:
+                ax.annotate(
+                    f"{base / yi:.3g}×",
+                    (xi, yi),
+                    textcoords="offset points",
+                    xytext=(4, 5),
+                    fontsize="small",
+                    color="C3",
+                )
+    top = float(np.nanmax(fts)) if np.any(np.isfinite(fts)) else 1.0
+    ax.set_ylim(0.0, 2.5 * top)
+    right = float(front.levels[-1]) if front.levels.size else 1.0
+    ax.set_xlim(-0.02 * max(right, 1.0), 1.05 * max(right, 1.0))
+    ax.set_xlabel(r"overshoot $\sigma$ [%]")
+    ax.set_ylabel("settling time $t_s$ [s]")
+    ax.grid(True, linewidth=0.4, alpha=0.5)
+    ax.legend(loc="upper right", fontsize="small")
+    heading = title if title is not None else "What each percent of overshoot buys"
+    ax.set_title(f"{heading}\n{front.constraints.describe().split(', ', 1)[1]} (+1 above 0 %)")
+    return fig
+
+
+def choice_figure(choice: Choice, *, title: str | None = None) -> Figure:
+    """The best transient of each kind of correction, overlaid (displacement against
+    time, normalised by its steady state), with the settling band.
+
+    Parameters
+    ----------
+    choice
+        The result of :func:`ehsd.choose`.
+    title
+        Figure title.
+
+    Examples
+    --------
+    >>> import ehsd
+    >>> c = ehsd.choose(ehsd.preset("paper"), kinds=("none", "real-pd"))
+    >>> fig = choice_figure(c)
+    >>> [t.get_text().split(":")[0] for t in fig.axes[0].get_legend().get_texts()]
+    ['real-pd', 'none', '±2 % band']
+    """
+    fig = _new_figure(7.5, 4.6)
+    ax = fig.subplots()
+    t, ys = choice.transients()
+    for i, (cand, y) in enumerate(zip(choice.ranking, ys, strict=True)):
+        if y is None:
+            continue
+        ts = float(cand.quality.settling_time)
+        label = f"{cand.kind}: $t_s$ = {_number(ts)} s" + ("" if cand.feasible else " (infeasible)")
+        ax.plot(
+            t,
+            y,
+            "-" if cand.feasible else ":",
+            lw=2.2 if i == 0 else 1.2,
+            color=f"C{i % 10}",
+            label=label,
+        )
+    _draw_band(ax, [1.0], choice.band)
+    ax.set_xlim(0.0, float(t[-1]))
+    ax.set_xlabel("time $t$ [s]")
+    ax.set_ylabel("displacement $y / y_{ss}$ [-]")
+    ax.grid(True, linewidth=0.4, alpha=0.5)
+    ax.legend(loc="lower right", fontsize="small")
+    heading = title if title is not None else "Best transient of each kind of correction"
+    ax.set_title(f"{heading}\n{choice.constraints.describe()}")
     return fig
 
 

@@ -1,0 +1,226 @@
+"""``ehsd choose`` and the new ``ehsd tune`` flags (:mod:`ehsd._cli`): the criterion, the
+margin constraints and the Pareto front; files, exit codes, one-line errors.
+
+Reference: on the paper's drive (Sokolov, Krol, Stepanova, section 4) the fastest real PD
+link without overshoot or reversal has a phase margin of 80.3° and a gain margin of
+9.0 dB; asking for 85° costs speed.  Each percent of allowed overshoot buys speed up to
+the width of the settling band (2 %).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+from pathlib import Path
+from typing import Any
+
+import pytest
+from conftest import run, run_json, write_files
+
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+
+FILES = {
+    "crit.toml": "[criterion]\novershoot = 0.5\nreversals = 0.05\nitae = 0.5\n"
+    '[tune]\nobjective = "criterion"\nmax_overshoot = "5 %"\nmax_reversals = 3\n',
+    "margins.toml": '[tune]\nmin_phase_margin = "85 deg"\n',
+    "badcrit.toml": "[criterion]\novershot = 0.5\n",
+    "negcrit.toml": "[criterion]\nitae = -1\n",
+    "badmargin.toml": '[tune]\nmin_gain_margin = "6 deg"\n',
+    "tol.toml": '[tolerances]\nT_c = "±20 %"\nzeta_c = "±30 %"\nk_Qi = "±10 %"\n',
+}
+
+
+@pytest.fixture
+def files(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
+    return write_files(tmp_path, monkeypatch, FILES)
+
+
+def assert_usage_error(status: int, out: str, err: str, *needles: str) -> None:
+    assert status == 2
+    assert out == ""
+    assert err.startswith("ehsd: error: ") and err.count("\n") == 1, err
+    assert "Traceback" not in err
+    for needle in needles:
+        assert needle in err, err
+
+
+def test_tune_margin_constraints(capsys: pytest.CaptureFixture[str], files: Path) -> None:
+    d = run_json(capsys, "tune", "--min-phase-margin", "85°")
+    assert d["feasible"] is True
+    assert d["constraints"]["min_phase_margin"] == 85.0
+    assert d["constraints"]["min_gain_margin"] is None
+    assert d["constraints"]["active"]["min_phase_margin"] is True
+    assert d["margins"]["phase_margin_deg"] >= 85.0 - 1e-6
+    e = run_json(capsys, "tune", "margins.toml")
+    assert e["link"] == d["link"]
+    status, out, err = run(capsys, "tune", "--min-gain-margin", "12 dB")
+    assert status == 0, err
+    assert "gain margin ≥ 12 dB (active)" in out
+    assert "margins: phase" in out
+
+
+def test_tune_criterion_from_config(capsys: pytest.CaptureFixture[str], files: Path) -> None:
+    d = run_json(capsys, "tune", "crit.toml")
+    assert d["objective"] == "criterion"
+    assert d["criterion"]["weights"]["overshoot"] == 0.5
+    assert d["criterion"]["formula"].startswith("J = 1·ts/ts0 + 0.5·overshoot/%")
+    assert d["feasible"] is True
+    assert d["metrics"]["overshoot_percent"] <= 5
+    assert d["idealised"] is True
+    status, out, err = run(capsys, "tune", "crit.toml")
+    assert status == 0, err
+    assert "complex quality criterion" in out and "criterion: J = " in out
+
+
+def test_tune_pareto_writes_the_front(capsys: pytest.CaptureFixture[str], files: Path) -> None:
+    d = run_json(capsys, "tune", "--pareto", "--levels", "0,1,2%", "-o", "front")
+    assert [p["max_overshoot"] for p in d["points"]] == [0.0, 1.0, 2.0]
+    times = [p["settling_time"] for p in d["points"]]
+    assert times == sorted(times, reverse=True)
+    out_dir = files / "front"
+    assert sorted(p.name for p in out_dir.iterdir()) == [
+        "cloud.csv",
+        "pareto.csv",
+        "pareto.json",
+        "pareto.png",
+        "pareto.svg",
+    ]
+    assert (out_dir / "pareto.png").read_bytes().startswith(PNG_SIGNATURE)
+    rows = list(csv.DictReader(io.StringIO((out_dir / "pareto.csv").read_text())))
+    assert [float(r["settling_time [s]"]) for r in rows] == pytest.approx(times, rel=1e-15)
+    assert json.loads((out_dir / "pareto.json").read_text())["points"][0]["feasible"] is True
+    # an existing result is not replaced without --force, and is left whole
+    before = (out_dir / "pareto.csv").read_bytes()
+    status, out, err = run(capsys, "tune", "--pareto", "--levels", "0,1", "-o", "front")
+    assert_usage_error(status, out, err, "-o front", "--force")
+    assert (out_dir / "pareto.csv").read_bytes() == before
+    status, out, err = run(capsys, "tune", "--pareto", "--levels", "0,3", "-o", "front", "--force")
+    assert status == 0, err
+    assert "Fastest design at each allowed overshoot" in out and "wrote front" in out
+
+
+@pytest.mark.parametrize(
+    ("args", "needles"),
+    [
+        (("--min-phase-margin", "45 dB"), ("--min-phase-margin = '45 dB'", "deg")),
+        (("--min-phase-margin", "200"), ("--min-phase-margin = '200'", "[0, 180)")),
+        (("--min-gain-margin", "-3"), ("--min-gain-margin = '-3'",)),
+        (("--levels", "0,1"), ("--levels applies only with --pareto",)),
+        (("-o", "x"), ("--output applies only with --pareto",)),
+        (("--pareto", "--levels", "2,1"), ("--levels = '2,1'", "increasing")),
+        (("--pareto", "--levels", "0,,1"), ("--levels = '0,,1'",)),
+        (("--pareto", "--levels", "a"), ("--levels = 'a'",)),
+        (("--pareto", "--objective", "itae"), ("the Pareto front is of the settling time",)),
+        (("tol.toml", "--pareto", "--robust", "8"), ("--pareto and --robust",)),
+        (("badcrit.toml",), ("badcrit.toml: criterion.overshot: unknown key", "overshoot")),
+        (("negcrit.toml",), ("negcrit.toml: criterion.itae = -1: expected",)),
+        (("badmargin.toml",), ("badmargin.toml: tune.min_gain_margin = '6 deg'", "dB")),
+    ],
+)
+def test_bad_new_tune_flags(
+    capsys: pytest.CaptureFixture[str], files: Path, args: tuple[str, ...], needles: tuple[str, ...]
+) -> None:
+    status, out, err = run(capsys, "tune", *args)
+    assert_usage_error(status, out, err, *needles)
+
+
+@pytest.fixture(scope="module")
+def choice_dir(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict[str, Any]]:
+    """``ehsd choose`` on three kinds with robust columns (shared: it tunes each kind)."""
+    import contextlib
+    import os
+
+    from ehsd._cli import main
+
+    where = tmp_path_factory.mktemp("choose")
+    (where / "tol.toml").write_text(FILES["tol.toml"], encoding="utf-8")
+    old = os.getcwd()
+    os.chdir(where)
+    try:
+        buffer = io.StringIO()
+        with contextlib.redirect_stdout(buffer):
+            args = ["choose", "tol.toml", "--kinds", "none,real-pd,velocity-fb"]
+            assert main([*args, "--samples", "64", "-o", "out", "--json"]) == 0
+    finally:
+        os.chdir(old)
+    return where / "out", json.loads(buffer.getvalue())
+
+
+def test_choose_json_and_files(choice_dir: tuple[Path, dict[str, Any]]) -> None:
+    out_dir, d = choice_dir
+    kinds = [r["kind"] for r in d["ranking"]]
+    assert sorted(kinds) == ["none", "real-pd", "velocity-fb"]
+    assert kinds[0] == "real-pd"
+    assert d["recommendation"].startswith("Recommended: real-pd")
+    assert d["robust_samples"] == 64 and d["robust_tuned"] is False
+    for row in d["ranking"]:
+        for key in (
+            "objective",
+            "metrics",
+            "ramp_following_error",
+            "phase_margin_deg",
+            "gain_margin_db",
+            "robust_worst",
+            "robust_violation",
+        ):
+            assert key in row
+        assert 0.0 <= row["robust_violation"] <= 1.0
+    real = d["ranking"][0]
+    assert real["link"]["T_in"] == pytest.approx(0.117e-3, rel=1e-9)  # T_min/10
+    assert real["idealised"] is False
+    assert sorted(p.name for p in out_dir.iterdir()) == [
+        "choice.json",
+        "ranking.csv",
+        "report.html",
+        "transients.csv",
+        "transients.png",
+        "transients.svg",
+    ]
+    page = (out_dir / "report.html").read_text()
+    assert "Choice of the correcting link" in page and "data:image/png;base64," in page
+    assert d["recommendation"].split(".")[0] in page
+    rows = list(csv.DictReader(io.StringIO((out_dir / "ranking.csv").read_text())))
+    assert [r["kind"] for r in rows] == kinds
+    trans = (out_dir / "transients.csv").read_text().splitlines()
+    assert trans[0] == "t [s]," + ",".join(f"{k} y/y_ss" for k in kinds)
+    assert json.loads((out_dir / "choice.json").read_text())["ranking"] == d["ranking"]
+
+
+def test_choose_plain_output(capsys: pytest.CaptureFixture[str], files: Path) -> None:
+    status, out, err = run(capsys, "choose", "--kinds", "none,ideal-pd", "-o", "c")
+    assert status == 0, err
+    assert "Ranking of the corrections" in out
+    assert "Recommended: ideal-pd" in out
+    assert "(ideal)" in out and "an idealisation" in out
+    assert "wrote c/report.html" in out
+    status, out, err = run(capsys, "choose", "--kinds", "none", "-o", "c", "--force", "-q")
+    assert (status, out, err) == (0, "", "")
+
+
+@pytest.mark.parametrize(
+    ("args", "needles"),
+    [
+        (("--kinds", "real-pd,lead"), ("--kinds = 'lead'", "lead-lag")),
+        (("--kinds", "none,none"), ("named twice",)),
+        (("--kinds", ""), ("--kinds = ''",)),
+        (("--samples", "10"), ("--samples", "[tolerances]")),
+        (("--robust",), ("--robust", "[tolerances]")),
+        (("--ramp-rate", "0"), ("--ramp-rate = '0'",)),
+        (("--ramp-rate", "1 m"), ("--ramp-rate",)),
+        (("--T-in", "-1 ms"), ("--T-in = '-1 ms'",)),
+        (("--objective", "speed"), ("--objective = 'speed'",)),
+    ],
+)
+def test_bad_choose_flags(
+    capsys: pytest.CaptureFixture[str], files: Path, args: tuple[str, ...], needles: tuple[str, ...]
+) -> None:
+    status, out, err = run(capsys, "choose", *args, "-o", "never")
+    assert_usage_error(status, out, err, *needles)
+    assert not (files / "never").exists()
+
+
+def test_choose_help_has_examples(capsys: pytest.CaptureFixture[str]) -> None:
+    status, out, _ = run(capsys, "choose", "--help")
+    assert status == 0
+    assert "Examples:" in out and "ehsd choose" in out
