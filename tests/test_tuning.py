@@ -27,8 +27,11 @@ def _grid_best(
 ) -> float:
     k = np.linspace(*bounds["k"], n)
     T = np.linspace(*bounds["T"], n)
-    q = ehsd.step_quality(drive, ehsd.RealPD(k=k[:, None], T=T[None, :]))
-    ok = q.stable & (q.overshoot_percent <= 0) & (q.velocity_reversals <= 0)
+    # designs 50 times slower than the uncorrected drive are skipped, as the tuner does
+    # (the row k = 1e-3 would otherwise cost most of the time; it cannot hold the best)
+    base = float(ehsd.step_quality(drive, ehsd.NoLink()).settling_time)
+    q = ehsd.step_quality(drive, ehsd.RealPD(k=k[:, None], T=T[None, :]), max_span=50 * base)
+    ok = Constraints().violation(q) == 0
     return float(np.min(np.where(ok, q.settling_time, np.inf)))
 
 
@@ -295,3 +298,21 @@ def test_pareto_rejects_bad_levels() -> None:
         with pytest.raises(ehsd.ParameterError) as info:
             ehsd.pareto(DRIVE, levels=levels, cloud=0)
         assert info.value.key == "levels"
+
+
+def test_active_set_worst_case_equals_the_full_search() -> None:
+    """Robust tuning optimises the worst case over growing active sets of drives, checks
+    the optimum on every drive and polishes it there; it is as good as the search that
+    scores every drive for every candidate (quantile 1 − 1e-9 takes that path), to the
+    evolution's own convergence (seen: ±5e-4)."""
+    from ehsd._robust import Tolerances
+
+    tol = Tolerances({"T_c": 0.2, "zeta_c": 0.3, "k_Qi": 0.1})
+    fast = tune(DRIVE, robust=tol, robust_samples=64, seed=4)
+    full = tune(DRIVE, robust=tol, robust_samples=64, seed=4, robust_quantile=1 - 1e-9)
+    assert fast.feasible and full.feasible
+    assert fast.value == pytest.approx(full.value, rel=1e-3)
+    drives = ehsd.sample_drives(DRIVE, tol, 64, seed=4)
+    q = ehsd.step_quality(drives, fast.link)
+    assert fast.value == pytest.approx(float(np.max(q.settling_time)), rel=1e-12)
+    assert bool(np.all(Constraints().violation(q) == 0))

@@ -360,9 +360,15 @@ def tune(
         robust_quantile=robust_quantile,
         seed=seed,
     )
-    best, best_f = problem.search(seed=seed, popsize=popsize, maxiter=maxiter)
+    if robust is not None and robust_quantile == 1.0 and robust_samples > _SCENARIOS:
+        best, best_f = problem.robust_search(seed=seed, popsize=popsize, maxiter=maxiter)
+    else:
+        best, best_f, _ = problem.search(seed=seed, popsize=popsize, maxiter=maxiter)
     return problem.result(best, best_f, time.perf_counter() - t0)
 
+
+#: Monte Carlo drives of the first active set of robust (worst-case) tuning.
+_SCENARIOS = 16
 
 #: Points of the frequency grid that brackets the crossovers while tuning (the final
 #: design's margins use the full default grid).
@@ -418,11 +424,61 @@ class _Problem:
             sample_drives(drive, robust, robust_samples, seed=seed) if robust is not None else drive
         )
         self.m = robust_samples if robust is not None else 1
+        self.all_drives, self.m_all = self.drives, self.m
         self.need_pm = constraints.min_phase_margin is not None or (
             criterion is not None and criterion.needs_margins
         )
         self.need_gm = constraints.min_gain_margin is not None
         self.step_cons = Constraints(constraints.max_overshoot, constraints.max_reversals)
+
+    def use(self, indices: np.ndarray | None) -> None:
+        """Score on the Monte Carlo drives at ``indices`` only (None: on all of them)."""
+        if indices is None:
+            self.drives, self.m = self.all_drives, self.m_all
+        else:
+            self.drives, self.m = self.all_drives.take(indices), int(indices.size)
+
+    def robust_search(self, *, seed: int, popsize: int, maxiter: int) -> tuple[np.ndarray, float]:
+        """The worst case over all drives, by active sets (scenario approach): optimise
+        over a few drives, check the optimum on all, add the drives where it violates a
+        constraint or does worst, repeat.  The optimum over a subset bounds the true
+        one from below, so when the check finds nothing new it is the optimum over all
+        drives; after 8 rounds without that, the plain search over all drives is run."""
+        active = np.arange(min(_SCENARIOS, self.m_all))
+        converged = False
+        best = np.empty(0)
+        init: np.ndarray | None = None
+        rounds = maxiter
+        for _ in range(8):
+            self.use(active)
+            best, best_f, population = self.search(
+                seed=seed, popsize=popsize, maxiter=rounds, init=init
+            )
+            if best_f >= _PENALTY:
+                converged = True  # infeasible on a subset: infeasible on all
+                break
+            self.use(None)
+            value, viol, _ = self.evaluate(best[:, None])
+            val, v = value[0], viol[0]
+            bad = np.flatnonzero(v > 0)
+            if bad.size == 0 and float(val.max()) <= best_f * (1 + 1e-12):
+                converged = True
+                break
+            new = set(bad[np.argsort(-v[bad])][:8].tolist()) | {int(np.argmax(val))}
+            grown = np.union1d(active, np.array(sorted(new)))
+            if grown.size == active.size:
+                break
+            active = grown
+            # the next round starts from this one's population (the polished best in it)
+            init = population.copy()
+            init[0] = best
+            rounds = max(10, maxiter // 3)
+        self.use(None)
+        if not converged:
+            best, _, _ = self.search(seed=seed, popsize=popsize, maxiter=maxiter)
+            return best, float(self.score(best[:, None])[0])
+        # a last local polish on every drive (the subsets' optima were warm-started)
+        return self._polish(best, float(self.score(best[:, None])[0]), seed)
 
     def link(self, x: np.ndarray) -> Link:
         """The link at parameters ``x`` (n_params,) or a population (n_params, S)."""
@@ -480,8 +536,13 @@ class _Problem:
         return out
 
     def _evolve(
-        self, score: Callable[[np.ndarray], np.ndarray], lo: np.ndarray, hi: np.ndarray, **de: Any
-    ) -> np.ndarray:
+        self,
+        score: Callable[[np.ndarray], np.ndarray],
+        lo: np.ndarray,
+        hi: np.ndarray,
+        init: np.ndarray | None = None,
+        **de: Any,
+    ) -> tuple[np.ndarray, np.ndarray]:
         res = differential_evolution(
             score,
             list(zip(lo, hi, strict=True)),
@@ -489,14 +550,16 @@ class _Problem:
             updating="deferred",
             tol=1e-8,
             polish=False,
-            init="sobol",
+            init="sobol" if init is None else init,
             **de,
         )
-        out: np.ndarray = np.asarray(res.x, dtype=float)
-        return out
+        return np.asarray(res.x, dtype=float), np.asarray(res.population, dtype=float)
 
-    def search(self, *, seed: int, popsize: int, maxiter: int) -> tuple[np.ndarray, float]:
-        """Differential evolution over the box, then a batched pattern-search polish.
+    def search(
+        self, *, seed: int, popsize: int, maxiter: int, init: np.ndarray | None = None
+    ) -> tuple[np.ndarray, float, np.ndarray]:
+        """Differential evolution over the box, then a batched pattern-search polish;
+        returns the best point, its score and the final population.
 
         When no feasible point is found, each lower face of the box (one parameter at its
         lower end) is searched in turn: a feasible region there has measure zero in the
@@ -505,7 +568,7 @@ class _Problem:
         """
         lo, hi = self.lo, self.hi
         de = {"seed": seed, "popsize": popsize, "maxiter": maxiter}
-        best = self._evolve(self.score, lo, hi, **de)
+        best, population = self._evolve(self.score, lo, hi, init, **de)
         best_f = float(self.score(best[:, None])[0])
         if best_f >= _PENALTY and lo.size > 1:
             for i in range(lo.size):
@@ -517,20 +580,21 @@ class _Problem:
                     full[i] = lo[i]
                     return self.score(full)
 
-                sub = self._evolve(on_face, lo[keep], hi[keep], **de)
+                sub, _ = self._evolve(on_face, lo[keep], hi[keep], None, **de)
                 point = np.empty(lo.size)
                 point[keep], point[i] = sub, lo[i]
                 f = float(self.score(point[:, None])[0])
                 if f < best_f:
                     best, best_f = point, f
-        return self._polish(best, best_f, seed)
+        best, best_f = self._polish(best, best_f, seed)
+        return best, best_f, population
 
     def _polish(self, best: np.ndarray, best_f: float, seed: int) -> tuple[np.ndarray, float]:
         """Batched pattern search on the box from ``best``, improving moves only."""
         lo, hi = self.lo, self.hi
         rng = np.random.default_rng(seed)
         span = (hi - lo) * 0.02
-        cloud_size = 64 if self.robust is None else 16  # a robust point costs m designs
+        cloud_size = 64 if self.m <= 64 else 16  # a robust point costs m designs
         for _ in range(40):
             cloud = best[:, None] + span[:, None] * rng.uniform(-1.0, 1.0, (best.size, cloud_size))
             cloud = np.clip(cloud, lo[:, None], hi[:, None])
