@@ -334,6 +334,28 @@ FAST_REAL = 6.0
 
 
 @njit(cache=True)
+def _newton_left(q, m, bound):  # type: ignore[no-untyped-def]
+    """Newton's method on q[:m+1] from −bound: (converged, root).  Gives up early when
+    heading for a root below 0.45·bound, too small to be the fastest (ρ >= bound/1.42)."""
+    x = -bound
+    for _ in range(80):
+        f = q[0]
+        df = 0.0
+        for j in range(1, m + 1):
+            df = df * x + f
+            f = f * x + q[j]
+        if df == 0.0:
+            return False, x
+        dx = f / df
+        x -= dx
+        if abs(dx) <= 1e-13 * abs(x):
+            return x < 0.0, x
+        if -x < 0.45 * bound:
+            return False, x
+    return False, x
+
+
+@njit(cache=True)
 def poly_step_radius(p, rho):  # type: ignore[no-untyped-def]
     """Radius that sets the sample step: ρ (a bound of the spectral radius), unless the
     fastest roots are real and isolated — a real-PD link's inertia T_in, a lead-lag's T_2
@@ -341,40 +363,25 @@ def poly_step_radius(p, rho):  # type: ignore[no-untyped-def]
     is found by Newton's method from −ρ, checked by its residual and deflated (forward
     deflation, stable for the largest roots); the radius is then the larger of the rest's
     bound and |r|/FAST_REAL.  Any failure keeps the safe bound."""
-    c, w0 = _normalised(p)
+    c, w0 = _normalised(p)  # a copy: deflated in place below
     n = c.size - 1
     if n < 2 or w0 == 0.0:
         return rho
-    q = c.copy()
+    bound = rho / w0
+    ok, x = _newton_left(c, n, bound)
+    if not ok:
+        return rho  # the common case: the fastest modes are oscillatory
     m = n
-    result = rho / w0
+    result = bound
     floor = 0.0
     b = np.empty(n + 1)
-    while m >= 2:
-        bound = poly_rho_bound(q[: m + 1])
-        x = -bound
-        ok = False
-        for _ in range(80):
-            f = q[0]
-            df = 0.0
-            for j in range(1, m + 1):
-                df = df * x + f
-                f = f * x + q[j]
-            if df == 0.0:
-                break
-            dx = f / df
-            x -= dx
-            if abs(dx) <= 1e-13 * abs(x):
-                ok = True
-                break
-        if not ok or not x < 0.0:
-            break
-        f = q[0]
-        scale = abs(q[0])
-        b[0] = q[0]
+    while ok:
+        f = c[0]
+        scale = abs(c[0])
+        b[0] = c[0]
         for j in range(1, m + 1):
-            f = f * x + q[j]
-            scale = scale * abs(x) + abs(q[j])
+            f = f * x + c[j]
+            scale = scale * abs(x) + abs(c[j])
             if j < m:
                 b[j] = f
         if abs(f) > 1e-10 * scale:
@@ -385,8 +392,11 @@ def poly_step_radius(p, rho):  # type: ignore[no-untyped-def]
         floor = max(floor, -x / FAST_REAL)
         result = max(rest, floor)
         for j in range(m):
-            q[j] = b[j]
+            c[j] = b[j]
         m -= 1
+        if m < 2:
+            break
+        ok, x = _newton_left(c, m, poly_rho_bound(c[: m + 1]))
     return result * w0
 
 
