@@ -224,3 +224,16 @@ def test_choose_help_has_examples(capsys: pytest.CaptureFixture[str]) -> None:
     status, out, _ = run(capsys, "choose", "--help")
     assert status == 0
     assert "Examples:" in out and "ehsd choose" in out
+
+
+def test_check_robust_margin_constraints(capsys: pytest.CaptureFixture[str], files: Path) -> None:
+    args = ("check-robust", "tol.toml", "--samples", "200", "--k", "5.3", "--T", "49.8 ms")
+    d = run_json(capsys, *args, "--min-phase-margin", "80", "--min-gain-margin", "6 dB")
+    assert 0 < d["violations"]["min_phase_margin"] < 1
+    assert "min_gain_margin" in d["violations"]
+    assert "phase_margin_deg" in d["percentiles"]
+    status, out, err = run(capsys, *args, "--min-phase-margin", "80")
+    assert status == 0, err
+    assert "phase margin < 80°:" in out and "phase margin  " in out
+    status, out, err = run(capsys, *args, "--min-gain-margin", "6 deg")
+    assert_usage_error(status, out, err, "--min-gain-margin = '6 deg'")

@@ -56,3 +56,29 @@ def test_bad_tolerances(kwargs: dict[str, object], key: str) -> None:
     with pytest.raises(ehsd.ParameterError) as info:
         Tolerances(**kwargs)  # type: ignore[arg-type]
     assert info.value.key == key
+
+
+def test_margin_constraints_over_the_drives() -> None:
+    """The margins' percentiles and violating fractions are those of the margins of the
+    same drives computed directly."""
+    tol = ehsd.Tolerances({"T_c": 0.2, "zeta_c": 0.3})
+    link = ehsd.RealPD(k=5.3, T=0.0498)
+    check = ehsd.check_robust(
+        ehsd.preset("paper"),
+        link,
+        tol,
+        samples=300,
+        seed=5,
+        min_phase_margin=80.0,
+        min_gain_margin=6.0,
+    )
+    drives = ehsd.sample_drives(ehsd.preset("paper"), tol, 300, seed=5)
+    m = ehsd.margins(drives, link)
+    pm, gm = np.asarray(m.phase_margin_deg), np.asarray(m.gain_margin_db)
+    assert check.violations["min_phase_margin"] == pytest.approx(np.mean(pm < 80.0), abs=1e-12)
+    assert check.violations["min_gain_margin"] == pytest.approx(np.mean(gm < 6.0), abs=1e-12)
+    assert 0 < check.violations["min_phase_margin"] < 1
+    assert check.percentiles["phase_margin_deg"][-1] == pytest.approx(pm.max(), rel=1e-12)
+    plain = ehsd.check_robust(ehsd.preset("paper"), link, tol, samples=300, seed=5)
+    assert "min_phase_margin" not in plain.violations
+    assert "phase_margin_deg" not in plain.percentiles

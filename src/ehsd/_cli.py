@@ -259,6 +259,16 @@ def _link_text(link: ehsd.Link) -> str:
     return link_label(link)
 
 
+def _parameters_text(kind: str, record: Mapping[str, Any], sep: str = " = ") -> str:
+    """``k = 5.302, T = 0.04981 s`` from a link record (SI), with units."""
+    units = ehsd.LINK_TYPES[kind].UNITS
+    return ", ".join(
+        f"{k}{sep}{_fmt(v, 4)}" + (f" {units[k]}" if units.get(k) else "")
+        for k, v in record.items()
+        if k != "type"
+    )
+
+
 # --------------------------------------------------------------------------- simulate
 
 
@@ -875,6 +885,7 @@ _EXAMPLES_CHECK_ROBUST = """Examples:
   ehsd check-robust drive.toml            # the configured link under [tolerances]
   ehsd check-robust drive.toml --samples 100000 --k 5.3 --T "50 ms"
   ehsd check-robust drive.toml --max-overshoot 2 --json
+  ehsd check-robust drive.toml --samples 2000 --min-phase-margin 60 --min-gain-margin 6
   ehsd check-robust drive.toml --plot robust.png --quiet
 """
 
@@ -1531,7 +1542,7 @@ def _tune_pareto(
         table.add_column(header, justify="right")
     table.add_column("parameters")
     for row in front.rows():
-        params = ", ".join(f"{k} = {_fmt(v, 4)}" for k, v in row["link"].items() if k != "type")
+        params = _parameters_text(kind, row["link"])
         if not row["feasible"]:
             table.add_row(_fmt(row["max_overshoot"]), "—", "infeasible", "—", "—", params)
             continue
@@ -1565,7 +1576,7 @@ def _print_robust(
     cfg: ehsd.Config,
     check: ehsd.RobustCheck,
     tolerances: ehsd.Tolerances,
-    constraints: tuple[float, int],
+    constraints: ehsd.Constraints,
 ) -> None:
     from rich import box
     from rich.table import Table
@@ -1590,15 +1601,30 @@ def _print_robust(
             label = f"{label} (±{_fmt(100 * cfg.band)} %)"
         values = check.percentiles[name]
         table.add_row(label, METRIC_UNITS[name], *(_fmt(v, 4) for v in values))
+    for name, label, unit in (
+        ("phase_margin_deg", "phase margin", "°"),
+        ("gain_margin_db", "gain margin", "dB"),
+    ):
+        if name in check.percentiles:
+            table.add_row(label, unit, *(_fmt(v, 4) for v in check.percentiles[name]))
     console.print(table)
-    over, rev = constraints
     v = check.violations
     console.print(f"stable: {_fmt(100 * check.stable_fraction, 4)} % of the drives")
-    console.print(
-        f"violating: overshoot > {_fmt(over)} %: {_fmt(100 * v['max_overshoot'], 4)} %; "
-        f"velocity reversals > {rev}: {_fmt(100 * v['max_reversals'], 4)} % "
-        "(unstable drives count as violating)"
-    )
+    parts = [
+        f"overshoot > {_fmt(constraints.max_overshoot)} %: {_fmt(100 * v['max_overshoot'], 4)} %",
+        f"velocity reversals > {constraints.max_reversals}: {_fmt(100 * v['max_reversals'], 4)} %",
+    ]
+    if constraints.min_phase_margin is not None:
+        parts.append(
+            f"phase margin < {_fmt(constraints.min_phase_margin)}°: "
+            f"{_fmt(100 * v['min_phase_margin'], 4)} %"
+        )
+    if constraints.min_gain_margin is not None:
+        parts.append(
+            f"gain margin < {_fmt(constraints.min_gain_margin)} dB: "
+            f"{_fmt(100 * v['min_gain_margin'], 4)} %"
+        )
+    console.print(f"violating: {'; '.join(parts)} (unstable drives count as violating)")
 
 
 @app.command("check-robust", epilog=_EXAMPLES_CHECK_ROBUST)
@@ -1614,6 +1640,8 @@ def check_robust(
     seed: SeedOpt = None,
     max_overshoot: MaxOvershootOpt = None,
     max_reversals: MaxReversalsOpt = None,
+    min_phase_margin: MinPhaseOpt = None,
+    min_gain_margin: MinGainOpt = None,
     step: StepOpt = None,
     band: BandOpt = None,
     reversal_tol: ReversalOpt = None,
@@ -1631,8 +1659,9 @@ def check_robust(
     Draws N drives within the [tolerances] of CONFIG (required; e.g. T_c = '±20 %'),
     simulates the configured link (with --k, --T, --T-in applied) on each, and prints
     the percentiles of every figure over the stable drives, the stable fraction and the
-    fraction of drives violating each constraint (--max-overshoot, --max-reversals;
-    defaults from [tune], else 0).  Memory stays bounded for any N.
+    fraction of drives violating each constraint (--max-overshoot, --max-reversals,
+    --min-phase-margin, --min-gain-margin; defaults from [tune], else 0 and none; the
+    margins cost about 20 times the step figures).  Memory stays bounded for any N.
     """
     from . import _config
 
@@ -1643,12 +1672,7 @@ def check_robust(
     cfg = _configure(config, k=k, T=T, T_in=T_in, step=step, band=band, reversal_tol=reversal_tol)
     tolerances = _need_tolerances(cfg, "check-robust")
     settings = _config.tune_settings(cfg)
-    overshoot = (
-        _config.overshoot_percent("--max-overshoot", max_overshoot)
-        if max_overshoot is not None
-        else settings.get("max_overshoot", 0.0)
-    )
-    reversals = max_reversals if max_reversals is not None else settings.get("max_reversals", 0)
+    cons = _constraints(settings, max_overshoot, max_reversals, min_phase_margin, min_gain_margin)
     chosen_seed = seed if seed is not None else settings.get("seed", 0)
     with _progress_bar(not quiet and sys.stderr.isatty(), "drives") as progress:
         check = ehsd.check_robust(
@@ -1657,8 +1681,10 @@ def check_robust(
             tolerances,
             samples=samples,
             seed=chosen_seed,
-            max_overshoot=overshoot,
-            max_reversals=reversals,
+            max_overshoot=cons.max_overshoot,
+            max_reversals=cons.max_reversals,
+            min_phase_margin=cons.min_phase_margin,
+            min_gain_margin=cons.min_gain_margin,
             step=cfg.step,
             band=cfg.band,
             reversal_tol=cfg.reversal_tol,
@@ -1675,7 +1701,7 @@ def check_robust(
     if json_out:
         _print_json(check.to_dict())
     elif not quiet:
-        _print_robust(cfg, check, tolerances, (overshoot, reversals))
+        _print_robust(cfg, check, tolerances, cons)
 
 
 # --------------------------------------------------------------------------- choose
@@ -1734,7 +1760,7 @@ def _print_choice(cfg: ehsd.Config, choice: ehsd.Choice, path: Any) -> None:
         table.add_column(h, justify="left" if h in ("kind", "parameters") else "right")
     for i, c in enumerate(choice.ranking, start=1):
         rec = c.quality.record()
-        params = ", ".join(f"{k}={_fmt(v, 4)}" for k, v in c.link.describe().items() if k != "type")
+        params = _parameters_text(c.link.kind, c.link.describe())
         if c.idealised:
             params += " (ideal)"
         row = [

@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from ._errors import ParameterError
+from ._frequency import margins
 from ._links import Link
 from ._parameters import DRIVE_UNITS, DriveParameters
 from ._quality import StepQuality, _plain, step_quality
@@ -156,6 +157,8 @@ def check_robust(
     seed: int = 0,
     max_overshoot: float = 0.0,
     max_reversals: int = 0,
+    min_phase_margin: float | None = None,
+    min_gain_margin: float | None = None,
     step: float = 27.0,
     band: float = 0.02,
     reversal_tol: float = 1e-3,
@@ -176,6 +179,10 @@ def check_robust(
         Monte Carlo drives and the seed of their draw.
     max_overshoot, max_reversals
         The constraints whose violation is counted.
+    min_phase_margin, min_gain_margin
+        Margin constraints [deg, dB] whose violation is counted (``None``: not checked);
+        with either, the margins' percentiles are reported too (``phase_margin_deg``,
+        ``gain_margin_db``; about 20 times the cost of the step figures).
     step, band, reversal_tol
         As for :func:`ehsd.step_quality`.
     bins
@@ -198,6 +205,12 @@ def check_robust(
     stable_parts: list[np.ndarray] = []
     over_parts: list[np.ndarray] = []
     rev_parts: list[np.ndarray] = []
+    with_margins = min_phase_margin is not None or min_gain_margin is not None
+    margin_names = ("phase_margin_deg", "gain_margin_db")
+    if with_margins:
+        for name in margin_names:
+            values[name] = []
+    margin_parts: dict[str, list[np.ndarray]] = {"min_phase_margin": [], "min_gain_margin": []}
     for start in range(0, samples, _CHUNK):
         idx = np.arange(start, min(start + _CHUNK, samples))
         part = drives.take(idx) if drives.shape != () else drives
@@ -211,12 +224,25 @@ def check_robust(
                 ~st | (np.nan_to_num(q.overshoot_percent, nan=np.inf) > max_overshoot)
             )
             rev_parts.append(~st | (np.asarray(q.velocity_reversals) > max_reversals))
+        if with_margins:
+            m = margins(part, link)
+            for name in margin_names:
+                v = np.broadcast_to(np.asarray(getattr(m, name), float), idx.shape)
+                values[name].append(v[st])
+            for key, limit, name in (
+                ("min_phase_margin", min_phase_margin, "phase_margin_deg"),
+                ("min_gain_margin", min_gain_margin, "gain_margin_db"),
+            ):
+                if limit is not None:
+                    v = np.broadcast_to(np.asarray(getattr(m, name), float), idx.shape)
+                    with np.errstate(invalid="ignore"):
+                        margin_parts[key].append(~st | ~(v >= limit))
         if progress is not None:
             progress(int(idx[-1]) + 1, samples)
     stable = np.concatenate(stable_parts)
     pct: dict[str, list[float]] = {}
     hist: dict[str, tuple[np.ndarray, np.ndarray]] = {}
-    for name in _FIGURES:
+    for name in values:
         v = np.concatenate(values[name])
         v = v[np.isfinite(v)]
         if v.size:
@@ -232,6 +258,7 @@ def check_robust(
             "unstable": float(1.0 - stable.mean()),
             "max_overshoot": float(np.concatenate(over_parts).mean()),
             "max_reversals": float(np.concatenate(rev_parts).mean()),
+            **{k: float(np.concatenate(v).mean()) for k, v in margin_parts.items() if v},
         },
         histograms=hist,
     )
