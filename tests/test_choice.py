@@ -40,3 +40,27 @@ def test_ranking_and_recommendation() -> None:
     d = choice.to_dict()
     assert d["ranking"][0]["kind"] == "ideal-pd"
     assert math.isnan(best.robust_violation)
+
+
+def test_robust_choice_and_criterion() -> None:
+    """Tuned over the drives (robust_tune), the chosen design meets the constraints on
+    every one of them; its worst case is the largest objective over them."""
+    tol = ehsd.Tolerances({"T_c": 0.2, "zeta_c": 0.3, "k_Qi": 0.1})
+    c = ehsd.choose(
+        DRIVE, kinds=("none", "real-pd"), tolerances=tol, robust_samples=32, robust_tune=True
+    )
+    best = c.best
+    assert best.kind == "real-pd" and best.feasible
+    assert best.robust_violation == 0.0
+    drives = ehsd.sample_drives(DRIVE, tol, 32, seed=0)
+    q = ehsd.step_quality(drives, best.link)
+    assert math.isclose(best.robust_worst, float(q.settling_time.max()), rel_tol=1e-12)
+    assert math.isclose(best.value, best.robust_worst, rel_tol=1e-12)
+    assert "Over 32 drives within tolerance, 0 % violate a constraint" in c.recommendation()
+    # the complex criterion ranks by J; the baseline's J is its own ts/ts0 + ITAE/ITAE0 = 2
+    crit = ehsd.Criterion(overshoot=0.1, reversals=0.1, itae=1.0, phase_margin=0.0)
+    j = ehsd.choose(DRIVE, kinds=("none", "ideal-pd"), objective="criterion", criterion=crit)
+    none = next(r for r in j.ranking if r.kind == "none")
+    assert math.isclose(none.value, 2.0, rel_tol=1e-12)
+    assert j.best.kind == "ideal-pd" and j.best.value < 1.0
+    assert j.to_dict()["criterion"]["formula"] == crit.formula()

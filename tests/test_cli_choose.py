@@ -237,3 +237,17 @@ def test_check_robust_margin_constraints(capsys: pytest.CaptureFixture[str], fil
     assert "phase margin < 80°:" in out and "phase margin  " in out
     status, out, err = run(capsys, *args, "--min-gain-margin", "6 deg")
     assert_usage_error(status, out, err, "--min-gain-margin = '6 deg'")
+
+
+def test_choose_infeasible_exit_3(capsys: pytest.CaptureFixture[str], files: Path) -> None:
+    """The uncorrected drive has a phase margin of 82.4°: asking for 85° of it alone, the
+    ranking is written, the message names the constraints, the exit status is 3."""
+    args = ("choose", "--kinds", "none", "--min-phase-margin", "85", "-o", "c")
+    status, out, err = run(capsys, *args, "--json")
+    assert status == 3
+    d = json.loads(out)
+    assert not any(r["feasible"] for r in d["ranking"])
+    assert d["recommendation"].startswith("No kind of correction meets")
+    assert err.startswith("ehsd: error: no kind of correction meets") and err.count("\n") == 1
+    assert "phase margin ≥ 85°" in err
+    assert (files / "c" / "report.html").is_file()

@@ -241,10 +241,12 @@ class Choice:
                 "does not pay on this drive."
             )
         if best.idealised:
-            text += (
-                " It has no inertia (T_in = 0), an idealisation: a real device needs "
-                "T_in > 0, as the real-pd row has."
-            )
+            text += " It has no inertia (T_in = 0), an idealisation: a real device needs T_in > 0"
+            real = next((c for c in self.ranking if c.kind == "real-pd" and c.feasible), None)
+            if real is not None:
+                ratio = float(real.quality.settling_time) / ts
+                text += f"; the real PD with its inertia is {ratio:.4g} times as slow"
+            text += "."
         vel = next((c for c in self.ranking if c.kind == "velocity-fb"), None)
         if vel is not None and best.kind != "velocity-fb" and math.isfinite(vel.following_error):
             text += (

@@ -1867,7 +1867,8 @@ def choose(
     computed from the numbers.  With [tolerances] in CONFIG each tuned design is also
     checked over N drives (worst case, violating fraction); --robust tunes over them.
     Writes DIR/report.html, DIR/transients.png/.svg/.csv (the best transient of each
-    kind), DIR/ranking.csv and DIR/choice.json at once.
+    kind), DIR/ranking.csv and DIR/choice.json at once.  When no kind meets the
+    constraints the files are still written and the exit status is 3.
     """
     from . import _config, _tuning_report
 
@@ -1923,8 +1924,15 @@ def choose(
         path = _tuning_report.write_choice(result, target, force=True)
     if json_out:
         _print_json({**result.to_dict(), "directory": str(path)})
-    elif not quiet:
+    elif not quiet or not result.best.feasible:
         _print_choice(cfg, result, path)
+    if not result.best.feasible:
+        _fail(
+            f"no kind of correction meets {constraints.describe()} within its bounds; "
+            f"the ranking is in {path} (relax the constraints)",
+            EXIT_INFEASIBLE,
+        )
+        raise typer.Exit(EXIT_INFEASIBLE)
 
 
 # --------------------------------------------------------------------------- entry point
