@@ -290,3 +290,29 @@ def test_step_radius_of_a_lone_fast_real_root() -> None:
     # two fast real roots, both deflated
     w = np.polymul(np.polymul([1.0, 1e4], [1.0, 5e3]), slow)
     assert poly_step_radius(w, poly_rho_bound(w)) == pytest.approx(1e4 / FAST_REAL, rel=1e-9)
+
+
+def test_a_mode_too_slow_for_the_grid_is_unresolved_not_garbage() -> None:
+    """A PID with k_i = 1e-3 has a mode of time constant ~5400 s beside one at 8547 1/s:
+    the grid would need tens of millions of intervals.  Such a design is ``unresolved``
+    (stable, steady state only), never figures from a grid too coarse (which gave an
+    overshoot of 104 % and an undershoot of 96 000 % before)."""
+    drive = ehsd.preset("paper")
+    link = ehsd.PID(k_p=5.449, k_i=1e-3, k_d=0.0495, T_f=1.17e-4)
+    q = ehsd.step_quality(drive, link)
+    assert bool(q.stable) and not bool(q.settled)
+    assert str(q.character) == "unresolved"
+    assert int(q.velocity_reversals) == -1
+    assert float(q.steady_state) == pytest.approx(0.25, rel=1e-9)
+    for name in ("rise_time", "settling_time", "overshoot_percent", "peak", "peak_time", "itae"):
+        assert math.isnan(float(q.metric(name))), name
+    # with k_i = 0.5 the slow mode is fast enough: figures as usual
+    assert str(ehsd.step_quality(drive, ehsd.PID(5.449, 0.5, 0.0495, 1.17e-4)).character) != (
+        "unresolved"
+    )
+    # over tolerances, an unresolved drive counts as violating
+    tol = ehsd.Tolerances({"T_c": 0.1})
+    check = ehsd.check_robust(drive, link, tol, samples=8)
+    assert check.stable_fraction == 1.0
+    assert check.violations["max_overshoot"] == 1.0
+    assert check.violations["max_reversals"] == 1.0

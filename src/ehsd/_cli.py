@@ -342,8 +342,11 @@ def _print_simulation(config: ehsd.Config, record: Mapping[str, Any]) -> None:
             if name == "settling_time":
                 label = f"{label} (±{_fmt(100 * config.band)} %)"
             shown = _fmt(value)
-            if name == "peak_time" and value is None:
+            resolved = record["character"] != "unresolved"
+            if name == "peak_time" and value is None and resolved:
                 shown = "— (no overshoot)"
+            if name == "velocity_reversals" and not resolved:
+                shown = "—"
             figures.add_row(label, shown, METRIC_UNITS[name])
         if "ramp_following_error" in record:
             figures.add_row(
@@ -352,6 +355,14 @@ def _print_simulation(config: ehsd.Config, record: Mapping[str, Any]) -> None:
                 "m",
             )
         console.print(figures)
+        if record["character"] == "unresolved":
+            re_all = [abs(re_) for re_, _ in record["poles"]]
+            console.print(
+                "unresolved: the figures are not computed: the slowest mode (decay "
+                f"{_fmt(min(re_all), 4)} 1/s) is too slow next to the fastest "
+                f"({_fmt(max(re_all), 4)} 1/s) for the internal grid "
+                f"(over {_quality.MAX_INTERVALS} sample intervals)"
+            )
     poles = Table(title="Closed-loop poles", title_justify="left")
     headers = ["#", "re [1/s]", "im [rad/s]", "ωn [rad/s]", "ζ"]
     for header in headers if record["stable"] else [*headers, ""]:

@@ -76,6 +76,7 @@ CHARACTER_COLOURS: dict[str, str] = {
     "aperiodic": "#c6dbef",
     "oscillatory": "#fdd0a2",
     "unstable": "#e0e0e0",
+    "unresolved": "#ffffff",
 }
 
 _UNIT_TEXT = {"": "", "s": " s", "1/s": " 1/s"}
@@ -415,8 +416,11 @@ def map_figure(
         x, y, codes.T, shading="nearest", cmap=cmap, vmin=-0.5, vmax=len(CHARACTERS) - 0.5
     )
     mesh.set_rasterized(True)
+    present = set(np.asarray(quality.character).ravel().tolist())
     handles: list[Any] = [
-        Patch(facecolor=CHARACTER_COLOURS[c], edgecolor="0.6", label=c) for c in CHARACTERS
+        Patch(facecolor=CHARACTER_COLOURS[c], edgecolor="0.6", label=c)
+        for c in CHARACTERS
+        if c != "unresolved" or c in present
     ]
     stable = np.asarray(quality.stable)
     if x.size >= 2 and y.size >= 2:

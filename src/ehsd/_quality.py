@@ -33,7 +33,10 @@ way) the definitions are:
     it, moves back by more than the tolerance before it turns again; the limit ``y_ss``
     closes the count.  Smaller wiggles are not reversals.
 ``character``
-    ``monotonic`` (0 reversals), ``aperiodic`` (1), ``oscillatory`` (>= 2), ``unstable``.
+    ``monotonic`` (0 reversals), ``aperiodic`` (1), ``oscillatory`` (>= 2), ``unstable``;
+    ``unresolved`` for a stable design whose figures were not computed (its span exceeds
+    ``max_span``, or a mode is so slow next to the fastest that the internal grid would
+    need more than :data:`MAX_INTERVALS` intervals): only its steady state is given.
 ``itae``
     :math:`\int_0^\infty t\,|y - y_{ss}|\,dt` [m·s²], exact via the antiderivative
     :math:`C(tA^{-1} - A^{-2})e^{At}d_0` between zeros of the error.
@@ -71,7 +74,7 @@ __all__ = [
 ]
 
 #: Names of the transient characters, indexed by ``min(reversals, 2)``; last: unstable.
-CHARACTERS = ("monotonic", "aperiodic", "oscillatory", "unstable")
+CHARACTERS = ("monotonic", "aperiodic", "oscillatory", "unstable", "unresolved")
 
 #: SI unit of each metric as printed in tables ("" if none); the ASCII (pint) spelling
 #: is in :data:`METRIC_UNITS_ASCII`.
@@ -150,7 +153,8 @@ class StepQuality:
         Largest displacement in the step's direction [m] and its time [s] (``inf`` when
         the response approaches ``y_ss`` without overshoot).
     velocity_reversals
-        Turning points counted with hysteresis ``reversal_tol`` (-1 where unstable).
+        Turning points counted with hysteresis ``reversal_tol`` (-1 where unstable or
+        unresolved).
     itae
         ∫ t|y − y_ss| dt [m·s²].
     ise
@@ -189,7 +193,8 @@ class StepQuality:
 
     @property
     def character(self) -> np.ndarray:
-        """``monotonic``, ``aperiodic``, ``oscillatory`` or ``unstable`` per design."""
+        """``monotonic``, ``aperiodic``, ``oscillatory``, ``unstable`` or ``unresolved``
+        per design (see :data:`CHARACTERS`)."""
         names: np.ndarray = np.asarray(CHARACTERS, dtype=object)[self._character]
         return names
 
@@ -343,10 +348,11 @@ def step_quality(
     yss = f[:, 0]
     mx, mn = f[:, 5], f[:, 7]
     attained = mx >= 1.0
-    peak = np.where(stable, np.where(attained, mx, 1.0) * yss, np.nan)
-    peak_time = np.where(stable, np.where(attained, f[:, 6], np.inf), np.nan)
-    rev = np.where(stable, iv[:, 1], -1)
-    char = np.where(stable, np.minimum(iv[:, 1], 2), 3)
+    resolved = stable & (iv[:, 3] > 0)  # stable designs without figures ran no interval
+    peak = np.where(resolved, np.where(attained, mx, 1.0) * yss, np.nan)
+    peak_time = np.where(resolved, np.where(attained, f[:, 6], np.inf), np.nan)
+    rev = np.where(resolved, iv[:, 1], -1)
+    char = np.where(stable, np.where(resolved, np.minimum(iv[:, 1], 2), 4), 3)
 
     def r(a: np.ndarray) -> np.ndarray:
         return a.reshape(shape)

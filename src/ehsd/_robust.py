@@ -215,8 +215,9 @@ def check_robust(
         idx = np.arange(start, min(start + _CHUNK, samples))
         part = drives.take(idx) if drives.shape != () else drives
         q: StepQuality = step_quality(part, link, step=step, band=band, reversal_tol=reversal_tol)
-        st = np.broadcast_to(np.asarray(q.stable), idx.shape)
-        stable_parts.append(st)
+        stable_parts.append(np.broadcast_to(np.asarray(q.stable), idx.shape))
+        # an unresolved design (stable, figures not computed) counts as violating
+        st = np.broadcast_to(np.asarray(q.stable) & np.asarray(q.settled), idx.shape)
         for name in _FIGURES:
             values[name].append(np.broadcast_to(np.asarray(q.metric(name), float), idx.shape)[st])
         with np.errstate(invalid="ignore"):

@@ -29,7 +29,7 @@ from ._errors import ParameterError
 from ._frequency import Margins, bandwidth, bode_data, margins
 from ._links import Link, NoLink, RealPD
 from ._parameters import DriveParameters
-from ._quality import StepQuality, _plain, step_quality
+from ._quality import CHARACTERS, StepQuality, _plain, step_quality
 from ._simulation import default_time, step_response
 from ._stability import StabilityLimit, stability_limit
 from ._transfer import poles
@@ -352,10 +352,7 @@ class StudyResult:
             "map": {
                 "k": [m.k[0].item(), m.k[-1].item(), int(m.k.size)],
                 "T": [m.T[0].item(), m.T[-1].item(), int(m.T.size)],
-                "counts": {
-                    c: int(np.sum(m.quality.character == c))
-                    for c in ("monotonic", "aperiodic", "oscillatory", "unstable")
-                },
+                "counts": {c: int(np.sum(m.quality.character == c)) for c in CHARACTERS},
                 "fastest_monotonic": m.fastest_monotonic,
             },
             "frequency": {
