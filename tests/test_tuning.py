@@ -316,3 +316,31 @@ def test_active_set_worst_case_equals_the_full_search() -> None:
     q = ehsd.step_quality(drives, fast.link)
     assert fast.value == pytest.approx(float(np.max(q.settling_time)), rel=1e-12)
     assert bool(np.all(Constraints().violation(q) == 0))
+
+
+def test_active_constraints_are_the_binding_ones(tuned: ehsd._tuning.TuneResult) -> None:
+    """Active = a small improving move violates it.  At the paper optimum no overshoot
+    binds; inside a box that holds the gain below the monotonic limit only the bounds
+    do; with a phase margin asked beyond the optimum's, the margin binds."""
+    assert tuned.active["max_overshoot"] is True
+    assert tuned.active["bound:k"] is False and tuned.active["bound:T"] is False
+    boxed = tune(DRIVE, bounds={"k": (0.5, 1.0), "T": (0.0, 0.01)}, seed=3)
+    assert boxed.active["bound:k"] is True
+    assert boxed.active["max_overshoot"] is False and boxed.active["max_reversals"] is False
+    pm = tune(DRIVE, constraints=Constraints(min_phase_margin=85.0), seed=3)
+    assert pm.active["min_phase_margin"] is True
+
+
+def test_pareto_front_never_rises_on_a_lead_lag_drive() -> None:
+    """A lightly damped drive with a lead-lag link: each level starts from the last
+    level's optimum (its relaxed constraints admit it), so allowing more overshoot never
+    returns a slower design (before: 2 % → 0.0264 s, 3 % → 0.0610 s)."""
+    d = ehsd.preset("paper").as_dict()
+    d.update(zeta_c=0.26057, T_c=2.5009e-3, k_Qi=4.735e-4)
+    drive = ehsd.DriveParameters(**d)
+    bounds = {"k": (0.001, 30.6), "T_1": (0.0, 0.1848), "T_2": (1.17e-4, 0.1848)}
+    f = ehsd.pareto(drive, "lead-lag", bounds=bounds, levels=(0, 1, 2, 3, 5, 10), cloud=0)
+    ts = f.settling_time
+    assert np.all(np.isfinite(ts))
+    assert np.all(np.diff(ts) <= 0), ts
+    assert np.all(f.overshoot <= f.levels + 1e-9)

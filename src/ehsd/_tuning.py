@@ -126,22 +126,26 @@ class Constraints:
         out: FloatArray = np.where(stable, v, np.inf)
         return out
 
-    def active(
+    def violated(
         self,
         q: StepQuality,
-        phase_margin_deg: float = math.nan,
-        gain_margin_db: float = math.nan,
-        rtol: float = 1e-3,
-    ) -> dict[str, bool]:
-        """Which constraints a (single) design sits on."""
-        out = {
-            "max_overshoot": bool(float(q.overshoot_percent) >= self.max_overshoot - rtol),
-            "max_reversals": bool(int(q.velocity_reversals) >= self.max_reversals),
-        }
-        if self.min_phase_margin is not None:
-            out["min_phase_margin"] = bool(phase_margin_deg <= self.min_phase_margin + 1e-2)
-        if self.min_gain_margin is not None:
-            out["min_gain_margin"] = bool(gain_margin_db <= self.min_gain_margin + 1e-2)
+        phase_margin_deg: FloatArray | float | None = None,
+        gain_margin_db: FloatArray | float | None = None,
+    ) -> dict[str, np.ndarray]:
+        """Per constraint, where the designs violate it (stable designs only; a margin
+        that was not computed, ``nan``, is not counted)."""
+        stable = np.asarray(q.stable) & np.asarray(q.settled)
+        with np.errstate(invalid="ignore"):
+            out = {
+                "max_overshoot": stable & (np.nan_to_num(q.overshoot_percent) > self.max_overshoot),
+                "max_reversals": stable & (np.asarray(q.velocity_reversals) > self.max_reversals),
+            }
+            if self.min_phase_margin is not None and phase_margin_deg is not None:
+                pm = np.asarray(phase_margin_deg, dtype=float)
+                out["min_phase_margin"] = stable & (pm < self.min_phase_margin)
+            if self.min_gain_margin is not None and gain_margin_db is not None:
+                gm = np.asarray(gain_margin_db, dtype=float)
+                out["min_gain_margin"] = stable & (gm < self.min_gain_margin)
         return out
 
     def to_dict(self) -> dict[str, Any]:
@@ -455,10 +459,9 @@ class _Problem:
                 seed=seed, popsize=popsize, maxiter=rounds, init=init
             )
             if best_f >= _PENALTY:
-                converged = True  # infeasible on a subset: infeasible on all
-                break
+                break  # nothing feasible found on a subset: let the full search decide
             self.use(None)
-            value, viol, _ = self.evaluate(best[:, None])
+            value, viol, *_ = self.evaluate(best[:, None])
             val, v = value[0], viol[0]
             bad = np.flatnonzero(v > 0)
             if bad.size == 0 and float(val.max()) <= best_f * (1 + 1e-12):
@@ -492,8 +495,11 @@ class _Problem:
             self.link_type, **{n: x[i][:, None] for i, n in enumerate(self.names)}, **self.fixed
         )
 
-    def evaluate(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, StepQuality]:
-        """Objective and violation (S, m) of a population x (n_params, S)."""
+    def evaluate(
+        self, x: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, StepQuality, np.ndarray | None, np.ndarray | None]:
+        """Objective and violation (S, m) of a population x (n_params, S), the figures,
+        and the margins where they were computed."""
         S = x.shape[1]
         link = self.link(x)
         q = step_quality(self.drives, link, **self.search_opts)
@@ -523,13 +529,13 @@ class _Problem:
             value = np.asarray(q.metric(self.objective), dtype=float)
         value = np.nan_to_num(value, nan=_PENALTY).reshape(S, -1)
         viol = self.cons.violation(q, pm, gm).reshape(S, -1)
-        return value, viol, q
+        return value, viol, q, pm, gm
 
     def score(self, x: np.ndarray) -> np.ndarray:
         """Penalised objective of a population x (n_params, S): the quantile over the
         Monte Carlo drives where every one is feasible, else penalty + violation."""
         x = np.atleast_2d(x)
-        value, viol, _ = self.evaluate(x)
+        value, viol, *_ = self.evaluate(x)
         worst = np.quantile(value, self.quantile, axis=1)
         v = viol.max(axis=1)
         out: np.ndarray = np.where(v == 0, worst, _PENALTY + np.minimum(v, _PENALTY))
@@ -608,12 +614,43 @@ class _Problem:
                 break
         return best, best_f
 
+    def binding(self, best: np.ndarray) -> dict[str, bool]:
+        """Which constraints bind at the feasible point ``best``: a constraint is active
+        when a small move of one parameter (±1e-3 and ±1e-5 of its range) that improves
+        the objective violates it (so "no overshoot" is active only where a faster design
+        next to the optimum would overshoot).  ``bound:NAME`` says that a parameter sits
+        at an end of its search range."""
+        moves = [best]
+        span = self.hi - self.lo
+        for rel in (1e-3, 1e-5):
+            for i in range(best.size):
+                for sign in (-1.0, 1.0):
+                    x = best.copy()
+                    x[i] = min(max(x[i] + sign * rel * span[i], self.lo[i]), self.hi[i])
+                    moves.append(x)
+        X = np.array(moves).T
+        value, _, q, pm, gm = self.evaluate(X)
+        if self.cons.needs_margins:
+            # every move's margins (evaluate computes them only where the rest holds)
+            mg = margins(self.drives, self.link(X), points=_TUNE_MARGIN_POINTS)
+            pm, gm = np.asarray(mg.phase_margin_deg), np.asarray(mg.gain_margin_db)
+        score = np.quantile(value, self.quantile, axis=1)
+        better = score < score[0]
+        S = X.shape[1]
+        out = {
+            name: bool(np.any(v.reshape(S, -1).any(axis=1) & better))
+            for name, v in self.cons.violated(q, pm, gm).items()
+        }
+        for n, x, a, b in zip(self.names, best, self.lo, self.hi, strict=True):
+            out[f"bound:{n}"] = bool(x <= a or x >= b)
+        return out
+
     def result(self, best: np.ndarray, best_f: float, seconds: float) -> TuneResult:
         """The TuneResult of the point ``best`` (re-simulated without the span cut-off)."""
         link = self.link(best)
         q = step_quality(self.drive, link, **self.opts)
         mg = margins(self.drive, link)
-        pm_v, gm_v = float(mg.phase_margin_deg), float(mg.gain_margin_db)
+        pm_v = float(mg.phase_margin_deg)
         feasible = bool(best_f < _PENALTY)  # on the nominal drive, or on every sampled one
         ts, tb = float(q.settling_time), float(self.base.settling_time)
         if self.robust is not None and feasible:
@@ -631,7 +668,7 @@ class _Problem:
             value=value,
             feasible=feasible,
             constraints=self.cons,
-            active=self.cons.active(q, pm_v, gm_v) if bool(q.stable) else {},
+            active=self.binding(best) if feasible else {},
             margins=mg.record(),
             criterion=self.criterion,
             references=self.references,
@@ -660,7 +697,8 @@ class ParetoFront:
         The tuned design at each level (:class:`TuneResult`, same order).
     cloud_settling_time, cloud_overshoot, cloud_feasible
         A quasi-random (Sobol) sample of the search box: settling time [s], overshoot
-        [%], and whether the design meets every constraint but the overshoot.
+        [%], and whether the design meets every other constraint (reversals: the limit
+        of the levels above zero, one more than ``constraints.max_reversals``).
     constraints
         The constraints of the front apart from the overshoot (its axis).
     """
@@ -741,9 +779,10 @@ def pareto(
     """Settling time against overshoot: the fastest design at each allowed overshoot.
 
     Each point is a :func:`tune` of the settling time with ``max_overshoot`` = the level
-    (the ε-constraint method), so the front is exact where :func:`tune` is.  Every other
-    constraint is kept; as an overshoot is itself one velocity reversal (the piston passes
-    the target and comes back), levels above zero allow one reversal more than
+    (the ε-constraint method); each level also starts from the previous level's optimum,
+    which its relaxed constraints admit, so the front never rises.  Every other constraint
+    is kept; as an overshoot is itself one velocity reversal (the piston passes the target
+    and comes back), levels above zero allow one reversal more than
     ``constraints.max_reversals``.
 
     Parameters
@@ -776,23 +815,36 @@ def pareto(
     cons = constraints or Constraints()
     bnds = dict(bounds or default_bounds(drive, link_type))
     opts: dict[str, Any] = {"step": step, "band": band, "reversal_tol": reversal_tol}
-    points = []
+    points: list[TuneResult] = []
+    carried: np.ndarray | None = None  # the last level's optimum: feasible at this one
     for i, level in enumerate(lv):
+        t0 = time.perf_counter()
         extra = 1 if level > 0 else 0
         c = replace(cons, max_overshoot=float(level), max_reversals=cons.max_reversals + extra)
-        points.append(
-            tune(
-                drive,
-                link_type,
-                constraints=c,
-                bounds=bnds,
-                fixed=fixed,
-                seed=seed,
-                popsize=popsize,
-                maxiter=maxiter,
-                **opts,
-            )
+        problem = _Problem(
+            drive,
+            link_type,
+            objective="settling_time",
+            constraints=c,
+            criterion=None,
+            bounds=bnds,
+            fixed=dict(fixed or {}),
+            opts=opts,
+            robust=None,
+            robust_samples=1,
+            robust_quantile=1.0,
+            seed=seed,
         )
+        best, best_f, _ = problem.search(seed=seed, popsize=popsize, maxiter=maxiter)
+        if carried is not None:
+            # every constraint is relaxed from the last level: its optimum is a candidate
+            # here, so the front never rises where the evolution misses a region
+            f = float(problem.score(carried[:, None])[0])
+            if f < best_f:
+                best, best_f = problem._polish(carried, f, seed)
+        if best_f < _PENALTY:
+            carried = best
+        points.append(problem.result(best, best_f, time.perf_counter() - t0))
         if progress is not None:
             progress(i + 1, lv.size)
     ts = np.empty(0)
@@ -816,7 +868,7 @@ def pareto(
         )
         unit = qmc.Sobol(len(bnds), seed=seed).random(int(cloud))
         x = (problem.lo + unit * (problem.hi - problem.lo)).T
-        _, viol, q = problem.evaluate(x)
+        _, viol, q, *_ = problem.evaluate(x)
         ts = np.asarray(q.settling_time, dtype=float).ravel()
         over = np.asarray(q.overshoot_percent, dtype=float).ravel()
         ok = viol.ravel() == 0
