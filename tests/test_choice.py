@@ -64,3 +64,20 @@ def test_robust_choice_and_criterion() -> None:
     assert math.isclose(none.value, 2.0, rel_tol=1e-12)
     assert j.best.kind == "ideal-pd" and j.best.value < 1.0
     assert j.to_dict()["criterion"]["formula"] == crit.formula()
+
+
+def test_robust_choice_judges_the_baseline_over_the_drives_too() -> None:
+    """With wide tolerances the uncorrected drive violates "no reversal" on some drives:
+    tuned robustly, the kinds are all judged on every drive, the baseline too."""
+    wide = ehsd.Tolerances({"zeta_c": 0.9, "T_c": 0.5, "k_Qi": 0.5})
+    c = ehsd.choose(
+        DRIVE, kinds=("none", "real-pd"), tolerances=wide, robust_samples=256, robust_tune=True
+    )
+    none = next(r for r in c.ranking if r.kind == "none")
+    assert none.robust_violation > 0
+    assert not none.feasible
+    assert none.value == none.robust_worst
+    assert c.best.kind == "real-pd" and c.best.feasible and c.best.robust_violation == 0
+    # a recommended baseline reads as such
+    only = ehsd.choose(DRIVE, kinds=("none",))
+    assert only.recommendation().startswith("Recommended: no correction")

@@ -204,8 +204,14 @@ class Choice:
             if math.isfinite(base_ts)
             else "where the uncorrected drive does not settle"
         )
-        text = (
-            f"Recommended: {best.kind} ({params}). It settles in {ts:.4g} s, {faster}, with "
+        if best.kind == "none":
+            text = (
+                "Recommended: no correction — no kind of correction does better under "
+                f"these constraints. The uncorrected drive settles in {ts:.4g} s, with "
+            )
+        else:
+            text = f"Recommended: {best.kind} ({params}). It settles in {ts:.4g} s, {faster}, with "
+        text += (
             f"{float(best.quality.overshoot_percent):.3g} % overshoot and "
             f"{int(best.quality.velocity_reversals)} velocity reversals"
         )
@@ -217,7 +223,7 @@ class Choice:
         if len(feasible) > 1:
             second = feasible[1]
             ratio = float(second.quality.settling_time) / ts
-            text += f"; the next best, {second.kind}, is {ratio:.2f} times slower"
+            text += f"; the next best, {second.kind}, settles {ratio:.2f} times slower"
         text += "."
         infeasible = [c.kind for c in self.ranking if not c.feasible]
         if infeasible:
@@ -364,6 +370,8 @@ def choose(
         raise ParameterError("kinds", list(kinds), f"kinds among {', '.join(KINDS)}")
     if robust_tune and tolerances is None:
         raise ParameterError("robust_tune", robust_tune, "tolerances to tune over")
+    if criterion is not None and objective != "criterion":
+        raise ParameterError("criterion", criterion, "objective = 'criterion' to use it")
     cons = constraints or Constraints()
     crit = (criterion or Criterion()) if objective == "criterion" else None
     opts: dict[str, Any] = {"step": step, "band": band, "reversal_tol": reversal_tol}
@@ -387,6 +395,10 @@ def choose(
             pm, gm = float(m.phase_margin_deg), float(m.gain_margin_db)
             value = float(_objective(q, objective, crit, pm, refs))
             feasible = bool(cons.violation(q, pm, gm) == 0)
+            if robust_tune and drives is not None:
+                # judged as the tuned kinds are: its worst case over every drive
+                value, share = _over_drives(drives, link, objective, cons, crit, refs, opts)
+                feasible = share == 0.0
         else:
             link_type, bounds, fixed = kind_bounds(drive, kind)
             if kind == "real-pd" and T_in is not None:
