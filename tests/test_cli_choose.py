@@ -251,3 +251,47 @@ def test_choose_infeasible_exit_3(capsys: pytest.CaptureFixture[str], files: Pat
     assert err.startswith("ehsd: error: no kind of correction meets") and err.count("\n") == 1
     assert "phase margin ≥ 85°" in err
     assert (files / "c" / "report.html").is_file()
+
+
+def test_review_fixes_on_the_command_line(capsys: pytest.CaptureFixture[str], files: Path) -> None:
+    # a negative inertia names the flag, not the k bounds
+    status, out, err = run(capsys, "tune", "--T-in", "-1 ms")
+    assert_usage_error(status, out, err, "--T-in = '-1 ms': expected a time >= 0")
+    # the overshoot is the Pareto front's axis
+    status, out, err = run(capsys, "tune", "--pareto", "--max-overshoot", "5", "-o", "p")
+    assert_usage_error(status, out, err, "--max-overshoot = '5'", "--levels")
+    # typer's range errors carry the value
+    status, out, err = run(capsys, "check-robust", "tol.toml", "--samples", "0")
+    assert_usage_error(status, out, err, "--samples = '0': expected a value greater than")
+    # no level feasible: the front is written, exit 3
+    status, out, err = run(
+        capsys, "tune", "--pareto", "--levels", "0,1", "--min-gain-margin", "60", "-o", "p"
+    )
+    assert status == 3
+    assert "infeasible" in out
+    assert err.startswith("ehsd: error: no design within the bounds meets the constraints")
+    assert (files / "p" / "pareto.csv").is_file()
+    # choose takes the real PD's inertia from [tune] T_in
+    (files / "tin.toml").write_text('[tune]\nT_in = "1 ms"\n', encoding="utf-8")
+    d = run_json(capsys, "choose", "tin.toml", "--kinds", "real-pd", "-o", "c")
+    assert d["ranking"][0]["link"]["T_in"] == pytest.approx(1e-3)
+    # -o through a symbolic link replaces the directory it names and keeps the link
+    (files / "real").mkdir()
+    (files / "link").symlink_to(files / "real")
+    status, out, err = run(capsys, "choose", "--kinds", "none", "-o", "link", "--force", "-q")
+    assert (status, out, err) == (0, "", "")
+    assert (files / "link").is_symlink() and (files / "real" / "report.html").is_file()
+    assert sorted(p.name for p in files.iterdir() if ".tmp-" in p.name) == []
+
+
+def test_an_unwritable_output_parent_is_a_clean_error(
+    capsys: pytest.CaptureFixture[str], files: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import tempfile
+
+    def refuse(*args: Any, **kwargs: Any) -> str:
+        raise PermissionError(13, "Permission denied")
+
+    monkeypatch.setattr(tempfile, "mkdtemp", refuse)
+    status, out, err = run(capsys, "choose", "--kinds", "none", "-o", "c")
+    assert_usage_error(status, out, err, "-o c: cannot write in '.' (Permission denied)")

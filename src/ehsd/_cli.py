@@ -1012,6 +1012,14 @@ def _range_flags(
     return out
 
 
+def _inertia_flag(text: str) -> float:
+    """``--T-in`` as seconds, a time >= 0."""
+    value = ehsd.to_si("--T-in", text, "s")
+    if not (math.isfinite(value) and value >= 0):
+        raise ehsd.ConfigError(f"--T-in = {text!r}: expected a time >= 0, e.g. '0.1 ms'")
+    return value
+
+
 def _tune_problem(
     cfg: ehsd.Config,
     settings: Mapping[str, Any],
@@ -1033,7 +1041,7 @@ def _tune_problem(
     fixed: dict[str, float] = {}
     if "T_in" in units and "T_in" not in bounds:
         if T_in is not None:
-            value = ehsd.to_si("--T-in", T_in, "s")
+            value = _inertia_flag(T_in)
             origin["T_in"] = ("--T-in", T_in)
         elif "T_in" in settings:
             value = settings["T_in"]
@@ -1274,6 +1282,12 @@ def _print_tune(
         )
     state = "met" if result.feasible else "NOT met"
     console.print(f"constraints ({state}): {', '.join(parts)}")
+    at_end = [k.removeprefix("bound:") for k, v in active.items() if k.startswith("bound:") and v]
+    if at_end:
+        console.print(
+            f"at the end of its search range: {', '.join(at_end)} "
+            "(the optimum may lie beyond: widen the range)"
+        )
     if result.idealised:
         bound = 0.1 * float(cfg.drive.T_min)
         console.print(
@@ -1407,8 +1421,15 @@ def tune(
     if pareto:
         if robust is not None:
             raise ehsd.ConfigError("--pareto and --robust cannot be combined")
+        if max_overshoot is not None:
+            raise ehsd.ConfigError(
+                f"--max-overshoot = {max_overshoot!r}: the Pareto front's axis is the "
+                "overshoot; give its points with --levels"
+            )
         target = _io.check_output_directory(
-            output or _tuning_report.PARETO_DIRECTORY, force=force, what="the Pareto front"
+            output if output is not None else _tuning_report.PARETO_DIRECTORY,
+            force=force,
+            what="the Pareto front",
         )
     cfg = _configure(config, reversal_tol=reversal_tol)
     settings = _config.tune_settings(cfg)
@@ -1515,8 +1536,6 @@ def _tune_pareto(
     quiet: bool,
     json_out: bool,
 ) -> None:
-    from rich import box
-    from rich.table import Table
 
     from . import _tuning_report
 
@@ -1536,11 +1555,31 @@ def _tune_pareto(
             progress=bar,
         )
     path = _tuning_report.write_pareto(front, target, force=True)
+    none_feasible = not any(p.feasible for p in front.points)
     if json_out:
         _print_json({**front.to_dict(), "directory": str(path)})
-        return
-    if quiet:
-        return
+    elif not quiet or none_feasible:
+        _print_pareto(cfg, kind, constraints, front, path)
+    if none_feasible:
+        _fail(
+            f"no design within the bounds meets the constraints at any level "
+            f"({constraints.describe().split(', ', 1)[1]}); the front is in {path} "
+            "(widen the ranges or relax the constraints)",
+            EXIT_INFEASIBLE,
+        )
+        raise typer.Exit(EXIT_INFEASIBLE)
+
+
+def _print_pareto(
+    cfg: ehsd.Config,
+    kind: str,
+    constraints: ehsd.Constraints,
+    front: ehsd.ParetoFront,
+    path: Any,
+) -> None:
+    from rich import box
+    from rich.table import Table
+
     console = _console()
     console.print(
         f"link: {kind}; drive: {cfg.source}; {constraints.describe().split(', ', 1)[1]} "
@@ -1710,7 +1749,7 @@ def check_robust(
         written = save_figure(figure, plot, what="--plot")
         _note(f"wrote {written}", quiet)
     if json_out:
-        _print_json(check.to_dict())
+        _print_json({**check.to_dict(), "constraints": cons.to_dict()})
     elif not quiet:
         _print_robust(cfg, check, tolerances, cons)
 
@@ -1895,11 +1934,9 @@ def choose(
     constraints = _constraints(
         settings, max_overshoot, max_reversals, min_phase_margin, min_gain_margin
     )
-    t_in = None
-    if T_in is not None:
-        t_in = ehsd.to_si("--T-in", T_in, "s")
-        if not t_in >= 0:
-            raise ehsd.ConfigError(f"--T-in = {T_in!r}: expected a time >= 0, e.g. '0.1 ms'")
+    # the real PD's inertia: --T-in, else [tune] T_in (when [tune] is of a real PD), else
+    # T_min/10 (in choose)
+    t_in = _inertia_flag(T_in) if T_in is not None else settings.get("T_in")
     rate = ehsd.to_si("--ramp-rate", ramp_rate, "V/s")
     if not (math.isfinite(rate) and rate > 0):
         raise ehsd.ConfigError(f"--ramp-rate = {ramp_rate!r}: expected a rate > 0, e.g. '1 V/s'")
@@ -1988,6 +2025,30 @@ def _usage_message(exc: typer.TyperException) -> str:
     return message
 
 
+_INVALID = re.compile(r"^Invalid value for '(?P<flag>--?[\w-]+)'(?: / '[^']*')?: (?P<why>.+)$")
+
+
+def _with_value(message: str, args: Sequence[str]) -> str:
+    """``Invalid value for '--samples': Input should be ...`` as ``--samples = '0':
+    expected ...``, the value taken from the command line (typer's message omits it)."""
+    match = _INVALID.match(message)
+    if match is None:
+        return message
+    flag, why = match.group("flag"), match.group("why")
+    value = None
+    for i, token in enumerate(args):
+        if token == flag and i + 1 < len(args):
+            value = args[i + 1]
+        elif token.startswith(flag + "="):
+            value = token[len(flag) + 1 :]
+    if value is None:
+        return message
+    why = re.sub(r"^Input should be ", "", why)
+    if why.startswith(("greater", "less")):
+        why = "a value " + why
+    return f"{flag} = {value!r}: expected {why[0].lower() + why[1:]}"
+
+
 def _fail(message: str, status: int, *, internal: bool = False) -> int:
     if os.environ.get("EHSD_DEBUG") == "1":
         traceback.print_exc()
@@ -2008,7 +2069,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         status = command.main(args=args, prog_name="ehsd", standalone_mode=False)
     except typer.TyperException as exc:  # typer's usage errors: unknown option, ...
-        return _fail(_usage_message(exc), 2)
+        return _fail(_with_value(_usage_message(exc), args), 2)
     except typer.Abort:
         return _fail("aborted", 130)
     except ehsd.EhsdError as exc:

@@ -194,8 +194,9 @@ def check_output_directory(
         If the parent does not exist, the path is a file, the directory is not empty and
         ``force`` is not set, or it holds the current working directory.
     """
-    p = Path(directory)
-    prefix = f"-o {p}"
+    prefix = f"-o {Path(directory)}"
+    # a symbolic link to a directory: the directory it names is replaced, the link stays
+    p = Path(os.path.realpath(directory)) if Path(directory).is_symlink() else Path(directory)
     parent = p.parent if str(p.parent) else Path(".")
     if p.exists() and not p.is_dir():
         raise OutputError(f"{prefix}: cannot write {what} (it is a file, not a directory)")
@@ -266,7 +267,12 @@ def swap_in(new: Path, target: Path) -> None:
 def staging(target: Path) -> Iterator[Path]:
     """A temporary sibling ``DIR.tmp-XXXX`` of ``target``, removed unless swapped in."""
     parent = target.parent if str(target.parent) else Path(".")
-    tmp = Path(tempfile.mkdtemp(prefix=f"{target.name}.tmp-", dir=parent))
+    try:
+        tmp = Path(tempfile.mkdtemp(prefix=f"{target.name}.tmp-", dir=parent))
+    except OSError as exc:
+        raise OutputError(
+            f"-o {target}: cannot write in '{parent}' ({exc.strerror or exc})"
+        ) from None
     try:
         mask = os.umask(0)
         os.umask(mask)

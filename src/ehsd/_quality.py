@@ -163,7 +163,8 @@ class StepQuality:
         The response entered the band for good within the simulated span ``t_end``.
         False also where the figures were not computed: the span exceeds ``max_span``,
         or a mode is so slow next to the fastest that the internal grid would need more
-        than :data:`MAX_INTERVALS` intervals (then only ``steady_state`` is given).
+        than :data:`MAX_INTERVALS` intervals (times ``refine``; then only ``steady_state``
+        is given).
     t_end
         Simulated span [s] (``16/σ*`` or more, σ* the slowest decay rate).
     intervals
@@ -333,7 +334,7 @@ def step_quality(
                 _decay_span(band, reversal_tol),
                 RHO_H / refine,
                 MIN_INTERVALS * refine,
-                MAX_INTERVALS,
+                MAX_INTERVALS * refine,
                 math.inf if max_span is None else float(max_span),
                 numba.get_num_threads(),
                 of,
