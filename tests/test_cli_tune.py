@@ -121,6 +121,14 @@ def test_robust_tune(capsys: pytest.CaptureFixture[str], files: Path) -> None:
     d = run_json(capsys, "tune", "tol.toml", "--robust", "32")
     assert d["feasible"] is True
     assert d["metrics"]["overshoot_percent"] == 0
+    # what "value" is over: the worst case of 32 drives within the tolerances
+    assert d["robust"] == {
+        "samples": 32,
+        "quantile": 1.0,
+        "tolerances": {"T_c": 0.2, "zeta_c": 0.3, "k_eb": 0.1},
+        "distribution": "uniform",
+    }
+    assert run_json(capsys, "tune", "--k-range", "1:6")["robust"] is None
     status, out, err = run(capsys, "tune", "notol.toml", "--robust", "32")
     assert_usage_error(status, out, err, "--robust", "[tolerances]", "notol.toml")
     status, out, err = run(capsys, "tune", "--robust", "32")

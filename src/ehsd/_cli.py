@@ -1215,6 +1215,8 @@ def _print_tune(
         level = "worst case" if quantile >= 1 else f"{_fmt(100 * quantile)} % quantile"
         how = f"{level} over {n} drives within tolerance, minimised"
     console.print(f"objective: {label}, {how}; value {_fmt(result.value)}")
+    if result.criterion is None and "criterion" in cfg.raw:
+        console.print("note: [criterion] applies only with --objective criterion")
     if result.criterion is not None:
         ts0, itae0 = result.references
         console.print(

@@ -199,6 +199,9 @@ class TuneResult:
         Search bounds per parameter (SI).
     evaluations, seconds
         Designs scored and wall time.
+    robust
+        ``None``, or what ``value`` is over when tuned robustly: ``samples``,
+        ``quantile`` (1: the worst case), ``tolerances`` and ``distribution``.
     """
 
     link: Link
@@ -216,6 +219,7 @@ class TuneResult:
     bounds: dict[str, tuple[float, float]]
     evaluations: int
     seconds: float
+    robust: dict[str, Any] | None = None
 
     @property
     def idealised(self) -> bool:
@@ -241,6 +245,7 @@ class TuneResult:
             "bounds": {k: list(v) for k, v in self.bounds.items()},
             "evaluations": self.evaluations,
             "seconds": self.seconds,
+            "robust": self.robust,
         }
         if self.criterion is not None:
             out["criterion"] = {
@@ -678,6 +683,14 @@ class _Problem:
             },
             evaluations=self.count,
             seconds=seconds,
+            robust=None
+            if self.robust is None
+            else {
+                "samples": self.m_all,
+                "quantile": self.quantile,
+                "tolerances": dict(self.robust.relative),
+                "distribution": self.robust.distribution,
+            },
         )
 
 
