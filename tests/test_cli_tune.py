@@ -184,7 +184,6 @@ def test_bad_tolerances(
         (("--k-range", "1:2:3"), ("LO:HI",)),
         (("--T-range", "0:2 V"), ("--T-range",)),
         (("--k-range", "-1:5"), ("k must be",)),
-        (("--link", "lead-lag"), ("no bounds", "--range k=LO:HI")),
         (("--range", "x=1:2"), ("--range x", "has no parameter 'x'")),
         (("--range", "k"), ("NAME=LO:HI",)),
         (("--objective", "settle"), ("did you mean 'settling_time'",)),
@@ -206,3 +205,20 @@ def test_help_has_examples(capsys: pytest.CaptureFixture[str]) -> None:
         status, out, _ = run(capsys, command, "--help")
         assert status == 0
         assert "Examples:" in out and f"ehsd {command}" in out
+
+
+def test_every_link_type_has_default_bounds(
+    capsys: pytest.CaptureFixture[str], files: Path
+) -> None:
+    """Without ranges, the other link types use the bounds of ehsd choose (scaled to the
+    drive's stable region; a PID's filter held at T_min/10, a velocity feedback's T_v at
+    its default 0)."""
+    d = run_json(capsys, "tune", "--link", "lead-lag")
+    assert d["feasible"] is True
+    assert d["bounds"]["T_2"][0] == pytest.approx(0.117e-3)
+    assert d["metrics"]["settling_time"] < 0.04
+    v = run_json(capsys, "tune", "--link", "velocity-fb")
+    assert set(v["bounds"]) == {"k", "k_v"} and v["link"]["T_v"] == 0.0
+    # a given range still wins
+    e = run_json(capsys, "tune", "--link", "lead-lag", "--range", "T_2=1ms:20ms")
+    assert e["bounds"]["T_2"] == [0.001, 0.02]

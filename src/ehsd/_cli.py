@@ -1062,12 +1062,29 @@ def _tune_problem(
             for name in missing:
                 bounds[name] = defaults[name]
         else:
-            name = missing[0]
-            raise ehsd.ConfigError(
-                f"no bounds for {name} of {kind}: give --range {name}=LO:HI "
-                f"({'in ' + units[name] if units[name] else 'dimensionless'}) "
-                f"or [tune.bounds] {name} = [lo, hi]"
-            )
+            # the bounds ehsd choose uses: scaled to the drive's stable region, and a
+            # realisable filter held fixed (a PID's T_f = T_min/10)
+            from ._choice import kind_bounds
+
+            _, scaled, held = kind_bounds(cfg.drive, kind)
+            defaults_of = {
+                n: d
+                for n in units
+                if isinstance(d := getattr(ehsd.LINK_TYPES[kind], n, None), float)
+            }
+            for name in missing:
+                if name in scaled:
+                    bounds[name] = scaled[name]
+                elif name in held:
+                    fixed[name] = held[name]
+                elif name in defaults_of:
+                    fixed[name] = defaults_of[name]
+                else:
+                    raise ehsd.ConfigError(
+                        f"no bounds for {name} of {kind}: give --range {name}=LO:HI "
+                        f"({'in ' + units[name] if units[name] else 'dimensionless'}) "
+                        f"or [tune.bounds] {name} = [lo, hi]"
+                    )
     ordered = {n: bounds[n] for n in units if n in bounds}
     # every end must be a valid value of its parameter (the search evaluates the ends)
     for name, ends in ordered.items():
@@ -1405,8 +1422,9 @@ def tune(
     the link's parameters, with no overshoot and no velocity reversal by default (what
     machining asks), by a global search and a local polish.  For the real and ideal PD
     links k and T are searched over the drive's stable region unless --k-range /
-    --T-range say otherwise, and T_in is held fixed; for other link types every
-    parameter needs a range (--range NAME=LO:HI or [tune.bounds]).  Prints the tuned
+    --T-range say otherwise, and T_in is held fixed; the other link types take the
+    bounds of `ehsd choose` (scaled to the stable region, a PID's filter T_f held at
+    T_min/10) unless --range NAME=LO:HI or [tune.bounds] say otherwise.  Prints the tuned
     parameters and their figures next to the uncorrected drive's, and the margins.
     When no design in the ranges meets the constraints, the best point found is
     printed and the exit status is 3.  The [tune] section of CONFIG sets defaults for
