@@ -125,6 +125,7 @@ def test_robust_tune(capsys: pytest.CaptureFixture[str], files: Path) -> None:
     assert d["robust"] == {
         "samples": 32,
         "quantile": 1.0,
+        "fraction": 1.0,
         "tolerances": {"T_c": 0.2, "zeta_c": 0.3, "k_eb": 0.1},
         "distribution": "uniform",
     }
@@ -190,6 +191,8 @@ def test_bad_tolerances(
         (("--max-overshoot", "-2"), ("--max-overshoot = '-2'",)),
         (("--link", "ideal-pd", "--T-in", "1ms"), ("--T-in",)),
         (("--quantile", "0.5"), ("--robust",)),
+        (("--fraction", "0.9"), ("--fraction applies only with --robust",)),
+        (("tol.toml", "--robust", "8", "--fraction", "1.5"), ("--fraction = 1.5",)),
         (("badtune.toml",), ("tune.bounds.k = [5, 1]",)),
     ],
 )

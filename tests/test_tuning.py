@@ -344,3 +344,29 @@ def test_pareto_front_never_rises_on_a_lead_lag_drive() -> None:
     assert np.all(np.isfinite(ts))
     assert np.all(np.diff(ts) <= 0), ts
     assert np.all(f.overshoot <= f.levels + 1e-9)
+
+
+def test_constraints_on_a_chosen_fraction_of_the_drives() -> None:
+    """robust_fraction = 0.9: the constraints hold on at least 90 % of the drives (not
+    necessarily all), and the design may be faster than the one for every drive."""
+    from ehsd._robust import Tolerances
+
+    tol = Tolerances({"T_c": 0.2, "zeta_c": 0.3, "k_Qi": 0.1})
+    every = tune(DRIVE, robust=tol, robust_samples=64, seed=6, maxiter=40)
+    most = tune(
+        DRIVE,
+        robust=tol,
+        robust_samples=64,
+        seed=6,
+        maxiter=40,
+        robust_fraction=0.9,
+        robust_quantile=0.9,
+    )
+    assert every.feasible and most.feasible
+    q = ehsd.step_quality(ehsd.sample_drives(DRIVE, tol, 64, seed=6), most.link)
+    share = float(np.mean(Constraints().violation(q) == 0))
+    assert 0.9 <= share < 1.0
+    assert most.value <= every.value
+    assert most.robust is not None and most.robust["fraction"] == 0.9
+    with pytest.raises(ehsd.ParameterError):
+        tune(DRIVE, robust=tol, robust_fraction=0.0)

@@ -885,6 +885,7 @@ _EXAMPLES_TUNE = """Examples:
   ehsd tune --k-range 1:10 --T-range 0:100ms --objective itae
   ehsd tune --link lead-lag --range k=1:20 --range T_1=0:0.2 --range T_2=1ms:20ms
   ehsd tune drive.toml --robust 256 --quantile 0.95   # over the [tolerances] drives
+  ehsd tune drive.toml --robust 256 --fraction 0.99   # constraints on 99 % of them
   ehsd tune --min-phase-margin 60 --min-gain-margin "10 dB"
   ehsd tune drive.toml --objective criterion --max-overshoot 5 --max-reversals 2
   ehsd tune --pareto -o front --force      # settling time against allowed overshoot
@@ -1187,7 +1188,14 @@ def _infeasible_message(result: ehsd.TuneResult, robust: int | None) -> str:
             best += f", gain margin {_fmt(result.margins['gain_margin_db'], 4)} dB"
         if robust:
             best += " on the nominal drive"
-    over = f" on all {robust} drives within tolerance" if robust else ""
+    over = ""
+    if robust:
+        share = result.robust["fraction"] if result.robust else 1.0
+        over = (
+            f" on all {robust} drives within tolerance"
+            if share >= 1
+            else f" on {_fmt(100 * share)} % of {robust} drives within tolerance"
+        )
     flags = "--max-overshoot / --max-reversals"
     if cons.needs_margins:
         flags += " / the margin limits"
@@ -1231,6 +1239,9 @@ def _print_tune(
         n, quantile = robust
         level = "worst case" if quantile >= 1 else f"{_fmt(100 * quantile)} % quantile"
         how = f"{level} over {n} drives within tolerance, minimised"
+        share = result.robust["fraction"] if result.robust else 1.0
+        if share < 1:
+            how += f"; constraints on {_fmt(100 * share)} % of them"
     console.print(f"objective: {label}, {how}; value {_fmt(result.value)}")
     if result.criterion is None and "criterion" in cfg.raw:
         console.print("note: [criterion] applies only with --objective criterion")
@@ -1386,6 +1397,15 @@ def tune(
             help="With --robust: quantile of the objective minimised (1: worst case).",
         ),
     ] = 1.0,
+    fraction: Annotated[
+        float,
+        typer.Option(
+            "--fraction",
+            metavar="F",
+            help="With --robust: fraction of the drives on which the constraints must hold "
+            "(1: every one).",
+        ),
+    ] = 1.0,
     pareto: Annotated[
         bool,
         typer.Option(
@@ -1477,13 +1497,16 @@ def tune(
         settings, max_overshoot, max_reversals, min_phase_margin, min_gain_margin
     )
     chosen_seed = seed if seed is not None else settings.get("seed", 0)
-    if not (math.isfinite(quantile) and 0 < quantile <= 1):
-        raise ehsd.ConfigError(f"--quantile = {quantile:g}: expected a fraction in (0, 1]")
+    for name, share in (("--quantile", quantile), ("--fraction", fraction)):
+        if not (math.isfinite(share) and 0 < share <= 1):
+            raise ehsd.ConfigError(f"{name} = {share:g}: expected a fraction in (0, 1]")
     tolerances = None
     if robust is not None:
         tolerances = _need_tolerances(cfg, "--robust")
     elif quantile != 1.0:
         raise ehsd.ConfigError("--quantile applies only with --robust N")
+    elif fraction != 1.0:
+        raise ehsd.ConfigError("--fraction applies only with --robust N")
     flag_bounds = _range_flags(kind, k_range, T_range, ranges or [])
     bounds, fixed = _tune_problem(cfg, settings, kind, T_in, flag_bounds)
     if pareto:
@@ -1508,6 +1531,7 @@ def tune(
             robust=tolerances,
             robust_samples=robust if robust is not None else 256,
             robust_quantile=quantile,
+            robust_fraction=fraction,
         )
     if json_out:
         _print_json(result.to_dict())

@@ -304,6 +304,7 @@ def tune(
     robust: Tolerances | None = None,
     robust_samples: int = 256,
     robust_quantile: float = 1.0,
+    robust_fraction: float = 1.0,
 ) -> TuneResult:
     """Best link parameters under hard constraints (global search, then local polish).
 
@@ -334,10 +335,13 @@ def tune(
     robust
         Tolerances of the drive's parameters: optimise the ``robust_quantile`` of the
         objective over ``robust_samples`` Monte Carlo drives (drawn once from ``seed``)
-        and require the constraints on every one of them.
+        and require the constraints on ``robust_fraction`` of them.
     robust_samples, robust_quantile
         Monte Carlo drives, and the quantile of the objective minimised (1.0: the worst
         case).
+    robust_fraction
+        Fraction of the Monte Carlo drives on which the constraints must hold (1.0: on
+        every one).
 
     Examples
     --------
@@ -354,6 +358,8 @@ def tune(
         raise ParameterError("criterion", criterion, "objective = 'criterion' to use it")
     if not (0.0 < robust_quantile <= 1.0):
         raise ParameterError("robust_quantile", robust_quantile, "a fraction in (0, 1]")
+    if not (0.0 < robust_fraction <= 1.0):
+        raise ParameterError("robust_fraction", robust_fraction, "a fraction in (0, 1]")
     t0 = time.perf_counter()
     problem = _Problem(
         drive,
@@ -367,9 +373,11 @@ def tune(
         robust=robust,
         robust_samples=robust_samples,
         robust_quantile=robust_quantile,
+        robust_fraction=robust_fraction,
         seed=seed,
     )
-    if robust is not None and robust_quantile == 1.0 and robust_samples > _SCENARIOS:
+    worst_case = robust_quantile == 1.0 and robust_fraction == 1.0
+    if robust is not None and worst_case and robust_samples > _SCENARIOS:
         best, best_f = problem.robust_search(seed=seed, popsize=popsize, maxiter=maxiter)
     else:
         best, best_f, _ = problem.search(seed=seed, popsize=popsize, maxiter=maxiter)
@@ -403,6 +411,7 @@ class _Problem:
         robust_samples: int,
         robust_quantile: float,
         seed: int,
+        robust_fraction: float = 1.0,
     ) -> None:
         for name, (b_lo, b_hi) in bounds.items():
             if not (math.isfinite(b_lo) and math.isfinite(b_hi) and b_lo < b_hi):
@@ -418,6 +427,7 @@ class _Problem:
         self.fixed = fixed
         self.robust = robust
         self.quantile = robust_quantile
+        self.fraction = robust_fraction
         self.count = 0
         self.base = step_quality(drive, NoLink(), **opts)
         self.references = references(
@@ -538,11 +548,17 @@ class _Problem:
 
     def score(self, x: np.ndarray) -> np.ndarray:
         """Penalised objective of a population x (n_params, S): the quantile over the
-        Monte Carlo drives where every one is feasible, else penalty + violation."""
+        Monte Carlo drives where the constraints hold on the required fraction of them,
+        else penalty + violation."""
         x = np.atleast_2d(x)
         value, viol, *_ = self.evaluate(x)
         worst = np.quantile(value, self.quantile, axis=1)
-        v = viol.max(axis=1)
+        if self.fraction >= 1.0:
+            v = viol.max(axis=1)
+        else:
+            # the violation met or beaten on the required fraction of the drives: 0 when
+            # at least that fraction meets every constraint
+            v = np.quantile(viol, self.fraction, axis=1, method="inverted_cdf")
         out: np.ndarray = np.where(v == 0, worst, _PENALTY + np.minimum(v, _PENALTY))
         return out
 
@@ -688,6 +704,7 @@ class _Problem:
             else {
                 "samples": self.m_all,
                 "quantile": self.quantile,
+                "fraction": self.fraction,
                 "tolerances": dict(self.robust.relative),
                 "distribution": self.robust.distribution,
             },
