@@ -69,6 +69,7 @@ import numba
 import numpy as np
 import scipy
 import scipy.signal
+from bench_step_metrics import _reversals  # the one reference count (same directory)
 from scipy.optimize import differential_evolution
 
 import ehsd
@@ -99,27 +100,8 @@ def count_reversals(y: np.ndarray, tol: float) -> int:
         return 0
     s = np.sign(d[nz])
     turns = nz[1:][s[1:] != s[:-1]]  # first sample index after each local extremum
-    points = np.concatenate([y[:1], y[turns], y[-1:]]).tolist()
-    direction, extreme, lo, hi, count = 0, points[0], points[0], points[0], 0
-    for v in points[1:]:
-        if direction == 0:
-            lo, hi = min(lo, v), max(hi, v)
-            if v - lo > tol:
-                direction, extreme = 1, v
-            elif hi - v > tol:
-                direction, extreme = -1, v
-        elif direction > 0:
-            if v >= extreme:
-                extreme = v
-            elif extreme - v > tol:
-                count, direction, extreme = count + 1, -1, v
-        elif v <= extreme:
-            extreme = v
-        elif v - extreme > tol:
-            count, direction, extreme = count + 1, 1, v
-    if (direction > 0 and extreme - 1 > tol) or (direction < 0 and 1 - extreme > tol):
-        count += 1
-    return count
+    points = np.concatenate([y[:1], y[turns], y[-1:]])
+    return _reversals(points, tol)
 
 
 class Reference:

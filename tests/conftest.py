@@ -149,3 +149,14 @@ def run_json(capsys: pytest.CaptureFixture[str], *args: str) -> dict[str, Any]:
     assert err == ""
     document: dict[str, Any] = json.loads(out)
     return document
+
+
+def assert_usage_error(status: int, out: str, err: str, *needles: str) -> None:
+    """A usage or input error: exit 2, nothing on stdout, one ``ehsd: error:`` line on
+    stderr (no traceback) containing every needle."""
+    assert status == 2
+    assert out == ""
+    assert err.startswith("ehsd: error: ") and err.count("\n") == 1, err
+    assert "Traceback" not in err
+    for needle in needles:
+        assert needle in err, err

@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from conftest import run, run_json, write_files
+from conftest import assert_usage_error, run, run_json, write_files
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
@@ -34,15 +34,6 @@ FILES = {
 @pytest.fixture
 def files(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
     return write_files(tmp_path, monkeypatch, FILES)
-
-
-def assert_usage_error(status: int, out: str, err: str, *needles: str) -> None:
-    assert status == 2
-    assert out == ""
-    assert err.startswith("ehsd: error: ") and err.count("\n") == 1, err
-    assert "Traceback" not in err
-    for needle in needles:
-        assert needle in err, err
 
 
 def test_tune_margin_constraints(capsys: pytest.CaptureFixture[str], files: Path) -> None:

@@ -387,18 +387,20 @@ def choose(
         if progress is not None:
             progress(kind, i, len(kinds))
         result: TuneResult | None
-        m = margins(drive, NoLink())
+        worst = violation = math.nan
         if kind == "none":
             link: Link = NoLink()
             q = base
             result = None
+            m = margins(drive, link)
             pm, gm = float(m.phase_margin_deg), float(m.gain_margin_db)
             value = float(_objective(q, objective, crit, pm, refs))
             feasible = bool(cons.violation(q, pm, gm) == 0)
-            if robust_tune and drives is not None:
-                # judged as the tuned kinds are: its worst case over every drive
-                value, share = _over_drives(drives, link, objective, cons, crit, refs, opts)
-                feasible = share == 0.0
+            if drives is not None:
+                worst, violation = _over_drives(drives, link, objective, cons, crit, refs, opts)
+                if robust_tune:
+                    # judged as the tuned kinds are: its worst case over every drive
+                    value, feasible = worst, violation == 0.0
         else:
             link_type, bounds, fixed = kind_bounds(drive, kind)
             if kind == "real-pd" and T_in is not None:
@@ -418,10 +420,9 @@ def choose(
             )
             link, q, value, feasible = result.link, result.quality, result.value, result.feasible
             m = margins(drive, link)
-        pm, gm = float(m.phase_margin_deg), float(m.gain_margin_db)
-        worst = violation = math.nan
-        if drives is not None:
-            worst, violation = _over_drives(drives, link, objective, cons, crit, refs, opts)
+            pm, gm = float(m.phase_margin_deg), float(m.gain_margin_db)
+            if drives is not None:
+                worst, violation = _over_drives(drives, link, objective, cons, crit, refs, opts)
         rows.append(
             Candidate(
                 kind=kind,

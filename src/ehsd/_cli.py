@@ -259,14 +259,10 @@ def _link_text(link: ehsd.Link) -> str:
     return link_label(link)
 
 
-def _parameters_text(kind: str, record: Mapping[str, Any], sep: str = " = ") -> str:
-    """``k = 5.302, T = 0.04981 s`` from a link record (SI), with units."""
-    units = ehsd.LINK_TYPES[kind].UNITS
-    return ", ".join(
-        f"{k}{sep}{_fmt(v, 4)}" + (f" {units[k]}" if units.get(k) else "")
-        for k, v in record.items()
-        if k != "type"
-    )
+def _parameters_text(link: ehsd.Link) -> str:
+    from ._figures import parameters_text
+
+    return parameters_text(link)
 
 
 # --------------------------------------------------------------------------- simulate
@@ -947,6 +943,15 @@ MinGainOpt = Annotated[
     ),
 ]
 ForceOpt = Annotated[bool, typer.Option("--force", help="Replace DIR even if it is not empty.")]
+ObjectiveOpt = Annotated[
+    str | None,
+    typer.Option(
+        "--objective",
+        metavar="NAME",
+        help="What to minimise: settling_time (default), rise_time, itae or criterion "
+        "(the weighted sum of [criterion]).",
+    ),
+]
 SeedOpt = Annotated[
     int | None,
     typer.Option(
@@ -1108,6 +1113,14 @@ def _tune_problem(
             where, written = origin.get(name, (name, value))
             raise ehsd.ConfigError(str(ehsd.ParameterError(where, written, exc.expected))) from None
     return ordered, fixed
+
+
+def _objective(settings: Mapping[str, Any], objective: str | None) -> str:
+    """The objective: the flag, else its [tune] key, else the settling time."""
+    if objective is not None:
+        return _choice("--objective", objective, OBJECTIVES)
+    value: str = settings.get("objective", "settling_time")
+    return value
 
 
 def _constraints(
@@ -1341,15 +1354,7 @@ def tune(
             help="Link type to tune (default: [tune] link, else the configured link's type).",
         ),
     ] = None,
-    objective: Annotated[
-        str | None,
-        typer.Option(
-            "--objective",
-            metavar="NAME",
-            help="What to minimise: settling_time (default), rise_time, itae or criterion "
-            "(the weighted sum of [criterion]).",
-        ),
-    ] = None,
+    objective: ObjectiveOpt = None,
     max_overshoot: MaxOvershootOpt = None,
     max_reversals: MaxReversalsOpt = None,
     min_phase_margin: MinPhaseOpt = None,
@@ -1483,11 +1488,7 @@ def tune(
         raise ehsd.ConfigError(
             f"link type {kind} has no parameters to tune; give --link {' or '.join(tunable[:2])}"
         )
-    goal = (
-        _choice("--objective", objective, OBJECTIVES)
-        if objective is not None
-        else settings.get("objective", "settling_time")
-    )
+    goal = _objective(settings, objective)
     weights = _config.criterion(cfg)
     if pareto and objective is not None and goal != "settling_time":
         raise ehsd.ConfigError(
@@ -1636,7 +1637,9 @@ def _print_pareto(
         table.add_column(header, justify="right")
     table.add_column("parameters")
     for row in front.rows():
-        params = _parameters_text(kind, row["link"])
+        params = _parameters_text(
+            ehsd.make_link(kind, **{k: v for k, v in row["link"].items() if k != "type"})
+        )
         if not row["feasible"]:
             table.add_row(_fmt(row["max_overshoot"]), "—", "infeasible", "—", "—", params)
             continue
@@ -1854,7 +1857,7 @@ def _print_choice(cfg: ehsd.Config, choice: ehsd.Choice, path: Any) -> None:
         table.add_column(h, justify="left" if h in ("kind", "parameters") else "right")
     for i, c in enumerate(choice.ranking, start=1):
         rec = c.quality.record()
-        params = _parameters_text(c.link.kind, c.link.describe())
+        params = _parameters_text(c.link)
         if c.idealised:
             params += " (ideal)"
         row = [
@@ -1894,14 +1897,7 @@ def choose(
             help=f"Kinds compared (default all: {','.join(ehsd.KINDS)}).",
         ),
     ] = None,
-    objective: Annotated[
-        str | None,
-        typer.Option(
-            "--objective",
-            metavar="NAME",
-            help="What to minimise: settling_time (default), rise_time, itae or criterion.",
-        ),
-    ] = None,
+    objective: ObjectiveOpt = None,
     max_overshoot: MaxOvershootOpt = None,
     max_reversals: MaxReversalsOpt = None,
     min_phase_margin: MinPhaseOpt = None,
@@ -1970,11 +1966,7 @@ def choose(
     cfg = _configure(config, reversal_tol=reversal_tol)
     settings = _config.tune_settings(cfg)
     chosen = _parse_kinds(kinds) if kinds is not None else ehsd.KINDS
-    goal = (
-        _choice("--objective", objective, OBJECTIVES)
-        if objective is not None
-        else settings.get("objective", "settling_time")
-    )
+    goal = _objective(settings, objective)
     constraints = _constraints(
         settings, max_overshoot, max_reversals, min_phase_margin, min_gain_margin
     )

@@ -54,6 +54,7 @@ __all__ = [
     "link_label",
     "map_figure",
     "parameter_label",
+    "parameters_text",
     "pareto_figure",
     "poles_figure",
     "render_figure",
@@ -108,12 +109,25 @@ def link_label(link: Link) -> str:
     >>> link_label(IdealPD(k=6, T=0.04)), link_label(NoLink())
     ('ideal-pd k = 6, T = 0.04 s', 'none')
     """
+    parts = parameters_text(link)
+    return f"{link.kind} {parts}" if parts else link.kind
+
+
+def parameters_text(link: Link) -> str:
+    """The link's parameters with units, without its type (``""`` for none).
+
+    Examples
+    --------
+    >>> from ehsd import RealPD
+    >>> parameters_text(RealPD(k=5.302, T=0.04981, T_in=1.17e-4))
+    'k = 5.302, T = 0.04981 s, T_in = 0.000117 s'
+    """
     parts = []
     for name, unit in link.UNITS.items():
         value = getattr(link, name)
         shown = _number(float(value)) if np.ndim(value) == 0 else str(np.asarray(value).tolist())
         parts.append(f"{name} = {shown}{_UNIT_TEXT.get(unit, ' ' + unit)}")
-    return f"{link.kind} {', '.join(parts)}" if parts else link.kind
+    return ", ".join(parts)
 
 
 def parameter_label(name: str, unit: str) -> str:

@@ -99,6 +99,33 @@ class Constraints:
         """A margin is constrained (the margins must be computed)."""
         return self.min_phase_margin is not None or self.min_gain_margin is not None
 
+    def shortfalls(
+        self,
+        q: StepQuality,
+        phase_margin_deg: FloatArray | float | None = None,
+        gain_margin_db: FloatArray | float | None = None,
+    ) -> dict[str, np.ndarray]:
+        """Per constraint, by how much each design misses it (0 where it is met; ``nan``
+        where a margin was not computed).  A constrained margin that is not given is
+        left out."""
+        with np.errstate(invalid="ignore"):
+            out = {
+                "max_overshoot": np.maximum(
+                    0.0, np.nan_to_num(q.overshoot_percent) - self.max_overshoot
+                ),
+                "max_reversals": np.maximum(
+                    0, np.asarray(q.velocity_reversals) - self.max_reversals
+                ).astype(float),
+            }
+            for bound, value, name in (
+                (self.min_phase_margin, phase_margin_deg, "min_phase_margin"),
+                (self.min_gain_margin, gain_margin_db, "min_gain_margin"),
+            ):
+                if bound is not None and value is not None:
+                    short = bound - np.asarray(value, dtype=float)
+                    out[name] = np.where(np.isnan(short), np.nan, np.maximum(0.0, short))
+        return out
+
     def violation(
         self,
         q: StepQuality,
@@ -108,21 +135,15 @@ class Constraints:
         """0 where a design meets every constraint, else a positive measure of how far
         (``inf`` where it is unstable or does not settle).  The margins [deg, dB] are
         needed when a margin is constrained; ``nan`` there counts as violated."""
+        for bound, value, name in (
+            (self.min_phase_margin, phase_margin_deg, "phase_margin_deg"),
+            (self.min_gain_margin, gain_margin_db, "gain_margin_db"),
+        ):
+            if bound is not None and value is None:
+                raise ParameterError(name, None, "the margins of the designs")
         stable = np.asarray(q.stable) & np.asarray(q.settled)
-        with np.errstate(invalid="ignore"):
-            over = np.maximum(0.0, np.nan_to_num(q.overshoot_percent) - self.max_overshoot)
-            rev = np.maximum(0, np.asarray(q.velocity_reversals) - self.max_reversals)
-            v = over + rev
-            for bound, value, name in (
-                (self.min_phase_margin, phase_margin_deg, "phase_margin_deg"),
-                (self.min_gain_margin, gain_margin_db, "gain_margin_db"),
-            ):
-                if bound is None:
-                    continue
-                if value is None:
-                    raise ParameterError(name, None, "the margins of the designs")
-                short = np.nan_to_num(bound - np.asarray(value, dtype=float), nan=1e3)
-                v = v + np.maximum(0.0, short)
+        parts = self.shortfalls(q, phase_margin_deg, gain_margin_db).values()
+        v = sum(np.nan_to_num(part, nan=1e3) for part in parts)
         out: FloatArray = np.where(stable, v, np.inf)
         return out
 
@@ -136,17 +157,10 @@ class Constraints:
         that was not computed, ``nan``, is not counted)."""
         stable = np.asarray(q.stable) & np.asarray(q.settled)
         with np.errstate(invalid="ignore"):
-            out = {
-                "max_overshoot": stable & (np.nan_to_num(q.overshoot_percent) > self.max_overshoot),
-                "max_reversals": stable & (np.asarray(q.velocity_reversals) > self.max_reversals),
+            return {
+                name: stable & (short > 0)
+                for name, short in self.shortfalls(q, phase_margin_deg, gain_margin_db).items()
             }
-            if self.min_phase_margin is not None and phase_margin_deg is not None:
-                pm = np.asarray(phase_margin_deg, dtype=float)
-                out["min_phase_margin"] = stable & (pm < self.min_phase_margin)
-            if self.min_gain_margin is not None and gain_margin_db is not None:
-                gm = np.asarray(gain_margin_db, dtype=float)
-                out["min_gain_margin"] = stable & (gm < self.min_gain_margin)
-        return out
 
     def to_dict(self) -> dict[str, Any]:
         """The limits as plain values (``None``: not constrained)."""
@@ -845,13 +859,10 @@ def pareto(
     cons = constraints or Constraints()
     bnds = dict(bounds or default_bounds(drive, link_type))
     opts: dict[str, Any] = {"step": step, "band": band, "reversal_tol": reversal_tol}
-    points: list[TuneResult] = []
-    carried: np.ndarray | None = None  # the last level's optimum: feasible at this one
-    for i, level in enumerate(lv):
-        t0 = time.perf_counter()
-        extra = 1 if level > 0 else 0
-        c = replace(cons, max_overshoot=float(level), max_reversals=cons.max_reversals + extra)
-        problem = _Problem(
+
+    def fastest(c: Constraints) -> _Problem:
+        """The nominal settling-time problem under the constraints ``c``."""
+        return _Problem(
             drive,
             link_type,
             objective="settling_time",
@@ -865,6 +876,14 @@ def pareto(
             robust_quantile=1.0,
             seed=seed,
         )
+
+    points: list[TuneResult] = []
+    carried: np.ndarray | None = None  # the last level's optimum: feasible at this one
+    for i, level in enumerate(lv):
+        t0 = time.perf_counter()
+        extra = 1 if level > 0 else 0
+        c = replace(cons, max_overshoot=float(level), max_reversals=cons.max_reversals + extra)
+        problem = fastest(c)
         best, best_f, _ = problem.search(seed=seed, popsize=popsize, maxiter=maxiter)
         if carried is not None:
             # every constraint is relaxed from the last level: its optimum is a candidate
@@ -881,21 +900,7 @@ def pareto(
     over = np.empty(0)
     ok = np.zeros(0, dtype=bool)
     if cloud:
-        rest = replace(cons, max_overshoot=1e6, max_reversals=cons.max_reversals + 1)
-        problem = _Problem(
-            drive,
-            link_type,
-            objective="settling_time",
-            constraints=rest,
-            criterion=None,
-            bounds=bnds,
-            fixed=dict(fixed or {}),
-            opts=opts,
-            robust=None,
-            robust_samples=1,
-            robust_quantile=1.0,
-            seed=seed,
-        )
+        problem = fastest(replace(cons, max_overshoot=1e6, max_reversals=cons.max_reversals + 1))
         unit = qmc.Sobol(len(bnds), seed=seed).random(int(cloud))
         x = (problem.lo + unit * (problem.hi - problem.lo)).T
         _, viol, q, *_ = problem.evaluate(x)
