@@ -23,7 +23,7 @@ import numba
 import numpy as np
 
 import ehsd
-from ehsd._report import write_study
+from ehsd.report.study import write_study
 
 
 def main() -> int:

@@ -218,7 +218,7 @@ def reference_search(
 def recorded_designs(run: Callable[[], ehsd.TuneResult]) -> np.ndarray | None:
     """(k, T) of every design ehsd's tuner scores, in order (None if it cannot be seen)."""
     try:
-        module = importlib.import_module("ehsd._tuning")
+        module = importlib.import_module("ehsd.design.tuning")
         original = module.step_quality
     except (ImportError, AttributeError):
         return None

@@ -135,7 +135,7 @@ def write_files(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, files: dict[str
 
 def run(capsys: pytest.CaptureFixture[str], *args: str) -> tuple[int, str, str]:
     """``ehsd *args`` in this process: (exit status, stdout, stderr)."""
-    from ehsd._cli import main
+    from ehsd.cli.app import main
 
     status = main(list(args))
     out, err = capsys.readouterr()

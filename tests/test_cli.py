@@ -1,6 +1,6 @@
-"""The ``ehsd`` command line (:mod:`ehsd._cli`): outputs, exit codes and error lines.
+"""The ``ehsd`` command line (:mod:`ehsd.cli.app`): outputs, exit codes and error lines.
 
-Most cases call :func:`ehsd._cli.main` in the test process (fast; ``capsys`` sees stdout
+Most cases call :func:`ehsd.cli.app.main` in the test process (fast; ``capsys`` sees stdout
 and stderr).  A few run ``python -m ehsd`` in a subprocess, the honest check that a user
 sees no traceback and gets the documented exit status.
 
@@ -24,7 +24,8 @@ import pytest
 from conftest import run, run_json, write_files
 
 import ehsd
-from ehsd import _cli, _io
+from ehsd.cli import app as _cli
+from ehsd.report import files as _io
 
 SRC = Path(__file__).resolve().parents[1] / "src"
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"

@@ -1,4 +1,4 @@
-"""Tests of the configuration boundary: unit parsing (ehsd._units) and config files.
+"""Tests of the configuration boundary: unit parsing (ehsd.config.units) and config files.
 
 The paper's drive and link (section 4 of Sokolov, Krol, Stepanova, "Choice of Correcting
 Link for Electrohydraulic Servo Drive of Technological Equipment") are the reference
@@ -17,11 +17,11 @@ from conftest import PAPER
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from ehsd._config import Config, config_from_dict, load_config, override
-from ehsd._errors import ConfigError, ParameterError, UnitError
-from ehsd._links import LeadLag, RealPD
-from ehsd._parameters import DRIVE_UNITS, preset
-from ehsd._units import to_si
+from ehsd.config.loading import Config, config_from_dict, load_config, override
+from ehsd.config.units import to_si
+from ehsd.errors import ConfigError, ParameterError, UnitError
+from ehsd.model.links import LeadLag, RealPD
+from ehsd.model.parameters import DRIVE_UNITS, preset
 
 EXAMPLE = """\
 [drive]

@@ -57,8 +57,8 @@ def test_every_module_declares_all() -> None:
     import importlib
     import pkgutil
 
-    for info in pkgutil.iter_modules(ehsd.__path__):
-        if info.name == "__main__":
+    for info in pkgutil.walk_packages(ehsd.__path__, prefix="ehsd."):
+        if info.name.endswith("__main__"):
             continue
-        module = importlib.import_module(f"ehsd.{info.name}")
-        assert hasattr(module, "__all__"), f"ehsd.{info.name} has no __all__"
+        module = importlib.import_module(info.name)
+        assert hasattr(module, "__all__"), f"{info.name} has no __all__"

@@ -15,7 +15,7 @@ import pytest
 import scipy.linalg as sl
 
 import ehsd
-from ehsd._transfer import drive_polynomial
+from ehsd.model.transfer import drive_polynomial
 
 DRIVE = ehsd.preset("paper")
 S = np.array([0.3j, 2.0 + 5.0j, 40j, -3.0 + 150j, 900j])

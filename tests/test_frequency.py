@@ -31,7 +31,7 @@ from conftest import PAPER, random_drive, rel_err
 
 import ehsd
 from ehsd import PID, LeadLag, NoLink, RealPD
-from ehsd._frequency import (
+from ehsd.compute.frequency import (
     HALF_POWER_DB,
     Margins,
     _Polynomial,

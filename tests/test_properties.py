@@ -279,7 +279,7 @@ def test_fast_real_modes_are_sampled_coarsely_but_exactly() -> None:
 def test_step_radius_of_a_lone_fast_real_root() -> None:
     """(s + 1e4)(s² + 2s + 100)(s + 3): the step is set by |−1e4|/FAST_REAL, not by 1e4;
     with the fast root complex (a pair of modulus 1e4) the safe bound stays."""
-    from ehsd._kernels import FAST_REAL, poly_rho_bound, poly_step_radius
+    from ehsd.compute.kernels import FAST_REAL, poly_rho_bound, poly_step_radius
 
     slow = np.polymul([1.0, 2.0, 100.0], [1.0, 3.0])
     p = np.polymul([1.0, 1e4], slow)

@@ -418,7 +418,7 @@ def test_following_error_other_links() -> None:
 
 
 def _brute_reversals(y: np.ndarray, tol: float) -> int:
-    """The documented count (module ehsd._quality): turning points with hysteresis tol on
+    """The documented count (module ehsd.compute.quality): turning points with hysteresis tol on
     the samples of y/y_ss, the limit 1 closing the count."""
     direction, extreme, lo, hi, count = 0, y[0], y[0], y[0], 0
     for v in y[1:]:

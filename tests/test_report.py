@@ -1,4 +1,4 @@
-"""The study and its report (``ehsd study``, :mod:`ehsd._report`): files, atomicity, a browser.
+"""The study and its report (``ehsd study``, :mod:`ehsd.report.study`): files, atomicity, a browser.
 
 The study runs once per session on the paper's example (module fixture); the other tests
 use small ``[study]`` grids.  Reference values, section 4 of V. Sokolov, O. Krol,
@@ -24,8 +24,10 @@ import numpy as np
 import pytest
 
 import ehsd
-from ehsd import _figures, _io, _report
-from ehsd._cli import main
+from ehsd.cli.app import main
+from ehsd.report import files as _io
+from ehsd.report import plots as _figures
+from ehsd.report import study as _report
 
 REPO = Path(__file__).resolve().parents[1]
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import ehsd
-from ehsd._robust import PERCENTILES, Tolerances, check_robust, sample_drives
+from ehsd.design.robust import PERCENTILES, Tolerances, check_robust, sample_drives
 
 DRIVE = ehsd.preset("paper")
 TOL = Tolerances({"T_c": 0.2, "zeta_c": 0.3, "k_Qi": 0.1})

@@ -12,19 +12,19 @@ import numpy as np
 import pytest
 
 import ehsd
-from ehsd._config import config_from_dict, study_settings
-from ehsd._study import StudySettings, run_study
+from ehsd.config.loading import config_from_dict, study_settings
+from ehsd.design.study import StudySettings, run_study
 
 DRIVE = ehsd.preset("paper")
 LINK = ehsd.RealPD(k=6.0, T=0.04)
 
 
 @pytest.fixture(scope="module")
-def study() -> ehsd._study.StudyResult:
+def study() -> ehsd.design.study.StudyResult:
     return run_study(DRIVE, LINK)
 
 
-def test_speedup_is_the_papers_seven_times(study: ehsd._study.StudyResult) -> None:
+def test_speedup_is_the_papers_seven_times(study: ehsd.design.study.StudyResult) -> None:
     """Section 4: k = 6, T = 0.04 s makes the drive about 7 times faster."""
     assert 6.5 <= study.speedup <= 8.5
     assert study.speedup == pytest.approx(
@@ -33,7 +33,7 @@ def test_speedup_is_the_papers_seven_times(study: ehsd._study.StudyResult) -> No
     assert str(study.baseline.character) == "monotonic"
 
 
-def test_k_family_overshoot_rises_with_k(study: ehsd._study.StudyResult) -> None:
+def test_k_family_overshoot_rises_with_k(study: ehsd.design.study.StudyResult) -> None:
     """Fig. 5: at T = 0, raising k raises the oscillation."""
     os_ = np.asarray(study.k_family.quality.overshoot_percent)
     assert np.all(np.diff(os_) >= 0)
@@ -42,7 +42,7 @@ def test_k_family_overshoot_rises_with_k(study: ehsd._study.StudyResult) -> None
     assert np.all(study.k_family.quality.stable)
 
 
-def test_T_limit_is_consistent_with_the_poles(study: ehsd._study.StudyResult) -> None:
+def test_T_limit_is_consistent_with_the_poles(study: ehsd.design.study.StudyResult) -> None:
     """The stability limit T* at k = 6: stable just below, unstable just above (eig)."""
     t_star = float(study.T_limit.limit)
     assert 0.14 < t_star < 0.16
@@ -58,7 +58,7 @@ def test_T_limit_is_consistent_with_the_poles(study: ehsd._study.StudyResult) ->
             assert m["settling_time"] is None
 
 
-def test_inertia_threshold_below_t_min(study: ehsd._study.StudyResult) -> None:
+def test_inertia_threshold_below_t_min(study: ehsd.design.study.StudyResult) -> None:
     """Condition (3): T_in well below T_min leaves the settling time unchanged."""
     inertia = study.inertia
     assert inertia.within_range
@@ -71,7 +71,7 @@ def test_inertia_threshold_below_t_min(study: ehsd._study.StudyResult) -> None:
     assert abs(float(just_above.settling_time) / ts0 - 1) >= 0.05
 
 
-def test_map_boundary_and_fastest_monotonic(study: ehsd._study.StudyResult) -> None:
+def test_map_boundary_and_fastest_monotonic(study: ehsd.design.study.StudyResult) -> None:
     m = study.map
     assert m.quality.shape == (m.k.size, m.T.size) == (200, 200)
     for i in range(0, m.k.size, 37):
@@ -92,7 +92,7 @@ def test_map_boundary_and_fastest_monotonic(study: ehsd._study.StudyResult) -> N
     assert float(q.overshoot_percent) == 0
 
 
-def test_frequency_study_matches_margins(study: ehsd._study.StudyResult) -> None:
+def test_frequency_study_matches_margins(study: ehsd.design.study.StudyResult) -> None:
     direct = ehsd.margins(DRIVE, LINK)
     assert study.frequency.margins.phase_margin_deg[1] == pytest.approx(
         float(direct.phase_margin_deg), rel=1e-12
@@ -102,7 +102,7 @@ def test_frequency_study_matches_margins(study: ehsd._study.StudyResult) -> None
     assert study.frequency.magnitude_db.shape == (2, study.frequency.omega.size)
 
 
-def test_summary_is_json_and_deterministic(study: ehsd._study.StudyResult) -> None:
+def test_summary_is_json_and_deterministic(study: ehsd.design.study.StudyResult) -> None:
     small = StudySettings(map_k=(1.0, 6.0, 20), map_T=(0.0, 0.2, 20), t_in_points=9)
     a = json.dumps(run_study(DRIVE, LINK, settings=small).summary(), allow_nan=False)
     b = json.dumps(run_study(DRIVE, LINK, settings=small).summary(), allow_nan=False)

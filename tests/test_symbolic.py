@@ -1,4 +1,4 @@
-"""Closed-form transfer function of the drive (:mod:`ehsd._symbolic`).
+"""Closed-form transfer function of the drive (:mod:`ehsd.model.symbolic`).
 
 Reference tier: the coefficients a0..a6 of the paper, eq. (4), are typed in below
 independently from the paper's text (V. Sokolov, O. Krol, O. Stepanova, "Choice of
@@ -17,9 +17,9 @@ import pytest
 import sympy as sp
 from conftest import PAPER
 
-from ehsd import _symbolic
-from ehsd._errors import ParameterError
-from ehsd._symbolic import SYMBOLS, SymbolicTF, symbolic_transfer_function
+from ehsd.errors import ParameterError
+from ehsd.model import symbolic as _symbolic
+from ehsd.model.symbolic import SYMBOLS, SymbolicTF, symbolic_transfer_function
 
 pytestmark = pytest.mark.reference
 

@@ -12,13 +12,13 @@ import numpy as np
 import pytest
 
 import ehsd
-from ehsd._tuning import Constraints, default_bounds, tune
+from ehsd.design.tuning import Constraints, default_bounds, tune
 
 DRIVE = ehsd.preset("paper")
 
 
 @pytest.fixture(scope="module")
-def tuned() -> ehsd._tuning.TuneResult:
+def tuned() -> ehsd.design.tuning.TuneResult:
     return tune(DRIVE, seed=3)
 
 
@@ -35,7 +35,7 @@ def _grid_best(
     return float(np.min(np.where(ok, q.settling_time, np.inf)))
 
 
-def test_tuned_design_beats_a_dense_grid(tuned: ehsd._tuning.TuneResult) -> None:
+def test_tuned_design_beats_a_dense_grid(tuned: ehsd.design.tuning.TuneResult) -> None:
     assert tuned.feasible
     assert float(tuned.quality.overshoot_percent) == 0
     assert int(tuned.quality.velocity_reversals) == 0
@@ -43,7 +43,9 @@ def test_tuned_design_beats_a_dense_grid(tuned: ehsd._tuning.TuneResult) -> None
     assert float(tuned.quality.settling_time) <= best_grid
 
 
-def test_tuned_design_meets_constraints_on_a_finer_grid(tuned: ehsd._tuning.TuneResult) -> None:
+def test_tuned_design_meets_constraints_on_a_finer_grid(
+    tuned: ehsd.design.tuning.TuneResult,
+) -> None:
     fine = ehsd.step_quality(DRIVE, tuned.link, refine=20)
     assert float(fine.overshoot_percent) == 0
     assert int(fine.velocity_reversals) == 0
@@ -51,7 +53,7 @@ def test_tuned_design_meets_constraints_on_a_finer_grid(tuned: ehsd._tuning.Tune
 
 
 def test_faster_than_the_papers_design_brought_within_the_constraints(
-    tuned: ehsd._tuning.TuneResult,
+    tuned: ehsd.design.tuning.TuneResult,
 ) -> None:
     """The paper's k = 6, T = 0.04 s overshoots (1.1 %); holding T = 0.04 s, the largest
     k that meets the constraints settles slower than the tuned design."""
@@ -69,7 +71,7 @@ def test_reproducible_with_seed() -> None:
     assert a.link.describe() == b.link.describe()
 
 
-def test_allowing_overshoot_buys_speed(tuned: ehsd._tuning.TuneResult) -> None:
+def test_allowing_overshoot_buys_speed(tuned: ehsd.design.tuning.TuneResult) -> None:
     loose = tune(DRIVE, constraints=Constraints(max_overshoot=2.0, max_reversals=5), seed=3)
     assert loose.feasible
     assert float(loose.quality.settling_time) < float(tuned.quality.settling_time)
@@ -94,7 +96,7 @@ def test_bad_arguments(kwargs: dict[str, str], key: str) -> None:
 def test_robust_tuning_meets_the_constraints_on_every_sample() -> None:
     """With T_c ±20 %, zeta_c ±30 %, k_Qi ±10 % (uniform): the robust design meets the
     constraints on all its Monte Carlo drives, the nominal optimum does not."""
-    from ehsd._robust import Tolerances, check_robust
+    from ehsd.design.robust import Tolerances, check_robust
 
     tol = Tolerances({"T_c": 0.2, "zeta_c": 0.3, "k_Qi": 0.1})
     robust = tune(DRIVE, robust=tol, robust_samples=64, seed=2, maxiter=30)
@@ -112,7 +114,7 @@ def test_robust_tuning_meets_the_constraints_on_every_sample() -> None:
 
 def test_criterion_is_its_documented_formula() -> None:
     """J = w_t ts/ts0 + w_o σ + w_r n + w_i ITAE/ITAE0 + w_φ max(0, φmin − φ), by hand."""
-    from ehsd._criterion import references
+    from ehsd.design.criterion import references
 
     c = ehsd.Criterion(settling_time=1.5, overshoot=0.2, reversals=0.3, itae=0.7, phase_margin=0.05)
     k = np.array([3.0, 6.0, 8.0])
@@ -138,7 +140,7 @@ def test_criterion_is_its_documented_formula() -> None:
 
 
 def test_criterion_references_without_a_settling_baseline() -> None:
-    from ehsd._criterion import references
+    from ehsd.design.criterion import references
 
     unstable = ehsd.step_quality(DRIVE, ehsd.RealPD(k=40.0, T=0.0))
     assert not bool(unstable.stable)
@@ -166,7 +168,7 @@ def test_criterion_rejects_bad_weights(kwargs: dict[str, float], key: str) -> No
 def test_criterion_tuning_beats_a_grid_of_the_criterion() -> None:
     """With overshoot and reversals allowed, the criterion optimum is no worse than any
     point of a 120×120 grid scored by the same criterion (margins included)."""
-    from ehsd._criterion import references
+    from ehsd.design.criterion import references
 
     cons = Constraints(max_overshoot=5.0, max_reversals=3)
     crit = ehsd.Criterion(
@@ -210,7 +212,7 @@ def test_criterion_needs_its_objective() -> None:
     ],
 )
 def test_margin_constraints_hold_and_cost_speed(
-    tuned: ehsd._tuning.TuneResult, cons: Constraints, field: str, limit: float
+    tuned: ehsd.design.tuning.TuneResult, cons: Constraints, field: str, limit: float
 ) -> None:
     """The unconstrained optimum has PM 80.3°, GM 9.0 dB: asking for more is active,
     holds on the final (2000-point) margins, and no 80×80 grid point meeting it is faster."""
@@ -245,7 +247,7 @@ def test_pid_finds_that_integral_action_forces_an_overshoot() -> None:
     """The cylinder integrates: with k_i > 0 the loop is of type 2 and its step response
     must overshoot, so under "no overshoot" the optimum lies on the face k_i = 0 (which
     the evolution alone never samples); it is then the real PD with T_in = T_f."""
-    from ehsd._choice import kind_bounds
+    from ehsd.design.choice import kind_bounds
 
     link_type, bounds, fixed = kind_bounds(DRIVE, "pid")
     r = tune(DRIVE, link_type, bounds=bounds, fixed=fixed)
@@ -269,7 +271,7 @@ def front() -> ehsd.ParetoFront:
 
 
 def test_pareto_front_is_monotone_and_within_its_levels(
-    front: ehsd.ParetoFront, tuned: ehsd._tuning.TuneResult
+    front: ehsd.ParetoFront, tuned: ehsd.design.tuning.TuneResult
 ) -> None:
     ts = front.settling_time
     assert np.all(np.isfinite(ts))
@@ -305,7 +307,7 @@ def test_active_set_worst_case_equals_the_full_search() -> None:
     the optimum on every drive and polishes it there; it is as good as the search that
     scores every drive for every candidate (quantile 1 − 1e-9 takes that path), to the
     evolution's own convergence (seen: ±5e-4)."""
-    from ehsd._robust import Tolerances
+    from ehsd.design.robust import Tolerances
 
     tol = Tolerances({"T_c": 0.2, "zeta_c": 0.3, "k_Qi": 0.1})
     fast = tune(DRIVE, robust=tol, robust_samples=64, seed=4)
@@ -318,7 +320,7 @@ def test_active_set_worst_case_equals_the_full_search() -> None:
     assert bool(np.all(Constraints().violation(q) == 0))
 
 
-def test_active_constraints_are_the_binding_ones(tuned: ehsd._tuning.TuneResult) -> None:
+def test_active_constraints_are_the_binding_ones(tuned: ehsd.design.tuning.TuneResult) -> None:
     """Active = a small improving move violates it.  At the paper optimum no overshoot
     binds; inside a box that holds the gain below the monotonic limit only the bounds
     do; with a phase margin asked beyond the optimum's, the margin binds."""
@@ -349,7 +351,7 @@ def test_pareto_front_never_rises_on_a_lead_lag_drive() -> None:
 def test_constraints_on_a_chosen_fraction_of_the_drives() -> None:
     """robust_fraction = 0.9: the constraints hold on at least 90 % of the drives (not
     necessarily all), and the design may be faster than the one for every drive."""
-    from ehsd._robust import Tolerances
+    from ehsd.design.robust import Tolerances
 
     tol = Tolerances({"T_c": 0.2, "zeta_c": 0.3, "k_Qi": 0.1})
     every = tune(DRIVE, robust=tol, robust_samples=64, seed=6, maxiter=40)

@@ -15,8 +15,25 @@ Examples
 
 from typing import TYPE_CHECKING
 
-from ._choice import KINDS, Candidate, Choice, choose
-from ._config import (
+from ehsd.compute.frequency import (
+    Margins,
+    bandwidth,
+    bode_data,
+    closed_loop_response,
+    margins,
+    open_loop_response,
+)
+from ehsd.compute.quality import (
+    CHARACTERS,
+    METRIC_UNITS,
+    METRICS,
+    StepQuality,
+    following_error,
+    step_quality,
+)
+from ehsd.compute.simulation import Response, forced_response, ramp_response, step_response
+from ehsd.compute.stability import StabilityLimit, stability_limit
+from ehsd.config.loading import (
     Config,
     config_from_dict,
     criterion,
@@ -26,17 +43,24 @@ from ._config import (
     tolerances,
     tune_settings,
 )
-from ._criterion import Criterion
-from ._errors import ConfigError, EhsdError, OutputError, ParameterError, UnitError
-from ._frequency import (
-    Margins,
-    bandwidth,
-    bode_data,
-    closed_loop_response,
-    margins,
-    open_loop_response,
+from ehsd.config.units import to_si
+from ehsd.design.choice import KINDS, Candidate, Choice, choose
+from ehsd.design.criterion import Criterion
+from ehsd.design.robust import PERCENTILES, RobustCheck, Tolerances, check_robust, sample_drives
+from ehsd.design.study import StudyResult, StudySettings, run_study
+from ehsd.design.sweep import SweepResult, sweep
+from ehsd.design.tuning import (
+    OBJECTIVES,
+    PARETO_LEVELS,
+    Constraints,
+    ParetoFront,
+    TuneResult,
+    default_bounds,
+    pareto,
+    tune,
 )
-from ._links import (
+from ehsd.errors import ConfigError, EhsdError, OutputError, ParameterError, UnitError
+from ehsd.model.links import (
     LINK_TYPES,
     PID,
     AccelerationFeedback,
@@ -48,36 +72,12 @@ from ._links import (
     VelocityFeedback,
     make_link,
 )
-from ._parameters import DRIVE_UNITS, PRESETS, DriveParameters, preset
-from ._quality import (
-    CHARACTERS,
-    METRIC_UNITS,
-    METRICS,
-    StepQuality,
-    following_error,
-    step_quality,
-)
-from ._robust import PERCENTILES, RobustCheck, Tolerances, check_robust, sample_drives
-from ._scheme import StateSpace, closed_loop
-from ._simulation import Response, forced_response, ramp_response, step_response
-from ._stability import StabilityLimit, stability_limit
-from ._study import StudyResult, StudySettings, run_study
-from ._sweep import SweepResult, sweep
-from ._transfer import PoleTable, TransferFunction, poles, to_control, transfer_function
-from ._tuning import (
-    OBJECTIVES,
-    PARETO_LEVELS,
-    Constraints,
-    ParetoFront,
-    TuneResult,
-    default_bounds,
-    pareto,
-    tune,
-)
-from ._units import to_si
+from ehsd.model.parameters import DRIVE_UNITS, PRESETS, DriveParameters, preset
+from ehsd.model.scheme import StateSpace, closed_loop
+from ehsd.model.transfer import PoleTable, TransferFunction, poles, to_control, transfer_function
 
 if TYPE_CHECKING:  # imported lazily at run time (sympy is slow to import)
-    from ._symbolic import symbolic_transfer_function
+    from ehsd.model.symbolic import symbolic_transfer_function
 
 __all__ = [
     "CHARACTERS",
@@ -165,7 +165,7 @@ __version__ = "0.1.0"
 def __getattr__(name: str) -> object:
     # sympy is slow to import: load the symbolic module on first use only
     if name == "symbolic_transfer_function":
-        from ._symbolic import symbolic_transfer_function
+        from ehsd.model.symbolic import symbolic_transfer_function
 
         return symbolic_transfer_function
     raise AttributeError(f"module 'ehsd' has no attribute {name!r}")

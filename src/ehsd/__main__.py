@@ -1,8 +1,8 @@
-"""``python -m ehsd``: the command line (see :mod:`ehsd._cli`)."""
+"""``python -m ehsd``: the command line (see :mod:`ehsd.cli.app`)."""
 
 from __future__ import annotations
 
 if __name__ == "__main__":
-    from ._cli import main
+    from ehsd.cli.app import main
 
     raise SystemExit(main())

@@ -13,11 +13,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._batch import FloatArray
-from ._errors import ParameterError
-from ._links import LINK_TYPES, Link, make_link
-from ._parameters import DRIVE_UNITS, DriveParameters
-from ._quality import METRICS, StepQuality, step_quality
+from ehsd.compute.quality import METRICS, StepQuality, step_quality
+from ehsd.errors import ParameterError
+from ehsd.model.links import LINK_TYPES, Link, make_link
+from ehsd.model.parameters import DRIVE_UNITS, DriveParameters
+from ehsd.model.records import FloatArray
 
 __all__ = ["SweepResult", "sweep"]
 

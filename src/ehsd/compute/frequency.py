@@ -51,13 +51,13 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ._batch import FloatArray
-from ._errors import ParameterError
-from ._links import Link
-from ._parameters import DriveParameters
-from ._poly import polyadd, polymul, trim
-from ._quality import _plain
-from ._transfer import poles
+from ehsd.compute.quality import _plain
+from ehsd.errors import ParameterError
+from ehsd.model.links import Link
+from ehsd.model.parameters import DriveParameters
+from ehsd.model.poly import polyadd, polymul, trim
+from ehsd.model.records import FloatArray
+from ehsd.model.transfer import poles
 
 __all__ = [
     "BODE_POINTS",

@@ -31,9 +31,9 @@ from typing import Any
 
 import numpy as np
 
-from ._batch import FloatArray
-from ._errors import ParameterError
-from ._quality import StepQuality
+from ehsd.compute.quality import StepQuality
+from ehsd.errors import ParameterError
+from ehsd.model.records import FloatArray
 
 __all__ = ["Criterion"]
 

@@ -25,15 +25,15 @@ import numpy as np
 from scipy.optimize import differential_evolution
 from scipy.stats import qmc
 
-from ._batch import FloatArray
-from ._criterion import Criterion, references
-from ._errors import ParameterError
-from ._frequency import margins
-from ._links import LINK_TYPES, Link, NoLink, make_link
-from ._parameters import DriveParameters
-from ._quality import StepQuality, step_quality
-from ._robust import Tolerances, sample_drives
-from ._stability import stability_limit
+from ehsd.compute.frequency import margins
+from ehsd.compute.quality import StepQuality, step_quality
+from ehsd.compute.stability import stability_limit
+from ehsd.design.criterion import Criterion, references
+from ehsd.design.robust import Tolerances, sample_drives
+from ehsd.errors import ParameterError
+from ehsd.model.links import LINK_TYPES, Link, NoLink, make_link
+from ehsd.model.parameters import DriveParameters
+from ehsd.model.records import FloatArray
 
 __all__ = [
     "OBJECTIVES",
@@ -243,7 +243,7 @@ class TuneResult:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON form: ``link``, ``metrics``, ``baseline``, ``speedup``, ``constraints``, …"""
-        from ._quality import _plain
+        from ehsd.compute.quality import _plain
 
         out: dict[str, Any] = {
             "link": self.link.describe(),
@@ -773,7 +773,7 @@ class ParetoFront:
     def rows(self) -> list[dict[str, Any]]:
         """One record per level: the allowed and attained overshoot, the settling time,
         the speed-up, the reversals and the link's parameters."""
-        from ._quality import _plain
+        from ehsd.compute.quality import _plain
 
         out = []
         for level, p in zip(self.levels, self.points, strict=True):

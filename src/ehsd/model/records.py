@@ -13,7 +13,7 @@ from typing import Any, Self
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ._errors import ParameterError
+from ehsd.errors import ParameterError
 
 __all__ = ["BatchRecord", "FloatArray", "as_field"]
 

@@ -2,7 +2,7 @@
 Pareto front (``ehsd tune --pareto``): figures, data and, for the choice, one page.
 
 An outer layer: it calls the core's results and writes files, each directory at once
-(:func:`ehsd._io.write_directory`), so a failed run leaves the old directory as it was.
+(:func:`ehsd.report.files.write_directory`), so a failed run leaves the old directory as it was.
 """
 
 from __future__ import annotations
@@ -15,11 +15,11 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from ._choice import Choice
-from ._io import check_output_directory, write_directory
-from ._quality import METRIC_UNITS_ASCII
-from ._report import _CSS, _csv, _e, _n, _table
-from ._tuning import ParetoFront
+from ehsd.compute.quality import METRIC_UNITS_ASCII
+from ehsd.design.choice import Choice
+from ehsd.design.tuning import ParetoFront
+from ehsd.report.files import check_output_directory, write_directory
+from ehsd.report.study import _CSS, _csv, _e, _n, _table
 
 __all__ = [
     "CHOICE_DIRECTORY",
@@ -206,7 +206,7 @@ def write_choice(
     OutputError
         If the directory cannot be used or written (the old one is then left as it was).
     """
-    from ._figures import choice_figure, render_formats
+    from ehsd.report.plots import choice_figure, render_formats
 
     target = check_output_directory(directory, force=force, what="the choice")
     blobs = render_formats(choice_figure(choice), ("png", "svg"))
@@ -264,7 +264,7 @@ def write_pareto(
     OutputError
         If the directory cannot be used or written (the old one is then left as it was).
     """
-    from ._figures import pareto_figure, render_formats
+    from ehsd.report.plots import pareto_figure, render_formats
 
     target = check_output_directory(directory, force=force, what="the Pareto front")
     blobs = render_formats(pareto_figure(front), ("png", "svg"))

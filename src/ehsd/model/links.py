@@ -8,7 +8,7 @@ and denominator polynomials and its state-space realisation
 
 where the derivative feed-through :math:`E` is non-zero only for the improper ideal PD
 (eq. 1); it is absorbed by the control winding when the scheme is assembled
-(:mod:`ehsd._scheme`), so the closed loop stays proper.
+(:mod:`ehsd.model.scheme`), so the closed loop stays proper.
 """
 
 from __future__ import annotations
@@ -20,8 +20,8 @@ from typing import ClassVar, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._batch import BatchRecord, FloatArray, as_field
-from ._errors import ParameterError
+from ehsd.errors import ParameterError
+from ehsd.model.records import BatchRecord, FloatArray, as_field
 
 __all__ = [
     "LINK_TYPES",

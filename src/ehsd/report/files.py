@@ -20,7 +20,7 @@ import tempfile
 from collections.abc import Iterable, Iterator, Mapping
 from pathlib import Path
 
-from ._errors import OutputError
+from ehsd.errors import OutputError
 
 __all__ = [
     "atomic_write",
@@ -69,7 +69,7 @@ def check_output_path(
     >>> check_output_path("out.jpg", what="--plot", suffixes=(".png", ".svg"))
     Traceback (most recent call last):
     ...
-    ehsd._errors.OutputError: --plot out.jpg: unsupported file type '.jpg'; expected .png or .svg
+    ehsd.errors.OutputError: --plot out.jpg: unsupported file type '.jpg'; expected .png or .svg
     """
     p = Path(path)
     prefix = f"{what} {p}" if what else str(p)

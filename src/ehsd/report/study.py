@@ -1,6 +1,6 @@
 r"""The study's report: one directory written all at once, or not at all.
 
-:func:`write_study` turns a :class:`~ehsd._study.StudyResult` into a directory::
+:func:`write_study` turns a :class:`~ehsd.design.study.StudyResult` into a directory::
 
     report.html     one self-contained page (figures embedded as PNG data URIs, CSS
                     inline, no script, nothing fetched from a network)
@@ -42,18 +42,19 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from . import _frequency, _quality
-from ._errors import OutputError
-from ._io import atomic_write, check_output_directory, staging, swap_in
-from ._links import IdealPD, Link, NoLink, RealPD
-from ._parameters import DRIVE_UNITS, DriveParameters
-from ._quality import METRIC_UNITS_ASCII, METRICS, StepQuality
-from ._transfer import transfer_function
+from ehsd.compute import frequency as _frequency
+from ehsd.compute import quality as _quality
+from ehsd.compute.quality import METRIC_UNITS_ASCII, METRICS, StepQuality
+from ehsd.errors import OutputError
+from ehsd.model.links import IdealPD, Link, NoLink, RealPD
+from ehsd.model.parameters import DRIVE_UNITS, DriveParameters
+from ehsd.model.transfer import transfer_function
+from ehsd.report.files import atomic_write, check_output_directory, staging, swap_in
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-    from ._study import Family, StudyResult
+    from ehsd.design.study import Family, StudyResult
 
 __all__ = [
     "DEFAULT_DIRECTORY",
@@ -839,7 +840,7 @@ def study_figures(result: StudyResult) -> dict[str, Figure]:
     result
         The study.
     """
-    from . import _figures as fg
+    from ehsd.report import plots as fg
 
     r = result
     band = r.band
@@ -1258,7 +1259,7 @@ def _poly_html(coefficients: Sequence[float], letter: str) -> str:
 
 
 def _tf_section(r: StudyResult) -> str:
-    from ._symbolic import symbolic_transfer_function
+    from ehsd.model.symbolic import symbolic_transfer_function
 
     w = transfer_function(r.drive, r.link)
     num = np.asarray(w.numerator, dtype=float).ravel().tolist()
@@ -1458,7 +1459,7 @@ def _run_section(timings: Mapping[str, float] | None, files: Sequence[str]) -> s
     import numba
     import scipy
 
-    from . import __version__
+    from ehsd import __version__
 
     versions = [
         ["ehsd", _e(__version__)],
@@ -1645,7 +1646,7 @@ def report_html(
 
 def check_study_directory(directory: str | os.PathLike[str], *, force: bool = False) -> Path:
     """Check before any work that the study may be written to ``directory``
-    (:func:`ehsd._io.check_output_directory`)."""
+    (:func:`ehsd.report.files.check_output_directory`)."""
     return check_output_directory(directory, force=force, what="the study")
 
 
@@ -1666,7 +1667,7 @@ def write_study(
     Parameters
     ----------
     result
-        The study (:func:`ehsd._study.run_study`).
+        The study (:func:`ehsd.design.study.run_study`).
     directory
         Where to write; created if missing.
     force
@@ -1687,7 +1688,7 @@ def write_study(
         If ``directory`` cannot be used (see :func:`check_study_directory`) or a file
         cannot be written.
     """
-    from . import _figures
+    from ehsd.report import plots as _figures
 
     target = check_study_directory(directory, force=force)
     steps = [*(f"figure {n}" for n in FIGURES), "data", "report", "summary"]

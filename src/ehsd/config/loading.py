@@ -1,7 +1,7 @@
 """Configuration files: one TOML document to a validated :class:`Config` of SI values.
 
-This is the outer boundary where units are parsed (:func:`ehsd._units.to_si`) and where
-every mistake in a file or a command-line flag becomes one :class:`~ehsd._errors.ConfigError`
+This is the outer boundary where units are parsed (:func:`ehsd.config.units.to_si`) and where
+every mistake in a file or a command-line flag becomes one :class:`~ehsd.errors.ConfigError`
 line that names the file, the dotted key, the value as written and what is expected::
 
     config.toml: drive.T_cw = '-10 ms': expected a number > 0
@@ -29,15 +29,15 @@ from typing import Any
 
 import numpy as np
 
-from ._batch import as_field
-from ._criterion import Criterion
-from ._errors import ConfigError, ParameterError, UnitError
-from ._links import LINK_TYPES, Link, make_link
-from ._parameters import DRIVE_UNITS, PRESETS, DriveParameters, preset
-from ._robust import Tolerances
-from ._study import StudySettings
-from ._tuning import OBJECTIVES
-from ._units import describe_unit, to_si
+from ehsd.config.units import describe_unit, to_si
+from ehsd.design.criterion import Criterion
+from ehsd.design.robust import Tolerances
+from ehsd.design.study import StudySettings
+from ehsd.design.tuning import OBJECTIVES
+from ehsd.errors import ConfigError, ParameterError, UnitError
+from ehsd.model.links import LINK_TYPES, Link, make_link
+from ehsd.model.parameters import DRIVE_UNITS, PRESETS, DriveParameters, preset
+from ehsd.model.records import as_field
 
 __all__ = [
     "Config",
@@ -393,7 +393,7 @@ def config_from_dict(data: Mapping[str, Any], source: str = "<dict>") -> Config:
     >>> config_from_dict({"drive": {"preset": "paper", "T_cv": "12 ms"}}, "my.toml")
     Traceback (most recent call last):
     ...
-    ehsd._errors.ConfigError: my.toml: drive.T_cv: unknown key; did you mean 'T_cw'?
+    ehsd.errors.ConfigError: my.toml: drive.T_cv: unknown key; did you mean 'T_cw'?
     """
     reader = _Reader(source)
     if not isinstance(data, Mapping):
@@ -517,7 +517,7 @@ def override(config: Config, **changes: object) -> Config:
     >>> override(Config(), T_in="-1 ms")
     Traceback (most recent call last):
     ...
-    ehsd._errors.ConfigError: --T-in = '-1 ms': expected a number >= 0
+    ehsd.errors.ConfigError: --T-in = '-1 ms': expected a number >= 0
     """
     link = config.link
     kind, units = link.kind, link.UNITS
@@ -721,7 +721,7 @@ def tolerances(config: Config) -> Tolerances | None:
     >>> tolerances(config_from_dict({"tolerances": {"T_c": "±200 %"}}, "my.toml"))
     Traceback (most recent call last):
     ...
-    ehsd._errors.ConfigError: my.toml: tolerances.T_c = '±200 %': expected a relative \
+    ehsd.errors.ConfigError: my.toml: tolerances.T_c = '±200 %': expected a relative \
 tolerance in [0, 1), e.g. '±20 %' or 0.2
     """
     reader = _Reader(config.source)

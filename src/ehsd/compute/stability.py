@@ -15,12 +15,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._batch import FloatArray
-from ._errors import ParameterError
-from ._kernels import hurwitz_many
-from ._links import make_link
-from ._parameters import DriveParameters
-from ._transfer import closed_loop_polynomials
+from ehsd.compute.kernels import hurwitz_many
+from ehsd.errors import ParameterError
+from ehsd.model.links import make_link
+from ehsd.model.parameters import DriveParameters
+from ehsd.model.records import FloatArray
+from ehsd.model.transfer import closed_loop_polynomials
 
 __all__ = ["StabilityLimit", "stability_limit"]
 

@@ -54,14 +54,14 @@ from typing import Any
 import numba
 import numpy as np
 
-from ._batch import FloatArray
-from ._errors import ParameterError
-from ._kernels import step_metrics
-from ._links import Link
-from ._parameters import DriveParameters
-from ._scheme import closed_loop, structure_groups
-from ._simulation import CHUNK
-from ._transfer import loop_polynomials, poles
+from ehsd.compute.kernels import step_metrics
+from ehsd.compute.simulation import CHUNK
+from ehsd.errors import ParameterError
+from ehsd.model.links import Link
+from ehsd.model.parameters import DriveParameters
+from ehsd.model.records import FloatArray
+from ehsd.model.scheme import closed_loop, structure_groups
+from ehsd.model.transfer import loop_polynomials, poles
 
 __all__ = [
     "CHARACTERS",

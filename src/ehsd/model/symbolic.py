@@ -33,7 +33,7 @@ from typing import Any
 
 import sympy
 
-from ._errors import ParameterError
+from ehsd.errors import ParameterError
 
 __all__ = ["LATEX_NAMES", "SYMBOLS", "SymbolicTF", "symbolic_transfer_function"]
 
@@ -379,7 +379,7 @@ def _poly_text(coeffs: list[str], s: str, times: str, power: str, group: str) ->
 
 
 def _link_polynomials(link: str, inertia: bool) -> tuple[Any, Any]:
-    """:math:`N_c(s)` and :math:`D_c(s)` of each link, as in :mod:`ehsd._links`."""
+    """:math:`N_c(s)` and :math:`D_c(s)` of each link, as in :mod:`ehsd.model.links`."""
     S = _sym
     s = S("s")
     if link == "none":

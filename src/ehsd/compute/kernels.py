@@ -995,7 +995,7 @@ def step_metrics(  # type: ignore[no-untyped-def]
     out_f,
     out_i,
 ):
-    """Exact step metrics of N designs; see :mod:`ehsd._quality` for the definitions.
+    """Exact step metrics of N designs; see :mod:`ehsd.compute.quality` for the definitions.
 
     ``den`` (N, m) is the characteristic polynomial, ``errp`` (N, m - 1) the numerator of
     the step error ``(W(s) - W(0))/s = -k_yu·err/den``; ``yscale`` (N,) is ``k_yu·ΔU``

@@ -18,11 +18,11 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ._batch import FloatArray
-from ._links import Link
-from ._parameters import DriveParameters
-from ._poly import polyadd, polymul, trim
-from ._scheme import closed_loop, structure_groups
+from ehsd.model.links import Link
+from ehsd.model.parameters import DriveParameters
+from ehsd.model.poly import polyadd, polymul, trim
+from ehsd.model.records import FloatArray
+from ehsd.model.scheme import closed_loop, structure_groups
 
 if TYPE_CHECKING:
     import control
@@ -155,7 +155,7 @@ class TransferFunction:
 
     def __call__(self, s: complex | np.ndarray) -> np.ndarray:
         """Evaluate :math:`W(s)` at complex frequencies ``s`` (broadcast with the batch)."""
-        from ._poly import polyval
+        from ehsd.model.poly import polyval
 
         w: np.ndarray = (
             np.asarray(self.k_yu) * polyval(self.numerator, s) / polyval(self.denominator, s)
@@ -258,12 +258,12 @@ def to_control(drive: DriveParameters, link: Link) -> control.StateSpace:
     try:
         import control
     except ImportError:  # pragma: no cover - depends on the environment
-        from ._errors import EhsdError
+        from ehsd.errors import EhsdError
 
         raise EhsdError("to_control() needs python-control: pip install control") from None
     shape = np.broadcast_shapes(drive.shape, link.shape)
     if shape != ():
-        from ._errors import ParameterError
+        from ehsd.errors import ParameterError
 
         raise ParameterError("design", f"a batch of shape {shape}", "a single design")
     ss = closed_loop(drive, link)

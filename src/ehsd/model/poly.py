@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._batch import FloatArray
+from ehsd.model.records import FloatArray
 
 __all__ = ["polyadd", "polymul", "polyval", "trim"]
 

@@ -17,16 +17,16 @@ from typing import Any
 
 import numpy as np
 
-from ._batch import FloatArray
-from ._criterion import Criterion, references
-from ._errors import ParameterError
-from ._frequency import margins
-from ._links import Link, NoLink
-from ._parameters import DriveParameters
-from ._quality import StepQuality, _plain, following_error, step_quality
-from ._robust import Tolerances, sample_drives
-from ._simulation import step_response
-from ._tuning import Constraints, TuneResult, default_bounds, is_idealised, tune
+from ehsd.compute.frequency import margins
+from ehsd.compute.quality import StepQuality, _plain, following_error, step_quality
+from ehsd.compute.simulation import step_response
+from ehsd.design.criterion import Criterion, references
+from ehsd.design.robust import Tolerances, sample_drives
+from ehsd.design.tuning import Constraints, TuneResult, default_bounds, is_idealised, tune
+from ehsd.errors import ParameterError
+from ehsd.model.links import Link, NoLink
+from ehsd.model.parameters import DriveParameters
+from ehsd.model.records import FloatArray
 
 __all__ = ["KINDS", "Candidate", "Choice", "choose", "kind_bounds"]
 

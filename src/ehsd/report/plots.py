@@ -8,7 +8,7 @@ axis names its quantity and unit; legends name the parameter values (:func:`link
 Examples
 --------
 >>> import ehsd
->>> from ehsd._figures import step_figure
+>>> from ehsd.report.plots import step_figure
 >>> drive, link = ehsd.preset("paper"), ehsd.RealPD(k=6, T=0.04)
 >>> r = ehsd.step_response(drive, link)
 >>> fig = step_figure([(link_label(link), r)], steady_state=0.25)
@@ -29,20 +29,20 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ._errors import ParameterError
-from ._io import atomic_write, check_output_path
-from ._links import Link
-from ._quality import CHARACTERS, StepQuality
-from ._simulation import Response
+from ehsd.compute.quality import CHARACTERS, StepQuality
+from ehsd.compute.simulation import Response
+from ehsd.errors import ParameterError
+from ehsd.model.links import Link
+from ehsd.report.files import atomic_write, check_output_path
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
-    from ._choice import Choice
-    from ._robust import RobustCheck
-    from ._study import FrequencyStudy, InertiaStudy
-    from ._tuning import ParetoFront
+    from ehsd.design.choice import Choice
+    from ehsd.design.robust import RobustCheck
+    from ehsd.design.study import FrequencyStudy, InertiaStudy
+    from ehsd.design.tuning import ParetoFront
 
 __all__ = [
     "CHARACTER_COLOURS",
@@ -515,7 +515,7 @@ def inertia_figure(study: InertiaStudy, *, title: str | None = None) -> Figure:
     Parameters
     ----------
     study
-        The inertia study of :func:`ehsd._study.run_study`.
+        The inertia study of :func:`ehsd.design.study.run_study`.
     title
         Figure title.
     """
@@ -748,7 +748,7 @@ def robust_histograms_figure(check: RobustCheck, *, title: str | None = None) ->
     >>> len(fig.axes), fig.axes[0].get_xlabel()
     (6, 'settling time $t_s$ [s]')
     """
-    from ._robust import PERCENTILES
+    from ehsd.design.robust import PERCENTILES
 
     fig = _new_figure(10.0, 6.0)
     axes = fig.subplots(2, 3).ravel()

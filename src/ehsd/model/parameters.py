@@ -12,8 +12,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._batch import BatchRecord, FloatArray, as_field
-from ._errors import ParameterError
+from ehsd.errors import ParameterError
+from ehsd.model.records import BatchRecord, FloatArray, as_field
 
 __all__ = ["DRIVE_UNITS", "PRESETS", "DriveParameters", "preset"]
 

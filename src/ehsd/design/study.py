@@ -24,15 +24,15 @@ from typing import Any
 
 import numpy as np
 
-from ._batch import FloatArray
-from ._errors import ParameterError
-from ._frequency import Margins, bandwidth, bode_data, margins
-from ._links import Link, NoLink, RealPD
-from ._parameters import DriveParameters
-from ._quality import CHARACTERS, StepQuality, _plain, step_quality
-from ._simulation import default_time, step_response
-from ._stability import StabilityLimit, stability_limit
-from ._transfer import poles
+from ehsd.compute.frequency import Margins, bandwidth, bode_data, margins
+from ehsd.compute.quality import CHARACTERS, StepQuality, _plain, step_quality
+from ehsd.compute.simulation import default_time, step_response
+from ehsd.compute.stability import StabilityLimit, stability_limit
+from ehsd.errors import ParameterError
+from ehsd.model.links import Link, NoLink, RealPD
+from ehsd.model.parameters import DriveParameters
+from ehsd.model.records import FloatArray
+from ehsd.model.transfer import poles
 
 __all__ = [
     "MAX_MAP_POINTS",

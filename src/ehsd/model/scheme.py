@@ -19,9 +19,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._batch import FloatArray
-from ._links import FeedbackBlock, Link, LinkRealisation
-from ._parameters import DriveParameters
+from ehsd.model.links import FeedbackBlock, Link, LinkRealisation
+from ehsd.model.parameters import DriveParameters
+from ehsd.model.records import FloatArray
 
 __all__ = ["StateSpace", "closed_loop", "feedback", "forward_path", "series", "structure_groups"]
 
@@ -72,7 +72,7 @@ def feedback(forward: StateSpace, gain: FloatArray) -> StateSpace:
     ``U - gain·y``.
     """
     if np.any(forward.D != 0):
-        from ._errors import ParameterError
+        from ehsd.errors import ParameterError
 
         raise ParameterError("forward path", "a feed-through D != 0", "a strictly proper path")
     A = forward.A - gain[:, None, None] * forward.B[:, :, None] * forward.C[:, None, :]

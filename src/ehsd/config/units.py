@@ -20,7 +20,7 @@ import re
 import threading
 from typing import Any
 
-from ._errors import UnitError
+from ehsd.errors import UnitError
 
 __all__ = ["describe_unit", "to_si"]
 
@@ -178,7 +178,7 @@ def to_si(key: str, value: object, unit: str) -> float:
     >>> to_si("k_eb", "1754 mA", "A/V")
     Traceback (most recent call last):
     ...
-    ehsd._errors.UnitError: k_eb = '1754 mA': expected a quantity in A/V (got a current, [current])
+    ehsd.errors.UnitError: k_eb = '1754 mA': expected a quantity in A/V (got a current, [current])
     """
     if isinstance(value, bool):
         raise UnitError(key, value, "a number, not a boolean")

@@ -36,10 +36,11 @@ import numpy as np
 import typer
 
 import ehsd
-
-from . import _io, _quality, _report
-from ._io import atomic_write, check_output_path
-from ._tuning import OBJECTIVES
+from ehsd.compute import quality as _quality
+from ehsd.design.tuning import OBJECTIVES
+from ehsd.report import files as _io
+from ehsd.report import study as _report
+from ehsd.report.files import atomic_write, check_output_path
 
 __all__ = ["METRIC_UNITS", "app", "main"]
 
@@ -254,13 +255,13 @@ def _fmt(value: Any, digits: int = 6) -> str:
 
 
 def _link_text(link: ehsd.Link) -> str:
-    from ._figures import link_label
+    from ehsd.report.plots import link_label
 
     return link_label(link)
 
 
 def _parameters_text(link: ehsd.Link) -> str:
-    from ._figures import parameters_text
+    from ehsd.report.plots import parameters_text
 
     return parameters_text(link)
 
@@ -403,7 +404,7 @@ def simulate(
     its poles (exit status 0).
     """
     if plot is not None:
-        from ._figures import FIGURE_FORMATS
+        from ehsd.report.plots import FIGURE_FORMATS
 
         check_output_path(plot, what="--plot", suffixes=FIGURE_FORMATS)
     cfg = _configure(
@@ -414,7 +415,7 @@ def simulate(
     )
     record = _simulation_record(cfg, quality, ehsd.poles(cfg.drive, cfg.link))
     if plot is not None:
-        from ._figures import save_figure, step_figure
+        from ehsd.report.plots import save_figure, step_figure
 
         response = ehsd.step_response(cfg.drive, cfg.link, step=cfg.step)
         title = f"Step response, ΔU = {_fmt(cfg.step)} V"
@@ -469,7 +470,7 @@ def tf(
         raise ehsd.ConfigError("--json cannot be combined with --symbolic or --latex")
     cfg = _configure(config, k=k, T=T, T_in=T_in)
     if symbolic or latex:
-        from ._symbolic import symbolic_transfer_function
+        from ehsd.model.symbolic import symbolic_transfer_function
 
         kind = cfg.link.kind
         inertia = kind == "real-pd" and float(cfg.link.parameters().get("T_in", 0.0)) > 0  # type: ignore[arg-type]
@@ -660,7 +661,7 @@ def sweep(
     if csv_path is not None:
         check_output_path(csv_path, what="--csv")
     if plot is not None:
-        from ._figures import FIGURE_FORMATS
+        from ehsd.report.plots import FIGURE_FORMATS
 
         if len(specs) != 2:
             flags = ", ".join(flag for _, flag, _ in specs)
@@ -705,7 +706,7 @@ def sweep(
 
 def _sweep_map(cfg: ehsd.Config, result: ehsd.SweepResult, plot: str) -> Any:
     """The map figure of a 2-D sweep, written to ``plot``."""
-    from ._figures import map_figure, save_figure
+    from ehsd.report.plots import map_figure, save_figure
 
     (x_name, x), (y_name, y) = result.axes.items()
     units = cfg.link.UNITS
@@ -775,7 +776,7 @@ def _stage_bar(enabled: bool) -> Iterator[Callable[[str, float, int], None] | No
 
 def _study_settings(config: ehsd.Config) -> ehsd.StudySettings:
     """The ``[study]`` section (the paper's defaults without one)."""
-    from . import _config
+    from ehsd.config import loading as _config
 
     reader = getattr(_config, "study_settings", None)
     if reader is None:  # pragma: no cover - the config layer reads [study] since 0.1
@@ -964,7 +965,7 @@ def _choice(flag: str, value: str, choices: Sequence[str]) -> str:
     """``value`` if it is one of ``choices``, else a ConfigError with a suggestion."""
     if value in choices:
         return value
-    from ._config import _did_you_mean
+    from ehsd.config.loading import _did_you_mean
 
     hint = _did_you_mean(value, choices, fallback=False)
     raise ehsd.ConfigError(f"{flag} = {value!r}: expected one of {', '.join(choices)}{hint}")
@@ -1007,7 +1008,7 @@ def _range_flags(
     out: dict[str, tuple[tuple[float, float], str, str]] = {}
     for name, flag, text in given:
         if name not in units:
-            from ._config import _did_you_mean
+            from ehsd.config.loading import _did_you_mean
 
             has = ", ".join(units) if units else "no parameters"
             hint = _did_you_mean(name, units, fallback=False)
@@ -1070,7 +1071,7 @@ def _tune_problem(
         else:
             # the bounds ehsd choose uses: scaled to the drive's stable region, and a
             # realisable filter held fixed (a PID's T_f = T_min/10)
-            from ._choice import kind_bounds
+            from ehsd.design.choice import kind_bounds
 
             _, scaled, held = kind_bounds(cfg.drive, kind)
             defaults_of = {
@@ -1131,7 +1132,7 @@ def _constraints(
     min_gain_margin: str | None,
 ) -> ehsd.Constraints:
     """The hard constraints: each flag, else its [tune] key, else the default."""
-    from . import _config
+    from ehsd.config import loading as _config
 
     overshoot = (
         _config.overshoot_percent("--max-overshoot", max_overshoot)
@@ -1158,7 +1159,7 @@ def _constraints(
 
 def _need_tolerances(cfg: ehsd.Config, what: str) -> ehsd.Tolerances:
     """The config's ``[tolerances]``, or a ConfigError saying that ``what`` needs them."""
-    from ._config import tolerances
+    from ehsd.config.loading import tolerances
 
     found = tolerances(cfg)
     if found is None:
@@ -1456,7 +1457,8 @@ def tune(
     these flags, [criterion] the weights of --objective criterion.  With --pareto the
     fastest design is tuned at each allowed overshoot and the front is written to DIR.
     """
-    from . import _config, _tuning_report
+    from ehsd.config import loading as _config
+    from ehsd.report import tuning as _tuning_report
 
     if not pareto:
         for given, flag in ((levels, "--levels"), (output, "--output"), (force or None, "--force")):
@@ -1551,7 +1553,7 @@ def tune(
 
 def _parse_levels(text: str) -> tuple[float, ...]:
     """``0,0.5,1,2`` (percent, optionally with %) as increasing floats."""
-    from . import _config
+    from ehsd.config import loading as _config
 
     parts = [p.strip() for p in text.split(",")]
     if not all(parts):
@@ -1582,7 +1584,7 @@ def _tune_pareto(
     json_out: bool,
 ) -> None:
 
-    from . import _tuning_report
+    from ehsd.report import tuning as _tuning_report
 
     points = _parse_levels(levels) if levels is not None else ehsd.PARETO_LEVELS
     with _progress_bar(not quiet and sys.stderr.isatty(), "Pareto front") as bar:
@@ -1678,7 +1680,7 @@ def _print_robust(
     from rich import box
     from rich.table import Table
 
-    from ._robust import PERCENTILES
+    from ehsd.design.robust import PERCENTILES
 
     console = _console()
     console.print(f"link: {_link_text(cfg.link)}; drive: {cfg.source}")
@@ -1760,10 +1762,10 @@ def check_robust(
     --min-phase-margin, --min-gain-margin; defaults from [tune], else 0 and none; the
     margins cost about 20 times the step figures).  Memory stays bounded for any N.
     """
-    from . import _config
+    from ehsd.config import loading as _config
 
     if plot is not None:
-        from ._figures import FIGURE_FORMATS
+        from ehsd.report.plots import FIGURE_FORMATS
 
         check_output_path(plot, what="--plot", suffixes=FIGURE_FORMATS)
     cfg = _configure(config, k=k, T=T, T_in=T_in, step=step, band=band, reversal_tol=reversal_tol)
@@ -1788,7 +1790,7 @@ def check_robust(
             progress=progress,
         )
     if plot is not None:
-        from ._figures import robust_histograms_figure, save_figure
+        from ehsd.report.plots import robust_histograms_figure, save_figure
 
         figure = robust_histograms_figure(
             check, title=f"{_link_text(cfg.link)}, drives within tolerance"
@@ -1960,7 +1962,8 @@ def choose(
     kind), DIR/ranking.csv and DIR/choice.json at once.  When no kind meets the
     constraints the files are still written and the exit status is 3.
     """
-    from . import _config, _tuning_report
+    from ehsd.config import loading as _config
+    from ehsd.report import tuning as _tuning_report
 
     target = _io.check_output_directory(output, force=force, what="the choice")
     cfg = _configure(config, reversal_tol=reversal_tol)

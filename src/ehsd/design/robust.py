@@ -16,11 +16,11 @@ from typing import Any
 
 import numpy as np
 
-from ._errors import ParameterError
-from ._frequency import margins
-from ._links import Link
-from ._parameters import DRIVE_UNITS, DriveParameters
-from ._quality import StepQuality, _plain, step_quality
+from ehsd.compute.frequency import margins
+from ehsd.compute.quality import StepQuality, _plain, step_quality
+from ehsd.errors import ParameterError
+from ehsd.model.links import Link
+from ehsd.model.parameters import DRIVE_UNITS, DriveParameters
 
 __all__ = ["PERCENTILES", "RobustCheck", "Tolerances", "check_robust", "sample_drives"]
 

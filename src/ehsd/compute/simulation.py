@@ -1,6 +1,6 @@
 """Exact, batched simulation of the closed loop: step, ramp and sampled inputs.
 
-Every response is computed on the block realisation (:mod:`ehsd._scheme`) with the
+Every response is computed on the block realisation (:mod:`ehsd.model.scheme`) with the
 matrix exponential: exact at the samples for steps and ramps (first-order hold), and for
 an arbitrary sampled input exact for its linear interpolation.  Designs are processed in
 chunks by a compiled kernel, in parallel, with no Python loop per design or time step.
@@ -14,13 +14,13 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._batch import FloatArray
-from ._errors import ParameterError
-from ._kernels import grid_response, poly_decay_rate, poly_hurwitz, poly_rho_bound
-from ._links import Link
-from ._parameters import DriveParameters
-from ._scheme import StateSpace, closed_loop, structure_groups
-from ._transfer import closed_loop_polynomials
+from ehsd.compute.kernels import grid_response, poly_decay_rate, poly_hurwitz, poly_rho_bound
+from ehsd.errors import ParameterError
+from ehsd.model.links import Link
+from ehsd.model.parameters import DriveParameters
+from ehsd.model.records import FloatArray
+from ehsd.model.scheme import StateSpace, closed_loop, structure_groups
+from ehsd.model.transfer import closed_loop_polynomials
 
 __all__ = [
     "CHUNK",

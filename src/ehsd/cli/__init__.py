@@ -1,0 +1,3 @@
+"""The ``ehsd`` command line."""
+
+__all__: list[str] = []

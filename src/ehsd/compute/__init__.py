@@ -1,0 +1,3 @@
+"""Computation on the model: exact simulation, transient figures, stability, frequency domain."""
+
+__all__: list[str] = []

@@ -1,0 +1,3 @@
+"""Output files: figures, data, the HTML reports, written atomically."""
+
+__all__: list[str] = []
