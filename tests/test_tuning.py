@@ -247,13 +247,11 @@ def test_pid_finds_that_integral_action_forces_an_overshoot() -> None:
     """The cylinder integrates: with k_i > 0 the loop is of type 2 and its step response
     must overshoot, so under "no overshoot" the optimum lies on the face k_i = 0 (which
     the evolution alone never samples); it is then the real PD with T_in = T_f."""
-    from ehsd.design.choice import kind_bounds
-
-    link_type, bounds, fixed = kind_bounds(DRIVE, "pid")
-    r = tune(DRIVE, link_type, bounds=bounds, fixed=fixed)
+    r = tune(DRIVE, "pid")  # the PID's defaults: its filter held at T_min/10
     assert r.feasible
     assert float(r.link.parameters()["k_i"]) == 0.0  # type: ignore[arg-type]
-    pd = tune(DRIVE, "real-pd", fixed={"T_in": fixed["T_f"]})
+    assert float(r.link.parameters()["T_f"]) == pytest.approx(0.1 * float(DRIVE.T_min))  # type: ignore[arg-type]
+    pd = tune(DRIVE, "real-pd", fixed={"T_in": float(r.link.parameters()["T_f"])})  # type: ignore[arg-type]
     assert float(r.quality.settling_time) == pytest.approx(
         float(pd.quality.settling_time), rel=1e-3
     )

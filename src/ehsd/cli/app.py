@@ -41,6 +41,7 @@ from ehsd.design.tuning import OBJECTIVES
 from ehsd.report import files as _io
 from ehsd.report import study as _report
 from ehsd.report.files import atomic_write, check_output_path
+from ehsd.report.text import link_label, parameters_text
 
 __all__ = ["METRIC_UNITS", "app", "main"]
 
@@ -255,14 +256,10 @@ def _fmt(value: Any, digits: int = 6) -> str:
 
 
 def _link_text(link: ehsd.Link) -> str:
-    from ehsd.report.plots import link_label
-
     return link_label(link)
 
 
 def _parameters_text(link: ehsd.Link) -> str:
-    from ehsd.report.plots import parameters_text
-
     return parameters_text(link)
 
 
@@ -472,9 +469,9 @@ def tf(
     if symbolic or latex:
         from ehsd.model.symbolic import symbolic_transfer_function
 
-        kind = cfg.link.kind
-        inertia = kind == "real-pd" and float(cfg.link.parameters().get("T_in", 0.0)) > 0  # type: ignore[arg-type]
-        closed = symbolic_transfer_function(kind, inertia=inertia)
+        idle = cfg.link.inertia
+        inertia = idle is not None and float(getattr(cfg.link, idle)) > 0
+        closed = symbolic_transfer_function(cfg.link.kind, inertia=inertia)
         blocks = []
         if symbolic:
             blocks.append(str(closed))
@@ -734,10 +731,8 @@ def _sweep_map(cfg: ehsd.Config, result: ehsd.SweepResult, plot: str) -> Any:
         x,
         y,
         result.quality,
-        x_name=x_name,
-        y_name=y_name,
-        x_unit=units[x_name],
-        y_unit=units[y_name],
+        x_param=cfg.link.PARAMETERS[x_name],
+        y_param=cfg.link.PARAMETERS[y_name],
         boundary=(x, np.asarray(limit.limit, dtype=float)),
         boundary_label=f"stability limit {y_name}*({x_name})",
         marks=marks,
@@ -1034,86 +1029,41 @@ def _tune_problem(
     T_in: str | None,
     flag_bounds: Mapping[str, tuple[tuple[float, float], str, str]],
 ) -> tuple[dict[str, tuple[float, float]], dict[str, float]]:
-    """The search bounds and the fixed parameters of the link, each checked."""
+    """The search bounds and the fixed parameters of the link: what the user gave
+    (flags over ``[tune]``), completed by the library's defaults of the kind."""
+    from ehsd.design.bounds import search_space
+
     units = ehsd.LINK_TYPES[kind].UNITS
     origin: dict[str, tuple[str, object]] = {}
     bounds: dict[str, tuple[float, float]] = {}
     for name, pair in settings.get("bounds", {}).items():
         if name in units:  # [tune.bounds] of another link type than --link: not ours
             bounds[name] = pair
-            origin[name] = (f"{cfg.source}: tune.bounds.{name}", list(pair))
+            origin[f"bounds.{name}"] = (f"{cfg.source}: tune.bounds.{name}", list(pair))
     for name, (pair, flag, text) in flag_bounds.items():
         bounds[name] = pair
-        origin[name] = (flag, text)
+        origin[f"bounds.{name}"] = (flag, text)
     fixed: dict[str, float] = {}
     if "T_in" in units and "T_in" not in bounds:
         if T_in is not None:
-            value = _inertia_flag(T_in)
-            origin["T_in"] = ("--T-in", T_in)
+            fixed["T_in"] = _inertia_flag(T_in)
+            origin["fixed.T_in"] = ("--T-in", T_in)
         elif "T_in" in settings:
-            value = settings["T_in"]
-            origin["T_in"] = (f"{cfg.source}: tune.T_in", value)
+            fixed["T_in"] = settings["T_in"]
+            origin["fixed.T_in"] = (f"{cfg.source}: tune.T_in", settings["T_in"])
         elif cfg.link.kind == kind:
-            value = float(cfg.link.parameters()["T_in"])  # type: ignore[arg-type]
-            origin["T_in"] = ("link.T_in", value)
-        else:
-            value = 0.0
-        fixed["T_in"] = value
+            fixed["T_in"] = float(cfg.link.parameters()["T_in"])  # type: ignore[arg-type]
+            origin["fixed.T_in"] = ("link.T_in", fixed["T_in"])
     elif T_in is not None:
         why = "it is tuned (it has a range)" if "T_in" in units else f"{kind} has no inertia"
         raise ehsd.ConfigError(f"--T-in: cannot hold T_in fixed: {why}")
-    missing = [n for n in units if n not in bounds and n not in fixed]
-    if missing:
-        if kind in ("real-pd", "ideal-pd"):
-            defaults = ehsd.default_bounds(cfg.drive, kind)
-            for name in missing:
-                bounds[name] = defaults[name]
-        else:
-            # the bounds ehsd choose uses: scaled to the drive's stable region, and a
-            # realisable filter held fixed (a PID's T_f = T_min/10)
-            from ehsd.design.choice import kind_bounds
-
-            _, scaled, held = kind_bounds(cfg.drive, kind)
-            defaults_of = {
-                n: d
-                for n in units
-                if isinstance(d := getattr(ehsd.LINK_TYPES[kind], n, None), float)
-            }
-            for name in missing:
-                if name in scaled:
-                    bounds[name] = scaled[name]
-                elif name in held:
-                    fixed[name] = held[name]
-                elif name in defaults_of:
-                    fixed[name] = defaults_of[name]
-                else:
-                    raise ehsd.ConfigError(
-                        f"no bounds for {name} of {kind}: give --range {name}=LO:HI "
-                        f"({'in ' + units[name] if units[name] else 'dimensionless'}) "
-                        f"or [tune.bounds] {name} = [lo, hi]"
-                    )
-    ordered = {n: bounds[n] for n in units if n in bounds}
-    # every end must be a valid value of its parameter (the search evaluates the ends)
-    for name, ends in ordered.items():
-        for end in ends:
-            values = {n: hi for n, (_, hi) in ordered.items()}
-            values.update(fixed)
-            values[name] = end
-            try:
-                ehsd.make_link(kind, **values)
-            except ehsd.ParameterError as exc:
-                where, written = origin.get(name, (f"bounds of {name}", list(ends)))
-                shown = repr(written) if isinstance(written, str) else str(written)
-                raise ehsd.ConfigError(
-                    f"{where} = {shown}: {name} must be {exc.expected}"
-                ) from None
-    for name, value in fixed.items():
-        try:
-            ehsd.make_link(kind, **{n: hi for n, (_, hi) in ordered.items()}, **{name: value})
-        except ehsd.ParameterError as exc:
-            where, written = origin.get(name, (name, value))
-            raise ehsd.ConfigError(str(ehsd.ParameterError(where, written, exc.expected))) from None
-    return ordered, fixed
+    try:
+        return search_space(cfg.drive, kind, bounds=bounds, fixed=fixed)
+    except ehsd.ParameterError as exc:
+        name = exc.key.partition(".")[2]
+        where, written = origin.get(exc.key, (exc.key, exc.value))
+        shown = repr(written) if isinstance(written, str) else str(written)
+        raise ehsd.ConfigError(f"{where} = {shown}: {name} must be {exc.expected}") from None
 
 
 def _objective(settings: Mapping[str, Any], objective: str | None) -> str:

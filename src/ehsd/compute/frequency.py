@@ -180,6 +180,7 @@ class _Loop:
     """The open loop of a flat batch of designs, evaluated factor by factor."""
 
     def __init__(self, drive: DriveParameters, link: Link) -> None:
+        drive = link.drive_for(drive)  # a correction that changes the drive's own blocks
         shape = np.broadcast_shapes(drive.shape, link.shape)
         self.shape: tuple[int, ...] = shape
         self.size = int(np.prod(shape, dtype=np.int64))

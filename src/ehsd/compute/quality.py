@@ -308,7 +308,7 @@ def step_quality(
     for idx, d, lk in groups:
         _, den, err = loop_polynomials(d, lk)
         gshape = np.broadcast_shapes(d.shape, lk.shape)
-        k_yu = 1.0 / d.flat(gshape)["k_fb"]
+        k_yu = 1.0 / lk.drive_for(d).flat(gshape)["k_fb"]
         for start in range(0, idx.size, CHUNK):
             sl = slice(start, min(start + CHUNK, idx.size))
             if sl.stop - sl.start == idx.size:
@@ -405,7 +405,8 @@ def following_error(drive: DriveParameters, link: Link, *, rate: float = 1.0) ->
         x2 = np.linalg.solve(ss.A, x1)[..., 0]
         g0 = -np.einsum("ni,ni->n", ss.C, x1[..., 0])
         eps = float(rate) * np.einsum("ni,ni->n", ss.C, x2)
-        k_yu = 1.0 / d.flat()["k_fb"]
+        gshape = np.broadcast_shapes(d.shape, lk.shape)
+        k_yu = 1.0 / lk.drive_for(d).flat(gshape)["k_fb"]
         eps = np.where(np.isclose(g0, k_yu, rtol=1e-9), eps, np.inf)
         out[idx] = eps
     out[~stable] = np.nan

@@ -1,8 +1,9 @@
 """The choice of correcting link: tune every kind under the same constraints, then rank.
 
-Kinds (the paper's candidates and the two additional feedbacks it discusses):
-``none`` (the baseline), ``ideal-pd``, ``real-pd`` with a realisable inertia (T_in = T_min/10
-by default), ``lead-lag``, ``pid`` (filtered derivative, T_f = T_min/10), acceleration
+The kinds are those of the registry (:data:`ehsd.LINK_TYPES`), each tuned as it would be
+built (:meth:`ehsd.Link.tuning` with ``realisable=True``): ``none`` (the baseline),
+``ideal-pd``, ``real-pd`` with a realisable inertia (T_in = T_min/10 by default),
+``lead-lag`` (T_2 >= T_min/10), ``pid`` (filtered derivative, T_f = T_min/10), acceleration
 feedback (with a series gain) and velocity feedback (with a series gain, for comparison:
 it reacts to the steady speed, which costs a following error on a ramp).
 """
@@ -20,63 +21,19 @@ import numpy as np
 from ehsd.compute.frequency import margins
 from ehsd.compute.quality import StepQuality, _plain, following_error, step_quality
 from ehsd.compute.simulation import step_response
+from ehsd.design.bounds import drive_scale, search_space
 from ehsd.design.criterion import Criterion, references
 from ehsd.design.robust import Tolerances, sample_drives
-from ehsd.design.tuning import Constraints, TuneResult, default_bounds, is_idealised, tune
+from ehsd.design.tuning import Constraints, TuneResult, tune
 from ehsd.errors import ParameterError
-from ehsd.model.links import Link, NoLink
+from ehsd.model.links import LINK_TYPES, Link, NoLink
 from ehsd.model.parameters import DriveParameters
 from ehsd.model.records import FloatArray
 
-__all__ = ["KINDS", "Candidate", "Choice", "choose", "kind_bounds"]
+__all__ = ["KINDS", "Candidate", "Choice", "choose"]
 
-#: The kinds of correction compared, in the order of the table.
-KINDS = (
-    "none",
-    "ideal-pd",
-    "real-pd",
-    "lead-lag",
-    "pid",
-    "acceleration-fb",
-    "velocity-fb",
-)
-
-
-def kind_bounds(
-    drive: DriveParameters, kind: str
-) -> tuple[str, dict[str, tuple[float, float]], dict[str, float]]:
-    """Link type, search bounds and fixed parameters of one kind of correction.
-
-    The bounds scale with the drive: the gain up to its stability limit k* at T = 0,
-    time constants up to the largest stability limit T*(k) (see
-    :func:`ehsd.default_bounds`).
-
-    Parameters
-    ----------
-    drive
-        A single drive.
-    kind
-        One of :data:`KINDS` (not ``none``).
-    """
-    pd = default_bounds(drive, "real-pd")
-    k_hi, t_hi = pd["k"][1], pd["T"][1]
-    t_min = float(drive.T_min)
-    if kind == "ideal-pd":
-        return "ideal-pd", default_bounds(drive, "ideal-pd"), {}
-    if kind == "real-pd":
-        return "real-pd", pd, {"T_in": t_min / 10}
-    if kind == "lead-lag":
-        return "lead-lag", {"k": (1e-3, k_hi), "T_1": (0.0, t_hi), "T_2": (t_min / 10, t_hi)}, {}
-    if kind == "pid":
-        bounds = {"k_p": (0.0, k_hi), "k_i": (0.0, 10.0 * float(drive.D_EHSD)), "k_d": (0.0, t_hi)}
-        return "pid", bounds, {"T_f": t_min / 10}
-    if kind == "acceleration-fb":
-        k_fb = float(drive.k_fb)
-        bounds = {"k": (0.1, 2 * k_hi), "k_a": (0.0, k_fb * t_hi**2), "T_a": (t_min, 1.0)}
-        return "acceleration-fb", bounds, {}
-    if kind == "velocity-fb":
-        return "velocity-fb", {"k": (0.1, 2 * k_hi), "k_v": (0.0, float(drive.k_fb) * t_hi)}, {}
-    raise ParameterError("kind", kind, f"one of {', '.join(KINDS[1:])}")
+#: The kinds of correction compared, in the order of the table: every registered kind.
+KINDS: tuple[str, ...] = tuple(LINK_TYPES)
 
 
 @dataclass(frozen=True, eq=False)
@@ -382,6 +339,7 @@ def choose(
         if tolerances is not None
         else None
     )
+    scale = drive_scale(drive)
     rows: list[Candidate] = []
     for i, kind in enumerate(kinds):
         if progress is not None:
@@ -402,12 +360,12 @@ def choose(
                     # judged as the tuned kinds are: its worst case over every drive
                     value, feasible = worst, violation == 0.0
         else:
-            link_type, bounds, fixed = kind_bounds(drive, kind)
-            if kind == "real-pd" and T_in is not None:
-                fixed = {"T_in": float(T_in)}
+            bounds, fixed = search_space(drive, kind, realisable=True, scale=scale)
+            if T_in is not None and "T_in" in fixed:
+                fixed["T_in"] = float(T_in)
             result = tune(
                 drive,
-                link_type,
+                kind,
                 objective=objective,
                 constraints=cons,
                 criterion=crit,
@@ -435,7 +393,7 @@ def choose(
                 phase_margin_deg=pm,
                 robust_worst=worst,
                 robust_violation=violation,
-                idealised=is_idealised(link),
+                idealised=link.idealised(),
                 tuning=result,
             )
         )

@@ -473,7 +473,8 @@ def run_study(
         if progress is not None:
             progress(stages[i], i, len(stages))
 
-    t_in_link = float(link.T_in) if isinstance(link, RealPD) else 0.0
+    point = link.pd_point()  # the configured link on the real PD link's map, if it is a PD
+    t_in_link = point["T_in"] if point is not None else 0.0
     k_link = float(getattr(link, "k", 6.0)) if s.T_family_k is None else float(s.T_family_k)
 
     tick(0)
@@ -508,7 +509,7 @@ def run_study(
     )
 
     tick(3)
-    pd = link if isinstance(link, RealPD) else RealPD(k=k_link, T=0.0)
+    pd = RealPD(**point) if point is not None else RealPD(k=k_link, T=0.0)
     inertia = _inertia(drive, pd, s, step, band, reversal_tol)
 
     tick(4)

@@ -27,11 +27,11 @@ from scipy.stats import qmc
 
 from ehsd.compute.frequency import margins
 from ehsd.compute.quality import StepQuality, step_quality
-from ehsd.compute.stability import stability_limit
+from ehsd.design.bounds import Bounds, default_bounds, search_space
 from ehsd.design.criterion import Criterion, references
 from ehsd.design.robust import Tolerances, sample_drives
 from ehsd.errors import ParameterError
-from ehsd.model.links import LINK_TYPES, Link, NoLink, make_link
+from ehsd.model.links import LINK_TYPES, Link, NoLink, link_class, make_link
 from ehsd.model.parameters import DriveParameters
 from ehsd.model.records import FloatArray
 
@@ -42,7 +42,6 @@ __all__ = [
     "ParetoFront",
     "TuneResult",
     "default_bounds",
-    "is_idealised",
     "pareto",
     "tune",
 ]
@@ -239,7 +238,7 @@ class TuneResult:
     def idealised(self) -> bool:
         """The tuned link has no inertia (T_in = 0, or the ideal PD): an idealisation of
         a real device, which always has T_in > 0 (condition (3) of the paper)."""
-        return is_idealised(self.link)
+        return self.link.idealised()
 
     def to_dict(self) -> dict[str, Any]:
         """JSON form: ``link``, ``metrics``, ``baseline``, ``speedup``, ``constraints``, …"""
@@ -269,35 +268,6 @@ class TuneResult:
                 "itae_ref": self.references[1],
             }
         return out
-
-
-def is_idealised(link: Link) -> bool:
-    """The link is an ideal PD (no inertia T_in): see :attr:`TuneResult.idealised`."""
-    if link.kind == "ideal-pd":
-        return True
-    return link.kind == "real-pd" and bool(np.all(np.asarray(link.parameters()["T_in"]) == 0.0))
-
-
-def default_bounds(drive: DriveParameters, link_type: str) -> dict[str, tuple[float, float]]:
-    """Search bounds that cover the stable region of the drive for the link's gain and
-    time constant: k up to its stability limit at T = 0, T up to the largest limit T*(k).
-
-    Parameters
-    ----------
-    drive
-        A single drive.
-    link_type
-        ``"real-pd"`` or ``"ideal-pd"`` (the paper's links).
-    """
-    if link_type not in ("real-pd", "ideal-pd"):
-        raise ParameterError("link.type", link_type, "real-pd or ideal-pd (give bounds)")
-    k_lim = stability_limit(drive, link_type, "k", {"T": 0.0}, start=1e-3, stop=1e3)
-    k_hi = float(k_lim.limit) if np.isfinite(k_lim.limit) else 1e3
-    ks = np.linspace(0.05 * k_hi, 0.95 * k_hi, 24)
-    t_lim = stability_limit(drive, link_type, "T", {"k": ks}, stop=10.0)
-    finite = np.asarray(t_lim.limit)[np.isfinite(t_lim.limit)]
-    t_hi = float(finite.max()) if finite.size else 1.0
-    return {"k": (1e-3, k_hi), "T": (0.0, 1.05 * t_hi)}
 
 
 def tune(
@@ -336,10 +306,11 @@ def tune(
     criterion
         Weights of the ``criterion`` objective (default :class:`ehsd.Criterion`).
     bounds
-        ``{parameter: (lo, hi)}`` for the tuned parameters (default
-        :func:`default_bounds`).
+        ``{parameter: (lo, hi)}`` of parameters to search [SI].
     fixed
-        Link parameters held fixed (e.g. ``{"T_in": 1e-4}``).
+        ``{parameter: value}`` of parameters to hold [SI] (e.g. ``{"T_in": 1e-4}``).  A
+        parameter in neither takes the kind's default (:func:`ehsd.design.bounds.search_space`):
+        searched over bounds scaled to the drive's stable region, or held at its default.
     seed
         Seed of the differential evolution (reproducible results).
     popsize, maxiter
@@ -366,8 +337,9 @@ def tune(
     """
     if objective not in OBJECTIVES:
         raise ParameterError("objective", objective, f"one of {', '.join(OBJECTIVES)}")
-    if link_type not in LINK_TYPES or link_type == "none":
-        raise ParameterError("link.type", link_type, "a link type with parameters")
+    if not link_class(link_type).PARAMETERS:
+        tunable = ", ".join(k for k, cls in LINK_TYPES.items() if cls.PARAMETERS)
+        raise ParameterError("link.type", link_type, f"a link type with parameters ({tunable})")
     if criterion is not None and objective != "criterion":
         raise ParameterError("criterion", criterion, "objective = 'criterion' to use it")
     if not (0.0 < robust_quantile <= 1.0):
@@ -381,8 +353,7 @@ def tune(
         objective=objective,
         constraints=constraints or Constraints(),
         criterion=(criterion or Criterion()) if objective == "criterion" else None,
-        bounds=dict(bounds or default_bounds(drive, link_type)),
-        fixed=dict(fixed or {}),
+        space=search_space(drive, link_type, bounds=bounds, fixed=fixed),
         opts={"step": step, "band": band, "reversal_tol": reversal_tol},
         robust=robust,
         robust_samples=robust_samples,
@@ -418,8 +389,7 @@ class _Problem:
         objective: str,
         constraints: Constraints,
         criterion: Criterion | None,
-        bounds: dict[str, tuple[float, float]],
-        fixed: dict[str, float],
+        space: tuple[Bounds, dict[str, float]],
         opts: dict[str, Any],
         robust: Tolerances | None,
         robust_samples: int,
@@ -427,9 +397,7 @@ class _Problem:
         seed: int,
         robust_fraction: float = 1.0,
     ) -> None:
-        for name, (b_lo, b_hi) in bounds.items():
-            if not (math.isfinite(b_lo) and math.isfinite(b_hi) and b_lo < b_hi):
-                raise ParameterError(f"bounds.{name}", [b_lo, b_hi], "lo < hi, both finite")
+        bounds, fixed = space  # complete and checked (search_space)
         self.drive = drive
         self.link_type = link_type
         self.objective = objective
@@ -857,7 +825,7 @@ def pareto(
     if isinstance(cloud, bool) or int(cloud) != cloud or cloud < 0:
         raise ParameterError("cloud", cloud, "a whole number >= 0")
     cons = constraints or Constraints()
-    bnds = dict(bounds or default_bounds(drive, link_type))
+    space = search_space(drive, link_type, bounds=bounds, fixed=fixed)
     opts: dict[str, Any] = {"step": step, "band": band, "reversal_tol": reversal_tol}
 
     def fastest(c: Constraints) -> _Problem:
@@ -868,8 +836,7 @@ def pareto(
             objective="settling_time",
             constraints=c,
             criterion=None,
-            bounds=bnds,
-            fixed=dict(fixed or {}),
+            space=space,
             opts=opts,
             robust=None,
             robust_samples=1,
@@ -901,7 +868,7 @@ def pareto(
     ok = np.zeros(0, dtype=bool)
     if cloud:
         problem = fastest(replace(cons, max_overshoot=1e6, max_reversals=cons.max_reversals + 1))
-        unit = qmc.Sobol(len(bnds), seed=seed).random(int(cloud))
+        unit = qmc.Sobol(len(space[0]), seed=seed).random(int(cloud))
         x = (problem.lo + unit * (problem.hi - problem.lo)).T
         _, viol, q, *_ = problem.evaluate(x)
         ts = np.asarray(q.settling_time, dtype=float).ravel()

@@ -13,22 +13,9 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ehsd.errors import ParameterError
-from ehsd.model.records import BatchRecord, FloatArray, as_field
+from ehsd.model.records import BatchRecord, FloatArray, parameter
 
 __all__ = ["DRIVE_UNITS", "PRESETS", "DriveParameters", "preset"]
-
-#: SI unit of every drive parameter, as pint understands it.
-DRIVE_UNITS: dict[str, str] = {
-    "k_eb": "A/V",
-    "T_cw": "s",
-    "k_Qi": "m^3/(s*A)",
-    "T_2a": "s",
-    "T_1a": "s",
-    "F": "m^2",
-    "T_c": "s",
-    "zeta_c": "",
-    "k_fb": "V/m",
-}
 
 
 @dataclass(frozen=True, eq=False)
@@ -69,20 +56,57 @@ class DriveParameters(BatchRecord):
     0.009259259259259259
     """
 
-    k_eb: float | FloatArray
-    T_cw: float | FloatArray
-    k_Qi: float | FloatArray
-    T_2a: float | FloatArray
-    T_1a: float | FloatArray
-    F: float | FloatArray
-    T_c: float | FloatArray
-    zeta_c: float | FloatArray
-    k_fb: float | FloatArray
+    k_eb: float | FloatArray = parameter(
+        unit="A/V",
+        label="transfer coefficient of the electronic block",
+        latex="k_{eb}",
+        positive=True,
+    )
+    T_cw: float | FloatArray = parameter(
+        unit="s", label="time constant of the control winding", latex="T_{cw}", positive=True
+    )
+    k_Qi: float | FloatArray = parameter(
+        unit="m^3/(s*A)",
+        label="flow-rate gain of the electrohydraulic amplifier",
+        latex="k_{Qi}",
+        positive=True,
+    )
+    T_2a: float | FloatArray = parameter(
+        unit="s",
+        label="time constant of the electrohydraulic amplifier",
+        latex="T_{2a}",
+        positive=True,
+    )
+    T_1a: float | FloatArray = parameter(
+        unit="s",
+        label="time constant of the electrohydraulic amplifier",
+        latex="T_{1a}",
+        positive=True,
+    )
+    F: float | FloatArray = parameter(
+        unit="m^2", label="effective area of the hydraulic cylinder", latex="F", positive=True
+    )
+    T_c: float | FloatArray = parameter(
+        unit="s",
+        label="hydromechanical time constant of the cylinder",
+        latex="T_{c}",
+        positive=True,
+    )
+    zeta_c: float | FloatArray = parameter(
+        unit="",
+        label="relative damping coefficient of the cylinder",
+        latex=r"\zeta_{c}",
+        positive=True,
+    )
+    k_fb: float | FloatArray = parameter(
+        unit="V/m",
+        label="transfer coefficient of the feedback gauge",
+        latex="k_{fb}",
+        positive=True,
+    )
 
     def __post_init__(self) -> None:
-        for f in dataclasses.fields(self):
-            object.__setattr__(self, f.name, as_field(f.name, getattr(self, f.name), positive=True))
-        _ = self.shape  # fields must broadcast together
+        self._validate()
 
     @property
     def D_EHSD(self) -> float | FloatArray:
@@ -112,6 +136,9 @@ class DriveParameters(BatchRecord):
             raise ParameterError(name, changes[name], f"one of {', '.join(DRIVE_UNITS)}")
         return dataclasses.replace(self, **changes)  # type: ignore[arg-type]
 
+
+#: SI unit of every drive parameter, as pint understands it.
+DRIVE_UNITS: dict[str, str] = DriveParameters.UNITS
 
 #: The drive of section 4 of the paper.  The paper prints ``k_eb = 1754 Ω⁻¹``; taken as
 #: 1754 A/V the closed loop is unstable at every link setting the paper shows (the tests

@@ -2,20 +2,35 @@
 
 A *design batch* is a record whose numeric fields broadcast together to one shape; a
 single design is a batch of shape ``()``.  Records validate themselves on construction.
+
+Each field is declared once with :func:`parameter`: its SI unit, what it is, its symbol
+and its sign.  Everything that shows or checks a parameter (config units, error messages,
+axis labels, LaTeX, the report's tables) reads that one :class:`Parameter`.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import inspect
 import math
-from typing import Any, Self
+from collections.abc import Mapping
+from dataclasses import dataclass
+from types import MappingProxyType
+from typing import Any, ClassVar, Self
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ehsd.errors import ParameterError
 
-__all__ = ["BatchRecord", "FloatArray", "as_field"]
+__all__ = [
+    "BatchRecord",
+    "FloatArray",
+    "Parameter",
+    "as_field",
+    "declared_parameters",
+    "parameter",
+]
 
 FloatArray = NDArray[np.float64]
 
@@ -56,8 +71,104 @@ def as_field(
     return arr
 
 
+@dataclass(frozen=True)
+class Parameter:
+    """What one parameter of a record is.
+
+    Attributes
+    ----------
+    name
+        Its name, the record's field (``"T_in"``).
+    unit
+        Its SI unit as pint writes it (``"s"``, ``"m^3/(s*A)"``; ``""``: dimensionless).
+    label
+        What it is, as a noun phrase (``"inertia of the link"``); axis labels and tables.
+    latex
+        Its symbol in LaTeX (``"T_{in}"``).
+    positive
+        It must be > 0 (else >= 0).
+    """
+
+    name: str
+    unit: str
+    label: str
+    latex: str
+    positive: bool = False
+
+    @property
+    def sign(self) -> str:
+        """The sign rule as text: ``"> 0"`` or ``">= 0"``."""
+        return "> 0" if self.positive else ">= 0"
+
+
+_NO_DEFAULT: Any = dataclasses.MISSING
+
+
+def parameter(
+    *, unit: str, label: str, latex: str, positive: bool = False, default: Any = _NO_DEFAULT
+) -> Any:
+    """A field of a parameter record, declared with what it is (see :class:`Parameter`).
+
+    Parameters
+    ----------
+    unit, label, latex, positive
+        As for :class:`Parameter`.
+    default
+        The field's default value [SI]; without one the field is required.
+    """
+    meta = {"ehsd": Parameter("", unit, label, latex, positive)}
+    if default is _NO_DEFAULT:
+        return dataclasses.field(metadata=meta)
+    return dataclasses.field(default=default, metadata=meta)
+
+
+def declared_parameters(cls: type) -> dict[str, Parameter]:
+    """The :func:`parameter` fields declared in the body of ``cls``, in order.
+
+    Works while the class is being created (before :func:`dataclasses.dataclass` has
+    turned the fields into defaults), from ``cls.__dict__``.
+    """
+    out: dict[str, Parameter] = {}
+    for name in inspect.get_annotations(cls):
+        value = cls.__dict__.get(name)
+        if isinstance(value, dataclasses.Field) and "ehsd" in value.metadata:
+            out[name] = dataclasses.replace(value.metadata["ehsd"], name=name)
+    return out
+
+
 class BatchRecord:
-    """Mixin for frozen dataclasses whose float fields may hold arrays of designs."""
+    """Mixin for frozen dataclasses whose float fields may hold arrays of designs.
+
+    Subclasses declare their fields with :func:`parameter`; :attr:`PARAMETERS` and
+    :attr:`UNITS` are read from those declarations, and construction checks every field
+    (finite, and its sign).
+    """
+
+    #: The parameters by name, in field order.
+    PARAMETERS: ClassVar[Mapping[str, Parameter]] = MappingProxyType({})
+    #: The SI unit of every parameter, in field order.
+    UNITS: ClassVar[dict[str, str]] = {}
+    #: Prefix of the parameters' names in error messages (``"link."``).
+    KEY_PREFIX: ClassVar[str] = ""
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        own = declared_parameters(cls)
+        if own:
+            cls.PARAMETERS = MappingProxyType(own)
+            cls.UNITS = {name: p.unit for name, p in own.items()}
+
+    def _validate(self) -> None:
+        """Convert every declared parameter to a checked float or read-only array."""
+        for name, spec in self.PARAMETERS.items():
+            value = as_field(
+                self.KEY_PREFIX + name,
+                getattr(self, name),
+                positive=spec.positive,
+                nonnegative=not spec.positive,
+            )
+            object.__setattr__(self, name, value)
+        _ = self.shape  # fields must broadcast together
 
     def _numeric_fields(self) -> dict[str, float | FloatArray]:
         return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}  # type: ignore[arg-type]

@@ -163,6 +163,7 @@ def closed_loop(drive: DriveParameters, link: Link) -> StateSpace:
     >>> sys.order, sys.states
     (6, ('i', 'q', 'q_d', 'v', 'v_d', 'y'))
     """
+    drive = link.drive_for(drive)  # a correction that changes the drive's own blocks
     shape = np.broadcast_shapes(drive.shape, link.shape)
     d = drive.flat(shape)
     flat = link.take(np.arange(int(np.prod(shape, dtype=np.int64))), shape)

@@ -28,58 +28,48 @@ import functools
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from types import MappingProxyType
+from types import MappingProxyType, SimpleNamespace
 from typing import Any
 
 import sympy
 
 from ehsd.errors import ParameterError
+from ehsd.model.links import LINK_TYPES, link_class
+from ehsd.model.parameters import DriveParameters
 
 __all__ = ["LATEX_NAMES", "SYMBOLS", "SymbolicTF", "symbolic_transfer_function"]
 
+
+def _latex_names() -> dict[str, str]:
+    """LaTeX of the drive's parameters, every registered link's, and the paper's shorthands."""
+    names = {n: p.latex for n, p in DriveParameters.PARAMETERS.items()}
+    for cls in LINK_TYPES.values():
+        for n, p in cls.PARAMETERS.items():
+            if names.setdefault(n, p.latex) != p.latex:
+                raise TypeError(f"parameter {n!r} of {cls.kind} has a second LaTeX name")
+    names.update({"D_EHSD": "D_{EHSD}", "k_yu": "k_{yu}", "s": "s"})
+    return names
+
+
 #: LaTeX spelling of every parameter, as the paper writes it.
-LATEX_NAMES: Mapping[str, str] = MappingProxyType(
-    {
-        "k_eb": "k_{eb}",
-        "T_cw": "T_{cw}",
-        "k_Qi": "k_{Qi}",
-        "T_2a": "T_{2a}",
-        "T_1a": "T_{1a}",
-        "F": "F",
-        "T_c": "T_{c}",
-        "zeta_c": r"\zeta_{c}",
-        "k_fb": "k_{fb}",
-        "k": "k",
-        "T": "T",
-        "T_in": "T_{in}",
-        "T_1": "T_{1}",
-        "T_2": "T_{2}",
-        "k_p": "k_{p}",
-        "k_i": "k_{i}",
-        "k_d": "k_{d}",
-        "T_f": "T_{f}",
-        "D_EHSD": "D_{EHSD}",
-        "k_yu": "k_{yu}",
-        "s": "s",
-    }
-)
+LATEX_NAMES: Mapping[str, str] = MappingProxyType(_latex_names())
 
 #: The sympy symbols by parameter name (all ``positive=True``), including ``s``.
 SYMBOLS: Mapping[str, Any] = MappingProxyType(
     {name: sympy.Symbol(name, positive=True) for name in LATEX_NAMES}
 )
 
-_DRIVE = ("k_eb", "T_cw", "k_Qi", "T_2a", "T_1a", "F", "T_c", "zeta_c", "k_fb")
-_LINK_PARAMETERS: dict[str, tuple[str, ...]] = {
-    "none": (),
-    "ideal-pd": ("k", "T"),
-    "real-pd": ("k", "T", "T_in"),
-    "lead-lag": ("k", "T_1", "T_2"),
-    "pid": ("k_p", "k_i", "k_d", "T_f"),
-}
-_ALL_LINK_PARAMETERS = frozenset(p for ps in _LINK_PARAMETERS.values() for p in ps)
-_KNOWN = (*_DRIVE, *sorted(_ALL_LINK_PARAMETERS), "D_EHSD", "k_yu")
-_LATEX_SYMBOLS = {SYMBOLS[name]: tex for name, tex in LATEX_NAMES.items()}
+_DRIVE = tuple(DriveParameters.PARAMETERS)
+
+
+def _link_parameters() -> frozenset[str]:
+    """Every parameter name of a registered kind (kinds may be registered later)."""
+    return frozenset(p for cls in LINK_TYPES.values() for p in cls.PARAMETERS)
+
+
+def _latex_symbols() -> dict[Any, str]:
+    return {_sym(name): tex for name, tex in _latex_names().items()}
+
 
 # Printed by hand so the factors keep the paper's order (sympy would sort them).
 _DEFINITIONS_LATEX = (
@@ -90,7 +80,7 @@ _DEFINITIONS_TEXT = ("D_EHSD = k_eb*k_Qi*k_fb/F", "k_yu = 1/k_fb")
 
 
 def _sym(name: str) -> Any:
-    return SYMBOLS[name]
+    return sympy.Symbol(name, positive=True)
 
 
 def _definitions() -> dict[Any, Any]:
@@ -106,17 +96,20 @@ def _definitions() -> dict[Any, Any]:
 class SymbolicTF:
     r"""Closed-loop transfer function :math:`W(s) = k_{yu}\,N(s)/D(s)` in closed form.
 
-    Normalised as eq. (4) of the paper: the numerator is the correcting link's numerator
-    :math:`N_c(s)` and the denominator is :math:`N_c + s P D_c / D_{EHSD}`, so for the PD
-    links its constant term is :math:`a_0 = k`.  Build it with
+    Normalised as eq. (4) of the paper: for a series link the numerator is the correcting
+    link's numerator :math:`N_c(s)` and the denominator is :math:`N_c + s P D_c / D_{EHSD}`,
+    so for the PD links its constant term is :math:`a_0 = k`; an additional feedback
+    :math:`u_f = (N_f/D_f)\,y` makes them :math:`N_c D_f` and
+    :math:`N_c (D_f + k_{yu} N_f) + s P D_c D_f / D_{EHSD}`.  Build it with
     :func:`symbolic_transfer_function`.
 
     Parameters
     ----------
     link
-        Link type (``"none"``, ``"ideal-pd"``, ``"real-pd"``, ``"lead-lag"``, ``"pid"``).
+        The kind of link (a name of :data:`ehsd.LINK_TYPES`).
     inertia
-        Whether the real PD link keeps its inertia :math:`T_{in}`.
+        Whether the link keeps its inertia (:attr:`ehsd.Link.inertia`: the real PD
+        link's :math:`T_{in}`, the velocity feedback's :math:`T_v`).
     numerator
         Coefficients :math:`b_m, \dots, b_0` of :math:`N(s)` (sympy expressions), highest
         power of :math:`s` first.
@@ -194,8 +187,9 @@ class SymbolicTF:
         >>> print(symbolic_transfer_function("ideal-pd").latex().splitlines()[1])
         a_{0} = k, \\
         """
+        symbols = _latex_symbols()
         num = _poly_text(
-            [sympy.latex(c, symbol_names=_LATEX_SYMBOLS) for c in self.numerator],
+            [sympy.latex(c, symbol_names=symbols) for c in self.numerator],
             "s",
             " ",
             "^{{{}}}",
@@ -211,7 +205,7 @@ class SymbolicTF:
         den = _poly_text([f"a_{{{n - i}}}" for i in range(n + 1)], "s", " ", "^{{{}}}", "({})")
         lines = [rf"W(s) = \frac{{\Delta y(s)}}{{\Delta U(s)}} = \frac{{{num}}}{{{den}}}"]
         for i, c in enumerate(reversed(self.denominator)):
-            lines.append(f"a_{{{i}}} = {sympy.latex(c, symbol_names=_LATEX_SYMBOLS)}")
+            lines.append(f"a_{{{i}}} = {sympy.latex(c, symbol_names=symbols)}")
         lines.extend(_DEFINITIONS_LATEX)
         return ", \\\\\n".join(lines)
 
@@ -290,7 +284,7 @@ class SymbolicTF:
         v = self._check_values(values)
         D = v["D_EHSD"] if "D_EHSD" in v else v["k_eb"] * v["k_Qi"] * v["k_fb"] / v["F"]
         k_yu = v["k_yu"] if "k_yu" in v else 1.0 / v["k_fb"]
-        args = [v.get(name, 0.0) for name in self._free] + [D]
+        args = [v.get(name, 0.0) for name in self._free] + [D, k_yu]
         num, den = self._numeric(*args)
         return [k_yu * float(c) for c in num], [float(c) for c in den]
 
@@ -300,28 +294,32 @@ class SymbolicTF:
         syms: set[Any] = set()
         for c in (*self.numerator, *self.denominator):
             syms |= sympy.sympify(c).free_symbols
-        return tuple(sorted(str(x) for x in syms if str(x) != "D_EHSD"))
+        return tuple(sorted(str(x) for x in syms if str(x) not in ("D_EHSD", "k_yu")))
 
     @functools.cached_property
     def _numeric(self) -> Callable[..., tuple[list[float], list[float]]]:
-        args = [_sym(name) for name in (*self._free, "D_EHSD")]
+        args = [_sym(name) for name in (*self._free, "D_EHSD", "k_yu")]
         fn = sympy.lambdify(args, [list(self.numerator), list(self.denominator)], modules="math")
         return fn  # type: ignore[no-any-return]
 
     def _check_values(self, values: Mapping[str, float]) -> dict[str, float]:
-        own = set(_LINK_PARAMETERS[self.link])
-        if self.link == "real-pd" and not self.inertia:
-            own.discard("T_in")
+        cls = link_class(self.link)
+        own = set(cls.PARAMETERS)
+        idle = cls.inertia if (cls.inertia is not None and not self.inertia) else None
+        own.discard(idle or "")
+        everyone = _link_parameters()
+        known = (*_DRIVE, *sorted(everyone), "D_EHSD", "k_yu")
         out: dict[str, float] = {}
         for key, raw in values.items():
-            if key not in _KNOWN:
-                raise ParameterError(key, raw, f"one of {', '.join(_KNOWN)}")
+            if key not in known:
+                raise ParameterError(key, raw, f"one of {', '.join(known)}")
             value = _as_float(key, raw, positive=key in (*_DRIVE, "D_EHSD", "k_yu"))
-            if key in _ALL_LINK_PARAMETERS and key not in own:
-                if key == "T_in" and self.link == "real-pd":
+            if key in everyone and key not in own:
+                if key == idle:
                     if value == 0.0:
                         continue
-                    expected = "0 here: inertia=False sets T_in = 0 (eq. 4); use inertia=True"
+                    paper = " (eq. 4)" if self.link == "real-pd" else ""
+                    expected = f"0 here: inertia=False sets {key} = 0{paper}; use inertia=True"
                 else:
                     takes = ", ".join(sorted(own)) or "no link parameters"
                     expected = f"no value: link {self.link!r} takes {takes}"
@@ -378,44 +376,34 @@ def _poly_text(coeffs: list[str], s: str, times: str, power: str, group: str) ->
     return " + ".join(terms) if terms else "0"
 
 
-def _link_polynomials(link: str, inertia: bool) -> tuple[Any, Any]:
-    """:math:`N_c(s)` and :math:`D_c(s)` of each link, as in :mod:`ehsd.model.links`."""
-    S = _sym
-    s = S("s")
-    if link == "none":
-        return sympy.Integer(1), sympy.Integer(1)
-    if link == "ideal-pd" or (link == "real-pd" and not inertia):
-        return S("T") * s + S("k"), sympy.Integer(1)
-    if link == "real-pd":
-        return S("T") * s + S("k"), S("T_in") * s + 1
-    if link == "lead-lag":
-        return S("k") * S("T_1") * s + S("k"), S("T_2") * s + 1
-    kp, ki, kd, tf = S("k_p"), S("k_i"), S("k_d"), S("T_f")
-    return (kp * tf + kd) * s**2 + (kp + ki * tf) * s + ki, tf * s**2 + s
-
-
 def symbolic_transfer_function(link: str = "real-pd", *, inertia: bool = False) -> SymbolicTF:
     r"""Closed-loop transfer function of the drive with a correcting link, in closed form.
 
-    :math:`W(s) = k_{yu} N_c / (N_c + s P D_c / D_{EHSD})`; for ``"real-pd"`` without
-    inertia (or ``"ideal-pd"``) this is eq. (4) of the paper.  Results are cached: equal
-    arguments return the same object.
+    :math:`W(s) = k_{yu} N_c / (N_c + s P D_c / D_{EHSD})` for a series link; for
+    ``"real-pd"`` without inertia (or ``"ideal-pd"``) this is eq. (4) of the paper.  An
+    additional feedback :math:`u_f = (N_f/D_f)\,y` joins the gauge:
+    :math:`W = k_{yu} N_c D_f / (N_c (D_f + k_{yu} N_f) + s P D_c D_f / D_{EHSD})`; a link
+    that changes the drive's blocks enters :math:`P` and :math:`D_{EHSD}`.  Each kind's
+    polynomials are those of its class (:meth:`ehsd.Link.series`, ...).  Results are
+    cached: equal arguments return the same object.
 
     Parameters
     ----------
     link
-        ``"none"`` (:math:`W_c = 1`), ``"ideal-pd"`` (eq. 1, :math:`Ts + k`), ``"real-pd"``
-        (eq. 2, :math:`(Ts + k)/(T_{in}s + 1)`), ``"lead-lag"``
-        (:math:`k(T_1s+1)/(T_2s+1)`) or ``"pid"``
-        (:math:`k_p + k_i/s + k_d s/(T_f s + 1)`).
+        The kind (a name of :data:`ehsd.LINK_TYPES`): ``"none"`` (:math:`W_c = 1`),
+        ``"ideal-pd"`` (eq. 1, :math:`Ts + k`), ``"real-pd"`` (eq. 2,
+        :math:`(Ts + k)/(T_{in}s + 1)`), ``"lead-lag"`` (:math:`k(T_1s+1)/(T_2s+1)`),
+        ``"pid"`` (:math:`k_p + k_i/s + k_d s/(T_f s + 1)`), ``"acceleration-fb"``,
+        ``"velocity-fb"``, ...
     inertia
-        Only for ``"real-pd"``: keep :math:`T_{in}` (7th-order denominator, not printed in
-        the paper).  If false, :math:`T_{in} = 0` as the paper assumes for eq. (4).
+        Keep the link's inertia (:attr:`ehsd.Link.inertia`, the real PD link's
+        :math:`T_{in}`: a 7th-order denominator, not printed in the paper).  If false it is
+        0, as the paper assumes for eq. (4).  Only for kinds that have one.
 
     Raises
     ------
     ParameterError
-        If ``link`` is unknown, or ``inertia`` is set for a link other than ``"real-pd"``.
+        If ``link`` is unknown, or ``inertia`` is set for a kind without an inertia.
 
     Examples
     --------
@@ -425,32 +413,67 @@ def symbolic_transfer_function(link: str = "real-pd", *, inertia: bool = False) 
     >>> len(symbolic_transfer_function("real-pd", inertia=True).denominator) - 1
     7
     """
-    if link not in _LINK_PARAMETERS:
-        raise ParameterError("link", link, f"one of {', '.join(_LINK_PARAMETERS)}")
-    if inertia and link != "real-pd":
+    cls = link_class(link)
+    if inertia and cls.inertia is None:
+        has = [k for k, c in LINK_TYPES.items() if c.inertia is not None]
         raise ParameterError(
-            "inertia", inertia, f"False for link {link!r}: only 'real-pd' has the inertia T_in"
+            "inertia",
+            inertia,
+            f"False for link {link!r}: only {', '.join(repr(k) for k in has)} have an inertia",
         )
-    return _build(link, bool(inertia))
+    return _build(cls.kind, bool(inertia))
 
 
-@functools.lru_cache(maxsize=8)  # 6 valid (link, inertia) pairs; arguments checked by caller
+def _expand_coefficients(expr: Any, s: Any) -> list[Any]:
+    return [sympy.expand(c) for c in sympy.Poly(sympy.expand(expr), s).all_coeffs()]
+
+
+@functools.lru_cache(maxsize=64)  # (kind, inertia) pairs; arguments checked by the caller
 def _build(link: str, inertia: bool) -> SymbolicTF:
     """Expand the closed loop (slow part of :func:`symbolic_transfer_function`, cached)."""
     S = _sym
     s = S("s")
-    n_c, d_c = _link_polynomials(link, inertia)
-    p = (
-        (S("T_cw") * s + 1)
-        * (S("T_2a") ** 2 * s**2 + S("T_1a") * s + 1)
-        * (S("T_c") ** 2 * s**2 + 2 * S("zeta_c") * S("T_c") * s + 1)
+    cls = link_class(link)
+    p = SimpleNamespace(**{name: S(name) for name in cls.PARAMETERS})
+    if cls.inertia is not None and not inertia:
+        setattr(p, cls.inertia, sympy.Integer(0))
+    d = SimpleNamespace(**{name: S(name) for name in _DRIVE})
+    changes = cls.drive_change(d, p)
+    for name, value in changes.items():
+        setattr(d, name, value)
+    num_c, den_c = (_polynomial(c, s) for c in cls.series(p))
+    fb = cls.feedback(p)
+    num_f, den_f = (
+        (sympy.Integer(0), sympy.Integer(1))
+        if fb is None
+        else (_polynomial(fb[0], s), _polynomial(fb[1], s))
     )
-    n_coeffs = [sympy.expand(c) for c in sympy.Poly(n_c, s).all_coeffs()]
-    p_coeffs = [sympy.expand(c) for c in sympy.Poly(sympy.expand(s * p * d_c), s).all_coeffs()]
-    degree = max(len(n_coeffs), len(p_coeffs)) - 1
-    n_full = [sympy.Integer(0)] * (degree + 1 - len(n_coeffs)) + n_coeffs
-    p_full = [sympy.Integer(0)] * (degree + 1 - len(p_coeffs)) + p_coeffs
+    plant = (
+        (d.T_cw * s + 1)
+        * (d.T_2a**2 * s**2 + d.T_1a * s + 1)
+        * (d.T_c**2 * s**2 + 2 * d.zeta_c * d.T_c * s + 1)
+    )
+    # the drive's gain: the symbol D_EHSD, or its definition when the link changes it
+    gain = S("D_EHSD")
+    if {"k_eb", "k_Qi", "k_fb", "F"} & set(changes):
+        gain = d.k_eb * d.k_Qi * d.k_fb / d.F
+    n_coeffs = _expand_coefficients(num_c * den_f, s)
+    link_part = _expand_coefficients(num_c * (den_f + S("k_yu") * num_f), s)
+    plant_part = _expand_coefficients(s * plant * den_c * den_f, s)
+    degree = max(len(link_part), len(plant_part)) - 1
+    n_full = [sympy.Integer(0)] * (degree + 1 - len(link_part)) + link_part
+    p_full = [sympy.Integer(0)] * (degree + 1 - len(plant_part)) + plant_part
     # The link's part and the plant's part stay apart, so a1 prints as T + 1/D_EHSD and
     # the plant's part as one polynomial over D_EHSD, as in the paper.
-    den = tuple(nc + pc / S("D_EHSD") for nc, pc in zip(n_full, p_full, strict=True))
+    den = tuple(nc + pc / gain for nc, pc in zip(n_full, p_full, strict=True))
     return SymbolicTF(link=link, inertia=inertia, numerator=tuple(n_coeffs), denominator=den)
+
+
+def _polynomial(coefficients: Any, s: Any) -> Any:
+    """``c_n s^n + ... + c_0`` from coefficients, highest power first."""
+    n = len(coefficients) - 1
+    terms = [
+        (sympy.Rational(c) if isinstance(c, float) else sympy.sympify(c)) * s ** (n - i)
+        for i, c in enumerate(coefficients)
+    ]  # a float constant of a kind's law (0.0, 1.0) as the exact number
+    return sum(terms, sympy.Integer(0))

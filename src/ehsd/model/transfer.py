@@ -76,6 +76,7 @@ def loop_polynomials(
     numerator and denominator (a PID without integral action) are cancelled first.
     Shapes ``(size, m)``, zero-padded on the left to a common degree.
     """
+    drive = link.drive_for(drive)  # a correction that changes the drive's own blocks
     shape = np.broadcast_shapes(drive.shape, link.shape)
     size = int(np.prod(shape, dtype=np.int64))
     num_c, den_c = link.polynomials()
@@ -176,8 +177,9 @@ def transfer_function(drive: DriveParameters, link: Link) -> TransferFunction:
     shape = np.broadcast_shapes(drive.shape, link.shape)
     if shape == ():
         num, den = num.reshape(-1), den.reshape(-1)
-    k_yu = np.broadcast_to(np.asarray(drive.k_yu), shape)
-    D = np.broadcast_to(np.asarray(drive.D_EHSD), shape)
+    changed = link.drive_for(drive)
+    k_yu = np.broadcast_to(np.asarray(changed.k_yu), shape)
+    D = np.broadcast_to(np.asarray(changed.D_EHSD), shape)
     return TransferFunction(
         num, den, float(k_yu) if shape == () else k_yu.copy(), float(D) if shape == () else D.copy()
     )

@@ -9,6 +9,7 @@ Examples
 --------
 >>> import ehsd
 >>> from ehsd.report.plots import step_figure
+>>> from ehsd.report.text import link_label
 >>> drive, link = ehsd.preset("paper"), ehsd.RealPD(k=6, T=0.04)
 >>> r = ehsd.step_response(drive, link)
 >>> fig = step_figure([(link_label(link), r)], steady_state=0.25)
@@ -32,8 +33,10 @@ import numpy as np
 from ehsd.compute.quality import CHARACTERS, StepQuality
 from ehsd.compute.simulation import Response
 from ehsd.errors import ParameterError
-from ehsd.model.links import Link
+from ehsd.model.links import RealPD
+from ehsd.model.records import Parameter
 from ehsd.report.files import atomic_write, check_output_path
+from ehsd.report.text import parameter_label, short, unit_suffix
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -51,10 +54,7 @@ __all__ = [
     "bode_figure",
     "choice_figure",
     "inertia_figure",
-    "link_label",
     "map_figure",
-    "parameter_label",
-    "parameters_text",
     "pareto_figure",
     "poles_figure",
     "render_figure",
@@ -79,60 +79,6 @@ CHARACTER_COLOURS: dict[str, str] = {
     "unstable": "#e0e0e0",
     "unresolved": "#ffffff",
 }
-
-_UNIT_TEXT = {"": "", "s": " s", "1/s": " 1/s"}
-
-#: Axis labels of the link parameters (quantity, symbol) by name.
-_PARAMETER_LABELS: dict[str, str] = {
-    "k": "coefficient $k$",
-    "T": "time constant $T$",
-    "T_in": "inertia $T_{in}$",
-    "T_1": "time constant $T_1$",
-    "T_2": "time constant $T_2$",
-    "k_p": "gain $k_p$",
-    "k_i": "gain $k_i$",
-    "k_d": "gain $k_d$",
-    "T_f": "filter time constant $T_f$",
-}
-
-
-def _number(x: float) -> str:
-    return f"{x + 0.0:.4g}"
-
-
-def link_label(link: Link) -> str:
-    """The link's type and parameters with units, as a legend entry.
-
-    Examples
-    --------
-    >>> from ehsd import IdealPD, NoLink
-    >>> link_label(IdealPD(k=6, T=0.04)), link_label(NoLink())
-    ('ideal-pd k = 6, T = 0.04 s', 'none')
-    """
-    parts = parameters_text(link)
-    return f"{link.kind} {parts}" if parts else link.kind
-
-
-def parameters_text(link: Link) -> str:
-    """The link's parameters with units, without its type (``""`` for none).
-
-    Examples
-    --------
-    >>> from ehsd import RealPD
-    >>> parameters_text(RealPD(k=5.302, T=0.04981, T_in=1.17e-4))
-    'k = 5.302, T = 0.04981 s, T_in = 0.000117 s'
-    """
-    parts = []
-    for name, unit in link.UNITS.items():
-        value = getattr(link, name)
-        shown = _number(float(value)) if np.ndim(value) == 0 else str(np.asarray(value).tolist())
-        parts.append(f"{name} = {shown}{_UNIT_TEXT.get(unit, ' ' + unit)}")
-    return ", ".join(parts)
-
-
-def parameter_label(name: str, unit: str) -> str:
-    """Axis label of a link parameter: quantity, symbol and unit (``[-]`` if none)."""
-    return f"{_PARAMETER_LABELS.get(name, name)} [{unit or '-'}]"
 
 
 def _new_figure(width: float, height: float) -> Figure:
@@ -376,10 +322,8 @@ def map_figure(
     y: np.ndarray,
     quality: StepQuality,
     *,
-    x_name: str = "k",
-    y_name: str = "T",
-    x_unit: str = "",
-    y_unit: str = "s",
+    x_param: Parameter = RealPD.PARAMETERS["k"],
+    y_param: Parameter = RealPD.PARAMETERS["T"],
     boundary: tuple[np.ndarray, np.ndarray] | None = None,
     boundary_label: str = "stability boundary",
     marks: Sequence[tuple[str, float, float, str]] = (),
@@ -397,8 +341,8 @@ def map_figure(
         The axes' values (SI), shapes (M,) and (N,), increasing.
     quality
         Figures over the grid, shape (M, N).
-    x_name, y_name, x_unit, y_unit
-        The parameters' names (``"k"``, ``"T"``) and SI units, for the axis labels.
+    x_param, y_param
+        The two parameters (their names, units and symbols label the axes).
     boundary
         ``(x_b, y_b)``: the stability limit ``y*`` at each ``x_b`` (NaN or inf where there
         is none in the range); drawn as a line.
@@ -489,19 +433,21 @@ def map_figure(
         ax.text(
             0.5,
             0.98,
-            f"all unstable above, up to {y_name} = {_number(float(y[-1]))}"
-            f"{_UNIT_TEXT.get(y_unit, ' ' + y_unit)}",
+            f"all unstable above, up to {y_param.name} = {short(float(y[-1]))}"
+            f"{unit_suffix(y_param.unit)}",
             transform=ax.transAxes,
             ha="center",
             va="top",
             fontsize="small",
             color="0.25",
         )
-    ax.set_xlabel(parameter_label(x_name, x_unit))
-    ax.set_ylabel(parameter_label(y_name, y_unit))
+    ax.set_xlabel(parameter_label(x_param))
+    ax.set_ylabel(parameter_label(y_param))
     fig.legend(handles=handles, loc="outside lower center", ncols=3, fontsize="small")
     fig.suptitle(
-        title if title is not None else f"Character of the transient over ({x_name}, {y_name})"
+        title
+        if title is not None
+        else f"Character of the transient over ({x_param.name}, {y_param.name})"
     )
     return fig
 
@@ -773,9 +719,7 @@ def robust_histograms_figure(check: RobustCheck, *, title: str | None = None) ->
         ax.stairs(counts, edges, color="C0", linewidth=1.0)
         mid = check.percentiles.get(name, [math.nan] * len(PERCENTILES))[median]
         if math.isfinite(mid):
-            ax.axvline(
-                mid, color="C3", linestyle="--", linewidth=1.0, label=f"median {_number(mid)}"
-            )
+            ax.axvline(mid, color="C3", linestyle="--", linewidth=1.0, label=f"median {short(mid)}")
             ax.legend(loc="upper right", fontsize="small")
     stable = 100.0 * check.stable_fraction
     heading = title if title is not None else "Figures over the drives within tolerance"
@@ -881,7 +825,7 @@ def choice_figure(choice: Choice, *, title: str | None = None) -> Figure:
         if y is None:
             continue
         ts = float(cand.quality.settling_time)
-        label = f"{cand.kind}: $t_s$ = {_number(ts)} s" + ("" if cand.feasible else " (infeasible)")
+        label = f"{cand.kind}: $t_s$ = {short(ts)} s" + ("" if cand.feasible else " (infeasible)")
         ax.plot(
             t,
             y,

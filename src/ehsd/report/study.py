@@ -26,8 +26,6 @@ from __future__ import annotations
 
 import base64
 import csv
-import html
-import inspect
 import io
 import json
 import math
@@ -46,10 +44,21 @@ from ehsd.compute import frequency as _frequency
 from ehsd.compute import quality as _quality
 from ehsd.compute.quality import METRIC_UNITS_ASCII, METRICS, StepQuality
 from ehsd.errors import OutputError
-from ehsd.model.links import IdealPD, Link, NoLink, RealPD
-from ehsd.model.parameters import DRIVE_UNITS, DriveParameters
+from ehsd.model.links import Link, NoLink, RealPD
+from ehsd.model.parameters import DriveParameters
 from ehsd.model.transfer import transfer_function
 from ehsd.report.files import atomic_write, check_output_directory, staging, swap_in
+from ehsd.report.text import (
+    design_name,
+    escape,
+    latex_html,
+    link_label,
+    parameters_text,
+    pct,
+    plain_number,
+    sig,
+    unit_html,
+)
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -98,52 +107,16 @@ Progress = Callable[[str, int, int], None]
 # --------------------------------------------------------------------------- numbers
 
 
-def _sig(x: float, digits: int = 3) -> str:
-    """``x`` with ``digits`` significant digits, trailing zeros kept (0.300), no '-0'."""
-    if not math.isfinite(x):
-        return "∞" if x > 0 else ("−∞" if x < 0 else "—")
-    if x == 0:
-        return "0"
-    text = f"{x + 0.0:#.{digits}g}"
-    if "e" not in text:
-        text = text.rstrip(".")
-    return text.replace("-", "−")
+_sig = sig
+_plain_number = plain_number
+_pct = pct
 
 
-def _plain_number(x: float) -> str:
-    """A parameter value as written by a user: 6, 0.04, 1.754 (up to 6 digits)."""
-    return f"{x + 0.0:.6g}".replace("-", "−")
+def _parameters_text(link: Link) -> str:
+    return parameters_text(link, number=plain_number, skip_idle_inertia=True)
 
 
-def _pct(x: float) -> str:
-    return f"{_sig(x)} %"
-
-
-_LINK_NAMES = {
-    "none": "no correcting link",
-    "ideal-pd": "ideal PD link",
-    "real-pd": "real PD link",
-    "lead-lag": "lead-lag link",
-    "pid": "PID link",
-}
-_UNIT_WORDS = {"": "", "s": " s", "1/s": " 1/s"}
-
-
-def _parameters_text(link: Link, *, skip_zero_inertia: bool = True) -> str:
-    parts = []
-    for name, unit in link.UNITS.items():
-        value = float(getattr(link, name))
-        if skip_zero_inertia and name == "T_in" and value == 0.0:
-            continue
-        parts.append(f"{name} = {_plain_number(value)}{_UNIT_WORDS.get(unit, ' ' + unit)}")
-    return ", ".join(parts)
-
-
-def _design_name(link: Link) -> str:
-    """``"the real PD link k = 6, T = 0.04 s"`` (T_in left out when it is 0)."""
-    params = _parameters_text(link)
-    name = _LINK_NAMES.get(link.kind, f"{link.kind} link")
-    return f"the {name} {params}" if params else f"the drive with {name}"
+_design_name = design_name
 
 
 def _cap(text: str) -> str:
@@ -356,7 +329,7 @@ def _list(values: np.ndarray, unit: str = "") -> str:
 
 def _pd_prefix(r: StudyResult) -> str:
     """``"A"`` (of "At k = ...") for a PD link; naming the real PD link for another."""
-    if isinstance(r.link, (RealPD, IdealPD)):
+    if r.link.pd_point() is not None:
         return "A"
     return "With the real PD link instead of the configured one, a"
 
@@ -447,7 +420,7 @@ def _inertia_sentences(r: StudyResult) -> list[str]:
     ratio = st.ratio
     subject = (
         "The settling time"
-        if isinstance(r.link, RealPD)
+        if r.link.pd_point() is not None
         else f"For the real PD link k = {_plain_number(r.T_family.fixed['k'])}, T = 0 s the "
         "settling time"
     )
@@ -493,12 +466,10 @@ def _inertia_sentences(r: StudyResult) -> list[str]:
 
 def _configured_on_map(r: StudyResult) -> tuple[float, float] | None:
     """The configured link as a point (k, T) of the map, if it is one."""
-    link = r.link
+    point = r.link.pd_point()
     t_in_map = float(r.k_family.fixed.get("T_in", 0.0))
-    if isinstance(link, RealPD) and float(link.T_in) == t_in_map:
-        return float(link.k), float(link.T)
-    if isinstance(link, IdealPD) and t_in_map == 0.0:
-        return float(link.k), float(link.T)
+    if point is not None and point["T_in"] == t_in_map:
+        return point["k"], point["T"]
     return None
 
 
@@ -845,7 +816,7 @@ def study_figures(result: StudyResult) -> dict[str, Figure]:
     r = result
     band = r.band
     figures: dict[str, Figure] = {}
-    corrected = fg.link_label(r.link)
+    corrected = link_label(r.link)
     stable_c = _stable(r.corrected)
     ts = [_f(q, "settling_time") if _stable(q) else None for q in (r.baseline, r.corrected)]
     shown = [f", t_s = {_sig(v)} s (dotted)" if v is not None else "" for v in ts]
@@ -863,9 +834,7 @@ def study_figures(result: StudyResult) -> dict[str, Figure]:
         (r.T_family, "Family over T (Fig. 6 of the paper)"),
     ):
         stable = np.asarray(f.quality.stable)
-        curves = [
-            (fg.link_label(_member_link(f, float(v))), f.y[i]) for i, v in enumerate(f.values)
-        ]
+        curves = [(link_label(_member_link(f, float(v))), f.y[i]) for i, v in enumerate(f.values)]
         unstable = [float(v) for v, ok in zip(f.values, stable, strict=True) if not ok]
         note = None
         if unstable:
@@ -892,7 +861,7 @@ def study_figures(result: StudyResult) -> dict[str, Figure]:
         title=(
             "Inertia of the link against condition (3): "
             f"k = {_plain_number(float(getattr(r.link, 'k', 6.0)))}"
-            if isinstance(r.link, RealPD)
+            if r.link.pd_point() is not None
             else "Inertia of the link against condition (3)"
         ),
     )
@@ -970,45 +939,12 @@ a { color: #1f4e8c; }
 }
 """
 
-_DRIVE_SYMBOLS = {
-    "k_eb": "k<sub>eb</sub>",
-    "T_cw": "T<sub>cw</sub>",
-    "k_Qi": "k<sub>Qi</sub>",
-    "T_2a": "T<sub>2a</sub>",
-    "T_1a": "T<sub>1a</sub>",
-    "F": "F",
-    "T_c": "T<sub>c</sub>",
-    "zeta_c": "ζ<sub>c</sub>",
-    "k_fb": "k<sub>fb</sub>",
-}
-
 
 def _e(text: object) -> str:
-    return html.escape(str(text), quote=True)
+    return escape(text)
 
 
-def _unit_html(unit: str) -> str:
-    if not unit:
-        return "–"
-    return _e(unit.replace("^3", "³").replace("^2", "²").replace("*", "·"))
-
-
-def _parameter_descriptions(obj: object) -> dict[str, str]:
-    """``name → description`` from a numpydoc ``Parameters`` section (units dropped)."""
-    doc = inspect.getdoc(obj) or ""
-    match = re.search(r"^Parameters\n-+\n(.*?)(?:\n\n[A-Z][a-z]+\n-+\n|\Z)", doc, re.S | re.M)
-    out: dict[str, str] = {}
-    if not match:
-        return out
-    names: list[str] = []
-    for line in match.group(1).splitlines():
-        if line and not line.startswith(" "):
-            names = [n.strip() for n in line.split(",")]
-        elif line.strip():
-            text = re.sub(r"\s*\[[^\]]*\]\.?$", "", line.strip())
-            for n in names:
-                out[n] = (out.get(n, "") + " " + text).strip()
-    return out
+_unit_html = unit_html
 
 
 _TEX = (
@@ -1181,16 +1117,15 @@ def _quality_cells(q: StepQuality, index: int | tuple[int, ...] = ()) -> list[st
 
 def _drive_section(r: StudyResult) -> str:
     d: DriveParameters = r.drive
-    desc = _parameter_descriptions(DriveParameters)
     rows = [
         [
-            _DRIVE_SYMBOLS.get(n, _e(n)),
+            latex_html(spec.latex),
             f"<code>{_e(n)}</code>",
-            _e(desc.get(n, "")),
+            _e(_cap(spec.label)),
             _e(_plain_number(float(getattr(d, n)))),
-            _unit_html(u),
+            _unit_html(spec.unit),
         ]
-        for n, u in DRIVE_UNITS.items()
+        for n, spec in DriveParameters.PARAMETERS.items()
     ]
     derived = [
         ("D<sub>EHSD</sub>", "D_EHSD", "open-loop gain k_eb·k_Qi·k_fb/F", float(d.D_EHSD), "1/s"),
@@ -1243,7 +1178,7 @@ def _drive_section(r: StudyResult) -> str:
         "control winding → electrohydraulic amplifier → hydraulic cylinder, closed by the "
         "position feedback gauge; the correcting link W<sub>c</sub>(s) precedes the "
         "electronic block.</p>"
-        f"{table}<h3>Correcting link: {_e(_LINK_NAMES.get(link.kind, link.kind))} "
+        f"{table}<h3>Correcting link: {_e(link.title)} "
         f"(<code>{_e(link.kind)}</code>)</h3>{link_table}{inputs}"
     )
 
@@ -1266,7 +1201,8 @@ def _tf_section(r: StudyResult) -> str:
     den = np.asarray(w.denominator, dtype=float).ravel().tolist()
     import sympy
 
-    inertia = isinstance(r.link, RealPD) and float(r.link.T_in) > 0
+    idle = r.link.inertia
+    inertia = idle is not None and float(getattr(r.link, idle)) > 0
     closed = symbolic_transfer_function(r.link.kind, inertia=inertia)
     symbols = closed.coefficients()
     rows = []

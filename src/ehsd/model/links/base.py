@@ -1,0 +1,353 @@
+r"""What a correcting link is, and the registry of its kinds.
+
+Every kind of correction is one class, a frozen record of its parameters (scalars or
+arrays: a batch of links of one kind), and everything ehsd knows about the kind is defined
+on that class:
+
+* its config name :attr:`Link.kind`, its display name :attr:`Link.title` and formula;
+* its parameters, each declared once with :func:`ehsd.model.records.parameter` (SI unit,
+  what it is, LaTeX symbol, sign);
+* where it enters the structural scheme, :attr:`Link.entry`: ``"series"`` (before the
+  control winding, :math:`W_c = N_c/D_c`), ``"feedback"`` (an additional feedback from a
+  measured signal of the drive into the electronic block's input,
+  :math:`u_f = (N_f/D_f)\,y`), or ``"drive"`` (it changes parameters of the drive's own
+  blocks);
+* its polynomials, written once in :meth:`Link.series` / :meth:`Link.feedback` /
+  :meth:`Link.drive_change` for numbers, arrays and sympy symbols alike;
+* its state-space realisation (:meth:`Link.realise`, :meth:`Link.feedback_block`);
+* its default tuning problem for a drive (:meth:`Link.tuning`).
+
+Defining such a class registers it (:data:`LINK_TYPES`): the config reader, the symbolic
+transfer function, the study, the tuner, the choice and the reports all read the kind from
+the registry, so adding a kind is one class plus its tests.
+
+The realisation of a series link is
+
+.. math:: \dot x_l = A_l x_l + B_l u,\qquad w = C_l x_l + D_l u + E\,\dot u,
+
+where the derivative feed-through :math:`E` is non-zero only for an improper link (the
+ideal PD, eq. 1); it is absorbed by the control winding when the scheme is assembled
+(:mod:`ehsd.model.scheme`), so the closed loop stays proper.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from types import MappingProxyType, SimpleNamespace
+from typing import Any, ClassVar, Literal, NamedTuple
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ehsd.errors import ParameterError
+from ehsd.model.records import BatchRecord, FloatArray
+
+__all__ = [
+    "LINK_TYPES",
+    "DriveScale",
+    "Entry",
+    "FeedbackBlock",
+    "Link",
+    "LinkRealisation",
+    "link_class",
+    "make_link",
+    "unregister",
+]
+
+#: Where a kind of correction enters the structural scheme.
+Entry = Literal["series", "feedback", "drive"]
+
+#: Coefficient lists of a polynomial, highest power first (numbers, arrays or symbols).
+Coefficients = Sequence[Any]
+
+
+class LinkRealisation(NamedTuple):
+    """State-space realisation of a flat batch of links with one structure.
+
+    Shapes: ``A`` (N, m, m), ``B`` (N, m), ``C`` (N, m), ``D`` (N,), ``E`` (N,).
+    """
+
+    A: FloatArray
+    B: FloatArray
+    C: FloatArray
+    D: FloatArray
+    E: FloatArray
+
+
+class FeedbackBlock(NamedTuple):
+    """Additional feedback from a measured signal of the drive into the electronic block's
+    input: ``z' = A z + B s``, ``u_f = C z + D s`` with ``s`` the named signal
+    (``"velocity"`` [m/s] or ``"acceleration"`` [m/s²]).
+
+    Shapes: ``A`` (N, m, m), ``B`` (N, m), ``C`` (N, m), ``D`` (N,).
+    """
+
+    signal: str
+    A: FloatArray
+    B: FloatArray
+    C: FloatArray
+    D: FloatArray
+
+
+@dataclass(frozen=True)
+class DriveScale:
+    """The scales of a drive that the default tuning bounds of every kind follow.
+
+    Attributes
+    ----------
+    k_max
+        Stability limit of the real PD link's k at T = 0 [-] (1e3 if none).
+    T_max
+        1.05 times the largest stability limit T*(k) of the real PD link over k in
+        (0, k_max) [s] (1 s if none).
+    T_min
+        The drive's smallest time constant [s].
+    D_EHSD
+        Open-loop gain [1/s].
+    k_fb
+        Transfer coefficient of the feedback gauge [V/m].
+    """
+
+    k_max: float
+    T_max: float
+    T_min: float
+    D_EHSD: float
+    k_fb: float
+
+
+def _zeros(n: int, m: int) -> tuple[FloatArray, FloatArray, FloatArray]:
+    return np.zeros((n, m, m)), np.zeros((n, m)), np.zeros((n, m))
+
+
+_REGISTRY: dict[str, type[Link]] = {}
+
+#: Link classes by their config name, in the order they were defined (read-only view of
+#: the registry; defining a subclass of :class:`Link` with a ``kind`` adds it).
+LINK_TYPES: Mapping[str, type[Link]] = MappingProxyType(_REGISTRY)
+
+
+def unregister(kind: str) -> None:
+    """Remove a kind from the registry (for kinds defined by tests or plug-ins)."""
+    _REGISTRY.pop(kind, None)
+
+
+class Link(BatchRecord):
+    """Base class of correcting links (see the module documentation).
+
+    A subclass is a frozen dataclass whose fields are declared with
+    :func:`ehsd.model.records.parameter`; giving it a :attr:`kind` registers it.
+    """
+
+    #: Config name (``"real-pd"``).
+    kind: ClassVar[str]
+    #: Display name (``"real PD link"``).
+    title: ClassVar[str]
+    #: Its transfer function or law, as plain text.
+    formula: ClassVar[str]
+    #: Where it enters the scheme.
+    entry: ClassVar[Entry] = "series"
+    #: The parameter that is the link's own inertia (0 is the idealised link), or None.
+    inertia: ClassVar[str | None] = None
+    KEY_PREFIX: ClassVar[str] = "link."
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        if "kind" not in cls.__dict__:
+            return  # an abstract family (shared methods, no kind of its own)
+        for name in ("title", "formula"):
+            if not isinstance(getattr(cls, name, None), str):
+                raise TypeError(f"link kind {cls.kind!r} must define {name}")
+        if cls.entry == "feedback" and cls.feedback is Link.feedback:
+            raise TypeError(f"link kind {cls.kind!r}: entry 'feedback' needs feedback()")
+        if cls.entry == "drive" and cls.drive_change is Link.drive_change:
+            raise TypeError(f"link kind {cls.kind!r}: entry 'drive' needs drive_change()")
+        if cls.inertia is not None and cls.inertia not in cls.PARAMETERS:
+            raise TypeError(f"link kind {cls.kind!r}: inertia {cls.inertia!r} is no parameter")
+        old = _REGISTRY.get(cls.kind)
+        if old is not None and (old.__module__, old.__qualname__) != (
+            cls.__module__,
+            cls.__qualname__,
+        ):
+            raise TypeError(f"link kind {cls.kind!r} is defined twice ({old.__qualname__})")
+        _REGISTRY[cls.kind] = cls
+
+    def __post_init__(self) -> None:
+        self._validate()
+
+    # ------------------------------------------------------------------ the laws
+
+    @staticmethod
+    def series(p: Any) -> tuple[Coefficients, Coefficients]:
+        """Numerator and denominator of the series link :math:`W_c = N_c/D_c`, highest
+        power first, from the parameters ``p`` (attributes: numbers, arrays or sympy
+        symbols).  Default: :math:`W_c = 1`."""
+        return [1.0], [1.0]
+
+    @staticmethod
+    def feedback(p: Any) -> tuple[Coefficients, Coefficients] | None:
+        """Numerator and denominator of the additional feedback
+        :math:`u_f = (N_f/D_f)\\,y` into the electronic block's input [V/m], or None
+        (series links).  :math:`N_f` has a factor :math:`s` (a derivative)."""
+        return None
+
+    @staticmethod
+    def drive_change(d: Any, p: Any) -> dict[str, Any]:
+        """The drive parameters the link changes, ``{name: new value}``, from the drive's
+        parameters ``d`` and the link's ``p`` (numbers, arrays or symbols).  Default:
+        none."""
+        return {}
+
+    # ------------------------------------------------------------------ numbers
+
+    def values(self) -> SimpleNamespace:
+        """The parameters as a namespace of floats or arrays (for :meth:`series`...)."""
+        return SimpleNamespace(**{name: getattr(self, name) for name in self.PARAMETERS})
+
+    def _stack(self, coefficients: Coefficients) -> FloatArray:
+        shape = self.shape
+        return np.stack(
+            [np.broadcast_to(np.asarray(c, dtype=np.float64), shape) for c in coefficients],
+            axis=-1,
+        )
+
+    def polynomials(self) -> tuple[FloatArray, FloatArray]:
+        """Numerator and denominator of :math:`W_c(s)`, highest power first.
+
+        Returns arrays of shape ``self.shape + (degree + 1,)``; leading coefficients may
+        be zero where a parameter is zero.
+        """
+        num, den = self.series(self.values())
+        return self._stack(num), self._stack(den)
+
+    def feedback_polynomials(self) -> tuple[FloatArray, FloatArray]:
+        """Additional feedback into the electronic block's input, ``u_f = (N_f/D_f)·y``
+        [V]; shapes ``self.shape + (m,)``.  Series links have none: ``0/1``."""
+        fb = self.feedback(self.values())
+        if fb is None:
+            return np.zeros((*self.shape, 1)), np.ones((*self.shape, 1))
+        return self._stack(fb[0]), self._stack(fb[1])
+
+    def drive_for(self, drive: Any) -> Any:
+        """The drive as the link leaves it (:meth:`drive_change`); broadcast with the
+        link's batch.  ``drive`` is a :class:`ehsd.DriveParameters`."""
+        changes = self.drive_change(drive, self.values())
+        return drive.replace(**changes) if changes else drive
+
+    def structure(self) -> FloatArray:
+        """An integer code per design; designs with equal codes share one realisation."""
+        return np.zeros(self.shape)
+
+    def realise(self) -> LinkRealisation:
+        """State-space realisation of the series part for the flat batch (all designs of
+        one structure).  Default: the gain of :meth:`series` when it is a constant."""
+        p = self.flat()
+        n = max((v.size for v in p.values()), default=1)
+        num, den = self.polynomials()
+        if num.shape[-1] != 1 or den.shape[-1] != 1:
+            raise NotImplementedError(f"{self.kind}: a dynamic series link must define realise()")
+        gain = np.broadcast_to((num[..., 0] / den[..., 0]), self.shape).ravel()
+        return LinkRealisation(*_zeros(n, 0), np.broadcast_to(gain, (n,)).copy(), np.zeros(n))
+
+    def feedback_block(self) -> FeedbackBlock | None:
+        """Realisation of the additional feedback (flat batch), or ``None``."""
+        return None
+
+    def one_structure(self) -> None:
+        """Raise unless every design of the batch has the same structure."""
+        code = np.unique(np.asarray(self.structure()))
+        if code.size > 1:
+            raise ParameterError(
+                "link", "a batch of several structures", "one structure: split it by structure()"
+            )
+
+    # ------------------------------------------------------------------ description
+
+    def parameters(self) -> dict[str, float | list[float]]:
+        """The link's parameters in SI units."""
+        return self.as_dict()
+
+    def describe(self) -> dict[str, object]:
+        """Type and parameters, as written to JSON output."""
+        return {"type": self.kind, **self.parameters()}
+
+    def idealised(self) -> bool:
+        """The link is an idealisation no device realises (an ideal PD, no inertia)."""
+        return False
+
+    def pd_point(self) -> dict[str, float] | None:
+        """The design as a point ``{k, T, T_in}`` of the paper's real PD link (the study's
+        families and map), or None if it is no PD link.  A single design."""
+        return None
+
+    # ------------------------------------------------------------------ tuning
+
+    @classmethod
+    def tuning(
+        cls, scale: DriveScale, *, realisable: bool = False
+    ) -> tuple[dict[str, tuple[float, float]], dict[str, float]]:
+        """Default search bounds and held parameters of the kind for a drive.
+
+        Parameters
+        ----------
+        scale
+            The drive's scales (stable region of the PD link, smallest time constant).
+        realisable
+            Hold the parameters that make the link buildable (an inertia T_in > 0)
+            rather than their idealised values.
+
+        Returns
+        -------
+        bounds, fixed
+            ``{name: (lo, hi)}`` of the tuned parameters (SI) and ``{name: value}`` of
+            the held ones; together every parameter of the kind.
+        """
+        return {}, {}
+
+
+def link_class(kind: str) -> type[Link]:
+    """The class of the kind ``kind`` (its config name).
+
+    Raises
+    ------
+    ParameterError
+        If no kind has that name.
+    """
+    try:
+        return _REGISTRY[kind]
+    except KeyError:
+        raise ParameterError("link.type", kind, f"one of {', '.join(_REGISTRY)}") from None
+
+
+def make_link(kind: str, **parameters: ArrayLike) -> Link:
+    """Build a link from its config name and parameters (SI floats or arrays).
+
+    Parameters
+    ----------
+    kind
+        Config name: one of :data:`LINK_TYPES` (``none``, ``ideal-pd``, ``real-pd``,
+        ``lead-lag``, ``pid``, ...).
+    **parameters
+        The link's parameters in SI units.
+
+    Examples
+    --------
+    >>> make_link("real-pd", k=6, T=0.04).describe()
+    {'type': 'real-pd', 'k': 6.0, 'T': 0.04, 'T_in': 0.0}
+    """
+    cls = link_class(kind)
+    names = list(cls.PARAMETERS)
+    for key in parameters:
+        if key not in names:
+            expected = f"one of {', '.join(names)}" if names else "no parameters"
+            raise ParameterError(f"link.{key}", parameters[key], f"{kind} takes {expected}")
+    required = [
+        f.name
+        for f in dataclasses.fields(cls)  # type: ignore[arg-type]
+        if f.default is dataclasses.MISSING
+    ]
+    for key in required:
+        if key not in parameters:
+            raise ParameterError(f"link.{key}", "missing", f"a value for {kind}")
+    return cls(**parameters)

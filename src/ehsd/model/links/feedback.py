@@ -1,0 +1,149 @@
+"""Corrections by an additional feedback from the piston's motion into the electronic block.
+
+Both carry a proportional series gain ``W_c = k``: the feedback lets the gain rise without
+the oscillation it would bring.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ehsd.model.links.base import Coefficients, DriveScale, FeedbackBlock, Link, _zeros
+from ehsd.model.records import FloatArray, parameter
+
+__all__ = ["AccelerationFeedback", "VelocityFeedback"]
+
+
+class _FeedbackLink(Link):
+    """A correction by additional feedback, with a proportional series gain ``W_c = k``."""
+
+    entry = "feedback"
+
+    @staticmethod
+    def series(p: Any) -> tuple[Coefficients, Coefficients]:
+        return [p.k], [1.0]
+
+
+@dataclass(frozen=True, eq=False)
+class AccelerationFeedback(_FeedbackLink):
+    r"""Negative feedback of the piston's acceleration, through a real differentiating
+    link, into the electronic block's input: :math:`u_f = k_a s^2/(T_a s + 1)\,y`.
+
+    The paper names it the one additional feedback that lowers the oscillation without
+    reacting to the steady speed (it vanishes at constant velocity).
+
+    Parameters
+    ----------
+    k_a
+        Gain [V·s²/m], >= 0.
+    T_a
+        Time constant of the real differentiating link [s], > 0.
+    k
+        Proportional series gain [-], > 0 (1: the drive as it is).
+
+    Examples
+    --------
+    >>> AccelerationFeedback(k_a=0.5, T_a=0.002).feedback_polynomials()
+    (array([0.5, 0. , 0. ]), array([0.002, 1.   ]))
+    """
+
+    kind = "acceleration-fb"
+    title = "acceleration feedback"
+    formula = "u_f = k_a·s²/(T_a·s + 1)·y, W_c = k"
+    k_a: float | FloatArray = parameter(
+        unit="V*s^2/m", label="acceleration feedback gain", latex="k_{a}"
+    )
+    T_a: float | FloatArray = parameter(
+        unit="s", label="differentiator time constant", latex="T_{a}", positive=True
+    )
+    k: float | FloatArray = parameter(
+        unit="", label="series gain", latex="k", positive=True, default=1.0
+    )
+
+    @staticmethod
+    def feedback(p: Any) -> tuple[Coefficients, Coefficients] | None:
+        return [p.k_a, 0.0, 0.0], [p.T_a, 1.0]
+
+    def feedback_block(self) -> FeedbackBlock:
+        p = self.flat()
+        n = p["k_a"].size
+        A, B, C = _zeros(n, 1)
+        A[:, 0, 0] = -1.0 / p["T_a"]
+        B[:, 0] = p["k_a"] / p["T_a"]
+        C[:, 0] = 1.0
+        return FeedbackBlock("acceleration", A, B, C, np.zeros(n))
+
+    @classmethod
+    def tuning(
+        cls, scale: DriveScale, *, realisable: bool = False
+    ) -> tuple[dict[str, tuple[float, float]], dict[str, float]]:
+        bounds = {
+            "k": (0.1, 2 * scale.k_max),
+            "k_a": (0.0, scale.k_fb * scale.T_max**2),
+            "T_a": (scale.T_min, 1.0),
+        }
+        return bounds, {}
+
+
+@dataclass(frozen=True, eq=False)
+class VelocityFeedback(_FeedbackLink):
+    r"""Negative feedback of the piston's velocity into the electronic block's input,
+    :math:`u_f = k_v s/(T_v s + 1)\,y` (``T_v = 0``: an ideal velocity gauge).
+
+    For comparison: it reacts to the steady speed, so a ramp is followed with an error
+    that grows with :math:`k_v` (see :func:`ehsd.following_error`).
+
+    Parameters
+    ----------
+    k_v
+        Gain [V·s/m], >= 0.
+    T_v
+        Filter time constant [s], >= 0.
+    k
+        Proportional series gain [-], > 0 (1: the drive as it is).
+
+    Examples
+    --------
+    >>> VelocityFeedback(k_v=2.0).feedback_polynomials()
+    (array([2., 0.]), array([0., 1.]))
+    """
+
+    kind = "velocity-fb"
+    title = "velocity feedback"
+    formula = "u_f = k_v·s/(T_v·s + 1)·y, W_c = k"
+    inertia = "T_v"
+    k_v: float | FloatArray = parameter(unit="V*s/m", label="velocity feedback gain", latex="k_{v}")
+    T_v: float | FloatArray = parameter(
+        unit="s", label="gauge filter time constant", latex="T_{v}", default=0.0
+    )
+    k: float | FloatArray = parameter(
+        unit="", label="series gain", latex="k", positive=True, default=1.0
+    )
+
+    @staticmethod
+    def feedback(p: Any) -> tuple[Coefficients, Coefficients] | None:
+        return [p.k_v, 0.0], [p.T_v, 1.0]
+
+    def structure(self) -> FloatArray:
+        return np.broadcast_to(np.asarray(self.T_v) > 0, self.shape).astype(float)
+
+    def feedback_block(self) -> FeedbackBlock:
+        p = self.flat()
+        n = p["k_v"].size
+        if np.all(p["T_v"] == 0):
+            return FeedbackBlock("velocity", *_zeros(n, 0), p["k_v"].copy())
+        self.one_structure()
+        A, B, C = _zeros(n, 1)
+        A[:, 0, 0] = -1.0 / p["T_v"]
+        B[:, 0] = p["k_v"] / p["T_v"]
+        C[:, 0] = 1.0
+        return FeedbackBlock("velocity", A, B, C, np.zeros(n))
+
+    @classmethod
+    def tuning(
+        cls, scale: DriveScale, *, realisable: bool = False
+    ) -> tuple[dict[str, tuple[float, float]], dict[str, float]]:
+        return {"k": (0.1, 2 * scale.k_max), "k_v": (0.0, scale.k_fb * scale.T_max)}, {"T_v": 0.0}

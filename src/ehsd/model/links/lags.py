@@ -1,0 +1,67 @@
+"""Links with a lag: the lead-lag link."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ehsd.model.links.base import Coefficients, DriveScale, Link, LinkRealisation, _zeros
+from ehsd.model.records import FloatArray, parameter
+
+__all__ = ["LeadLag"]
+
+
+@dataclass(frozen=True, eq=False)
+class LeadLag(Link):
+    r"""Lead-lag link :math:`W_c(s) = k (T_1 s + 1)/(T_2 s + 1)`.
+
+    Parameters
+    ----------
+    k
+        Gain [-], > 0.
+    T_1
+        Lead time constant [s], >= 0.
+    T_2
+        Lag time constant [s], > 0.
+
+    Examples
+    --------
+    >>> LeadLag(k=2, T_1=0.05, T_2=0.005).polynomials()
+    (array([0.1, 2. ]), array([0.005, 1.   ]))
+    """
+
+    kind = "lead-lag"
+    title = "lead-lag link"
+    formula = "W_c = k·(T_1·s + 1)/(T_2·s + 1)"
+    k: float | FloatArray = parameter(unit="", label="gain", latex="k", positive=True)
+    T_1: float | FloatArray = parameter(unit="s", label="lead time constant", latex="T_{1}")
+    T_2: float | FloatArray = parameter(
+        unit="s", label="lag time constant", latex="T_{2}", positive=True
+    )
+
+    @staticmethod
+    def series(p: Any) -> tuple[Coefficients, Coefficients]:
+        return [p.k * p.T_1, p.k], [p.T_2, 1.0]
+
+    def realise(self) -> LinkRealisation:
+        p = self.flat()
+        n = p["k"].size
+        A, B, C = _zeros(n, 1)
+        A[:, 0, 0] = -1.0 / p["T_2"]
+        B[:, 0] = 1.0 / p["T_2"]
+        C[:, 0] = p["k"] * (1.0 - p["T_1"] / p["T_2"])
+        return LinkRealisation(A, B, C, p["k"] * p["T_1"] / p["T_2"], np.zeros(n))
+
+    @classmethod
+    def tuning(
+        cls, scale: DriveScale, *, realisable: bool = False
+    ) -> tuple[dict[str, tuple[float, float]], dict[str, float]]:
+        # the lag no shorter than condition (3)'s inertia: a lead-lag is a real device
+        bounds = {
+            "k": (1e-3, scale.k_max),
+            "T_1": (0.0, scale.T_max),
+            "T_2": (scale.T_min / 10, scale.T_max),
+        }
+        return bounds, {}
