@@ -1,4 +1,4 @@
-"""Links with a lag: the lead-lag link."""
+"""Links with a lag: the lead-lag link and the plain lag."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import numpy as np
 from ehsd.model.links.base import Coefficients, DriveScale, Link, LinkRealisation, _zeros
 from ehsd.model.records import FloatArray, parameter
 
-__all__ = ["LeadLag"]
+__all__ = ["Lag", "LeadLag"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -65,3 +65,55 @@ class LeadLag(Link):
             "T_2": (scale.T_min / 10, scale.T_max),
         }
         return bounds, {}
+
+
+@dataclass(frozen=True, eq=False)
+class Lag(Link):
+    r"""Plain lag (first-order inertial link) :math:`W_c(s) = k/(T s + 1)`.
+
+    A gain with a lag: it adds phase lag where a PD link adds lead, so it is the
+    correction to compare against; with ``T = 0`` it is the proportional gain ``k``.
+
+    Parameters
+    ----------
+    k
+        Gain [-], > 0.
+    T
+        Time constant of the lag [s], >= 0.
+
+    Examples
+    --------
+    >>> Lag(k=2, T=0.01).polynomials()
+    (array([2.]), array([0.01, 1.  ]))
+    """
+
+    kind = "lag"
+    title = "lag link"
+    formula = "W_c = k/(T·s + 1)"
+    k: float | FloatArray = parameter(unit="", label="gain", latex="k", positive=True)
+    T: float | FloatArray = parameter(unit="s", label="lag time constant", latex="T", default=0.0)
+
+    @staticmethod
+    def series(p: Any) -> tuple[Coefficients, Coefficients]:
+        return [p.k], [p.T, 1.0]
+
+    def structure(self) -> FloatArray:
+        return np.broadcast_to(np.asarray(self.T) > 0, self.shape).astype(float)
+
+    def realise(self) -> LinkRealisation:
+        p = self.flat()
+        n = p["k"].size
+        if np.all(p["T"] == 0):
+            return LinkRealisation(*_zeros(n, 0), p["k"].copy(), np.zeros(n))
+        self.one_structure()
+        A, B, C = _zeros(n, 1)
+        A[:, 0, 0] = -1.0 / p["T"]
+        B[:, 0] = 1.0 / p["T"]
+        C[:, 0] = p["k"]
+        return LinkRealisation(A, B, C, np.zeros(n), np.zeros(n))
+
+    @classmethod
+    def tuning(
+        cls, scale: DriveScale, *, realisable: bool = False
+    ) -> tuple[dict[str, tuple[float, float]], dict[str, float]]:
+        return {"k": (1e-3, scale.k_max), "T": (0.0, scale.T_max)}, {}
