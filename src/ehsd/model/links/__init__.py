@@ -26,7 +26,7 @@ from ehsd.model.links.base import (
 # the order of these imports is the order of the registry (of tables and of the choice)
 from ehsd.model.links.none import NoLink
 from ehsd.model.links.pd import IdealPD, RealPD
-from ehsd.model.links.lags import LeadLag
+from ehsd.model.links.lags import Lag, LeadLag
 from ehsd.model.links.pid import PID
 from ehsd.model.links.feedback import AccelerationFeedback, VelocityFeedback
 # isort: on
@@ -39,6 +39,7 @@ __all__ = [
     "Entry",
     "FeedbackBlock",
     "IdealPD",
+    "Lag",
     "LeadLag",
     "Link",
     "LinkRealisation",
