@@ -82,6 +82,31 @@ def frequency_response(ss: ehsd.StateSpace, s: np.ndarray) -> np.ndarray:
     return out
 
 
+def meets(
+    q: ehsd.StepQuality,
+    *,
+    max_overshoot: float = 0.0,
+    max_reversals: int = 0,
+    min_phase_margin: float | None = None,
+    phase_margin_deg: object = None,
+    min_gain_margin: float | None = None,
+    gain_margin_db: object = None,
+) -> np.ndarray:
+    """Where designs meet machining's constraints, written out from their definitions
+    (a stable, settled transient whose overshoot [%] and velocity reversals are at most the
+    limits, margins at least theirs) — independent of :class:`ehsd.Constraints`, so a grid
+    "reference" does not share a bug with the tuner."""
+    with np.errstate(invalid="ignore"):
+        ok = np.asarray(q.stable) & np.asarray(q.settled)
+        ok = ok & (np.asarray(q.overshoot_percent, dtype=float) <= max_overshoot)
+        ok = ok & (np.asarray(q.velocity_reversals) <= max_reversals)
+        if min_phase_margin is not None:
+            ok = ok & (np.asarray(phase_margin_deg, dtype=float) >= min_phase_margin)
+        if min_gain_margin is not None:
+            ok = ok & (np.asarray(gain_margin_db, dtype=float) >= min_gain_margin)
+    return ok
+
+
 # ---------------------------------------------------------------- hypothesis strategies
 
 

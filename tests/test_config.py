@@ -17,6 +17,7 @@ from conftest import PAPER
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+import ehsd
 from ehsd.config.loading import Config, config_from_dict, load_config, override
 from ehsd.config.units import to_si
 from ehsd.errors import ConfigError, ParameterError, UnitError
@@ -209,8 +210,7 @@ ERRORS = [
         '[link]\ntype = "pd"\n',
         "link.type",
         "'pd'",
-        "one of none, ideal-pd, real-pd, lead-lag, pid, acceleration-fb, velocity-fb;"
-        " did you mean 'ideal-pd' or 'real-pd'?",
+        f"one of {', '.join(ehsd.LINK_TYPES)}; did you mean 'ideal-pd' or 'real-pd'?",
     ),
     ('[link]\ntype = "Real-PD"\n', "link.type", "'Real-PD'", "did you mean 'real-pd'?"),
     ("[link]\ntype = 3\n", "link.type", "= 3:", "one of none, ideal-pd"),
@@ -290,8 +290,7 @@ MISSING = [
     ("[drive]\n", 'drive.k_eb: missing; expected a quantity in A/V (or set preset = "paper")'),
     (
         "[link]\nk = 6\n",
-        "link.type: missing; expected one of none, ideal-pd, real-pd, lead-lag, pid,"
-        " acceleration-fb, velocity-fb",
+        f"link.type: missing; expected one of {', '.join(ehsd.LINK_TYPES)}",
     ),
     ('[link]\ntype = "real-pd"\n', "link.k: missing; expected a dimensionless number for real-pd"),
     (

@@ -69,8 +69,7 @@ def test_margin_constraints_over_the_drives() -> None:
         tol,
         samples=300,
         seed=5,
-        min_phase_margin=80.0,
-        min_gain_margin=6.0,
+        constraints=ehsd.Constraints(min_phase_margin=80.0, min_gain_margin=6.0),
     )
     drives = ehsd.sample_drives(ehsd.preset("paper"), tol, 300, seed=5)
     m = ehsd.margins(drives, link)

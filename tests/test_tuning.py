@@ -10,9 +10,11 @@ import math
 
 import numpy as np
 import pytest
+from conftest import meets
 
 import ehsd
-from ehsd.design.tuning import Constraints, default_bounds, tune
+from ehsd.design.constraints import Constraints
+from ehsd.design.tuning import default_bounds, tune
 
 DRIVE = ehsd.preset("paper")
 
@@ -31,7 +33,7 @@ def _grid_best(
     # (the row k = 1e-3 would otherwise cost most of the time; it cannot hold the best)
     base = float(ehsd.step_quality(drive, ehsd.NoLink()).settling_time)
     q = ehsd.step_quality(drive, ehsd.RealPD(k=k[:, None], T=T[None, :]), max_span=50 * base)
-    ok = Constraints().violation(q) == 0
+    ok = meets(q)
     return float(np.min(np.where(ok, q.settling_time, np.inf)))
 
 
@@ -75,6 +77,25 @@ def test_allowing_overshoot_buys_speed(tuned: ehsd.design.tuning.TuneResult) -> 
     loose = tune(DRIVE, constraints=Constraints(max_overshoot=2.0, max_reversals=5), seed=3)
     assert loose.feasible
     assert float(loose.quality.settling_time) < float(tuned.quality.settling_time)
+
+
+def test_the_reversal_limit_binds_once_overshoot_is_allowed() -> None:
+    """With 10 % of overshoot allowed and no velocity reversal, the reversal limit binds:
+    the optimum overshoots less than the reversal tolerance (0.1 % of y_ss) and no point of
+    a grid that meets the same limits, checked independently, is faster; allowing one
+    reversal buys speed (the overshoot then stops at the 2 % band)."""
+    none_back = tune(DRIVE, constraints=Constraints(max_overshoot=10.0, max_reversals=0), seed=3)
+    assert none_back.feasible and none_back.active["max_reversals"]
+    assert bool(meets(none_back.quality, max_overshoot=10.0, max_reversals=0))
+    assert 0.0 < float(none_back.quality.overshoot_percent) <= 0.1
+    k = np.linspace(*none_back.bounds["k"], 200)[:, None]
+    T = np.linspace(*none_back.bounds["T"], 200)[None, :]
+    q = ehsd.step_quality(DRIVE, ehsd.RealPD(k=k, T=T), max_span=20.0)
+    ok = meets(q, max_overshoot=10.0, max_reversals=0)
+    assert float(none_back.quality.settling_time) <= float(np.min(q.settling_time[ok]))
+    one_back = tune(DRIVE, constraints=Constraints(max_overshoot=10.0, max_reversals=1), seed=3)
+    assert bool(meets(one_back.quality, max_overshoot=10.0, max_reversals=1))
+    assert float(one_back.quality.settling_time) < float(none_back.quality.settling_time)
 
 
 def test_default_bounds_cover_the_stable_region() -> None:
@@ -182,7 +203,7 @@ def test_criterion_tuning_beats_a_grid_of_the_criterion() -> None:
     q = ehsd.step_quality(DRIVE, link)
     pm = np.asarray(ehsd.margins(DRIVE, link).phase_margin_deg)
     j = crit.evaluate(q, pm, *references(r.baseline, DRIVE.D_EHSD, 27.0 / DRIVE.k_fb))
-    ok = cons.violation(q) == 0
+    ok = meets(q, max_overshoot=5.0, max_reversals=3)
     assert r.value <= float(np.min(np.where(ok, j, np.inf))) * (1 + 1e-9)
     # the overshoot it accepts is within the constraint, and the weights moved the optimum
     # away from the plain settling-time optimum under the same constraints
@@ -227,14 +248,20 @@ def test_margin_constraints_hold_and_cost_speed(
     link = ehsd.RealPD(k=k, T=T)
     q = ehsd.step_quality(DRIVE, link)
     m = ehsd.margins(DRIVE, link)
-    ok = cons.violation(q, m.phase_margin_deg, m.gain_margin_db) == 0
+    limits = {
+        "min_phase_margin": cons.min_phase_margin,
+        "phase_margin_deg": m.phase_margin_deg,
+        "min_gain_margin": cons.min_gain_margin,
+        "gain_margin_db": m.gain_margin_db,
+    }
+    ok = meets(q, **limits)  # type: ignore[arg-type]
     assert float(r.quality.settling_time) <= float(np.min(q.settling_time[ok]))
 
 
 def test_margin_constraints_need_margins() -> None:
     q = ehsd.step_quality(DRIVE, ehsd.RealPD(k=5.0, T=0.04))
     with pytest.raises(ehsd.ParameterError):
-        Constraints(min_phase_margin=45.0).violation(q)
+        Constraints(min_phase_margin=45.0).violation(q)  # the margins are not given
     for kwargs in ({"min_phase_margin": 180.0}, {"min_gain_margin": -1.0}):
         with pytest.raises(ehsd.ParameterError):
             Constraints(**kwargs)  # type: ignore[arg-type]
@@ -315,7 +342,7 @@ def test_active_set_worst_case_equals_the_full_search() -> None:
     drives = ehsd.sample_drives(DRIVE, tol, 64, seed=4)
     q = ehsd.step_quality(drives, fast.link)
     assert fast.value == pytest.approx(float(np.max(q.settling_time)), rel=1e-12)
-    assert bool(np.all(Constraints().violation(q) == 0))
+    assert bool(np.all(meets(q)))
 
 
 def test_active_constraints_are_the_binding_ones(tuned: ehsd.design.tuning.TuneResult) -> None:
@@ -364,7 +391,7 @@ def test_constraints_on_a_chosen_fraction_of_the_drives() -> None:
     )
     assert every.feasible and most.feasible
     q = ehsd.step_quality(ehsd.sample_drives(DRIVE, tol, 64, seed=6), most.link)
-    share = float(np.mean(Constraints().violation(q) == 0))
+    share = float(np.mean(meets(q)))
     assert 0.9 <= share < 1.0
     assert most.value <= every.value
     assert most.robust is not None and most.robust["fraction"] == 0.9

@@ -9,8 +9,9 @@ drive comes from a fixed seed, so the drives, and therefore the tests, never cha
 For each drive the real PD link is tuned for the fastest settling without overshoot or
 velocity reversal, with the default bounds; a 250 × 250 grid of (k, T) over the same
 bounds is scored in one batched call, and its fastest design meeting the same constraints
-(``Constraints.violation(q) == 0``, the tuner's own definition) must not beat the tuned
-one.  The tuned design must also meet the constraints on a 20× finer internal grid.
+(written out from their definitions in ``conftest.meets``, not the tuner's own
+``Constraints``) must not beat the tuned one.  The tuned design must also meet the
+constraints on a 20× finer internal grid.
 
 The grid skips, as the tuner does, the designs whose transient lasts longer than 50 times
 the uncorrected drive's settling time (``max_span``): without it the grid costs 15–45 s
@@ -27,6 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import pytest
+from conftest import meets
 
 import ehsd
 
@@ -115,7 +117,7 @@ def case(request: pytest.FixtureRequest) -> Case:
         max_span=SPAN_FACTOR * float(r.baseline.settling_time),
     )
     seconds = time.perf_counter() - t0
-    ok = CONSTRAINTS.violation(q) == 0
+    ok = meets(q)
     settling = np.where(ok, q.settling_time, np.inf)
     i, j = np.unravel_index(int(np.argmin(settling)), settling.shape)
     return Case(
@@ -144,7 +146,7 @@ def test_tuned_design_beats_a_dense_grid(case: Case) -> None:
     info = case.describe()
     r = case.result
     assert r.feasible, info
-    assert float(CONSTRAINTS.violation(r.quality)) == 0, info
+    assert bool(meets(r.quality)), info
     assert np.isfinite(case.grid_settling), f"no grid design meets the constraints: {info}"
     assert float(r.quality.settling_time) <= case.grid_settling * (1 + 1e-9), info
 
@@ -152,7 +154,7 @@ def test_tuned_design_beats_a_dense_grid(case: Case) -> None:
 def test_tuned_design_meets_constraints_on_a_finer_grid(case: Case) -> None:
     info = case.describe()
     fine = ehsd.step_quality(case.drive, case.result.link, refine=20)
-    assert float(CONSTRAINTS.violation(fine)) == 0, (
+    assert bool(meets(fine)), (
         f"refine=20: overshoot {float(fine.overshoot_percent)!r} %, reversals "
         f"{int(fine.velocity_reversals)}, settled {bool(fine.settled)}; {info}"
     )

@@ -23,6 +23,7 @@ from ehsd.compute.frequency import (
     margins,
     open_loop_response,
 )
+from ehsd.compute.metrics import METRIC, OBJECTIVES, Limit, Metric
 from ehsd.compute.quality import (
     CHARACTERS,
     METRIC_UNITS,
@@ -45,14 +46,13 @@ from ehsd.config.loading import (
 )
 from ehsd.config.units import to_si
 from ehsd.design.choice import KINDS, Candidate, Choice, choose
+from ehsd.design.constraints import Constraints
 from ehsd.design.criterion import Criterion
 from ehsd.design.robust import PERCENTILES, RobustCheck, Tolerances, check_robust, sample_drives
 from ehsd.design.study import StudyResult, StudySettings, run_study
 from ehsd.design.sweep import SweepResult, sweep
 from ehsd.design.tuning import (
-    OBJECTIVES,
     PARETO_LEVELS,
-    Constraints,
     ParetoFront,
     TuneResult,
     default_bounds,
@@ -85,6 +85,7 @@ __all__ = [
     "DRIVE_UNITS",
     "KINDS",
     "LINK_TYPES",
+    "METRIC",
     "METRICS",
     "METRIC_UNITS",
     "OBJECTIVES",
@@ -104,8 +105,10 @@ __all__ = [
     "IdealPD",
     "Lag",
     "LeadLag",
+    "Limit",
     "Link",
     "Margins",
+    "Metric",
     "NoLink",
     "OutputError",
     "ParameterError",

@@ -37,7 +37,7 @@ import typer
 
 import ehsd
 from ehsd.compute import quality as _quality
-from ehsd.design.tuning import OBJECTIVES
+from ehsd.compute.metrics import OBJECTIVES
 from ehsd.report import files as _io
 from ehsd.report import study as _report
 from ehsd.report.files import atomic_write, check_output_path
@@ -1730,10 +1730,7 @@ def check_robust(
             tolerances,
             samples=samples,
             seed=chosen_seed,
-            max_overshoot=cons.max_overshoot,
-            max_reversals=cons.max_reversals,
-            min_phase_margin=cons.min_phase_margin,
-            min_gain_margin=cons.min_gain_margin,
+            constraints=cons,
             step=cfg.step,
             band=cfg.band,
             reversal_tol=cfg.reversal_tol,

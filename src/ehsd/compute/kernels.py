@@ -33,6 +33,26 @@ import numpy as np
 from numba import njit, prange
 
 __all__ = [
+    "F_ISE",
+    "F_ITAE",
+    "F_MAX",
+    "F_MAX_T",
+    "F_MIN",
+    "F_RHO",
+    "F_RISE",
+    "F_SETTLING",
+    "F_SIGMA",
+    "F_T10",
+    "F_T90",
+    "F_T_END",
+    "F_YSS",
+    "I_EXTREMA",
+    "I_INTERVALS",
+    "I_REVERSALS",
+    "I_SETTLED",
+    "I_STABLE",
+    "N_FLOAT",
+    "N_INT",
     "grid_response",
     "hurwitz_many",
     "poly_decay_rate",
@@ -641,6 +661,32 @@ def _stepn(PT, d, dn, ry, rv, ra):  # type: ignore[no-untyped-def]
     return _step_m(PT, d, dn, ry, rv, ra, PT.shape[0])
 
 
+#: Slots of the per-design float output ``out_f`` of :func:`step_metrics`: y_ss, rise
+#: time, t10, t90, settling time, max(y/y_ss), its time, min(y/y_ss), ITAE, ISE, the
+#: simulated span, the decay rate σ* and the spectral bound ρ.
+(
+    F_YSS,
+    F_RISE,
+    F_T10,
+    F_T90,
+    F_SETTLING,
+    F_MAX,
+    F_MAX_T,
+    F_MIN,
+    F_ITAE,
+    F_ISE,
+    F_T_END,
+    F_SIGMA,
+    F_RHO,
+) = range(13)
+#: Number of float slots.
+N_FLOAT = 13
+#: Slots of the per-design integer output ``out_i``: stable, velocity reversals, settled,
+#: sample intervals run, extrema found.
+I_STABLE, I_REVERSALS, I_SETTLED, I_INTERVALS, I_EXTREMA = range(5)
+#: Number of integer slots.
+N_INT = 5
+
 #: Largest Taylor degree of the series between samples (the automatic grid needs ~30).
 JMAX = 199
 
@@ -709,7 +755,7 @@ def _one_design(  # type: ignore[no-untyped-def]
     yss = _dot(cyi, xss)
     if yss == 0.0 or not math.isfinite(yss):
         return
-    oi[0] = 1
+    oi[I_STABLE] = 1
     rho = poly_rho_bound(p)
     sigma = poly_decay_rate(p, rho)
     rho_s = poly_step_radius(p, rho)
@@ -719,10 +765,10 @@ def _one_design(  # type: ignore[no-untyped-def]
         # too slow to matter (a tuner's outlier), or a mode so slow next to the fastest
         # that the grid would exceed k_max intervals (a PID's integrator with k_i -> 0):
         # stable, but no figures beyond y_ss rather than figures from too coarse a grid
-        of[0] = yss
-        of[10] = t_end
-        of[11] = sigma
-        of[12] = rho
+        of[F_YSS] = yss
+        of[F_T_END] = t_end
+        of[F_SIGMA] = sigma
+        of[F_RHO] = rho
         return
     K = int(max(need, k_min)) if n_int <= 0 else n_int
     h = t_end / K
@@ -954,23 +1000,23 @@ def _one_design(  # type: ignore[no-untyped-def]
         for r in range(n):
             s += rhs[r, 0] * xss[r]
         itae = abs(s)
-    of[0] = yss
-    of[1] = t90 - t10
-    of[2] = t10
-    of[3] = t90
-    of[4] = ts if not pending else nan
-    of[5] = mx
-    of[6] = mx_t
-    of[7] = mn
-    of[8] = itae
-    of[9] = _ise(p, e) * yscale * yscale
-    of[10] = k * h
-    of[11] = sigma
-    of[12] = rho
-    oi[1] = int(zz[4])
-    oi[2] = 0 if pending else 1
-    oi[3] = k
-    oi[4] = next_
+    of[F_YSS] = yss
+    of[F_RISE] = t90 - t10
+    of[F_T10] = t10
+    of[F_T90] = t90
+    of[F_SETTLING] = ts if not pending else nan
+    of[F_MAX] = mx
+    of[F_MAX_T] = mx_t
+    of[F_MIN] = mn
+    of[F_ITAE] = itae
+    of[F_ISE] = _ise(p, e) * yscale * yscale
+    of[F_T_END] = k * h
+    of[F_SIGMA] = sigma
+    of[F_RHO] = rho
+    oi[I_REVERSALS] = int(zz[4])
+    oi[I_SETTLED] = 0 if pending else 1
+    oi[I_INTERVALS] = k
+    oi[I_EXTREMA] = next_
 
 
 @njit(parallel=True, cache=True)

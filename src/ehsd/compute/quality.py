@@ -1,47 +1,13 @@
-r"""Transient quality of the step response: one definition of each metric.
+r"""Transient quality of the step response: the figures of :data:`ehsd.compute.metrics.METRIC`
+whose source is the step, computed for a whole batch of designs.
 
 All figures are computed on the exact solution, not on a sample grid: the response is
 propagated exactly between samples (``e^{A h}``), and every event time (a level crossing,
 an extremum, the last exit from the band, a zero of the error) is a root of the exact
 solution between two samples.  A figure therefore changes by far less than 1e-6
-(relative) when the internal grid is refined.  Conventions follow MATLAB's ``stepinfo``
-where it defines the metric; with ``ỹ = y/y_ss`` (so a negative step is measured the same
-way) the definitions are:
-
-``stable``
-    All closed-loop poles in the open left half-plane (Routh–Hurwitz on the
-    characteristic polynomial).  Unstable designs get no other figures (NaN in arrays,
-    ``null`` in JSON) besides their poles.
-``steady_state``
-    :math:`y_{ss} = -C A^{-1} B\,ΔU` [m] (analytic).
-``rise_time``
-    Time from the first reach of 10 % to the first reach of 90 % of ``y_ss`` [s].
-``settling_time``
-    Last exit from the band :math:`|y - y_{ss}| \le \text{band}\,|y_{ss}|` [s]; band 2 %
-    by default (5 % is common in the Russian literature).
-``overshoot_percent``
-    :math:`100\max(0, \max_t ỹ - 1)` [%].
-``undershoot_percent``
-    :math:`100\max(0, -\min_t ỹ)` [%] (motion against the step before it advances).
-``peak``, ``peak_time``
-    The largest displacement in the direction of the step [m] and when it occurs [s].
-    Without overshoot the supremum is ``y_ss``, approached but never attained:
-    ``peak = y_ss`` and ``peak_time = inf`` (``null`` in JSON).
-``velocity_reversals``
-    Turning points of the piston's motion counted with hysteresis
-    ``reversal_tol·|y_ss|`` (default 0.001): a turning point counts when the piston, after
-    it, moves back by more than the tolerance before it turns again; the limit ``y_ss``
-    closes the count.  Smaller wiggles are not reversals.
-``character``
-    ``monotonic`` (0 reversals), ``aperiodic`` (1), ``oscillatory`` (>= 2), ``unstable``;
-    ``unresolved`` for a stable design whose figures were not computed (its span exceeds
-    ``max_span``, or a mode is so slow next to the fastest that the internal grid would
-    need more than :data:`MAX_INTERVALS` intervals): only its steady state is given.
-``itae``
-    :math:`\int_0^\infty t\,|y - y_{ss}|\,dt` [m·s²], exact via the antiderivative
-    :math:`C(tA^{-1} - A^{-2})e^{At}d_0` between zeros of the error.
-``ise``
-    :math:`\int_0^\infty (y - y_{ss})^2\,dt` [m²·s], exact per sample interval.
+(relative) when the internal grid is refined.  What each figure is, its unit and its
+definition stand in its record (:mod:`ehsd.compute.metrics`); this module computes them
+(with the compiled kernel of :mod:`ehsd.compute.kernels`).
 """
 
 from __future__ import annotations
@@ -54,7 +20,9 @@ from typing import Any
 import numba
 import numpy as np
 
+from ehsd.compute import kernels as K
 from ehsd.compute.kernels import step_metrics
+from ehsd.compute.metrics import METRIC
 from ehsd.compute.simulation import CHUNK
 from ehsd.errors import ParameterError
 from ehsd.model.links import Link
@@ -76,46 +44,18 @@ __all__ = [
 #: Names of the transient characters, indexed by ``min(reversals, 2)``; last: unstable.
 CHARACTERS = ("monotonic", "aperiodic", "oscillatory", "unstable", "unresolved")
 
-#: SI unit of each metric as printed in tables ("" if none); the ASCII (pint) spelling
-#: is in :data:`METRIC_UNITS_ASCII`.
-METRIC_UNITS: dict[str, str] = {
-    "stable": "",
-    "character": "",
-    "steady_state": "m",
-    "rise_time": "s",
-    "settling_time": "s",
-    "overshoot_percent": "%",
-    "undershoot_percent": "%",
-    "peak": "m",
-    "peak_time": "s",
-    "velocity_reversals": "",
-    "itae": "m·s²",
-    "ise": "m²·s",
-}
+#: Metric names of the step response in output order (``character`` and ``stable``
+#: included): the step figures of :data:`ehsd.compute.metrics.METRIC`.
+METRICS: tuple[str, ...] = tuple(m.name for m in METRIC.values() if m.source == "step")
 
-#: The units of :data:`METRIC_UNITS` in ASCII (pint syntax), for CSV headers.
+#: SI unit of each step metric as printed in tables (``""`` if none).
+METRIC_UNITS: dict[str, str] = {n: METRIC[n].display_unit for n in METRICS}
+
+#: The units of :data:`METRIC_UNITS` in ASCII (pint syntax; ``-`` for a count), for CSV
+#: headers.
 METRIC_UNITS_ASCII: dict[str, str] = {
-    **METRIC_UNITS,
-    "velocity_reversals": "-",
-    "itae": "m*s^2",
-    "ise": "m^2*s",
+    n: ("-" if METRIC[n].kind == "count" else METRIC[n].unit) for n in METRICS
 }
-
-#: Metric names in output order (``character`` and ``stable`` included).
-METRICS = (
-    "stable",
-    "character",
-    "steady_state",
-    "rise_time",
-    "settling_time",
-    "overshoot_percent",
-    "undershoot_percent",
-    "peak",
-    "peak_time",
-    "velocity_reversals",
-    "itae",
-    "ise",
-)
 
 
 def _decay_span(band: float, reversal_tol: float) -> float:
@@ -300,8 +240,8 @@ def step_quality(
         raise ParameterError("refine", refine, "a whole number >= 1")
     shape, groups = structure_groups(drive, link)
     size = int(np.prod(shape, dtype=np.int64))
-    f = np.full((size, 13), np.nan)
-    iv = np.zeros((size, 5), dtype=np.int64)
+    f = np.full((size, K.N_FLOAT), np.nan)
+    iv = np.zeros((size, K.N_INT), dtype=np.int64)
     tf = 0.0 if t_final is None else float(t_final)
     ni = 0 if intervals is None else int(intervals) * refine
     done = 0
@@ -317,8 +257,8 @@ def step_quality(
                 sub = np.arange(sl.start, sl.stop)
                 ss = closed_loop(d.take(sub, gshape), lk.take(sub, gshape))
             n = sl.stop - sl.start
-            of = np.empty((n, 13))
-            oi = np.empty((n, 5), dtype=np.int64)
+            of = np.empty((n, K.N_FLOAT))
+            oi = np.empty((n, K.N_INT), dtype=np.int64)
             step_metrics(
                 ss.A,
                 ss.B * step,
@@ -345,15 +285,15 @@ def step_quality(
             done += n
             if progress is not None:
                 progress(done, size)
-    stable = iv[:, 0] == 1
-    yss = f[:, 0]
-    mx, mn = f[:, 5], f[:, 7]
+    stable = iv[:, K.I_STABLE] == 1
+    yss = f[:, K.F_YSS]
+    mx, mn = f[:, K.F_MAX], f[:, K.F_MIN]
     attained = mx >= 1.0
-    resolved = stable & (iv[:, 3] > 0)  # stable designs without figures ran no interval
+    resolved = stable & (iv[:, K.I_INTERVALS] > 0)  # stable designs without figures ran no interval
     peak = np.where(resolved, np.where(attained, mx, 1.0) * yss, np.nan)
-    peak_time = np.where(resolved, np.where(attained, f[:, 6], np.inf), np.nan)
-    rev = np.where(resolved, iv[:, 1], -1)
-    char = np.where(stable, np.where(resolved, np.minimum(iv[:, 1], 2), 4), 3)
+    peak_time = np.where(resolved, np.where(attained, f[:, K.F_MAX_T], np.inf), np.nan)
+    rev = np.where(resolved, iv[:, K.I_REVERSALS], -1)
+    char = np.where(stable, np.where(resolved, np.minimum(iv[:, K.I_REVERSALS], 2), 4), 3)
 
     def r(a: np.ndarray) -> np.ndarray:
         return a.reshape(shape)
@@ -361,18 +301,18 @@ def step_quality(
     return StepQuality(
         stable=r(stable),
         steady_state=r(yss),
-        rise_time=r(f[:, 1]),
-        settling_time=r(f[:, 4]),
+        rise_time=r(f[:, K.F_RISE]),
+        settling_time=r(f[:, K.F_SETTLING]),
         overshoot_percent=r(np.where(stable, 100.0 * np.maximum(0.0, mx - 1.0), np.nan)),
         undershoot_percent=r(np.where(stable, 100.0 * np.maximum(0.0, -mn) + 0.0, np.nan)),
         peak=r(peak),
         peak_time=r(peak_time),
         velocity_reversals=r(rev),
-        itae=r(f[:, 8]),
-        ise=r(f[:, 9]),
-        settled=r(iv[:, 2] == 1),
-        t_end=r(f[:, 10]),
-        intervals=r(iv[:, 3]),
+        itae=r(f[:, K.F_ITAE]),
+        ise=r(f[:, K.F_ISE]),
+        settled=r(iv[:, K.I_SETTLED] == 1),
+        t_end=r(f[:, K.F_T_END]),
+        intervals=r(iv[:, K.I_INTERVALS]),
         band=float(band),
         reversal_tol=float(reversal_tol),
         step=float(step),

@@ -29,11 +29,11 @@ from typing import Any
 
 import numpy as np
 
+from ehsd.compute.metrics import OBJECTIVES
 from ehsd.config.units import describe_unit, to_si
 from ehsd.design.criterion import Criterion
 from ehsd.design.robust import Tolerances
 from ehsd.design.study import StudySettings
-from ehsd.design.tuning import OBJECTIVES
 from ehsd.errors import ConfigError, ParameterError, UnitError
 from ehsd.model.links import LINK_TYPES, Link, make_link
 from ehsd.model.parameters import DRIVE_UNITS, PRESETS, DriveParameters, preset

@@ -19,12 +19,14 @@ from typing import Any
 import numpy as np
 
 from ehsd.compute.frequency import margins
+from ehsd.compute.metrics import DEFAULT_OBJECTIVE
 from ehsd.compute.quality import StepQuality, _plain, following_error, step_quality
 from ehsd.compute.simulation import step_response
 from ehsd.design.bounds import drive_scale, search_space
+from ehsd.design.constraints import Constraints
 from ehsd.design.criterion import Criterion, references
 from ehsd.design.robust import Tolerances, sample_drives
-from ehsd.design.tuning import Constraints, TuneResult, tune
+from ehsd.design.tuning import TuneResult, tune
 from ehsd.errors import ParameterError
 from ehsd.model.links import LINK_TYPES, Link, NoLink
 from ehsd.model.parameters import DriveParameters
@@ -272,7 +274,7 @@ def choose(
     drive: DriveParameters,
     *,
     kinds: tuple[str, ...] = KINDS,
-    objective: str = "settling_time",
+    objective: str = DEFAULT_OBJECTIVE,
     constraints: Constraints | None = None,
     criterion: Criterion | None = None,
     tolerances: Tolerances | None = None,
@@ -353,7 +355,7 @@ def choose(
             m = margins(drive, link)
             pm, gm = float(m.phase_margin_deg), float(m.gain_margin_db)
             value = float(_objective(q, objective, crit, pm, refs))
-            feasible = bool(cons.violation(q, pm, gm) == 0)
+            feasible = bool(cons.violation(q, {"phase_margin_deg": pm, "gain_margin_db": gm}) == 0)
             if drives is not None:
                 worst, violation = _over_drives(drives, link, objective, cons, crit, refs, opts)
                 if robust_tune:
@@ -447,5 +449,6 @@ def _over_drives(
     value = np.asarray(_objective(q, objective, crit, pm if pm is not None else np.nan, refs))
     settled = np.asarray(q.stable) & np.asarray(q.settled)
     worst = float(np.max(value)) if bool(np.all(settled)) else math.inf
-    violation = float(np.mean(cons.violation(q, pm, gm) > 0))
+    figures = {"phase_margin_deg": pm, "gain_margin_db": gm}
+    violation = float(np.mean(cons.violation(q, figures) > 0))
     return worst, violation

@@ -17,7 +17,9 @@ from typing import Any
 import numpy as np
 
 from ehsd.compute.frequency import margins
+from ehsd.compute.metrics import LIMITS, in_view
 from ehsd.compute.quality import StepQuality, _plain, step_quality
+from ehsd.design.constraints import Constraints
 from ehsd.errors import ParameterError
 from ehsd.model.links import Link
 from ehsd.model.parameters import DRIVE_UNITS, DriveParameters
@@ -27,16 +29,11 @@ __all__ = ["PERCENTILES", "RobustCheck", "Tolerances", "check_robust", "sample_d
 #: Percentiles reported by :func:`check_robust`.
 PERCENTILES = (0.0, 1.0, 5.0, 25.0, 50.0, 75.0, 95.0, 99.0, 100.0)
 
-#: Figures summarised by :func:`check_robust`.
-_FIGURES = (
-    "rise_time",
-    "settling_time",
-    "overshoot_percent",
-    "undershoot_percent",
-    "velocity_reversals",
-    "itae",
-    "ise",
-)
+#: Figures summarised by :func:`check_robust` (the step figures of the ``robust`` view).
+_FIGURES = tuple(m.name for m in in_view("robust", "step"))
+
+#: The frequency-domain figures that can be constrained: summarised when one of them is.
+_MARGINS = tuple(m.name for m in LIMITS.values() if m.source == "frequency")
 
 #: Samples per call of the core: bounds the memory of a check.
 _CHUNK = 32_768
@@ -155,10 +152,7 @@ def check_robust(
     *,
     samples: int = 10_000,
     seed: int = 0,
-    max_overshoot: float = 0.0,
-    max_reversals: int = 0,
-    min_phase_margin: float | None = None,
-    min_gain_margin: float | None = None,
+    constraints: Constraints | None = None,
     step: float = 27.0,
     band: float = 0.02,
     reversal_tol: float = 1e-3,
@@ -177,12 +171,11 @@ def check_robust(
         The scatter of the drive's parameters.
     samples, seed
         Monte Carlo drives and the seed of their draw.
-    max_overshoot, max_reversals
-        The constraints whose violation is counted.
-    min_phase_margin, min_gain_margin
-        Margin constraints [deg, dB] whose violation is counted (``None``: not checked);
-        with either, the margins' percentiles are reported too (``phase_margin_deg``,
-        ``gain_margin_db``; about 20 times the cost of the step figures).
+    constraints
+        The constraints whose violation is counted (default: no overshoot, no reversal);
+        with a margin constrained, the margins' percentiles are reported too
+        (``phase_margin_deg``, ``gain_margin_db``; about 20 times the cost of the step
+        figures).
     step, band, reversal_tol
         As for :func:`ehsd.step_quality`.
     bins
@@ -200,17 +193,13 @@ def check_robust(
     """
     if link.shape != ():
         raise ParameterError("link", f"a batch of shape {link.shape}", "a single design")
+    cons = constraints or Constraints()
     drives = sample_drives(drive, tolerances, samples, seed=seed)
-    values: dict[str, list[np.ndarray]] = {name: [] for name in _FIGURES}
+    with_margins = cons.needs_margins
+    names = (*_FIGURES, *(_MARGINS if with_margins else ()))
+    values: dict[str, list[np.ndarray]] = {name: [] for name in names}
     stable_parts: list[np.ndarray] = []
-    over_parts: list[np.ndarray] = []
-    rev_parts: list[np.ndarray] = []
-    with_margins = min_phase_margin is not None or min_gain_margin is not None
-    margin_names = ("phase_margin_deg", "gain_margin_db")
-    if with_margins:
-        for name in margin_names:
-            values[name] = []
-    margin_parts: dict[str, list[np.ndarray]] = {"min_phase_margin": [], "min_gain_margin": []}
+    violating: dict[str, list[np.ndarray]] = {key: [] for key in cons.limits()}
     for start in range(0, samples, _CHUNK):
         idx = np.arange(start, min(start + _CHUNK, samples))
         part = drives.take(idx) if drives.shape != () else drives
@@ -218,26 +207,19 @@ def check_robust(
         stable_parts.append(np.broadcast_to(np.asarray(q.stable), idx.shape))
         # an unresolved design (stable, figures not computed) counts as violating
         st = np.broadcast_to(np.asarray(q.stable) & np.asarray(q.settled), idx.shape)
-        for name in _FIGURES:
-            values[name].append(np.broadcast_to(np.asarray(q.metric(name), float), idx.shape)[st])
-        with np.errstate(invalid="ignore"):
-            over_parts.append(
-                ~st | (np.nan_to_num(q.overshoot_percent, nan=np.inf) > max_overshoot)
-            )
-            rev_parts.append(~st | (np.asarray(q.velocity_reversals) > max_reversals))
+        figures: dict[str, np.ndarray] = {}
         if with_margins:
             m = margins(part, link)
-            for name in margin_names:
-                v = np.broadcast_to(np.asarray(getattr(m, name), float), idx.shape)
-                values[name].append(v[st])
-            for key, limit, name in (
-                ("min_phase_margin", min_phase_margin, "phase_margin_deg"),
-                ("min_gain_margin", min_gain_margin, "gain_margin_db"),
-            ):
-                if limit is not None:
-                    v = np.broadcast_to(np.asarray(getattr(m, name), float), idx.shape)
-                    with np.errstate(invalid="ignore"):
-                        margin_parts[key].append(~st | ~(v >= limit))
+            figures = {
+                n: np.broadcast_to(np.asarray(getattr(m, n), float), idx.shape) for n in _MARGINS
+            }
+        for name in names:
+            v = figures[name] if name in figures else q.metric(name)
+            values[name].append(np.broadcast_to(np.asarray(v, float), idx.shape)[st])
+        with np.errstate(invalid="ignore"):
+            for key, short in cons.shortfalls(q, figures).items():
+                # a figure that could not be computed (nan) counts as violating
+                violating[key].append(~st | ~(np.broadcast_to(short, idx.shape) <= 0))
         if progress is not None:
             progress(int(idx[-1]) + 1, samples)
     stable = np.concatenate(stable_parts)
@@ -257,9 +239,7 @@ def check_robust(
         percentiles=pct,
         violations={
             "unstable": float(1.0 - stable.mean()),
-            "max_overshoot": float(np.concatenate(over_parts).mean()),
-            "max_reversals": float(np.concatenate(rev_parts).mean()),
-            **{k: float(np.concatenate(v).mean()) for k, v in margin_parts.items() if v},
+            **{k: float(np.concatenate(v).mean()) for k, v in violating.items()},
         },
         histograms=hist,
     )

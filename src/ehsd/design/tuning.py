@@ -26,8 +26,10 @@ from scipy.optimize import differential_evolution
 from scipy.stats import qmc
 
 from ehsd.compute.frequency import margins
+from ehsd.compute.metrics import DEFAULT_OBJECTIVE, OBJECTIVES
 from ehsd.compute.quality import StepQuality, step_quality
 from ehsd.design.bounds import Bounds, default_bounds, search_space
+from ehsd.design.constraints import Constraints
 from ehsd.design.criterion import Criterion, references
 from ehsd.design.robust import Tolerances, sample_drives
 from ehsd.errors import ParameterError
@@ -46,141 +48,8 @@ __all__ = [
     "tune",
 ]
 
-#: Objectives that :func:`tune` minimises.
-OBJECTIVES = ("settling_time", "rise_time", "itae", "criterion")
-
 #: Penalty added to infeasible designs (objectives are in seconds or m·s², far below it).
 _PENALTY = 1e6
-
-
-@dataclass(frozen=True)
-class Constraints:
-    """Hard constraints on a tuned design.
-
-    Parameters
-    ----------
-    max_overshoot
-        Largest overshoot allowed [%] (0: none, as machining asks).
-    max_reversals
-        Largest number of velocity reversals (0: a monotonic transient).
-    min_phase_margin
-        Smallest phase margin allowed [deg] (``None``: no constraint).
-    min_gain_margin
-        Smallest gain margin allowed [dB] (``None``: no constraint).
-
-    Examples
-    --------
-    >>> Constraints(max_overshoot=1.0, min_phase_margin=60).describe()
-    'overshoot ≤ 1 %, velocity reversals ≤ 0, phase margin ≥ 60°'
-    """
-
-    max_overshoot: float = 0.0
-    max_reversals: int = 0
-    min_phase_margin: float | None = None
-    min_gain_margin: float | None = None
-
-    def __post_init__(self) -> None:
-        if not (math.isfinite(self.max_overshoot) and self.max_overshoot >= 0):
-            raise ParameterError("max_overshoot", self.max_overshoot, "a percentage >= 0")
-        if isinstance(self.max_reversals, bool) or int(self.max_reversals) != self.max_reversals:
-            raise ParameterError("max_reversals", self.max_reversals, "a whole number >= 0")
-        if self.max_reversals < 0:
-            raise ParameterError("max_reversals", self.max_reversals, "a whole number >= 0")
-        pm = self.min_phase_margin
-        if pm is not None and not (math.isfinite(pm) and 0 <= pm < 180):
-            raise ParameterError("min_phase_margin", pm, "degrees in [0, 180)")
-        gm = self.min_gain_margin
-        if gm is not None and not (math.isfinite(gm) and gm >= 0):
-            raise ParameterError("min_gain_margin", gm, "decibels >= 0")
-
-    @property
-    def needs_margins(self) -> bool:
-        """A margin is constrained (the margins must be computed)."""
-        return self.min_phase_margin is not None or self.min_gain_margin is not None
-
-    def shortfalls(
-        self,
-        q: StepQuality,
-        phase_margin_deg: FloatArray | float | None = None,
-        gain_margin_db: FloatArray | float | None = None,
-    ) -> dict[str, np.ndarray]:
-        """Per constraint, by how much each design misses it (0 where it is met; ``nan``
-        where a margin was not computed).  A constrained margin that is not given is
-        left out."""
-        with np.errstate(invalid="ignore"):
-            out = {
-                "max_overshoot": np.maximum(
-                    0.0, np.nan_to_num(q.overshoot_percent) - self.max_overshoot
-                ),
-                "max_reversals": np.maximum(
-                    0, np.asarray(q.velocity_reversals) - self.max_reversals
-                ).astype(float),
-            }
-            for bound, value, name in (
-                (self.min_phase_margin, phase_margin_deg, "min_phase_margin"),
-                (self.min_gain_margin, gain_margin_db, "min_gain_margin"),
-            ):
-                if bound is not None and value is not None:
-                    short = bound - np.asarray(value, dtype=float)
-                    out[name] = np.where(np.isnan(short), np.nan, np.maximum(0.0, short))
-        return out
-
-    def violation(
-        self,
-        q: StepQuality,
-        phase_margin_deg: FloatArray | float | None = None,
-        gain_margin_db: FloatArray | float | None = None,
-    ) -> FloatArray:
-        """0 where a design meets every constraint, else a positive measure of how far
-        (``inf`` where it is unstable or does not settle).  The margins [deg, dB] are
-        needed when a margin is constrained; ``nan`` there counts as violated."""
-        for bound, value, name in (
-            (self.min_phase_margin, phase_margin_deg, "phase_margin_deg"),
-            (self.min_gain_margin, gain_margin_db, "gain_margin_db"),
-        ):
-            if bound is not None and value is None:
-                raise ParameterError(name, None, "the margins of the designs")
-        stable = np.asarray(q.stable) & np.asarray(q.settled)
-        parts = self.shortfalls(q, phase_margin_deg, gain_margin_db).values()
-        v = sum(np.nan_to_num(part, nan=1e3) for part in parts)
-        out: FloatArray = np.where(stable, v, np.inf)
-        return out
-
-    def violated(
-        self,
-        q: StepQuality,
-        phase_margin_deg: FloatArray | float | None = None,
-        gain_margin_db: FloatArray | float | None = None,
-    ) -> dict[str, np.ndarray]:
-        """Per constraint, where the designs violate it (stable designs only; a margin
-        that was not computed, ``nan``, is not counted)."""
-        stable = np.asarray(q.stable) & np.asarray(q.settled)
-        with np.errstate(invalid="ignore"):
-            return {
-                name: stable & (short > 0)
-                for name, short in self.shortfalls(q, phase_margin_deg, gain_margin_db).items()
-            }
-
-    def to_dict(self) -> dict[str, Any]:
-        """The limits as plain values (``None``: not constrained)."""
-        return {
-            "max_overshoot": self.max_overshoot,
-            "max_reversals": int(self.max_reversals),
-            "min_phase_margin": self.min_phase_margin,
-            "min_gain_margin": self.min_gain_margin,
-        }
-
-    def describe(self) -> str:
-        """The constraints as one line of text."""
-        parts = [
-            f"overshoot ≤ {self.max_overshoot:g} %",
-            f"velocity reversals ≤ {int(self.max_reversals)}",
-        ]
-        if self.min_phase_margin is not None:
-            parts.append(f"phase margin ≥ {self.min_phase_margin:g}°")
-        if self.min_gain_margin is not None:
-            parts.append(f"gain margin ≥ {self.min_gain_margin:g} dB")
-        return ", ".join(parts)
 
 
 @dataclass(frozen=True, eq=False)
@@ -274,7 +143,7 @@ def tune(
     drive: DriveParameters,
     link_type: str = "real-pd",
     *,
-    objective: str = "settling_time",
+    objective: str = DEFAULT_OBJECTIVE,
     constraints: Constraints | None = None,
     criterion: Criterion | None = None,
     bounds: dict[str, tuple[float, float]] | None = None,
@@ -377,6 +246,11 @@ _SCENARIOS = 16
 _TUNE_MARGIN_POINTS = 400
 
 
+def _margin_figures(pm: np.ndarray | None, gm: np.ndarray | None) -> dict[str, Any]:
+    """The margins as figures of the constraints (:meth:`Constraints.violation`)."""
+    return {"phase_margin_deg": pm, "gain_margin_db": gm}
+
+
 class _Problem:
     """One tuning problem: the objective and constraints of a population, scored in one
     batched call, and the search over the box."""
@@ -430,7 +304,7 @@ class _Problem:
             criterion is not None and criterion.needs_margins
         )
         self.need_gm = constraints.min_gain_margin is not None
-        self.step_cons = Constraints(constraints.max_overshoot, constraints.max_reversals)
+        self.step_cons = constraints.step_only()
 
     def use(self, indices: np.ndarray | None) -> None:
         """Score on the Monte Carlo drives at ``indices`` only (None: on all of them)."""
@@ -525,7 +399,7 @@ class _Problem:
         else:
             value = np.asarray(q.metric(self.objective), dtype=float)
         value = np.nan_to_num(value, nan=_PENALTY).reshape(S, -1)
-        viol = self.cons.violation(q, pm, gm).reshape(S, -1)
+        viol = self.cons.violation(q, _margin_figures(pm, gm)).reshape(S, -1)
         return value, viol, q, pm, gm
 
     def score(self, x: np.ndarray) -> np.ndarray:
@@ -642,7 +516,7 @@ class _Problem:
         S = X.shape[1]
         out = {
             name: bool(np.any(v.reshape(S, -1).any(axis=1) & better))
-            for name, v in self.cons.violated(q, pm, gm).items()
+            for name, v in self.cons.violated(q, _margin_figures(pm, gm)).items()
         }
         for n, x, a, b in zip(self.names, best, self.lo, self.hi, strict=True):
             out[f"bound:{n}"] = bool(x <= a or x >= b)

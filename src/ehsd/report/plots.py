@@ -30,6 +30,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ehsd.compute.metrics import in_view
 from ehsd.compute.quality import CHARACTERS, StepQuality
 from ehsd.compute.simulation import Response
 from ehsd.errors import ParameterError
@@ -660,14 +661,9 @@ def poles_figure(poles: np.ndarray, labels: Sequence[str], *, title: str | None 
     return fig
 
 
-#: Panels of :func:`robust_histograms_figure`: figure name → axis label.
+#: Panels of :func:`robust_histograms_figure`: the figures of the ``histogram`` view.
 _HISTOGRAM_PANELS: dict[str, str] = {
-    "settling_time": "settling time $t_s$ [s]",
-    "rise_time": "rise time $t_r$ [s]",
-    "overshoot_percent": r"overshoot $\sigma$ [%]",
-    "undershoot_percent": "undershoot [%]",
-    "velocity_reversals": "velocity reversals [-]",
-    "itae": r"ITAE [m·s$^2$]",
+    m.name: f"{m.label} ${m.symbol}$ [{m.display_unit or '-'}]" for m in in_view("histogram")
 }
 
 
@@ -692,7 +688,7 @@ def robust_histograms_figure(check: RobustCheck, *, title: str | None = None) ->
     ...                           ehsd.Tolerances({"T_c": 0.2}), samples=100)
     >>> fig = robust_histograms_figure(check)
     >>> len(fig.axes), fig.axes[0].get_xlabel()
-    (6, 'settling time $t_s$ [s]')
+    (6, 'rise time $t_r$ [s]')
     """
     from ehsd.design.robust import PERCENTILES
 

@@ -1,0 +1,149 @@
+"""Hard constraints on a design: the figures of :data:`ehsd.compute.metrics.METRIC` that
+have a :class:`~ehsd.compute.metrics.Limit`, each with its allowed largest or smallest value.
+
+Machining forbids overshoot and a reversal of the piston's speed: those are the defaults
+(``max_overshoot = 0``, ``max_reversals = 0``).  The stability margins can be required
+too.  Every method iterates over the limits of the table of figures, so a figure that
+gains a limit is a constraint of the tuner, the robustness check and the choice.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, fields, replace
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ehsd.compute.metrics import LIMITS
+from ehsd.compute.quality import StepQuality
+from ehsd.errors import ParameterError
+from ehsd.model.records import FloatArray
+
+__all__ = ["Constraints", "Figures"]
+
+#: Figures that are not of the step response (the margins), by metric name, per design.
+Figures = Mapping[str, ArrayLike | None]
+
+
+@dataclass(frozen=True)
+class Constraints:
+    """Hard constraints on a tuned design (one field per limit of the table of figures).
+
+    Parameters
+    ----------
+    max_overshoot
+        Largest overshoot allowed [%] (0: none, as machining asks).
+    max_reversals
+        Largest number of velocity reversals (0: a monotonic transient).
+    min_phase_margin
+        Smallest phase margin allowed [deg] (``None``: no constraint).
+    min_gain_margin
+        Smallest gain margin allowed [dB] (``None``: no constraint).
+
+    Examples
+    --------
+    >>> Constraints(max_overshoot=1.0, min_phase_margin=60).describe()
+    'overshoot ≤ 1 %, velocity reversals ≤ 0, phase margin ≥ 60°'
+    """
+
+    max_overshoot: float = 0.0
+    max_reversals: int = 0
+    min_phase_margin: float | None = None
+    min_gain_margin: float | None = None
+
+    def __post_init__(self) -> None:
+        for key, metric in LIMITS.items():
+            assert metric.limit is not None
+            object.__setattr__(self, key, metric.limit.check(getattr(self, key)))
+
+    @classmethod
+    def from_limits(cls, limits: Mapping[str, float | None]) -> Constraints:
+        """The constraints with the given limits (``None``: the default of that limit).
+
+        Raises
+        ------
+        ParameterError
+            For a key that is no limit, or a value out of its range.
+        """
+        for key in limits:
+            if key not in LIMITS:
+                raise ParameterError(key, limits[key], f"one of {', '.join(LIMITS)}")
+        return cls(**{k: v for k, v in limits.items() if v is not None})  # type: ignore[arg-type]
+
+    def limits(self) -> dict[str, float]:
+        """The limits that are set, by key."""
+        return {k: v for k in LIMITS if (v := getattr(self, k)) is not None}
+
+    @property
+    def needs_margins(self) -> bool:
+        """A figure of the frequency domain is constrained (it must be computed)."""
+        return any(LIMITS[k].source == "frequency" for k in self.limits())
+
+    def step_only(self) -> Constraints:
+        """The constraints on the step response's figures alone."""
+        unset = {k: None for k in self.limits() if LIMITS[k].source != "step"}
+        return replace(self, **unset)  # type: ignore[arg-type]
+
+    def shortfalls(self, q: StepQuality, figures: Figures | None = None) -> dict[str, np.ndarray]:
+        """Per constraint, by how much each design misses it (0 where it is met).
+
+        Figures of the step response come from ``q`` (undefined ones, of an unstable
+        design, count as met: stability is judged apart); the others from ``figures``,
+        where ``nan`` (not computed) stays ``nan`` and a constrained figure not given is
+        left out.
+        """
+        other = figures or {}
+        out: dict[str, np.ndarray] = {}
+        with np.errstate(invalid="ignore"):
+            for key, bound in self.limits().items():
+                metric = LIMITS[key]
+                assert metric.limit is not None
+                if metric.source == "step":
+                    value = np.nan_to_num(np.asarray(q.metric(metric.name), dtype=float))
+                elif other.get(metric.name) is not None:
+                    value = np.asarray(other[metric.name], dtype=float)
+                else:
+                    continue
+                short = value - bound if metric.limit.sense == "max" else bound - value
+                out[key] = np.where(np.isnan(short), np.nan, np.maximum(0.0, short))
+        return out
+
+    def violation(self, q: StepQuality, figures: Figures | None = None) -> FloatArray:
+        """0 where a design meets every constraint, else a positive measure of how far
+        (``inf`` where it is unstable or does not settle).  ``figures`` must hold every
+        constrained figure that is not of the step response; ``nan`` there counts as
+        violated."""
+        other = figures or {}
+        for key in self.limits():
+            name = LIMITS[key].name
+            if LIMITS[key].source != "step" and other.get(name) is None:
+                raise ParameterError(name, None, f"the {LIMITS[key].label} of the designs")
+        stable = np.asarray(q.stable) & np.asarray(q.settled)
+        parts = self.shortfalls(q, figures).values()
+        v = sum((np.nan_to_num(part, nan=1e3) for part in parts), np.zeros(np.shape(stable)))
+        out: FloatArray = np.where(stable, v, np.inf)
+        return out
+
+    def violated(self, q: StepQuality, figures: Figures | None = None) -> dict[str, np.ndarray]:
+        """Per constraint, where the designs violate it (stable designs only; a figure that
+        was not computed, ``nan``, is not counted)."""
+        stable = np.asarray(q.stable) & np.asarray(q.settled)
+        with np.errstate(invalid="ignore"):
+            return {
+                name: stable & (short > 0) for name, short in self.shortfalls(q, figures).items()
+            }
+
+    def to_dict(self) -> dict[str, Any]:
+        """The limits as plain values (``None``: not constrained)."""
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
+    def describe(self) -> str:
+        """The constraints as one line of text."""
+        parts = []
+        for key, value in self.limits().items():
+            metric = LIMITS[key]
+            assert metric.limit is not None
+            parts.append(f"{metric.label} {metric.limit.sign} {metric.limit.text(value)}")
+        return ", ".join(parts)
