@@ -10,12 +10,13 @@ from __future__ import annotations
 
 import json
 import math
+import os
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
-from hypothesis import assume
+from hypothesis import HealthCheck, assume, settings
 from hypothesis import strategies as st
 
 import ehsd
@@ -30,6 +31,16 @@ def pytest_configure(config: pytest.Config) -> None:
         "filterwarnings", "ignore:mypy_extensions.TypedDict is deprecated:DeprecationWarning"
     )
 
+
+# Hypothesis draws the same examples on every run ("ci": derandomised, no example
+# database), so a red run in CI is reproducible; HYPOTHESIS_PROFILE=explore searches afresh.
+settings.register_profile("ci", derandomize=True, database=None, print_blob=True, deadline=None)
+settings.register_profile(
+    "explore", max_examples=500, deadline=None, suppress_health_check=[HealthCheck.too_slow]
+)
+settings.load_profile(
+    os.environ.get("HYPOTHESIS_PROFILE", "ci" if os.environ.get("CI") else "default")
+)
 
 #: Section 4 of the paper, SI units (k_eb read as 1754 mA/V).
 PAPER: dict[str, float] = {
@@ -160,7 +171,7 @@ def write_files(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, files: dict[str
 
 def run(capsys: pytest.CaptureFixture[str], *args: str) -> tuple[int, str, str]:
     """``ehsd *args`` in this process: (exit status, stdout, stderr)."""
-    from ehsd.cli.app import main
+    from ehsd.cli import main
 
     status = main(list(args))
     out, err = capsys.readouterr()

@@ -1,6 +1,6 @@
-"""The ``ehsd`` command line (:mod:`ehsd.cli.app`): outputs, exit codes and error lines.
+"""The ``ehsd`` command line (:mod:`ehsd.cli`): outputs, exit codes and error lines.
 
-Most cases call :func:`ehsd.cli.app.main` in the test process (fast; ``capsys`` sees stdout
+Most cases call :func:`ehsd.cli.main` in the test process (fast; ``capsys`` sees stdout
 and stderr).  A few run ``python -m ehsd`` in a subprocess, the honest check that a user
 sees no traceback and gets the documented exit status.
 
@@ -24,7 +24,7 @@ import pytest
 from conftest import run, run_json, write_files
 
 import ehsd
-from ehsd.cli import app as _cli
+from ehsd.cli import output as _output
 from ehsd.report import files as _io
 
 SRC = Path(__file__).resolve().parents[1] / "src"
@@ -132,8 +132,7 @@ def test_unstable_design_is_a_result(capsys: pytest.CaptureFixture[str], files: 
         assert q[name] is None, name
     for name in ("peak_time", "itae", "ise", "undershoot_percent"):
         assert q[name] is None, name
-    # StepQuality.record() gives -1 here (its module documents null; reported upstream)
-    assert q["velocity_reversals"] in (None, -1)
+    assert q["velocity_reversals"] is None  # no count for an unstable design (not -1)
 
     status, out, err = run(capsys, "simulate", "unstable.toml")
     assert status == 0 and err == ""
@@ -253,7 +252,7 @@ def test_sweep_table(capsys: pytest.CaptureFixture[str], files: Path) -> None:
     status, out, err = run(capsys, "sweep", "--k", "1,6", "--T", "0")
     assert status == 0 and err == ""
     assert "link: real-pd with T_in = 0 s" in out
-    assert "settling [s]" in out and "monotonic" in out
+    assert "settling time [s]" in out and "monotonic" in out
 
 
 # --------------------------------------------------------------------------- errors
@@ -400,7 +399,7 @@ def test_atomic_write_keeps_permissions(files: Path) -> None:
 
 def test_json_ready() -> None:
     value = {"a": [float("nan"), float("inf"), -0.0, 1], "b": (True, "x", None)}
-    assert _cli._json_ready(value) == {"a": [None, None, 0.0, 1], "b": [True, "x", None]}
+    assert _output.json_ready(value) == {"a": [None, None, 0.0, 1], "b": [True, "x", None]}
 
 
 # --------------------------------------------------------------------------- study, sweep --plot
@@ -409,7 +408,7 @@ def test_json_ready() -> None:
 def test_sweep_plot_draws_the_map(capsys: pytest.CaptureFixture[str], files: Path) -> None:
     status, out, err = run(capsys, "sweep", "--k", "1:6:8", "--T", "0:0.2:8", "--plot", "map.svg")
     assert status == 0 and "wrote map.svg" in err
-    assert "settling [s]" in out  # the table is still printed
+    assert "settling time [s]" in out  # the table is still printed
     svg = (files / "map.svg").read_text(encoding="utf-8")
     assert "<svg" in svg[:1000] and "<image" in svg  # regions as a raster image
     assert "stability limit T*(k)" in svg  # the refined boundary is in the legend

@@ -1,4 +1,4 @@
-"""``ehsd choose`` and the new ``ehsd tune`` flags (:mod:`ehsd.cli.app`): the criterion, the
+"""``ehsd choose`` and the new ``ehsd tune`` flags (:mod:`ehsd.cli`): the criterion, the
 margin constraints and the Pareto front; files, exit codes, one-line errors.
 
 Reference: on the paper's drive (Sokolov, Krol, Stepanova, section 4) the fastest real PD
@@ -122,7 +122,7 @@ def choice_dir(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict[str
     import contextlib
     import os
 
-    from ehsd.cli.app import main
+    from ehsd.cli import main
 
     where = tmp_path_factory.mktemp("choose")
     (where / "tol.toml").write_text(FILES["tol.toml"], encoding="utf-8")

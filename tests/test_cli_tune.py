@@ -1,4 +1,4 @@
-"""``ehsd tune`` and ``ehsd check-robust`` (:mod:`ehsd.cli.app`): results, exit codes, errors.
+"""``ehsd tune`` and ``ehsd check-robust`` (:mod:`ehsd.cli`): results, exit codes, errors.
 
 Reference: on the paper's drive (Sokolov, Krol, Stepanova, "Choice of Correcting Link for
 Electrohydraulic Servo Drive of Technological Equipment", section 4) the uncorrected drive
@@ -17,7 +17,7 @@ from typing import Any
 import pytest
 from conftest import assert_usage_error, run, run_json, write_files
 
-from ehsd.cli.app import main
+from ehsd.cli import main
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 

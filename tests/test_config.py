@@ -18,7 +18,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import ehsd
-from ehsd.config.loading import Config, config_from_dict, load_config, override
+from ehsd.config.document import Config, config_from_dict, load_config, override
 from ehsd.config.units import to_si
 from ehsd.errors import ConfigError, ParameterError, UnitError
 from ehsd.model.links import LeadLag, RealPD

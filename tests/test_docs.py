@@ -48,9 +48,24 @@ def test_every_parameter_is_documented(obj: object) -> None:
     assert not missing, f"{getattr(obj, '__name__', obj)}: undocumented parameters {missing}"
 
 
-def test_all_names_exist() -> None:
+def test_the_public_face_is_explicit_both_ways() -> None:
+    """``ehsd.__all__`` names exactly what the package offers: no name twice, each one
+    defined, and every public name of the package in it (a submodule is no API)."""
+    import types
+
+    assert len(set(ehsd.__all__)) == len(ehsd.__all__)
     for name in ehsd.__all__:
-        assert getattr(ehsd, name) is not None
+        value = getattr(ehsd, name)  # raises AttributeError for a name that is not there
+        assert not isinstance(value, types.ModuleType), name
+    offered = {
+        name
+        for name, value in vars(ehsd).items()
+        if not name.startswith("_")
+        and not isinstance(value, types.ModuleType)
+        and name not in ("annotations", "TYPE_CHECKING")
+    }
+    # the symbolic module loads on first use (sympy is slow to import)
+    assert offered | {"symbolic_transfer_function"} == set(ehsd.__all__)
 
 
 def test_every_module_declares_all() -> None:
@@ -62,3 +77,15 @@ def test_every_module_declares_all() -> None:
             continue
         module = importlib.import_module(info.name)
         assert hasattr(module, "__all__"), f"{info.name} has no __all__"
+
+
+def test_readme_table_of_figures_is_generated_from_the_records() -> None:
+    """The README's table of figures is the table of figures (``python -m
+    ehsd.report.definitions README.md`` writes it), not a second definition."""
+    from pathlib import Path
+
+    from ehsd.report.definitions import BEGIN, END, markdown_table
+
+    text = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
+    block = text[text.index(BEGIN) + len(BEGIN) : text.index(END)]
+    assert block == "\n" + markdown_table()

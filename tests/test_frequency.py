@@ -170,27 +170,43 @@ def test_bandwidth_matches_python_control(drive: ehsd.DriveParameters, link: ehs
     assert rel_err(hp, ct.bandwidth(W, dbdrop=HALF_POWER_DB)) < 1e-6
 
 
+def _marginal_gain(link_at: object) -> float:
+    """The factor g that brings the loop g·L to the stability boundary, by bisection on the
+    eigenvalues of the closed loop (``link_at(g)`` is the link with its gains times g)."""
+    lo, hi = 1.0, 1e4
+    for _ in range(200):
+        mid = math.sqrt(lo * hi)
+        stable = bool(ehsd.poles(DRIVE, link_at(mid)).stable)  # type: ignore[operator]
+        lo, hi = (mid, hi) if stable else (lo, mid)
+        if hi / lo - 1 < 1e-13:
+            break
+    return math.sqrt(lo * hi)
+
+
 @pytest.mark.reference
-def test_paper_drive_numbers() -> None:
-    """The paper's drive (section 4, k_eb = 1.754 A/V): margins of the uncorrected drive
-    and of the link k = 6, T = 0.04 s recommended in section 4 (values from this model,
-    equal to python-control's to 1e-14)."""
-    m = margins(DRIVE, NoLink())
-    assert float(m.gain_margin_db) == pytest.approx(28.68533360602885, rel=1e-10)
-    assert float(m.phase_margin_deg) == pytest.approx(82.42028528130538, rel=1e-10)
-    assert float(m.gain_crossover) == pytest.approx(10.631191283854704, rel=1e-10)
-    assert float(m.phase_crossover) == pytest.approx(179.01645731349282, rel=1e-10)
-    assert float(bandwidth(DRIVE, NoLink(), dbdrop=HALF_POWER_DB)) == pytest.approx(
-        12.36133681654358, rel=1e-10
-    )
-    m = margins(DRIVE, RealPD(k=6, T=0.04))
-    assert float(m.gain_margin_db) == pytest.approx(10.481970483705055, rel=1e-10)
-    assert float(m.phase_margin_deg) == pytest.approx(72.03493438185001, rel=1e-10)
-    assert float(m.gain_crossover) == pytest.approx(60.651866332612954, rel=1e-10)
-    assert float(m.phase_crossover) == pytest.approx(325.9580001476393, rel=1e-10)
-    assert float(bandwidth(DRIVE, RealPD(k=6, T=0.04), dbdrop=HALF_POWER_DB)) == pytest.approx(
-        87.20720963192892, rel=1e-10
-    )
+@pytest.mark.parametrize(
+    ("link_at", "name"),
+    [(lambda g: RealPD(k=g, T=0.0), "uncorrected"), (lambda g: RealPD(k=6 * g, T=0.04 * g), "k6")],
+)
+def test_paper_drive_gain_margin_is_the_gain_to_instability(link_at: object, name: str) -> None:
+    """The paper's drive, uncorrected and with the link k = 6, T = 0.04 s of section 4:
+    the gain margin is the factor g that makes g·L marginal, found on the closed loop's
+    eigenvalues (no frequency response), and at that gain two poles sit on the imaginary
+    axis at ±jω_pc; PM, ω_gc and the half-power bandwidth are python-control's."""
+    link = link_at(1.0)  # type: ignore[operator]
+    m = margins(DRIVE, link)
+    g = _marginal_gain(link_at)
+    assert float(m.gain_margin_db) == pytest.approx(20 * math.log10(g), rel=1e-9)
+    lam = ehsd.poles(DRIVE, link_at(g)).poles  # type: ignore[operator]
+    on_axis = lam[np.argmin(np.abs(lam.real))]
+    assert abs(on_axis.real) < 1e-6 * abs(on_axis)
+    assert float(m.phase_crossover) == pytest.approx(abs(on_axis.imag), rel=1e-6)
+    G, k_fb = _ct_loop(DRIVE, link)
+    _, pm, _, wgc = _ct_margins(G * k_fb)
+    assert float(m.phase_margin_deg) == pytest.approx(pm, rel=1e-9)
+    assert float(m.gain_crossover) == pytest.approx(wgc, rel=1e-9)
+    hp = ct.bandwidth(ct.feedback(G, k_fb), dbdrop=HALF_POWER_DB)
+    assert float(bandwidth(DRIVE, link, dbdrop=HALF_POWER_DB)) == pytest.approx(hp, rel=1e-9)
 
 
 # ------------------------------------------------------------------- closed forms
@@ -278,14 +294,26 @@ def test_margins_agree_with_poles(k_eb: float) -> None:
 
 
 def test_literal_drive_numbers() -> None:
-    """k_eb = 1754 A/V without a link: GM −31.3 dB at the same ω_pc as the paper's drive;
-    the continuous phase at ω_gc ≈ 701 rad/s is −406.5° (python-control wraps PM to
-    133.5°)."""
-    m = margins(DRIVE.replace(k_eb=1754.0), NoLink())
-    assert float(m.gain_margin_db) == pytest.approx(28.68533360602885 - 60.0, rel=1e-10)
-    assert float(m.phase_crossover) == pytest.approx(179.01645731349282, rel=1e-10)
-    assert float(m.phase_margin_deg) == pytest.approx(-226.5257613131614, rel=1e-9)
-    assert _wrap(float(m.phase_margin_deg)) == pytest.approx(133.4742386868387, rel=1e-9)
+    """k_eb = 1754 A/V without a link: the loop is the paper's times 1000, so the gain
+    margin falls by exactly 60 dB at the same ω_pc; the phase at its gain crossover
+    (≈ 701 rad/s), summed here from the angles of the blocks' factors, is below −360°: PM
+    is that phase + 180° (python-control wraps it into [−180°, 180°))."""
+    paper = margins(DRIVE, NoLink())
+    literal = DRIVE.replace(k_eb=1754.0)
+    m = margins(literal, NoLink())
+    assert float(m.gain_margin_db) == pytest.approx(float(paper.gain_margin_db) - 60.0, rel=1e-10)
+    assert float(m.phase_crossover) == pytest.approx(float(paper.phase_crossover), rel=1e-10)
+    w = float(m.gain_crossover)
+    d = PAPER
+    phase = -90.0 - math.degrees(
+        math.atan(w * d["T_cw"])
+        + math.atan2(w * d["T_1a"], 1 - (w * d["T_2a"]) ** 2) % math.pi
+        + math.atan2(2 * d["zeta_c"] * d["T_c"] * w, 1 - (w * d["T_c"]) ** 2) % math.pi
+    )
+    assert phase < -360.0
+    assert float(m.phase_margin_deg) == pytest.approx(180.0 + phase, rel=1e-9)
+    G, k_fb = _ct_loop(literal, NoLink())
+    assert _wrap(float(m.phase_margin_deg)) == pytest.approx(_ct_margins(G * k_fb)[1], rel=1e-9)
     assert not bool(m.stable)
 
 
@@ -352,7 +380,10 @@ def test_omega_limits() -> None:
     """A bracketing grid that ends below the phase crossover finds none: GM = +inf."""
     m = margins(DRIVE, NoLink(), omega_max=100.0)
     assert math.isinf(float(m.gain_margin_db)) and math.isnan(float(m.phase_crossover))
-    assert float(m.gain_crossover) == pytest.approx(10.631191283854704, rel=1e-12)
+    # the gain crossover does not depend on where the grid ends
+    assert float(m.gain_crossover) == pytest.approx(
+        float(margins(DRIVE, NoLink()).gain_crossover), rel=1e-12
+    )
     with pytest.raises(ehsd.ParameterError, match="omega_min"):
         margins(DRIVE, NoLink(), omega_min=1e3, omega_max=10.0)
     with pytest.raises(ehsd.ParameterError, match="omega_max"):

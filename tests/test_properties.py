@@ -20,7 +20,7 @@ import math
 import numpy as np
 import pytest
 from conftest import PAPER, drives, pd_links, stable_designs
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 import ehsd
@@ -195,8 +195,8 @@ def test_stability_verdicts_agree(drive: ehsd.DriveParameters, link: RealPD) -> 
     """Routh–Hurwitz (step_quality) and the eigenvalues (poles) give the same verdict."""
     lam = ehsd.poles(drive, link).poles
     margin = np.max(lam.real / np.abs(lam))
-    if abs(margin) < 1e-6:
-        return  # too close to the boundary for either test to be decisive
+    # too close to the boundary for either test to be decisive: hypothesis draws another
+    assume(abs(margin) >= 1e-6)
     assert bool(ehsd.step_quality(drive, link).stable) == bool(margin < 0)
 
 

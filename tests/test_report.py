@@ -24,7 +24,7 @@ import numpy as np
 import pytest
 
 import ehsd
-from ehsd.cli.app import main
+from ehsd.cli import main
 from ehsd.report import files as _io
 from ehsd.report import plots as _figures
 from ehsd.report import study as _report

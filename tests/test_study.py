@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 
 import ehsd
-from ehsd.config.loading import config_from_dict, study_settings
+from ehsd.config.document import config_from_dict
+from ehsd.config.sections import study_settings
 from ehsd.design.study import StudySettings, run_study
 
 DRIVE = ehsd.preset("paper")

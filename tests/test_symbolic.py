@@ -10,15 +10,12 @@ closed loop W = k_eb W_c G / (1 + k_fb k_eb W_c G) formed from the blocks with s
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 import pytest
 import sympy as sp
 from conftest import PAPER
 
 from ehsd.errors import ParameterError
-from ehsd.model import symbolic as _symbolic
 from ehsd.model.symbolic import SYMBOLS, SymbolicTF, symbolic_transfer_function
 
 pytestmark = pytest.mark.reference
@@ -335,15 +332,8 @@ def test_result_is_cached_and_frozen() -> None:
         a.link = "pid"  # type: ignore[misc]
 
 
-def test_cold_build_is_quick() -> None:
-    _symbolic._build.cache_clear()
-    start = time.perf_counter()
-    symbolic_transfer_function("pid")
-    assert time.perf_counter() - start < 2.0
-
-
 def test_unknown_link_and_misplaced_inertia_raise() -> None:
     with pytest.raises(ParameterError, match="one of none, ideal-pd"):
         symbolic_transfer_function("lead")
-    with pytest.raises(ParameterError, match="only 'real-pd'"):
+    with pytest.raises(ParameterError, match="only 'real-pd', 'velocity-fb' have an inertia"):
         symbolic_transfer_function("pid", inertia=True)

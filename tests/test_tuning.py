@@ -213,7 +213,9 @@ def test_criterion_tuning_beats_a_grid_of_the_criterion() -> None:
     assert float(plain.quality.settling_time) <= float(r.quality.settling_time)
     d = r.to_dict()
     assert d["criterion"]["formula"] == crit.formula()
-    assert d["criterion"]["settling_time_ref"] == pytest.approx(0.32567, rel=1e-4)
+    # the reference is the uncorrected drive's settling time, by definition
+    base = ehsd.step_quality(DRIVE, ehsd.NoLink())
+    assert d["criterion"]["settling_time_ref"] == float(base.settling_time)
 
 
 def test_criterion_needs_its_objective() -> None:

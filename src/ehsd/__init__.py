@@ -34,16 +34,8 @@ from ehsd.compute.quality import (
 )
 from ehsd.compute.simulation import Response, forced_response, ramp_response, step_response
 from ehsd.compute.stability import StabilityLimit, stability_limit
-from ehsd.config.loading import (
-    Config,
-    config_from_dict,
-    criterion,
-    load_config,
-    override,
-    study_settings,
-    tolerances,
-    tune_settings,
-)
+from ehsd.config.document import Config, config_from_dict, load_config, override
+from ehsd.config.sections import criterion, study_settings, tolerances, tune_settings
 from ehsd.config.units import to_si
 from ehsd.design.choice import KINDS, Candidate, Choice, choose
 from ehsd.design.constraints import Constraints

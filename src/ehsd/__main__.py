@@ -1,8 +1,8 @@
-"""``python -m ehsd``: the command line (see :mod:`ehsd.cli.app`)."""
+"""``python -m ehsd``: the command line (see :mod:`ehsd.cli`)."""
 
 from __future__ import annotations
 
 if __name__ == "__main__":
-    from ehsd.cli.app import main
+    from ehsd.cli import main
 
     raise SystemExit(main())

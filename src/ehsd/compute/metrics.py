@@ -132,6 +132,11 @@ class Limit:
         """``≤`` for a largest, ``≥`` for a smallest allowed value."""
         return "≤" if self.sense == "max" else "≥"
 
+    @property
+    def broken(self) -> str:
+        """``>`` for a largest, ``<`` for a smallest allowed value: how a figure breaks it."""
+        return ">" if self.sense == "max" else "<"
+
 
 @dataclass(frozen=True)
 class Metric:

@@ -9,7 +9,7 @@ gains a limit is a constraint of the tuner, the robustness check and the choice.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, fields, replace
 from typing import Any
 
@@ -139,10 +139,12 @@ class Constraints:
         """The limits as plain values (``None``: not constrained)."""
         return {f.name: getattr(self, f.name) for f in fields(self)}
 
-    def describe(self) -> str:
-        """The constraints as one line of text."""
+    def describe(self, *, without: Iterable[str] = ()) -> str:
+        """The constraints as one line of text (leaving out the limits ``without``)."""
         parts = []
         for key, value in self.limits().items():
+            if key in without:
+                continue
             metric = LIMITS[key]
             assert metric.limit is not None
             parts.append(f"{metric.label} {metric.limit.sign} {metric.limit.text(value)}")

@@ -52,6 +52,7 @@ from ehsd.report.conclusions import (
     values_text,
 )
 from ehsd.report.data import metrics_csv, study_csv, summary_json
+from ehsd.report.definitions import html_text
 from ehsd.report.files import atomic_write, check_output_directory, staging, swap_in
 from ehsd.report.html import Markup, Table, data_uri, render
 from ehsd.report.text import (
@@ -235,12 +236,6 @@ def study_figures(result: StudyResult) -> dict[str, Figure]:
 
 def _code(name: str) -> Markup:
     return Markup("<code>{}</code>").format(name)
-
-
-def _definition_html(text: str) -> Markup:
-    """A definition's plain text as HTML: ````name```` as code."""
-    parts = text.split("``")
-    return Markup("").join(_code(p) if i % 2 else Markup.escape(p) for i, p in enumerate(parts))
 
 
 #: The study's table columns: the figures of its view, with their headings.
@@ -586,11 +581,7 @@ def report_html(
     margins_table, poles_table = _frequency_tables(r)
     versions_table, timings_table = _run_tables(timings)
     definitions = [
-        SimpleNamespace(
-            name=m.name,
-            unit=m.display_unit,
-            text=Markup("{}: {}").format(cap(m.label), _definition_html(m.definition)),
-        )
+        SimpleNamespace(name=m.name, unit=m.display_unit, text=html_text(m))
         for m in METRIC.values()
     ]
     return render(

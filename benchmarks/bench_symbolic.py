@@ -1,0 +1,114 @@
+"""Benchmark: the closed form of the transfer function, cold, for every kind of link.
+
+Times, in one run, ``ehsd.symbolic_transfer_function(kind)`` built cold (its cache
+cleared) for every registered kind, against what a sympy user would write for the same
+closed loop: the blocks of Fig. 3 as a rational function,
+``cancel(forward / (1 + k_fb·forward + feedback))``, then the coefficients of its
+denominator collected in powers of s.  Both give the same W(s) (checked on a substitution
+of the paper's drive).  ``ehsd tf --symbolic`` and the study's report pay this once per
+process (it was a timed assertion, < 2 s for the PID, in the tests before).
+
+Usage::
+
+    python benchmarks/bench_symbolic.py [--repeat 3]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import time
+from types import SimpleNamespace
+
+import sympy as sp
+
+import ehsd
+from ehsd.design.bounds import search_space
+from ehsd.model import symbolic
+
+
+def _by_hand(kind: str) -> sp.Expr:
+    """W(s) from the blocks, as a sympy user would form it (no normalisation)."""
+    cls = ehsd.LINK_TYPES[kind]
+    S = {n: sp.Symbol(n, positive=True) for n in (*ehsd.DRIVE_UNITS, *cls.PARAMETERS, "s")}
+    s = S["s"]
+    p = SimpleNamespace(**{n: S[n] for n in cls.PARAMETERS})
+    if cls.inertia is not None:
+        setattr(p, cls.inertia, 0)
+    num, den = cls.series(p)
+    n = len(num) - 1
+    m = len(den) - 1
+    w_c = sum(sp.nsimplify(c) * s ** (n - i) for i, c in enumerate(num)) / sum(
+        sp.nsimplify(c) * s ** (m - i) for i, c in enumerate(den)
+    )
+    plant = (
+        S["k_eb"]
+        * S["k_Qi"]
+        / (S["T_cw"] * s + 1)
+        / (S["T_2a"] ** 2 * s**2 + S["T_1a"] * s + 1)
+        / (S["F"] * s * (S["T_c"] ** 2 * s**2 + 2 * S["zeta_c"] * S["T_c"] * s + 1))
+    )
+    forward = w_c * plant
+    fb = cls.feedback(p)
+    extra = 0
+    if fb is not None:
+        a, b = fb
+        na, nb = len(a) - 1, len(b) - 1
+        extra = sum(sp.nsimplify(c) * s ** (na - i) for i, c in enumerate(a)) / sum(
+            sp.nsimplify(c) * s ** (nb - i) for i, c in enumerate(b)
+        )
+    w = sp.cancel(forward / (1 + (S["k_fb"] + extra) * forward))
+    _, denom = sp.fraction(w)
+    sp.Poly(denom, s).all_coeffs()
+    return w
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeat", type=int, default=3, help="timed runs (default 3)")
+    args = parser.parse_args()
+    symbolic.symbolic_transfer_function("real-pd")  # sympy's own first-use cost, not timed
+    _by_hand("real-pd")
+    print(f"{'kind':<18}{'ehsd [s]':>10}{'by hand [s]':>13}{'ratio':>8}")
+    for kind in ehsd.LINK_TYPES:
+        ours, theirs = [], []
+        for _ in range(args.repeat):
+            symbolic._build.cache_clear()
+            t0 = time.perf_counter()
+            closed = symbolic.symbolic_transfer_function(kind)
+            ours.append(time.perf_counter() - t0)
+            t0 = time.perf_counter()
+            w = _by_hand(kind)
+            theirs.append(time.perf_counter() - t0)
+        values = {**ehsd.preset("paper").as_dict()}
+        cls = ehsd.LINK_TYPES[kind]
+        bounds, held = search_space(ehsd.preset("paper"), kind)
+        values.update({n: (lo + hi) / 2 for n, (lo, hi) in bounds.items()})
+        values.update(held)
+        if cls.inertia is not None:
+            values[cls.inertia] = 0.0
+        num, den = closed.substitute(values)  # type: ignore[arg-type]
+        s0 = 3.0 + 40.0j
+        ours_w = complex(sum(c * s0 ** (len(num) - 1 - i) for i, c in enumerate(num))) / complex(
+            sum(c * s0 ** (len(den) - 1 - i) for i, c in enumerate(den))
+        )
+        subs = {sp.Symbol(k, positive=True): v for k, v in values.items()}
+        subs[sp.Symbol("s", positive=True)] = s0
+        hand_w = complex(w.subs(subs).evalf())
+        agree = abs(ours_w - hand_w) <= 1e-9 * abs(hand_w)
+        print(
+            f"{kind:<18}{min(ours):>10.3f}{min(theirs):>13.3f}{min(theirs) / min(ours):>7.1f}×"
+            + ("" if agree else "  DISAGREE")
+        )
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    print(
+        f"machine: {platform.machine()}, {os.cpu_count()} cores, Python "
+        f"{platform.python_version()}, sympy {sp.__version__}; load {load:.2f}; best of "
+        f"{args.repeat}"
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,233 @@
+"""``ehsd choose``: tune every kind of correction under the same constraints, then rank."""
+
+from __future__ import annotations
+
+import math
+import sys
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+import ehsd
+from ehsd.cli.app import app
+from ehsd.cli.messages import EXIT_INFEASIBLE, fail
+from ehsd.cli.options import (
+    ConfigArg,
+    ForceOpt,
+    JsonOpt,
+    ObjectiveOpt,
+    QuietOpt,
+    ReversalOpt,
+    SeedOpt,
+    configure,
+    with_limits,
+)
+from ehsd.cli.output import console, paragraph, print_json, stage_bar
+from ehsd.compute.metrics import OBJECTIVE_LABELS
+from ehsd.config import requests
+from ehsd.config.sections import criterion, tolerances, tune_settings
+from ehsd.config.units import to_si
+from ehsd.errors import ConfigError
+from ehsd.report.files import check_output_directory
+from ehsd.report.text import fmt, parameters_text
+from ehsd.report.tuning import CHOICE_DIRECTORY, write_choice
+
+__all__ = ["choose"]
+
+_EXAMPLES = """Examples:
+
+\b
+  ehsd choose                             # every kind on the built-in paper drive
+  ehsd choose drive.toml -o choice --force --quiet
+  ehsd choose --kinds real-pd,lead-lag,acceleration-fb --max-overshoot 1 --max-reversals 1
+  ehsd choose drive.toml --samples 1000   # robust columns over the [tolerances]
+  ehsd choose --objective criterion --min-phase-margin 60 --json
+"""
+
+#: The compact ranking of the terminal: heading, and how a row shows it.
+_HEADERS = (
+    "#",
+    "kind",
+    "parameters",
+    "objective",
+    "settling [s]",
+    "overshoot [%]",
+    "rev.",
+    "ramp error [mm]",
+    "PM [°]",
+    "GM [dB]",
+)
+
+
+def _print(cfg: ehsd.Config, choice: ehsd.Choice, path: Path) -> None:
+    from rich import box
+    from rich.table import Table
+
+    out = console()
+    label = OBJECTIVE_LABELS.get(choice.objective, choice.objective)
+    out.print(f"drive: {cfg.source}; objective: {label}; {choice.constraints.describe()}")
+    if choice.criterion is not None:
+        out.print(f"criterion: {choice.criterion.formula()}")
+    table = Table(title="Ranking of the corrections", title_justify="left", box=box.SIMPLE_HEAD)
+    headers = list(_HEADERS)
+    robust = choice.robust_samples > 0
+    if robust:
+        headers += ["worst case", "violating [%]"]
+    for h in headers:
+        table.add_column(h, justify="left" if h in ("kind", "parameters") else "right")
+    for i, c in enumerate(choice.ranking, start=1):
+        rec = c.quality.record()
+        params = parameters_text(c.link)
+        if c.idealised:
+            params += " (ideal)"
+        row = [
+            str(i),
+            c.kind + ("" if c.feasible else " ✗"),
+            params or "—",
+            fmt(c.value, 4),
+            fmt(rec["settling_time"], 4),
+            fmt(rec["overshoot_percent"], 3),
+            str(rec["velocity_reversals"]) if rec["stable"] else "—",
+            fmt(c.following_error * 1e3, 3),
+            fmt(c.phase_margin_deg, 3),
+            fmt(c.gain_margin_db, 3),
+        ]
+        if robust:
+            row += [fmt(c.robust_worst, 4), fmt(100 * c.robust_violation, 3)]
+        table.add_row(*row)
+    out.print(table)
+    if any(not c.feasible for c in choice.ranking):
+        out.print("✗: does not meet the constraints within its bounds")
+    paragraph(choice.recommendation())
+    out.print(f"wrote {path}/report.html, transients.png/.svg/.csv, ranking.csv, choice.json")
+
+
+@app.command(epilog=_EXAMPLES)
+@with_limits
+def choose(
+    config: ConfigArg = None,
+    kinds: Annotated[
+        str | None,
+        typer.Option(
+            "--kinds",
+            metavar="K,K,…",
+            help=f"Kinds compared (default all: {','.join(ehsd.KINDS)}).",
+        ),
+    ] = None,
+    objective: ObjectiveOpt = None,
+    limits: Mapping[str, str | None] | None = None,
+    reversal_tol: ReversalOpt = None,
+    T_in: Annotated[
+        str | None,
+        typer.Option(
+            "--T-in",
+            metavar="T_IN",
+            help="Inertia of the real PD link [s] (default T_min/10, condition (3)).",
+        ),
+    ] = None,
+    samples: Annotated[
+        int | None,
+        typer.Option(
+            "--samples",
+            metavar="N",
+            min=1,
+            help="Monte Carlo drives of the robust columns (needs [tolerances]; default 256).",
+        ),
+    ] = None,
+    robust: Annotated[
+        bool,
+        typer.Option("--robust", help="Tune each kind over the drives (worst case; slower)."),
+    ] = False,
+    ramp_rate: Annotated[
+        str,
+        typer.Option(
+            "--ramp-rate",
+            metavar="RATE",
+            help="Ramp of the following-error column [V/s] (default 1).",
+        ),
+    ] = "1",
+    seed: SeedOpt = None,
+    output: Annotated[
+        str,
+        typer.Option(
+            "--output",
+            "-o",
+            metavar="DIR",
+            help="Directory of report.html, the figure and the data, created or replaced "
+            "as a whole.",
+        ),
+    ] = CHOICE_DIRECTORY,
+    force: ForceOpt = False,
+    json_out: JsonOpt = False,
+    quiet: QuietOpt = False,
+) -> None:
+    """Choose the correcting link: tune every kind of correction, then rank them.
+
+    Each registered kind (the uncorrected drive, ideal PD, real PD with a realisable
+    inertia, lead-lag, lag, PID, acceleration feedback and velocity feedback) is tuned
+    under the same objective and constraints as `ehsd tune` (defaults from [tune] and
+    [criterion]), over its default bounds scaled to the drive's stable region, as it
+    would be built — the same as ehsd.choose() in Python.  Prints the ranking with every
+    figure, the stability margins and the steady following error of a ramp, and a
+    recommendation computed from the numbers.  With [tolerances] in CONFIG each tuned
+    design is also checked over N drives (worst case, violating fraction); --robust tunes
+    over them.  Writes DIR/report.html, DIR/transients.png/.svg/.csv (the best transient
+    of each kind), DIR/ranking.csv and DIR/choice.json at once.  When no kind meets the
+    constraints the files are still written and the exit status is 3.
+    """
+    target = check_output_directory(output, force=force, what="the choice")
+    cfg = configure(config, reversal_tol=reversal_tol)
+    settings = tune_settings(cfg)
+    chosen = requests.kinds(kinds) if kinds is not None else ehsd.KINDS
+    goal = requests.objective(settings, objective)
+    constraints = requests.constraints(settings, dict(limits or {}))
+    weights = criterion(cfg)  # checked even when another objective leaves it unused
+    # the real PD's inertia: --T-in, else [tune] T_in (when [tune] is of a real PD), else
+    # the kind's realisable default (T_min/10)
+    t_in = requests.inertia(T_in) if T_in is not None else settings.get("T_in")
+    rate = to_si("--ramp-rate", ramp_rate, "V/s")
+    if not (math.isfinite(rate) and rate > 0):
+        raise ConfigError(f"--ramp-rate = {ramp_rate!r}: expected a rate > 0, e.g. '1 V/s'")
+    scatter = tolerances(cfg)
+    if scatter is None and (samples is not None or robust):
+        requests.need_tolerances(cfg, "--robust" if robust else "--samples")
+    chosen_seed = seed if seed is not None else settings.get("seed", 0)
+    with stage_bar(not quiet and sys.stderr.isatty()) as bar:
+
+        def stage(kind: str, done: int, total: int) -> None:
+            if bar is not None:
+                bar(f"tuning {kind}", done, total + 1)
+
+        result = ehsd.choose(
+            cfg.drive,
+            kinds=chosen,
+            objective=goal,
+            constraints=constraints,
+            criterion=weights if goal == "criterion" else None,
+            tolerances=scatter,
+            robust_samples=samples if samples is not None else 256,
+            robust_tune=robust,
+            T_in=t_in,
+            ramp_rate=rate,
+            seed=chosen_seed,
+            step=cfg.step,
+            band=cfg.band,
+            reversal_tol=cfg.reversal_tol,
+            progress=stage,
+        )
+        if bar is not None:
+            bar("writing", len(chosen), len(chosen) + 1)
+        path = write_choice(result, target, force=True)
+    if json_out:
+        print_json({**result.to_dict(), "directory": str(path)})
+    elif not quiet or not result.best.feasible:
+        _print(cfg, result, path)
+    if not result.best.feasible:
+        fail(
+            f"no kind of correction meets {constraints.describe()} within its bounds; "
+            f"the ranking is in {path} (relax the constraints)",
+            EXIT_INFEASIBLE,
+        )
+        raise typer.Exit(EXIT_INFEASIBLE)

@@ -1,0 +1,137 @@
+"""The options shared by the commands, and the one way a command reads its configuration.
+
+The flags of the constraints are made from the table of figures: every figure with a
+:class:`~ehsd.compute.metrics.Limit` is a flag (``--max-overshoot``, ``--max-reversals``,
+``--min-phase-margin``, ``--min-gain-margin``) of every command that takes constraints
+(:func:`with_limits`).
+"""
+
+from __future__ import annotations
+
+import functools
+import inspect
+from collections.abc import Callable
+from typing import Annotated, Any, TypeVar
+
+import typer
+
+from ehsd.compute.metrics import LIMITS, OBJECTIVES
+from ehsd.config.document import Config, load_config, override
+
+__all__ = [
+    "BandOpt",
+    "ConfigArg",
+    "ForceOpt",
+    "JsonOpt",
+    "KOpt",
+    "ObjectiveOpt",
+    "QuietOpt",
+    "ReversalOpt",
+    "SeedOpt",
+    "StepOpt",
+    "TOpt",
+    "TinOpt",
+    "configure",
+    "with_limits",
+]
+
+ConfigArg = Annotated[
+    str | None,
+    typer.Argument(
+        metavar="CONFIG",
+        help="TOML configuration file (default: the paper's drive and link).",
+        show_default=False,
+    ),
+]
+KOpt = Annotated[
+    str | None, typer.Option("--k", metavar="K", help="Transfer coefficient k of the link [-].")
+]
+TOpt = Annotated[
+    str | None,
+    typer.Option("--T", metavar="T", help="Time constant T of the link [s], e.g. 0.04 or '40 ms'."),
+]
+TinOpt = Annotated[
+    str | None,
+    typer.Option("--T-in", metavar="T_IN", help="Inertia T_in of the real PD link [s]."),
+]
+StepOpt = Annotated[
+    str | None, typer.Option("--step", metavar="U", help="Step of the control voltage [V].")
+]
+BandOpt = Annotated[
+    str | None,
+    typer.Option("--band", metavar="B", help="Settling band, fraction of y_ss (0.02 or '2 %')."),
+]
+ReversalOpt = Annotated[
+    str | None,
+    typer.Option(
+        "--reversal-tol", metavar="R", help="Hysteresis of the velocity-reversal count [-]."
+    ),
+]
+JsonOpt = Annotated[bool, typer.Option("--json", help="Print one JSON object on stdout.")]
+QuietOpt = Annotated[bool, typer.Option("--quiet", "-q", help="No tables, notes or progress.")]
+ForceOpt = Annotated[bool, typer.Option("--force", help="Replace DIR even if it is not empty.")]
+ObjectiveOpt = Annotated[
+    str | None,
+    typer.Option(
+        "--objective",
+        metavar="NAME",
+        help=f"What to minimise: {', '.join(OBJECTIVES[:-1])} (the first is the default) "
+        "or criterion (the weighted sum of [criterion]).",
+    ),
+]
+SeedOpt = Annotated[
+    int | None,
+    typer.Option(
+        "--seed", metavar="S", min=0, help="Seed of the random draws (default: [tune] seed, 0)."
+    ),
+]
+
+#: The metavar of a limit's flag, by the unit of its figure ("" for a count).
+_METAVARS = {"%": "PERCENT", "deg": "DEG", "dB": "DB", "": "N"}
+
+F = TypeVar("F", bound=Callable[..., Any])
+
+
+def configure(path: str | None, **flags: str | None) -> Config:
+    """The configuration file (or the built-in example) with the command-line flags
+    applied."""
+    config = Config() if path is None else load_config(path)
+    return override(config, **flags)
+
+
+def with_limits(command: F) -> F:
+    """Give ``command`` one option per limit of the table of figures, in place of its
+    parameter ``limits``, which receives ``{key: text or None}``.
+
+    The options keep the place of ``limits`` among the command's options (``--help``
+    lists them there); their names, metavars and help come from the
+    :class:`~ehsd.compute.metrics.Limit` records.
+    """
+    signature = inspect.signature(command, eval_str=True)  # typer reads the Annotated options
+    added = []
+    for key, metric in LIMITS.items():
+        limit = metric.limit
+        assert limit is not None
+        option = typer.Option(limit.flag, metavar=_METAVARS.get(metric.unit, "X"), help=limit.help)
+        added.append(
+            inspect.Parameter(
+                key,
+                inspect.Parameter.POSITIONAL_OR_KEYWORD,
+                default=None,
+                annotation=Annotated[str | None, option],
+            )
+        )
+    parameters: list[inspect.Parameter] = []
+    for p in signature.parameters.values():
+        parameters.extend(added if p.name == "limits" else [p])
+
+    @functools.wraps(command)
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        limits = {key: kwargs.pop(key, None) for key in LIMITS}
+        return command(*args, limits=limits, **kwargs)
+
+    wrapper.__signature__ = signature.replace(parameters=parameters)  # type: ignore[attr-defined]
+    annotations = {k: v for k, v in command.__annotations__.items() if k != "limits"}
+    annotations.update({p.name: p.annotation for p in added})
+    wrapper.__annotations__ = annotations
+    return wrapper  # type: ignore[return-value]

@@ -1,0 +1,113 @@
+"""``ehsd study``: the whole study of the correcting link, as the paper does it, and its
+report (the main job)."""
+
+from __future__ import annotations
+
+import sys
+import time
+from typing import Annotated, Any
+
+import typer
+
+import ehsd
+from ehsd.cli.app import app
+from ehsd.cli.options import (
+    BandOpt,
+    ConfigArg,
+    KOpt,
+    ReversalOpt,
+    StepOpt,
+    TinOpt,
+    TOpt,
+    configure,
+)
+from ehsd.cli.output import paragraph, stage_bar
+from ehsd.config.sections import study_settings
+from ehsd.report import study as report
+
+__all__ = ["study"]
+
+_EXAMPLES = """Examples:
+
+\b
+  ehsd study                              # the paper's drive and link, into ./ehsd-study
+  ehsd study drive.toml -o report --force # replace an earlier report in ./report
+  ehsd study --T "30 ms" --json           # summary.json on stdout as well
+  ehsd study --quiet                      # no progress, no paragraph
+"""
+
+
+@app.command(epilog=_EXAMPLES)
+def study(
+    config: ConfigArg = None,
+    output: Annotated[
+        str,
+        typer.Option(
+            "--output",
+            "-o",
+            metavar="DIR",
+            help="Directory of the report, created or replaced as a whole.",
+        ),
+    ] = report.DEFAULT_DIRECTORY,
+    force: Annotated[
+        bool, typer.Option("--force", help="Replace DIR even if it is not empty.")
+    ] = False,
+    k: KOpt = None,
+    T: TOpt = None,
+    T_in: TinOpt = None,
+    step: StepOpt = None,
+    band: BandOpt = None,
+    reversal_tol: ReversalOpt = None,
+    json_out: Annotated[
+        bool, typer.Option("--json", help="Print summary.json on stdout instead of the paragraph.")
+    ] = False,
+    quiet: Annotated[
+        bool, typer.Option("--quiet", "-q", help="No progress, no paragraph.")
+    ] = False,
+) -> None:
+    """The whole study of the correcting link, as the paper does it, and its report.
+
+    Runs the uncorrected drive against the configured link (speed-up), the family over k
+    at T = 0 (Fig. 5), the family over T (Fig. 6) with its stability limit T*, the
+    inertia T_in against condition (3), the (k, T) map with the refined stability
+    boundary and the fastest monotonic design, and the frequency domain (Bode, margins,
+    bandwidth, poles).  Writes DIR/report.html (one self-contained page), DIR/figures
+    (PNG and SVG), DIR/data (CSV) and DIR/summary.json, all at once: a failed run
+    leaves DIR as it was.  The [study] section of CONFIG sets the families and ranges.
+    """
+    target = report.check_study_directory(output, force=force)
+    cfg = configure(config, k=k, T=T, T_in=T_in, step=step, band=band, reversal_tol=reversal_tol)
+    settings = study_settings(cfg)
+    timings: dict[str, float] = {}
+    with stage_bar(not quiet and sys.stderr.isatty()) as bar:
+        current: list[Any] = [None, time.perf_counter()]
+
+        def stage(name: str, done: int, total: int) -> None:
+            now = time.perf_counter()
+            if current[0] is not None:
+                timings[current[0]] = now - current[1]
+            current[:] = [name, now]
+            if bar is not None:
+                bar(name, done, total + 1)  # writing the report is one more stage
+
+        result = ehsd.run_study(
+            cfg.drive,
+            cfg.link,
+            step=cfg.step,
+            band=cfg.band,
+            reversal_tol=cfg.reversal_tol,
+            settings=settings,
+            progress=stage,
+        )
+        stage("report", 6, 6)
+        timings.pop("report", None)
+
+        def writing(name: str, done: int, total: int) -> None:
+            if bar is not None:
+                bar(f"report: {name}", 6 + done / total, 7)
+
+        report.write_study(result, target, force=force, timings=timings, progress=writing)
+    if json_out:
+        sys.stdout.write(report.summary_json(result))
+    elif not quiet:
+        paragraph(report.summary_paragraph(result, target / "report.html"))

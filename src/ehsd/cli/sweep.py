@@ -1,0 +1,207 @@
+"""``ehsd sweep``: the step quality over the grid of all combinations of link parameters."""
+
+from __future__ import annotations
+
+import sys
+from typing import Annotated, Any
+
+import numpy as np
+import typer
+
+import ehsd
+from ehsd.cli.app import app
+from ehsd.cli.options import (
+    BandOpt,
+    ConfigArg,
+    JsonOpt,
+    QuietOpt,
+    ReversalOpt,
+    StepOpt,
+    configure,
+)
+from ehsd.cli.output import console, note, print_json, progress_bar
+from ehsd.compute.metrics import in_view
+from ehsd.config import requests
+from ehsd.errors import ConfigError
+from ehsd.report.data import metrics_csv
+from ehsd.report.files import atomic_write, check_output_path
+from ehsd.report.text import fmt, unit_suffix
+
+__all__ = ["MAX_TABLE_ROWS", "sweep"]
+
+#: Rows of a sweep printed as a table; longer grids are cut (use --csv or --json).
+MAX_TABLE_ROWS = 1000
+
+_SPEC_HELP = "start:stop:num (inclusive, e.g. '1:6:6', '0:40ms:5') or a list ('1,2,4')"
+_SPEC_FLAGS: tuple[tuple[str, str], ...] = (("k", "--k"), ("T", "--T"), ("T_in", "--T-in"))
+
+_EXAMPLES = """Examples:
+
+\b
+  ehsd sweep --k 1:6:6                    # k = 1, 2, ..., 6 (start:stop:num, inclusive)
+  ehsd sweep --k 1,2,4,6 --T 0:40ms:5 --json
+  ehsd sweep drive.toml --k 1:10:10 --T 0,0.02,0.04 --csv grid.csv
+  ehsd sweep --k 1:6:60 --T 0:0.1:60 --plot map.png --quiet
+"""
+
+
+def _print(result: ehsd.SweepResult, units: dict[str, str]) -> None:
+    from rich import box
+    from rich.table import Table
+
+    out = console()
+    fixed = ", ".join(
+        f"{k} = {fmt(v)}{unit_suffix(units.get(k, ''))}" for k, v in result.fixed.items()
+    )
+    out.print(f"link: {result.link_type}" + (f" with {fixed}" if fixed else ""))
+    shown = in_view("sweep", "step")
+    table = Table(box=box.SIMPLE_HEAD)
+    for name in result.axes:
+        table.add_column(f"{name} [{units[name] or '-'}]", justify="right")
+    for m in shown:
+        table.add_column(m.label + (f" [{m.display_unit}]" if m.unit else ""), justify="right")
+    grids = [g.ravel() for g in np.meshgrid(*result.axes.values(), indexing="ij")]
+    columns = [np.asarray(result.quality.metric(m.name)).ravel() for m in shown]
+    stable = np.asarray(result.quality.stable).ravel()
+    total = stable.size
+    for i in range(min(total, MAX_TABLE_ROWS)):
+        cells = [fmt(g[i]) for g in grids]
+        for m, column in zip(shown, columns, strict=True):
+            cells.append("—" if not stable[i] and m.kind != "name" else fmt(column[i]))
+        table.add_row(*cells)
+    out.print(table)
+    if total > MAX_TABLE_ROWS:
+        out.print(f"... {total - MAX_TABLE_ROWS} more rows; use --csv FILE or --json for all")
+
+
+def _map(cfg: ehsd.Config, result: ehsd.SweepResult, plot: str) -> Any:
+    """The map figure of a 2-D sweep, written to ``plot``."""
+    from ehsd.report.plots import map_figure, save_figure
+
+    (x_name, x), (y_name, y) = result.axes.items()
+    units = cfg.link.UNITS
+    limit = ehsd.stability_limit(
+        cfg.drive,
+        result.link_type,
+        y_name,
+        {x_name: x, **result.fixed},
+        start=float(y[0]),
+        stop=float(y[-1]),
+        rtol=1e-4,
+    )
+    marks = []
+    configured = cfg.link.parameters()
+    cx, cy = (float(configured[n]) for n in (x_name, y_name))  # type: ignore[arg-type]
+    if x[0] <= cx <= x[-1] and y[0] <= cy <= y[-1]:
+        marks.append((f"configured: {x_name} = {fmt(cx, 4)}, {y_name} = {fmt(cy, 4)}", cx, cy, "*"))
+    fixed = ", ".join(f"{n} = {fmt(v, 4)}{unit_suffix(units[n])}" for n, v in result.fixed.items())
+    figure = map_figure(
+        x,
+        y,
+        result.quality,
+        x_param=cfg.link.PARAMETERS[x_name],
+        y_param=cfg.link.PARAMETERS[y_name],
+        boundary=(x, np.asarray(limit.limit, dtype=float)),
+        boundary_label=f"stability limit {y_name}*({x_name})",
+        marks=marks,
+        title=f"{result.link_type} link over ({x_name}, {y_name})"
+        + (f", {fixed}" if fixed else ""),
+    )
+    return save_figure(figure, plot, what="--plot")
+
+
+@app.command(epilog=_EXAMPLES)
+def sweep(
+    config: ConfigArg = None,
+    k: Annotated[
+        str | None, typer.Option("--k", metavar="SPEC", help=f"Values of k [-]: {_SPEC_HELP}.")
+    ] = None,
+    T: Annotated[
+        str | None, typer.Option("--T", metavar="SPEC", help="Values of T [s], as for --k.")
+    ] = None,
+    T_in: Annotated[
+        str | None, typer.Option("--T-in", metavar="SPEC", help="Values of T_in [s], as for --k.")
+    ] = None,
+    step: StepOpt = None,
+    band: BandOpt = None,
+    reversal_tol: ReversalOpt = None,
+    json_out: JsonOpt = False,
+    csv_path: Annotated[
+        str | None,
+        typer.Option("--csv", metavar="FILE", help="Write one row per grid point to FILE."),
+    ] = None,
+    plot: Annotated[
+        str | None,
+        typer.Option(
+            "--plot",
+            metavar="FILE",
+            help="Write the map of a 2-D sweep (character, contours, stability boundary) "
+            "as .png or .svg.",
+        ),
+    ] = None,
+    quiet: QuietOpt = False,
+) -> None:
+    """Step quality over the grid of all combinations of link parameter values.
+
+    Each of --k, --T, --T-in takes a SPEC, start:stop:num (num values from start to stop
+    inclusive) or a comma list; each value may carry a unit ('40ms').  The link type is
+    the configuration's; its parameters without a SPEC keep their configured values.
+    With two SPECs, --plot draws the grid as a map (the figure of 'ehsd study'): the
+    character of the transient, contours of settling time and overshoot, and the
+    stability limit of the second parameter for each value of the first.
+    """
+    from ehsd.report.plots import FIGURE_FORMATS
+
+    if json_out and csv_path is not None:
+        raise ConfigError("--json and --csv cannot be used together")
+    specs = [
+        (name, flag, spec)
+        for (name, flag), spec in zip(_SPEC_FLAGS, (k, T, T_in), strict=True)
+        if spec is not None
+    ]
+    if not specs:
+        raise ConfigError("nothing to sweep; give at least one of --k, --T, --T-in")
+    if csv_path is not None:
+        check_output_path(csv_path, what="--csv")
+    if plot is not None:
+        if len(specs) != 2:
+            flags = ", ".join(flag for _, flag, _ in specs)
+            raise ConfigError(
+                f"--plot draws a map of two swept parameters; got {len(specs)} ({flags}); "
+                "give exactly two of --k, --T, --T-in"
+            )
+        check_output_path(plot, what="--plot", suffixes=FIGURE_FORMATS)
+    cfg = configure(config, step=step, band=band, reversal_tol=reversal_tol)
+    axes = {name: requests.axis_values(cfg, name, flag, spec) for name, flag, spec in specs}
+    if plot is not None:
+        for (_, flag, spec), values in zip(specs, axes.values(), strict=True):
+            if values.size < 2 or not np.all(np.diff(values) > 0):
+                raise ConfigError(
+                    f"--plot: {flag} = {spec!r}: a map needs at least 2 increasing values"
+                )
+    fixed = {n: float(v) for n, v in cfg.link.parameters().items() if n not in axes}  # type: ignore[arg-type]
+    with progress_bar(not quiet and sys.stderr.isatty()) as progress:
+        result = ehsd.sweep(
+            cfg.drive,
+            cfg.link.kind,
+            axes,
+            fixed=fixed,
+            step=cfg.step,
+            band=cfg.band,
+            reversal_tol=cfg.reversal_tol,
+            progress=progress,
+        )
+    units = dict(cfg.link.UNITS)
+    if plot is not None:
+        written = _map(cfg, result, plot)
+        note(f"wrote {written}", quiet)
+    if json_out:
+        print_json(result.to_dict())
+    elif csv_path is not None:
+        text, rows = metrics_csv(
+            {name: (values, units[name]) for name, values in result.axes.items()}, result.quality
+        )
+        written = atomic_write(csv_path, text, what="--csv")
+        note(f"wrote {rows} rows to {written}", quiet)
+    elif not quiet:
+        _print(result, units)

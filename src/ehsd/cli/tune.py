@@ -1,0 +1,466 @@
+"""``ehsd tune``: the fastest link that meets the constraints of machining, and with
+``--pareto`` the front of settling time against allowed overshoot."""
+
+from __future__ import annotations
+
+import math
+import sys
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+import ehsd
+from ehsd.cli.app import app
+from ehsd.cli.messages import EXIT_INFEASIBLE, fail
+from ehsd.cli.options import (
+    ConfigArg,
+    ForceOpt,
+    JsonOpt,
+    ObjectiveOpt,
+    QuietOpt,
+    ReversalOpt,
+    SeedOpt,
+    configure,
+    with_limits,
+)
+from ehsd.cli.output import console, print_json, progress_bar, spinner
+from ehsd.compute.metrics import DEFAULT_OBJECTIVE, LIMITS, OBJECTIVE_LABELS, in_view
+from ehsd.config import requests
+from ehsd.config.sections import criterion, tune_settings
+from ehsd.errors import ConfigError
+from ehsd.report.files import check_output_directory
+from ehsd.report.text import fmt, parameters_text
+from ehsd.report.tuning import PARETO_DIRECTORY, write_pareto
+
+__all__ = ["tune"]
+
+_EXAMPLES = """Examples:
+
+\b
+  ehsd tune                               # real PD: fastest with no overshoot, no reversal
+  ehsd tune --max-overshoot 2 --max-reversals 5
+  ehsd tune --T-in "0.1 ms" --json        # a real device's inertia, held fixed
+  ehsd tune --k-range 1:10 --T-range 0:100ms --objective itae
+  ehsd tune --link lead-lag --range k=1:20 --range T_1=0:0.2 --range T_2=1ms:20ms
+  ehsd tune drive.toml --robust 256 --quantile 0.95   # over the [tolerances] drives
+  ehsd tune drive.toml --robust 256 --fraction 0.99   # constraints on 99 % of them
+  ehsd tune --min-phase-margin 60 --min-gain-margin "10 dB"
+  ehsd tune drive.toml --objective criterion --max-overshoot 5 --max-reversals 2
+  ehsd tune --pareto -o front --force      # settling time against allowed overshoot
+"""
+
+_RANGE_HELP = "LO:HI, values may carry units ('0:200ms')"
+
+
+def constraints_text(result: ehsd.TuneResult) -> str:
+    """``overshoot ≤ 0 % (active), velocity reversals ≤ 0 (active)``."""
+    parts = []
+    for key, value in result.constraints.limits().items():
+        metric = LIMITS[key]
+        assert metric.limit is not None
+        text = f"{metric.label} {metric.limit.sign} {metric.limit.text(value)}"
+        parts.append(text + (" (active)" if result.active.get(key) else ""))
+    return ", ".join(parts)
+
+
+def _infeasible(result: ehsd.TuneResult, robust: int | None) -> str:
+    q = result.quality.record()
+    cons = result.constraints
+    if not q["stable"]:
+        best = "the best point found is unstable"
+    else:
+        figures = {**q, **result.margins}
+        attained = []
+        for key in cons.limits():
+            metric = LIMITS[key]
+            assert metric.limit is not None
+            value = figures.get(metric.name)
+            shown = fmt(value) if metric.limit.integer else fmt(value, 4)
+            attained.append(f"{metric.label} {shown}{metric.limit.suffix}")
+        best = "the best point has " + ", ".join(attained)
+        if robust:
+            best += " on the nominal drive"
+    over = ""
+    if robust:
+        share = result.robust["fraction"] if result.robust else 1.0
+        over = (
+            f" on all {robust} drives within tolerance"
+            if share >= 1
+            else f" on {fmt(100 * share)} % of {robust} drives within tolerance"
+        )
+    flags = " / ".join(
+        metric.limit.flag for key in cons.limits() if (metric := LIMITS[key]).limit is not None
+    )
+    return (
+        f"no design within the bounds meets {cons.describe()}{over}; {best} "
+        f"(widen the ranges or relax {flags})"
+    )
+
+
+def _print(
+    cfg: ehsd.Config,
+    result: ehsd.TuneResult,
+    *,
+    seed: int,
+    robust: tuple[int, float] | None,
+) -> None:
+    from rich import box
+    from rich.table import Table
+
+    out = console()
+    link = result.link
+    out.print(f"link: {link.kind} (tuned {', '.join(result.bounds)}); drive: {cfg.source}")
+    label = OBJECTIVE_LABELS.get(result.objective, result.objective)
+    how = "minimised"
+    if robust is not None:
+        n, quantile = robust
+        level = "worst case" if quantile >= 1 else f"{fmt(100 * quantile)} % quantile"
+        how = f"{level} over {n} drives within tolerance, minimised"
+        share = result.robust["fraction"] if result.robust else 1.0
+        if share < 1:
+            how += f"; constraints on {fmt(100 * share)} % of them"
+    out.print(f"objective: {label}, {how}; value {fmt(result.value)}")
+    if result.criterion is None and "criterion" in cfg.raw:
+        out.print("note: [criterion] applies only with --objective criterion")
+    if result.criterion is not None:
+        ts0, itae0 = result.references
+        out.print(
+            f"criterion: {result.criterion.formula()} "
+            f"(ts0 = {fmt(ts0, 4)} s, ITAE0 = {fmt(itae0, 4)} m·s²)"
+        )
+    params = Table(title="Tuned parameters", title_justify="left", box=box.SIMPLE_HEAD)
+    for header, justify in (("parameter", "left"), ("value", "right"), ("unit", "left")):
+        params.add_column(header, justify=justify)  # type: ignore[arg-type]
+    params.add_column("search range", justify="left")
+    for name, unit in link.UNITS.items():
+        value = float(getattr(link, name))
+        if name in result.bounds:
+            lo, hi = result.bounds[name]
+            span = f"{fmt(lo, 4)} … {fmt(hi, 4)}"
+        else:
+            span = "fixed"
+        params.add_row(name, fmt(value), unit or "-", span)
+    out.print(params)
+    tuned_rec, base_rec = result.quality.record(), result.baseline.record()
+    figures = Table(
+        title="Step response: tuned vs uncorrected drive", title_justify="left", box=box.SIMPLE_HEAD
+    )
+    figures.add_column("figure")
+    figures.add_column("tuned", justify="right")
+    figures.add_column("uncorrected", justify="right")
+    figures.add_column("unit")
+    for m in in_view("tune", "step"):
+        cells = []
+        for rec in (tuned_rec, base_rec):
+            stable = bool(rec["stable"])
+            cells.append(fmt(rec[m.name]) if stable or m.kind == "name" else "—")
+        figures.add_row(m.heading(cfg.band), *cells, m.display_unit)
+    out.print(figures)
+    if math.isfinite(result.speedup):
+        out.print(
+            f"speed-up: {fmt(result.speedup, 3)}× (settling time "
+            f"{fmt(base_rec['settling_time'], 4)} s → {fmt(tuned_rec['settling_time'], 4)} s)"
+        )
+    mg = result.margins
+    out.print(
+        f"margins: phase {fmt(mg['phase_margin_deg'], 4)}° at "
+        f"{fmt(mg['gain_crossover'], 4)} rad/s, gain {fmt(mg['gain_margin_db'], 4)} dB at "
+        f"{fmt(mg['phase_crossover'], 4)} rad/s"
+    )
+    state = "met" if result.feasible else "NOT met"
+    out.print(f"constraints ({state}): {constraints_text(result)}")
+    active = result.active
+    at_end = [k.removeprefix("bound:") for k, v in active.items() if k.startswith("bound:") and v]
+    if at_end:
+        out.print(
+            f"at the end of its search range: {', '.join(at_end)} "
+            "(the optimum may lie beyond: widen the range)"
+        )
+    if result.idealised:
+        bound = 0.1 * float(cfg.drive.T_min)
+        out.print(
+            "note: T_in = 0 is the ideal PD link, an idealisation: real devices have "
+            f"T_in > 0 (condition (3) of the paper asks T_in ≤ 0.1·T_min = {fmt(bound, 3)} s); "
+            "tune with --T-in to include it"
+        )
+    out.print(
+        f"search: {result.evaluations} designs scored in {fmt(result.seconds, 3)} s (seed {seed})"
+    )
+
+
+def _pareto(
+    cfg: ehsd.Config,
+    kind: str,
+    constraints: ehsd.Constraints,
+    space: tuple[dict[str, tuple[float, float]], dict[str, float]],
+    seed: int,
+    levels: str | None,
+    target: Path,
+    quiet: bool,
+    json_out: bool,
+) -> None:
+    points = requests.levels(levels) if levels is not None else ehsd.PARETO_LEVELS
+    bounds, fixed = space
+    with progress_bar(not quiet and sys.stderr.isatty(), "Pareto front") as bar:
+        front = ehsd.pareto(
+            cfg.drive,
+            kind,
+            levels=points,
+            constraints=constraints,
+            bounds=bounds,
+            fixed=fixed,
+            seed=seed,
+            step=cfg.step,
+            band=cfg.band,
+            reversal_tol=cfg.reversal_tol,
+            progress=bar,
+        )
+    path = write_pareto(front, target, force=True)
+    others = constraints.describe(without=("max_overshoot",))
+    none_feasible = not any(p.feasible for p in front.points)
+    if json_out:
+        print_json({**front.to_dict(), "directory": str(path)})
+    elif not quiet or none_feasible:
+        _print_pareto(cfg, kind, others, front, path)
+    if none_feasible:
+        fail(
+            f"no design within the bounds meets the constraints at any level ({others}); "
+            f"the front is in {path} (widen the ranges or relax the constraints)",
+            EXIT_INFEASIBLE,
+        )
+        raise typer.Exit(EXIT_INFEASIBLE)
+
+
+def _print_pareto(
+    cfg: ehsd.Config, kind: str, others: str, front: ehsd.ParetoFront, path: Path
+) -> None:
+    from rich import box
+    from rich.table import Table
+
+    out = console()
+    out.print(
+        f"link: {kind}; drive: {cfg.source}; {others} "
+        "(one more above 0 % overshoot: the overshoot itself)"
+    )
+    table = Table(
+        title="Fastest design at each allowed overshoot", title_justify="left", box=box.SIMPLE_HEAD
+    )
+    for header in ("allowed [%]", "overshoot [%]", "settling time [s]", "speed-up", "reversals"):
+        table.add_column(header, justify="right")
+    table.add_column("parameters")
+    for row, point in zip(front.rows(), front.points, strict=True):
+        params = parameters_text(point.link)
+        if not row["feasible"]:
+            table.add_row(fmt(row["max_overshoot"]), "—", "infeasible", "—", "—", params)
+            continue
+        table.add_row(
+            fmt(row["max_overshoot"]),
+            fmt(row["overshoot_percent"], 4),
+            fmt(row["settling_time"], 4),
+            fmt(row["speedup"], 3) + "×",
+            str(row["velocity_reversals"]),
+            params,
+        )
+    out.print(table)
+    out.print(f"wrote {path}/pareto.png, pareto.svg, pareto.csv, cloud.csv, pareto.json")
+
+
+@app.command(epilog=_EXAMPLES)
+@with_limits
+def tune(
+    config: ConfigArg = None,
+    link: Annotated[
+        str | None,
+        typer.Option(
+            "--link",
+            metavar="TYPE",
+            help="Link type to tune (default: [tune] link, else the configured link's type).",
+        ),
+    ] = None,
+    objective: ObjectiveOpt = None,
+    limits: Mapping[str, str | None] | None = None,
+    reversal_tol: ReversalOpt = None,
+    T_in: Annotated[
+        str | None,
+        typer.Option(
+            "--T-in",
+            metavar="T_IN",
+            help="Inertia T_in of the real PD link [s], held fixed (default: the configured).",
+        ),
+    ] = None,
+    k_range: Annotated[
+        str | None,
+        typer.Option("--k-range", metavar="LO:HI", help="Search range of k [-]."),
+    ] = None,
+    T_range: Annotated[
+        str | None,
+        typer.Option("--T-range", metavar="LO:HI", help=f"Search range of T [s]: {_RANGE_HELP}."),
+    ] = None,
+    ranges: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--range",
+            metavar="NAME=LO:HI",
+            help="Search range of any link parameter, in its unit (repeatable).",
+        ),
+    ] = None,
+    seed: SeedOpt = None,
+    robust: Annotated[
+        int | None,
+        typer.Option(
+            "--robust",
+            metavar="N",
+            min=1,
+            help="Tune over N Monte Carlo drives of the config's [tolerances].",
+        ),
+    ] = None,
+    quantile: Annotated[
+        float,
+        typer.Option(
+            "--quantile",
+            metavar="Q",
+            help="With --robust: quantile of the objective minimised (1: worst case).",
+        ),
+    ] = 1.0,
+    fraction: Annotated[
+        float,
+        typer.Option(
+            "--fraction",
+            metavar="F",
+            help="With --robust: fraction of the drives on which the constraints must hold "
+            "(1: every one).",
+        ),
+    ] = 1.0,
+    pareto: Annotated[
+        bool,
+        typer.Option(
+            "--pareto",
+            help="The front of settling time against allowed overshoot, written to DIR.",
+        ),
+    ] = False,
+    levels: Annotated[
+        str | None,
+        typer.Option(
+            "--levels",
+            metavar="P,P,…",
+            help="With --pareto: allowed overshoot of each point [%] "
+            "(default 0,0.5,1,2,3,5,7.5,10,15,20).",
+        ),
+    ] = None,
+    output: Annotated[
+        str | None,
+        typer.Option(
+            "--output",
+            "-o",
+            metavar="DIR",
+            help="With --pareto: directory of pareto.png/.svg/.csv/.json "
+            "(default ehsd-pareto), created or replaced as a whole.",
+        ),
+    ] = None,
+    force: ForceOpt = False,
+    json_out: JsonOpt = False,
+    quiet: QuietOpt = False,
+) -> None:
+    """Tune the correcting link: the fastest design that meets the constraints.
+
+    Minimises the objective (settling time by default) of the exact step response over
+    the link's parameters, with no overshoot and no velocity reversal by default (what
+    machining asks), by a global search and a local polish.  Every parameter without a
+    range (--k-range, --T-range, --range NAME=LO:HI or [tune.bounds]) takes its kind's
+    default: searched over bounds scaled to the drive's stable region, or held (the real
+    PD link's T_in at --T-in or the configured value, a PID's filter T_f at T_min/10) —
+    the same search as ehsd.tune() in Python.  Prints the tuned parameters and their
+    figures next to the uncorrected drive's, and the margins.  When no design in the
+    ranges meets the constraints, the best point found is printed and the exit status
+    is 3.  The [tune] section of CONFIG sets defaults for these flags, [criterion] the
+    weights of --objective criterion.  With --pareto the fastest design is tuned at each
+    allowed overshoot and the front is written to DIR.
+    """
+    flags = dict(limits or {})
+    if not pareto:
+        for given, flag in ((levels, "--levels"), (output, "--output"), (force or None, "--force")):
+            if given is not None:
+                raise ConfigError(f"{flag} applies only with --pareto")
+    target = None
+    if pareto:
+        if robust is not None:
+            raise ConfigError("--pareto and --robust cannot be combined")
+        if flags.get("max_overshoot") is not None:
+            raise ConfigError(
+                f"--max-overshoot = {flags['max_overshoot']!r}: the Pareto front's axis is the "
+                "overshoot; give its points with --levels"
+            )
+        target = check_output_directory(
+            output if output is not None else PARETO_DIRECTORY,
+            force=force,
+            what="the Pareto front",
+        )
+    cfg = configure(config, reversal_tol=reversal_tol)
+    settings = tune_settings(cfg)
+    tunable = [k for k, cls in ehsd.LINK_TYPES.items() if cls.UNITS]
+    kind = (
+        requests.choice("--link", link, tunable)
+        if link is not None
+        else settings.get("link", cfg.link.kind)
+    )
+    if kind not in tunable:
+        raise ConfigError(
+            f"link type {kind} has no parameters to tune; give --link {' or '.join(tunable[:2])}"
+        )
+    goal = requests.objective(settings, objective)
+    if pareto and objective is not None and goal != DEFAULT_OBJECTIVE:
+        raise ConfigError(
+            f"--objective = {goal!r}: the Pareto front is of the settling time (omit it)"
+        )
+    constraints = requests.constraints(settings, flags)
+    weights = criterion(cfg)  # checked even when another objective leaves it unused
+    chosen_seed = seed if seed is not None else settings.get("seed", 0)
+    for name, share in (("--quantile", quantile), ("--fraction", fraction)):
+        if not (math.isfinite(share) and 0 < share <= 1):
+            raise ConfigError(f"{name} = {share:g}: expected a fraction in (0, 1]")
+    tolerances = None
+    if robust is not None:
+        tolerances = requests.need_tolerances(cfg, "--robust")
+    elif quantile != 1.0:
+        raise ConfigError("--quantile applies only with --robust N")
+    elif fraction != 1.0:
+        raise ConfigError("--fraction applies only with --robust N")
+    flag_bounds = requests.range_flags(kind, k_range, T_range, ranges or [])
+    space = requests.search(cfg, settings, kind, T_in, flag_bounds)
+    if pareto:
+        assert target is not None
+        _pareto(cfg, kind, constraints, space, chosen_seed, levels, target, quiet, json_out)
+        return
+    bounds, fixed = space
+    with spinner(not quiet and sys.stderr.isatty(), "tuning…"):
+        result = ehsd.tune(
+            cfg.drive,
+            kind,
+            objective=goal,
+            constraints=constraints,
+            criterion=weights if goal == "criterion" else None,
+            bounds=bounds,
+            fixed=fixed,
+            seed=chosen_seed,
+            step=cfg.step,
+            band=cfg.band,
+            reversal_tol=cfg.reversal_tol,
+            robust=tolerances,
+            robust_samples=robust if robust is not None else 256,
+            robust_quantile=quantile,
+            robust_fraction=fraction,
+        )
+    if json_out:
+        print_json(result.to_dict())
+    elif not quiet or not result.feasible:
+        _print(
+            cfg,
+            result,
+            seed=chosen_seed,
+            robust=(robust, quantile) if robust is not None else None,
+        )
+    if not result.feasible:
+        fail(_infeasible(result, robust), EXIT_INFEASIBLE)
+        raise typer.Exit(EXIT_INFEASIBLE)
