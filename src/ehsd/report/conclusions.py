@@ -17,14 +17,13 @@ import numpy as np
 
 from ehsd.compute.quality import CHARACTERS, StepQuality
 from ehsd.model.links import NoLink
-from ehsd.report.text import design_name, pct, plain_number, sig
+from ehsd.report.text import cap, design_name, pct, plain_number, sig
 
 if TYPE_CHECKING:
     from ehsd.design.study import Family, StudyResult
 
 __all__ = [
     "Conclusions",
-    "cap",
     "character",
     "conclusions",
     "configured_point",
@@ -43,10 +42,6 @@ _MIN_GM_DB = 6.0
 
 #: Condition (3) of the paper: T_in an order of magnitude below T_min.
 _CONDITION_3 = 0.1
-
-
-def cap(text: str) -> str:
-    return text[:1].upper() + text[1:]
 
 
 def is_stable(q: StepQuality, index: int | tuple[int, ...] = ()) -> bool:

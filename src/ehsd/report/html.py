@@ -18,7 +18,7 @@ from typing import Any
 
 from markupsafe import Markup
 
-__all__ = ["Markup", "Table", "data_uri", "render"]
+__all__ = ["Markup", "Table", "code", "data_uri", "render"]
 
 
 @dataclass(frozen=True)
@@ -49,6 +49,11 @@ class Table:
     def row_class(self, row: int) -> str:
         """The CSS class of row ``row`` (``""`` if none)."""
         return self.classes[row] if row < len(self.classes) else ""
+
+
+def code(name: str) -> Markup:
+    """An identifier as ``<code>`` (escaped)."""
+    return Markup("<code>{}</code>").format(name)
 
 
 def data_uri(png: bytes) -> str:

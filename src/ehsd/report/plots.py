@@ -663,7 +663,8 @@ def poles_figure(poles: np.ndarray, labels: Sequence[str], *, title: str | None 
 
 #: Panels of :func:`robust_histograms_figure`: the figures of the ``histogram`` view.
 _HISTOGRAM_PANELS: dict[str, str] = {
-    m.name: f"{m.label} ${m.symbol}$ [{m.display_unit or '-'}]" for m in in_view("histogram")
+    m.name: m.label + (f" ${m.symbol}$" if m.symbol else "") + f" [{m.display_unit or '-'}]"
+    for m in in_view("histogram")
 }
 
 
@@ -795,6 +796,11 @@ def pareto_figure(front: ParetoFront, *, title: str | None = None) -> Figure:
     return fig
 
 
+def _close(a: np.ndarray, b: np.ndarray) -> bool:
+    """Two normalised transients a reader could not tell apart on a plot."""
+    return bool(np.nanmax(np.abs(np.asarray(a) - np.asarray(b))) < 1e-2)
+
+
 def choice_figure(choice: Choice, *, title: str | None = None) -> Figure:
     """The best transient of each kind of correction, overlaid (displacement against
     time, normalised by its steady state), with the settling band.
@@ -817,16 +823,28 @@ def choice_figure(choice: Choice, *, title: str | None = None) -> Figure:
     fig = _new_figure(7.5, 4.6)
     ax = fig.subplots()
     t, ys = choice.transients()
+    drawn: list[tuple[str, np.ndarray, int]] = []  # kind, curve, how many lie on it
     for i, (cand, y) in enumerate(zip(choice.ranking, ys, strict=True)):
         if y is None:
             continue
         ts = float(cand.quality.settling_time)
         label = f"{cand.kind}: $t_s$ = {short(ts)} s" + ("" if cand.feasible else " (infeasible)")
+        style: Any = "-" if cand.feasible else ":"
+        # a transient on top of one already drawn (within 1 % of y_ss): dashed, each
+        # with its own offset, so the curves beneath stay visible; the legend says so
+        same = next((j for j, (_, other, _) in enumerate(drawn) if _close(y, other)), None)
+        if same is not None:
+            kind, other, count = drawn[same]
+            drawn[same] = (kind, other, count + 1)
+            style = (3.0 * count, (3.0, 3.0 * (count + 1)))
+            label += f" (on {kind})"
+        else:
+            drawn.append((cand.kind, y, 1))
         ax.plot(
             t,
             y,
-            "-" if cand.feasible else ":",
-            lw=2.2 if i == 0 else 1.2,
+            linestyle=style,
+            lw=2.2 if i == 0 else 1.4,
             color=f"C{i % 10}",
             label=label,
         )

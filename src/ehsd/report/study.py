@@ -39,7 +39,6 @@ from ehsd.model.parameters import DriveParameters
 from ehsd.model.transfer import transfer_function
 from ehsd.report import plots
 from ehsd.report.conclusions import (
-    cap,
     character,
     conclusions,
     configured_point,
@@ -54,8 +53,9 @@ from ehsd.report.conclusions import (
 from ehsd.report.data import metrics_csv, study_csv, summary_json
 from ehsd.report.definitions import html_text
 from ehsd.report.files import atomic_write, check_output_directory, staging, swap_in
-from ehsd.report.html import Markup, Table, data_uri, render
+from ehsd.report.html import Markup, Table, code, data_uri, render
 from ehsd.report.text import (
+    cap,
     design_name,
     latex_html,
     link_label,
@@ -234,10 +234,6 @@ def study_figures(result: StudyResult) -> dict[str, Figure]:
 # --------------------------------------------------------------------------- the page
 
 
-def _code(name: str) -> Markup:
-    return Markup("<code>{}</code>").format(name)
-
-
 #: The study's table columns: the figures of its view, with their headings.
 _QUALITY_COLUMNS = tuple(
     (m.name, m.label + (f" [{m.display_unit}]" if m.unit else ""), m.digits)
@@ -265,7 +261,7 @@ def _drive_tables(r: StudyResult) -> tuple[Table, Table | None, Table]:
     rows: list[list[Any]] = [
         [
             Markup(latex_html(spec.latex)),
-            _code(n),
+            code(n),
             cap(spec.label),
             plain_number(float(getattr(d, n))),
             Markup(unit_html(spec.unit)),
@@ -290,14 +286,14 @@ def _drive_tables(r: StudyResult) -> tuple[Table, Table | None, Table]:
         ),
     ]
     rows += [
-        [Markup(latex_html(s)), _code(n), cap(t), plain_number(v), Markup(unit_html(u))]
+        [Markup(latex_html(s)), code(n), cap(t), plain_number(v), Markup(unit_html(u))]
         for s, n, t, v, u in derived
     ]
     drive = Table(["symbol", "name", "meaning", "value", "unit"], rows, [False, False, False, True])
     link = r.link
     link_rows = [
         [
-            _code(n),
+            code(n),
             cap(spec.label),
             plain_number(float(getattr(link, n))),
             Markup(unit_html(spec.unit)),
@@ -350,7 +346,7 @@ def _tf(r: StudyResult) -> SimpleNamespace:
         n = len(coeffs) - 1
         for i, c in enumerate(coeffs):
             expr = symbols.get(f"{letter}{n - i}")
-            shown = "" if expr is None else _code(sympy.sstr(expr))
+            shown = "" if expr is None else code(sympy.sstr(expr))
             rows.append([Markup(f"{letter}<sub>{n - i}</sub>"), f"{c + 0.0:.10g}", shown])
     formula = Markup("W(s) = Δy(s)/ΔU(s) = k<sub>yu</sub>·({}) / ({})").format(
         _poly_html(num, "b"), _poly_html(den, "a")

@@ -19,6 +19,7 @@ from ehsd.model.links import Link
 from ehsd.model.records import Parameter
 
 __all__ = [
+    "cap",
     "design_name",
     "escape",
     "fmt",
@@ -106,6 +107,11 @@ def fmt(value: Any, digits: int = 6) -> str:
         x = float(value)
         return f"{x + 0.0:.{digits}g}" if math.isfinite(x) else "—"
     return str(value)
+
+
+def cap(text: str) -> str:
+    """``text`` with its first letter upper case (the rest kept)."""
+    return text[:1].upper() + text[1:]
 
 
 # --------------------------------------------------------------------------- units
