@@ -1,7 +1,7 @@
 """Benchmark: the closed form of the transfer function, cold, for every kind of link.
 
-Times, in one run, ``ehsd.symbolic_transfer_function(kind)`` built cold (its cache
-cleared) for every registered kind, against what a sympy user would write for the same
+Times, in one run, ``ehsd.symbolic_transfer_function(kind)`` built cold (its cache and
+sympy's cleared) for every registered kind, against what a sympy user would write for the same
 closed loop: the blocks of Fig. 3 as a rational function,
 ``cancel(forward / (1 + k_fb·forward + feedback))``, then the coefficients of its
 denominator collected in powers of s.  Both give the same W(s) (checked on a substitution
@@ -22,6 +22,7 @@ import time
 from types import SimpleNamespace
 
 import sympy as sp
+from sympy.core.cache import clear_cache
 
 import ehsd
 from ehsd.design.bounds import search_space
@@ -75,9 +76,11 @@ def main() -> int:
         ours, theirs = [], []
         for _ in range(args.repeat):
             symbolic._build.cache_clear()
+            clear_cache()  # sympy's own cache too: every run is cold
             t0 = time.perf_counter()
             closed = symbolic.symbolic_transfer_function(kind)
             ours.append(time.perf_counter() - t0)
+            clear_cache()
             t0 = time.perf_counter()
             w = _by_hand(kind)
             theirs.append(time.perf_counter() - t0)

@@ -207,7 +207,6 @@ def choose(
             constraints=constraints,
             criterion=weights if goal == "criterion" else None,
             tolerances=scatter,
-            robust_samples=samples if samples is not None else 256,
             robust_tune=robust,
             T_in=t_in,
             ramp_rate=rate,
@@ -216,6 +215,7 @@ def choose(
             band=cfg.band,
             reversal_tol=cfg.reversal_tol,
             progress=stage,
+            **({"robust_samples": samples} if samples is not None else {}),
         )
         if bar is not None:
             bar("writing", len(chosen), len(chosen) + 1)

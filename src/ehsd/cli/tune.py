@@ -448,9 +448,9 @@ def tune(
             band=cfg.band,
             reversal_tol=cfg.reversal_tol,
             robust=tolerances,
-            robust_samples=robust if robust is not None else 256,
             robust_quantile=quantile,
             robust_fraction=fraction,
+            **({"robust_samples": robust} if robust is not None else {}),
         )
     if json_out:
         print_json(result.to_dict())

@@ -51,7 +51,7 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ehsd.compute.quality import _plain
+from ehsd.compute.quality import plain_value
 from ehsd.errors import ParameterError
 from ehsd.model.links import Link
 from ehsd.model.parameters import DriveParameters
@@ -521,7 +521,7 @@ class Margins:
         >>> sorted(margins(ehsd.preset("paper"), ehsd.NoLink()).record())
         ['gain_crossover', 'gain_margin_db', 'phase_crossover', 'phase_margin_deg', 'stable']
         """
-        return {name: _plain(np.asarray(getattr(self, name))[index]) for name in self.FIELDS}
+        return {name: plain_value(np.asarray(getattr(self, name))[index]) for name in self.FIELDS}
 
 
 def margins(

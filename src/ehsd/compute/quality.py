@@ -38,6 +38,7 @@ __all__ = [
     "METRIC_UNITS_ASCII",
     "StepQuality",
     "following_error",
+    "plain_value",
     "step_quality",
 ]
 
@@ -156,7 +157,7 @@ class StepQuality:
         value = self.metric(name)
         if name == "velocity_reversals":
             value = np.where(self.stable, value, np.nan)
-        return _plain(value)
+        return plain_value(value)
 
     def record(self, index: int | tuple[int, ...] = ()) -> dict[str, Any]:
         """Figures of one design as plain Python values (see :meth:`plain`)."""
@@ -165,17 +166,19 @@ class StepQuality:
             value = self.metric(name)[index]
             if name == "velocity_reversals" and not self.stable[index]:
                 value = np.nan
-            out[name] = _plain(value)
+            out[name] = plain_value(value)
         out["band"] = self.band
         out["reversal_tol"] = self.reversal_tol
         return out
 
 
-def _plain(value: Any) -> Any:
+def plain_value(value: Any) -> Any:
+    """A figure as a plain Python value for JSON: arrays as nested lists, NaN and
+    infinity as ``None``."""
     if isinstance(value, np.ndarray):
         if value.ndim == 0:
-            return _plain(value[()])
-        return [_plain(v) for v in value]
+            return plain_value(value[()])
+        return [plain_value(v) for v in value]
     if isinstance(value, (bool, np.bool_)):
         return bool(value)
     if isinstance(value, (int, np.integer)):

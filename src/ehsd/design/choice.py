@@ -20,7 +20,7 @@ import numpy as np
 
 from ehsd.compute.frequency import margins
 from ehsd.compute.metrics import DEFAULT_OBJECTIVE
-from ehsd.compute.quality import StepQuality, _plain, following_error, step_quality
+from ehsd.compute.quality import StepQuality, following_error, plain_value, step_quality
 from ehsd.compute.simulation import step_response
 from ehsd.design.bounds import drive_scale, search_space
 from ehsd.design.constraints import Constraints
@@ -88,13 +88,13 @@ class Candidate:
             "kind": self.kind,
             "link": self.link.describe(),
             "feasible": self.feasible,
-            "objective": _plain(self.value),
+            "objective": plain_value(self.value),
             "metrics": self.quality.record(),
-            "ramp_following_error": _plain(self.following_error),
-            "gain_margin_db": _plain(self.gain_margin_db),
-            "phase_margin_deg": _plain(self.phase_margin_deg),
-            "robust_worst": _plain(self.robust_worst),
-            "robust_violation": _plain(self.robust_violation),
+            "ramp_following_error": plain_value(self.following_error),
+            "gain_margin_db": plain_value(self.gain_margin_db),
+            "phase_margin_deg": plain_value(self.phase_margin_deg),
+            "robust_worst": plain_value(self.robust_worst),
+            "robust_violation": plain_value(self.robust_violation),
             "idealised": self.idealised,
             "evaluations": self.tuning.evaluations if self.tuning is not None else 0,
         }
@@ -187,24 +187,10 @@ class Choice:
         infeasible = [c.kind for c in self.ranking if not c.feasible]
         if infeasible:
             text += f" Not within the constraints: {', '.join(infeasible)}."
-        pid = next((c for c in self.ranking if c.kind == "pid" and c.feasible), None)
-        if pid is not None and float(np.asarray(pid.link.parameters()["k_i"])) == 0.0:
-            text += (
-                " The PID's integral gain is tuned to zero: the cylinder already integrates, "
-                "and with k_i > 0 the loop is of type 2, whose step response must overshoot."
-            )
-        idle = [
-            c.kind
-            for c in self.ranking
-            if c.kind == "acceleration-fb"
-            and c.feasible
-            and float(np.asarray(c.link.parameters()["k_a"])) == 0.0
-        ]
-        if idle:
-            text += (
-                " The acceleration feedback is tuned to k_a = 0: under these constraints it "
-                "does not pay on this drive."
-            )
+        for c in self.ranking:
+            remark = c.link.tuned_remark(self.drive) if c.feasible else None
+            if remark:
+                text += " " + remark
         if best.idealised:
             text += " It has no inertia (T_in = 0), an idealisation: a real device needs T_in > 0"
             real = next((c for c in self.ranking if c.kind == "real-pd" and c.feasible), None)

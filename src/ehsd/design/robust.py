@@ -18,7 +18,7 @@ import numpy as np
 
 from ehsd.compute.frequency import margins
 from ehsd.compute.metrics import LIMITS, in_view
-from ehsd.compute.quality import StepQuality, _plain, step_quality
+from ehsd.compute.quality import StepQuality, plain_value, step_quality
 from ehsd.design.constraints import Constraints
 from ehsd.errors import ParameterError
 from ehsd.model.links import Link
@@ -140,7 +140,7 @@ class RobustCheck:
             "samples": self.samples,
             "stable_fraction": self.stable_fraction,
             "percentile_levels": list(PERCENTILES),
-            "percentiles": {k: _plain(np.asarray(v)) for k, v in self.percentiles.items()},
+            "percentiles": {k: plain_value(np.asarray(v)) for k, v in self.percentiles.items()},
             "violations": self.violations,
         }
 

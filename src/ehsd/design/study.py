@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from ehsd.compute.frequency import Margins, bandwidth, bode_data, margins
-from ehsd.compute.quality import CHARACTERS, StepQuality, _plain, step_quality
+from ehsd.compute.quality import CHARACTERS, StepQuality, plain_value, step_quality
 from ehsd.compute.simulation import default_time, step_response
 from ehsd.compute.stability import StabilityLimit, stability_limit
 from ehsd.errors import ParameterError
@@ -340,9 +340,9 @@ class StudyResult:
             "reversal_tol": self.reversal_tol,
             "baseline": self.baseline.record(),
             "corrected": self.corrected.record(),
-            "speedup": _plain(self.speedup),
+            "speedup": plain_value(self.speedup),
             "families": {"k": family(self.k_family), "T": family(self.T_family)},
-            "stability_limit_T": _plain(float(self.T_limit.limit)),
+            "stability_limit_T": plain_value(float(self.T_limit.limit)),
             "stability_limit": self.T_limit.record(),
             "t_in_threshold": float(self.inertia.threshold),
             "t_in_threshold_within_range": self.inertia.within_range,
@@ -356,7 +356,7 @@ class StudyResult:
                 "fastest_monotonic": m.fastest_monotonic,
             },
             "frequency": {
-                name: {**fr.margins.record(i), "bandwidth": _plain(float(fr.bandwidth[i]))}
+                name: {**fr.margins.record(i), "bandwidth": plain_value(float(fr.bandwidth[i]))}
                 for i, name in enumerate(("baseline", "corrected"))
             },
         }

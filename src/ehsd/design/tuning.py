@@ -111,15 +111,15 @@ class TuneResult:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON form: ``link``, ``metrics``, ``baseline``, ``speedup``, ``constraints``, …"""
-        from ehsd.compute.quality import _plain
+        from ehsd.compute.quality import plain_value
 
         out: dict[str, Any] = {
             "link": self.link.describe(),
             "metrics": self.quality.record(),
             "baseline": self.baseline.record(),
-            "speedup": _plain(self.speedup),
+            "speedup": plain_value(self.speedup),
             "objective": self.objective,
-            "value": _plain(self.value),
+            "value": plain_value(self.value),
             "feasible": self.feasible,
             "constraints": {**self.constraints.to_dict(), "active": self.active},
             "margins": self.margins,
@@ -615,7 +615,7 @@ class ParetoFront:
     def rows(self) -> list[dict[str, Any]]:
         """One record per level: the allowed and attained overshoot, the settling time,
         the speed-up, the reversals and the link's parameters."""
-        from ehsd.compute.quality import _plain
+        from ehsd.compute.quality import plain_value
 
         out = []
         for level, p in zip(self.levels, self.points, strict=True):
@@ -625,10 +625,10 @@ class ParetoFront:
                     "max_overshoot": float(level),
                     "max_reversals": int(p.constraints.max_reversals),
                     "feasible": p.feasible,
-                    "overshoot_percent": _plain(q.overshoot_percent),
-                    "settling_time": _plain(q.settling_time),
-                    "speedup": _plain(p.speedup),
-                    "velocity_reversals": _plain(q.velocity_reversals),
+                    "overshoot_percent": plain_value(q.overshoot_percent),
+                    "settling_time": plain_value(q.settling_time),
+                    "speedup": plain_value(p.speedup),
+                    "velocity_reversals": plain_value(q.velocity_reversals),
                     "phase_margin_deg": p.margins["phase_margin_deg"],
                     "link": p.link.describe(),
                 }

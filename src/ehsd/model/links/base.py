@@ -276,6 +276,12 @@ class Link(BatchRecord):
         """The link is an idealisation no device realises (an ideal PD, no inertia)."""
         return False
 
+    def tuned_remark(self, drive: Any) -> str | None:
+        """What the link's values say when they are a tuner's optimum on ``drive`` (a
+        :class:`ehsd.DriveParameters`), for the choice's recommendation (a PID tuned to
+        k_i = 0: its integral action cannot pay), or None."""
+        return None
+
     def pd_point(self) -> dict[str, float] | None:
         """The design as a point ``{k, T, T_in}`` of the paper's real PD link (the study's
         families and map), or None if it is no PD link.  A single design."""

@@ -67,6 +67,14 @@ class AccelerationFeedback(_FeedbackLink):
     def feedback(p: Any) -> tuple[Coefficients, Coefficients] | None:
         return [p.k_a, 0.0, 0.0], [p.T_a, 1.0]
 
+    def tuned_remark(self, drive: Any) -> str | None:
+        if np.all(np.asarray(self.k_a) == 0.0):
+            return (
+                "The acceleration feedback is tuned to k_a = 0: under these constraints it "
+                "does not pay on this drive."
+            )
+        return None
+
     def feedback_block(self) -> FeedbackBlock:
         p = self.flat()
         n = p["k_a"].size

@@ -112,6 +112,11 @@ class Lag(Link):
         C[:, 0] = p["k"]
         return LinkRealisation(A, B, C, np.zeros(n), np.zeros(n))
 
+    def tuned_remark(self, drive: Any) -> str | None:
+        if np.all(np.asarray(self.T) < 0.01 * np.asarray(drive.T_min)):
+            return "The lag is tuned to T → 0, the proportional link: a lag only costs phase."
+        return None
+
     @classmethod
     def tuning(
         cls, scale: DriveScale, *, realisable: bool = False

@@ -93,6 +93,14 @@ class PID(Link):
             E = p["k_d"].copy()
         return LinkRealisation(A, B, C, D, E)
 
+    def tuned_remark(self, drive: Any) -> str | None:
+        if np.all(np.asarray(self.k_i) == 0.0):
+            return (
+                "The PID's integral gain is tuned to zero: the cylinder already integrates, "
+                "and with k_i > 0 the loop is of type 2, whose step response must overshoot."
+            )
+        return None
+
     @classmethod
     def tuning(
         cls, scale: DriveScale, *, realisable: bool = False
