@@ -10,9 +10,12 @@ the ramp following error ε = V (1/D_EHSD + k_v/k_fb) with V = k_yu·rate (veloc
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 import scipy.linalg as sl
+from conftest import run, write_files
 
 import ehsd
 from ehsd.model.transfer import drive_polynomial
@@ -127,3 +130,33 @@ def test_frequency_domain_sees_the_additional_feedback(link: ehsd.Link) -> None:
     assert bool(ehsd.poles(DRIVE, link).stable) == (
         float(m.gain_margin_db) > 0 and float(m.phase_margin_deg) > 0
     )
+
+
+@pytest.mark.parametrize(
+    ("config", "symbol"),
+    [
+        ('[link]\ntype = "acceleration-fb"\nk_a = 0.01\nT_a = "5 ms"\nk = 2\n', "k_a"),
+        ('[link]\ntype = "velocity-fb"\nk_v = 1.0\nT_v = "1 ms"\nk = 4\n', "k_v"),
+    ],
+    ids=["acceleration-fb", "velocity-fb"],
+)
+def test_study_and_symbolic_form_of_the_feedback_kinds(
+    config: str,
+    symbol: str,
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    """``ehsd tf --symbolic`` and ``ehsd study`` take the feedback kinds (they exited 2
+    before, the symbolic table knowing only the series links); the closed form carries the
+    feedback's gain through k_yu = 1/k_fb, as derived by hand above."""
+    small = "[study]\nk_family = [1, 3]\nT_family = [0.01, 0.2]\nt_in_points = 5\n"
+    small += "map_k = [1, 6, 6]\nmap_T = [0, 0.2, 6]\nsamples = 201\n"
+    write_files(tmp_path, monkeypatch, {"fb.toml": config + small})
+    status, out, err = run(capsys, "tf", "fb.toml", "--symbolic")
+    assert status == 0, err
+    assert any(symbol in line and "k_yu" in line for line in out.splitlines()[1:])
+    status, _, err = run(capsys, "study", "fb.toml", "-o", "st", "--quiet")
+    assert status == 0, err
+    page = (tmp_path / "st" / "report.html").read_text(encoding="utf-8")
+    assert "additional feedback from the piston" in page and f"<code>{symbol}</code>" in page
