@@ -32,7 +32,6 @@ __all__ = ["MAX_TABLE_ROWS", "sweep"]
 #: Rows of a sweep printed as a table; longer grids are cut (use --csv or --json).
 MAX_TABLE_ROWS = 1000
 
-_SPEC_HELP = "start:stop:num (inclusive, e.g. '1:6:6', '0:40ms:5') or a list ('1,2,4')"
 _SPEC_FLAGS: tuple[tuple[str, str], ...] = (("k", "--k"), ("T", "--T"), ("T_in", "--T-in"))
 
 _EXAMPLES = """Examples:
@@ -114,7 +113,8 @@ def _map(cfg: ehsd.Config, result: ehsd.SweepResult, plot: str) -> Any:
 def sweep(
     config: ConfigArg = None,
     k: Annotated[
-        str | None, typer.Option("--k", metavar="SPEC", help=f"Values of k [-]: {_SPEC_HELP}.")
+        str | None,
+        typer.Option("--k", metavar="SPEC", help=f"Values of k [-]: {requests.SPEC_HELP}."),
     ] = None,
     T: Annotated[
         str | None, typer.Option("--T", metavar="SPEC", help="Values of T [s], as for --k.")

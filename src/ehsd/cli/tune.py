@@ -51,8 +51,6 @@ _EXAMPLES = """Examples:
   ehsd tune --pareto -o front --force      # settling time against allowed overshoot
 """
 
-_RANGE_HELP = "LO:HI, values may carry units ('0:200ms')"
-
 
 def constraints_text(result: ehsd.TuneResult) -> str:
     """``overshoot ≤ 0 % (active), velocity reversals ≤ 0 (active)``."""
@@ -296,7 +294,9 @@ def tune(
     ] = None,
     T_range: Annotated[
         str | None,
-        typer.Option("--T-range", metavar="LO:HI", help=f"Search range of T [s]: {_RANGE_HELP}."),
+        typer.Option(
+            "--T-range", metavar="LO:HI", help=f"Search range of T [s]: {requests.RANGE_HELP}."
+        ),
     ] = None,
     ranges: Annotated[
         list[str] | None,

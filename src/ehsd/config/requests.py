@@ -30,6 +30,8 @@ from ehsd.model.links import LINK_TYPES
 
 __all__ = [
     "MAX_AXIS_POINTS",
+    "RANGE_HELP",
+    "SPEC_HELP",
     "axis_values",
     "choice",
     "constraints",
@@ -45,8 +47,10 @@ __all__ = [
 #: Largest ``num`` of one ``start:stop:num`` axis (the sweep limits the whole grid).
 MAX_AXIS_POINTS = 1_000_000
 
-_RANGE_HELP = "LO:HI, values may carry units ('0:200ms')"
-_SPEC_HELP = "start:stop:num (inclusive, e.g. '1:6:6', '0:40ms:5') or a list ('1,2,4')"
+#: What a range flag takes, for help texts and errors.
+RANGE_HELP = "LO:HI, values may carry units ('0:200ms')"
+#: What a sweep axis takes, for help texts and errors.
+SPEC_HELP = "start:stop:num (inclusive, e.g. '1:6:6', '0:40ms:5') or a list ('1,2,4')"
 
 
 def choice(flag: str, value: str, choices: Sequence[str]) -> str:
@@ -119,7 +123,7 @@ def _parse_range(flag: str, text: str, unit: str) -> tuple[float, float]:
     """``LO:HI`` (each with an optional unit) as SI floats, LO < HI."""
     parts = [p.strip() for p in text.split(":")]
     if len(parts) != 2 or not all(parts):
-        raise ConfigError(f"{flag} = {text!r}: expected {_RANGE_HELP}")
+        raise ConfigError(f"{flag} = {text!r}: expected {RANGE_HELP}")
     ends = []
     for which, part in zip(("LO", "HI"), parts, strict=True):
         try:
@@ -251,7 +255,7 @@ def axis_values(config: Config, name: str, flag: str, spec: str) -> np.ndarray:
     text = spec.strip()
 
     def bad(why: str) -> ConfigError:
-        return ConfigError(f"{flag} = {spec!r}: {why}; expected {_SPEC_HELP}")
+        return ConfigError(f"{flag} = {spec!r}: {why}; expected {SPEC_HELP}")
 
     if ":" in text:
         parts = [p.strip() for p in text.split(":")]

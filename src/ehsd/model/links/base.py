@@ -54,6 +54,7 @@ __all__ = [
     "link_class",
     "make_link",
     "unregister",
+    "zero_blocks",
 ]
 
 #: Where a kind of correction enters the structural scheme.
@@ -117,7 +118,8 @@ class DriveScale:
     k_fb: float
 
 
-def _zeros(n: int, m: int) -> tuple[FloatArray, FloatArray, FloatArray]:
+def zero_blocks(n: int, m: int) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Zero ``A`` (n, m, m), ``B`` (n, m), ``C`` (n, m) of a realisation, to fill in."""
     return np.zeros((n, m, m)), np.zeros((n, m)), np.zeros((n, m))
 
 
@@ -248,7 +250,7 @@ class Link(BatchRecord):
         if num.shape[-1] != 1 or den.shape[-1] != 1:
             raise NotImplementedError(f"{self.kind}: a dynamic series link must define realise()")
         gain = np.broadcast_to((num[..., 0] / den[..., 0]), self.shape).ravel()
-        return LinkRealisation(*_zeros(n, 0), np.broadcast_to(gain, (n,)).copy(), np.zeros(n))
+        return LinkRealisation(*zero_blocks(n, 0), np.broadcast_to(gain, (n,)).copy(), np.zeros(n))
 
     def feedback_block(self) -> FeedbackBlock | None:
         """Realisation of the additional feedback (flat batch), or ``None``."""

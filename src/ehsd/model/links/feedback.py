@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from ehsd.model.links.base import Coefficients, DriveScale, FeedbackBlock, Link, _zeros
+from ehsd.model.links.base import Coefficients, DriveScale, FeedbackBlock, Link, zero_blocks
 from ehsd.model.records import FloatArray, parameter
 
 __all__ = ["AccelerationFeedback", "VelocityFeedback"]
@@ -78,7 +78,7 @@ class AccelerationFeedback(_FeedbackLink):
     def feedback_block(self) -> FeedbackBlock:
         p = self.flat()
         n = p["k_a"].size
-        A, B, C = _zeros(n, 1)
+        A, B, C = zero_blocks(n, 1)
         A[:, 0, 0] = -1.0 / p["T_a"]
         B[:, 0] = p["k_a"] / p["T_a"]
         C[:, 0] = 1.0
@@ -142,9 +142,9 @@ class VelocityFeedback(_FeedbackLink):
         p = self.flat()
         n = p["k_v"].size
         if np.all(p["T_v"] == 0):
-            return FeedbackBlock("velocity", *_zeros(n, 0), p["k_v"].copy())
+            return FeedbackBlock("velocity", *zero_blocks(n, 0), p["k_v"].copy())
         self.one_structure()
-        A, B, C = _zeros(n, 1)
+        A, B, C = zero_blocks(n, 1)
         A[:, 0, 0] = -1.0 / p["T_v"]
         B[:, 0] = p["k_v"] / p["T_v"]
         C[:, 0] = 1.0

@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from ehsd.model.links.base import Coefficients, DriveScale, Link, LinkRealisation, _zeros
+from ehsd.model.links.base import Coefficients, DriveScale, Link, LinkRealisation, zero_blocks
 from ehsd.model.records import FloatArray, parameter
 
 __all__ = ["Lag", "LeadLag"]
@@ -48,7 +48,7 @@ class LeadLag(Link):
     def realise(self) -> LinkRealisation:
         p = self.flat()
         n = p["k"].size
-        A, B, C = _zeros(n, 1)
+        A, B, C = zero_blocks(n, 1)
         A[:, 0, 0] = -1.0 / p["T_2"]
         B[:, 0] = 1.0 / p["T_2"]
         C[:, 0] = p["k"] * (1.0 - p["T_1"] / p["T_2"])
@@ -104,9 +104,9 @@ class Lag(Link):
         p = self.flat()
         n = p["k"].size
         if np.all(p["T"] == 0):
-            return LinkRealisation(*_zeros(n, 0), p["k"].copy(), np.zeros(n))
+            return LinkRealisation(*zero_blocks(n, 0), p["k"].copy(), np.zeros(n))
         self.one_structure()
-        A, B, C = _zeros(n, 1)
+        A, B, C = zero_blocks(n, 1)
         A[:, 0, 0] = -1.0 / p["T"]
         B[:, 0] = 1.0 / p["T"]
         C[:, 0] = p["k"]

@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from ehsd.model.links.base import Coefficients, DriveScale, Link, LinkRealisation, _zeros
+from ehsd.model.links.base import Coefficients, DriveScale, Link, LinkRealisation, zero_blocks
 from ehsd.model.records import FloatArray, parameter
 
 __all__ = ["IdealPD", "RealPD"]
@@ -48,7 +48,7 @@ class IdealPD(Link):
     def realise(self) -> LinkRealisation:
         p = self.flat()
         n = p["k"].size
-        return LinkRealisation(*_zeros(n, 0), p["k"], p["T"])
+        return LinkRealisation(*zero_blocks(n, 0), p["k"], p["T"])
 
     def idealised(self) -> bool:
         return True
@@ -104,9 +104,9 @@ class RealPD(Link):
         p = self.flat()
         n = p["k"].size
         if np.all(p["T_in"] == 0):
-            return LinkRealisation(*_zeros(n, 0), p["k"], p["T"])
+            return LinkRealisation(*zero_blocks(n, 0), p["k"], p["T"])
         self.one_structure()
-        A, B, C = _zeros(n, 1)
+        A, B, C = zero_blocks(n, 1)
         A[:, 0, 0] = -1.0 / p["T_in"]
         B[:, 0] = 1.0 / p["T_in"]
         C[:, 0] = p["k"] - p["T"] / p["T_in"]

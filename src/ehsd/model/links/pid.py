@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from ehsd.model.links.base import Coefficients, DriveScale, Link, LinkRealisation, _zeros
+from ehsd.model.links.base import Coefficients, DriveScale, Link, LinkRealisation, zero_blocks
 from ehsd.model.records import FloatArray, parameter
 
 __all__ = ["PID"]
@@ -76,7 +76,7 @@ class PID(Link):
         self.one_structure()
         has_i, has_f = bool(int(code[0]) & 1), bool(int(code[0]) & 2)
         m = int(has_i) + int(has_f)
-        A, B, C = _zeros(n, m)
+        A, B, C = zero_blocks(n, m)
         D = p["k_p"].copy()
         E = np.zeros(n)
         j = 0
