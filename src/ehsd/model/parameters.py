@@ -61,48 +61,72 @@ class DriveParameters(BatchRecord):
         label="transfer coefficient of the electronic block",
         latex="k_{eb}",
         positive=True,
+        low=1e-6,
+        high=1e4,  # the paper's 1754 read as A/V (unstable, the reference tests) fits
     )
     T_cw: float | FloatArray = parameter(
-        unit="s", label="time constant of the control winding", latex="T_{cw}", positive=True
+        unit="s",
+        label="time constant of the control winding",
+        latex="T_{cw}",
+        positive=True,
+        low=1e-5,
+        high=100.0,
     )
     k_Qi: float | FloatArray = parameter(
         unit="m^3/(s*A)",
         label="flow-rate gain of the electrohydraulic amplifier",
         latex="k_{Qi}",
         positive=True,
+        low=1e-9,
+        high=10.0,
     )
     T_2a: float | FloatArray = parameter(
         unit="s",
         label="time constant of the electrohydraulic amplifier",
         latex="T_{2a}",
         positive=True,
+        low=1e-5,
+        high=100.0,
     )
     T_1a: float | FloatArray = parameter(
         unit="s",
         label="time constant of the electrohydraulic amplifier",
         latex="T_{1a}",
         positive=True,
+        low=1e-5,
+        high=100.0,
     )
     F: float | FloatArray = parameter(
-        unit="m^2", label="effective area of the hydraulic cylinder", latex="F", positive=True
+        unit="m^2",
+        label="effective area of the hydraulic cylinder",
+        latex="F",
+        positive=True,
+        low=1e-6,
+        high=10.0,
     )
     T_c: float | FloatArray = parameter(
         unit="s",
         label="hydromechanical time constant of the cylinder",
         latex="T_{c}",
         positive=True,
+        low=1e-5,
+        high=100.0,
     )
     zeta_c: float | FloatArray = parameter(
         unit="",
         label="relative damping coefficient of the cylinder",
         latex=r"\zeta_{c}",
         positive=True,
+        low=1e-3,
+        high=10.0,
     )
     k_fb: float | FloatArray = parameter(
         unit="V/m",
         label="transfer coefficient of the feedback gauge",
         latex="k_{fb}",
         positive=True,
+        low=1e-3,
+        high=1e6,
     )
 
     def __post_init__(self) -> None:

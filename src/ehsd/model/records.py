@@ -3,9 +3,17 @@
 A *design batch* is a record whose numeric fields broadcast together to one shape; a
 single design is a batch of shape ``()``.  Records validate themselves on construction.
 
-Each field is declared once with :func:`parameter`: its SI unit, what it is, its symbol
-and its sign.  Everything that shows or checks a parameter (config units, error messages,
-axis labels, LaTeX, the report's tables) reads that one :class:`Parameter`.
+Each field is declared once with :func:`parameter`: its SI unit, what it is, its symbol,
+its sign and its physical range.  Everything that shows or checks a parameter (config
+units, error messages, axis labels, LaTeX, the report's tables) reads that one
+:class:`Parameter`.
+
+The range keeps every computation inside float64: a value that passes it computes without
+overflow, underflow to denormals or warnings (``tests/test_hardening.py`` draws designs
+across the whole ranges).  Where 0 is allowed (an idealised link), a positive value below
+the range's lower end is below the model's resolution: a record takes it as 0 (a tuner
+approaching 0 gets 0), while the configuration boundary refuses it as written
+(:meth:`Parameter.check` with ``strict=True``).
 """
 
 from __future__ import annotations
@@ -29,6 +37,7 @@ __all__ = [
     "Parameter",
     "as_field",
     "declared_parameters",
+    "format_range",
     "parameter",
 ]
 
@@ -71,6 +80,19 @@ def as_field(
     return arr
 
 
+def format_range(low: float, high: float, unit: str, *, zero: bool = False) -> str:
+    """A range as text: ``"a value from 1e-05 to 100 s"``, with ``zero`` ``"0 or ..."``.
+
+    Examples
+    --------
+    >>> format_range(1e-6, 100.0, "s", zero=True)
+    '0 or a value from 1e-06 to 100 s'
+    """
+    tail = f" {unit}" if unit else ""
+    text = f"a value from {low:g} to {high:g}{tail}"
+    return f"0 or {text}" if zero else text
+
+
 @dataclass(frozen=True)
 class Parameter:
     """What one parameter of a record is.
@@ -86,7 +108,10 @@ class Parameter:
     latex
         Its symbol in LaTeX (``"T_{in}"``).
     positive
-        It must be > 0 (else >= 0).
+        It must be > 0 (else 0 is allowed too).
+    low, high
+        Its physical range [SI]: a positive value lies in ``[low, high]``.  ``low = 0``
+        and ``high = inf`` (a kind that declares no range) check only the sign.
     """
 
     name: str
@@ -94,29 +119,100 @@ class Parameter:
     label: str
     latex: str
     positive: bool = False
+    low: float = 0.0
+    high: float = math.inf
 
     @property
     def sign(self) -> str:
         """The sign rule as text: ``"> 0"`` or ``">= 0"``."""
         return "> 0" if self.positive else ">= 0"
 
+    @property
+    def has_range(self) -> bool:
+        """It declares a physical range (not only a sign)."""
+        return self.low > 0 or math.isfinite(self.high)
+
+    @property
+    def range_text(self) -> str:
+        """The allowed values as text (``"0 or a value from 1e-06 to 100 s"``)."""
+        if not self.has_range:
+            return f"a number {self.sign}"
+        return format_range(self.low, self.high, self.unit, zero=not self.positive)
+
+    def check(
+        self, key: str, value: float | FloatArray, *, strict: bool = False
+    ) -> float | FloatArray:
+        """``value`` (finite, of the right sign) checked against the range.
+
+        Parameters
+        ----------
+        key
+            The name in messages (``"link.T_in"``, ``"--T-in"``).
+        value
+            A float or an array of floats, already finite and of the right sign.
+        strict
+            Refuse a positive value below ``low`` where 0 is allowed, rather than take it
+            as 0 (the configuration boundary: the user wrote it).
+
+        Raises
+        ------
+        ParameterError
+            Naming ``key``, the first value out of range and the range.
+
+        Examples
+        --------
+        >>> p = Parameter("T_in", "s", "inertia", "T_{in}", low=1e-6, high=100.0)
+        >>> p.check("T_in", 1e-9), p.check("T_in", 0.5)
+        (0.0, 0.5)
+        >>> p.check("link.T_in", 1e-9, strict=True)
+        Traceback (most recent call last):
+        ...
+        ehsd.errors.ParameterError: link.T_in = 1e-09: expected 0 or a value from 1e-06 to 100 s
+        """
+        if not self.has_range:
+            return value
+        arr = np.asarray(value)
+        below = (arr > 0) & (arr < self.low)  # 0 itself passed the sign check
+        bad = arr > self.high
+        if self.positive or strict:
+            bad = bad | below
+        if np.any(bad):
+            first = arr[bad].flat[0] if arr.ndim else arr
+            raise ParameterError(key, float(first), self.range_text)
+        if self.positive or not np.any(below):
+            return value
+        if arr.ndim == 0:
+            return 0.0
+        out = np.where(below, 0.0, arr)
+        out.setflags(write=False)
+        return out
+
 
 _NO_DEFAULT: Any = dataclasses.MISSING
 
 
 def parameter(
-    *, unit: str, label: str, latex: str, positive: bool = False, default: Any = _NO_DEFAULT
+    *,
+    unit: str,
+    label: str,
+    latex: str,
+    positive: bool = False,
+    low: float = 0.0,
+    high: float = math.inf,
+    default: Any = _NO_DEFAULT,
 ) -> Any:
     """A field of a parameter record, declared with what it is (see :class:`Parameter`).
 
     Parameters
     ----------
-    unit, label, latex, positive
-        As for :class:`Parameter`.
+    unit, label, latex, positive, low, high
+        As for :class:`Parameter`; every built-in parameter declares its range.
     default
         The field's default value [SI]; without one the field is required.
     """
-    meta = {"ehsd": Parameter("", unit, label, latex, positive)}
+    if not 0 <= low < high:
+        raise ValueError(f"parameter {label!r}: range [{low}, {high}] is empty")
+    meta = {"ehsd": Parameter("", unit, label, latex, positive, float(low), float(high))}
     if default is _NO_DEFAULT:
         return dataclasses.field(metadata=meta)
     return dataclasses.field(default=default, metadata=meta)
@@ -141,7 +237,7 @@ class BatchRecord:
 
     Subclasses declare their fields with :func:`parameter`; :attr:`PARAMETERS` and
     :attr:`UNITS` are read from those declarations, and construction checks every field
-    (finite, and its sign).
+    (finite, its sign and its range; see :meth:`Parameter.check`).
     """
 
     #: The parameters by name, in field order.
@@ -161,13 +257,11 @@ class BatchRecord:
     def _validate(self) -> None:
         """Convert every declared parameter to a checked float or read-only array."""
         for name, spec in self.PARAMETERS.items():
+            key = self.KEY_PREFIX + name
             value = as_field(
-                self.KEY_PREFIX + name,
-                getattr(self, name),
-                positive=spec.positive,
-                nonnegative=not spec.positive,
+                key, getattr(self, name), positive=spec.positive, nonnegative=not spec.positive
             )
-            object.__setattr__(self, name, value)
+            object.__setattr__(self, name, spec.check(key, value))
         _ = self.shape  # fields must broadcast together
 
     def _numeric_fields(self) -> dict[str, float | FloatArray]:
