@@ -3,18 +3,24 @@
 Every error ehsd raises on purpose derives from :class:`EhsdError`; each subclass also
 inherits the built-in exception it refines, so ``except ValueError`` keeps working for
 callers that do not know ehsd.  Messages name what was wrong, the value, and what is
-expected, in one line.
+expected, in one line; a value is shown cut to about :data:`MAX_SHOWN` characters (a
+5 MB number in a file gives a line of normal length).
 """
 
 from __future__ import annotations
 
 __all__ = [
+    "MAX_SHOWN",
     "ConfigError",
     "EhsdError",
     "OutputError",
     "ParameterError",
     "UnitError",
+    "show",
 ]
+
+#: Longest value an error line shows, in characters; longer ones are cut in the middle.
+MAX_SHOWN = 60
 
 
 class EhsdError(Exception):
@@ -38,7 +44,7 @@ class ParameterError(EhsdError, ValueError):
         self.key = key
         self.value = value
         self.expected = expected
-        super().__init__(f"{key} = {_show(value)}: expected {expected}")
+        super().__init__(f"{_cut(key, MAX_SHOWN)} = {show(value)}: expected {expected}")
 
 
 class UnitError(ParameterError):
@@ -52,14 +58,50 @@ class UnitError(ParameterError):
 
 
 class ConfigError(EhsdError, ValueError):
-    """A configuration file or command-line option cannot be used as given."""
+    """A configuration file or command-line option cannot be used as given.
+
+    A message longer than a few lines' worth (it quotes what the user wrote) is cut to
+    :data:`MAX_SHOWN` characters per quoted part; see :func:`show`.
+    """
+
+    def __init__(self, message: str) -> None:
+        super().__init__(_cut_line(message))
 
 
 class OutputError(EhsdError, OSError):
     """A result cannot be written where it was asked to go (missing directory, bad type)."""
 
 
-def _show(value: object) -> str:
-    if isinstance(value, str):
-        return repr(value)
-    return str(value)
+def show(value: object, limit: int = MAX_SHOWN) -> str:
+    """``value`` as an error line shows it: strings quoted, at most ``limit`` characters.
+
+    A longer text keeps its start and end around ``…``, and says how long it was.
+
+    Examples
+    --------
+    >>> show("10 ms"), show(0.5)
+    ("'10 ms'", '0.5')
+    >>> show("9" * 5_000_000)
+    "'999999999999999999999…999999999999999999999' (5000002 characters)"
+    """
+    return _cut(repr(value) if isinstance(value, str) else str(value), limit)
+
+
+#: Longest line a ConfigError keeps before it cuts what it quotes.
+_MAX_LINE = 300
+
+
+def _cut_line(message: str) -> str:
+    """``message`` with every word longer than :data:`MAX_SHOWN` cut like :func:`show`
+    (a value quoted from a file or a flag), then the line itself if still too long."""
+    if len(message) <= _MAX_LINE:
+        return message
+    message = " ".join(_cut(word, MAX_SHOWN) for word in message.split(" "))
+    return _cut(message, _MAX_LINE)
+
+
+def _cut(text: str, limit: int) -> str:
+    if len(text) <= limit:
+        return text
+    keep = (limit - 15) // 2
+    return f"{text[:keep]}…{text[-keep:]} ({len(text)} characters)"
