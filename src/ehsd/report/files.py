@@ -5,6 +5,15 @@ to a temporary file in the same directory, which is flushed to disk and then ren
 the target with :func:`os.replace` (atomic on POSIX and Windows within one file system).
 A failure at any point removes the temporary file and leaves no half-written output.
 
+A whole directory is built aside, in ``DIR.tmp-XXXX`` beside it, and swapped in at the
+end.  Every directory ehsd builds holds the marker file :data:`MARKER`: a directory with
+it is ehsd's own earlier output and is replaced without ``--force``; a non-empty
+directory without it is someone else's and is refused.  While a run builds its staged
+directory it holds a lock on the marker, so the staged directory of a run that was
+killed (the lock died with it) is removed at the next run into the same DIR, and that of
+a run still going is left alone.  Whether a place can be written is tried
+(:func:`check_writable`) before any computation.
+
 The core never writes files; this module belongs to the layers around it.
 """
 
@@ -13,27 +22,84 @@ from __future__ import annotations
 import contextlib
 import ctypes
 import errno
+import fcntl
 import os
 import shutil
 import sys
 import tempfile
+import time
 from collections.abc import Iterable, Iterator, Mapping
 from pathlib import Path
 
 from ehsd.errors import OutputError
 
 __all__ = [
+    "MARKER",
     "atomic_write",
     "check_output_directory",
     "check_output_path",
+    "check_writable",
+    "clean_stale",
     "staging",
     "swap_in",
     "write_directory",
 ]
 
 
+#: The file that marks a directory as written by ehsd (its content says so in words).
+MARKER = ".ehsd-output"
+_MARKER_TEXT = (
+    "This directory was written by ehsd as a whole; the next run of the same command "
+    "replaces it without --force.\n"
+)
+#: A staged directory without a marker (killed before writing it) is stale after this [s].
+_UNMARKED_STALE = 600.0
+
+
 def _directory(path: Path) -> Path:
     return path.parent if str(path.parent) else Path(".")
+
+
+def check_writable(directory: str | os.PathLike[str], *, what: str = "") -> Path:
+    """Check, by creating and removing an empty file in it, that ``directory`` can be
+    written (permissions, a read-only file system; ``os.access`` would not see either for
+    root or over some network file systems).
+
+    Parameters
+    ----------
+    directory
+        An existing directory.
+    what
+        How the user named the output (``"-o out"``, ``"--csv grid.csv"``), as the prefix
+        of the message.
+
+    Returns
+    -------
+    Path
+        ``directory`` as a path.
+
+    Raises
+    ------
+    OutputError
+        ``"{what}: cannot write in '{directory}' (Permission denied)"``.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     check_writable(tmp) == Path(tmp)
+    True
+    """
+    d = Path(directory)
+    try:
+        fd, probe = tempfile.mkstemp(dir=d, prefix=".ehsd-probe-")
+    except OSError as exc:
+        prefix = f"{what}: " if what else ""
+        raise OutputError(f"{prefix}cannot write in '{d}' ({exc.strerror or exc})") from None
+    os.close(fd)
+    with contextlib.suppress(OSError):
+        os.unlink(probe)
+    return d
 
 
 def check_output_path(
@@ -85,6 +151,7 @@ def check_output_path(
         raise OutputError(f"{prefix}: cannot write file (directory '{directory}' does not exist)")
     if p.is_dir():
         raise OutputError(f"{prefix}: cannot write file (it is a directory)")
+    check_writable(directory, what=prefix)
     return p
 
 
@@ -179,7 +246,8 @@ def check_output_directory(
     directory
         The output directory; it may not exist yet (its parent must).
     force
-        Replace a non-empty directory.
+        Replace a non-empty directory that ehsd did not write (one without
+        :data:`MARKER`).
     what
         What is written, for the messages.
 
@@ -191,8 +259,9 @@ def check_output_directory(
     Raises
     ------
     OutputError
-        If the parent does not exist, the path is a file, the directory is not empty and
-        ``force`` is not set, or it holds the current working directory.
+        If the parent does not exist or cannot be written, the path is a file, the
+        directory is not empty, not ehsd's own output and ``force`` is not set, or it
+        holds the current working directory.
     """
     prefix = f"-o {Path(directory)}"
     # a symbolic link to a directory: the directory it names is replaced, the link stays
@@ -208,8 +277,10 @@ def check_output_directory(
             raise OutputError(
                 f"{prefix}: refusing to replace a directory that holds the current directory"
             )
-        if not force and any(p.iterdir()):
+        if not force and not (p / MARKER).is_file() and any(p.iterdir()):
             raise OutputError(f"{prefix}: directory is not empty; use --force to replace it")
+    check_writable(parent, what=prefix)
+    clean_stale(p)
     return p
 
 
@@ -242,6 +313,59 @@ def _exchange(a: Path, b: Path) -> bool:
     raise OSError(code, os.strerror(code), os.fspath(b))
 
 
+def clean_stale(target: str | os.PathLike[str]) -> list[Path]:
+    """Remove the staged directories (``DIR.tmp-*``, ``DIR.old-*``) that killed runs into
+    ``target`` left: those whose marker no run holds locked (a lock dies with its
+    process), and unmarked ones older than ten minutes.  Returns what was removed.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     (Path(tmp) / "out.tmp-x1").mkdir()
+    ...     _ = (Path(tmp) / "out.tmp-x1" / MARKER).write_text("")
+    ...     [p.name for p in clean_stale(Path(tmp) / "out")]
+    ['out.tmp-x1']
+    """
+    t = Path(target)
+    parent = _directory(t)
+    removed: list[Path] = []
+    try:
+        siblings = [
+            q
+            for q in parent.iterdir()
+            if q.name.startswith((f"{t.name}.tmp-", f"{t.name}.old-")) and not q.is_symlink()
+        ]
+    except OSError:
+        return removed
+    for q in siblings:
+        if q.is_dir() and _abandoned(q):
+            shutil.rmtree(q, ignore_errors=True)
+            removed.append(q)
+    return removed
+
+
+def _abandoned(staged: Path) -> bool:
+    """No live run is building ``staged``."""
+    try:
+        fd = os.open(staged / MARKER, os.O_RDONLY)
+    except FileNotFoundError:
+        try:
+            age = time.time() - staged.stat().st_mtime
+        except OSError:
+            return False
+        return age > _UNMARKED_STALE
+    except OSError:
+        return False
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        return False  # a run holds it
+    finally:
+        os.close(fd)
+    return True
+
+
 def swap_in(new: Path, target: Path) -> None:
     """Put the complete directory ``new`` at ``target``; an old ``target`` is removed."""
     if not target.exists():
@@ -265,20 +389,29 @@ def swap_in(new: Path, target: Path) -> None:
 
 @contextlib.contextmanager
 def staging(target: Path) -> Iterator[Path]:
-    """A temporary sibling ``DIR.tmp-XXXX`` of ``target``, removed unless swapped in."""
+    """A temporary sibling ``DIR.tmp-XXXX`` of ``target``, removed unless swapped in; it
+    holds :data:`MARKER`, locked until the context ends (see :func:`clean_stale`)."""
     parent = target.parent if str(target.parent) else Path(".")
+    clean_stale(target)
     try:
         tmp = Path(tempfile.mkdtemp(prefix=f"{target.name}.tmp-", dir=parent))
     except OSError as exc:
         raise OutputError(
             f"-o {target}: cannot write in '{parent}' ({exc.strerror or exc})"
         ) from None
+    lock: int | None = None
     try:
         mask = os.umask(0)
         os.umask(mask)
         os.chmod(tmp, 0o777 & ~mask)
+        # the marker, locked while this run builds: a later run sees whether it lives
+        lock = os.open(tmp / MARKER, os.O_WRONLY | os.O_CREAT, 0o666 & ~mask)
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        _write_all(lock, _MARKER_TEXT.encode("utf-8"))
         yield tmp
     finally:
+        if lock is not None:
+            os.close(lock)
         if tmp.exists():
             shutil.rmtree(tmp, ignore_errors=True)
 
