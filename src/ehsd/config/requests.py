@@ -20,6 +20,7 @@ import numpy as np
 
 from ehsd.compute.metrics import DEFAULT_OBJECTIVE, LIMITS, OBJECTIVES
 from ehsd.config.document import Config, did_you_mean, override
+from ehsd.config.limits import MEMORY_BUDGET, check_samples, check_sweep_size
 from ehsd.config.sections import limit_value, overshoot_percent, tolerances
 from ehsd.config.units import to_si
 from ehsd.design.bounds import search_space
@@ -30,9 +31,12 @@ from ehsd.model.links import LINK_TYPES
 
 __all__ = [
     "MAX_AXIS_POINTS",
+    "MEMORY_BUDGET",
     "RANGE_HELP",
     "SPEC_HELP",
     "axis_values",
+    "check_samples",
+    "check_sweep_size",
     "choice",
     "constraints",
     "inertia",
@@ -271,7 +275,13 @@ def axis_values(config: Config, name: str, flag: str, spec: str) -> np.ndarray:
         if not all(written):
             raise bad("empty value")
         values = np.array([to_si(flag, p, unit) for p in written], dtype=float)
-    # a linspace lies between its ends: checking the values as written checks them all
+    # the ends as written first: the message then shows the value the user wrote
     for item in dict.fromkeys(written):
         override(config, **{name: item})  # range check; the message names the flag
+    try:  # a linspace from 0 may hold values below a range that allows 0
+        config.link.PARAMETERS[name].check(flag, values, strict=True)
+    except ParameterError as exc:
+        raise ConfigError(
+            f"{flag} = {spec!r}: it holds {name} = {exc.value:g}; expected {exc.expected}"
+        ) from None
     return values

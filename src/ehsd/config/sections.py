@@ -15,6 +15,7 @@ from typing import Any
 
 from ehsd.compute.metrics import LIMITS, OBJECTIVES, Metric
 from ehsd.config.document import Config, Reader, did_you_mean
+from ehsd.config.limits import check_study_size
 from ehsd.config.units import to_si
 from ehsd.design.criterion import Criterion
 from ehsd.design.robust import Tolerances
@@ -116,10 +117,14 @@ def study_settings(config: Config) -> StudySettings:
         else:
             values[name] = reader.quantity(key, raw, unit)
     try:
-        return StudySettings(**values)
+        settings = StudySettings(**values)
     except ParameterError as exc:
         written = table.get(exc.key.removeprefix("study."), exc.value)
         raise reader.invalid(exc.key, written, exc.expected) from None
+    curves = len(settings.k_family) + len(settings.T_family) + settings.t_in_points + 2
+    map_points = settings.map_k[2] * settings.map_T[2]
+    check_study_size(map_points, curves, settings.samples, f"{config.source}: [study]")
+    return settings
 
 
 # --------------------------------------------------------------------------- [tolerances]
