@@ -5,6 +5,11 @@ The public API, in the order of the engineering: drive parameters and presets, c
 links, the structural scheme and its transfer function, exact simulation, transient
 quality, parameter studies, and the configuration boundary.
 
+Every name is loaded on first use (:pep:`562`): ``import ehsd`` alone imports none of
+numba, scipy, sympy, pint or matplotlib, so that the command line starts at once;
+``ehsd.step_quality`` then imports what a simulation needs, and ``ehsd.tune`` what a
+tuning needs.
+
 Examples
 --------
 >>> import ehsd
@@ -13,64 +18,72 @@ Examples
 ('oscillatory', 0.25)
 """
 
+from __future__ import annotations
+
+import importlib
 from typing import TYPE_CHECKING
 
-from ehsd.compute.frequency import (
-    Margins,
-    bandwidth,
-    bode_data,
-    closed_loop_response,
-    margins,
-    open_loop_response,
-)
-from ehsd.compute.metrics import METRIC, OBJECTIVES, Limit, Metric
-from ehsd.compute.quality import (
-    CHARACTERS,
-    METRIC_UNITS,
-    METRICS,
-    StepQuality,
-    following_error,
-    step_quality,
-)
-from ehsd.compute.simulation import Response, forced_response, ramp_response, step_response
-from ehsd.compute.stability import StabilityLimit, stability_limit
-from ehsd.config.document import Config, config_from_dict, load_config, override
-from ehsd.config.sections import criterion, study_settings, tolerances, tune_settings
-from ehsd.config.units import to_si
-from ehsd.design.choice import KINDS, Candidate, Choice, choose
-from ehsd.design.constraints import Constraints
-from ehsd.design.criterion import Criterion
-from ehsd.design.robust import PERCENTILES, RobustCheck, Tolerances, check_robust, sample_drives
-from ehsd.design.study import StudyResult, StudySettings, run_study
-from ehsd.design.sweep import SweepResult, sweep
-from ehsd.design.tuning import (
-    PARETO_LEVELS,
-    ParetoFront,
-    TuneResult,
-    default_bounds,
-    pareto,
-    tune,
-)
-from ehsd.errors import ConfigError, EhsdError, OutputError, ParameterError, UnitError
-from ehsd.model.links import (
-    LINK_TYPES,
-    PID,
-    AccelerationFeedback,
-    IdealPD,
-    Lag,
-    LeadLag,
-    Link,
-    NoLink,
-    RealPD,
-    VelocityFeedback,
-    make_link,
-)
-from ehsd.model.parameters import DRIVE_UNITS, PRESETS, DriveParameters, preset
-from ehsd.model.scheme import StateSpace, closed_loop
-from ehsd.model.transfer import PoleTable, TransferFunction, poles, to_control, transfer_function
-
-if TYPE_CHECKING:  # imported lazily at run time (sympy is slow to import)
+if TYPE_CHECKING:  # the names for type checkers; at run time :func:`__getattr__` loads them
+    from ehsd.compute.frequency import (
+        Margins,
+        bandwidth,
+        bode_data,
+        closed_loop_response,
+        margins,
+        open_loop_response,
+    )
+    from ehsd.compute.metrics import METRIC, OBJECTIVES, Limit, Metric
+    from ehsd.compute.quality import (
+        CHARACTERS,
+        METRIC_UNITS,
+        METRICS,
+        StepQuality,
+        following_error,
+        step_quality,
+    )
+    from ehsd.compute.simulation import Response, forced_response, ramp_response, step_response
+    from ehsd.compute.stability import StabilityLimit, stability_limit
+    from ehsd.config.document import Config, config_from_dict, load_config, override
+    from ehsd.config.sections import criterion, study_settings, tolerances, tune_settings
+    from ehsd.config.units import to_si
+    from ehsd.design.choice import KINDS, Candidate, Choice, choose
+    from ehsd.design.constraints import Constraints
+    from ehsd.design.criterion import Criterion
+    from ehsd.design.robust import PERCENTILES, RobustCheck, Tolerances, check_robust, sample_drives
+    from ehsd.design.study import StudyResult, StudySettings, run_study
+    from ehsd.design.sweep import SweepResult, sweep
+    from ehsd.design.tuning import (
+        PARETO_LEVELS,
+        ParetoFront,
+        TuneResult,
+        default_bounds,
+        pareto,
+        tune,
+    )
+    from ehsd.errors import ConfigError, EhsdError, OutputError, ParameterError, UnitError
+    from ehsd.model.links import (
+        LINK_TYPES,
+        PID,
+        AccelerationFeedback,
+        IdealPD,
+        Lag,
+        LeadLag,
+        Link,
+        NoLink,
+        RealPD,
+        VelocityFeedback,
+        make_link,
+    )
+    from ehsd.model.parameters import DRIVE_UNITS, PRESETS, DriveParameters, preset
+    from ehsd.model.scheme import StateSpace, closed_loop
     from ehsd.model.symbolic import symbolic_transfer_function
+    from ehsd.model.transfer import (
+        PoleTable,
+        TransferFunction,
+        poles,
+        to_control,
+        transfer_function,
+    )
 
 __all__ = [
     "CHARACTERS",
@@ -158,11 +171,90 @@ __all__ = [
 
 __version__ = "0.1.0"
 
+#: Where each public name is defined: module → names, in the order of the engineering.
+_EXPORTS: dict[str, tuple[str, ...]] = {
+    "ehsd.compute.frequency": (
+        "Margins",
+        "bandwidth",
+        "bode_data",
+        "closed_loop_response",
+        "margins",
+        "open_loop_response",
+    ),
+    "ehsd.compute.metrics": ("METRIC", "OBJECTIVES", "Limit", "Metric"),
+    "ehsd.compute.quality": (
+        "CHARACTERS",
+        "METRIC_UNITS",
+        "METRICS",
+        "StepQuality",
+        "following_error",
+        "step_quality",
+    ),
+    "ehsd.compute.simulation": ("Response", "forced_response", "ramp_response", "step_response"),
+    "ehsd.compute.stability": ("StabilityLimit", "stability_limit"),
+    "ehsd.config.document": ("Config", "config_from_dict", "load_config", "override"),
+    "ehsd.config.sections": ("criterion", "study_settings", "tolerances", "tune_settings"),
+    "ehsd.config.units": ("to_si",),
+    "ehsd.design.choice": ("KINDS", "Candidate", "Choice", "choose"),
+    "ehsd.design.constraints": ("Constraints",),
+    "ehsd.design.criterion": ("Criterion",),
+    "ehsd.design.robust": (
+        "PERCENTILES",
+        "RobustCheck",
+        "Tolerances",
+        "check_robust",
+        "sample_drives",
+    ),
+    "ehsd.design.study": ("StudyResult", "StudySettings", "run_study"),
+    "ehsd.design.sweep": ("SweepResult", "sweep"),
+    "ehsd.design.tuning": (
+        "PARETO_LEVELS",
+        "ParetoFront",
+        "TuneResult",
+        "default_bounds",
+        "pareto",
+        "tune",
+    ),
+    "ehsd.errors": ("ConfigError", "EhsdError", "OutputError", "ParameterError", "UnitError"),
+    "ehsd.model.links": (
+        "LINK_TYPES",
+        "PID",
+        "AccelerationFeedback",
+        "IdealPD",
+        "Lag",
+        "LeadLag",
+        "Link",
+        "NoLink",
+        "RealPD",
+        "VelocityFeedback",
+        "make_link",
+    ),
+    "ehsd.model.parameters": ("DRIVE_UNITS", "PRESETS", "DriveParameters", "preset"),
+    "ehsd.model.scheme": ("StateSpace", "closed_loop"),
+    "ehsd.model.transfer": (
+        "PoleTable",
+        "TransferFunction",
+        "poles",
+        "to_control",
+        "transfer_function",
+    ),
+    "ehsd.model.symbolic": ("symbolic_transfer_function",),
+}
+_MODULE_OF = {name: module for module, names in _EXPORTS.items() for name in names}
+
 
 def __getattr__(name: str) -> object:
-    # sympy is slow to import: load the symbolic module on first use only
-    if name == "symbolic_transfer_function":
-        from ehsd.model.symbolic import symbolic_transfer_function
+    """Load the public name ``name`` from its module on first use (:pep:`562`).
 
-        return symbolic_transfer_function
-    raise AttributeError(f"module 'ehsd' has no attribute {name!r}")
+    The value is kept in the package's namespace, so this runs once per name.
+    """
+    module = _MODULE_OF.get(name)
+    if module is None:
+        raise AttributeError(f"module 'ehsd' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *__all__})
