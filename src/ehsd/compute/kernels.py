@@ -30,7 +30,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import prange
+
+from ehsd.compute._jit import njit  # numba's njit, cached where the installation can write
 
 __all__ = [
     "F_ISE",
