@@ -408,7 +408,10 @@ def test_json_ready() -> None:
 def test_sweep_plot_draws_the_map(capsys: pytest.CaptureFixture[str], files: Path) -> None:
     status, out, err = run(capsys, "sweep", "--k", "1:6:8", "--T", "0:0.2:8", "--plot", "map.svg")
     assert status == 0 and "wrote map.svg" in err
-    assert "settling time [s]" in out  # the table is still printed
+    # the map shows the grid: the terminal gets a summary, not the 64 rows
+    assert "settling time [s]" not in out and len(out.splitlines()) == 2
+    assert out.splitlines()[1].startswith("64 designs (k 1..6, T 0..0.2 s): ")
+    assert "unstable" in out and "--csv FILE or --json" in out
     svg = (files / "map.svg").read_text(encoding="utf-8")
     assert "<svg" in svg[:1000] and "<image" in svg  # regions as a raster image
     assert "stability limit T*(k)" in svg  # the refined boundary is in the legend
@@ -417,6 +420,13 @@ def test_sweep_plot_draws_the_map(capsys: pytest.CaptureFixture[str], files: Pat
     )
     assert (status, out, err) == (0, "", "")
     assert (files / "m.png").read_bytes().startswith(PNG_SIGNATURE)
+    # --json (or --csv) still asks for every row
+    status, out, err = run(
+        capsys, "sweep", "--k", "1,6", "--T", "0,0.04", "--plot", "m.png", "--json"
+    )
+    assert status == 0
+    characters = json.loads(out)["metrics"]["character"]
+    assert characters == [["monotonic", "oscillatory"], ["oscillatory", "oscillatory"]]
 
 
 STUDY_ERRORS = [

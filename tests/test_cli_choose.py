@@ -197,8 +197,10 @@ def test_choose_plain_output(capsys: pytest.CaptureFixture[str], files: Path) ->
         (("--kinds", ""), ("--kinds = ''",)),
         (("--samples", "10"), ("--samples", "[tolerances]")),
         (("--robust",), ("--robust", "[tolerances]")),
-        (("--ramp-rate", "0"), ("--ramp-rate = '0'",)),
-        (("--ramp-rate", "1 m"), ("--ramp-rate",)),
+        (("--ramp", "0"), ("--ramp = '0'",)),
+        (("--ramp", "1 m"), ("--ramp = '1 m'", "V/s")),
+        (("--ramp-rate", "0"), ("--ramp = '0'",)),  # the old name, hidden
+        (("--ramp-rate", "1", "--ramp", "1"), ("--ramp-rate", "old name of --ramp")),
         (("--T-in", "-1 ms"), ("--T-in = '-1 ms'",)),
         (("--objective", "speed"), ("--objective = 'speed'",)),
     ],
@@ -286,3 +288,47 @@ def test_an_unwritable_output_parent_is_a_clean_error(
     monkeypatch.setattr(tempfile, "mkdtemp", refuse)
     status, out, err = run(capsys, "choose", "--kinds", "none", "-o", "c")
     assert_usage_error(status, out, err, "-o c: cannot write in '.' (Permission denied)")
+
+
+def test_choose_table_fits_a_narrow_terminal(
+    capsys: pytest.CaptureFixture[str], files: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """On an 80-column terminal the ranking keeps to 80 columns: no header or value is
+    cut, and the parameters move below the table when their column does not fit."""
+    import re
+    import sys
+
+    monkeypatch.setenv("COLUMNS", "80")
+    monkeypatch.setattr(sys.stdout, "isatty", lambda: True)
+    args = ("choose", "--kinds", "none,lead-lag,real-pd", "-o", "c", "--force")
+    status, out, err = run(capsys, *args)
+    assert status == 0, err
+    lines = re.sub(r"\x1b\[[0-9;?]*[A-Za-z]", "", out).splitlines()
+    assert max(len(line) for line in lines) <= 80, "\n".join(lines)
+    assert "…" not in out
+    assert "settling" in out and "overshoot" in out and "GM" in out
+    assert any(line.startswith("2 lead-lag: k = ") for line in lines) or any(
+        line.startswith("1 lead-lag: k = ") for line in lines
+    )
+    # a wide terminal keeps the parameters in the table
+    monkeypatch.setenv("COLUMNS", "200")
+    status, out, err = run(capsys, *args)
+    assert status == 0, err
+    assert "parameters" in out and not re.search(r"^\d lead-lag: ", out, re.M)
+
+
+def test_choose_ramp_from_the_flag_the_config_or_the_old_name(
+    capsys: pytest.CaptureFixture[str], files: Path
+) -> None:
+    """``--ramp`` is the name of ``simulate``; ``[input] ramp`` is its default, then
+    1 V/s; ``--ramp-rate`` still works, with a note."""
+    args = ("--kinds", "none", "-o", "c", "--force")
+    assert run_json(capsys, "choose", *args)["ramp_rate"] == 1.0
+    assert run_json(capsys, "choose", *args, "--ramp", "2 V/s")["ramp_rate"] == 2.0
+    (files / "ramp.toml").write_text('[input]\nramp = "3 V/s"\n', encoding="utf-8")
+    assert run_json(capsys, "choose", "ramp.toml", *args)["ramp_rate"] == 3.0
+    status, out, err = run(capsys, "choose", *args, "--ramp-rate", "4", "--json")
+    assert status == 0 and json.loads(out)["ramp_rate"] == 4.0
+    assert err == "ehsd: --ramp-rate is deprecated; it is now --ramp, as in 'ehsd simulate'\n"
+    status, out, _ = run(capsys, "choose", "--help")
+    assert "--ramp RATE" in out and "--ramp-rate" not in out

@@ -153,6 +153,17 @@ def test_check_robust_without_tolerances(capsys: pytest.CaptureFixture[str], fil
     assert_usage_error(status, out, err, "check-robust", "[tolerances]")
 
 
+def test_check_robust_requires_its_config(capsys: pytest.CaptureFixture[str], files: Path) -> None:
+    """The paper's drive has no tolerances: CONFIG is required, and the help says so."""
+    status, out, err = run(capsys, "check-robust")
+    assert_usage_error(status, out, err, "Missing argument 'CONFIG'")
+    status, out, _ = run(capsys, "check-robust", "--help")
+    assert status == 0
+    assert "Usage: ehsd check-robust [OPTIONS] {CONFIG}" in out
+    assert "[tolerances] (required" in " ".join(out.split())
+    assert "default: the paper" not in out
+
+
 @pytest.mark.parametrize(
     ("name", "needles"),
     [

@@ -3,16 +3,60 @@
 A thin layer over the public API: a command parses its flags, asks :mod:`ehsd.config`
 for the request, the library for the result, and prints it (:mod:`ehsd.cli.output`);
 errors become one line and an exit status (:mod:`ehsd.cli.messages`).
+
+The entry point :func:`main` (the ``ehsd`` script) imports nothing but the standard
+library before it takes over Ctrl-C, so that an interrupt at any moment, while the
+commands are still being imported too, ends with exit status 130 and the one line
+``ehsd: interrupted``, never a traceback.
 """
 
 from __future__ import annotations
 
-# isort: off
-# importing a command registers it; the order is that of 'ehsd --help'
-from ehsd.cli.app import app
-from ehsd.cli import simulate, tf, sweep, study, tune, robust, choose  # noqa: F401
-from ehsd.cli.messages import main
+import signal
+import sys
+from collections.abc import Sequence
+from types import FrameType
 
-# isort: on
+__all__ = ["EXIT_INTERRUPTED", "Interrupted", "main"]
 
-__all__ = ["app", "main"]
+#: Exit status after Ctrl-C (128 + SIGINT, as a shell reports it).
+EXIT_INTERRUPTED = 130
+
+
+class Interrupted(BaseException):
+    """Ctrl-C during a command: it ends with one line and :data:`EXIT_INTERRUPTED`.
+
+    A :class:`BaseException` like :class:`KeyboardInterrupt`, so no ``except Exception``
+    swallows it, but not a KeyboardInterrupt, which typer would end without a word.
+    """
+
+
+def _interrupt(signum: int, frame: FrameType | None) -> None:
+    raise Interrupted
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line ``ehsd`` with ``argv`` (default ``sys.argv[1:]``).
+
+    Returns the exit status: 0 on success (an unstable design included), 2 for a wrong
+    configuration, flag or value, 3 when ``ehsd tune`` or ``ehsd choose`` finds no
+    feasible design, 1 for an internal error and 130 after Ctrl-C.
+    """
+    installed = True
+    try:
+        previous = signal.signal(signal.SIGINT, _interrupt)
+    except ValueError:  # not the main thread: Ctrl-C stays Python's KeyboardInterrupt
+        installed = False
+    try:
+        from ehsd.cli.messages import run
+
+        return run(argv)
+    except (Interrupted, KeyboardInterrupt):
+        if installed:  # a second Ctrl-C cannot cut the line
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
+        sys.stderr.write("ehsd: interrupted\n")
+        sys.stderr.flush()
+        return EXIT_INTERRUPTED
+    finally:
+        if installed:
+            signal.signal(signal.SIGINT, signal.SIG_DFL if previous is None else previous)

@@ -2,16 +2,15 @@
 
 from __future__ import annotations
 
-import math
 import sys
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 
 import ehsd
-from ehsd.cli.app import app
+from ehsd.cli.app import command
 from ehsd.cli.messages import EXIT_INFEASIBLE, fail
 from ehsd.cli.options import (
     ConfigArg,
@@ -24,12 +23,12 @@ from ehsd.cli.options import (
     configure,
     with_limits,
 )
-from ehsd.cli.output import console, paragraph, print_json, stage_bar
+from ehsd.cli.output import console, note, paragraph, print_json, stage_bar
 from ehsd.compute.metrics import OBJECTIVE_LABELS
 from ehsd.config import requests
 from ehsd.config.sections import criterion, tolerances, tune_settings
-from ehsd.config.units import to_si
 from ehsd.errors import ConfigError
+from ehsd.model.links import LINK_TYPES  # the kinds of ehsd.KINDS, in their order
 from ehsd.report.files import check_output_directory
 from ehsd.report.text import fmt, parameters_text
 from ehsd.report.tuning import CHOICE_DIRECTORY, write_choice
@@ -46,46 +45,49 @@ _EXAMPLES = """Examples:
   ehsd choose --objective criterion --min-phase-margin 60 --json
 """
 
-#: The compact ranking of the terminal: heading, and how a row shows it.
+#: The columns of the ranking on a terminal; a header's line break is where a narrow
+#: terminal may wrap it.
 _HEADERS = (
     "#",
     "kind",
     "parameters",
     "objective",
-    "settling [s]",
-    "overshoot [%]",
+    "settling\n[s]",
+    "overshoot\n[%]",
     "rev.",
-    "ramp error [mm]",
-    "PM [°]",
-    "GM [dB]",
+    "ramp error\n[mm]",
+    "PM\n[°]",
+    "GM\n[dB]",
 )
+_ROBUST_HEADERS = ("worst\ncase", "violating\n[%]")
 
 
-def _print(cfg: ehsd.Config, choice: ehsd.Choice, path: Path) -> None:
+def _ranking(choice: ehsd.Choice, *, parameters: bool) -> Any:
+    """The ranking as a rich table, with or without the column of the parameters."""
     from rich import box
     from rich.table import Table
 
-    out = console()
-    label = OBJECTIVE_LABELS.get(choice.objective, choice.objective)
-    out.print(f"drive: {cfg.source}; objective: {label}; {choice.constraints.describe()}")
-    if choice.criterion is not None:
-        out.print(f"criterion: {choice.criterion.formula()}")
-    table = Table(title="Ranking of the corrections", title_justify="left", box=box.SIMPLE_HEAD)
-    headers = list(_HEADERS)
+    table = Table(
+        title="Ranking of the corrections",
+        title_justify="left",
+        box=box.SIMPLE_HEAD,
+        collapse_padding=True,
+        pad_edge=False,
+    )
     robust = choice.robust_samples > 0
-    if robust:
-        headers += ["worst case", "violating [%]"]
-    for h in headers:
-        table.add_column(h, justify="left" if h in ("kind", "parameters") else "right")
+    for h in (*_HEADERS, *(_ROBUST_HEADERS if robust else ())):
+        if h == "parameters" and not parameters:
+            continue
+        if h in ("kind", "parameters"):
+            table.add_column(h, justify="left", no_wrap=h == "kind")
+        else:
+            table.add_column(h, justify="right", overflow="fold")
     for i, c in enumerate(choice.ranking, start=1):
         rec = c.quality.record()
-        params = parameters_text(c.link)
-        if c.idealised:
-            params += " (ideal)"
-        row = [
-            str(i),
-            c.kind + ("" if c.feasible else " ✗"),
-            params or "—",
+        row = [str(i), c.kind + ("" if c.feasible else " ✗")]
+        if parameters:
+            row.append(_parameters(c))
+        row += [
             fmt(c.value, 4),
             fmt(rec["settling_time"], 4),
             fmt(rec["overshoot_percent"], 3),
@@ -97,14 +99,37 @@ def _print(cfg: ehsd.Config, choice: ehsd.Choice, path: Path) -> None:
         if robust:
             row += [fmt(c.robust_worst, 4), fmt(100 * c.robust_violation, 3)]
         table.add_row(*row)
-    out.print(table)
+    return table
+
+
+def _parameters(candidate: ehsd.Candidate) -> str:
+    text = parameters_text(candidate.link) or "—"
+    return text + (" (ideal)" if candidate.idealised else "")
+
+
+def _print(cfg: ehsd.Config, choice: ehsd.Choice, path: Path) -> None:
+    from rich.measure import Measurement
+
+    out = console()
+    label = OBJECTIVE_LABELS.get(choice.objective, choice.objective)
+    paragraph(f"drive: {cfg.source}; objective: {label}; {choice.constraints.describe()}")
+    if choice.criterion is not None:
+        paragraph(f"criterion: {choice.criterion.formula()}")
+    table = _ranking(choice, parameters=True)
+    # the parameters in their column if the table fits the terminal, else listed below it
+    unwrapped = out.options.update_width(10_000)
+    fits = Measurement.get(out, unwrapped, table).maximum <= out.width
+    out.print(table if fits else _ranking(choice, parameters=False))
+    if not fits:
+        for i, c in enumerate(choice.ranking, start=1):
+            paragraph(f"{i} {c.kind}: {_parameters(c)}")
     if any(not c.feasible for c in choice.ranking):
         out.print("✗: does not meet the constraints within its bounds")
     paragraph(choice.recommendation())
-    out.print(f"wrote {path}/report.html, transients.png/.svg/.csv, ranking.csv, choice.json")
+    paragraph(f"wrote {path}/report.html, transients.png/.svg/.csv, ranking.csv, choice.json")
 
 
-@app.command(epilog=_EXAMPLES)
+@command("choose", epilog=_EXAMPLES)
 @with_limits
 def choose(
     config: ConfigArg = None,
@@ -113,7 +138,7 @@ def choose(
         typer.Option(
             "--kinds",
             metavar="K,K,…",
-            help=f"Kinds compared (default all: {','.join(ehsd.KINDS)}).",
+            help=f"Kinds compared (default all: {','.join(LINK_TYPES)}).",
         ),
     ] = None,
     objective: ObjectiveOpt = None,
@@ -140,14 +165,17 @@ def choose(
         bool,
         typer.Option("--robust", help="Tune each kind over the drives (worst case; slower)."),
     ] = False,
-    ramp_rate: Annotated[
-        str,
+    ramp: Annotated[
+        str | None,
         typer.Option(
-            "--ramp-rate",
+            "--ramp",
             metavar="RATE",
-            help="Ramp of the following-error column [V/s] (default 1).",
+            help="Ramp of the following-error column [V/s] (default: [input] ramp, else 1).",
         ),
-    ] = "1",
+    ] = None,
+    ramp_rate: Annotated[
+        str | None, typer.Option("--ramp-rate", metavar="RATE", hidden=True)
+    ] = None,
     seed: SeedOpt = None,
     output: Annotated[
         str,
@@ -178,7 +206,13 @@ def choose(
     constraints the files are still written and the exit status is 3.
     """
     target = check_output_directory(output, force=force, what="the choice")
-    cfg = configure(config, reversal_tol=reversal_tol)
+    if ramp_rate is not None and ramp is not None:  # --ramp-rate: the name before --ramp
+        raise ConfigError("--ramp-rate is the old name of --ramp; give only --ramp")
+    cfg = configure(
+        config, reversal_tol=reversal_tol, ramp=ramp if ramp_rate is None else ramp_rate
+    )
+    if ramp_rate is not None:
+        note("--ramp-rate is deprecated; it is now --ramp, as in 'ehsd simulate'", quiet)
     settings = tune_settings(cfg)
     chosen = requests.kinds(kinds) if kinds is not None else ehsd.KINDS
     goal = requests.objective(settings, objective)
@@ -187,14 +221,11 @@ def choose(
     # the real PD's inertia: --T-in, else [tune] T_in (when [tune] is of a real PD), else
     # the kind's realisable default (T_min/10)
     t_in = requests.inertia(T_in) if T_in is not None else settings.get("T_in")
-    rate = to_si("--ramp-rate", ramp_rate, "V/s")
-    if not (math.isfinite(rate) and rate > 0):
-        raise ConfigError(f"--ramp-rate = {ramp_rate!r}: expected a rate > 0, e.g. '1 V/s'")
     scatter = tolerances(cfg)
     if scatter is None and (samples is not None or robust):
         requests.need_tolerances(cfg, "--robust" if robust else "--samples")
     chosen_seed = seed if seed is not None else settings.get("seed", 0)
-    with stage_bar(not quiet and sys.stderr.isatty()) as bar:
+    with stage_bar(not quiet and sys.stderr.isatty(), "choose") as bar:
 
         def stage(kind: str, done: int, total: int) -> None:
             if bar is not None:
@@ -209,7 +240,7 @@ def choose(
             tolerances=scatter,
             robust_tune=robust,
             T_in=t_in,
-            ramp_rate=rate,
+            ramp_rate=1.0 if cfg.ramp is None else cfg.ramp,
             seed=chosen_seed,
             step=cfg.step,
             band=cfg.band,

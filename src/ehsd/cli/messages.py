@@ -1,4 +1,4 @@
-"""Errors of the command line as one line each, and the entry point :func:`main`.
+"""Errors of the command line as one line each, and :func:`run`, the body of the entry point.
 
 Every mistake in a configuration file, a flag or a value ends with one line on stderr and
 exit status 2 (typer's own usage errors are rewritten to name the flag and the value)::
@@ -8,7 +8,8 @@ exit status 2 (typer's own usage errors are rewritten to name the flag and the v
 
 An unexpected failure prints ``ehsd: internal error: ...`` and exits with 1 (set
 ``EHSD_DEBUG=1`` for the traceback).  A tuning or choice that meets no constraint is a
-result, but exits with 3 after printing its best point.
+result, but exits with 3 after printing its best point.  Ctrl-C is reported by the entry
+point, :func:`ehsd.cli.main`.
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ import typer
 
 from ehsd.errors import EhsdError
 
-__all__ = ["EXIT_INFEASIBLE", "EXIT_USAGE", "fail", "main"]
+__all__ = ["EXIT_INFEASIBLE", "EXIT_USAGE", "fail", "run"]
 
 #: Exit status of a wrong configuration, flag or value.
 EXIT_USAGE = 2
@@ -102,8 +103,9 @@ def fail(message: str, status: int, *, internal: bool = False) -> int:
     return status
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """Run the command line ``ehsd`` with ``argv`` (default ``sys.argv[1:]``).
+def run(argv: Sequence[str] | None = None) -> int:
+    """Run the command line ``ehsd`` with ``argv`` (default ``sys.argv[1:]``): the body of
+    :func:`ehsd.cli.main`, which also reports Ctrl-C.
 
     Returns the exit status: 0 on success (an unstable design included), 2 for a wrong
     configuration, flag or value, 3 when ``ehsd tune`` or ``ehsd choose`` finds no

@@ -124,8 +124,11 @@ def progress_bar(
 
 
 @contextlib.contextmanager
-def stage_bar(enabled: bool) -> Iterator[Callable[[str, float, int], None] | None]:
-    """A progress callback ``(stage, done, total)`` drawing a transient bar on stderr."""
+def stage_bar(
+    enabled: bool, label: str = "starting"
+) -> Iterator[Callable[[str, float, int], None] | None]:
+    """A progress callback ``(stage, done, total)`` drawing a transient bar on stderr,
+    which shows ``label`` until the first stage."""
     if not enabled:
         yield None
         return
@@ -139,7 +142,7 @@ def stage_bar(enabled: bool) -> Iterator[Callable[[str, float, int], None] | Non
         console=console(stderr=True),
         transient=True,
     ) as bar:
-        task = bar.add_task("study", total=None)
+        task = bar.add_task(label, total=None)
 
         def update(stage: str, done: float, total: int) -> None:
             bar.update(task, description=stage, completed=done, total=total)

@@ -9,10 +9,9 @@ from typing import Annotated
 import typer
 
 import ehsd
-from ehsd.cli.app import app
+from ehsd.cli.app import command
 from ehsd.cli.options import (
     BandOpt,
-    ConfigArg,
     JsonOpt,
     KOpt,
     QuietOpt,
@@ -33,6 +32,17 @@ from ehsd.report.files import check_output_path
 from ehsd.report.text import fmt, link_label
 
 __all__ = ["check_robust"]
+
+#: CONFIG of check-robust: required, since the paper's drive has no tolerances.
+RequiredConfigArg = Annotated[
+    str,
+    typer.Argument(
+        metavar="CONFIG",
+        help="TOML configuration file with the drive's [tolerances] (required: the paper "
+        "gives none), e.g. T_c = '±20 %'.",
+        show_default=False,
+    ),
+]
 
 _EXAMPLES = """Examples:
 
@@ -82,10 +92,10 @@ def _print(
     out.print(f"violating: {'; '.join(parts)} (unstable drives count as violating)")
 
 
-@app.command("check-robust", epilog=_EXAMPLES)
+@command("check-robust", epilog=_EXAMPLES)
 @with_limits
 def check_robust(
-    config: ConfigArg = None,
+    config: RequiredConfigArg,
     samples: Annotated[
         int,
         typer.Option("--samples", metavar="N", min=1, help="Monte Carlo drives."),
@@ -109,7 +119,7 @@ def check_robust(
 ) -> None:
     """Robustness of the configured design to the tolerances of the drive's parameters.
 
-    Draws N drives within the [tolerances] of CONFIG (required; e.g. T_c = '±20 %'),
+    Draws N drives within the [tolerances] of CONFIG (e.g. T_c = '±20 %'),
     simulates the configured link (with --k, --T, --T-in applied) on each, and prints
     the percentiles of every figure over the stable drives, the stable fraction and the
     fraction of drives violating each constraint (the constraint flags; defaults from

@@ -9,7 +9,7 @@ import numpy as np
 import typer
 
 import ehsd
-from ehsd.cli.app import app
+from ehsd.cli.app import command
 from ehsd.cli.options import (
     BandOpt,
     ConfigArg,
@@ -130,7 +130,7 @@ def _print(config: ehsd.Config, record: Mapping[str, Any]) -> None:
     out.print(poles)
 
 
-@app.command(epilog=_EXAMPLES)
+@command("simulate", epilog=_EXAMPLES)
 def simulate(
     config: ConfigArg = None,
     k: KOpt = None,

@@ -10,7 +10,7 @@ from typing import Annotated, Any
 import typer
 
 import ehsd
-from ehsd.cli.app import app
+from ehsd.cli.app import command
 from ehsd.cli.options import (
     BandOpt,
     ConfigArg,
@@ -37,7 +37,7 @@ _EXAMPLES = """Examples:
 """
 
 
-@app.command(epilog=_EXAMPLES)
+@command("study", epilog=_EXAMPLES)
 def study(
     config: ConfigArg = None,
     output: Annotated[
@@ -79,7 +79,7 @@ def study(
     cfg = configure(config, k=k, T=T, T_in=T_in, step=step, band=band, reversal_tol=reversal_tol)
     settings = study_settings(cfg)
     timings: dict[str, float] = {}
-    with stage_bar(not quiet and sys.stderr.isatty()) as bar:
+    with stage_bar(not quiet and sys.stderr.isatty(), "study") as bar:
         current: list[Any] = [None, time.perf_counter()]
 
         def stage(name: str, done: int, total: int) -> None:

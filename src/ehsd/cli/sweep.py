@@ -9,7 +9,7 @@ import numpy as np
 import typer
 
 import ehsd
-from ehsd.cli.app import app
+from ehsd.cli.app import command
 from ehsd.cli.options import (
     BandOpt,
     ConfigArg,
@@ -19,7 +19,7 @@ from ehsd.cli.options import (
     StepOpt,
     configure,
 )
-from ehsd.cli.output import console, note, print_json, progress_bar
+from ehsd.cli.output import console, note, paragraph, print_json, progress_bar
 from ehsd.compute.metrics import in_view
 from ehsd.config import requests
 from ehsd.errors import ConfigError
@@ -73,6 +73,26 @@ def _print(result: ehsd.SweepResult, units: dict[str, str]) -> None:
         out.print(f"... {total - MAX_TABLE_ROWS} more rows; use --csv FILE or --json for all")
 
 
+def _summary(result: ehsd.SweepResult, units: dict[str, str]) -> None:
+    """A few lines about the grid: its size and how many designs have each character (the
+    short form printed with ``--plot``, whose map shows the rest)."""
+    from ehsd.compute.quality import CHARACTERS
+
+    fixed = ", ".join(
+        f"{k} = {fmt(v)}{unit_suffix(units.get(k, ''))}" for k, v in result.fixed.items()
+    )
+    paragraph(f"link: {result.link_type}" + (f" with {fixed}" if fixed else ""))
+    ranges = ", ".join(
+        f"{name} {fmt(float(v[0]))}..{fmt(float(v[-1]))}{unit_suffix(units.get(name, ''))}"
+        for name, v in result.axes.items()
+    )
+    character = np.asarray(result.quality.character).ravel()
+    counts = ", ".join(
+        f"{n} {name}" for name in CHARACTERS if (n := int(np.count_nonzero(character == name)))
+    )
+    paragraph(f"{character.size} designs ({ranges}): {counts}; use --csv FILE or --json for all")
+
+
 def _map(cfg: ehsd.Config, result: ehsd.SweepResult, plot: str) -> Any:
     """The map figure of a 2-D sweep, written to ``plot``."""
     from ehsd.report.plots import map_figure, save_figure
@@ -109,7 +129,7 @@ def _map(cfg: ehsd.Config, result: ehsd.SweepResult, plot: str) -> Any:
     return save_figure(figure, plot, what="--plot")
 
 
-@app.command(epilog=_EXAMPLES)
+@command("sweep", epilog=_EXAMPLES)
 def sweep(
     config: ConfigArg = None,
     k: Annotated[
@@ -148,7 +168,8 @@ def sweep(
     the configuration's; its parameters without a SPEC keep their configured values.
     With two SPECs, --plot draws the grid as a map (the figure of 'ehsd study'): the
     character of the transient, contours of settling time and overshoot, and the
-    stability limit of the second parameter for each value of the first.
+    stability limit of the second parameter for each value of the first; the terminal
+    then gets a summary of the grid instead of its table (--csv or --json for all).
     """
     from ehsd.report.plots import FIGURE_FORMATS
 
@@ -203,5 +224,7 @@ def sweep(
         )
         written = atomic_write(csv_path, text, what="--csv")
         note(f"wrote {rows} rows to {written}", quiet)
+    elif not quiet and plot is not None:
+        _summary(result, units)
     elif not quiet:
         _print(result, units)

@@ -9,7 +9,7 @@ import numpy as np
 import typer
 
 import ehsd
-from ehsd.cli.app import app
+from ehsd.cli.app import command
 from ehsd.cli.options import ConfigArg, JsonOpt, KOpt, TinOpt, TOpt, configure
 from ehsd.cli.output import print_json
 from ehsd.errors import ConfigError
@@ -35,7 +35,7 @@ def _poly_text(coefficients: int, letter: str) -> str:
     return " + ".join(terms)
 
 
-@app.command(epilog=_EXAMPLES)
+@command("tf", epilog=_EXAMPLES)
 def tf(
     config: ConfigArg = None,
     k: KOpt = None,

@@ -12,7 +12,7 @@ from typing import Annotated
 import typer
 
 import ehsd
-from ehsd.cli.app import app
+from ehsd.cli.app import command
 from ehsd.cli.messages import EXIT_INFEASIBLE, fail
 from ehsd.cli.options import (
     ConfigArg,
@@ -265,7 +265,7 @@ def _print_pareto(
     out.print(f"wrote {path}/pareto.png, pareto.svg, pareto.csv, cloud.csv, pareto.json")
 
 
-@app.command(epilog=_EXAMPLES)
+@command("tune", epilog=_EXAMPLES)
 @with_limits
 def tune(
     config: ConfigArg = None,
