@@ -7,7 +7,8 @@ Sources:
   (``control/margins.py``: ``gm`` a ratio, ``pm`` wrapped into [−180°, 180°), ``wpc`` the
   phase crossover, ``wgc`` the gain crossover; of several crossovers the smallest
   ``|log gm|`` and ``|pm|``) and ``control.bandwidth`` (``control/lti.py``: first frequency
-  where the gain drops by ``dbdrop`` dB, −3 dB by default).  The loop is built here from
+  where the gain drops by ``dbdrop`` dB, −3 dB by default; ehsd's default is the
+  half-power level −3.0103 dB, compared with ``dbdrop`` set to it).  The loop is built here from
   the block transfer functions of Fig. 3 of the paper (V. Sokolov, O. Krol, O. Stepanova,
   "Choice of Correcting Link for Electrohydraulic Servo Drive of Technological
   Equipment") as products of ``control.tf`` objects, independently of ``ehsd``.
@@ -161,13 +162,24 @@ def test_margins_match_python_control(drive: ehsd.DriveParameters, link: ehsd.Li
 @pytest.mark.reference
 @pytest.mark.parametrize(("drive", "link"), CASES, ids=IDS)
 def test_bandwidth_matches_python_control(drive: ehsd.DriveParameters, link: ehsd.Link) -> None:
-    """The −3 dB bandwidth (default, as python-control's) and the half-power one agree
-    with ``control.bandwidth``."""
+    """The bandwidth is the half-power one (|W|/|W(0)| = 1/√2, −3.0103 dB) by default:
+    ``control.bandwidth`` with the matching ``dbdrop``; any other drop agrees as well."""
     G, k_fb = _ct_loop(drive, link)
     W = ct.feedback(G, k_fb)
-    assert rel_err(bandwidth(drive, link), ct.bandwidth(W)) < 1e-6
-    hp = bandwidth(drive, link, dbdrop=HALF_POWER_DB)
-    assert rel_err(hp, ct.bandwidth(W, dbdrop=HALF_POWER_DB)) < 1e-6
+    assert rel_err(bandwidth(drive, link), ct.bandwidth(W, dbdrop=HALF_POWER_DB)) < 1e-6
+    assert rel_err(bandwidth(drive, link, dbdrop=-3.0), ct.bandwidth(W, dbdrop=-3.0)) < 1e-6
+
+
+@pytest.mark.parametrize("link", LINKS, ids=[type(lk).__name__ for lk in LINKS])
+def test_bandwidth_is_the_half_power_frequency(link: ehsd.Link) -> None:
+    """One definition: at the default bandwidth ω_b, |W(jω_b)|/|W(0)| = 1/√2 exactly
+    (not the −3.0 dB level, 0.9994 of it), and below ω_b it has not fallen that far."""
+    w_b = float(bandwidth(DRIVE, link))
+    dc = abs(complex(closed_loop_response(DRIVE, link, [1e-9])[0]))
+    ratio = np.abs(closed_loop_response(DRIVE, link, [w_b, 0.99 * w_b])) / dc
+    assert ratio[0] == pytest.approx(1 / math.sqrt(2), rel=1e-9)
+    assert ratio[1] > 1 / math.sqrt(2)
+    assert HALF_POWER_DB == pytest.approx(20 * math.log10(1 / math.sqrt(2)), rel=1e-15)
 
 
 def _marginal_gain(link_at: object) -> float:
@@ -206,7 +218,7 @@ def test_paper_drive_gain_margin_is_the_gain_to_instability(link_at: object, nam
     assert float(m.phase_margin_deg) == pytest.approx(pm, rel=1e-9)
     assert float(m.gain_crossover) == pytest.approx(wgc, rel=1e-9)
     hp = ct.bandwidth(ct.feedback(G, k_fb), dbdrop=HALF_POWER_DB)
-    assert float(bandwidth(DRIVE, link, dbdrop=HALF_POWER_DB)) == pytest.approx(hp, rel=1e-9)
+    assert float(bandwidth(DRIVE, link)) == pytest.approx(hp, rel=1e-9)
 
 
 # ------------------------------------------------------------------- closed forms
@@ -225,7 +237,7 @@ def test_integrator_with_one_lag_closed_form() -> None:
     m = margins(drive, NoLink())
     assert rel_err(m.gain_crossover, w_gc) < 1e-6
     assert rel_err(m.phase_margin_deg, pm) < 1e-6
-    assert rel_err(bandwidth(drive, NoLink(), dbdrop=HALF_POWER_DB), math.sqrt(x)) < 1e-6
+    assert rel_err(bandwidth(drive, NoLink()), math.sqrt(x)) < 1e-6
 
 
 @pytest.mark.reference
@@ -237,7 +249,7 @@ def test_pure_integrator_limit() -> None:
     D = float(drive.D_EHSD)
     assert rel_err(m.gain_crossover, D) < 1e-3
     assert rel_err(m.phase_margin_deg, 90.0) < 1e-3
-    assert rel_err(bandwidth(drive, NoLink(), dbdrop=HALF_POWER_DB), D) < 1e-3
+    assert rel_err(bandwidth(drive, NoLink()), D) < 1e-3
 
 
 def test_refine_finds_known_roots() -> None:

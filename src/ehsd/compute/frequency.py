@@ -81,8 +81,9 @@ GRID_POINTS = 2000
 #: Relative accuracy in ω to which every crossover is refined.
 RTOL = 1e-12
 
-#: The half-power level :math:`20\log_{10}(1/\sqrt2) \approx -3.0103` dB used by
-#: :func:`bandwidth` (python-control's ``bandwidth`` takes exactly −3 dB by default).
+#: The half-power level :math:`20\log_{10}(1/\sqrt2) \approx -3.0103` dB, the one
+#: definition of the bandwidth in ehsd (:func:`bandwidth`'s default; python-control's
+#: ``bandwidth`` takes −3 dB by default and gives this number with ``dbdrop=HALF_POWER_DB``).
 HALF_POWER_DB = -10.0 * math.log10(2.0)
 
 #: Points of the default Bode grid.
@@ -621,13 +622,15 @@ def bandwidth(
     drive: DriveParameters,
     link: Link,
     *,
-    dbdrop: float = -3.0,
+    dbdrop: float = HALF_POWER_DB,
     points: int = GRID_POINTS,
 ) -> FloatArray:
     r"""Closed-loop bandwidth [rad/s]: the first ω where :math:`|W(j\omega)|/|W(0)|`
-    falls by ``dbdrop`` (−3 dB by default, as python-control's ``bandwidth``).
+    falls to :math:`1/\sqrt2` (the half-power level, −3.0103 dB; another level with
+    ``dbdrop``).
 
-    As python-control's ``bandwidth``: the first frequency of the dense grid below the
+    As python-control's ``bandwidth`` with ``dbdrop=HALF_POWER_DB`` (its default, −3 dB,
+    gives a 0.2 % lower frequency): the first frequency of the dense grid below the
     level brackets the root, which is then refined to :data:`RTOL`.  NaN where the closed
     loop is unstable or :math:`W(0) = 0`; ``inf`` where the gain never drops that far.
 
@@ -636,8 +639,8 @@ def bandwidth(
     drive, link
         The designs (broadcast together).
     dbdrop
-        The drop below the static gain [dB], < 0 (the half-power level
-        :data:`HALF_POWER_DB` = −3.0103 dB gives a 0.2 % higher bandwidth).
+        The drop below the static gain [dB], < 0 (default :data:`HALF_POWER_DB`,
+        :math:`20\log_{10}(1/\sqrt2)` = −3.0103 dB).
     points
         Points of the bracketing grid.
 
@@ -650,7 +653,7 @@ def bandwidth(
     --------
     >>> import ehsd
     >>> round(float(bandwidth(ehsd.preset("paper"), ehsd.NoLink())), 4)
-    12.3325
+    12.3613
     """
     if not (isinstance(dbdrop, (int, float)) and math.isfinite(dbdrop) and dbdrop < 0):
         raise ParameterError("dbdrop", dbdrop, "a finite, negative drop in dB")
