@@ -30,7 +30,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ehsd.compute.metrics import in_view
+from ehsd.compute.metrics import METRIC, in_view
 from ehsd.compute.quality import CHARACTERS, StepQuality
 from ehsd.compute.simulation import Response
 from ehsd.errors import ParameterError
@@ -220,6 +220,7 @@ def transient_figure(
     colormap: str | None = None,
     note: str | None = None,
     settling: Sequence[float | None] | None = None,
+    legend_title: str | None = None,
 ) -> Figure:
     r"""Transients on a common time grid: :math:`\Delta y` [m] against :math:`t` [s].
 
@@ -242,6 +243,9 @@ def transient_figure(
     settling
         Settling time of each curve [s] (None: not marked), drawn as a dotted vertical
         line in the curve's colour.
+    legend_title
+        A heading of the legend: what the curves share (the link and its fixed
+        parameters), so that each entry names only what differs.
 
     Raises
     ------
@@ -251,18 +255,22 @@ def transient_figure(
     t = np.asarray(t, dtype=float)
     fig = _new_figure(7.0, 4.6)
     ax = fig.subplots()
-    colours = _colours(len(curves), colormap)
-    drawn = 0
-    for (label, y), colour in zip(curves, colours, strict=True):
+    ys = []
+    for label, y in curves:
         y = np.asarray(y, dtype=float)
         if y.shape != t.shape:
             raise ParameterError(f"curve {label!r}", f"shape {y.shape}", f"shape {t.shape}")
-        if np.all(np.isnan(y)):
-            continue
-        ax.plot(t, y, label=label, linewidth=1.4, color=colour)
-        drawn += 1
+        ys.append(y)
+    # the colours spread over the curves drawn, not over the members left out
+    shown = [i for i, y in enumerate(ys) if not np.all(np.isnan(y))]
+    colours: list[Any] = [None] * len(curves)
+    for i, colour in zip(shown, _colours(len(shown), colormap), strict=True):
+        colours[i] = colour
+    drawn = len(shown)
+    for i in shown:
+        ax.plot(t, ys[i], label=curves[i][0], linewidth=1.4, color=colours[i])
     for ts, colour in zip(settling or (), colours, strict=False):
-        if ts is not None and math.isfinite(ts):
+        if colour is not None and ts is not None and math.isfinite(ts):
             ax.axvline(ts, color=colour, linestyle=":", linewidth=1.1)
     _draw_band(ax, _levels(steady_state, len(curves)), band)
     ax.set_xlim(0.0, float(t[-1]) if t.size else 1.0)
@@ -270,7 +278,7 @@ def transient_figure(
     ax.set_ylabel(r"displacement $\Delta y$ [m]")
     ax.grid(True, linewidth=0.5, alpha=0.6)
     if drawn or ax.get_legend_handles_labels()[0]:
-        ax.legend(loc="lower right", fontsize="small")
+        ax.legend(loc="lower right", fontsize="small", title=legend_title, title_fontsize="small")
     if note:
         ax.text(
             0.99,
@@ -382,12 +390,13 @@ def map_figure(
         if c != "unresolved" or c in present
     ]
     stable = np.asarray(quality.stable)
+    labels: list[Any] = []
     if x.size >= 2 and y.size >= 2:
         ts = np.ma.masked_invalid(np.where(stable, quality.settling_time, np.nan).T)
         levels = _nice_levels(np.asarray(ts.filled(np.nan)), (1.0, 1.5, 2.0, 3.0, 5.0, 7.0))
         if levels:
             cs = ax.contour(x, y, ts, levels=levels, colors="0.15", linewidths=0.7)
-            ax.clabel(cs, fmt=lambda v: f"{v:g} s", fontsize=7)
+            labels += ax.clabel(cs, fmt=lambda v: f"{v:g} s", fontsize=7, inline=False)
             handles.append(Line2D([], [], color="0.15", linewidth=0.7, label="settling time [s]"))
         ov = np.ma.masked_invalid(np.where(stable, quality.overshoot_percent, np.nan).T)
         levels = _nice_levels(np.asarray(ov.filled(np.nan)), (1.0, 2.0, 5.0))
@@ -396,42 +405,90 @@ def map_figure(
             cs = ax.contour(
                 x, y, ov, levels=levels, colors="#b2182b", linewidths=0.8, linestyles="--"
             )
-            ax.clabel(cs, fmt=lambda v: f"{v:g} %", fontsize=7)
+            labels += ax.clabel(cs, fmt=lambda v: f"{v:g} %", fontsize=7, inline=False)
             handles.append(
                 Line2D(
                     [], [], color="#b2182b", linewidth=0.8, linestyle="--", label="overshoot [%]"
                 )
             )
+    for text in labels:
+        # a light box instead of a gap in the line: a label dropped below leaves no hole
+        text.set_bbox({"boxstyle": "square,pad=0.1", "fc": "white", "ec": "none", "alpha": 0.7})
+    obstacles: list[Any] = []
     if boundary is not None:
         bx, by = (np.asarray(v, dtype=float) for v in boundary)
         shown = np.where(np.isfinite(by), by, np.nan)
         if np.any(np.isfinite(shown)):
+            # the grid's cells are centred on their points: the ones just below the limit
+            # reach above it; the region above the line is drawn as what it is, unstable
+            ax.fill_between(
+                bx,
+                shown,
+                float(max(y[-1], *(m[2] for m in marks))) + abs(float(y[-1] - y[0])),
+                where=np.isfinite(shown),
+                color=CHARACTER_COLOURS["unstable"],
+                linewidth=0,
+                zorder=1.5,
+            )
             (line,) = ax.plot(bx, shown, color="black", linewidth=2.0, label=boundary_label)
             handles.append(line)
-    for (label, mx, my, marker), colour in zip(
-        marks, ("#1a1a1a", "#2166ac", "#762a83", "#1b7837"), strict=False
+            obstacles.append(line)
+    x_lo, x_hi = float(x[0]), float(x[-1])
+    y_lo, y_hi = float(y[0]), _stable_top(y, stable, boundary)
+    # a marked design above the zoomed rows widens the zoom; one beyond the grid is drawn
+    # at the grid's edge, pointing the way out, and its legend entry says so
+    shown_marks = []
+    for label, mx, my, marker in marks:
+        if y_hi < my <= float(y[-1]):
+            y_hi = min(float(y[-1]), y_lo + 1.15 * (my - y_lo))
+        cx = min(max(mx, float(x[0])), float(x[-1]))
+        cy = min(max(my, float(y[0])), float(y[-1]))
+        if (cx, cy) != (mx, my):
+            marker = "^" if my > cy else "v" if my < cy else ">" if mx > cx else "<"
+            label += " (off the map, drawn at its edge)"
+        shown_marks.append((label, cx, cy, marker))
+    marked: list[Any] = []
+    for i, ((label, mx, my, marker), colour) in enumerate(
+        zip(shown_marks, ("#1a1a1a", "#2166ac", "#762a83", "#1b7837"), strict=False)
     ):
+        # the first mark is filled, the others are outlines drawn above it: a mark on
+        # the same design as another leaves the other visible
+        (mark,) = ax.plot(
+            [mx],
+            [my],
+            marker=marker,
+            color=colour,
+            markersize=14 if marker == "*" else 11 if i == 0 else 13,
+            linestyle="none",
+            markerfacecolor=colour if i == 0 else "none",
+            markeredgecolor="white" if i == 0 else colour,
+            markeredgewidth=1.0 if i == 0 else 2.2,
+            label=label,
+            zorder=5 + i,
+            clip_on=False,
+        )
+        marked.append(mark)
+        # the legend's entry at a common size (an outline drawn larger on the map)
         handles.append(
-            ax.plot(
-                [mx],
-                [my],
+            Line2D(
+                [],
+                [],
                 marker=marker,
                 color=colour,
-                markersize=14 if marker == "*" else 11,
+                markersize=12 if marker == "*" else 9,
                 linestyle="none",
-                markeredgecolor="white",
-                markeredgewidth=1.0,
+                markerfacecolor=colour if i == 0 else "none",
+                markeredgecolor="white" if i == 0 else colour,
+                markeredgewidth=1.0 if i == 0 else 1.8,
                 label=label,
-                zorder=5,
-                clip_on=False,
-            )[0]
+            )
         )
-    ax.set_xlim(float(x[0]), float(x[-1]))
-    top = _stable_top(y, stable, boundary)
-    ax.set_ylim(float(y[0]), top)
-    if top < float(y[-1]):
+    ax.set_xlim(x_lo, x_hi)
+    ax.set_ylim(y_lo, y_hi)
+    note = None
+    if y_hi < float(y[-1]):
         # the rows cut off are all unstable: say so instead of drawing them
-        ax.text(
+        note = ax.text(
             0.5,
             0.98,
             f"all unstable above, up to {y_param.name} = {short(float(y[-1]))}"
@@ -450,7 +507,74 @@ def map_figure(
         if title is not None
         else f"Character of the transient over ({x_param.name}, {y_param.name})"
     )
+    if marked:
+        _make_room(ax, marked)
+    _drop_colliding(ax, labels, [*obstacles, *marked, *([note] if note else [])])
     return fig
+
+
+def _renderer(fig: Figure) -> Any:
+    """The figure's renderer after a layout pass (positions as they will be written)."""
+    fig.draw_without_rendering()
+    return fig.canvas.get_renderer()  # type: ignore[attr-defined]
+
+
+def _make_room(ax: Axes, marks: Sequence[Any]) -> None:
+    """Widen the axes' limits so each marker lies wholly inside them (a design at T = 0 or
+    at the grid's edge is not cut in half)."""
+    _renderer(ax.get_figure(root=True))  # type: ignore[arg-type]
+    box = ax.get_window_extent()
+    (x_lo, x_hi), (y_lo, y_hi) = ax.get_xlim(), ax.get_ylim()
+    dpi = ax.get_figure(root=True).dpi  # type: ignore[union-attr]
+    for mark in marks:
+        radius = (mark.get_markersize() / 2 + mark.get_markeredgewidth()) * dpi / 72 + 2.0
+        # the data width of the radius, with 25 % to spare for the widened range
+        rx = 1.25 * radius / box.width * (x_hi - x_lo)
+        ry = 1.25 * radius / box.height * (y_hi - y_lo)
+        mx, my = float(mark.get_xdata()[0]), float(mark.get_ydata()[0])
+        x_lo, x_hi = min(x_lo, mx - rx), max(x_hi, mx + rx)
+        y_lo, y_hi = min(y_lo, my - ry), max(y_hi, my + ry)
+    ax.set_xlim(x_lo, x_hi)
+    ax.set_ylim(y_lo, y_hi)
+
+
+def _bbox_of(artist: Any, renderer: Any) -> Any:
+    return artist.get_window_extent(renderer)
+
+
+def _drop_colliding(ax: Axes, labels: Sequence[Any], obstacles: Sequence[Any]) -> None:
+    """Remove the labels that would overlap another label, an obstacle (a line, a
+    marker, a text) or the axes' edge, keeping the first of any two."""
+    from matplotlib.lines import Line2D
+    from matplotlib.path import Path as MplPath
+
+    if not labels:
+        return
+    renderer = _renderer(ax.get_figure(root=True))  # type: ignore[arg-type]
+    frame = ax.get_window_extent(renderer)
+    paths, boxes = [], []
+    for item in obstacles:
+        if isinstance(item, Line2D) and item.get_linestyle() not in ("None", "none", ""):
+            xy = item.get_transform().transform(np.column_stack(item.get_data()))
+            xy = xy[np.all(np.isfinite(xy), axis=1)]
+            if len(xy) > 1:
+                paths.append(MplPath(xy))
+        else:
+            boxes.append(_bbox_of(item, renderer))
+    kept: list[Any] = []
+    for text in labels:
+        box = _bbox_of(text, renderer).padded(2.0)
+        inside = (
+            frame.x0 <= box.x0 and box.x1 <= frame.x1 and frame.y0 <= box.y0 and box.y1 <= frame.y1
+        )
+        if (
+            not inside
+            or any(box.overlaps(other) for other in (*kept, *boxes))
+            or any(path.intersects_bbox(box, filled=False) for path in paths)
+        ):
+            text.remove()
+        else:
+            kept.append(box)
 
 
 def inertia_figure(study: InertiaStudy, *, title: str | None = None) -> Figure:
@@ -516,7 +640,8 @@ def inertia_figure(study: InertiaStudy, *, title: str | None = None) -> Figure:
     bottom.set_ylabel(r"overshoot $\sigma$ [%]")
     bottom.set_xlabel(r"inertia of the link $T_{in}$ [s]")
     top.legend(loc="upper left", fontsize="small")
-    top.set_xlim(float(t_in[0]), float(t_in[-1]))
+    # an eighth of a decade to spare at each end: the end points' markers are not cut
+    top.set_xlim(float(t_in[0]) / 1.33, float(t_in[-1]) * 1.33)
     sec = top.secondary_xaxis("top", functions=(lambda v: v / t_min, lambda v: v * t_min))
     sec.set_xlabel(r"$T_{in}/T_{min}$ [-]")
     fig.suptitle(title if title is not None else "Inertia of the correcting link, condition (3)")
@@ -534,7 +659,7 @@ def bode_figure(
     """Open-loop Bode diagram (|L| [dB], ∠L [deg] against ω [rad/s]) of several drives.
 
     Gain and phase margins are drawn as vertical bars at the phase and gain crossovers,
-    the closed-loop −3 dB bandwidth as a dotted line.
+    the closed-loop half-power (−3.01 dB) bandwidth as a dotted line.
 
     Parameters
     ----------
@@ -586,7 +711,7 @@ def bode_figure(
                 color=colour,
                 linestyle=":",
                 linewidth=1.2,
-                label=f"closed-loop −3 dB bandwidth {bw:.3g} rad/s",
+                label=f"closed-loop bandwidth (−3.01 dB) {bw:.3g} rad/s",
             )
     mag_ax.axhline(0.0, color="0.3", linewidth=0.8)
     low = float(np.nanmin(study.phase_deg))
@@ -607,7 +732,8 @@ def bode_figure(
 
 
 def poles_figure(poles: np.ndarray, labels: Sequence[str], *, title: str | None = None) -> Figure:
-    """Closed-loop poles in the complex plane (Re [1/s], Im [rad/s]), one marker per drive.
+    """Closed-loop poles in the complex plane (Re [1/s], Im [rad/s]), drawn as "x" (the
+    symbol of poles), one colour and size per drive.
 
     Parameters
     ----------
@@ -621,19 +747,20 @@ def poles_figure(poles: np.ndarray, labels: Sequence[str], *, title: str | None 
     rows = np.atleast_2d(np.asarray(poles, dtype=complex))
     fig = _new_figure(7.0, 5.2)
     ax = fig.subplots()
-    markers = ("x", "o", "^", "s", "D")
     for i, label in enumerate(labels):
+        # a pole is an "x" (an "o" is a zero): the drives differ by colour and size, the
+        # later ones smaller and on top, so a pole that two drives share shows both
         p = rows[i][~np.isnan(rows[i].real)]
         ax.plot(
             p.real,
             p.imag,
-            markers[i % len(markers)],
+            "x",
             color=f"C{i}",
-            markersize=8,
-            markerfacecolor="none" if markers[i % len(markers)] != "x" else None,
-            markeredgewidth=1.6,
+            markersize=max(11.0 - 3.5 * i, 5.0),
+            markeredgewidth=2.0 if i == 0 else 1.5,
             linestyle="none",
             label=label,
+            zorder=3 + i,
         )
     finite = rows[~np.isnan(rows.real)]
     reach = float(np.max(np.abs(finite))) if finite.size else 1.0
@@ -651,7 +778,8 @@ def poles_figure(poles: np.ndarray, labels: Sequence[str], *, title: str | None 
     ax.plot(-ray * math.cos(angle), -ray * math.sin(angle), color="0.5", linestyle=":", lw=1.0)
     ax.axvline(0.0, color="0.2", linewidth=0.9)
     ax.axhline(0.0, color="0.2", linewidth=0.6)
-    right = max(0.05 * reach, float(np.max(finite.real)) * 1.1 if finite.size else 0.0)
+    # room for the marker of the rightmost pole (an unstable one too)
+    right = max(0.05 * reach, float(np.max(finite.real)) + 0.05 * reach if finite.size else 0.0)
     ax.set_xlim(-1.05 * float(np.max(-finite.real, initial=reach)), right)
     ax.set_xlabel(r"real part Re $\lambda$ [1/s]")
     ax.set_ylabel(r"imaginary part Im $\lambda$ [rad/s]")
@@ -671,9 +799,11 @@ _HISTOGRAM_PANELS: dict[str, str] = {
 def robust_histograms_figure(check: RobustCheck, *, title: str | None = None) -> Figure:
     """Histograms of the figures of a design over Monte Carlo drives (one panel each).
 
-    Draws settling time, rise time, overshoot, undershoot, velocity reversals and ITAE
-    from :attr:`RobustCheck.histograms` (the stable drives), with the median as a dashed
-    line; a figure that is undefined on every drive gets an empty panel saying so.
+    Draws the figures of the ``histogram`` view (:data:`ehsd.compute.metrics.METRIC`)
+    from :attr:`RobustCheck.histograms` (the stable drives), with the median and its
+    unit as a dashed line; a figure with every drive in one bin (0 on all of them) is one
+    visible bar with its value written out, a figure that is undefined on every drive an
+    empty panel saying so.
 
     Parameters
     ----------
@@ -688,15 +818,20 @@ def robust_histograms_figure(check: RobustCheck, *, title: str | None = None) ->
     >>> check = ehsd.check_robust(ehsd.preset("paper"), ehsd.RealPD(k=6, T=0.04),
     ...                           ehsd.Tolerances({"T_c": 0.2}), samples=100)
     >>> fig = robust_histograms_figure(check)
-    >>> len(fig.axes), fig.axes[0].get_xlabel()
-    (6, 'rise time $t_r$ [s]')
+    >>> len(fig.axes) == len(_HISTOGRAM_PANELS), fig.axes[0].get_xlabel()
+    (True, 'rise time $t_r$ [s]')
     """
     from ehsd.design.robust import PERCENTILES
 
-    fig = _new_figure(10.0, 6.0)
-    axes = fig.subplots(2, 3).ravel()
+    panels = list(_HISTOGRAM_PANELS.items())
+    cols = 3 if len(panels) <= 6 else 4
+    rows = max(1, math.ceil(len(panels) / cols))
+    fig = _new_figure(3.4 * cols, 3.0 * rows + 0.6)
+    grid = fig.subplots(rows, cols, squeeze=False).ravel()
+    for spare in grid[len(panels) :]:
+        spare.remove()
     median = PERCENTILES.index(50.0)
-    for ax, (name, label) in zip(axes, _HISTOGRAM_PANELS.items(), strict=True):
+    for ax, (name, label) in zip(grid, panels, strict=False):
         ax.set_xlabel(label)
         ax.set_ylabel("drives")
         ax.grid(True, linewidth=0.4, alpha=0.5)
@@ -711,12 +846,35 @@ def robust_histograms_figure(check: RobustCheck, *, title: str | None = None) ->
                 color="0.4",
             )
             continue
-        counts, edges = check.histograms[name]
+        counts, edges = (np.asarray(v, dtype=float) for v in check.histograms[name])
+        unit = unit_suffix(METRIC[name].display_unit)
+        mid = check.percentiles.get(name, [math.nan] * len(PERCENTILES))[median]
+        filled = np.flatnonzero(counts)
+        if filled.size == 1:
+            # every drive in one bin (a figure that is 0 on all drives): a bar a reader
+            # can see, and the value written out
+            centre = 0.5 * (edges[filled[0]] + edges[filled[0] + 1])
+            value = mid if math.isfinite(mid) else centre
+            width = (edges[-1] - edges[0]) / 12
+            ax.bar([value], [counts[filled[0]]], width=width, color="C0", alpha=0.6)
+            ax.set_xlim(value - 6 * width, value + 6 * width)
+            ax.text(
+                0.56,
+                0.9,
+                f"all {int(counts[filled[0]])} drives: {short(value)}{unit}",
+                ha="left",
+                va="top",
+                transform=ax.transAxes,
+                fontsize="small",
+                color="0.25",
+            )
+            continue
         ax.stairs(counts, edges, fill=True, color="C0", alpha=0.6)
         ax.stairs(counts, edges, color="C0", linewidth=1.0)
-        mid = check.percentiles.get(name, [math.nan] * len(PERCENTILES))[median]
         if math.isfinite(mid):
-            ax.axvline(mid, color="C3", linestyle="--", linewidth=1.0, label=f"median {short(mid)}")
+            ax.axvline(
+                mid, color="C3", linestyle="--", linewidth=1.0, label=f"median {short(mid)}{unit}"
+            )
             ax.legend(loc="upper right", fontsize="small")
     stable = 100.0 * check.stable_fraction
     heading = title if title is not None else "Figures over the drives within tolerance"
@@ -767,22 +925,6 @@ def pareto_figure(front: ParetoFront, *, title: str | None = None) -> Figure:
         )
     fts, fov = front.settling_time, front.overshoot
     good = np.isfinite(fts) & np.isfinite(fov)
-    if np.any(good):
-        order = np.argsort(fov[good])
-        x, y = fov[good][order], fts[good][order]
-        ax.step(x, y, where="post", color="C3", lw=1.6, label="front (tuned at each level)")
-        ax.plot(x, y, "o", color="C3", ms=5)
-        base = float(front.points[0].baseline.settling_time) if front.points else math.nan
-        for xi, yi in zip(x, y, strict=True):
-            if math.isfinite(base) and yi > 0:
-                ax.annotate(
-                    f"{base / yi:.3g}×",
-                    (xi, yi),
-                    textcoords="offset points",
-                    xytext=(4, 5),
-                    fontsize="small",
-                    color="C3",
-                )
     top = float(np.nanmax(fts)) if np.any(np.isfinite(fts)) else 1.0
     ax.set_ylim(0.0, 2.5 * top)
     right = float(front.levels[-1]) if front.levels.size else 1.0
@@ -790,10 +932,126 @@ def pareto_figure(front: ParetoFront, *, title: str | None = None) -> Figure:
     ax.set_xlabel(r"overshoot $\sigma$ [%]")
     ax.set_ylabel("settling time $t_s$ [s]")
     ax.grid(True, linewidth=0.4, alpha=0.5)
-    ax.legend(loc="upper right", fontsize="small")
+    texts: list[tuple[float, float, str]] = []
+    line = None
+    if np.any(good):
+        order = np.argsort(fov[good], kind="stable")
+        x, y = fov[good][order], fts[good][order]
+        levels = np.asarray(front.levels, dtype=float)[good][order]
+        (line,) = ax.step(
+            x, y, where="post", color="C3", lw=1.6, label="front (tuned at each level)"
+        )
+        ax.plot(x, y, "o", color="C3", ms=5)
+        base = float(front.points[0].baseline.settling_time) if front.points else math.nan
+        # levels whose optima a reader cannot tell apart (the same speed-up, within
+        # 0.5 % of the axes) share one label, which names the levels
+        (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()
+        start = 0
+        while start < x.size:
+            stop = start + 1
+            while (
+                stop < x.size
+                and abs(x[stop] - x[start]) <= 0.005 * (x1 - x0)
+                and abs(y[stop] - y[start]) <= 0.005 * (y1 - y0)
+                and f"{base / y[stop]:.3g}" == f"{base / y[start]:.3g}"
+            ):
+                stop += 1
+            if math.isfinite(base) and y[start] > 0:
+                text = f"{base / y[start]:.3g}×"
+                if stop - start > 1:
+                    text += f" (allowed {levels[start]:g}–{levels[stop - 1]:g} %)"
+                texts.append((float(x[start]), float(y[start]), text))
+            start = stop
+    legend = ax.legend(loc="upper right", fontsize="small")
     heading = title if title is not None else "What each percent of overshoot buys"
     ax.set_title(f"{heading}\n{front.constraints.describe().split(', ', 1)[1]} (+1 above 0 %)")
+    if texts:
+        _place_labels(ax, texts, [*([line] if line is not None else []), legend], colour="C3")
     return fig
+
+
+#: Where :func:`_place_labels` tries a label, in points from its point, and how it is
+#: anchored: below-left first (a falling front leaves that quadrant free), then around.
+_LABEL_SPOTS = (
+    (-5, -5, "right", "top"),
+    (5, -5, "left", "top"),
+    (-5, 5, "right", "bottom"),
+    (-7, 0, "right", "center"),
+    (0, -8, "center", "top"),
+    (5, 5, "left", "bottom"),
+    (7, 0, "left", "center"),
+    (0, 8, "center", "bottom"),
+    (-5, -16, "right", "top"),
+    (5, -16, "left", "top"),
+    (-5, 16, "right", "bottom"),
+    (5, 16, "left", "bottom"),
+)
+
+
+def _place_labels(
+    ax: Axes,
+    texts: Sequence[tuple[float, float, str]],
+    obstacles: Sequence[Any],
+    *,
+    colour: str,
+) -> None:
+    """Label points without crossing a line, a marker, the legend or another label: each
+    label goes to the first of :data:`_LABEL_SPOTS` that is free (else the first)."""
+    from matplotlib.lines import Line2D
+    from matplotlib.path import Path as MplPath
+    from matplotlib.transforms import Bbox
+
+    renderer = _renderer(ax.get_figure(root=True))  # type: ignore[arg-type]
+    frame = ax.get_window_extent(renderer)
+    paths, boxes = [], []
+    for item in obstacles:
+        if isinstance(item, Line2D):
+            xy = item.get_transform().transform(np.asarray(item.get_xydata(), dtype=float))
+            paths.append(MplPath(xy))
+        else:
+            boxes.append(item.get_window_extent(renderer))
+    dpi = ax.get_figure(root=True).dpi  # type: ignore[union-attr]
+    points = ax.transData.transform([(px, py) for px, py, _ in texts])
+    marker = 5 * dpi / 72  # the front's markers, 5 pt across
+    for cx, cy in points:
+        boxes.append(Bbox.from_extents(cx - marker, cy - marker, cx + marker, cy + marker))
+    for px, py, text in texts:
+        chosen = None
+        for dx, dy, ha, va in _LABEL_SPOTS:
+            label = ax.annotate(
+                text,
+                (px, py),
+                textcoords="offset points",
+                xytext=(dx, dy),
+                ha=ha,
+                va=va,
+                fontsize="small",
+                color=colour,
+                # legible over the sampled designs' dots
+                bbox={"boxstyle": "square,pad=0.1", "fc": "white", "ec": "none", "alpha": 0.8},
+            )
+            box = label.get_window_extent(renderer).padded(1.0)
+            inside = (
+                frame.x0 <= box.x0
+                and box.x1 <= frame.x1
+                and frame.y0 <= box.y0
+                and box.y1 <= frame.y1
+            )
+            free = (
+                inside
+                and not any(box.overlaps(b) for b in boxes)
+                and not any(p.intersects_bbox(box, filled=False) for p in paths)
+            )
+            if free or chosen is None:
+                if chosen is not None:
+                    chosen[0].remove()
+                chosen = (label, box)
+            else:
+                label.remove()
+            if free:
+                break
+        if chosen is not None:
+            boxes.append(chosen[1])
 
 
 def _close(a: np.ndarray, b: np.ndarray) -> bool:
@@ -819,31 +1077,37 @@ def choice_figure(choice: Choice, *, title: str | None = None) -> Figure:
     >>> fig = choice_figure(c)
     >>> [t.get_text().split(":")[0] for t in fig.axes[0].get_legend().get_texts()]
     ['real-pd', 'none', '±2 % band']
+
+    Kinds whose best transients coincide share one curve and one entry
+    (``"ideal-pd = pid = real-pd: ..."``).
     """
     fig = _new_figure(7.5, 4.6)
     ax = fig.subplots()
     t, ys = choice.transients()
-    drawn: list[tuple[str, np.ndarray, int]] = []  # kind, curve, how many lie on it
+    # transients a reader could not tell apart (within 1 % of y_ss) and equally feasible
+    # are one curve with one entry, "ideal-pd = pid = real-pd", in the colour of the best
+    groups: list[tuple[int, np.ndarray, list[Any]]] = []  # rank, curve, candidates
     for i, (cand, y) in enumerate(zip(choice.ranking, ys, strict=True)):
         if y is None:
             continue
-        ts = float(cand.quality.settling_time)
-        label = f"{cand.kind}: $t_s$ = {short(ts)} s" + ("" if cand.feasible else " (infeasible)")
-        style: Any = "-" if cand.feasible else ":"
-        # a transient on top of one already drawn (within 1 % of y_ss): dashed, each
-        # with its own offset, so the curves beneath stay visible; the legend says so
-        same = next((j for j, (_, other, _) in enumerate(drawn) if _close(y, other)), None)
-        if same is not None:
-            kind, other, count = drawn[same]
-            drawn[same] = (kind, other, count + 1)
-            style = (3.0 * count, (3.0, 3.0 * (count + 1)))
-            label += f" (on {kind})"
+        same = next(
+            (g for g in groups if g[2][0].feasible == cand.feasible and _close(y, g[1])),
+            None,
+        )
+        if same is None:
+            groups.append((i, y, [cand]))
         else:
-            drawn.append((cand.kind, y, 1))
+            same[2].append(cand)
+    for i, y, cands in groups:
+        times = [short(float(c.quality.settling_time)) for c in cands]
+        shown = times[0] if len(set(times)) == 1 else f"{times[0]}–{max(times, key=float)}"
+        label = " = ".join(c.kind for c in cands) + f": $t_s$ = {shown} s"
+        if not cands[0].feasible:
+            label += " (infeasible)"
         ax.plot(
             t,
             y,
-            linestyle=style,
+            linestyle="-" if cands[0].feasible else ":",
             lw=2.2 if i == 0 else 1.4,
             color=f"C{i % 10}",
             label=label,
