@@ -17,7 +17,7 @@ import numpy as np
 
 from ehsd.compute.quality import CHARACTERS, StepQuality
 from ehsd.model.links import NoLink
-from ehsd.report.text import cap, design_name, pct, plain_number, sig
+from ehsd.report.text import cap, design_name, pct, plain_number, sig, times_text
 
 if TYPE_CHECKING:
     from ehsd.design.study import Family, StudyResult
@@ -305,8 +305,9 @@ def _T_family_sentences(r: StudyResult) -> list[str]:
         n_rhp = [right_half(f.poles[i]) for i in np.flatnonzero(~stable)]
         pairs = "two" if all(n == 2 for n in n_rhp) else "some"
         out.append(
-            f"The unstable members (T = {values_text(T[~stable], ' s')}) are listed below with "
-            f"their poles; {pairs} of each member's poles lie in the right half-plane."
+            f"The unstable members (T = {values_text(T[~stable], ' s')}) are listed with their "
+            f"poles in the table of unstable members; {pairs} of each member's poles lie in the "
+            "right half-plane."
         )
     return out
 
@@ -411,7 +412,7 @@ def _map_sentences(r: StudyResult) -> list[str]:
             "overshoot"
         )
         if math.isfinite(ts_b):
-            text += f", {sig(ts_b / fm['settling_time'])} times faster than the uncorrected drive"
+            text += ", " + times_text(ts_b / fm["settling_time"], "the uncorrected drive")
         out.append(text + ".")
         point = configured_point(r)
         dk = (float(m.k[-1]) - float(m.k[0])) / max(m.k.size - 1, 1)
@@ -490,7 +491,7 @@ def _frequency_sentences(r: StudyResult) -> list[str]:
     if all(math.isfinite(v) for v in bw):
         verb = "widens" if bw[1] > bw[0] else "narrows"
         parts.append(
-            f"{verb} the closed-loop −3 dB bandwidth from {sig(bw[0])} to {sig(bw[1])} rad/s "
+            f"{verb} the closed-loop bandwidth (−3.01 dB) from {sig(bw[0])} to {sig(bw[1])} rad/s "
             f"({sig(bw[1] / bw[0])} times)"
         )
     first = f"The link {' and '.join(parts)}."

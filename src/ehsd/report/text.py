@@ -33,6 +33,7 @@ __all__ = [
     "short",
     "sig",
     "table_number",
+    "times_text",
     "unit_html",
     "unit_suffix",
 ]
@@ -74,6 +75,33 @@ def plain_number(x: float) -> str:
 def short(x: float) -> str:
     """A value in a legend: 4 significant digits (``5.302``, ``0.000117``)."""
     return f"{x + 0.0:.4g}"
+
+
+def times_text(speedup: float, than: str, *, digits: int = 3) -> str:
+    """A speed ratio in words: ``speedup`` > 1 is "faster", below 1 "slower" (never
+    "0.617 times faster"), within 0.5 % "about as fast as".
+
+    Parameters
+    ----------
+    speedup
+        How many times faster: the other's settling time over this one's.
+    than
+        What it is compared with (``"the uncorrected drive"``).
+    digits
+        Significant digits.
+
+    Examples
+    --------
+    >>> times_text(2.5, "the drive"), times_text(0.617, "the drive")
+    ('2.50 times faster than the drive', '1.62 times slower than the drive')
+    """
+    if not math.isfinite(speedup) or speedup <= 0:
+        return f"not comparable with {than}"
+    if abs(speedup - 1.0) < 0.005:
+        return f"about as fast as {than}"
+    if speedup > 1:
+        return f"{sig(speedup, digits)} times faster than {than}"
+    return f"{sig(1.0 / speedup, digits)} times slower than {than}"
 
 
 def pct(x: float) -> str:

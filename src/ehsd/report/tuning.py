@@ -17,7 +17,7 @@ from ehsd.compute.metrics import METRIC, OBJECTIVE_LABELS, in_view
 from ehsd.report.data import choice_csv, json_text, pareto_csv
 from ehsd.report.files import check_output_directory, write_directory
 from ehsd.report.html import Table, data_uri, render
-from ehsd.report.text import table_number, unit_suffix
+from ehsd.report.text import pretty_unit, table_number, unit_suffix
 
 if TYPE_CHECKING:
     from ehsd.design.choice import Choice
@@ -34,6 +34,11 @@ __all__ = [
 #: Default output directories.
 CHOICE_DIRECTORY = "ehsd-choice"
 PARETO_DIRECTORY = "ehsd-pareto"
+
+
+def _unit(unit: str) -> str:
+    """A link parameter's unit after its value, as a reader writes it (``V·s²/m``)."""
+    return unit_suffix(pretty_unit(unit)) if unit else ""
 
 
 def _ranking_table(choice: Choice) -> Table:
@@ -53,12 +58,13 @@ def _ranking_table(choice: Choice) -> Table:
             "ramp_following_error": c.following_error,
         }
         params = ", ".join(
-            f"{k} = {table_number(v)}{unit_suffix(c.link.UNITS[k])}"
+            # a line breaks between the parameters, never inside one
+            f"{k} = {table_number(v)}{_unit(c.link.UNITS[k])}".replace(" ", "\u00a0")
             for k, v in c.link.describe().items()
             if k != "type"
         )
         if c.idealised:
-            params += " (ideal: T_in = 0)"
+            params += " (ideal: T_in\u00a0=\u00a00)"
         row = [str(i), c.kind, params or "—", table_number(c.value)]
         for m in figures:
             value = figures_of[m.name]
