@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 
 from ehsd.model.links.base import Coefficients, DriveScale, FeedbackBlock, Link, zero_blocks
+from ehsd.model.links.lags import negligible_time
 from ehsd.model.records import FloatArray, parameter
 
 __all__ = ["AccelerationFeedback", "VelocityFeedback"]
@@ -54,13 +55,18 @@ class AccelerationFeedback(_FeedbackLink):
     title = "acceleration feedback"
     formula = "u_f = k_a·s²/(T_a·s + 1)·y, W_c = k"
     k_a: float | FloatArray = parameter(
-        unit="V*s^2/m", label="acceleration feedback gain", latex="k_{a}"
+        unit="V*s^2/m", label="acceleration feedback gain", latex="k_{a}", low=1e-9, high=1e9
     )
     T_a: float | FloatArray = parameter(
-        unit="s", label="differentiator time constant", latex="T_{a}", positive=True
+        unit="s",
+        label="differentiator time constant",
+        latex="T_{a}",
+        positive=True,
+        low=1e-6,
+        high=100.0,
     )
     k: float | FloatArray = parameter(
-        unit="", label="series gain", latex="k", positive=True, default=1.0
+        unit="", label="series gain", latex="k", positive=True, low=1e-6, high=1e6, default=1.0
     )
 
     @staticmethod
@@ -68,10 +74,15 @@ class AccelerationFeedback(_FeedbackLink):
         return [p.k_a, 0.0, 0.0], [p.T_a, 1.0]
 
     def tuned_remark(self, drive: Any) -> str | None:
-        if np.all(np.asarray(self.k_a) == 0.0):
+        # zero in effect: its time scale √(k_a/k_fb) is negligible on the drive
+        k_a = np.asarray(self.k_a, dtype=float)
+        if negligible_time(np.sqrt(np.maximum(k_a, 0.0) / np.asarray(drive.k_fb)), drive):
+            value = (
+                "k_a = 0" if np.all(k_a == 0.0) else f"k_a = {float(np.max(k_a)):.2g} V·s²/m ≈ 0"
+            )
             return (
-                "The acceleration feedback is tuned to k_a = 0: under these constraints it "
-                "does not pay on this drive."
+                f"The acceleration feedback is tuned to zero ({value}): under these "
+                "constraints it does not pay on this drive."
             )
         return None
 
@@ -123,17 +134,36 @@ class VelocityFeedback(_FeedbackLink):
     title = "velocity feedback"
     formula = "u_f = k_v·s/(T_v·s + 1)·y, W_c = k"
     inertia = "T_v"
-    k_v: float | FloatArray = parameter(unit="V*s/m", label="velocity feedback gain", latex="k_{v}")
+    k_v: float | FloatArray = parameter(
+        unit="V*s/m", label="velocity feedback gain", latex="k_{v}", low=1e-9, high=1e9
+    )
     T_v: float | FloatArray = parameter(
-        unit="s", label="gauge filter time constant", latex="T_{v}", default=0.0
+        unit="s",
+        label="gauge filter time constant",
+        latex="T_{v}",
+        low=1e-6,
+        high=100.0,
+        default=0.0,
     )
     k: float | FloatArray = parameter(
-        unit="", label="series gain", latex="k", positive=True, default=1.0
+        unit="", label="series gain", latex="k", positive=True, low=1e-6, high=1e6, default=1.0
     )
 
     @staticmethod
     def feedback(p: Any) -> tuple[Coefficients, Coefficients] | None:
         return [p.k_v, 0.0], [p.T_v, 1.0]
+
+    def tuned_remark(self, drive: Any) -> str | None:
+        # zero in effect: its time scale k_v/k_fb is negligible on the drive
+        k_v = np.asarray(self.k_v, dtype=float)
+        if negligible_time(k_v / np.asarray(drive.k_fb), drive):
+            value = "k_v = 0" if np.all(k_v == 0.0) else f"k_v = {float(np.max(k_v)):.2g} V·s/m ≈ 0"
+            return (
+                f"The velocity feedback is tuned to zero ({value}): only its series gain k "
+                "acts, the proportional link; under these constraints it does not pay on "
+                "this drive."
+            )
+        return None
 
     def structure(self) -> FloatArray:
         return np.broadcast_to(np.asarray(self.T_v) > 0, self.shape).astype(float)

@@ -10,7 +10,30 @@ import numpy as np
 from ehsd.model.links.base import Coefficients, DriveScale, Link, LinkRealisation, zero_blocks
 from ehsd.model.records import FloatArray, parameter
 
-__all__ = ["Lag", "LeadLag"]
+__all__ = ["NEGLIGIBLE", "Lag", "LeadLag", "negligible_time"]
+
+#: A tuned time scale below this fraction of the drive's smallest time constant
+#: T_min acts on no mode of the loop: the tuner has set it to zero in effect.  (Condition
+#: (3) of the paper already calls an inertia of 0.1·T_min negligible; this is ten times
+#: stricter.)
+NEGLIGIBLE = 0.01
+
+
+def negligible_time(value: Any, drive: Any) -> bool:
+    """Whether a tuned time scale [s] is zero in effect on ``drive``: below
+    :data:`NEGLIGIBLE` times the drive's smallest time constant T_min, for every design.
+
+    The time scale of a gain is what it is compared with in the loop: a derivative time
+    k_d/k_p, a velocity gain over the gauge's k_v/k_fb, √(k_a/k_fb) for an acceleration
+    gain, a lead T_1 itself.
+
+    Examples
+    --------
+    >>> from ehsd import preset
+    >>> negligible_time(3e-9, preset("paper")), negligible_time(0.01, preset("paper"))
+    (True, False)
+    """
+    return bool(np.all(np.asarray(value, dtype=float) < NEGLIGIBLE * np.asarray(drive.T_min)))
 
 
 @dataclass(frozen=True, eq=False)
@@ -35,10 +58,14 @@ class LeadLag(Link):
     kind = "lead-lag"
     title = "lead-lag link"
     formula = "W_c = k·(T_1·s + 1)/(T_2·s + 1)"
-    k: float | FloatArray = parameter(unit="", label="gain", latex="k", positive=True)
-    T_1: float | FloatArray = parameter(unit="s", label="lead time constant", latex="T_{1}")
+    k: float | FloatArray = parameter(
+        unit="", label="gain", latex="k", positive=True, low=1e-6, high=1e6
+    )
+    T_1: float | FloatArray = parameter(
+        unit="s", label="lead time constant", latex="T_{1}", low=1e-6, high=100.0
+    )
     T_2: float | FloatArray = parameter(
-        unit="s", label="lag time constant", latex="T_{2}", positive=True
+        unit="s", label="lag time constant", latex="T_{2}", positive=True, low=1e-6, high=100.0
     )
 
     @staticmethod
@@ -53,6 +80,15 @@ class LeadLag(Link):
         B[:, 0] = 1.0 / p["T_2"]
         C[:, 0] = p["k"] * (1.0 - p["T_1"] / p["T_2"])
         return LinkRealisation(A, B, C, p["k"] * p["T_1"] / p["T_2"], np.zeros(n))
+
+    def tuned_remark(self, drive: Any) -> str | None:
+        if negligible_time(self.T_1, drive):
+            return (
+                f"The lead-lag is tuned to T_1 → 0 (T_1 = {float(np.max(self.T_1)):.2g} s, "
+                "below 1 % of the drive's smallest time constant): it is the pure lag "
+                "k/(T_2·s + 1), without lead."
+            )
+        return None
 
     @classmethod
     def tuning(
@@ -90,8 +126,12 @@ class Lag(Link):
     kind = "lag"
     title = "lag link"
     formula = "W_c = k/(T·s + 1)"
-    k: float | FloatArray = parameter(unit="", label="gain", latex="k", positive=True)
-    T: float | FloatArray = parameter(unit="s", label="lag time constant", latex="T", default=0.0)
+    k: float | FloatArray = parameter(
+        unit="", label="gain", latex="k", positive=True, low=1e-6, high=1e6
+    )
+    T: float | FloatArray = parameter(
+        unit="s", label="lag time constant", latex="T", low=1e-6, high=100.0, default=0.0
+    )
 
     @staticmethod
     def series(p: Any) -> tuple[Coefficients, Coefficients]:
@@ -113,7 +153,7 @@ class Lag(Link):
         return LinkRealisation(A, B, C, np.zeros(n), np.zeros(n))
 
     def tuned_remark(self, drive: Any) -> str | None:
-        if np.all(np.asarray(self.T) < 0.01 * np.asarray(drive.T_min)):
+        if negligible_time(self.T, drive):
             return "The lag is tuned to T → 0, the proportional link: a lag only costs phase."
         return None
 

@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 
 from ehsd.model.links.base import Coefficients, DriveScale, Link, LinkRealisation, zero_blocks
+from ehsd.model.links.lags import negligible_time
 from ehsd.model.records import FloatArray, parameter
 
 __all__ = ["PID"]
@@ -41,15 +42,17 @@ class PID(Link):
     kind = "pid"
     title = "PID link"
     formula = "W_c = k_p + k_i/s + k_d·s/(T_f·s + 1)"
-    k_p: float | FloatArray = parameter(unit="", label="proportional gain", latex="k_{p}")
+    k_p: float | FloatArray = parameter(
+        unit="", label="proportional gain", latex="k_{p}", low=1e-6, high=1e6
+    )
     k_i: float | FloatArray = parameter(
-        unit="1/s", label="integral gain", latex="k_{i}", default=0.0
+        unit="1/s", label="integral gain", latex="k_{i}", low=1e-6, high=1e6, default=0.0
     )
     k_d: float | FloatArray = parameter(
-        unit="s", label="derivative gain", latex="k_{d}", default=0.0
+        unit="s", label="derivative gain", latex="k_{d}", low=1e-9, high=1e3, default=0.0
     )
     T_f: float | FloatArray = parameter(
-        unit="s", label="filter time constant", latex="T_{f}", default=0.0
+        unit="s", label="filter time constant", latex="T_{f}", low=1e-6, high=100.0, default=0.0
     )
 
     @staticmethod
@@ -94,12 +97,29 @@ class PID(Link):
         return LinkRealisation(A, B, C, D, E)
 
     def tuned_remark(self, drive: Any) -> str | None:
-        if np.all(np.asarray(self.k_i) == 0.0):
-            return (
+        # k_i: any k_i > 0 makes the loop type 2, so only an exact zero avoids overshoot;
+        # k_d: zero in effect when its derivative time k_d/k_p is negligible on the drive
+        no_i = bool(np.all(np.asarray(self.k_i) == 0.0))
+        k_p = np.maximum(np.asarray(self.k_p, dtype=float), 1e-300)
+        no_d = negligible_time(np.asarray(self.k_d, dtype=float) / k_p, drive)
+        parts = []
+        if no_i:
+            parts.append(
                 "The PID's integral gain is tuned to zero: the cylinder already integrates, "
                 "and with k_i > 0 the loop is of type 2, whose step response must overshoot."
             )
-        return None
+        if no_d:
+            d = float(np.max(self.k_d))
+            what = "the proportional link k_p" if no_i else "a PI link"
+            parts.append(
+                f"Its derivative gain is tuned to zero (k_d = {d:.2g} s, a derivative time "
+                f"k_d/k_p below 1 % of the drive's smallest time constant): it is {what}."
+                if no_i
+                else f"The PID's derivative gain is tuned to zero (k_d = {d:.2g} s, a "
+                "derivative time k_d/k_p below 1 % of the drive's smallest time constant): "
+                f"it is {what}."
+            )
+        return " ".join(parts) or None
 
     @classmethod
     def tuning(
