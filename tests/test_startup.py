@@ -25,6 +25,7 @@ import sys
 import textwrap
 import time
 from pathlib import Path
+from typing import Any
 
 import pytest
 from conftest import run
@@ -171,29 +172,24 @@ def test_the_cache_falls_back_in_order() -> None:
     package = Path("/usr/lib/ehsd/compute/__pycache__")
     env = {"HOME": "/home/u"}
 
-    def only(*prefixes: str) -> object:
+    def only(*prefixes: str) -> Any:
         return lambda p: str(p).startswith(prefixes)
 
-    assert _jit.cache_directory(env, package=package, writable=only("/usr")) == (
-        str(package),
-        "package",
-    )
-    assert _jit.cache_directory(env, package=package, writable=only("/home")) == (
-        "/home/u/.cache/ehsd/numba",
-        "user",
-    )
+    def choose(environ: dict[str, str], writable: Any) -> tuple[str | None, str]:
+        temporary = [Path("/tmp/ehsd-0/numba"), Path("/tmp/ehsd-numba-x")]
+        return _jit.cache_directory(
+            environ, package=package, writable=writable, temporary=lambda: temporary
+        )
+
+    assert choose(env, only("/usr")) == (str(package), "package")
+    assert choose(env, only("/home")) == ("/home/u/.cache/ehsd/numba", "user")
     xdg = {**env, "XDG_CACHE_HOME": "/var/cache/u"}
-    assert _jit.cache_directory(xdg, package=package, writable=only("/var"))[0] == (
-        "/var/cache/u/ehsd/numba"
-    )
-    directory, source = _jit.cache_directory(env, package=package, writable=only("/tmp", "/var/t"))
-    assert source == "temporary" and directory is not None
-    assert _jit.cache_directory(env, package=package, writable=lambda p: False) == (None, "none")
+    assert choose(xdg, only("/var")) == ("/var/cache/u/ehsd/numba", "user")
+    assert choose(env, only("/tmp")) == ("/tmp/ehsd-0/numba", "temporary")
+    assert choose(env, only("/tmp/ehsd-numba")) == ("/tmp/ehsd-numba-x", "temporary")
+    assert choose(env, lambda p: False) == (None, "none")
     given = {**env, "NUMBA_CACHE_DIR": "/mine"}
-    assert _jit.cache_directory(given, package=package, writable=lambda p: False) == (
-        "/mine",
-        "NUMBA_CACHE_DIR",
-    )
+    assert choose(given, lambda p: False) == ("/mine", "NUMBA_CACHE_DIR")
 
 
 #: Make the package and HOME read-only for the checks of both ehsd and numba (which

@@ -95,9 +95,11 @@ def _compile_note(quiet: bool) -> Any:
     from ehsd.compute import _jit
 
     def say() -> None:
-        where = _jit.CACHE_DIR
-        tail = f"; cached in {where}" if where else "; nowhere writable to cache them"
-        sys.stderr.write(f"ehsd: {COMPILE_NOTE}{tail}…\n")
+        if _jit.CACHE_DIR:
+            line = f"{COMPILE_NOTE}; cached in {_jit.CACHE_DIR}"
+        else:
+            line = f"{COMPILE_NOTE}; nowhere is writable to cache them: set NUMBA_CACHE_DIR"
+        sys.stderr.write(f"ehsd: {line}…\n")
         sys.stderr.flush()
 
     enabled = not quiet and sys.stderr.isatty()

@@ -30,7 +30,7 @@ import stat
 import sys
 import tempfile
 import time
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -102,6 +102,7 @@ def cache_directory(
     *,
     package: Path = _PACKAGE_CACHE,
     writable: Callable[[Path], bool] = _writable,
+    temporary: Callable[[], Iterable[Path]] = _temporary,
 ) -> tuple[str | None, str]:
     """The directory of the kernels' cache, and where it comes from.
 
@@ -114,6 +115,8 @@ def cache_directory(
         The package's own cache directory (numba's default).
     writable : callable
         Whether a directory can be written (made if missing).
+    temporary : callable
+        The temporary directories to try, in order (made on demand).
 
     Returns
     -------
@@ -138,7 +141,7 @@ def cache_directory(
     user = _user_cache(environ)
     if user is not None and writable(user):
         return str(user), "user"
-    for candidate in _temporary():
+    for candidate in temporary():
         if writable(candidate):
             return str(candidate), "temporary"
     return None, "none"
