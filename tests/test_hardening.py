@@ -9,6 +9,7 @@ or a floating-point error: the ranges are chosen so that nothing inside them ove
 
 from __future__ import annotations
 
+import json
 import math
 import os
 import resource
@@ -61,7 +62,11 @@ def test_the_paper_drive_and_the_tuning_defaults_lie_inside_the_ranges() -> None
     ("section", "line", "needle"),
     [
         ("drive", "F = 1e-308", "drive.F = 1e-308: expected a value from 1e-06 to 10 m^2"),
-        ("drive", "k_eb = 1.7976931348623157e308", "drive.k_eb = 1.7976931348623157e+308: expected a value from 1e-06 to 10000 A/V"),
+        (
+            "drive",
+            "k_eb = 1.7976931348623157e308",
+            "drive.k_eb = 1.7976931348623157e+308: expected a value from 1e-06 to 10000 A/V",
+        ),
         ("drive", "T_a = 5e-324", "drive.T_a: unknown key"),
         ("drive", "T_cw = 5e-324", "drive.T_cw = 5e-324: expected a value from 1e-05 to 100 s"),
         ("drive", 'T_c = "0.5 us"', "drive.T_c = '0.5 us': expected a value from 1e-05"),
@@ -258,6 +263,51 @@ def test_an_empty_config_file_says_the_paper_drive_is_used(
     assert err == (
         "ehsd: note: empty.toml is empty: the paper's drive and link are used (preset paper)\n"
     )
+
+
+# --------------------------------------------------------------------------- examples
+
+EXAMPLES = sorted((Path(__file__).resolve().parents[1] / "examples").glob("*.toml"))
+
+
+def test_the_examples_the_readme_uses_are_shipped() -> None:
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
+    names = [p.name for p in EXAMPLES]
+    assert names == ["drive.toml", "paper.toml"]
+    for name in names:
+        assert f"examples/{name}" in readme
+
+
+@pytest.mark.parametrize("path", EXAMPLES, ids=lambda p: p.name)
+def test_each_example_loads_and_simulates(path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    config = load_config(path)
+    assert config.notes == ()
+    status, out, err = run(capsys, "simulate", str(path), "--json")
+    assert (status, err) == (0, ""), err
+    assert json.loads(out)["stable"] is True
+    status, out, err = run(capsys, "tf", str(path), "--json")
+    assert (status, err) == (0, ""), err
+
+
+def test_the_paper_example_is_the_built_in_one() -> None:
+    config = load_config(EXAMPLES[1])
+    assert config.drive.as_dict() == ehsd.preset("paper").as_dict()
+    assert config.link.describe() == ehsd.Config().link.describe()
+    assert (config.step, config.band) == (27.0, 0.02)
+
+
+def test_the_second_example_has_study_tolerances_and_criterion(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    config = load_config(EXAMPLES[0])
+    assert config.drive.as_dict() != ehsd.preset("paper").as_dict()
+    assert ehsd.study_settings(config).map_k == (0.5, 8.0, 120)
+    scatter = ehsd.tolerances(config)
+    assert scatter is not None and set(scatter.relative) == {"T_c", "zeta_c", "k_Qi"}
+    assert ehsd.criterion(config) is not None
+    status, out, err = run(capsys, "check-robust", str(EXAMPLES[0]), "--samples", "64", "--json")
+    assert status == 0, err
+    assert json.loads(out)["samples"] == 64
 
 
 # --------------------------------------------------------------------------- error lines
