@@ -326,6 +326,31 @@ def _stable_top(
     return top if top < 0.8 * float(y[-1]) + 0.2 * float(y[0]) else float(y[-1])
 
 
+def _fill_to_boundary(
+    codes: np.ndarray,
+    x: np.ndarray,
+    y: np.ndarray,
+    stable: np.ndarray,
+    boundary: tuple[np.ndarray, np.ndarray],
+) -> np.ndarray:
+    """The cells' colours up to the stability boundary: a cell is centred on its grid
+    point, so the first unstable cell above a stable one reaches below the refined limit
+    T*; that part is stable, and takes the colour of the stable cell beneath (the part
+    above the limit is covered by the unstable fill)."""
+    bx, by = (np.asarray(v, dtype=float) for v in boundary)
+    ok = np.isfinite(bx) & np.isfinite(by)
+    if y.size < 2 or np.count_nonzero(ok) < 1 or codes.shape != (x.size, y.size):
+        return codes
+    limit = np.interp(x, bx[ok], by[ok], left=np.nan, right=np.nan)
+    out = codes.copy()
+    lower = np.concatenate([[y[0]], 0.5 * (y[1:] + y[:-1])])  # each cell's lower edge
+    for i in np.flatnonzero(np.isfinite(limit)):
+        for j in range(1, y.size):
+            if stable[i, j - 1] and not stable[i, j] and lower[j] < limit[i] <= y[j]:
+                out[i, j] = out[i, j - 1]
+    return out
+
+
 def map_figure(
     x: np.ndarray,
     y: np.ndarray,
@@ -376,6 +401,8 @@ def map_figure(
     if quality.shape != (x.size, y.size):
         raise ParameterError("map", f"figures of shape {quality.shape}", f"{(x.size, y.size)}")
     codes = np.vectorize(CHARACTERS.index, otypes=[float])(quality.character)
+    if boundary is not None:
+        codes = _fill_to_boundary(codes, x, y, np.asarray(quality.stable), boundary)
     fig = _new_figure(8.6, 5.6)
     ax = fig.subplots()
     cmap = ListedColormap([CHARACTER_COLOURS[c] for c in CHARACTERS])
