@@ -12,7 +12,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import resource
 import subprocess
 import sys
 import warnings
@@ -355,13 +354,14 @@ def test_requests_too_big_for_memory_are_refused_up_front(
     assert check_samples("--samples", 1_000_000) == 1_000_000
 
 
-def _peak_mb(*args: str, cwd: Path) -> tuple[int, float]:
-    """Exit status and peak resident memory [MB] of ``python -m ehsd *args``."""
+def _peak_mb(*args: str, cwd: Path) -> tuple[int, float, str]:
+    """Exit status, peak resident memory [MB] and stderr of ``python -m ehsd *args``."""
     env = {k: v for k, v in os.environ.items() if k != "EHSD_DEBUG"}
     env["PYTHONPATH"] = os.pathsep.join([str(SRC), *filter(None, [env.get("PYTHONPATH")])])
     code = (
         "import resource, subprocess, sys\n"
-        "r = subprocess.run(sys.argv[1:], stdout=subprocess.DEVNULL)\n"
+        "r = subprocess.run(sys.argv[1:], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)\n"
+        "sys.stderr.buffer.write(r.stderr)\n"
         "print(r.returncode, resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)\n"
     )
     done = subprocess.run(
@@ -374,17 +374,16 @@ def _peak_mb(*args: str, cwd: Path) -> tuple[int, float]:
         check=True,
     )
     status, kb = done.stdout.split()
-    return int(status), int(kb) / 1024
+    return int(status), int(kb) / 1024, done.stderr
 
 
 def test_the_largest_sweep_allowed_with_a_table_stays_under_a_gigabyte(tmp_path: Path) -> None:
     # 600 x 600 = 360000 designs written as CSV: just under the limit of a table (375000)
-    status, peak = _peak_mb(
+    status, peak, err = _peak_mb(
         "sweep", "--k", "1:6:600", "--T", "0:0.1:600", "--csv", "grid.csv", "-q", cwd=tmp_path
     )
-    assert status == 0
-    assert peak < 1000, f"peak {peak:.0f} MB"
-    assert resource.getrusage(resource.RUSAGE_SELF).ru_maxrss > 0
+    assert status == 0, err
+    assert peak < 1000, f"peak {peak:.0f} MB"  # measured 0.82 GB (2026-12-16)
 
 
 # --------------------------------------------------------------------------- output directories
