@@ -129,7 +129,7 @@ def main(argv: list[str] | None = None) -> int:
         infos.append(info)
         grids.append(float(resp.time[1] - resp.time[0]))
         y = np.asarray(resp.outputs) / info["SteadyStateValue"]
-        pc_reversals.append(_reversals(y, q.reversal_tol))
+        pc_reversals.append(_reversals(y, q.reversal_tol / abs(y_final)))  # 1 µm of y_ss
     params = drive.as_dict()
     for k, T in designs:
         t0 = time.perf_counter()

@@ -17,10 +17,10 @@ velocity reversal.  One run:
     automatic grid: 318 samples at ehsd's optimum, 343 for ``control.step_response(sys)``
     without ``T``), ``control.step_info(..., SettlingTimeThreshold=0.02)`` for the
     settling time and overshoot, and the velocity
-    reversals of the samples (turns of ``np.diff(y)`` with hysteresis ``1e-3·|y_final|``,
+    reversals of the samples (turns of ``np.diff(y)`` with hysteresis 1 µm = ``4e-6·|y_final|``,
     ehsd's ``reversal_tol``).  Penalties as ehsd's: infeasible -> 1e6 + violation,
     unstable or not settled -> 2e6, and ehsd's rule for hopeless designs (a transient
-    span ``16/sigma`` longer than 50 times the uncorrected drive's settling time: not
+    span ``12/sigma`` longer than 50 times the uncorrected drive's settling time: not
     simulated, not settled).  It is searched by the same procedure as ``tune``: scipy's
     ``differential_evolution`` NOT vectorized (one call per design) with tune's popsize,
     maxiter, seed, bounds (``ehsd.default_bounds``), ``init="sobol"``, ``tol=1e-8``,
@@ -76,12 +76,12 @@ import ehsd
 
 STEP = 27.0  # V, section 4 of the paper (tune's default step)
 BAND = 0.02  # settling band (tune's default)
-REVERSAL_TOL = 1e-3  # hysteresis of a velocity reversal, fraction of |y_final|
+REVERSAL_TOL = 1e-6 / 0.25  # hysteresis of a reversal: ehsd's 1 µm, fraction of |y_final|
 PENALTY = 1e6  # as ehsd's tuner: infeasible 1e6 + violation, unstable/unsettled 2e6
 HORIZON = 8.0  # the reference simulates to HORIZON / sigma (e^-8 = 3e-4 of the slowest mode)
 SAMPLES_PER_PERIOD = 20  # of the fastest pole, |lambda|max
 MIN_SAMPLES = 200
-EHSD_SPAN = 16.0  # ehsd's automatic span is 16/sigma ...
+EHSD_SPAN = 12.0  # ehsd's nominal span is 12/sigma ...
 SPAN_FACTOR = 50.0  # ... and tune skips designs whose span exceeds 50 x the baseline's t_s
 # differential_evolution settings that tune fixes in its body (not parameters of tune)
 DE_FIXED: dict[str, Any] = {"tol": 1e-8, "polish": False, "init": "sobol"}

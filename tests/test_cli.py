@@ -91,7 +91,7 @@ def test_simulate_json_defaults_in_a_subprocess(tmp_path: Path) -> None:
     assert 0.040 <= q["settling_time"] <= 0.045
     assert q["steady_state"] == pytest.approx(0.25, rel=1e-9)
     assert q["link"] == {"type": "real-pd", "k": 6.0, "T": 0.04, "T_in": 0.0}
-    assert q["step"] == 27.0 and q["band"] == 0.02 and q["reversal_tol"] == 0.001
+    assert q["step"] == 27.0 and q["band"] == 0.02 and q["reversal_tol"] == 1e-6
     assert set(ehsd.METRICS) <= set(q)
     assert len(q["poles"]) == 6 and all(len(p) == 2 for p in q["poles"])
     assert len(q["natural_frequency"]) == len(q["damping"]) == 6

@@ -18,6 +18,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import ehsd
+from ehsd.compute.quality import Relative
 from ehsd.config.document import Config, config_from_dict, load_config, override
 from ehsd.config.units import to_si
 from ehsd.errors import ConfigError, ParameterError, UnitError
@@ -46,7 +47,7 @@ step = "27 V"
 ramp = "10 V/s"
 [quality]
 band = 0.02
-reversal_tol = 0.001
+reversal_tol = "1 um"
 """
 
 PAPER_SI = PAPER  # section 4 of the paper, SI (tests/conftest.py)
@@ -79,7 +80,7 @@ def test_example_loads_to_exactly_the_paper_values(tmp_path: Path) -> None:
         27.0,
         10.0,
         0.02,
-        0.001,
+        1e-6,
     )
     assert config.source == str(tmp_path / "config.toml")
     assert config.raw["drive"]["k_eb"] == "1754 mA/V"
@@ -98,7 +99,7 @@ def test_empty_file_is_the_paper_setup(tmp_path: Path) -> None:
         27.0,
         None,
         0.02,
-        0.001,
+        1e-6,
     )
     assert Config().link.describe() == config.link.describe()
 
@@ -118,7 +119,8 @@ def test_quality_as_percent_and_units_everywhere() -> None:
         }
     )
     assert config.step == 27.0 and config.ramp == 10.0
-    assert config.band == 0.02 and config.reversal_tol == 0.001
+    assert config.band == 0.02
+    assert config.reversal_tol == Relative(pytest.approx(0.001))  # type: ignore[arg-type]
     assert isinstance(config.link, LeadLag)
     assert config.link.describe() == {"type": "lead-lag", "k": 2.0, "T_1": 0.05, "T_2": 0.005}
 
@@ -228,9 +230,11 @@ ERRORS = [
     ('[input]\nramp = "0 V/s"\n', "input.ramp", "'0 V/s'", "a rate > 0"),
     ("[quality]\nband = 2\n", "quality.band", "= 2:", "0 < band < 1"),
     ('[quality]\nband = "0 %"\n', "quality.band", "'0 %'", "0 < band < 1"),
-    ("[quality]\nreversal_tol = -0.1\n", "quality.reversal_tol", "-0.1", "0 < reversal_tol < 1"),
-    ("[quality]\nreversal_tol = 0\n", "quality.reversal_tol", "0", "0 < reversal_tol < 1"),
-    ('[quality]\nreversal_tol = "100 %"\n', "quality.reversal_tol", "'100 %'", "< 1"),
+    ("[quality]\nreversal_tol = -0.1\n", "quality.reversal_tol", "-0.1", "a length with its"),
+    ("[quality]\nreversal_tol = 0.001\n", "quality.reversal_tol", "0.001", "or a fraction of"),
+    ('[quality]\nreversal_tol = "-1 um"\n', "quality.reversal_tol", "'-1 um'", "[1 nm, 1 m)"),
+    ('[quality]\nreversal_tol = "1 s"\n', "quality.reversal_tol", "'1 s'", "a quantity in m"),
+    ('[quality]\nreversal_tol = "100 %"\n', "quality.reversal_tol", "'100 %'", "in [1e-09, 1)"),
 ]
 
 
@@ -350,7 +354,7 @@ def test_override_cli_flags() -> None:
 def test_override_accepts_dashes_and_skips_none() -> None:
     config = override(Config(), **{"T-in": "1 ms", "reversal-tol": "0.5 %"}, k=None)
     assert config.link.describe() == {"type": "real-pd", "k": 6.0, "T": 0.04, "T_in": 0.001}
-    assert config.reversal_tol == 0.005
+    assert config.reversal_tol == Relative(pytest.approx(0.005))  # type: ignore[arg-type]
     assert override(Config()).link.describe() == Config().link.describe()
 
 
@@ -379,7 +383,8 @@ def lead_lag() -> Config:
         (lead_lag(), {"T_2": 0}, "--T-2 = 0: expected a number > 0"),
         (Config(), {"step": "27 A"}, "--step = '27 A': expected a quantity in V (got a current"),
         (Config(), {"band": 0}, "--band = 0: expected a fraction with 0 < band < 1"),
-        (Config(), {"reversal_tol": 1}, "--reversal-tol = 1: expected a fraction"),
+        (Config(), {"reversal_tol": 1}, "--reversal-tol = 1: expected a length with its unit"),
+        (Config(), {"reversal_tol": "2 m"}, "--reversal-tol = '2 m': expected a length in [1 nm"),
         (Config(), {"ramp": "nan V/s"}, "--ramp = 'nan V/s': expected a finite number"),
         (Config(), {"k": True}, "--k = True: expected a number, not a boolean"),
         (Config(), {"bnd": 0.1}, "--bnd: unknown option; did you mean '--band'?"),

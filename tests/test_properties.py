@@ -147,8 +147,13 @@ def test_relations_between_figures(design: tuple[ehsd.DriveParameters, RealPD]) 
     assert n >= 0
     assert str(q.character) == ehsd.CHARACTERS[min(n, 2)]
     # a swing beyond the reversal tolerance must be counted
-    if os_ > 100 * q.reversal_tol or us > 100 * q.reversal_tol:
+    tol = 100 * q.record()["reversal_tol"] / abs(y_ss)  # the hysteresis in % of y_ss
+    if os_ > tol or us > tol:
         assert n >= 1
+    # no reversal: the piston never moves back by more than the tolerance
+    back = float(q.max_back_travel)
+    assert (n == 0) == (back <= q.record()["reversal_tol"])
+    assert back >= max(os_, us) / 100 * abs(y_ss) * (1 - 1e-12)
     if os_ > 0:
         assert float(q.peak) == pytest.approx(y_ss * (1 + os_ / 100), rel=1e-12)
         assert 0 < float(q.peak_time) < float(q.t_end)

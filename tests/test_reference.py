@@ -36,10 +36,16 @@ from conftest import PAPER, STEP_U, STEP_Y, frequency_response, random_drive, re
 
 import ehsd
 from ehsd import PID, IdealPD, LeadLag, NoLink, RealPD
+from ehsd.compute.quality import Relative
 
 pytestmark = pytest.mark.reference
 
 DRIVE = ehsd.preset("paper")
+
+#: The paper judges the character of a transient from its plots, where a wiggle under
+#: 0.1 % of the travel (0.25 mm of 0.25 m) does not show: its claims about the character
+#: are checked at that hysteresis, not at the machining default of 1 µm.
+PAPER_TOL = Relative(1e-3)
 
 #: Fig. 6's range of T (the paper, section 4) [s].
 T_PAPER = np.linspace(0.01, 0.6, 60)
@@ -158,7 +164,7 @@ class TestPaperClaims:
         (0.11 % at k = 2.5, 14.8 % at k = 6); monotonic (to k = 2.49: the overshoot stays
         below the 0.1 % reversal tolerance) → aperiodic → oscillatory (from k = 3.54)."""
         k = np.linspace(1.0, 6.0, 51)
-        q = ehsd.step_quality(DRIVE, RealPD(k=k, T=0.0))
+        q = ehsd.step_quality(DRIVE, RealPD(k=k, T=0.0), reversal_tol=PAPER_TOL)
         assert np.all(q.stable)
         os_ = q.overshoot_percent
         assert np.all(np.diff(os_) >= 0)
@@ -178,7 +184,7 @@ class TestPaperClaims:
         """Fig. 6: at k = 6, T over 0.01…0.6 s "appreciably determines the type of the
         transient process".  Model: oscillatory (T < 0.0276 s), aperiodic (to 0.0388 s),
         oscillatory, and unstable for T >= 0.1485 s; never monotonic at k = 6."""
-        q = ehsd.step_quality(DRIVE, RealPD(k=6, T=T_PAPER))
+        q = ehsd.step_quality(DRIVE, RealPD(k=6, T=T_PAPER), reversal_tol=PAPER_TOL)
         chars = set(q.character[q.stable].tolist())
         assert chars == {"aperiodic", "oscillatory"}
         assert not q.stable[T_PAPER >= 0.15].any()
@@ -186,14 +192,16 @@ class TestPaperClaims:
         T_fine = np.linspace(0.14, 0.16, 2001)
         boundary = T_fine[np.argmax(~ehsd.poles(DRIVE, RealPD(k=6, T=T_fine)).stable)]
         assert boundary == pytest.approx(0.1485, abs=2e-4)
-        assert str(ehsd.step_quality(DRIVE, RealPD(k=6, T=0.03)).character) == "aperiodic"
-        assert str(ehsd.step_quality(DRIVE, RealPD(k=6, T=0.04)).character) == "oscillatory"
+        at = {"reversal_tol": PAPER_TOL}
+        assert str(ehsd.step_quality(DRIVE, RealPD(k=6, T=0.03), **at).character) == "aperiodic"
+        assert str(ehsd.step_quality(DRIVE, RealPD(k=6, T=0.04), **at).character) == "oscillatory"
 
     def test_all_three_characters_over_the_papers_ranges(self) -> None:
         """ "The change of T in 0.01…0.6 s and k in 1…6 makes it possible to achieve an
         aperiodic, monotonic and oscillatory character": true on the grid (monotonic at
         small k and T, e.g. k = 1, T = 0.01 s)."""
-        q = ehsd.step_quality(DRIVE, RealPD(k=np.linspace(1, 6, 11)[:, None], T=T_PAPER))
+        link = RealPD(k=np.linspace(1, 6, 11)[:, None], T=T_PAPER)
+        q = ehsd.step_quality(DRIVE, link, reversal_tol=PAPER_TOL)
         assert set(q.character.ravel().tolist()) == {
             "monotonic",
             "aperiodic",
@@ -452,7 +460,8 @@ def test_velocity_reversals_brute_force(k: float, T: float) -> None:
     q = ehsd.step_quality(DRIVE, link)
     t = np.linspace(0, float(q.t_end), 400_001)
     y = ehsd.step_response(DRIVE, link, t=t).y / float(q.steady_state)
-    assert int(q.velocity_reversals) == _brute_reversals(y, q.reversal_tol)
+    tol = q.record()["reversal_tol"] / abs(float(q.steady_state))  # 1 µm in units of y_ss
+    assert int(q.velocity_reversals) == _brute_reversals(y, tol)
     # the largest sample lies below the exact maximum, by O((omega dt)^2); the samples
     # themselves carry the rounding of 4e5 chained steps (~1e-12 of y_ss, seen 7e-13 at
     # k = 6, T = 0.03 s, where scipy's expm at ehsd's peak time gives ehsd's value)

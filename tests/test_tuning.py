@@ -305,7 +305,9 @@ def test_pareto_front_is_monotone_and_within_its_levels(
     assert np.all(np.diff(ts) <= 1e-9 * ts[:-1])  # allowing more never costs
     assert np.all(front.overshoot <= front.levels + 1e-9)
     assert ts[0] == pytest.approx(float(tuned.quality.settling_time), rel=1e-6)
-    assert ts[-1] < 0.6 * ts[0]  # a few percent of overshoot buy a lot
+    # with only the overshoot's own reversal allowed at the 1 µm hysteresis, a larger
+    # overshoot rings back by more than 1 µm: the front flattens at ~0.25 %, 19 % faster
+    assert ts[-1] < 0.9 * ts[0]
     rows = front.rows()
     assert [r["max_reversals"] for r in rows] == [0, 1, 1, 1, 1]
 

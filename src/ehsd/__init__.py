@@ -41,6 +41,7 @@ if TYPE_CHECKING:  # the names for type checkers; at run time :func:`__getattr__
         following_error,
         step_quality,
     )
+    from ehsd.compute.reversal import REVERSAL_TOL, Relative
     from ehsd.compute.simulation import Response, forced_response, ramp_response, step_response
     from ehsd.compute.stability import StabilityLimit, stability_limit
     from ehsd.config.document import Config, config_from_dict, load_config, override
@@ -98,6 +99,7 @@ __all__ = [
     "PERCENTILES",
     "PID",
     "PRESETS",
+    "REVERSAL_TOL",
     "AccelerationFeedback",
     "Candidate",
     "Choice",
@@ -120,6 +122,7 @@ __all__ = [
     "ParetoFront",
     "PoleTable",
     "RealPD",
+    "Relative",
     "Response",
     "RobustCheck",
     "StabilityLimit",
@@ -190,6 +193,7 @@ _EXPORTS: dict[str, tuple[str, ...]] = {
         "following_error",
         "step_quality",
     ),
+    "ehsd.compute.reversal": ("REVERSAL_TOL", "Relative"),
     "ehsd.compute.simulation": ("Response", "forced_response", "ramp_response", "step_response"),
     "ehsd.compute.stability": ("StabilityLimit", "stability_limit"),
     "ehsd.config.document": ("Config", "config_from_dict", "load_config", "override"),

@@ -64,7 +64,10 @@ BandOpt = Annotated[
 ReversalOpt = Annotated[
     str | None,
     typer.Option(
-        "--reversal-tol", metavar="R", help="Hysteresis of the velocity-reversal count [-]."
+        "--reversal-tol",
+        metavar="R",
+        help="Hysteresis of the velocity-reversal count: a length ('1 um', the default) "
+        "or a fraction of y_ss ('0.1 %').",
     ),
 ]
 JsonOpt = Annotated[bool, typer.Option("--json", help="Print one JSON object on stdout.")]
@@ -96,6 +99,7 @@ def configure(path: str | None, **flags: str | None) -> Config:
     """The configuration file (or the built-in example) with the command-line flags
     applied."""
     config = Config() if path is None else load_config(path)
+    typer.echo("".join(f"ehsd: note: {note}\n" for note in config.notes), err=True, nl=False)
     return override(config, **flags)
 
 

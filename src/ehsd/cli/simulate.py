@@ -25,6 +25,7 @@ from ehsd.cli.options import (
 from ehsd.cli.output import console, note, print_json
 from ehsd.compute.metrics import METRIC, in_view
 from ehsd.compute.quality import MAX_INTERVALS
+from ehsd.compute.reversal import tolerance_text
 from ehsd.report.files import check_output_path
 from ehsd.report.text import fmt, link_label
 
@@ -78,7 +79,7 @@ def _print(config: ehsd.Config, record: Mapping[str, Any]) -> None:
     )
     out.print(
         f"input: step ΔU = {fmt(config.step)} V; band ±{fmt(100 * config.band)} %, "
-        f"reversal tolerance {fmt(100 * config.reversal_tol)} %"
+        f"reversal tolerance {tolerance_text(config.reversal_tol)}"
     )
     if not record["stable"]:
         unstable = sum(1 for re_, _ in record["poles"] if re_ >= 0)

@@ -171,9 +171,20 @@ def _print(
     out.print(f"constraints ({state}): {constraints_text(result)}")
     active = result.active
     at_end = [k.removeprefix("bound:") for k, v in active.items() if k.startswith("bound:") and v]
-    if at_end:
+    # a range that ends at 0 for a parameter that cannot be negative ends at physics
+    physical = [
+        n
+        for n in at_end
+        if result.bounds[n][0] == 0.0 and float(getattr(link, n)) <= 1e-4 * result.bounds[n][1]
+    ]
+    if physical:
         out.print(
-            f"at the end of its search range: {', '.join(at_end)} "
+            f"at its physical limit: {', '.join(f'{n} = 0' for n in physical)} "
+            "(it cannot be negative: the optimum asks for none of it)"
+        )
+    if widen := [n for n in at_end if n not in physical]:
+        out.print(
+            f"at the end of its search range: {', '.join(widen)} "
             "(the optimum may lie beyond: widen the range)"
         )
     if result.idealised:
@@ -378,6 +389,7 @@ def tune(
     weights of --objective criterion.  With --pareto the fastest design is tuned at each
     allowed overshoot and the front is written to DIR.
     """
+    requests.check_samples("--robust", robust or 0, tuning=True)
     flags = dict(limits or {})
     if not pareto:
         for given, flag in ((levels, "--levels"), (output, "--output"), (force or None, "--force")):

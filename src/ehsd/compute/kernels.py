@@ -19,7 +19,8 @@ Numerics (all exact up to rounding):
   ``Φ = e^{A h}``.  Between samples the exact solution is the Taylor series of
   ``e^{Aτ} d_k``, summed to machine precision (``‖A h‖`` is kept small by the choice of
   ``h``); event times (level crossings, extrema, band exits, zero crossings of the
-  error) are roots of that series, found by safeguarded Newton iteration.  Extrema are
+  error, minima of the velocity) are roots of that series, found by safeguarded Newton
+  iteration.  Extrema are
   bracketed by sign changes of the velocity at the samples, and, where the velocity keeps
   its sign but its slope changes sign, by the sign of the velocity at its own extremum
   (a dip through zero and back between two samples).
@@ -33,13 +34,16 @@ import numpy as np
 from numba import prange
 
 from ehsd.compute._jit import njit  # numba's njit, cached where the installation can write
+from ehsd.compute.reversal import MIN_RTOL
 
 __all__ = [
+    "F_BACK",
     "F_ISE",
     "F_ITAE",
     "F_MAX",
     "F_MAX_T",
     "F_MIN",
+    "F_REVERSE",
     "F_RHO",
     "F_RISE",
     "F_SETTLING",
@@ -55,6 +59,7 @@ __all__ = [
     "I_STABLE",
     "N_FLOAT",
     "N_INT",
+    "TAIL",
     "grid_response",
     "hurwitz_many",
     "poly_decay_rate",
@@ -665,7 +670,8 @@ def _stepn(PT, d, dn, ry, rv, ra):  # type: ignore[no-untyped-def]
 
 #: Slots of the per-design float output ``out_f`` of :func:`step_metrics`: y_ss, rise
 #: time, t10, t90, settling time, max(y/y_ss), its time, min(y/y_ss), ITAE, ISE, the
-#: simulated span, the decay rate σ* and the spectral bound ρ.
+#: simulated span, the decay rate σ* and the spectral bound ρ, the largest back travel
+#: (÷ |y_ss|) and the largest speed against the step (÷ |y_ss|, 1/s).
 (
     F_YSS,
     F_RISE,
@@ -680,9 +686,11 @@ def _stepn(PT, d, dn, ry, rv, ra):  # type: ignore[no-untyped-def]
     F_T_END,
     F_SIGMA,
     F_RHO,
-) = range(13)
+    F_BACK,
+    F_REVERSE,
+) = range(15)
 #: Number of float slots.
-N_FLOAT = 13
+N_FLOAT = 15
 #: Slots of the per-design integer output ``out_i``: stable, velocity reversals, settled,
 #: sample intervals run, extrema found.
 I_STABLE, I_REVERSALS, I_SETTLED, I_INTERVALS, I_EXTREMA = range(5)
@@ -691,6 +699,11 @@ N_INT = 5
 
 #: Largest Taylor degree of the series between samples (the automatic grid needs ~30).
 JMAX = 199
+
+#: Resolution of the figures, relative to |y_ss|: past the nominal span the response is
+#: followed until the envelope of the error (and of the velocity times 1/ρ) is below it,
+#: so no event larger than TAIL·|y_ss| (0.025 nm on the paper's drive) can follow.
+TAIL = 1e-10
 
 
 @njit(cache=True)
@@ -705,7 +718,8 @@ def _one_design(  # type: ignore[no-untyped-def]
     t_final,
     n_int,
     band,
-    rtol,
+    rtol_abs,
+    rtol_rel,
     decay_L,
     rho_h,
     k_min,
@@ -758,6 +772,9 @@ def _one_design(  # type: ignore[no-untyped-def]
     if yss == 0.0 or not math.isfinite(yss):
         return
     oi[I_STABLE] = 1
+    # the hysteresis of the reversal count in units of |y_ss|: a length, or a fraction
+    rtol = rtol_abs / abs(yss) if rtol_abs > 0.0 else rtol_rel
+    rtol = max(rtol, MIN_RTOL)
     rho = poly_rho_bound(p)
     sigma = poly_decay_rate(p, rho)
     rho_s = poly_step_radius(p, rho)
@@ -836,6 +853,9 @@ def _one_design(  # type: ignore[no-untyped-def]
     mx = 0.0
     mx_t = nan
     mn = 0.0
+    top = -1.0  # the largest error e = y/y_ss - 1 reached so far (at rest: -1)
+    back = 0.0  # the largest retreat from it
+    vlow = 0.0  # the lowest velocity (÷ y_ss): < 0 against the step
     Fprev = 0.0  # ITAE antiderivative F(t) = C(tA^-1 - A^-2)d(t) at the last zero of e
     itae = 0.0
     next_ = 0
@@ -846,12 +866,15 @@ def _one_design(  # type: ignore[no-untyped-def]
     while True:
         k += 1
         if k >= K:
-            # past the span: if the error still crosses zero, its t-weighted lobes would
-            # cancel in |F(t)|; step on until the envelope bounds the rest of the ITAE,
-            # ∫_t^∞ τ|e| dτ <= env·|y_ss|·(t/σ + 1/σ²), below 1e-7 of it
+            # past the nominal span: step on while an event above the resolution can
+            # still follow (the envelope of the error, leaking at the slowest decay rate,
+            # is above TAIL), or while the error still crosses zero and the rest of the
+            # ITAE, ∫_t^∞ τ|e| dτ <= env·|y_ss|·(t/σ + 1/σ²), exceeds 1e-7 of it (its
+            # t-weighted lobes would cancel in |F(t)|)
             t_now = k * h
             rest = env * abs(yss) * (t_now / sigma + 1.0 / (sigma * sigma))
-            if not (have_r12 and k < 8 * K and rest > 1e-7 * (itae + abs(Fprev))):
+            open_itae = have_r12 and rest > 1e-7 * (itae + abs(Fprev))
+            if k >= 8 * K or not (env > TAIL or open_itae):
                 break
         if npad == 6:
             e1, v1, a1 = _step6(PT, d8, dn8, ry8, rv8, ra8)
@@ -877,6 +900,22 @@ def _one_design(  # type: ignore[no-untyped-def]
             tha = _root(cdw, max(Jw - 1, 0), 0.0, -1.0, 1.0, a0, a1)
             va, _g = _horner(cw, Jw, tha)
             dip = va * vsign < 0.0
+        if a0 < 0.0 <= a1 and (v0 < 0.0 or v1 < 0.0 or (have_mid and vsign > 0.0)):
+            # a minimum of the velocity that may lie against the step: its exact value
+            # (found above when the velocity dips from the step's direction)
+            if have_mid:
+                vlow = min(vlow, va)
+            else:
+                _matvec(Phh, d, dmid)
+                have_mid = True
+                Jw = _coeffs(Rv, dmid, J, cw)
+                if Jw >= 1:
+                    for j in range(Jw):
+                        cdw[j] = (j + 1) * cw[j + 1]
+                    thm = _root(cdw, Jw - 1, 0.0, -1.0, 1.0, a0, a1)
+                    vm, _g = _horner(cw, Jw, thm)
+                    vlow = min(vlow, vm)
+        vlow = min(vlow, v1)
         if not (
             turn
             or dip
@@ -971,6 +1010,10 @@ def _one_design(  # type: ignore[no-untyped-def]
                         mx = yv
                         mx_t = (k + 0.5 * (tb + 1.0)) * h
                     mn = min(mn, yv)
+                    if eb > top:
+                        top = eb
+                    else:
+                        back = max(back, top - eb)
                     _zigzag(yv, rtol, zz)
         if v1 != 0.0:
             vsign = 1.0 if v1 > 0.0 else -1.0
@@ -979,7 +1022,7 @@ def _one_design(  # type: ignore[no-untyped-def]
         e0 = e1
         v0 = v1
         a0 = a1
-        env = max(env * leak, abs(e1))
+        env = max(env * leak, abs(e1), abs(v1) / rho)
     # the limit y/y_ss = 1 closes the zigzag
     if zz[0] > 0.0 and zz[1] - 1.0 > rtol:
         zz[4] += 1.0
@@ -1015,6 +1058,8 @@ def _one_design(  # type: ignore[no-untyped-def]
     of[F_T_END] = k * h
     of[F_SIGMA] = sigma
     of[F_RHO] = rho
+    of[F_BACK] = max(back, top)  # the limit y_ss closes the last retreat
+    of[F_REVERSE] = max(0.0, -vlow)
     oi[I_REVERSALS] = int(zz[4])
     oi[I_SETTLED] = 0 if pending else 1
     oi[I_INTERVALS] = k
@@ -1033,7 +1078,8 @@ def step_metrics(  # type: ignore[no-untyped-def]
     t_final,
     n_int,
     band,
-    rtol,
+    rtol_abs,
+    rtol_rel,
     decay_L,
     rho_h,
     k_min,
@@ -1047,10 +1093,14 @@ def step_metrics(  # type: ignore[no-untyped-def]
 
     ``den`` (N, m) is the characteristic polynomial, ``errp`` (N, m - 1) the numerator of
     the step error ``(W(s) - W(0))/s = -k_yu·err/den``; ``yscale`` (N,) is ``k_yu·ΔU``
-    (used for the ISE).  ``out_f`` (N, 13) receives, per design: y_ss, rise_time, t10,
-    t90, settling_time, max(y/y_ss), its time, min(y/y_ss), itae, ise, t_end, σ*, ρ.
-    ``out_i`` (N, 5): stable, reversals, settled, intervals, extrema.  Designs whose
-    automatic span exceeds ``max_span`` [s] get only y_ss (``settled`` = 0).
+    (used for the ISE).  The hysteresis of the reversal count is the length ``rtol_abs``
+    [m] if it is positive, else the fraction ``rtol_rel`` of |y_ss| (at least
+    :data:`MIN_RTOL`).  ``out_f`` (N, 15) receives, per design: y_ss, rise_time, t10,
+    t90, settling_time, max(y/y_ss), its time, min(y/y_ss), itae, ise, t_end, σ*, ρ, the
+    largest back travel ÷ |y_ss| and the largest speed against the step ÷ |y_ss|.
+    ``out_i`` (N, 5): stable, reversals, settled, intervals, extrema.  The span is
+    ``decay_L/σ*``, extended until no event above :data:`TAIL` can follow; designs whose
+    span exceeds ``max_span`` [s] get only y_ss (``settled`` = 0).
     """
     N = A.shape[0]
     n = A.shape[1]
@@ -1081,7 +1131,8 @@ def step_metrics(  # type: ignore[no-untyped-def]
                 t_final[i],
                 n_int[i],
                 band,
-                rtol,
+                rtol_abs,
+                rtol_rel,
                 decay_L,
                 rho_h,
                 k_min,

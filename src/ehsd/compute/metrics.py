@@ -16,8 +16,9 @@ Examples
 --------
 >>> METRIC["settling_time"].unit, METRIC["settling_time"].label
 ('s', 'settling time')
->>> [m.limit.key for m in METRIC.values() if m.limit is not None]
-['max_overshoot', 'max_reversals', 'min_phase_margin', 'min_gain_margin']
+>>> [m.limit.key for m in METRIC.values() if m.limit is not None]  # doctest: +NORMALIZE_WHITESPACE
+['max_overshoot', 'max_reversals', 'max_back_travel', 'max_reverse_speed',
+ 'min_phase_margin', 'min_gain_margin']
 """
 
 from __future__ import annotations
@@ -119,8 +120,18 @@ class Limit:
         return int(value) if self.integer else float(value)
 
     def text(self, value: float) -> str:
-        """The limit as written in a sentence: ``2 %``, ``3``, ``60°``."""
-        return f"{int(value)}" if self.integer else f"{value:g}{self.suffix}"
+        """The limit as written in a sentence: ``2 %``, ``3``, ``60°``, ``1 µm``."""
+        if self.integer:
+            return f"{int(value)}"
+        unit = self.suffix.strip()
+        if unit in ("m", "m/s") and value != 0.0:
+            # a length or a speed with the SI prefix that puts it in [1, 1000)
+            scale, prefix = next(
+                ((f, p) for f, p in ((1.0, ""), (1e-3, "m"), (1e-6, "µ")) if abs(value) >= f),
+                (1e-9, "n"),
+            )
+            return f"{value / scale:.4g} {prefix}{unit}"
+        return f"{value:g}{self.suffix}"
 
     @property
     def flag(self) -> str:
@@ -317,10 +328,12 @@ _METRICS = (
         "velocity reversals",
         "",
         "n_{rev}",
-        "Turning points of the piston, counted with hysteresis ``reversal_tol``·|y_ss| "
-        "(default 0.001): a turning point counts when the piston, after it, moves back by "
-        "more than the tolerance before it turns again; the limit y_ss closes the count. "
-        "Smaller wiggles are not reversals.",
+        "Turning points of the piston, counted with the hysteresis ``reversal_tol``, a "
+        "length (default 1 µm, the positioning class of a machine-tool feed drive) or a "
+        "fraction of |y_ss| ('0.1 %'): a turning point counts when the piston, after it, "
+        "moves back by more than the tolerance before it turns again; the limit y_ss closes "
+        "the count. Smaller wiggles are not reversals: 0 reversals means a back travel of "
+        "at most the tolerance.",
         "step",
         kind="count",
         views=_ALL,
@@ -331,6 +344,44 @@ _METRICS = (
             integer=True,
             expected="a whole number >= 0",
             help="Largest number of velocity reversals allowed (default 0: monotonic).",
+        ),
+    ),
+    Metric(
+        "max_back_travel",
+        "back travel",
+        "m",
+        r"\Delta y_{back}",
+        "The largest retreat of the piston, max over t₁ ≤ t₂ of (y(t₁) − y(t₂))·sign(y_ss), "
+        "from the rest position at t = 0 to the limit y_ss; exact (the extrema of the exact "
+        "solution, which is followed until no wiggle above 1e-10·|y_ss| can follow). It "
+        "includes the return from an overshoot; 0 for a monotonic approach.",
+        "step",
+        views=_views("simulate", "tune", "sweep", "robust", "rank", "study", "histogram"),
+        limit=Limit(
+            "max_back_travel",
+            "max",
+            None,
+            suffix=" m",
+            expected="a length >= 0, e.g. '1 um'",
+            help="Largest back travel of the piston allowed [m] ('1 um'; default: none).",
+        ),
+    ),
+    Metric(
+        "max_reverse_speed",
+        "reverse speed",
+        "m/s",
+        r"v_{back}",
+        "The largest speed of the piston against the step's direction, "
+        "max(0, −min v·sign(y_ss)); exact (the minima of the exact velocity).",
+        "step",
+        views=_views("simulate", "tune", "robust", "study", "histogram"),
+        limit=Limit(
+            "max_reverse_speed",
+            "max",
+            None,
+            suffix=" m/s",
+            expected="a speed >= 0, e.g. '0.1 mm/s'",
+            help="Largest speed against the step allowed [m/s] ('0.1 mm/s'; default: none).",
         ),
     ),
     Metric(
@@ -419,7 +470,8 @@ _METRICS = (
         "closed-loop bandwidth",
         "rad/s",
         r"\omega_b",
-        "The first ω where |W(jω)|/|W(0)| has fallen by 3 dB (python-control's ``bandwidth``).",
+        "The first ω where |W(jω)|/|W(0)| has fallen to 1/√2 (the half-power level, "
+        "−3.01 dB; python-control's ``bandwidth`` with ``dbdrop`` = −3.0103).",
         "frequency",
         views=_views("study"),
     ),
@@ -452,7 +504,7 @@ _METRICS = (
         "T^*",
         "T* at the T family's k: the loop is stable for T in [0, T*) and unstable just "
         "above; found on the Routh–Hurwitz verdict of the closed-loop characteristic "
-        "polynomial by bisection to the relative precision ``limit_rtol``.",
+        "polynomial by bisection, to a relative precision of 10⁻⁴ (set in [study]).",
         "study",
     ),
     Metric(
@@ -461,7 +513,8 @@ _METRICS = (
         "s",
         "T_{in}^*",
         "The largest inertia T_in of the real PD link up to which the settling time stays "
-        "within ``t_in_tolerance`` (default 5 %) of the ideal link's (T_in = 0), found by "
+        "within a tolerance (default 5 %, set in [study]) of the ideal link's (T_in = 0), "
+        "found by "
         "bisection in log T_in after the first exit on a log-spaced grid.",
         "study",
     ),
@@ -524,7 +577,8 @@ def in_view(view: View, source: Source | None = None) -> tuple[Metric, ...]:
 
     Examples
     --------
-    >>> [m.name for m in in_view("sweep")]
-    ['character', 'rise_time', 'settling_time', 'overshoot_percent', 'velocity_reversals']
+    >>> [m.name for m in in_view("sweep")]  # doctest: +NORMALIZE_WHITESPACE
+    ['character', 'rise_time', 'settling_time', 'overshoot_percent', 'velocity_reversals',
+     'max_back_travel']
     """
     return tuple(m for m in _METRICS if view in m.views and (source is None or m.source == source))

@@ -23,6 +23,14 @@ import numpy as np
 from ehsd.compute import kernels as K
 from ehsd.compute.kernels import step_metrics
 from ehsd.compute.metrics import METRIC
+from ehsd.compute.reversal import (
+    REVERSAL_TOL,
+    Relative,
+    ReversalTol,
+    check_reversal_tol,
+    tolerance_setting,
+    tolerance_text,
+)
 from ehsd.compute.simulation import CHUNK
 from ehsd.errors import ParameterError
 from ehsd.model.links import Link
@@ -36,10 +44,16 @@ __all__ = [
     "METRICS",
     "METRIC_UNITS",
     "METRIC_UNITS_ASCII",
+    "REVERSAL_TOL",
+    "Relative",
+    "ReversalTol",
     "StepQuality",
+    "check_reversal_tol",
     "following_error",
     "plain_value",
     "step_quality",
+    "tolerance_setting",
+    "tolerance_text",
 ]
 
 #: Names of the transient characters, indexed by ``min(reversals, 2)``; last: unstable.
@@ -59,12 +73,10 @@ METRIC_UNITS_ASCII: dict[str, str] = {
 }
 
 
-def _decay_span(band: float, reversal_tol: float) -> float:
-    """Span in units of the slowest time constant 1/σ*: the slowest mode has decayed to
-    1 % of the smaller of the band and the reversal tolerance (at least e^-12)."""
-    smallest = min(band, reversal_tol)
-    return float(min(40.0, max(12.0, math.log(100.0 / smallest))))
-
+#: The nominal span in units of the slowest time constant 1/σ*; the kernel steps on
+#: past it until no event above 1e-10·|y_ss| can follow (:data:`ehsd.compute.kernels.TAIL`),
+#: so the span, and every figure, is the same whatever the band and the reversal tolerance.
+DECAY_SPAN = 12.0
 
 #: Sample step target ``h·ρ`` (ρ, the bound of the spectral radius, exceeds it by at most
 #: 40 %): at least π samples per period of the fastest mode.  A velocity that dips through
@@ -96,6 +108,10 @@ class StepQuality:
     velocity_reversals
         Turning points counted with hysteresis ``reversal_tol`` (-1 where unstable or
         unresolved).
+    max_back_travel
+        Largest retreat of the piston [m] (overshoot and its return included).
+    max_reverse_speed
+        Largest speed against the step's direction [m/s].
     itae
         ∫ t|y − y_ss| dt [m·s²].
     ise
@@ -107,11 +123,13 @@ class StepQuality:
         than :data:`MAX_INTERVALS` intervals (times ``refine``; then only ``steady_state``
         is given).
     t_end
-        Simulated span [s] (``16/σ*`` or more, σ* the slowest decay rate).
+        Simulated span [s]: ``12/σ*`` (σ* the slowest decay rate), extended until no
+        event above 1e-10·|y_ss| can follow.
     intervals
         Sample intervals of the internal grid (for diagnostics).
     band, reversal_tol, step
-        The settings the figures were computed with.
+        The settings the figures were computed with (``reversal_tol``: a length [m] or
+        a :class:`Relative` fraction of |y_ss|).
     """
 
     stable: np.ndarray
@@ -123,13 +141,15 @@ class StepQuality:
     peak: FloatArray
     peak_time: FloatArray
     velocity_reversals: np.ndarray
+    max_back_travel: FloatArray
+    max_reverse_speed: FloatArray
     itae: FloatArray
     ise: FloatArray
     settled: np.ndarray
     t_end: FloatArray
     intervals: np.ndarray
     band: float
-    reversal_tol: float
+    reversal_tol: ReversalTol
     step: float
     _character: np.ndarray = field(repr=False)
 
@@ -168,7 +188,9 @@ class StepQuality:
                 value = np.nan
             out[name] = plain_value(value)
         out["band"] = self.band
-        out["reversal_tol"] = self.reversal_tol
+        tol = self.reversal_tol
+        yss = float(self.steady_state[index])
+        out["reversal_tol"] = tol.of(yss) if isinstance(tol, Relative) else tol
         return out
 
 
@@ -195,7 +217,7 @@ def step_quality(
     *,
     step: float = 27.0,
     band: float = 0.02,
-    reversal_tol: float = 1e-3,
+    reversal_tol: ReversalTol = REVERSAL_TOL,
     t_final: float | None = None,
     intervals: int | None = None,
     refine: int = 1,
@@ -213,7 +235,9 @@ def step_quality(
     band
         Settling band as a fraction of ``|y_ss|`` (0.02 = 2 %).
     reversal_tol
-        Hysteresis of the velocity-reversal count, fraction of ``|y_ss|``.
+        Hysteresis of the velocity-reversal count: a length [m] (default 1 µm) or a
+        :class:`Relative` fraction of ``|y_ss|``.  It defines the count (and the
+        character) and nothing else: every other figure is the same whatever it is.
     t_final, intervals
         Override the automatic internal grid (span and number of sample intervals).
         The figures do not depend on them as long as the span covers the transient.
@@ -221,7 +245,7 @@ def step_quality(
         Multiply the automatic number of sample intervals (a check of grid independence).
     max_span
         Designs whose transient lasts longer than this [s] (an automatic span of
-        ``16/σ*`` beyond it) are not simulated: stable, with ``steady_state`` only and
+        ``12/σ*`` beyond it) are not simulated: stable, with ``steady_state`` only and
         ``settled = False`` (a tuner's way to skip hopeless, near-marginal candidates).
     progress
         Called as ``progress(done, total)`` after each chunk of designs.
@@ -234,9 +258,9 @@ def step_quality(
     ('oscillatory', 0.0426, 1.12)
     """
     # a zero reversal tolerance would count ever smaller wiggles of a decaying oscillation
-    for name, value in (("band", band), ("reversal_tol", reversal_tol)):
-        if not (isinstance(value, (int, float)) and math.isfinite(value) and 0.0 < value < 1.0):
-            raise ParameterError(name, value, "a fraction in (0, 1)")
+    tol_abs, tol_rel = check_reversal_tol(reversal_tol)
+    if not (isinstance(band, (int, float)) and math.isfinite(band) and 0.0 < band < 1.0):
+        raise ParameterError("band", band, "a fraction in (0, 1)")
     if not (math.isfinite(step) and step != 0.0):
         raise ParameterError("step", step, "a finite, non-zero voltage")
     if refine < 1 or int(refine) != refine:
@@ -273,8 +297,9 @@ def step_quality(
                 np.full(n, tf),
                 np.full(n, ni, dtype=np.int64),
                 float(band),
-                float(reversal_tol),
-                _decay_span(band, reversal_tol),
+                tol_abs,
+                tol_rel,
+                DECAY_SPAN,
                 RHO_H / refine,
                 MIN_INTERVALS * refine,
                 MAX_INTERVALS * refine,
@@ -296,6 +321,9 @@ def step_quality(
     peak = np.where(resolved, np.where(attained, mx, 1.0) * yss, np.nan)
     peak_time = np.where(resolved, np.where(attained, f[:, K.F_MAX_T], np.inf), np.nan)
     rev = np.where(resolved, iv[:, K.I_REVERSALS], -1)
+    travel = np.abs(yss)
+    back = np.where(resolved, f[:, K.F_BACK] * travel, np.nan)
+    reverse = np.where(resolved, f[:, K.F_REVERSE] * travel, np.nan)
     char = np.where(stable, np.where(resolved, np.minimum(iv[:, K.I_REVERSALS], 2), 4), 3)
 
     def r(a: np.ndarray) -> np.ndarray:
@@ -311,13 +339,15 @@ def step_quality(
         peak=r(peak),
         peak_time=r(peak_time),
         velocity_reversals=r(rev),
+        max_back_travel=r(back),
+        max_reverse_speed=r(reverse),
         itae=r(f[:, K.F_ITAE]),
         ise=r(f[:, K.F_ISE]),
         settled=r(iv[:, K.I_SETTLED] == 1),
         t_end=r(f[:, K.F_T_END]),
         intervals=r(iv[:, K.I_INTERVALS]),
         band=float(band),
-        reversal_tol=float(reversal_tol),
+        reversal_tol=reversal_tol if isinstance(reversal_tol, Relative) else tol_abs,
         step=float(step),
         _character=r(char),
     )

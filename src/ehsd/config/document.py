@@ -20,21 +20,30 @@ import dataclasses
 import difflib
 import os
 import re
+import stat
 import tomllib
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from ehsd.compute.reversal import REVERSAL_TOL, Relative, ReversalTol, check_reversal_tol
 from ehsd.config.units import describe_unit, to_si
 from ehsd.errors import ConfigError, ParameterError, UnitError
 from ehsd.model.links import LINK_TYPES, Link, make_link
 from ehsd.model.parameters import DRIVE_UNITS, PRESETS, DriveParameters, preset
-from ehsd.model.records import as_field
+from ehsd.model.records import BatchRecord, as_field
 
-__all__ = ["Config", "Reader", "config_from_dict", "did_you_mean", "load_config", "override"]
+__all__ = [
+    "MAX_CONFIG_BYTES",
+    "Config",
+    "Reader",
+    "config_from_dict",
+    "did_you_mean",
+    "load_config",
+    "override",
+]
 
 #: Sections this module reads.
 _SECTIONS = ("drive", "link", "input", "quality")
@@ -45,7 +54,7 @@ _DEFAULT_PRESET = "paper"
 #: The paper's correcting link (section 4): real PD with k = 6, T = 0.04 s, T_in = 0.
 _DEFAULT_LINK: tuple[str, dict[str, float]] = ("real-pd", {"k": 6.0, "T": 0.04, "T_in": 0.0})
 #: SI unit of every scalar option outside [drive] and [link], and its dotted key.
-_OPTION_UNITS: dict[str, str] = {"step": "V", "ramp": "V/s", "band": "", "reversal_tol": ""}
+_OPTION_UNITS: dict[str, str] = {"step": "V", "ramp": "V/s", "band": "", "reversal_tol": "m"}
 _OPTION_KEYS: dict[str, str] = {
     "step": "input.step",
     "ramp": "input.ramp",
@@ -61,6 +70,44 @@ def _paper_drive() -> DriveParameters:
 def _paper_link() -> Link:
     kind, parameters = _DEFAULT_LINK
     return make_link(kind, **parameters)
+
+
+#: What the reversal tolerance may be written as.
+_TOL_EXPECTED = "a length with its unit, e.g. '1 um', or a fraction of y_ss in %, e.g. '0.1 %'"
+
+
+def reversal_tolerance(key: str, value: object) -> ReversalTol:
+    """The reversal tolerance as written in a file or a flag: a length with its unit
+    (``"1 um"`` → 1e-6 m) or a percentage of |y_ss| (``"0.1 %"`` → ``Relative(0.001)``).
+
+    A bare number is refused: the tolerance used to be a fraction, and ``0.001`` read as
+    a length would be a millimetre.
+
+    Raises
+    ------
+    UnitError
+        Naming ``key`` and the value, if it is neither.
+
+    Examples
+    --------
+    >>> reversal_tolerance("quality.reversal_tol", "1 um"), reversal_tolerance("x", "0.1 %")
+    (1e-06, Relative(fraction=0.001))
+    """
+    text = value.strip() if isinstance(value, str) else None
+    if text is None or re.fullmatch(r"[-+]?[0-9.]+(?:[eE][-+]?[0-9]+)?", text):
+        raise UnitError(key, value, _TOL_EXPECTED)
+    if text.endswith("%"):
+        return Relative(to_si(key, text, ""))
+    return to_si(key, text, "m")
+
+
+def _in_range(record: type[BatchRecord], si: Mapping[str, float]) -> None:
+    """Each value of ``si`` within its parameter's physical range, as written: a positive
+    value below the range where 0 is allowed is refused here (a record takes it as 0)."""
+    for name, value in si.items():
+        spec = record.PARAMETERS.get(name)
+        if spec is not None:
+            spec.check(record.KEY_PREFIX + name, value, strict=True)
 
 
 def _scalar(key: str, value: object) -> float:
@@ -92,14 +139,18 @@ class Config:
     band
         Settling band as a fraction of the steady value [-], 0 < band < 1 (default 0.02).
     reversal_tol
-        Tolerance for a reversal of the output's speed, as a fraction of the steady value
-        [-], 0 < reversal_tol < 1 (default 0.001); with no tolerance, ever smaller
+        Hysteresis of the velocity-reversal count: a length [m] in [1 nm, 1 m) (default
+        1e-6, 1 µm) or a :class:`~ehsd.compute.quality.Relative` fraction of |y_ss|;
+        with no tolerance, ever smaller
         wiggles of a decaying oscillation would count without end.
     source
         Where the configuration came from (a file name, ``"<dict>"``), for messages.
     raw
         The document as read, all sections, untouched; later readers take ``study``,
         ``criterion``, ``tolerances`` and ``tune`` from here.
+    notes
+        What a user should know about how the configuration was read, one line each (an
+        empty file: the paper's drive is used); the command line prints them on stderr.
 
     Raises
     ------
@@ -118,9 +169,10 @@ class Config:
     step: float = 27.0
     ramp: float | None = None
     band: float = 0.02
-    reversal_tol: float = 0.001
+    reversal_tol: ReversalTol = REVERSAL_TOL
     source: str = "built-in example (preset paper)"
     raw: dict[str, Any] = field(default_factory=dict)
+    notes: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         step = _scalar("input.step", self.step)
@@ -138,14 +190,10 @@ class Config:
                 "quality.band", self.band, "a fraction with 0 < band < 1, e.g. 0.02 or '2 %'"
             )
         object.__setattr__(self, "band", band)
-        tol = _scalar("quality.reversal_tol", self.reversal_tol)
-        if not 0 < tol < 1:
-            raise ParameterError(
-                "quality.reversal_tol",
-                self.reversal_tol,
-                "a fraction with 0 < reversal_tol < 1, e.g. 0.001 or '0.1 %'",
-            )
-        object.__setattr__(self, "reversal_tol", tol)
+        try:
+            check_reversal_tol(self.reversal_tol)
+        except ParameterError as exc:
+            raise ParameterError("quality.reversal_tol", exc.value, exc.expected) from None
 
 
 # --------------------------------------------------------------------------- messages
@@ -274,6 +322,7 @@ class Reader:
                 raise self.invalid("drive.preset", name, expected)
             base = preset(name)
             try:
+                _in_range(DriveParameters, si)
                 return base.replace(**si)
             except ParameterError as exc:
                 raise self.rethrow(exc, where, "drive.") from None
@@ -284,6 +333,7 @@ class Reader:
                     f'(or set preset = "{_DEFAULT_PRESET}")'
                 )
         try:
+            _in_range(DriveParameters, si)
             return DriveParameters(**si)
         except ParameterError as exc:
             raise self.rethrow(exc, where, "drive.") from None
@@ -311,6 +361,7 @@ class Reader:
             if name in table
         }
         try:
+            _in_range(LINK_TYPES[kind], si)
             return make_link(kind, **si)
         except ParameterError as exc:
             name = exc.key.removeprefix("link.")
@@ -335,7 +386,13 @@ class Reader:
             for name in names:
                 if name in table:
                     dotted = _OPTION_KEYS[name]
-                    si[name] = self.quantity(dotted, table[name], _OPTION_UNITS[name])
+                    if name == "reversal_tol":
+                        try:
+                            si[name] = reversal_tolerance(dotted, table[name])  # type: ignore[assignment]
+                        except UnitError as exc:
+                            raise self.error(str(exc)) from None
+                    else:
+                        si[name] = self.quantity(dotted, table[name], _OPTION_UNITS[name])
                     where[dotted] = (dotted, table[name])
         return si, where
 
@@ -387,7 +444,11 @@ def config_from_dict(data: Mapping[str, Any], source: str = "<dict>") -> Config:
     options, where = reader.options(data)
     try:
         return Config(
-            drive=drive, link=link, source=source, raw=copy.deepcopy(dict(data)), **options
+            drive=drive,
+            link=link,
+            source=source,
+            raw=copy.deepcopy(dict(data)),
+            **options,  # type: ignore[arg-type]  # step, ramp, band, reversal_tol
         )
     except ParameterError as exc:
         raise reader.rethrow(exc, where) from None
@@ -409,7 +470,9 @@ def load_config(path: str | os.PathLike[str]) -> Config:
     Raises
     ------
     ConfigError
-        ``"{path}: cannot read file (...)"``, ``"{path}: line N: invalid TOML (...)"``,
+        ``"{path}: cannot read file (...)"`` (also for a file that is not a regular file
+        or is larger than :data:`MAX_CONFIG_BYTES`, refused before it is read),
+        ``"{path}: line N: invalid TOML (...)"`` (also nested too deeply for the parser),
         or any error of :func:`config_from_dict`.
 
     Examples
@@ -425,10 +488,7 @@ def load_config(path: str | os.PathLike[str]) -> Config:
     (1.754, 0.04, 27.0)
     """
     source = os.fspath(path)
-    try:
-        blob = Path(path).read_bytes()
-    except OSError as exc:
-        raise ConfigError(f"{source}: cannot read file ({exc.strerror or exc})") from None
+    blob = _read_limited(source)
     try:
         text = blob.decode("utf-8")
     except UnicodeDecodeError as exc:
@@ -440,7 +500,46 @@ def load_config(path: str | os.PathLike[str]) -> Config:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{source}: {_toml_problem(exc, text)}") from None
-    return config_from_dict(data, source=source)
+    except RecursionError:
+        raise ConfigError(f"{source}: invalid TOML (nested too deeply)") from None
+    except ValueError:  # an integer of more digits than Python converts (4300)
+        raise ConfigError(f"{source}: invalid TOML (a number too long to read)") from None
+    config = config_from_dict(data, source=source)
+    if not data:
+        note = f"{source} is empty: the paper's drive and link are used (preset {_DEFAULT_PRESET})"
+        return dataclasses.replace(config, notes=(note,))
+    return config
+
+
+#: Largest configuration file read [bytes]; a drive's file is a few hundred bytes.
+MAX_CONFIG_BYTES = 1_000_000
+
+
+def _read_limited(source: str) -> bytes:
+    """The bytes of the regular file ``source``, refused before reading when it is no
+    regular file (a directory, ``/dev/zero``, a pipe) or larger than
+    :data:`MAX_CONFIG_BYTES`."""
+    try:
+        info = os.stat(source)  # before opening: opening a pipe would wait for a writer
+        if not stat.S_ISREG(info.st_mode):
+            what = "it is a directory" if stat.S_ISDIR(info.st_mode) else "not a regular file"
+            raise ConfigError(f"{source}: cannot read file ({what})")
+        with open(source, "rb") as f:
+            info = os.fstat(f.fileno())
+            if info.st_size > MAX_CONFIG_BYTES:
+                raise ConfigError(
+                    f"{source}: cannot read file ({info.st_size} bytes; a configuration "
+                    f"file has at most {MAX_CONFIG_BYTES} bytes)"
+                )
+            blob = f.read(MAX_CONFIG_BYTES + 1)  # a file that grew since fstat
+    except OSError as exc:
+        raise ConfigError(f"{source}: cannot read file ({exc.strerror or exc})") from None
+    if len(blob) > MAX_CONFIG_BYTES:
+        raise ConfigError(
+            f"{source}: cannot read file (a configuration file has at most "
+            f"{MAX_CONFIG_BYTES} bytes)"
+        )
+    return blob
 
 
 _TOML_AT = re.compile(r"\s*\(at line (\d+), column (\d+)\)\s*$")
@@ -512,7 +611,13 @@ def override(config: Config, **changes: object) -> Config:
             continue
         name = key.replace("-", "_")
         flag = "--" + name.replace("_", "-")
-        if name in _OPTION_UNITS:
+        if name == "reversal_tol" and not isinstance(value, (float, Relative)):
+            try:
+                option_si[name] = reversal_tolerance(flag, value)  # type: ignore[assignment]
+            except UnitError as exc:
+                raise ConfigError(str(exc)) from None
+            flags[_OPTION_KEYS[name]] = (flag, value)
+        elif name in _OPTION_UNITS:
             option_si[name] = _flag_quantity(flag, value, _OPTION_UNITS[name])
             flags[_OPTION_KEYS[name]] = (flag, value)
         elif name in units:
@@ -528,6 +633,7 @@ def override(config: Config, **changes: object) -> Config:
             raise ConfigError(f"{flag}: unknown option{hint}")
     try:
         if link_si:
+            _in_range(type(link), link_si)
             current: dict[str, Any] = {n: getattr(link, n) for n in units}
             link = make_link(kind, **{**current, **link_si})
         return dataclasses.replace(config, link=link, **option_si)  # type: ignore[arg-type]

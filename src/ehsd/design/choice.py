@@ -20,7 +20,14 @@ import numpy as np
 
 from ehsd.compute.frequency import margins
 from ehsd.compute.metrics import DEFAULT_OBJECTIVE
-from ehsd.compute.quality import StepQuality, following_error, plain_value, step_quality
+from ehsd.compute.quality import (
+    REVERSAL_TOL,
+    ReversalTol,
+    StepQuality,
+    following_error,
+    plain_value,
+    step_quality,
+)
 from ehsd.compute.simulation import step_response
 from ehsd.design.bounds import drive_scale, search_space
 from ehsd.design.constraints import Constraints
@@ -134,7 +141,7 @@ class Choice:
     drive: DriveParameters
     step: float
     band: float
-    reversal_tol: float
+    reversal_tol: ReversalTol
     robust_samples: int
     robust_tuned: bool
     seconds: float
@@ -155,11 +162,18 @@ class Choice:
             )
         ts = float(best.quality.settling_time)
         params = ", ".join(
-            f"{k} = {v:.4g}" for k, v in best.link.parameters().items() if isinstance(v, float)
+            f"{k} = {v:.4g}"
+            + (" " + best.link.UNITS[k].replace("*", "·").replace("^2", "²")).rstrip()
+            for k, v in best.link.parameters().items()
+            if isinstance(v, float)
         )
         feasible = [c for c in self.ranking if c.feasible]
         faster = (
-            f"{base_ts / ts:.2f} times faster than the uncorrected drive"
+            (
+                f"{base_ts / ts:.2f} times faster than the uncorrected drive"
+                if base_ts >= ts
+                else f"{ts / base_ts:.2f} times slower than the uncorrected drive"
+            )
             if math.isfinite(base_ts)
             else "where the uncorrected drive does not settle"
         )
@@ -271,7 +285,7 @@ def choose(
     seed: int = 0,
     step: float = 27.0,
     band: float = 0.02,
-    reversal_tol: float = 1e-3,
+    reversal_tol: ReversalTol = REVERSAL_TOL,
     progress: Callable[[str, int, int], None] | None = None,
 ) -> Choice:
     """Tune each kind of correction under the same objective and constraints, then rank.
@@ -398,7 +412,7 @@ def choose(
         drive=drive,
         step=float(step),
         band=float(band),
-        reversal_tol=float(reversal_tol),
+        reversal_tol=reversal_tol,
         robust_samples=robust_samples if tolerances is not None else 0,
         robust_tuned=robust_tune,
         seconds=time.perf_counter() - t0,

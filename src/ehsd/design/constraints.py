@@ -39,6 +39,11 @@ class Constraints:
         Largest number of velocity reversals (0: a monotonic transient).
     min_phase_margin
         Smallest phase margin allowed [deg] (``None``: no constraint).
+    max_back_travel
+        Largest back travel of the piston allowed [m] (``None``: no constraint; with
+        ``max_reversals = 0`` it is at most the reversal tolerance anyway).
+    max_reverse_speed
+        Largest speed against the step allowed [m/s] (``None``: no constraint).
     min_gain_margin
         Smallest gain margin allowed [dB] (``None``: no constraint).
 
@@ -50,6 +55,8 @@ class Constraints:
 
     max_overshoot: float = 0.0
     max_reversals: int = 0
+    max_back_travel: float | None = None
+    max_reverse_speed: float | None = None
     min_phase_margin: float | None = None
     min_gain_margin: float | None = None
 
@@ -121,7 +128,15 @@ class Constraints:
             if LIMITS[key].source != "step" and other.get(name) is None:
                 raise ParameterError(name, None, f"the {LIMITS[key].label} of the designs")
         stable = np.asarray(q.stable) & np.asarray(q.settled)
-        parts = self.shortfalls(q, figures).values()
+        travel = np.abs(np.asarray(q.steady_state, dtype=float))
+        parts = []
+        for key, part in self.shortfalls(q, figures).items():
+            if LIMITS[key].unit in ("m", "m/s"):
+                # a length (a speed: per second) as a percentage of the step's travel,
+                # commensurate with the overshoot's
+                with np.errstate(invalid="ignore", divide="ignore"):
+                    part = 100.0 * part / travel
+            parts.append(part)
         v = sum((np.nan_to_num(part, nan=1e3) for part in parts), np.zeros(np.shape(stable)))
         out: FloatArray = np.where(stable, v, np.inf)
         return out

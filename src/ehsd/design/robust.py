@@ -18,7 +18,7 @@ import numpy as np
 
 from ehsd.compute.frequency import margins
 from ehsd.compute.metrics import LIMITS, in_view
-from ehsd.compute.quality import StepQuality, plain_value, step_quality
+from ehsd.compute.quality import REVERSAL_TOL, ReversalTol, StepQuality, plain_value, step_quality
 from ehsd.design.constraints import Constraints
 from ehsd.errors import ParameterError
 from ehsd.model.links import Link
@@ -106,7 +106,11 @@ def sample_drives(
         else:
             u = np.clip(rng.normal(0.0, 1.0 / 3.0, samples), -1.0, 1.0)
         changes[name] = float(getattr(drive, name)) * (1.0 + width * u)
-    return drive.replace(**changes) if changes else drive
+    try:
+        return drive.replace(**changes) if changes else drive
+    except ParameterError as exc:  # the scatter leaves the parameter's physical range
+        where = f"a drive within the tolerance of {exc.key}: {exc.key}"
+        raise ParameterError(where, exc.value, f"{exc.expected}; narrow the tolerance") from None
 
 
 @dataclass(frozen=True, eq=False)
@@ -155,7 +159,7 @@ def check_robust(
     constraints: Constraints | None = None,
     step: float = 27.0,
     band: float = 0.02,
-    reversal_tol: float = 1e-3,
+    reversal_tol: ReversalTol = REVERSAL_TOL,
     bins: int = 40,
     progress: Callable[[int, int], None] | None = None,
 ) -> RobustCheck:

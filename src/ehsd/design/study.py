@@ -25,7 +25,15 @@ from typing import Any
 import numpy as np
 
 from ehsd.compute.frequency import Margins, bandwidth, bode_data, margins
-from ehsd.compute.quality import CHARACTERS, StepQuality, plain_value, step_quality
+from ehsd.compute.quality import (
+    CHARACTERS,
+    REVERSAL_TOL,
+    ReversalTol,
+    StepQuality,
+    plain_value,
+    step_quality,
+    tolerance_setting,
+)
 from ehsd.compute.simulation import default_time, step_response
 from ehsd.compute.stability import StabilityLimit, stability_limit
 from ehsd.errors import ParameterError
@@ -304,7 +312,7 @@ class StudyResult:
     link: Link
     step: float
     band: float
-    reversal_tol: float
+    reversal_tol: ReversalTol
     settings: StudySettings
     baseline: StepQuality
     corrected: StepQuality
@@ -337,7 +345,7 @@ class StudyResult:
             "link": self.link.describe(),
             "step": self.step,
             "band": self.band,
-            "reversal_tol": self.reversal_tol,
+            "reversal_tol": tolerance_setting(self.reversal_tol),
             "baseline": self.baseline.record(),
             "corrected": self.corrected.record(),
             "speedup": plain_value(self.speedup),
@@ -369,7 +377,7 @@ def _family(
     fixed: dict[str, float],
     step: float,
     band: float,
-    reversal_tol: float,
+    reversal_tol: ReversalTol,
     samples: int,
 ) -> Family:
     vals = np.asarray(values, dtype=float)
@@ -395,7 +403,7 @@ def _inertia(
     settings: StudySettings,
     step: float,
     band: float,
-    reversal_tol: float,
+    reversal_tol: ReversalTol,
 ) -> InertiaStudy:
     t_min = float(drive.T_min)
     lo, hi = settings.t_in_range
@@ -436,7 +444,7 @@ def run_study(
     *,
     step: float = 27.0,
     band: float = 0.02,
-    reversal_tol: float = 1e-3,
+    reversal_tol: ReversalTol = REVERSAL_TOL,
     settings: StudySettings | None = None,
     progress: Progress | None = None,
 ) -> StudyResult:
@@ -555,7 +563,7 @@ def run_study(
         link,
         float(step),
         float(band),
-        float(reversal_tol),
+        reversal_tol,
         s,
         base_q,
         corr_q,

@@ -13,7 +13,14 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ehsd.compute.quality import METRICS, StepQuality, step_quality
+from ehsd.compute.quality import (
+    METRICS,
+    REVERSAL_TOL,
+    ReversalTol,
+    StepQuality,
+    step_quality,
+    tolerance_setting,
+)
 from ehsd.errors import ParameterError
 from ehsd.model.links import LINK_TYPES, Link, make_link
 from ehsd.model.parameters import DRIVE_UNITS, DriveParameters
@@ -53,7 +60,7 @@ class SweepResult:
             "link": {"type": self.link_type, **self.fixed},
             "axes": {k: v.tolist() for k, v in self.axes.items()},
             "band": self.quality.band,
-            "reversal_tol": self.quality.reversal_tol,
+            "reversal_tol": tolerance_setting(self.quality.reversal_tol),
             "step": self.quality.step,
             "metrics": metrics,
         }
@@ -67,7 +74,7 @@ def sweep(
     *,
     step: float = 27.0,
     band: float = 0.02,
-    reversal_tol: float = 1e-3,
+    reversal_tol: ReversalTol = REVERSAL_TOL,
     progress: Callable[[int, int], None] | None = None,
 ) -> SweepResult:
     """Step quality at every combination of the ``axes`` values.

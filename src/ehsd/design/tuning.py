@@ -27,7 +27,7 @@ from scipy.stats import qmc
 
 from ehsd.compute.frequency import margins
 from ehsd.compute.metrics import DEFAULT_OBJECTIVE, OBJECTIVES
-from ehsd.compute.quality import StepQuality, step_quality
+from ehsd.compute.quality import REVERSAL_TOL, ReversalTol, StepQuality, step_quality
 from ehsd.design.bounds import Bounds, default_bounds, search_space
 from ehsd.design.constraints import Constraints
 from ehsd.design.criterion import Criterion, references
@@ -139,6 +139,10 @@ class TuneResult:
         return out
 
 
+#: A parameter within this fraction of its range's width from an end sits at that end.
+_AT_BOUND = 1e-4
+
+
 def tune(
     drive: DriveParameters,
     link_type: str = "real-pd",
@@ -153,7 +157,7 @@ def tune(
     maxiter: int = 60,
     step: float = 27.0,
     band: float = 0.02,
-    reversal_tol: float = 1e-3,
+    reversal_tol: ReversalTol = REVERSAL_TOL,
     robust: Tolerances | None = None,
     robust_samples: int = 256,
     robust_quantile: float = 1.0,
@@ -202,7 +206,7 @@ def tune(
     >>> from ehsd import preset
     >>> r = tune(preset("paper"))
     >>> r.feasible, str(r.quality.character), round(r.speedup, 1)
-    (True, 'monotonic', 5.2)
+    (True, 'monotonic', 5.1)
     """
     if objective not in OBJECTIVES:
         raise ParameterError("objective", objective, f"one of {', '.join(OBJECTIVES)}")
@@ -496,7 +500,7 @@ class _Problem:
         when a small move of one parameter (±1e-3 and ±1e-5 of its range) that improves
         the objective violates it (so "no overshoot" is active only where a faster design
         next to the optimum would overshoot).  ``bound:NAME`` says that a parameter sits
-        at an end of its search range."""
+        at an end of its search range (within :data:`_AT_BOUND` of its width)."""
         moves = [best]
         span = self.hi - self.lo
         for rel in (1e-3, 1e-5):
@@ -519,7 +523,8 @@ class _Problem:
             for name, v in self.cons.violated(q, _margin_figures(pm, gm)).items()
         }
         for n, x, a, b in zip(self.names, best, self.lo, self.hi, strict=True):
-            out[f"bound:{n}"] = bool(x <= a or x >= b)
+            near = _AT_BOUND * (b - a)  # the polish stops short of an end by about this
+            out[f"bound:{n}"] = bool(x <= a + near or x >= b - near)
         return out
 
     def result(self, best: np.ndarray, best_f: float, seconds: float) -> TuneResult:
@@ -658,7 +663,7 @@ def pareto(
     maxiter: int = 60,
     step: float = 27.0,
     band: float = 0.02,
-    reversal_tol: float = 1e-3,
+    reversal_tol: ReversalTol = REVERSAL_TOL,
     cloud: int = 4096,
     progress: Callable[[int, int], None] | None = None,
 ) -> ParetoFront:
@@ -669,7 +674,7 @@ def pareto(
     which its relaxed constraints admit, so the front never rises.  Every other constraint
     is kept; as an overshoot is itself one velocity reversal (the piston passes the target
     and comes back), levels above zero allow one reversal more than
-    ``constraints.max_reversals``.
+    ``constraints.max_reversals`` and drop the limits of back travel and reverse speed.
 
     Parameters
     ----------
@@ -724,6 +729,9 @@ def pareto(
         t0 = time.perf_counter()
         extra = 1 if level > 0 else 0
         c = replace(cons, max_overshoot=float(level), max_reversals=cons.max_reversals + extra)
+        if level > 0:
+            # the return from an overshoot is itself back travel at a reverse speed
+            c = replace(c, max_back_travel=None, max_reverse_speed=None)
         problem = fastest(c)
         best, best_f, _ = problem.search(seed=seed, popsize=popsize, maxiter=maxiter)
         if carried is not None:
@@ -741,7 +749,8 @@ def pareto(
     over = np.empty(0)
     ok = np.zeros(0, dtype=bool)
     if cloud:
-        problem = fastest(replace(cons, max_overshoot=1e6, max_reversals=cons.max_reversals + 1))
+        loose = replace(cons, max_overshoot=1e6, max_reversals=cons.max_reversals + 1)
+        problem = fastest(replace(loose, max_back_travel=None, max_reverse_speed=None))
         unit = qmc.Sobol(len(space[0]), seed=seed).random(int(cloud))
         x = (problem.lo + unit * (problem.hi - problem.lo)).T
         _, viol, q, *_ = problem.evaluate(x)
