@@ -71,6 +71,7 @@ def test_tune_pareto_writes_the_front(capsys: pytest.CaptureFixture[str], files:
     assert times == sorted(times, reverse=True)
     out_dir = files / "front"
     assert sorted(p.name for p in out_dir.iterdir()) == [
+        ".ehsd-output",
         "cloud.csv",
         "pareto.csv",
         "pareto.json",
@@ -81,12 +82,8 @@ def test_tune_pareto_writes_the_front(capsys: pytest.CaptureFixture[str], files:
     rows = list(csv.DictReader(io.StringIO((out_dir / "pareto.csv").read_text())))
     assert [float(r["settling_time [s]"]) for r in rows] == pytest.approx(times, rel=1e-15)
     assert json.loads((out_dir / "pareto.json").read_text())["points"][0]["feasible"] is True
-    # an existing result is not replaced without --force, and is left whole
-    before = (out_dir / "pareto.csv").read_bytes()
-    status, out, err = run(capsys, "tune", "--pareto", "--levels", "0,1", "-o", "front")
-    assert_usage_error(status, out, err, "-o front", "--force")
-    assert (out_dir / "pareto.csv").read_bytes() == before
-    status, out, err = run(capsys, "tune", "--pareto", "--levels", "0,3", "-o", "front", "--force")
+    # its own earlier result (the marker file) is replaced without --force
+    status, out, err = run(capsys, "tune", "--pareto", "--levels", "0,3", "-o", "front")
     assert status == 0, err
     assert "Fastest design at each allowed overshoot" in out and "wrote front" in out
 
@@ -161,6 +158,7 @@ def test_choose_json_and_files(choice_dir: tuple[Path, dict[str, Any]]) -> None:
     assert real["link"]["T_in"] == pytest.approx(0.117e-3, rel=1e-9)  # T_min/10
     assert real["idealised"] is False
     assert sorted(p.name for p in out_dir.iterdir()) == [
+        ".ehsd-output",
         "choice.json",
         "ranking.csv",
         "report.html",

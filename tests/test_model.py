@@ -79,9 +79,11 @@ class TestDriveParameters:
         with pytest.raises(EhsdError):
             DRIVE.replace(T_c=-1.0)
 
-    def test_small_positive_values_are_accepted(self) -> None:
-        d = DRIVE.replace(T_cw=1e-12, zeta_c=1e-6)
-        assert d.T_cw == 1e-12 and d.zeta_c == 1e-6
+    def test_values_at_the_ends_of_the_physical_range_are_accepted(self) -> None:
+        d = DRIVE.replace(T_cw=1e-5, zeta_c=1e-3)
+        assert d.T_cw == 1e-5 and d.zeta_c == 1e-3
+        with pytest.raises(ParameterError, match="expected a value from 1e-05 to 100 s"):
+            DRIVE.replace(T_cw=1e-12)  # below the range: a number, not a drive
 
     def test_replace_rejects_unknown_key(self) -> None:
         with pytest.raises(ParameterError) as info:

@@ -205,6 +205,7 @@ def choose(
     of each kind), DIR/ranking.csv and DIR/choice.json at once.  When no kind meets the
     constraints the files are still written and the exit status is 3.
     """
+    requests.check_samples("--samples", samples or 0, tuning=robust)
     target = check_output_directory(output, force=force, what="the choice")
     if ramp_rate is not None and ramp is not None:  # --ramp-rate: the name before --ramp
         raise ConfigError("--ramp-rate is the old name of --ramp; give only --ramp")

@@ -128,6 +128,7 @@ def check_robust(
     """
     from ehsd.report.plots import FIGURE_FORMATS
 
+    requests.check_samples("--samples", samples)
     if plot is not None:
         check_output_path(plot, what="--plot", suffixes=FIGURE_FORMATS)
     cfg = configure(config, k=k, T=T, T_in=T_in, step=step, band=band, reversal_tol=reversal_tol)

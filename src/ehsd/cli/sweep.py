@@ -194,6 +194,7 @@ def sweep(
         check_output_path(plot, what="--plot", suffixes=FIGURE_FORMATS)
     cfg = configure(config, step=step, band=band, reversal_tol=reversal_tol)
     axes = {name: requests.axis_values(cfg, name, flag, spec) for name, flag, spec in specs}
+    requests.check_sweep_size(axes, [f for _, f, _ in specs], rows=json_out or bool(csv_path))
     if plot is not None:
         for (_, flag, spec), values in zip(specs, axes.values(), strict=True):
             if values.size < 2 or not np.all(np.diff(values) > 0):

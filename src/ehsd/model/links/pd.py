@@ -38,8 +38,10 @@ class IdealPD(Link):
     kind = "ideal-pd"
     title = "ideal PD link"
     formula = "W_c = T·s + k"
-    k: float | FloatArray = parameter(unit="", label="coefficient", latex="k")
-    T: float | FloatArray = parameter(unit="s", label="time constant", latex="T", default=0.0)
+    k: float | FloatArray = parameter(unit="", label="coefficient", latex="k", low=1e-6, high=1e6)
+    T: float | FloatArray = parameter(
+        unit="s", label="time constant", latex="T", low=1e-6, high=100.0, default=0.0
+    )
 
     @staticmethod
     def series(p: Any) -> tuple[Coefficients, Coefficients]:
@@ -89,9 +91,13 @@ class RealPD(Link):
     title = "real PD link"
     formula = "W_c = (T·s + k)/(T_in·s + 1)"
     inertia = "T_in"
-    k: float | FloatArray = parameter(unit="", label="coefficient", latex="k")
-    T: float | FloatArray = parameter(unit="s", label="time constant", latex="T", default=0.0)
-    T_in: float | FloatArray = parameter(unit="s", label="inertia", latex="T_{in}", default=0.0)
+    k: float | FloatArray = parameter(unit="", label="coefficient", latex="k", low=1e-6, high=1e6)
+    T: float | FloatArray = parameter(
+        unit="s", label="time constant", latex="T", low=1e-6, high=100.0, default=0.0
+    )
+    T_in: float | FloatArray = parameter(
+        unit="s", label="inertia", latex="T_{in}", low=1e-6, high=100.0, default=0.0
+    )
 
     @staticmethod
     def series(p: Any) -> tuple[Coefficients, Coefficients]:
