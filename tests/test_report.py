@@ -25,6 +25,7 @@ import pytest
 
 import ehsd
 from ehsd.cli import main
+from ehsd.compute.metrics import METRIC
 from ehsd.report import files as _io
 from ehsd.report import plots as _figures
 from ehsd.report import study as _report
@@ -323,6 +324,7 @@ def test_non_empty_directory_needs_force(small: Path, capsys: pytest.CaptureFixt
     out, err = capsys.readouterr()
     assert (status, out, err) == (0, "", "")
     assert sorted(p.name for p in target.iterdir()) == [
+        ".ehsd-output",
         "data",
         "figures",
         "report.html",
@@ -494,3 +496,77 @@ def test_metrics_csv_cells() -> None:
     assert stable[ehsd.METRICS.index("peak_time") + 1] == ""  # no overshoot: never attained
     assert unstable[:3] == ["0.4", "false", "unstable"]
     assert unstable[3:] == [""] * (len(ehsd.METRICS) - 2)  # no figures, no reversal count
+
+
+def test_report_reads_right(paper: dict[str, Any]) -> None:
+    """What a reader stumbled on: no internal names in the definitions, no empty header
+    row, the link placed after the electronic block (Fig. 3), no "listed below" for a
+    table above the sentence."""
+    page = (paper["dir"] / "report.html").read_text(encoding="utf-8")
+    assert "<th></th>" not in page
+    assert "follows the electronic block" in page and "precede" not in page
+    assert "listed below" not in page
+    definitions = page[page.index('id="definitions"') : page.index('id="run"')]
+    for leak in (":data:", ":func:", ":attr:", "MAX_INTERVALS", "max_span", "limit_rtol"):
+        assert leak not in definitions, leak
+    assert "1/√2" in definitions  # the bandwidth's one definition
+
+
+def test_definitions_name_no_internals() -> None:
+    """Every figure's definition is written for a reader: no Sphinx roles, no names of
+    constants or keyword arguments of the code."""
+    for m in METRIC.values():
+        for leak in (":data:", ":func:", ":attr:", "MAX_INTERVALS", "max_span", "_rtol"):
+            assert leak not in m.definition, (m.name, leak)
+
+
+def test_slower_is_said_so() -> None:
+    """ "0.617 times faster" is "1.62 times slower"."""
+    from ehsd.report.text import times_text
+
+    assert times_text(0.617, "the drive") == "1.62 times slower than the drive"
+    assert times_text(9.84, "the drive") == "9.84 times faster than the drive"
+    assert times_text(1.001, "the drive") == "about as fast as the drive"
+
+
+@pytest.mark.parametrize(
+    ("link", "said"),
+    [
+        (ehsd.PID(k_p=5.3, k_i=0.0, k_d=3e-9, T_f=1e-4), "it is the proportional link k_p"),
+        (ehsd.PID(k_p=5.3, k_i=2.0, k_d=3e-9, T_f=1e-4), "it is a PI link"),
+        (ehsd.VelocityFeedback(k_v=2.5e-6, k=5.0), "tuned to zero (k_v = 2.5e-06 V·s/m ≈ 0)"),
+        (ehsd.AccelerationFeedback(k_a=1e-12, T_a=0.01, k=2.0), "tuned to zero"),
+        (ehsd.LeadLag(k=5.0, T_1=1e-6, T_2=0.004), "the pure lag k/(T_2·s + 1)"),
+    ],
+)
+def test_effectively_zero_gains_are_reported_as_zero(link: ehsd.Link, said: str) -> None:
+    """A tuned time scale below 1 % of the drive's smallest time constant (k_d/k_p,
+    k_v/k_fb, √(k_a/k_fb), T_1) is zero in effect, and the remark says so."""
+    remark = link.tuned_remark(ehsd.preset("paper"))
+    assert remark is not None and said in remark, remark
+
+
+@pytest.mark.parametrize(
+    "link",
+    [
+        ehsd.PID(k_p=5.3, k_i=0.0, k_d=0.049, T_f=1e-4),
+        ehsd.VelocityFeedback(k_v=1.06, k=6.0),
+        ehsd.LeadLag(k=5.9, T_1=0.011, T_2=0.0043),
+    ],
+)
+def test_working_gains_get_no_zero_remark(link: ehsd.Link) -> None:
+    remark = link.tuned_remark(ehsd.preset("paper")) or ""
+    assert "derivative gain is tuned" not in remark and "tuned to zero (" not in remark
+    assert "T_1 → 0" not in remark
+
+
+def test_choice_report_writes_units() -> None:
+    """The ranking and the recommendation give every parameter its unit, as a reader
+    writes it (V·s/m, not V*s/m)."""
+    from ehsd.report.tuning import choice_html
+
+    choice = ehsd.choose(ehsd.preset("paper"), kinds=("none", "velocity-fb", "lead-lag"))
+    page = choice_html(choice, b"")
+    assert "V*s" not in page and "^2" not in page
+    assert "V·s/m" in page
+    assert re.search(r"T_1 = [0-9.e−-]+ s", page), page[:2000]

@@ -33,6 +33,7 @@ import numpy as np
 
 from ehsd.compute.metrics import METRIC, in_view
 from ehsd.compute.quality import CHARACTERS, StepQuality
+from ehsd.compute.reversal import Relative, ReversalTol
 from ehsd.errors import OutputError
 from ehsd.model.links import RealPD
 from ehsd.model.parameters import DriveParameters
@@ -64,6 +65,7 @@ from ehsd.report.text import (
     sig,
     table_number,
     unit_html,
+    unit_suffix,
 )
 
 if TYPE_CHECKING:
@@ -116,7 +118,8 @@ _SECTIONS = (
 
 #: How each kind of correction enters the scheme, in the drive section's sentence.
 _ENTRY_TEXT = {
-    "series": "is placed in series between the electronic block and the control winding",
+    "series": "follows the electronic block, in series in the servo valve's control circuit "
+    "ahead of the control winding (Fig. 3)",
     "feedback": "is a gain in series, and an additional feedback from the piston's motion "
     "joins the gauge at the electronic block's input",
     "drive": "changes parameters of the drive's own blocks",
@@ -126,10 +129,6 @@ Progress = Callable[[str, int, int], None]
 
 
 # --------------------------------------------------------------------------- figures
-
-
-def _member_link(f: Family, value: float) -> RealPD:
-    return RealPD(**{f.parameter: value, **f.fixed})
 
 
 def study_figures(result: StudyResult) -> dict[str, Figure]:
@@ -162,11 +161,19 @@ def study_figures(result: StudyResult) -> dict[str, Figure]:
         (r.T_family, "Family over T (Fig. 6 of the paper)"),
     ):
         stable = np.asarray(f.quality.stable)
-        curves = [(link_label(_member_link(f, float(v))), f.y[i]) for i, v in enumerate(f.values)]
+        unit = unit_suffix(RealPD.UNITS[f.parameter])
+        # each entry names the member's value; the legend's title what they share
+        curves = [
+            (f"{f.parameter} = {plain_number(float(v))}{unit}", f.y[i])
+            for i, v in enumerate(f.values)
+        ]
+        shared = ", ".join(
+            f"{name} = {plain_number(float(value))}{unit_suffix(RealPD.UNITS[name])}"
+            for name, value in f.fixed.items()
+        )
         unstable = [float(v) for v, ok in zip(f.values, stable, strict=True) if not ok]
         note = None
         if unstable:
-            unit = " s" if f.parameter == "T" else ""
             note = f"unstable, not drawn: {f.parameter} = " + ", ".join(
                 plain_number(v) + unit for v in unstable
             )
@@ -183,6 +190,7 @@ def study_figures(result: StudyResult) -> dict[str, Figure]:
             band=band,
             colormap="viridis",
             note=note,
+            legend_title=f"{RealPD.kind}, {shared}" if shared else RealPD.kind,
         )
     figures["inertia_T_in"] = fg.inertia_figure(
         r.inertia,
@@ -208,8 +216,8 @@ def study_figures(result: StudyResult) -> dict[str, Figure]:
         fm = m.fastest_monotonic
         marks.append(
             (
-                f"fastest monotonic: k = {sig(fm['k'])}, T = {sig(fm['T'])} s "
-                f"({sig(fm['settling_time'])} s)",
+                f"fastest monotonic: k = {sig(fm['k'])}, T = {sig(fm['T'])} s, "
+                f"t_s = {sig(fm['settling_time'])} s",
                 fm["k"],
                 fm["T"],
                 "D",
@@ -312,11 +320,18 @@ def _drive_tables(r: StudyResult) -> tuple[Table, Table | None, Table]:
             ["step of the control voltage ΔU", plain_number(r.step), "V"],
             ["commanded displacement Δy = k_yu·ΔU", plain_number(y_step), "m"],
             ["settling band (± fraction of y_ss)", plain_number(100 * r.band), "%"],
-            ["velocity-reversal hysteresis", plain_number(100 * r.reversal_tol), "% of y_ss"],
+            _hysteresis_row(r.reversal_tol),
         ],
         [False, True],
     )
     return drive, link_table, inputs
+
+
+def _hysteresis_row(tol: ReversalTol) -> list[str]:
+    """The reversal tolerance as a row: a length, or a percentage of y_ss."""
+    if isinstance(tol, Relative):
+        return ["velocity-reversal hysteresis", plain_number(100 * tol.fraction), "% of y_ss"]
+    return ["velocity-reversal hysteresis (back travel)", plain_number(1e6 * tol), "µm"]
 
 
 def _poly_html(coefficients: Sequence[float], letter: str) -> Markup:
@@ -470,10 +485,13 @@ def _frequency_tables(r: StudyResult) -> tuple[Table, Table]:
         ["phase crossover ω_pc [rad/s]", *(table_number(x["phase_crossover"]) for x in rec)],
         ["phase margin PM [deg]", *(table_number(x["phase_margin_deg"]) for x in rec)],
         ["gain crossover ω_gc [rad/s]", *(table_number(x["gain_crossover"]) for x in rec)],
-        ["closed-loop −3 dB bandwidth [rad/s]", *(table_number(v) for v in fr.bandwidth)],
+        [
+            "closed-loop bandwidth (half power, −3.01 dB) [rad/s]",
+            *(table_number(v) for v in fr.bandwidth),
+        ],
         ["closed loop stable", *("yes" if x["stable"] else "no" for x in rec)],
     ]
-    margins = Table(["", "uncorrected", "corrected"], rows, [False, True, True])
+    margins = Table(["figure", "uncorrected", "corrected"], rows, [False, True, True])
     prow = []
     for i, name in enumerate(("uncorrected", "corrected")):
         for p in fr.poles[i]:
@@ -508,7 +526,7 @@ def _run_tables(timings: Mapping[str, float] | None) -> tuple[Table, Table | Non
         rows: list[list[Any]] = [[k, f"{v:.2f}"] for k, v in timings.items()]
         rows.append([Markup("<b>total</b>"), f"{sum(timings.values()):.2f}"])
         spent = Table(["stage", "time [s]"], rows, [False, True])
-    return Table(["", ""], versions), spent
+    return Table(["software and machine", "version"], versions), spent
 
 
 def report_html(
