@@ -18,6 +18,7 @@ import scipy.linalg as sl
 from conftest import run, write_files
 
 import ehsd
+from ehsd.compute.frequency import HALF_POWER_DB
 from ehsd.model.transfer import drive_polynomial
 
 DRIVE = ehsd.preset("paper")
@@ -118,14 +119,14 @@ def test_feedback_links_from_a_config() -> None:
 @pytest.mark.parametrize("link", LINKS, ids=lambda lk: f"{lk.kind}{lk.parameters()}")
 def test_frequency_domain_sees_the_additional_feedback(link: ehsd.Link) -> None:
     """The loop broken at the error includes the extra path: W(jω) from the frequency
-    module equals the transfer function, the −3 dB bandwidth is a −3 dB point of it, and
-    the margins agree with the poles."""
+    module equals the transfer function, the half-power bandwidth (−3.01 dB) is a
+    half-power point of it, and the margins agree with the poles."""
     w = np.array([0.5, 5.0, 50.0, 300.0])
     tf = ehsd.transfer_function(DRIVE, link)
     np.testing.assert_allclose(ehsd.closed_loop_response(DRIVE, link, w), tf(1j * w), rtol=1e-10)
     bw = float(ehsd.bandwidth(DRIVE, link))
     drop = 20 * np.log10(abs(tf(1j * bw)) / abs(tf(0.0)))
-    assert drop == pytest.approx(-3.0, abs=1e-9)
+    assert drop == pytest.approx(HALF_POWER_DB, abs=1e-9)
     m = ehsd.margins(DRIVE, link)
     assert bool(ehsd.poles(DRIVE, link).stable) == (
         float(m.gain_margin_db) > 0 and float(m.phase_margin_deg) > 0

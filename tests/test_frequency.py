@@ -226,9 +226,12 @@ def test_paper_drive_gain_margin_is_the_gain_to_instability(link_at: object, nam
 
 @pytest.mark.reference
 def test_integrator_with_one_lag_closed_form() -> None:
-    """L = D/(s(T_cw s+1)) (the other time constants scaled by 1e-6): ω_gc, PM, bandwidth."""
-    tiny = {k: PAPER[k] * 1e-6 for k in ("T_2a", "T_1a", "T_c")}
-    drive = DRIVE.replace(**tiny, k_eb=20.0)  # D ≈ 122 1/s: a clear lag at crossover
+    """L = D/(s(T_cw s+1)) (the other time constants scaled by 1e-6): ω_gc, PM, bandwidth.
+
+    On a time scale 1e4 times slower (T_cw = 100 s, D/1e4), so that the tiny time
+    constants stay within their physical range; the margins scale with it exactly."""
+    tiny = {k: PAPER[k] * 1e-6 * 1e4 for k in ("T_2a", "T_1a", "T_c")}
+    drive = DRIVE.replace(**tiny, T_cw=PAPER["T_cw"] * 1e4, k_eb=20.0 * 1e-4)  # D·T_cw ≈ 1.2
     D, T = float(drive.D_EHSD), float(drive.T_cw)
     w_gc = math.sqrt((math.sqrt(1 + 4 * D**2 * T**2) - 1) / (2 * T**2))
     pm = 90.0 - math.degrees(math.atan(w_gc * T))
@@ -242,9 +245,11 @@ def test_integrator_with_one_lag_closed_form() -> None:
 
 @pytest.mark.reference
 def test_pure_integrator_limit() -> None:
-    """All time constants of the paper's drive scaled by 1e-4: L → D/s, so ω_gc → D_EHSD,
-    PM → 90° and the bandwidth → D_EHSD."""
-    drive = DRIVE.replace(**{k: PAPER[k] * 1e-4 for k in ("T_cw", "T_2a", "T_1a", "T_c")})
+    """All time constants of the paper's drive scaled by 1e-4 against 1/D_EHSD: L → D/s, so
+    ω_gc → D_EHSD, PM → 90° and the bandwidth → D_EHSD (time constants scaled by 1e-2 and
+    D_EHSD by 1e-2, to stay within their physical ranges)."""
+    scaled = {k: PAPER[k] * 1e-2 for k in ("T_cw", "T_2a", "T_1a", "T_c")}
+    drive = DRIVE.replace(**scaled, k_eb=PAPER["k_eb"] * 1e-2)
     m = margins(drive, NoLink())
     D = float(drive.D_EHSD)
     assert rel_err(m.gain_crossover, D) < 1e-3

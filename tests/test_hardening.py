@@ -198,7 +198,9 @@ def scaled_designs(draw: st.DrawFn) -> tuple[ehsd.DriveParameters, ehsd.Link]:
     bounds, fixed = cls.tuning(scale)
     params = dict(fixed)
     for name, (lo, hi) in bounds.items():
-        params[name] = lo + (hi - lo) * draw(st.floats(0.0, 1.0))
+        # the kind's bounds scale with the drive; the parameter's range caps them
+        value = lo + (hi - lo) * draw(st.floats(0.0, 1.0))
+        params[name] = min(value, cls.PARAMETERS[name].high)
     return drive, cls(**params)
 
 

@@ -112,7 +112,11 @@ def _map(cfg: ehsd.Config, result: ehsd.SweepResult, plot: str) -> Any:
     configured = cfg.link.parameters()
     cx, cy = (float(configured[n]) for n in (x_name, y_name))  # type: ignore[arg-type]
     if x[0] <= cx <= x[-1] and y[0] <= cy <= y[-1]:
-        marks.append((f"configured: {x_name} = {fmt(cx, 4)}, {y_name} = {fmt(cy, 4)}", cx, cy, "*"))
+        where = (
+            f"{x_name} = {fmt(cx, 4)}{unit_suffix(units[x_name])}, "
+            f"{y_name} = {fmt(cy, 4)}{unit_suffix(units[y_name])}"
+        )
+        marks.append((f"configured: {where}", cx, cy, "*"))
     fixed = ", ".join(f"{n} = {fmt(v, 4)}{unit_suffix(units[n])}" for n, v in result.fixed.items())
     figure = map_figure(
         x,

@@ -157,8 +157,10 @@ def _print(
         figures.add_row(m.heading(cfg.band), *cells, m.display_unit)
     out.print(figures)
     if math.isfinite(result.speedup):
+        s = result.speedup
+        ratio = f"speed-up: {fmt(s, 3)}×" if s >= 1 else f"slow-down: {fmt(1 / s, 3)}× slower"
         out.print(
-            f"speed-up: {fmt(result.speedup, 3)}× (settling time "
+            f"{ratio} (settling time "
             f"{fmt(base_rec['settling_time'], 4)} s → {fmt(tuned_rec['settling_time'], 4)} s)"
         )
     mg = result.margins
