@@ -174,10 +174,11 @@ def _print(
     active = result.active
     at_end = [k.removeprefix("bound:") for k, v in active.items() if k.startswith("bound:") and v]
     # a range that ends at 0 for a parameter that cannot be negative ends at physics
+    # (the tuner says which parameters sit at an end; this is the lower one, at 0)
     physical = [
         n
         for n in at_end
-        if result.bounds[n][0] == 0.0 and float(getattr(link, n)) <= 1e-4 * result.bounds[n][1]
+        if result.bounds[n][0] == 0.0 and 2 * float(getattr(link, n)) < result.bounds[n][1]
     ]
     if physical:
         out.print(
