@@ -153,7 +153,8 @@ def test_relations_between_figures(design: tuple[ehsd.DriveParameters, RealPD]) 
     # no reversal: the piston never moves back by more than the tolerance
     back = float(q.max_back_travel)
     assert (n == 0) == (back <= q.record()["reversal_tol"])
-    assert back >= max(os_, us) / 100 * abs(y_ss) * (1 - 1e-12)
+    # (the overshoot in % carries the rounding of max(y/y_ss) - 1: ~1e-16 of y_ss)
+    assert back >= max(os_, us) / 100 * abs(y_ss) - 1e-14 * abs(y_ss)
     if os_ > 0:
         assert float(q.peak) == pytest.approx(y_ss * (1 + os_ / 100), rel=1e-12)
         assert 0 < float(q.peak_time) < float(q.t_end)
