@@ -9,6 +9,11 @@ line that names the file, the dotted key, the value as written and what is expec
 
 A file has the sections ``[drive]``, ``[link]``, ``[input]`` and ``[quality]``, all
 optional (the paper's drive, link, 27 V step and default quality tolerances fill in).
+Instead of ``[drive]`` the drive may be described physically, by ``[supply]``,
+``[fluid]``, ``[valve]``, ``[cylinder]``, ``[load]``, ``[gauge]`` and ``[amplifier]`` (or
+``[physical] preset = "paper"``; :mod:`ehsd.config.physical`): the drive is then the
+linear model derived from them (:func:`ehsd.model.physical.derive`), and a ``[drive]``
+key beside them is an error that names both.
 The sections ``[study]``, ``[criterion]``, ``[tolerances]`` and ``[tune]`` are kept
 unread in :attr:`Config.raw` for the code that uses them.
 """
@@ -18,6 +23,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import difflib
+import functools
 import os
 import re
 import stat
@@ -29,10 +35,18 @@ from typing import Any
 import numpy as np
 
 from ehsd.compute.reversal import REVERSAL_TOL, Relative, ReversalTol, check_reversal_tol
+from ehsd.config import physical as _physical
 from ehsd.config.units import describe_unit, to_si
 from ehsd.errors import ConfigError, ParameterError, UnitError
 from ehsd.model.links import LINK_TYPES, Link, make_link
 from ehsd.model.parameters import DRIVE_UNITS, PRESETS, DriveParameters, preset
+from ehsd.model.physical import (
+    PHYSICAL_KEYS,
+    Derivation,
+    PhysicalDrive,
+    derive,
+    physical_preset,
+)
 from ehsd.model.records import BatchRecord, as_field
 
 __all__ = [
@@ -129,7 +143,8 @@ class Config:
     Parameters
     ----------
     drive
-        The drive (default: the ``paper`` preset).
+        The drive (default: the ``paper`` preset, or with ``physical`` the drive derived
+        from it).
     link
         The correcting link (default: real PD, k = 6, T = 0.04 s, T_in = 0).
     step
@@ -150,7 +165,11 @@ class Config:
         ``criterion``, ``tolerances`` and ``tune`` from here.
     notes
         What a user should know about how the configuration was read, one line each (an
-        empty file: the paper's drive is used); the command line prints them on stderr.
+        empty file: the paper's drive is used; the derivation's warnings); the command
+        line prints them on stderr.
+    physical
+        The physical drive the file describes, or None (a file of linear parameters).
+        Without a ``drive`` given, ``drive`` is derived from it.
 
     Raises
     ------
@@ -162,9 +181,12 @@ class Config:
     >>> c = Config()
     >>> c.drive.k_eb, c.link.describe(), c.step, c.band
     (1.754, {'type': 'real-pd', 'k': 6.0, 'T': 0.04, 'T_in': 0.0}, 27.0, 0.02)
+    >>> from ehsd.model.physical import physical_preset
+    >>> round(float(Config(physical=physical_preset("paper")).drive.T_c), 9)
+    0.00262
     """
 
-    drive: DriveParameters = field(default_factory=_paper_drive)
+    drive: DriveParameters = None  # type: ignore[assignment]  # set in __post_init__
     link: Link = field(default_factory=_paper_link)
     step: float = 27.0
     ramp: float | None = None
@@ -173,8 +195,12 @@ class Config:
     source: str = "built-in example (preset paper)"
     raw: dict[str, Any] = field(default_factory=dict)
     notes: tuple[str, ...] = ()
+    physical: PhysicalDrive | None = None
 
     def __post_init__(self) -> None:
+        if self.drive is None:
+            drive = _paper_drive() if self.physical is None else derive(self.physical).drive
+            object.__setattr__(self, "drive", drive)
         step = _scalar("input.step", self.step)
         if not step > 0:
             raise ParameterError("input.step", self.step, "a voltage > 0, e.g. '27 V'")
@@ -244,6 +270,14 @@ def did_you_mean(word: str, choices: Iterable[str], *, fallback: bool = True) ->
     return "; expected one of " + ", ".join(options) if fallback else ""
 
 
+@functools.cache
+def _derived_inputs() -> dict[str, tuple[str, ...]]:
+    """The physical fields each linear parameter is derived from (the same for every
+    drive: those of the built-in one)."""
+    derivation = derive(physical_preset(_DEFAULT_PRESET))
+    return {row.name: row.inputs for row in derivation.parameters}
+
+
 class Reader:
     """Reads one document, raising ConfigError lines prefixed by its source."""
 
@@ -294,12 +328,21 @@ class Reader:
         for cls in LINK_TYPES.values():
             homes.update({k: "link" for k in cls.UNITS})
         homes.update({k: key.split(".")[0] for k, key in _OPTION_KEYS.items()})
+        for k, key in (
+            *PHYSICAL_KEYS.items(),
+            *((a.name, a.key) for a in _physical.ALTERNATIVES.values()),
+        ):
+            homes.setdefault(k, key.split(".")[0])
         for name, value in data.items():
-            if name in _SECTIONS or name in _RESERVED:
+            if name in _SECTIONS or name in _RESERVED or name in _physical.SECTIONS:
                 continue
             if name in homes and not isinstance(value, Mapping):
                 raise self.error(f"{name}: unknown top-level key; put it under [{homes[name]}]")
-            hint = did_you_mean(str(name), (*_SECTIONS, *_RESERVED))
+            hint = did_you_mean(
+                str(name), (*_SECTIONS, *_RESERVED, *_physical.SECTIONS), fallback=False
+            )
+            if not hint:  # the list of the sections a file of linear parameters has
+                hint = did_you_mean(str(name), (*_SECTIONS, *_RESERVED))
             raise self.error(f"{name}: unknown section{hint}")
 
     def drive(self, data: Mapping[str, Any]) -> DriveParameters:
@@ -337,6 +380,39 @@ class Reader:
             return DriveParameters(**si)
         except ParameterError as exc:
             raise self.rethrow(exc, where, "drive.") from None
+
+    def physical(self, data: Mapping[str, Any]) -> tuple[PhysicalDrive, Derivation] | None:
+        """The physical drive and its derivation, or None if the file has no physical
+        section; a ``[drive]`` key beside them is refused, naming both."""
+        found = _physical.read_physical(self, data)
+        if found is None:
+            return None
+        table = self.section(data, "drive") or {}
+        self.check_keys(table, "drive", ("preset", *DRIVE_UNITS))
+        physical, given = found.drive, found.given
+        if "preset" in table:
+            first = next(iter(given.values()), _physical.PRESET_KEY)
+            raise self.error(
+                f"drive.preset and {first}: the drive is derived from the physical sections; "
+                "remove one"
+            )
+        try:
+            derivation = derive(physical)
+        except ParameterError as exc:  # a derived value outside the linear model's range
+            name = exc.key.removeprefix("drive.")
+            inputs = _derived_inputs().get(name, ())
+            sources = ", ".join(dict.fromkeys(given.get(n, PHYSICAL_KEYS[n]) for n in inputs))
+            expected = f"{exc.expected} (it comes from {sources})" if sources else exc.expected
+            raise self.invalid(f"the derived drive.{name}", exc.value, expected) from None
+        for row in derivation.parameters:
+            if row.name in table:
+                source = next((given[n] for n in row.inputs if n in given), None)
+                source = source or next(iter(given.values()), _physical.PRESET_KEY)
+                raise self.error(
+                    f"drive.{row.name} and {source}: {row.name} is derived from the physical "
+                    "sections; remove one"
+                )
+        return physical, derivation
 
     def link(self, data: Mapping[str, Any]) -> Link:
         table = self.section(data, "link")
@@ -439,7 +515,15 @@ def config_from_dict(data: Mapping[str, Any], source: str = "<dict>") -> Config:
     if not isinstance(data, Mapping):
         raise reader.error(f"expected a table of sections, got {type(data).__name__}")
     reader.top_level(data)
-    drive = reader.drive(data)
+    derived = reader.physical(data)
+    physical: PhysicalDrive | None = None
+    notes: tuple[str, ...] = ()
+    if derived is None:
+        drive = reader.drive(data)
+    else:
+        physical, derivation = derived
+        drive = derivation.drive
+        notes = tuple(f"{source}: {line}" for line in derivation.warnings)
     link = reader.link(data)
     options, where = reader.options(data)
     try:
@@ -448,7 +532,9 @@ def config_from_dict(data: Mapping[str, Any], source: str = "<dict>") -> Config:
             link=link,
             source=source,
             raw=copy.deepcopy(dict(data)),
-            **options,  # type: ignore[arg-type]  # step, ramp, band, reversal_tol
+            notes=notes,
+            physical=physical,
+            **options,  # step, ramp, band, reversal_tol
         )
     except ParameterError as exc:
         raise reader.rethrow(exc, where) from None
