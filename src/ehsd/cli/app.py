@@ -1,9 +1,10 @@
 """The ``ehsd`` application: its commands, one module each, loaded when they run.
 
 ``study`` (the main job), ``simulate``, ``tf``, ``sweep``, ``tune``, ``check-robust``,
-``choose`` and ``warmup``.  A thin layer over the public API: each command parses its
-flags, asks :mod:`ehsd.config` for the request and the library for the result, and prints
-it; no bound, default or objective is decided here.
+``choose``, ``derive`` (the linear model of a physical drive) and ``warmup``.  A thin
+layer over the public API: each command parses its flags, asks :mod:`ehsd.config` for
+the request and the library for the result, and prints it; no bound, default or
+objective is decided here.
 
 The command line starts at once: :data:`COMMANDS` names each command's module and its
 one-line summary, so ``ehsd --help`` lists them without importing any, and a command's
@@ -49,6 +50,7 @@ COMMANDS: Mapping[str, CommandEntry] = {
     "tune": CommandEntry("tune", "The fastest link that meets the constraints."),
     "check-robust": CommandEntry("robust", "The design over the drives within tolerance."),
     "choose": CommandEntry("choose", "Tune every kind of correction, then rank them."),
+    "derive": CommandEntry("derive", "The linear model derived from the physical drive."),
     "warmup": CommandEntry("warmup", "Compile the numerical kernels now (once per install)."),
 }
 
@@ -74,6 +76,7 @@ _EXAMPLES = """Examples:
   ehsd tune                               # fastest design without overshoot or reversal
   ehsd check-robust drive.toml --samples 10000
   ehsd choose                             # every kind of correction, ranked
+  ehsd derive examples/feed-drive.toml    # the linear model of a physical drive
   ehsd warmup                             # after installing: compile once, up front
 """
 
