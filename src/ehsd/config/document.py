@@ -406,8 +406,10 @@ class Reader:
             raise self.invalid(f"the derived drive.{name}", exc.value, expected) from None
         for row in derivation.parameters:
             if row.name in table:
-                source = next((given[n] for n in row.inputs if n in given), None)
-                source = source or next(iter(given.values()), _physical.PRESET_KEY)
+                # a key the file writes, before the preset that gives the rest
+                written = [given[n] for n in row.inputs if n in given]
+                source = next((k for k in written if k != _physical.PRESET_KEY), None)
+                source = source or next(iter(written), _physical.PRESET_KEY)
                 raise self.error(
                     f"drive.{row.name} and {source}: {row.name} is derived from the physical "
                     "sections; remove one"

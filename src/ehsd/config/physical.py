@@ -95,6 +95,8 @@ class Alternative:
         The fields it stands for.
     example
         How a datasheet writes it.
+    allowed
+        Its allowed values, as text.
     """
 
     section: str
@@ -103,6 +105,7 @@ class Alternative:
     label: str
     replaces: tuple[str, ...]
     example: str
+    allowed: str = "> 0"
 
     @property
     def key(self) -> str:
@@ -124,14 +127,17 @@ ALTERNATIVES: dict[str, Alternative] = {
         Alternative("valve", "L", "H", "inductance of the coil (T_cw = L/R)", ("T_cw",), "0.44 H"),
         Alternative("valve", "R", "ohm", "resistance of the coil", ("T_cw",), "220 ohm"),
         Alternative("cylinder", "bore", "m", "bore (piston diameter)", ("A_A", "A_B"), "63 mm"),
-        Alternative("cylinder", "rod", "m", "rod diameter (0: no rod)", ("A_A", "A_B"), "36 mm"),
+        Alternative(
+            "cylinder", "rod", "m", "rod diameter", ("A_A", "A_B"), "36 mm", "0 ≤ rod < bore"
+        ),
         Alternative(
             "cylinder",
             "double_rod",
             "",
-            "a rod on both sides (A_A = A_B); default false",
-            ("A_A", "A_B"),
+            "a rod on both sides, A_A = A_B (with bore and rod)",
+            (),
             "false",
+            "true, false (default false)",
         ),
     )
 }
@@ -469,6 +475,15 @@ def _default(name: str) -> str:
     return f"{_default_of(name):g}" + (f" {unit}" if unit else "")
 
 
+def _toml_text(example: str) -> str:
+    """A value as a file writes it: a bare number unquoted, a quantity as a string."""
+    try:
+        float(example)
+    except ValueError:
+        return f'"{example}"'
+    return example
+
+
 def markdown_physical() -> str:
     """The keys of the physical sections as a Markdown table: every field of
     :class:`PhysicalDrive` with its SI unit, range, default and a datasheet example, then
@@ -489,15 +504,13 @@ def markdown_physical() -> str:
     for name, spec in PhysicalDrive.PARAMETERS.items():
         rows.append(
             f"| `{PHYSICAL_KEYS[name]}` | {spec.label} | {spec.unit or '—'} | {_range(spec)} "
-            f'| {_default(name)} | `"{_EXAMPLES[name]}"` |'
+            f"| {_default(name)} | `{_toml_text(_EXAMPLES[name])}` |"
         )
     for a in ALTERNATIVES.values():
         instead = ", ".join(f"`{PHYSICAL_KEYS[n]}`" for n in a.replaces)
-        example = a.example if not a.unit else f'"{a.example}"'
-        rows.append(
-            f"| `{a.key}` | {a.label}; instead of {instead} | {a.unit or 'true/false'} | "
-            f"{'> 0' if a.unit else '—'} | — | `{example}` |"
-        )
+        label = f"{a.label}; instead of {instead}" if instead else a.label
+        example = f'"{a.example}"' if a.unit else a.example
+        rows.append(f"| `{a.key}` | {label} | {a.unit or '—'} | {a.allowed} | — | `{example}` |")
     presets = ", ".join(f'"{n}"' for n in PHYSICAL_PRESETS)
     rows.append(
         f"| `{PRESET_KEY}` | start from a built-in physical drive | — | {presets} | none | "
