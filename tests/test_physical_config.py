@@ -425,3 +425,22 @@ def test_the_table_names_every_field_and_alternative() -> None:
     table = markdown_physical()
     for key in (*PHYSICAL_KEYS.values(), *ALTERNATIVES, "physical.preset"):
         assert f"| `{key}` |" in table, key
+
+
+def test_a_drive_that_cannot_be_linearised_is_one_line(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Whatever the derivation cannot solve ends as a ConfigError, not a traceback (found by
+    drawing drives across the ranges: a huge external leakage with no friction)."""
+    import numpy as np
+
+    import ehsd.config.document as document
+
+    def singular(p: object) -> None:
+        raise np.linalg.LinAlgError("Singular matrix")
+
+    monkeypatch.setattr(document, "derive", singular)
+    with pytest.raises(ConfigError) as info:
+        config_from_dict({"physical": {"preset": "paper"}}, "c.toml")
+    assert str(info.value) == (
+        "c.toml: the physical drive cannot be linearised at its operating point (Singular "
+        "matrix); check that its leakages, friction and volumes are in proportion"
+    )

@@ -404,6 +404,11 @@ class Reader:
             sources = ", ".join(dict.fromkeys(given.get(n, PHYSICAL_KEYS[n]) for n in inputs))
             expected = f"{exc.expected} (it comes from {sources})" if sources else exc.expected
             raise self.invalid(f"the derived drive.{name}", exc.value, expected) from None
+        except (np.linalg.LinAlgError, ArithmeticError) as exc:  # no operating point found
+            raise self.error(
+                f"the physical drive cannot be linearised at its operating point ({exc}); "
+                "check that its leakages, friction and volumes are in proportion"
+            ) from None
         for row in derivation.parameters:
             if row.name in table:
                 # a key the file writes, before the preset that gives the rest
