@@ -36,12 +36,15 @@ _EXAMPLES = """Examples:
 _PRESET = "paper"
 
 
-def _configuration(path: str | None, quiet: bool) -> tuple[Config, dict[str, tuple[str, ...]]]:
-    """The configuration and the keys each physical field comes from; its notes (but the
-    derivation's warnings, which the output lists) on stderr."""
+def _configuration(
+    path: str | None, quiet: bool
+) -> tuple[Config, Derivation, dict[str, tuple[str, ...]]]:
+    """The configuration, its derivation and the keys each physical field comes from; its
+    notes (but the derivation's warnings, which the output lists) on stderr."""
     if path is None:
-        config = Config(physical=physical_preset(_PRESET), source=f"physical preset {_PRESET}")
-        return config, {name: (key,) for name, key in PHYSICAL_KEYS.items()}
+        drive = physical_preset(_PRESET)
+        config = Config(physical=drive, source=f"physical preset {_PRESET}")
+        return config, derive(drive), {name: (key,) for name, key in PHYSICAL_KEYS.items()}
     config = load_config(path)
     if config.physical is None:
         raise ConfigError(
@@ -49,11 +52,12 @@ def _configuration(path: str | None, quiet: bool) -> tuple[Config, dict[str, tup
             f'[valve], [cylinder], [load], [gauge] and [amplifier], or [physical] preset = "'
             f'{_PRESET}" (see examples/paper-physical.toml)'
         )
-    derived = {f"{config.source}: {line}" for line in derive(config.physical).warnings}
+    derivation = derive(config.physical)
+    derived = {f"{config.source}: {line}" for line in derivation.warnings}
     for line in config.notes:
         if line not in derived:
             note(f"note: {line}", quiet)
-    return config, field_keys(config.raw, config.source)
+    return config, derivation, field_keys(config.raw, config.source)
 
 
 def _record(config: Config, derivation: Derivation) -> dict[str, Any]:
@@ -176,9 +180,7 @@ def derive_command(
         raise ConfigError("--json and --toml cannot be combined")
     if output is not None:
         check_output_path(output, what="--output")
-    cfg, keys = _configuration(config, quiet)
-    assert cfg.physical is not None
-    derivation = derive(cfg.physical)
+    cfg, derivation, keys = _configuration(config, quiet)
     if json_out:
         buffer = io.StringIO()
         with contextlib.redirect_stdout(buffer):
