@@ -18,11 +18,20 @@ from pathlib import Path
 
 import pytest
 from conftest import PAPER
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from ehsd.config.document import Config, config_from_dict, load_config
 from ehsd.config.physical import ALTERNATIVES, BEGIN, END, field_keys, markdown_physical
 from ehsd.errors import ConfigError
-from ehsd.model.physical import PHYSICAL_KEYS, derive, physical_preset
+from ehsd.model.physical import (
+    PHYSICAL_KEYS,
+    PHYSICAL_SECTIONS,
+    PhysicalDrive,
+    derive,
+    physical_preset,
+)
+from ehsd.model.records import Parameter
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
@@ -444,3 +453,39 @@ def test_a_drive_that_cannot_be_linearised_is_one_line(monkeypatch: pytest.Monke
         "c.toml: the physical drive cannot be linearised at its operating point (Singular "
         "matrix); check that its leakages, friction and volumes are in proportion"
     )
+
+
+def _physical_value(spec: Parameter) -> st.SearchStrategy[object]:
+    """A value for a field: across its range, at its ends, zero, negative, or nonsense."""
+    low = spec.low if spec.low > 0 else 1e-15
+    high = spec.high if math.isfinite(spec.high) else 1e15
+    across = st.floats(math.log(low), math.log(high)).map(math.exp)
+    return st.one_of(
+        across,
+        st.sampled_from([0, -1.0, low, high, high * 10, "1 m", "x", True]),
+    )
+
+
+@st.composite
+def physical_documents(draw: st.DrawFn) -> dict[str, dict[str, object]]:
+    """The physical preset with one to four fields replaced."""
+    doc: dict[str, dict[str, object]] = {"physical": {"preset": "paper"}}
+    for _ in range(draw(st.integers(1, 4))):
+        name = draw(st.sampled_from(list(PhysicalDrive.PARAMETERS)))
+        spec = PhysicalDrive.PARAMETERS[name]
+        doc.setdefault(PHYSICAL_SECTIONS[name], {})[name] = draw(_physical_value(spec))
+    return doc
+
+
+@settings(max_examples=200, deadline=None)
+@given(doc=physical_documents())
+def test_any_physical_document_loads_or_is_one_line(doc: dict[str, dict[str, object]]) -> None:
+    """Drawn across the ranges: a drive loads (its derived drive valid) or the file is one
+    ConfigError line; never another exception or a warning (warnings are errors here)."""
+    try:
+        c = config_from_dict(doc, "c.toml")
+    except ConfigError as exc:
+        assert "\n" not in str(exc) and str(exc).startswith("c.toml: ")
+        return
+    assert c.physical is not None
+    assert all(math.isfinite(float(v)) for v in c.drive.as_dict().values())  # type: ignore[arg-type]
