@@ -64,9 +64,11 @@ __all__ = [
     "END",
     "PRESET_KEY",
     "SECTIONS",
+    "Alternative",
     "PhysicalInput",
     "field_keys",
     "markdown_physical",
+    "present",
     "read_physical",
     "update_readme",
 ]
