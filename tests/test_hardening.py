@@ -28,6 +28,7 @@ from ehsd.config.document import MAX_CONFIG_BYTES, load_config
 from ehsd.config.requests import check_samples, check_sweep_size
 from ehsd.errors import MAX_SHOWN, ConfigError, OutputError, ParameterError
 from ehsd.model.links import DriveScale
+from ehsd.model.physical import derive as ehsd_derive
 from ehsd.model.records import BatchRecord, Parameter
 from ehsd.report import files as _files
 
@@ -276,13 +277,14 @@ def test_an_empty_config_file_says_the_paper_drive_is_used(
 
 # --------------------------------------------------------------------------- examples
 
-EXAMPLES = sorted((Path(__file__).resolve().parents[1] / "examples").glob("*.toml"))
+EXAMPLES_DIR = Path(__file__).resolve().parents[1] / "examples"
+EXAMPLES = sorted(EXAMPLES_DIR.glob("*.toml"))
 
 
 def test_the_examples_the_readme_uses_are_shipped() -> None:
     readme = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
     names = [p.name for p in EXAMPLES]
-    assert names == ["drive.toml", "paper.toml"]
+    assert names == ["drive.toml", "feed-drive.toml", "paper-physical.toml", "paper.toml"]
     for name in names:
         assert f"examples/{name}" in readme
 
@@ -290,16 +292,19 @@ def test_the_examples_the_readme_uses_are_shipped() -> None:
 @pytest.mark.parametrize("path", EXAMPLES, ids=lambda p: p.name)
 def test_each_example_loads_and_simulates(path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     config = load_config(path)
-    assert config.notes == ()
+    # a physical drive's notes are its derivation's warnings, nothing else
+    warnings = () if config.physical is None else ehsd_derive(config.physical).warnings
+    notes = tuple(f"{path}: {w}" for w in warnings)
+    assert config.notes == notes
     status, out, err = run(capsys, "simulate", str(path), "--json")
-    assert (status, err) == (0, ""), err
+    assert (status, err.splitlines()) == (0, [f"ehsd: note: {n}" for n in notes]), err
     assert json.loads(out)["stable"] is True
     status, out, err = run(capsys, "tf", str(path), "--json")
     assert (status, err) == (0, ""), err
 
 
 def test_the_paper_example_is_the_built_in_one() -> None:
-    config = load_config(EXAMPLES[1])
+    config = load_config(EXAMPLES_DIR / "paper.toml")
     assert config.drive.as_dict() == ehsd.preset("paper").as_dict()
     assert config.link.describe() == ehsd.Config().link.describe()
     assert (config.step, config.band) == (27.0, 0.02)
@@ -308,13 +313,15 @@ def test_the_paper_example_is_the_built_in_one() -> None:
 def test_the_second_example_has_study_tolerances_and_criterion(
     capsys: pytest.CaptureFixture[str],
 ) -> None:
-    config = load_config(EXAMPLES[0])
+    config = load_config(EXAMPLES_DIR / "drive.toml")
     assert config.drive.as_dict() != ehsd.preset("paper").as_dict()
     assert ehsd.study_settings(config).map_k == (0.5, 8.0, 120)
     scatter = ehsd.tolerances(config)
     assert scatter is not None and set(scatter.relative) == {"T_c", "zeta_c", "k_Qi"}
     assert ehsd.criterion(config) is not None
-    status, out, err = run(capsys, "check-robust", str(EXAMPLES[0]), "--samples", "64", "--json")
+    status, out, err = run(
+        capsys, "check-robust", str(EXAMPLES_DIR / "drive.toml"), "--samples", "64", "--json"
+    )
     assert status == 0, err
     assert json.loads(out)["samples"] == 64
 

@@ -1,0 +1,543 @@
+# mypy: disable-error-code="untyped-decorator,no-any-return"
+"""Compiled right-hand side and batched integrator of the nonlinear drive.
+
+The equations are documented in :mod:`ehsd.compute.nonlinear`; this module holds the
+numba code only: the right-hand side :func:`rhs` of one design (also called from Python
+by the scipy reference), and :func:`integrate`, an adaptive Dormand–Prince 5(4) scheme
+run in parallel over designs, that follows every figure of the response on the fly
+(band crossings, extrema and peaks located on the step's cubic Hermite interpolant).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import prange
+
+from ehsd.compute._jit import njit
+
+__all__ = ["CAVITATION_BAND", "N_F", "N_P", "integrate", "orifice", "rhs"]
+
+# ------------------------------------------------------------------ parameter slots
+P_PS, P_PT, P_PATM, P_BETA = 0, 1, 2, 3
+P_KV, P_DPLAM, P_KC, P_IN, P_IMAX, P_XMAX, P_T2A, P_T1A, P_TCW = 4, 5, 6, 7, 8, 9, 10, 11, 12
+P_AA, P_AB, P_L, P_VDA, P_VDB, P_CIP, P_CEP, P_KSTOP = 13, 14, 15, 16, 17, 18, 19, 20
+P_M, P_B, P_FC, P_FS, P_VS, P_VREG, P_FL = 21, 22, 23, 24, 25, 26, 27
+P_KFB, P_KEB, P_E0, P_Y0, P_DU, P_LIMIT, P_E = 28, 29, 30, 31, 32, 33, 34
+N_P = 35
+
+# ------------------------------------------------------------------ figure slots
+F_TS, F_OVER, F_BACK, F_T10, F_T90, F_IPEAK, F_ICMD, F_TSAT = 0, 1, 2, 3, 4, 5, 6, 7
+F_QPEAK, F_VPEAK, F_PMIN, F_PMAX, F_YEND, F_STEPS, F_CAV, F_FAIL = 8, 9, 10, 11, 12, 13, 14, 15
+N_F = 16
+
+#: Absolute pressure below which the oil is taken to cavitate, as a fraction of p_atm.
+CAVITATION_BAND = 0.1
+
+
+@njit(cache=True, inline="always")
+def orifice(dp: float, lam: float) -> float:
+    """The land's law: sign(dp) sqrt|dp| above ``lam``, a C1 cubic below it."""
+    if dp >= lam:
+        return math.sqrt(dp)
+    if dp <= -lam:
+        return -math.sqrt(-dp)
+    u = dp / lam
+    return math.sqrt(lam) * (5.0 * u - u * u * u) * 0.25
+
+
+@njit(cache=True, inline="always")
+def _stiffness(p_gauge: float, patm: float, beta: float) -> float:
+    """Bulk modulus, softened to 0 as the absolute pressure falls to 0 (cavitation)."""
+    band = CAVITATION_BAND * patm
+    pa = p_gauge + patm
+    if pa >= band:
+        return beta
+    if pa <= 0.0:
+        return 1e-6 * beta
+    u = pa / band
+    return max(beta * u * (2.0 - u), 1e-6 * beta)
+
+
+@njit(cache=True, inline="always")
+def _load(t: float, lt: np.ndarray, lf: np.ndarray, left: bool) -> float:
+    """Change of the load force at time t: 0 before the table, piecewise linear in it,
+    its last value after it; at a repeated time (a step) the value after the step, or
+    with ``left`` the value before it (the stages inside an integration step)."""
+    k = lt.size
+    if k == 0:
+        return 0.0
+    if t < lt[0] or (left and t <= lt[0]):
+        return 0.0
+    if t > lt[k - 1] or (not left and t >= lt[k - 1]):
+        return lf[k - 1]
+    j = 0
+    while j + 1 < k and (lt[j + 1] < t or (not left and lt[j + 1] <= t)):
+        j += 1
+    dt = lt[j + 1] - lt[j]
+    if dt <= 0.0:
+        return lf[j + 1]
+    return lf[j] + (lf[j + 1] - lf[j]) * (t - lt[j]) / dt
+
+
+@njit(cache=True)
+def rhs(
+    t: float,
+    z: np.ndarray,
+    P: np.ndarray,
+    LA: np.ndarray,
+    LB: np.ndarray,
+    LC: np.ndarray,
+    LD: float,
+    FA: np.ndarray,
+    FB: np.ndarray,
+    FC: np.ndarray,
+    FD: float,
+    fsig: int,
+    lt: np.ndarray,
+    lf: np.ndarray,
+    left: bool,
+    dz: np.ndarray,
+    aux: np.ndarray,
+) -> None:
+    """d/dt of the state ``z = (link, i, x, w, p_A, p_B, v, y, feedback)`` into ``dz``;
+    ``aux`` gets (commanded current, limited current, q_A, q_B, acceleration)."""
+    m = LA.shape[0]
+    mf = FA.shape[0]
+    i = z[m]
+    x = z[m + 1]
+    w = z[m + 2]
+    pA = z[m + 3]
+    pB = z[m + 4]
+    v = z[m + 5]
+    y = z[m + 6]
+    # mechanics first: the acceleration is a feedback signal and needs no current
+    AA, AB, L = P[P_AA], P[P_AB], P[P_L]
+    fr = P[P_B] * v
+    if P[P_FC] > 0.0 or P[P_FS] > 0.0:
+        vs = v / P[P_VS]
+        fr += (P[P_FC] + (P[P_FS] - P[P_FC]) * math.exp(-vs * vs)) * math.tanh(v / P[P_VREG])
+    c_stop = 2.0 * math.sqrt(P[P_KSTOP] * P[P_M])
+    f_stop = 0.0
+    if y < 0.0:
+        f_stop = max(0.0, -P[P_KSTOP] * y - c_stop * v)
+    elif y > L:
+        f_stop = -max(0.0, P[P_KSTOP] * (y - L) + c_stop * v)
+    acc = (AA * pA - AB * pB - fr - P[P_FL] - _load(t, lt, lf, left) + f_stop) / P[P_M]
+    # the loop: error, feedback, link, current
+    sig = v if fsig == 1 else acc
+    uf = 0.0
+    if fsig > 0:
+        uf = FD * sig
+        for j in range(mf):
+            uf += FC[j] * z[m + 7 + j]
+    e = P[P_E0] + P[P_DU] - P[P_KFB] * (y - P[P_Y0]) - uf
+    u = LD * e - P[P_E] * P[P_KFB] * v  # E de/dt: the step's impulse is handled at t = 0
+    for j in range(m):
+        u += LC[j] * z[j]
+    i_cmd = P[P_KEB] * u
+    i_lim = i_cmd
+    if P[P_LIMIT] > 0.0:
+        i_lim = min(max(i_cmd, -P[P_IMAX]), P[P_IMAX])
+    dz[m] = (i_lim - i) / P[P_TCW]
+    # spool with its stop
+    T2, T1, xm = P[P_T2A], P[P_T1A], P[P_XMAX]
+    dx = w / T2
+    dw = (i / P[P_IN] - x - T1 * w / T2) / T2
+    if (x >= xm and w >= 0.0 and dw > 0.0) or (x <= -xm and w <= 0.0 and dw < 0.0):
+        dx = 0.0
+        dw = -w / T2
+    dz[m + 1] = dx
+    dz[m + 2] = dw
+    # valve: four lands, critical centre, laminar null leakage
+    xv = min(max(x, -xm), xm)
+    K, lam = P[P_KV], P[P_DPLAM]
+    ps, pt = P[P_PS], P[P_PT]
+    if xv >= 0.0:
+        qA = K * xv * orifice(ps - pA, lam)
+        qB = -K * xv * orifice(pB - pt, lam)
+    else:
+        qA = K * xv * orifice(pA - pt, lam)
+        qB = -K * xv * orifice(ps - pB, lam)
+    qA += P[P_KC] * (ps + pt - 2.0 * pA)
+    qB += P[P_KC] * (ps + pt - 2.0 * pB)
+    # chambers
+    VA = max(P[P_VDA] + AA * y, 1e-3 * P[P_VDA])
+    VB = max(P[P_VDB] + AB * (L - y), 1e-3 * P[P_VDB])
+    leak = P[P_CIP] * (pA - pB)
+    dz[m + 3] = _stiffness(pA, P[P_PATM], P[P_BETA]) / VA * (qA - AA * v - leak - P[P_CEP] * pA)
+    dz[m + 4] = _stiffness(pB, P[P_PATM], P[P_BETA]) / VB * (qB + AB * v + leak - P[P_CEP] * pB)
+    dz[m + 5] = acc
+    dz[m + 6] = v
+    for j in range(m):
+        s = LB[j] * e
+        for k in range(m):
+            s += LA[j, k] * z[k]
+        dz[j] = s
+    for j in range(mf):
+        s = FB[j] * sig
+        for k in range(mf):
+            s += FA[j, k] * z[m + 7 + j]
+        dz[m + 7 + j] = s
+    aux[0] = i_cmd
+    aux[1] = i_lim
+    aux[2] = qA
+    aux[3] = qB
+    aux[4] = acc
+
+
+# Dormand–Prince 5(4) tableau
+_C = np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0, 1.0])
+_A = np.array(
+    [
+        [0, 0, 0, 0, 0, 0],
+        [1 / 5, 0, 0, 0, 0, 0],
+        [3 / 40, 9 / 40, 0, 0, 0, 0],
+        [44 / 45, -56 / 15, 32 / 9, 0, 0, 0],
+        [19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729, 0, 0],
+        [9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656, 0],
+        [35 / 384, 0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84],
+    ]
+)
+_E = np.array([71 / 57600, 0, -71 / 16695, 71 / 1920, -17253 / 339200, 22 / 525, -1 / 40])
+
+
+@njit(cache=True, inline="always")
+def _hermite(y0: float, f0: float, y1: float, f1: float, h: float, th: float) -> float:
+    """Cubic Hermite interpolant between (y0, f0) and (y1, f1) over h at fraction th."""
+    t2 = th * th
+    t3 = t2 * th
+    return (
+        (2 * t3 - 3 * t2 + 1) * y0
+        + (t3 - 2 * t2 + th) * h * f0
+        + (-2 * t3 + 3 * t2) * y1
+        + (t3 - t2) * h * f1
+    )
+
+
+@njit(cache=True, inline="always")
+def _hermite_slope(y0: float, f0: float, y1: float, f1: float, h: float, th: float) -> float:
+    t2 = th * th
+    return (
+        (6 * t2 - 6 * th) * y0
+        + (3 * t2 - 4 * th + 1) * h * f0
+        + (-6 * t2 + 6 * th) * y1
+        + (3 * t2 - 2 * th) * h * f1
+    ) / h
+
+
+@njit(cache=True)
+def _cross(y0: float, f0: float, y1: float, f1: float, h: float, level: float) -> float:
+    """Fraction of the step where the Hermite interpolant crosses ``level`` (bisection;
+    its ends are on opposite sides)."""
+    lo, hi = 0.0, 1.0
+    g0 = y0 - level
+    for _ in range(50):
+        mid = 0.5 * (lo + hi)
+        g = _hermite(y0, f0, y1, f1, h, mid) - level
+        if (g > 0.0) == (g0 > 0.0):
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
+
+
+@njit(cache=True)
+def _extremum(y0: float, f0: float, y1: float, f1: float, h: float) -> float:
+    """Value of the interpolant at its extremum in the step (its slope changes sign)."""
+    lo, hi = 0.0, 1.0
+    s0 = f0
+    for _ in range(50):
+        mid = 0.5 * (lo + hi)
+        s = _hermite_slope(y0, f0, y1, f1, h, mid)
+        if (s > 0.0) == (s0 > 0.0):
+            lo = mid
+        else:
+            hi = mid
+    return _hermite(y0, f0, y1, f1, h, 0.5 * (lo + hi))
+
+
+@njit(cache=True)
+def _one(
+    P: np.ndarray,
+    LA: np.ndarray,
+    LB: np.ndarray,
+    LC: np.ndarray,
+    LD: float,
+    FA: np.ndarray,
+    FB: np.ndarray,
+    FC: np.ndarray,
+    FD: float,
+    fsig: int,
+    z0: np.ndarray,
+    scale: np.ndarray,
+    y_ss: float,
+    band: float,
+    t_end: float,
+    rtol: float,
+    lt: np.ndarray,
+    lf: np.ndarray,
+    out_t: np.ndarray,
+    out_z: np.ndarray,
+    store: bool,
+    fig: np.ndarray,
+    max_steps: int,
+) -> None:
+    n = z0.size
+    m = LA.shape[0]
+    iy, iv, ii, ix, iw = m + 6, m + 5, m, m + 1, m + 2
+    ipA, ipB = m + 3, m + 4
+    z = z0.copy()
+    K = np.empty((7, n))
+    aux = np.empty(5)
+    aux1 = np.empty(5)
+    zt = np.empty(n)
+    znew = np.empty(n)
+    rhs(0.0, z, P, LA, LB, LC, LD, FA, FB, FC, FD, fsig, lt, lf, False, K[0], aux)
+    dy_ref = y_ss - P[P_Y0]
+    sgn = 1.0 if dy_ref >= 0.0 else -1.0
+    amp = abs(dy_ref)
+    tol_band = band * amp
+    # figures
+    t_in = 0.0  # last entry into the band
+    inside = abs(z[iy] - y_ss) <= tol_band
+    t10 = -1.0
+    t90 = -1.0
+    s_max = 0.0  # running maximum of the signed displacement
+    back = 0.0
+    i_peak = abs(z[ii])
+    icmd_peak = abs(aux[0])
+    t_sat = 0.0
+    sat0 = abs(aux[0]) > P[P_IMAX] if P[P_LIMIT] > 0 else False
+    q_peak = max(abs(aux[2]), abs(aux[3]))
+    v_peak = abs(z[iv])
+    p_min = min(z[ipA], z[ipB])
+    p_max = max(z[ipA], z[ipB])
+    # the time grid: breakpoints of the load, and the output samples
+    h = min(1e-5, t_end / 100.0)
+    # an initial step from the scales: a fraction of the fastest time constant
+    tau = min(P[P_T2A], P[P_TCW])
+    h = min(tau * 0.05, t_end)
+    t = 0.0
+    k_out = 0
+    n_out = out_t.size
+    if store:
+        while k_out < n_out and out_t[k_out] <= 0.0:
+            for j in range(n):
+                out_z[k_out, j] = z[j]
+            k_out += 1
+    jb = 0
+    steps = 0
+    fail = 0.0
+    while t < t_end:
+        if steps >= max_steps:
+            fail = 1.0
+            break
+        # do not step across a breakpoint of the load
+        t_stop = t_end
+        while jb < lt.size and lt[jb] <= t:
+            jb += 1
+        if jb < lt.size and lt[jb] < t_stop:
+            t_stop = lt[jb]
+        hh = min(h, t_stop - t)
+        last = hh >= t_stop - t
+        for s in range(1, 7):
+            for j in range(n):
+                acc = z[j]
+                for r in range(s):
+                    acc += hh * _A[s, r] * K[r, j]
+                zt[j] = acc
+            if s == 6:
+                for j in range(n):
+                    znew[j] = zt[j]
+            rhs(
+                t + _C[s] * hh,
+                zt,
+                P,
+                LA,
+                LB,
+                LC,
+                LD,
+                FA,
+                FB,
+                FC,
+                FD,
+                fsig,
+                lt,
+                lf,
+                True,
+                K[s],
+                aux1,
+            )
+        err = 0.0
+        for j in range(n):
+            e = 0.0
+            for r in range(7):
+                e += _E[r] * K[r, j]
+            sc = scale[j] + rtol * max(abs(z[j]), abs(znew[j]))
+            q = hh * e / sc
+            err += q * q
+        err = math.sqrt(err / n)
+        steps += 1
+        if err > 1.0 and hh > 1e-14 * max(t_end, 1.0):
+            h = hh * max(0.2, 0.9 * err**-0.2)
+            continue
+        # accepted: the spool's stop is a constraint on the state
+        xm = P[P_XMAX]
+        moved = False
+        if znew[ix] > xm:
+            znew[ix] = xm
+            znew[iw] = min(znew[iw], 0.0)
+            moved = True
+        elif znew[ix] < -xm:
+            znew[ix] = -xm
+            znew[iw] = max(znew[iw], 0.0)
+            moved = True
+        t1 = t + hh if not last else t_stop
+        if moved or (last and t_stop < t_end):  # the derivative after the stop or the load step
+            rhs(t1, znew, P, LA, LB, LC, LD, FA, FB, FC, FD, fsig, lt, lf, False, K[6], aux1)
+        y0, f0, y1, f1 = z[iy], z[iv], znew[iy], znew[iv]
+        # settling: the last entry into the band
+        e0, e1 = y0 - y_ss, y1 - y_ss
+        now_in = abs(e1) <= tol_band
+        if now_in and not inside:
+            lev = y_ss + (tol_band if e1 > 0.0 or (e1 == 0.0 and e0 > 0) else -tol_band)
+            if (y0 - lev) * (y1 - lev) <= 0.0:
+                t_in = t + _cross(y0, f0, y1, f1, hh, lev) * hh
+            else:
+                t_in = t1
+        elif not now_in and inside:
+            t_in = -1.0  # left the band again
+        inside = now_in
+        # rise: first crossings of 10 % and 90 % of the step
+        for which, frac in ((0, 0.1), (1, 0.9)):
+            lev = P[P_Y0] + frac * dy_ref
+            if (which == 0 and t10 < 0.0) or (which == 1 and t90 < 0.0):
+                if sgn * (y1 - lev) >= 0.0 and sgn * (y0 - lev) < 0.0:
+                    tc = t + _cross(y0, f0, y1, f1, hh, lev) * hh
+                    if which == 0:
+                        t10 = tc
+                    else:
+                        t90 = tc
+        # extrema of the signed displacement: overshoot and back travel
+        s0 = sgn * (y0 - P[P_Y0])
+        s1 = sgn * (y1 - P[P_Y0])
+        if sgn * f0 > 0.0 and sgn * f1 < 0.0:  # a maximum in the step
+            s_ext = sgn * (_extremum(y0, f0, y1, f1, hh) - P[P_Y0])
+            s_max = max(s_max, s_ext)
+        elif sgn * f0 < 0.0 and sgn * f1 > 0.0:  # a minimum
+            s_ext = sgn * (_extremum(y0, f0, y1, f1, hh) - P[P_Y0])
+            back = max(back, s_max - s_ext)
+        s_max = max(s_max, s0, s1)
+        back = max(back, s_max - s1)
+        # peaks
+        i_peak = max(i_peak, abs(znew[ii]))
+        icmd_peak = max(icmd_peak, abs(aux1[0]))
+        if P[P_LIMIT] > 0:
+            sat1 = abs(aux1[0]) > P[P_IMAX]
+            if sat0 and sat1:
+                t_sat += hh
+            elif sat0 or sat1:
+                t_sat += 0.5 * hh
+            sat0 = sat1
+        q_peak = max(q_peak, abs(aux1[2]), abs(aux1[3]))
+        v_peak = max(v_peak, abs(znew[iv]))
+        p_min = min(p_min, znew[ipA], znew[ipB])
+        p_max = max(p_max, znew[ipA], znew[ipB])
+        # dense output
+        if store:
+            while k_out < n_out and out_t[k_out] <= t1:
+                th = (out_t[k_out] - t) / hh if hh > 0 else 1.0
+                for j in range(n):
+                    out_z[k_out, j] = _hermite(z[j], K[0, j], znew[j], K[6, j], hh, th)
+                # the interpolant may pass the stop between two steps; the spool does not
+                out_z[k_out, ix] = min(max(out_z[k_out, ix], -P[P_XMAX]), P[P_XMAX])
+                k_out += 1
+        t = t1
+        for j in range(n):
+            z[j] = znew[j]
+            K[0, j] = K[6, j]
+        fac = 5.0 if err == 0.0 else min(5.0, max(0.2, 0.9 * err**-0.2))
+        h = hh * fac if not last else max(h, hh)
+    if store:
+        while k_out < n_out:
+            for j in range(n):
+                out_z[k_out, j] = z[j]
+            k_out += 1
+    fig[F_TS] = t_in if inside else np.nan
+    if inside and t_in < 0.0:
+        fig[F_TS] = np.nan
+    fig[F_OVER] = max(0.0, s_max - amp) / amp * 100.0 if amp > 0 else 0.0
+    fig[F_BACK] = back
+    fig[F_T10] = t10
+    fig[F_T90] = t90
+    fig[F_IPEAK] = i_peak
+    fig[F_ICMD] = icmd_peak
+    fig[F_TSAT] = t_sat
+    fig[F_QPEAK] = q_peak
+    fig[F_VPEAK] = v_peak
+    fig[F_PMIN] = p_min
+    fig[F_PMAX] = p_max
+    fig[F_YEND] = z[iy]
+    fig[F_STEPS] = steps
+    fig[F_CAV] = 1.0 if p_min + P[P_PATM] < CAVITATION_BAND * P[P_PATM] else 0.0
+    fig[F_FAIL] = fail
+
+
+@njit(parallel=True, cache=True)
+def integrate(
+    P: np.ndarray,
+    LA: np.ndarray,
+    LB: np.ndarray,
+    LC: np.ndarray,
+    LD: np.ndarray,
+    FA: np.ndarray,
+    FB: np.ndarray,
+    FC: np.ndarray,
+    FD: np.ndarray,
+    fsig: int,
+    z0: np.ndarray,
+    scale: np.ndarray,
+    y_ss: np.ndarray,
+    band: float,
+    t_end: np.ndarray,
+    rtol: float,
+    lt: np.ndarray,
+    lf: np.ndarray,
+    out_t: np.ndarray,
+    out_z: np.ndarray,
+    figs: np.ndarray,
+    max_steps: int,
+) -> None:
+    """Integrate N designs; ``out_z`` (N, K, n) is filled when it has N rows (else it
+    has 0 rows and only the figures ``figs`` (N, N_F) are computed)."""
+    N = P.shape[0]
+    store = out_z.shape[0] == N and out_t.size > 0
+    for d in prange(N):
+        oz = out_z[d] if store else out_z[0]
+        _one(
+            P[d],
+            LA[d],
+            LB[d],
+            LC[d],
+            LD[d],
+            FA[d],
+            FB[d],
+            FC[d],
+            FD[d],
+            fsig,
+            z0[d],
+            scale[d],
+            y_ss[d],
+            band,
+            t_end[d],
+            rtol,
+            lt,
+            lf,
+            out_t,
+            oz,
+            store,
+            figs[d],
+            max_steps,
+        )
