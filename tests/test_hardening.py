@@ -297,10 +297,11 @@ def test_each_example_loads_and_simulates(path: Path, capsys: pytest.CaptureFixt
     notes = tuple(f"{path}: {w}" for w in warnings)
     assert config.notes == notes
     status, out, err = run(capsys, "simulate", str(path), "--json")
-    assert (status, err.splitlines()) == (0, [f"ehsd: note: {n}" for n in notes]), err
+    lines = [f"ehsd: note: {n}" for n in notes]
+    assert (status, err.splitlines()) == (0, lines), err
     assert json.loads(out)["stable"] is True
     status, out, err = run(capsys, "tf", str(path), "--json")
-    assert (status, err) == (0, ""), err
+    assert (status, err.splitlines()) == (0, lines), err
 
 
 def test_the_paper_example_is_the_built_in_one() -> None:
