@@ -98,6 +98,7 @@ def study(
             reversal_tol=cfg.reversal_tol,
             settings=settings,
             progress=stage,
+            physical=cfg.physical,
         )
         stage("report", 6, 6)
         timings.pop("report", None)

@@ -9,7 +9,9 @@
    time by less than a tolerance, and its ratio to T_min;
 5. the map over the (k, T) plane: character, settling time, overshoot, the refined
    stability boundary and the fastest monotonic design;
-6. the frequency domain: margins, crossovers, bandwidth, Bode data and poles.
+6. the frequency domain: margins, crossovers, bandwidth, Bode data and poles;
+7. with a physical drive, where the linear study holds: the step's amplitude against the
+   nonlinear drive (:func:`ehsd.design.saturation.amplitude_study`).
 
 Pure core: no files, no printing, no matplotlib.  The families and the map are of the
 paper's real PD link (with the configured T_in when the link is a real PD, else 0).
@@ -36,9 +38,11 @@ from ehsd.compute.quality import (
 )
 from ehsd.compute.simulation import default_time, step_response
 from ehsd.compute.stability import StabilityLimit, stability_limit
+from ehsd.design.saturation import AmplitudeStudy, amplitude_study
 from ehsd.errors import ParameterError
 from ehsd.model.links import Link, NoLink, RealPD
 from ehsd.model.parameters import DriveParameters
+from ehsd.model.physical import PhysicalDrive
 from ehsd.model.records import FloatArray
 from ehsd.model.transfer import poles
 
@@ -306,6 +310,8 @@ class StudyResult:
         The (k, T) map.
     frequency
         The frequency-domain study.
+    amplitude
+        With a physical drive, the step's amplitude on the nonlinear drive (else None).
     """
 
     drive: DriveParameters
@@ -326,6 +332,7 @@ class StudyResult:
     inertia: InertiaStudy
     map: StabilityMap
     frequency: FrequencyStudy
+    amplitude: AmplitudeStudy | None = None
 
     def summary(self) -> dict[str, Any]:
         """JSON-ready summary (plain floats, ``None`` for inf/nan), deterministic."""
@@ -367,6 +374,7 @@ class StudyResult:
                 name: {**fr.margins.record(i), "bandwidth": plain_value(float(fr.bandwidth[i]))}
                 for i, name in enumerate(("baseline", "corrected"))
             },
+            "amplitude": None if self.amplitude is None else self.amplitude.record(),
         }
 
 
@@ -447,6 +455,7 @@ def run_study(
     reversal_tol: ReversalTol = REVERSAL_TOL,
     settings: StudySettings | None = None,
     progress: Progress | None = None,
+    physical: PhysicalDrive | None = None,
 ) -> StudyResult:
     """Compute the whole study for one drive and its correcting link.
 
@@ -461,7 +470,11 @@ def run_study(
     settings
         What to compute (default: the paper's families and ranges).
     progress
-        Called as ``progress(stage, done, total)`` before each of the six stages.
+        Called as ``progress(stage, done, total)`` before each stage (six, seven with a
+        physical drive).
+    physical
+        The physical drive ``drive`` is derived from: adds the amplitude study (where the
+        linear study holds on the nonlinear drive).
 
     Examples
     --------
@@ -475,7 +488,9 @@ def run_study(
         raise ParameterError("design", "a batch", "a single drive and link")
     s = settings or StudySettings()
     opts: dict[str, Any] = {"step": step, "band": band, "reversal_tol": reversal_tol}
-    stages = ("baseline", "k family", "T family", "inertia", "map", "frequency")
+    stages: tuple[str, ...] = ("baseline", "k family", "T family", "inertia", "map", "frequency")
+    if physical is not None:
+        stages = (*stages, "physical drive")
 
     def tick(i: int) -> None:
         if progress is not None:
@@ -558,6 +573,10 @@ def run_study(
     freq = FrequencyStudy(
         marg, bw, np.asarray(omega), np.stack([mag0, mag1]), np.stack([ph0, ph1]), pole_rows
     )
+    amplitude = None
+    if physical is not None:
+        tick(6)
+        amplitude = amplitude_study(physical, drive, link, step=step, band=band)
     return StudyResult(
         drive,
         link,
@@ -577,6 +596,7 @@ def run_study(
         inertia,
         smap,
         freq,
+        amplitude,
     )
 
 
