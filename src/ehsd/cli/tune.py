@@ -29,6 +29,7 @@ from ehsd.cli.output import console, print_json, progress_bar, spinner
 from ehsd.compute.metrics import DEFAULT_OBJECTIVE, LIMITS, OBJECTIVE_LABELS, in_view
 from ehsd.config import requests
 from ehsd.config.sections import criterion, tune_settings
+from ehsd.design.physical_tuning import NonlinearTuneResult
 from ehsd.errors import ConfigError
 from ehsd.report.files import check_output_directory
 from ehsd.report.text import fmt, parameters_text
@@ -49,6 +50,7 @@ _EXAMPLES = """Examples:
   ehsd tune --min-phase-margin 60 --min-gain-margin "10 dB"
   ehsd tune drive.toml --objective criterion --max-overshoot 5 --max-reversals 2
   ehsd tune --pareto -o front --force      # settling time against allowed overshoot
+  ehsd tune examples/paper-physical.toml --nonlinear   # on the physical (nonlinear) drive
 """
 
 
@@ -199,6 +201,76 @@ def _print(
         )
     out.print(
         f"search: {result.evaluations} designs scored in {fmt(result.seconds, 3)} s (seed {seed})"
+    )
+
+
+def _print_nonlinear(cfg: ehsd.Config, result: NonlinearTuneResult, seed: int) -> None:
+    from rich import box
+    from rich.table import Table
+
+    out = console()
+    link = result.link
+    out.print(
+        f"link: {link.kind} (tuned {', '.join(result.bounds)}) on the physical drive; "
+        f"drive: {cfg.source}"
+    )
+    out.print(
+        "objective: settling time of the nonlinear response at the configured step "
+        f"({fmt(result.step, 4)} V), minimised; constraints also at {fmt(result.small_step, 4)} V"
+    )
+    params = Table(title="Tuned parameters", title_justify="left", box=box.SIMPLE_HEAD)
+    for header, justify in (("parameter", "left"), ("value", "right"), ("unit", "left")):
+        params.add_column(header, justify=justify)  # type: ignore[arg-type]
+    params.add_column("search range", justify="left")
+    for name, unit in link.UNITS.items():
+        value = float(getattr(link, name))
+        if name in result.bounds:
+            lo, hi = result.bounds[name]
+            span = f"{fmt(lo, 4)} … {fmt(hi, 4)}"
+        else:
+            span = "fixed"
+        params.add_row(name, fmt(value), unit or "-", span)
+    out.print(params)
+    table = Table(
+        title="Nonlinear step response: tuned vs uncorrected drive",
+        title_justify="left",
+        box=box.SIMPLE_HEAD,
+    )
+    for header, justify in (
+        ("figure", "left"),
+        ("tuned", "right"),
+        ("uncorrected", "right"),
+        ("tuned, small step", "right"),
+        ("unit", "left"),
+    ):
+        table.add_column(header, justify=justify)  # type: ignore[arg-type]
+    rows = (
+        ("settling time", "settling_time", 1.0, "s"),
+        ("overshoot", "overshoot", 1.0, "%"),
+        ("back travel", "back_travel", 1e6, "µm"),
+        ("peak current asked for", "peak_command", 1.0, "A"),
+        ("time beyond I_max", "saturated_time", 1.0, "s"),
+        ("peak velocity", "peak_velocity", 1e3, "mm/s"),
+    )
+    figs = (result.figures.item(), result.baseline.item(), result.small.item())
+    for label, key, scale, unit in rows:
+        table.add_row(label, *(fmt(float(f[key]) * scale, 4) for f in figs), unit)
+    out.print(table)
+    phys, lin = result.speedup, result.linear_speedup
+    out.print(
+        f"on the physical drive the link buys {fmt(phys, 3)}× at the configured step "
+        f"(the linear model promises {fmt(lin, 3)}× for the same design)"
+    )
+    mg = result.margins
+    out.print(
+        f"small-signal margins: phase {fmt(mg['phase_margin_deg'], 4)}°, "
+        f"gain {fmt(mg['gain_margin_db'], 4)} dB"
+    )
+    state = "met" if result.feasible else "NOT met"
+    out.print(f"constraints ({state}) at both steps: {result.constraints.describe()}")
+    out.print(
+        f"search: {result.evaluations} nonlinear responses in {fmt(result.seconds, 3)} s "
+        f"(seed {seed})"
     )
 
 
@@ -374,6 +446,14 @@ def tune(
         ),
     ] = None,
     force: ForceOpt = False,
+    nonlinear: Annotated[
+        bool,
+        typer.Option(
+            "--nonlinear",
+            help="Tune on the physical drive's nonlinear response (needs physical sections): "
+            "its settling time at the step, the constraints at the step and at 1e-3 of it.",
+        ),
+    ] = False,
     json_out: JsonOpt = False,
     quiet: QuietOpt = False,
 ) -> None:
@@ -390,9 +470,19 @@ def tune(
     ranges meets the constraints, the best point found is printed and the exit status
     is 3.  The [tune] section of CONFIG sets defaults for these flags, [criterion] the
     weights of --objective criterion.  With --pareto the fastest design is tuned at each
-    allowed overshoot and the front is written to DIR.
+    allowed overshoot and the front is written to DIR.  With --nonlinear (a config with
+    physical sections) the objective is the nonlinear settling time at the configured step
+    and the constraints hold on the nonlinear response there and at a small step.
     """
     requests.check_samples("--robust", robust or 0, tuning=True)
+    if nonlinear:
+        for given, flag in (
+            (pareto or None, "--pareto"),
+            (robust, "--robust"),
+            (objective if objective not in (None, DEFAULT_OBJECTIVE) else None, "--objective"),
+        ):
+            if given is not None:
+                raise ConfigError(f"--nonlinear and {flag} cannot be combined")
     flags = dict(limits or {})
     if not pareto:
         for given, flag in ((levels, "--levels"), (output, "--output"), (force or None, "--force")):
@@ -449,6 +539,9 @@ def tune(
         _pareto(cfg, kind, constraints, space, chosen_seed, levels, target, quiet, json_out)
         return
     bounds, fixed = space
+    if nonlinear:
+        _tune_nonlinear(cfg, kind, constraints, bounds, fixed, chosen_seed, quiet, json_out)
+        return
     with spinner(not quiet and sys.stderr.isatty(), "tuning…"):
         result = ehsd.tune(
             cfg.drive,
@@ -478,4 +571,47 @@ def tune(
         )
     if not result.feasible:
         fail(_infeasible(result, robust), EXIT_INFEASIBLE)
+        raise typer.Exit(EXIT_INFEASIBLE)
+
+
+def _tune_nonlinear(
+    cfg: ehsd.Config,
+    kind: str,
+    constraints: ehsd.Constraints,
+    bounds: dict[str, tuple[float, float]],
+    fixed: dict[str, float],
+    seed: int,
+    quiet: bool,
+    json_out: bool,
+) -> None:
+    from ehsd.design.physical_tuning import tune_nonlinear
+
+    if cfg.physical is None:
+        raise ConfigError(
+            f"--nonlinear needs a physical drive: {cfg.source} has no physical sections "
+            '(add [supply], [fluid], [valve], [cylinder], [load], or [physical] preset = "paper"; '
+            "see examples/paper-physical.toml)"
+        )
+    with spinner(not quiet and sys.stderr.isatty(), "tuning on the physical drive…"):
+        result = tune_nonlinear(
+            cfg.physical,
+            kind,
+            constraints=constraints,
+            bounds=bounds,
+            fixed=fixed,
+            seed=seed,
+            step=cfg.step,
+            band=cfg.band,
+            reversal_tol=cfg.reversal_tol,
+        )
+    if json_out:
+        print_json(result.to_dict())
+    elif not quiet or not result.feasible:
+        _print_nonlinear(cfg, result, seed)
+    if not result.feasible:
+        fail(
+            f"no design within the bounds meets {constraints.describe()} on the physical "
+            "drive at both steps (widen the ranges or relax the constraints)",
+            EXIT_INFEASIBLE,
+        )
         raise typer.Exit(EXIT_INFEASIBLE)

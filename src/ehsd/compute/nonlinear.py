@@ -126,9 +126,11 @@ class NonlinearFigures:
     settling_time
         Last entry into the band around ``y_ss`` [s]; NaN if not settled by ``t_end``.
     overshoot
-        Largest excursion beyond ``y_ss`` [% of Δy].
+        Largest excursion beyond ``y_ss`` [% of Δy]; 0 below the integrator's resolution,
+        ``10 rtol`` of Δy.
     back_travel
-        Largest travel against the direction of the step after a forward motion [m].
+        Largest travel against the direction of the step after a forward motion [m]; 0
+        below ``10 rtol`` of Δy.
     rise_time
         10 % to 90 % of Δy [s] (NaN if 90 % is not reached).
     peak_current, peak_command
@@ -520,10 +522,16 @@ def nonlinear_step(
         return figs[:, j].reshape(shape)
 
     t90, t10 = col(kern.F_T90), col(kern.F_T10)
+    # below the integrator's resolution (10 rtol of the travel) an excursion is not one
+    travel = np.abs(yss_all - y0_all).reshape(shape)
+    over = col(kern.F_OVER)
+    over = np.where(over <= 1e3 * rtol, 0.0, over)
+    back = col(kern.F_BACK)
+    back = np.where(back <= 10.0 * rtol * travel, 0.0, back)
     figures = NonlinearFigures(
         settling_time=col(kern.F_TS),
-        overshoot=col(kern.F_OVER),
-        back_travel=col(kern.F_BACK),
+        overshoot=over,
+        back_travel=back,
         rise_time=np.where((t90 >= 0) & (t10 >= 0), t90 - t10, np.nan),
         peak_current=col(kern.F_IPEAK),
         peak_command=col(kern.F_ICMD),

@@ -1,0 +1,294 @@
+r"""Tuning on the physical drive: the machining constraints on the nonlinear response.
+
+:func:`tune_nonlinear` is :func:`ehsd.tune` with the figures of the nonlinear drive
+(:mod:`ehsd.compute.nonlinear`): the objective is the nonlinear settling time at the
+configured step (ties, as on a rate-limited step where the link cannot change it, broken
+by the settling time at the small step), and the constraints (no overshoot, no back travel
+beyond the reversal tolerance, the margins) must hold on the nonlinear response at the
+configured step *and* at a small step (where the drive is linear but for its current
+limit, which a derivative kick reaches first). The margins are those of the derived linear
+model (the loop's small-signal margins). The search is the same: differential evolution
+scored a whole population per batched call, then a batched pattern-search polish.
+
+Pure core: no files, no printing.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from scipy.optimize import differential_evolution
+
+from ehsd.compute.frequency import margins
+from ehsd.compute.nonlinear import NonlinearFigures, nonlinear_step
+from ehsd.compute.quality import REVERSAL_TOL, Relative, ReversalTol
+from ehsd.design.bounds import search_space
+from ehsd.design.constraints import Constraints
+from ehsd.errors import ParameterError
+from ehsd.model.links import Link, NoLink, link_class, make_link
+from ehsd.model.physical import PhysicalDrive, derive
+
+__all__ = ["SMALL_STEP", "TIE_BREAK", "NonlinearTuneResult", "tune_nonlinear"]
+
+#: The small step on which the constraints must hold too, as a fraction of the configured.
+SMALL_STEP = 1e-3
+#: Weight of the small step's settling time in the objective (a tie-break only).
+TIE_BREAK = 1e-3
+_PENALTY = 1e6
+
+
+@dataclass(frozen=True, eq=False)
+class NonlinearTuneResult:
+    """The best link on the physical drive.
+
+    Attributes
+    ----------
+    link
+        The tuned link.
+    figures, small
+        Its nonlinear figures at the configured step and at the small step.
+    baseline
+        The uncorrected drive's nonlinear figures at the configured step.
+    speedup
+        Baseline nonlinear settling time over the tuned one (what the link buys on the
+        physical drive).
+    linear_speedup
+        The same design's speed-up in the linear model.
+    feasible
+        Every constraint holds at both steps.
+    constraints
+        The constraints.
+    margins
+        Small-signal margins of the tuned design (:meth:`ehsd.Margins.record`).
+    bounds
+        The search bounds.
+    step, small_step
+        The two steps [V].
+    evaluations, seconds
+        Nonlinear responses computed and wall time.
+    """
+
+    link: Link
+    figures: NonlinearFigures
+    small: NonlinearFigures
+    baseline: NonlinearFigures
+    speedup: float
+    linear_speedup: float
+    feasible: bool
+    constraints: Constraints
+    margins: dict[str, Any]
+    bounds: dict[str, tuple[float, float]]
+    step: float
+    small_step: float
+    evaluations: int
+    seconds: float
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON form (SI units)."""
+        from ehsd.compute.quality import plain_value
+
+        return {
+            "link": self.link.describe(),
+            "nonlinear": {k: plain_value(v) for k, v in self.figures.item().items()},
+            "small_step": {k: plain_value(v) for k, v in self.small.item().items()},
+            "baseline": {k: plain_value(v) for k, v in self.baseline.item().items()},
+            "speedup": plain_value(self.speedup),
+            "linear_speedup": plain_value(self.linear_speedup),
+            "feasible": self.feasible,
+            "constraints": self.constraints.to_dict(),
+            "margins": self.margins,
+            "bounds": {k: list(v) for k, v in self.bounds.items()},
+            "step": self.step,
+            "small_step_V": self.small_step,
+            "evaluations": self.evaluations,
+            "seconds": self.seconds,
+        }
+
+
+def _shortfall(
+    f: NonlinearFigures, cons: Constraints, tol: ReversalTol, travel: float
+) -> np.ndarray:
+    """Violation of the step constraints per design, in % of the travel (inf: not settled)."""
+    over = np.asarray(f.overshoot, dtype=float)
+    back = np.asarray(f.back_travel, dtype=float)
+    v = np.maximum(0.0, over - cons.max_overshoot)
+    limit = math.inf
+    if cons.max_reversals == 0:
+        limit = tol.of(travel) if isinstance(tol, Relative) else float(tol)
+    if cons.max_back_travel is not None:
+        limit = min(limit, cons.max_back_travel)
+    if math.isfinite(limit):
+        v = v + 100.0 * np.maximum(0.0, back - limit) / travel
+    settled = np.isfinite(np.asarray(f.settling_time)) & ~np.asarray(f.failed)
+    out: np.ndarray = np.where(settled, v, np.inf)
+    return out
+
+
+def tune_nonlinear(
+    physical: PhysicalDrive,
+    link_type: str = "real-pd",
+    *,
+    constraints: Constraints | None = None,
+    bounds: dict[str, tuple[float, float]] | None = None,
+    fixed: dict[str, float] | None = None,
+    seed: int = 0,
+    popsize: int = 10,
+    maxiter: int = 25,
+    step: float = 27.0,
+    band: float = 0.02,
+    reversal_tol: ReversalTol = REVERSAL_TOL,
+    small_step: float | None = None,
+) -> NonlinearTuneResult:
+    """The fastest link on the physical drive under the machining constraints.
+
+    Parameters
+    ----------
+    physical
+        One physical drive.
+    link_type
+        The kind of correction to tune (series kinds and the additional feedbacks).
+    constraints
+        Default: no overshoot and no back travel beyond ``reversal_tol``.  A limit on
+        the speed against the step (``max_reverse_speed``) is not measured on the
+        nonlinear response and is refused; the margins are the linear model's.
+    bounds, fixed
+        As for :func:`ehsd.tune` (the default search space is that of the derived
+        linear model).
+    seed, popsize, maxiter
+        Of the differential evolution.
+    step, band, reversal_tol
+        The configured step [V], the settling band and the reversal tolerance.
+    small_step
+        The second step the constraints must hold at [V] (default ``1e-3·step``).
+
+    Raises
+    ------
+    ParameterError
+        For a kind with no parameters, a kind that changes the drive's blocks, or a
+        constraint the nonlinear figures do not measure.
+    """
+    t0 = time.perf_counter()
+    cons = constraints or Constraints()
+    if cons.max_reverse_speed is not None:
+        raise ParameterError(
+            "max_reverse_speed", cons.max_reverse_speed, "no limit with --nonlinear (not measured)"
+        )
+    cls = link_class(link_type)
+    if not cls.PARAMETERS:
+        raise ParameterError("link.type", link_type, "a link type with parameters")
+    if cls.entry == "drive":
+        raise ParameterError("link.type", link_type, "a series link or an additional feedback")
+    drive = derive(physical).drive
+    box, held = search_space(drive, link_type, bounds=bounds, fixed=fixed)
+    names = list(box)
+    lo = np.array([box[n][0] for n in names])
+    hi = np.array([box[n][1] for n in names])
+    small = SMALL_STEP * step if small_step is None else float(small_step)
+    travel = abs(step) / float(drive.k_fb)
+    travel_small = abs(small) / float(drive.k_fb)
+    base, _ = nonlinear_step(physical, NoLink(), step, band=band)
+    # a candidate slower than 3× the uncorrected drive cannot win: stop it there
+    ts_base = float(base.settling_time)
+    span = 3.0 * ts_base if math.isfinite(ts_base) else None
+    base_small, _ = nonlinear_step(physical, NoLink(), small, band=band)
+    ts_small = float(base_small.settling_time)
+    span_small = 3.0 * ts_small if math.isfinite(ts_small) else None
+    need_pm = cons.min_phase_margin is not None
+    need_gm = cons.min_gain_margin is not None
+    count = [0]
+
+    def link_of(x: np.ndarray) -> Link:
+        if x.ndim == 1:
+            return make_link(
+                link_type, **{n: float(v) for n, v in zip(names, x, strict=True)}, **held
+            )
+        return make_link(link_type, **{n: x[i] for i, n in enumerate(names)}, **held)
+
+    def evaluate(
+        x: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray, NonlinearFigures, NonlinearFigures]:
+        link = link_of(x)
+        f, _ = nonlinear_step(physical, link, step, band=band, t_end=span)
+        g, _ = nonlinear_step(physical, link, small, band=band, t_end=span_small)
+        count[0] += 2 * x.shape[1]
+        viol = _shortfall(f, cons, reversal_tol, travel)
+        viol = viol + _shortfall(g, cons, reversal_tol, travel_small)
+        if need_pm or need_gm:
+            ok = np.flatnonzero(viol == 0)
+            if ok.size:
+                mg = margins(drive, link.take(ok, (x.shape[1],)))
+                if need_pm:
+                    pm = np.asarray(mg.phase_margin_deg, dtype=float)
+                    viol[ok] += np.nan_to_num(np.maximum(0.0, cons.min_phase_margin - pm), nan=1e3)
+                if need_gm:
+                    gm = np.asarray(mg.gain_margin_db, dtype=float)
+                    viol[ok] += np.nan_to_num(np.maximum(0.0, cons.min_gain_margin - gm), nan=1e3)
+        # on a rate-limited step the settling time is nearly flat in the link's
+        # parameters: ties are broken by the small step's settling time
+        ts = np.asarray(f.settling_time, dtype=float) + TIE_BREAK * np.asarray(
+            g.settling_time, dtype=float
+        )
+        value = np.nan_to_num(ts, nan=_PENALTY)
+        return value, viol, f, g
+
+    def score(x: np.ndarray) -> np.ndarray:
+        x = np.atleast_2d(x)
+        value, viol, _, _ = evaluate(x)
+        out: np.ndarray = np.where(viol == 0, value, _PENALTY + np.minimum(viol, _PENALTY))
+        return out
+
+    res = differential_evolution(
+        score,
+        list(zip(lo, hi, strict=True)),
+        vectorized=True,
+        updating="deferred",
+        tol=1e-6,
+        polish=False,
+        init="sobol",
+        seed=seed,
+        popsize=popsize,
+        maxiter=maxiter,
+    )
+    best = np.asarray(res.x, dtype=float)
+    best_f = float(score(best[:, None])[0])
+    rng = np.random.default_rng(seed)
+    width = (hi - lo) * 0.02
+    for _ in range(20):  # batched pattern search, improving moves only
+        cloud = best[:, None] + width[:, None] * rng.uniform(-1.0, 1.0, (best.size, 24))
+        cloud = np.clip(cloud, lo[:, None], hi[:, None])
+        f = score(cloud)
+        j = int(np.argmin(f))
+        if f[j] < best_f:
+            best, best_f = cloud[:, j], float(f[j])
+        else:
+            width = width * 0.5
+        if np.all(width < 1e-7 * np.maximum(hi - lo, 1e-12)):
+            break
+    link = link_of(best)
+    figs, _ = nonlinear_step(physical, link, step, band=band)
+    small_figs, _ = nonlinear_step(physical, link, small, band=band)
+    from ehsd.compute.quality import step_quality
+
+    q_lin = step_quality(drive, link, step=step, band=band, reversal_tol=reversal_tol)
+    q_base = step_quality(drive, NoLink(), step=step, band=band, reversal_tol=reversal_tol)
+    ts = float(figs.settling_time)
+    return NonlinearTuneResult(
+        link=link,
+        figures=figs,
+        small=small_figs,
+        baseline=base,
+        speedup=ts_base / ts if ts > 0 else math.nan,
+        linear_speedup=float(q_base.settling_time) / float(q_lin.settling_time),
+        feasible=best_f < _PENALTY,
+        constraints=cons,
+        margins=margins(drive, link).record(),
+        bounds={n: (float(a), float(b)) for n, a, b in zip(names, lo, hi, strict=True)},
+        step=float(step),
+        small_step=small,
+        evaluations=count[0],
+        seconds=time.perf_counter() - t0,
+    )
