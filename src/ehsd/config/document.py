@@ -30,7 +30,7 @@ import stat
 import tomllib
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -48,6 +48,9 @@ from ehsd.model.physical import (
     physical_preset,
 )
 from ehsd.model.records import BatchRecord, as_field
+
+if TYPE_CHECKING:
+    from ehsd.compute.nonlinear import LoadForce
 
 __all__ = [
     "MAX_CONFIG_BYTES",
@@ -170,6 +173,10 @@ class Config:
     physical
         The physical drive the file describes, or None (a file of linear parameters).
         Without a ``drive`` given, ``drive`` is derived from it.
+    load
+        A change of the load force during the nonlinear response (``[load] step`` and
+        ``step_time``, or ``table``; :func:`ehsd.config.physical.read_load`), on top of
+        the physical drive's ``F_L``, or None.  Needs ``physical``.
 
     Raises
     ------
@@ -196,8 +203,11 @@ class Config:
     raw: dict[str, Any] = field(default_factory=dict)
     notes: tuple[str, ...] = ()
     physical: PhysicalDrive | None = None
+    load: LoadForce | None = None
 
     def __post_init__(self) -> None:
+        if self.load is not None and self.physical is None:
+            raise ParameterError("load", self.load, "a physical drive for it to act on")
         if self.drive is None:
             drive = _paper_drive() if self.physical is None else derive(self.physical).drive
             object.__setattr__(self, "drive", drive)
@@ -331,6 +341,7 @@ class Reader:
         for k, key in (
             *PHYSICAL_KEYS.items(),
             *((a.name, a.key) for a in _physical.ALTERNATIVES.values()),
+            *((name, f"load.{name}") for name in _physical.LOAD_PROFILE_KEYS),
         ):
             homes.setdefault(k, key.split(".")[0])
         for name, value in data.items():
@@ -531,6 +542,7 @@ def config_from_dict(data: Mapping[str, Any], source: str = "<dict>") -> Config:
         physical, derivation = derived
         drive = derivation.drive
         notes = tuple(f"{source}: {line}" for line in derivation.warnings)
+    load = None if physical is None else _physical.read_load(reader, data)
     link = reader.link(data)
     options, where = reader.options(data)
     try:
@@ -541,6 +553,7 @@ def config_from_dict(data: Mapping[str, Any], source: str = "<dict>") -> Config:
             raw=copy.deepcopy(dict(data)),
             notes=notes,
             physical=physical,
+            load=load,
             **options,  # step, ramp, band, reversal_tol
         )
     except ParameterError as exc:

@@ -31,6 +31,19 @@ without a preset every field without a default must be given.
 
 The table of these keys in the README is written from the declarations
 (``python -m ehsd.config.physical README.md``), like ``ehsd.config.reference``'s.
+
+Beside the drive's own ``load.F_L``, ``[load]`` may change the load force during a
+response (:func:`read_load`, used by the nonlinear simulation): a step ::
+
+    [load]
+    step = "2 kN"                # added to F_L from step_time on
+    step_time = "0.5 s"
+
+or a table of times and forces, linear between its rows, 0 before the first, the last
+force after it (a time written twice is a jump) ::
+
+    [load]
+    table = [["0 s", "0 N"], ["1 s", "2 kN"]]
 """
 
 from __future__ import annotations
@@ -56,12 +69,15 @@ from ehsd.model.physical import (
 from ehsd.model.records import Parameter
 
 if TYPE_CHECKING:  # the reader lives in document.py, which imports this module
+    from ehsd.compute.nonlinear import LoadForce
     from ehsd.config.document import Reader
 
 __all__ = [
     "ALTERNATIVES",
     "BEGIN",
     "END",
+    "LOAD_PROFILE_KEYS",
+    "MAX_LOAD_ROWS",
     "PRESET_KEY",
     "SECTIONS",
     "Alternative",
@@ -69,6 +85,7 @@ __all__ = [
     "field_keys",
     "markdown_physical",
     "present",
+    "read_load",
     "read_physical",
     "update_readme",
 ]
@@ -281,6 +298,8 @@ def read_physical(reader: Reader, data: Mapping[str, Any]) -> PhysicalInput | No
     for section in SECTIONS[:-1]:
         fields = [n for n, s in PHYSICAL_SECTIONS.items() if s == section]
         extra = [a.name for a in ALTERNATIVES.values() if a.section == section]
+        if section == "load":
+            extra += LOAD_PROFILE_KEYS
         reader.check_keys(tables.get(section, {}), section, (*fields, *extra))
     valve, cylinder = tables.get("valve", {}), tables.get("cylinder", {})
     _conflicts(reader, valve, cylinder)
@@ -454,6 +473,103 @@ def _rethrow(
     else:
         key, value = PHYSICAL_KEYS.get(name, exc.key), exc.value
     return reader.invalid(key, value, exc.expected)
+
+
+# --------------------------------------------------------------------------- the load
+
+#: The keys of ``[load]`` that change the load force during a response (:func:`read_load`).
+LOAD_PROFILE_KEYS: tuple[str, ...] = ("step", "step_time", "table")
+#: Most rows of ``load.table`` (the integrator looks the force up at every stage).
+MAX_LOAD_ROWS = 1000
+#: Largest load change [N]: the range of the drive's own load force.
+_MAX_FORCE = PhysicalDrive.PARAMETERS["F_L"].high
+_TABLE_EXAMPLE = '[["0 s", "0 N"], ["1 s", "2 kN"]]'
+
+
+def _load_time(reader: Reader, key: str, value: object) -> float:
+    t = reader.quantity(key, value, "s")
+    if not t >= 0:
+        raise reader.invalid(key, value, "a time >= 0, e.g. '0.5 s'")
+    return t
+
+
+def _load_force(reader: Reader, key: str, value: object) -> float:
+    f = reader.quantity(key, value, "N")
+    if not abs(f) <= _MAX_FORCE:
+        raise reader.invalid(key, value, f"a force within ±{_MAX_FORCE:g} N, e.g. '2 kN'")
+    return f
+
+
+def read_load(reader: Reader, data: Mapping[str, Any]) -> LoadForce | None:
+    """The change of the load force during a response that ``[load]`` of ``data``
+    describes, or None: ``step`` (a force [N], added at ``step_time`` [s]) or ``table``
+    (rows ``[time, force]``, times increasing, a time written twice a jump).
+
+    Raises
+    ------
+    ConfigError
+        One line naming the key and the value as written: a wrong unit or sign, half a
+        step, a step beside a table, a row that is no pair or goes back in time.
+
+    Examples
+    --------
+    >>> from ehsd.config.document import Reader
+    >>> read_load(Reader("f.toml"), {"load": {"step": "2 kN", "step_time": "0.5 s"}})
+    LoadForce(times=(0.5, 0.5), forces=(0.0, 2000.0))
+    >>> read_load(Reader("f.toml"), {"load": {"table": [["0 s", 0], ["1 s", "2 kN"]]}})
+    LoadForce(times=(0.0, 1.0), forces=(0.0, 2000.0))
+    >>> read_load(Reader("f.toml"), {"load": {"m": "10 kg"}}) is None
+    True
+    """
+    table = reader.section(data, "load") or {}
+    if not any(k in table for k in LOAD_PROFILE_KEYS):
+        return None
+    from ehsd.compute.nonlinear import LoadForce  # numba behind it: only when it is used
+
+    if "table" in table:
+        step = next((k for k in ("step", "step_time") if k in table), None)
+        if step is not None:
+            raise _conflict(
+                reader, f"load.{step}", "load.table", "a load change is a step or a table"
+            )
+        return LoadForce(*_load_rows(reader, table["table"]))
+    if "step" not in table:
+        raise reader.error(
+            "load.step: missing; expected a quantity in N (the change of the load force "
+            "at load.step_time)"
+        )
+    if "step_time" not in table:
+        raise reader.error(
+            "load.step_time: missing; expected a quantity in s (when load.step acts)"
+        )
+    force = _load_force(reader, "load.step", table["step"])
+    return LoadForce.step(force, at=_load_time(reader, "load.step_time", table["step_time"]))
+
+
+def _load_rows(reader: Reader, rows: object) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """The times and forces of ``load.table``, checked row by row."""
+    if not isinstance(rows, list) or not rows:
+        raise reader.invalid(
+            "load.table", rows, f"a list of [time, force] rows, e.g. {_TABLE_EXAMPLE}"
+        )
+    if len(rows) > MAX_LOAD_ROWS:
+        raise reader.invalid("load.table", f"{len(rows)} rows", f"at most {MAX_LOAD_ROWS} rows")
+    times: list[float] = []
+    forces: list[float] = []
+    for n, row in enumerate(rows, 1):
+        key = f"load.table row {n}"
+        if not isinstance(row, list) or len(row) != 2:
+            raise reader.invalid(key, row, 'a pair [time, force], e.g. ["1 s", "2 kN"]')
+        t = _load_time(reader, f"{key} time", row[0])
+        if times and t < times[-1]:
+            raise reader.invalid(
+                f"{key} time", row[0], f"a time >= the one of row {n - 1} ({times[-1]:g} s)"
+            )
+        if len(times) >= 2 and t == times[-1] == times[-2]:
+            raise reader.invalid(f"{key} time", row[0], "at most two rows at one time (a jump)")
+        times.append(t)
+        forces.append(_load_force(reader, f"{key} force", row[1]))
+    return tuple(times), tuple(forces)
 
 
 # --------------------------------------------------------------------------- the table
