@@ -71,3 +71,17 @@ def test_cli_tune_nonlinear_needs_a_physical_drive(capsys):
 def test_cli_tune_nonlinear_refuses_pareto(capsys):
     status, _, err = run(capsys, "tune", "examples/paper-physical.toml", "--nonlinear", "--pareto")
     assert status == 2 and "--nonlinear and --pareto cannot be combined" in err
+
+
+def test_margins_are_required_by_default_and_hold_at_the_optimum():
+    """Friction can damp a loop at the edge of stability: --nonlinear requires 30° and
+    6 dB of the small-signal loop unless told otherwise; the margins are recomputed."""
+    from ehsd.compute.frequency import margins
+    from ehsd.model.physical import derive
+
+    physical = load_config("examples/feed-drive.toml").physical
+    r = tune_nonlinear(physical, step=1.0, popsize=6, maxiter=8)
+    assert r.constraints.min_phase_margin == 30.0 and r.constraints.min_gain_margin == 6.0
+    mg = margins(derive(physical).drive, r.link)
+    assert float(mg.phase_margin_deg) >= 30.0 and float(mg.gain_margin_db) >= 6.0
+    assert r.feasible

@@ -261,6 +261,13 @@ def _print_nonlinear(cfg: ehsd.Config, result: NonlinearTuneResult, seed: int) -
         f"on the physical drive the link buys {fmt(phys, 3)}× at the configured step "
         f"(the linear model promises {fmt(lin, 3)}× for the same design)"
     )
+    if not result.baseline_feasible:
+        b = result.baseline_small.item()
+        out.print(
+            "the uncorrected drive does not meet the step constraints itself "
+            f"(at the small step: overshoot {fmt(float(b['overshoot']), 3)} %, back travel "
+            f"{fmt(1e6 * float(b['back_travel']), 3)} µm): the link is what makes it meet them"
+        )
     mg = result.margins
     out.print(
         f"small-signal margins: phase {fmt(mg['phase_margin_deg'], 4)}°, "
@@ -451,7 +458,7 @@ def tune(
         typer.Option(
             "--nonlinear",
             help="Tune on the physical drive's nonlinear response (needs physical sections): "
-            "its settling time at the step, the constraints at the step and at 1e-3 of it.",
+            "its settling time at the step, the constraints at the step and at 1e-2 of it.",
         ),
     ] = False,
     json_out: JsonOpt = False,

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -32,10 +32,20 @@ from ehsd.errors import ParameterError
 from ehsd.model.links import Link, NoLink, link_class, make_link
 from ehsd.model.physical import PhysicalDrive, derive
 
-__all__ = ["SMALL_STEP", "TIE_BREAK", "NonlinearTuneResult", "tune_nonlinear"]
+__all__ = [
+    "DEFAULT_PHASE_MARGIN",
+    "SMALL_STEP",
+    "TIE_BREAK",
+    "NonlinearTuneResult",
+    "tune_nonlinear",
+]
 
 #: The small step on which the constraints must hold too, as a fraction of the configured.
-SMALL_STEP = 1e-3
+SMALL_STEP = 1e-2
+#: Phase margin of the small-signal loop required unless another is given [deg].
+DEFAULT_PHASE_MARGIN = 30.0
+#: Gain margin of the small-signal loop required unless another is given [dB].
+DEFAULT_GAIN_MARGIN = 6.0
 #: Weight of the small step's settling time in the objective (a tie-break only).
 TIE_BREAK = 1e-3
 _PENALTY = 1e6
@@ -51,15 +61,17 @@ class NonlinearTuneResult:
         The tuned link.
     figures, small
         Its nonlinear figures at the configured step and at the small step.
-    baseline
-        The uncorrected drive's nonlinear figures at the configured step.
+    baseline, baseline_small
+        The uncorrected drive's nonlinear figures at the configured and the small step.
+    baseline_feasible
+        The uncorrected drive meets the step constraints at both steps.
     speedup
         Baseline nonlinear settling time over the tuned one (what the link buys on the
         physical drive).
     linear_speedup
         The same design's speed-up in the linear model.
     feasible
-        Every constraint holds at both steps.
+        Every constraint holds at both steps, and the derived linear loop is stable.
     constraints
         The constraints.
     margins
@@ -76,6 +88,8 @@ class NonlinearTuneResult:
     figures: NonlinearFigures
     small: NonlinearFigures
     baseline: NonlinearFigures
+    baseline_small: NonlinearFigures
+    baseline_feasible: bool
     speedup: float
     linear_speedup: float
     feasible: bool
@@ -96,6 +110,10 @@ class NonlinearTuneResult:
             "nonlinear": {k: plain_value(v) for k, v in self.figures.item().items()},
             "small_step": {k: plain_value(v) for k, v in self.small.item().items()},
             "baseline": {k: plain_value(v) for k, v in self.baseline.item().items()},
+            "baseline_small_step": {
+                k: plain_value(v) for k, v in self.baseline_small.item().items()
+            },
+            "baseline_feasible": self.baseline_feasible,
             "speedup": plain_value(self.speedup),
             "linear_speedup": plain_value(self.linear_speedup),
             "feasible": self.feasible,
@@ -128,6 +146,18 @@ def _shortfall(
     return out
 
 
+def _linear_stable(drive: Any, link: Link, n: int) -> np.ndarray:
+    """Routh–Hurwitz stability of the derived linear loop of each design."""
+    from ehsd.compute.kernels import hurwitz_many
+    from ehsd.model.transfer import closed_loop_polynomials
+
+    _, den = closed_loop_polynomials(drive, link)
+    den = np.ascontiguousarray(np.broadcast_to(den, (n, den.shape[-1])), dtype=float)
+    out = np.zeros(n, dtype=np.bool_)
+    hurwitz_many(den, out)
+    return out
+
+
 def tune_nonlinear(
     physical: PhysicalDrive,
     link_type: str = "real-pd",
@@ -152,7 +182,9 @@ def tune_nonlinear(
     link_type
         The kind of correction to tune (series kinds and the additional feedbacks).
     constraints
-        Default: no overshoot and no back travel beyond ``reversal_tol``.  A limit on
+        Default: no overshoot and no back travel beyond ``reversal_tol``; margins of the
+        small-signal loop of :data:`DEFAULT_PHASE_MARGIN` and :data:`DEFAULT_GAIN_MARGIN`
+        unless given (friction can hide a loop at the edge of stability).  A limit on
         the speed against the step (``max_reverse_speed``) is not measured on the
         nonlinear response and is refused; the margins are the linear model's.
     bounds, fixed
@@ -163,7 +195,7 @@ def tune_nonlinear(
     step, band, reversal_tol
         The configured step [V], the settling band and the reversal tolerance.
     small_step
-        The second step the constraints must hold at [V] (default ``1e-3·step``).
+        The second step the constraints must hold at [V] (default ``1e-2·step``).
 
     Raises
     ------
@@ -173,6 +205,12 @@ def tune_nonlinear(
     """
     t0 = time.perf_counter()
     cons = constraints or Constraints()
+    # friction damps what the small-signal loop does not: without margins the search finds
+    # loops at the edge of stability whose responses look clean
+    if cons.min_phase_margin is None:
+        cons = replace(cons, min_phase_margin=DEFAULT_PHASE_MARGIN)
+    if cons.min_gain_margin is None:
+        cons = replace(cons, min_gain_margin=DEFAULT_GAIN_MARGIN)
     if cons.max_reverse_speed is not None:
         raise ParameterError(
             "max_reverse_speed", cons.max_reverse_speed, "no limit with --nonlinear (not measured)"
@@ -217,6 +255,9 @@ def tune_nonlinear(
         count[0] += 2 * x.shape[1]
         viol = _shortfall(f, cons, reversal_tol, travel)
         viol = viol + _shortfall(g, cons, reversal_tol, travel_small)
+        # the small-signal loop must be stable: friction may hide an unstable linear loop
+        # in these responses, but not in the next one with another load or wear
+        viol = np.where(_linear_stable(drive, link, x.shape[1]), viol, np.inf)
         if need_pm or need_gm:
             ok = np.flatnonzero(viol == 0)
             if ok.size:
@@ -281,6 +322,12 @@ def tune_nonlinear(
         figures=figs,
         small=small_figs,
         baseline=base,
+        baseline_small=base_small,
+        baseline_feasible=bool(
+            _shortfall(base, cons, reversal_tol, travel)
+            + _shortfall(base_small, cons, reversal_tol, travel_small)
+            == 0
+        ),
         speedup=ts_base / ts if ts > 0 else math.nan,
         linear_speedup=float(q_base.settling_time) / float(q_lin.settling_time),
         feasible=best_f < _PENALTY,
