@@ -352,11 +352,13 @@ def test_warmup_compiles_every_kernel_the_commands_call(tmp_path: Path) -> None:
         before = _jit.compiled_signatures()
         called = set(json.loads({called!r}))
         uncompiled = sorted(n for n, d in _jit.dispatchers().items()
-                            if n in called and not d.signatures)
+                            if (n in called or n == "_nonlinear_kernel.integrate")
+                            and not d.signatures)
         runs = [["simulate", "--json"], ["simulate", "--T-in", "0.1 ms", "--json"],
                 ["sweep", "--k", "1:6:3", "--T", "0,0.04", "--json"],
                 ["simulate", "--k", "1", "--T", "0", "--ramp", "1", "--json"],
-                ["check-robust", "tol.toml", "--samples", "16", "--json"]]
+                ["check-robust", "tol.toml", "--samples", "16", "--json"],
+                ["simulate", "--nonlinear", "--step", "2.7 V", "--json"]]
         for args in runs:
             with contextlib.redirect_stdout(io.StringIO()):
                 assert main(args) == 0, args
@@ -384,7 +386,9 @@ def test_warmup_reports_the_cache(capsys: pytest.CaptureFixture[str]) -> None:
         "stability limit",
         "margins",
         "ramp error",
+        "nonlinear step",
     }
+    assert "_nonlinear_kernel.integrate" in d["kernels"]
     status, out, err = run(capsys, "warmup")
     assert status == 0 and out.startswith("numerical kernels ") and err == ""
 

@@ -230,12 +230,20 @@ def on_compile(callback: Callable[[], None]) -> Iterator[None]:
 
 
 def dispatchers() -> dict[str, Any]:
-    """The compiled functions of :mod:`ehsd.compute.kernels`, by name."""
+    """The compiled functions of :mod:`ehsd.compute.kernels`, by name, and those of the
+    nonlinear drive's :mod:`ehsd.compute._nonlinear_kernel`, by ``_nonlinear_kernel.name``
+    (its private helpers share names with the linear kernels' own)."""
     from numba.core.registry import CPUDispatcher
 
-    from ehsd.compute import kernels
+    from ehsd.compute import _nonlinear_kernel, kernels
 
-    return {n: f for n, f in vars(kernels).items() if isinstance(f, CPUDispatcher)}
+    found = {n: f for n, f in vars(kernels).items() if isinstance(f, CPUDispatcher)}
+    found.update(
+        (f"_nonlinear_kernel.{n}", f)
+        for n, f in vars(_nonlinear_kernel).items()
+        if isinstance(f, CPUDispatcher)
+    )
+    return found
 
 
 def compiled_signatures() -> dict[str, frozenset[str]]:
@@ -247,9 +255,10 @@ def compile_all(progress: Callable[[str, int, int], None] | None = None) -> dict
     """Compile every kernel for the argument types the library calls it with.
 
     Runs each computation of :mod:`ehsd.compute` that calls a kernel on a small problem
-    (the paper's drive with a real PD link and a lead-lag, a single design and a batch),
-    so that the compiled code lands in the cache (:data:`CACHE_DIR`) and a later run only
-    loads it.  Kernels already in the cache load in a moment.
+    (the paper's drive with a real PD link and a lead-lag, a single design and a batch;
+    a small nonlinear step of the physical preset ``paper``), so that the compiled code
+    lands in the cache (:data:`CACHE_DIR`) and a later run only loads it.  Kernels
+    already in the cache load in a moment.
 
     Parameters
     ----------
@@ -264,11 +273,13 @@ def compile_all(progress: Callable[[str, int, int], None] | None = None) -> dict
     import numpy as np
 
     from ehsd.compute.frequency import margins
+    from ehsd.compute.nonlinear import nonlinear_step
     from ehsd.compute.quality import following_error, step_quality
     from ehsd.compute.simulation import step_response
     from ehsd.compute.stability import stability_limit
     from ehsd.model.links import LeadLag, RealPD
     from ehsd.model.parameters import preset
+    from ehsd.model.physical import physical_preset
 
     drive = preset("paper")
     batch = RealPD(k=np.array([2.0, 6.0]), T=np.array([0.0, 0.04]))
@@ -282,6 +293,10 @@ def compile_all(progress: Callable[[str, int, int], None] | None = None) -> dict
         "stability limit": lambda: stability_limit(drive, "real-pd", "T", {"k": 6.0}),
         "margins": lambda: margins(drive, batch),
         "ramp error": lambda: following_error(drive, batch, rate=1.0),
+        # one signature serves every link, span, load and sampling (simulate --nonlinear)
+        "nonlinear step": lambda: nonlinear_step(
+            physical_preset("paper"), RealPD(k=6.0, T=0.04), 0.27, samples=3
+        ),
     }
     timings: dict[str, float] = {}
     for done, (stage, run) in enumerate(stages.items()):
