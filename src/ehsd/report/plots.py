@@ -43,6 +43,7 @@ if TYPE_CHECKING:
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
+    from ehsd.compute.nonlinear import NonlinearResponse
     from ehsd.design.choice import Choice
     from ehsd.design.robust import RobustCheck
     from ehsd.design.study import FrequencyStudy, InertiaStudy
@@ -56,6 +57,7 @@ __all__ = [
     "choice_figure",
     "inertia_figure",
     "map_figure",
+    "nonlinear_figure",
     "pareto_figure",
     "poles_figure",
     "render_figure",
@@ -291,6 +293,130 @@ def transient_figure(
             color="0.3",
         )
     fig.suptitle(title)
+    return fig
+
+
+def nonlinear_figure(
+    response: NonlinearResponse,
+    linear: Response | None = None,
+    *,
+    I_max: float | None = None,
+    band: float = 0.02,
+    zoom: float | None = None,
+    until: float | None = None,
+    marks: Sequence[float] = (),
+    title: str | None = None,
+) -> Figure:
+    r"""The nonlinear step response of one design over its linear one: displacement
+    :math:`\Delta y` [m], coil current :math:`i` [A] with :math:`\pm I_{max}`, and the chamber
+    pressures :math:`p_A, p_B` [MPa] (gauge) against time :math:`t` [s].
+
+    Parameters
+    ----------
+    response
+        The sampled nonlinear response of a single design
+        (:func:`ehsd.compute.nonlinear.nonlinear_step` with ``samples > 0``).
+    linear
+        The linear model's response of the same design (any uniform grid), or None.
+    I_max
+        The current limit [A], drawn as dashed lines at :math:`\pm I_{max}` (None: not drawn,
+        e.g. with the limit lifted).
+    band
+        Half-width of the settling band around the aim, fraction of Δy.
+    zoom
+        Also draw the first ``zoom`` seconds in a second column (the faster of two time
+        scales); None: one column.
+    until
+        The end of the time axis of the whole response [s] (default: the last sample).
+    marks
+        Times of a change of the load force [s], drawn as dotted vertical lines.
+    title
+        Figure title (default ``"Nonlinear step response"``).
+
+    Raises
+    ------
+    ParameterError
+        If ``response`` holds several designs or no samples.
+
+    Examples
+    --------
+    >>> from ehsd.compute.nonlinear import nonlinear_step
+    >>> from ehsd.model.physical import physical_preset
+    >>> import ehsd
+    >>> _, r = nonlinear_step(physical_preset("paper"), ehsd.NoLink(), 2.7, samples=201)
+    >>> fig = nonlinear_figure(r, I_max=1.0)
+    >>> [ax.get_ylabel() for ax in fig.axes]
+    ['displacement $\\Delta y$ [m]', 'coil current $i$ [A]', 'chamber pressure [MPa]']
+    """
+    t = np.asarray(response.t, dtype=float)
+    if response.states.shape[0] != 1 or t.size < 2:
+        raise ParameterError(
+            "response",
+            f"{response.states.shape[0]} designs, {t.size} samples",
+            "one design with samples",
+        )
+    dy = response.dy[0]
+    aim = float(response.y_ss[0] - response.y0[0])
+    current = response.state("i")[0]
+    p_A, p_B = response.state("p_A")[0] / 1e6, response.state("p_B")[0] / 1e6
+    end = float(t[-1]) if until is None or not 0 < until < t[-1] else float(until)
+    spans: list[float] = [end]
+    if zoom is not None and 0 < zoom < end:
+        spans.append(float(zoom))
+    fig = _new_figure(7.0 if len(spans) == 1 else 11.0, 7.5)
+    grid = np.asarray(
+        fig.subplots(3, len(spans), sharex="col", height_ratios=(2, 1, 1), squeeze=False)
+    )
+    for col, span in enumerate(spans):
+        top, mid, bottom = grid[:, col]
+        top.plot(t, dy, label="nonlinear (physical drive)", linewidth=1.4, color="C0")
+        if linear is not None:
+            tl, yl, _ = _single("linear", linear)
+            top.plot(tl, yl, label="linear model", linewidth=1.2, color="C1", linestyle="--")
+        _draw_band(top, [aim], band)
+        mid.plot(t, current, color="C0", linewidth=1.2, label="coil current")
+        if I_max is not None:
+            for sign in (1.0, -1.0):
+                mid.axhline(
+                    sign * I_max,
+                    color="C3",
+                    linestyle="--",
+                    linewidth=0.9,
+                    label=r"$\pm I_{max}$" if sign > 0 else None,
+                )
+        bottom.plot(t, p_A, color="C2", linewidth=1.2, label="$p_A$")
+        bottom.plot(t, p_B, color="C4", linewidth=1.2, label="$p_B$")
+        for ax in (top, mid, bottom):
+            for j, at in enumerate(sorted(set(marks))):
+                ax.axvline(
+                    at,
+                    color="0.3",
+                    linestyle=":",
+                    linewidth=1.0,
+                    label="load change" if ax is top and j == 0 else None,
+                )
+            ax.grid(True, linewidth=0.5, alpha=0.6)
+            ax.set_xlim(0.0, span)
+        bottom.set_xlabel(r"time $t$ [s]")
+        if col == 0:
+            top.set_ylabel(r"displacement $\Delta y$ [m]")
+            mid.set_ylabel(r"coil current $i$ [A]")
+            bottom.set_ylabel("chamber pressure [MPa]")
+            top.legend(loc="lower right", fontsize="small")
+            mid.legend(loc="best", fontsize="small")
+            bottom.legend(loc="best", fontsize="small")
+        if len(spans) > 1:
+            top.set_title("the whole response" if col == 0 else f"the first {span:.3g} s")
+        # the y range of what is in view (sharex keeps the columns' ranges apart)
+        inside = t <= span
+        for ax, values in ((mid, [current]), (bottom, [p_A, p_B])):
+            shown = np.concatenate([v[inside] for v in values])
+            if I_max is not None and ax is mid:
+                shown = np.concatenate([shown, [I_max, -I_max]])
+            lo, hi = float(np.min(shown)), float(np.max(shown))
+            pad = 0.08 * (hi - lo) if hi > lo else max(abs(hi), 1e-9) * 0.1
+            ax.set_ylim(lo - pad, hi + pad)
+    fig.suptitle(title if title is not None else "Nonlinear step response")
     return fig
 
 
