@@ -605,11 +605,13 @@ def simulate(
     poles with their natural frequency and damping.  An unstable design is reported with
     its poles (exit status 0).
 
-    With --nonlinear the physical drive of CONFIG is simulated (ehsd.nonlinear_step):
-    settling and rise time, overshoot and back travel beside the linear model's, the
-    peak current and how long the command was beyond I_max, the peak flow and velocity,
-    the chamber pressures, cavitation, the final error, and a verdict; [load] step or
-    table changes the load force during the response.
+    With --nonlinear the physical drive of CONFIG is simulated (the current limit, the
+    spool's stop, the orifices, both chambers, friction and end stops;
+    ehsd.compute.nonlinear.nonlinear_step): its settling and rise time, overshoot and
+    back travel beside the linear model's, the peak current and how long the command
+    was beyond I_max, the peak flow and velocity, the chamber pressures, cavitation,
+    the final error, and a verdict.  [load] step and step_time, or table, change the
+    load force during the response (not in the linear model).
     """
     from ehsd.report.plots import FIGURE_FORMATS
 
