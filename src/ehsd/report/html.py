@@ -35,12 +35,16 @@ class Table:
         Per column: right-aligned, tabular digits.
     classes
         Per row: a CSS class (``"unstable"``) or ``""``.
+    groups
+        A heading row above the header: ``(text, columns)`` per group of columns, from
+        the left (none if empty).
     """
 
     header: Sequence[Any]
     rows: Sequence[Sequence[Any]]
     numeric: Sequence[bool] = ()
     classes: Sequence[str] = field(default_factory=tuple)
+    groups: Sequence[tuple[Any, int]] = ()
 
     def is_numeric(self, column: int) -> bool:
         """Whether column ``column`` holds numbers."""
