@@ -22,10 +22,13 @@ from ehsd.report.text import plain_number
 
 if TYPE_CHECKING:
     from ehsd.design.choice import Choice
+    from ehsd.design.saturation import AmplitudeStudy
     from ehsd.design.study import StudyResult
     from ehsd.design.tuning import ParetoFront
 
 __all__ = [
+    "AMPLITUDE_COLUMNS",
+    "amplitude_csv",
     "choice_csv",
     "csv_text",
     "json_text",
@@ -165,7 +168,58 @@ def study_csv(result: StudyResult) -> dict[str, str]:
     out["poles.csv"] = csv_text(
         ["drive", "re [1/s]", "im [rad/s]", "natural_frequency [rad/s]", "damping [-]"], rows
     )[0]
+    if r.amplitude is not None:
+        out.update(amplitude_csv(r.amplitude))
     return out
+
+
+#: The physical drive's figures of the sweep's CSV, with their SI units (ASCII).
+AMPLITUDE_COLUMNS: tuple[tuple[str, str], ...] = (
+    ("settling_time", "s"),
+    ("overshoot", "%"),
+    ("back_travel", "m"),
+    ("peak_current", "A"),
+    ("peak_command", "A"),
+    ("saturated_time", "s"),
+    ("peak_flow", "m^3/s"),
+    ("peak_velocity", "m/s"),
+)
+
+
+def amplitude_csv(study: AmplitudeStudy) -> dict[str, str]:
+    """The amplitude study's data files: ``amplitude_sweep.csv`` and
+    ``amplitude_responses.csv``.
+
+    ``amplitude_sweep.csv`` has one row per step ΔU: the physical drive's figures
+    (:data:`AMPLITUDE_COLUMNS`) of the uncorrected drive (``baseline``) and of the link
+    (``corrected``), the speed-up between them, and the linear model's settling time and
+    overshoot (the same in every row: they do not depend on ΔU).
+    ``amplitude_responses.csv`` has the four responses at the configured step: linear
+    and physical (``nonlinear``), uncorrected and corrected.
+
+    Parameters
+    ----------
+    study
+        The amplitude study (:func:`ehsd.design.saturation.amplitude_study`).
+    """
+    a = study
+    n = np.asarray(a.steps).size
+    header = ["step [V]"]
+    columns: list[Any] = [np.asarray(a.steps, dtype=float)]
+    for name, figures in (("baseline", a.baseline), ("corrected", a.corrected)):
+        for quantity, unit in AMPLITUDE_COLUMNS:
+            header.append(f"{quantity} {name} [{unit}]")
+            columns.append(np.asarray(getattr(figures, quantity), dtype=float))
+    header.append("speedup [-]")
+    columns.append(np.asarray(a.speedup, dtype=float))
+    for name, linear in (("baseline", a.linear_baseline), ("corrected", a.linear_corrected)):
+        header += [f"linear settling_time {name} [s]", f"linear overshoot {name} [%]"]
+        columns += [np.full(n, linear["settling_time"]), np.full(n, linear["overshoot"])]
+    sweep, _ = csv_text(header, columns)
+    names = ["linear baseline", "linear corrected", "nonlinear baseline", "nonlinear corrected"]
+    y = np.asarray(a.y, dtype=float)
+    responses = _transients_csv(np.asarray(a.t), names, list(y))
+    return {"amplitude_sweep.csv": sweep, "amplitude_responses.csv": responses}
 
 
 def summary_json(result: StudyResult) -> str:
