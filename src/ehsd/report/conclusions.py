@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -20,6 +20,7 @@ from ehsd.model.links import NoLink
 from ehsd.report.text import cap, design_name, pct, plain_number, sig, times_text
 
 if TYPE_CHECKING:
+    from ehsd.design.saturation import AmplitudeStudy
     from ehsd.design.study import Family, StudyResult
 
 __all__ = [
@@ -34,6 +35,7 @@ __all__ = [
     "right_half",
     "summary_paragraph",
     "values_text",
+    "volts",
 ]
 
 #: A phase margin [deg] and gain margin [dB] below these are commonly held too small.
@@ -100,6 +102,9 @@ class Conclusions:
     ----------
     baseline, k_family, T_family, inertia, map, frequency
         The sentences of each study; the first sentence of each is its headline.
+    physical
+        With a physical drive, where the linear study holds on it (its headline is
+        :meth:`~ehsd.design.saturation.AmplitudeStudy.sentence`); empty without one.
     """
 
     baseline: list[str]
@@ -108,6 +113,7 @@ class Conclusions:
     inertia: list[str]
     map: list[str]
     frequency: list[str]
+    physical: list[str] = field(default_factory=list)
 
 
 def _baseline_sentences(r: StudyResult) -> list[str]:
@@ -528,6 +534,125 @@ def _frequency_sentences(r: StudyResult) -> list[str]:
     return out
 
 
+def volts(u: float) -> str:
+    """A step height with an SI prefix, as the amplitude study's sentence writes it:
+    ``1.3 mV``, ``27 V`` (one definition: :mod:`ehsd.design.saturation`'s)."""
+    from ehsd.design.saturation import _volts
+
+    return _volts(u)
+
+
+def _share(u: float, of: float) -> str:
+    """``u`` as a share of the configured step: ``2.1 %``, ``0.0049 %``."""
+    return f"{sig(100 * abs(u / of), 2)} % of the configured step"
+
+
+def _uncorrected_range_sentence(a: AmplitudeStudy) -> str:
+    """The uncorrected drive: how far its current and its figures stay linear."""
+    tol = f"{100 * a.tolerance:g} %"
+    if a.range_baseline >= abs(a.configured):
+        current = "its current stays within ±I_max at every step, the configured one included"
+    elif a.range_baseline > 0:
+        current = (
+            f"its current stays within ±I_max up to ΔU = {volts(a.range_baseline)} "
+            f"({_share(a.range_baseline, a.configured)})"
+        )
+    else:
+        current = "its current reaches I_max on any step"
+    if a.holds_baseline >= abs(a.configured):
+        holds = f"the linear figures hold within {tol} at every step"
+    elif a.holds_baseline > 0:
+        holds = (
+            f"the linear figures hold within {tol} up to ΔU = {volts(a.holds_baseline)} "
+            f"({_share(a.holds_baseline, a.configured)})"
+        )
+    else:
+        ts = float(np.asarray(a.baseline.settling_time)[0])
+        holds = (
+            f"the linear figures hold within {tol} at no step: already at the smallest, "
+            f"ΔU = {volts(float(a.steps[0]))}, it settles in {sig(ts)} s against the linear "
+            f"{sig(a.linear_baseline['settling_time'])} s"
+        )
+    return f"Without the link {current}, and {holds}."
+
+
+def _beyond_sentence(a: AmplitudeStudy) -> str | None:
+    """What the link buys on the steps beyond its linear range."""
+    du = np.abs(np.asarray(a.steps, dtype=float))
+    beyond = np.flatnonzero(du > a.range_corrected)
+    if beyond.size == 0:
+        return None
+    sp = np.asarray(a.speedup, dtype=float)[beyond]
+    if not np.all(np.isfinite(sp)):
+        return None
+    first, last = float(sp[0]), float(sp[-1])
+    than = "the uncorrected drive"
+    where = "the smallest step" if beyond[0] == 0 else "the first step beyond it"
+    text = (
+        f"Beyond the link's linear range it settles {times_text(first, than)} at {where}, "
+        f"ΔU = {volts(float(du[beyond[0]]))}, and {times_text(last, than)} at the configured "
+        f"{volts(abs(a.configured))}, where the linear model promises "
+        f"{sig(a.linear_speedup)} times at any step"
+    )
+    half = 0.5 * a.linear_speedup
+    keeps = sp >= half
+    if half > 1 and keeps[0] and not keeps.all():
+        upto = float(du[beyond[int(np.argmin(keeps)) - 1]])
+        text += f"; it keeps at least half of that ({sig(half)} times) up to ΔU = {volts(upto)}"
+    return text + "."
+
+
+def _saturation_sentence(a: AmplitudeStudy) -> str:
+    """The current limit at the configured step."""
+    sat_b = float(np.asarray(a.baseline.saturated_time)[-1])
+    sat_c = float(np.asarray(a.corrected.saturated_time)[-1])
+    ts_b = float(np.asarray(a.baseline.settling_time)[-1])
+    ts_c = float(np.asarray(a.corrected.settling_time)[-1])
+    v = max(
+        float(np.asarray(a.baseline.peak_velocity)[-1]),
+        float(np.asarray(a.corrected.peak_velocity)[-1]),
+    )
+    at = f"At the configured {volts(abs(a.configured))} step"
+    if sat_b == 0 and sat_c == 0:
+        return f"{at} the current command stays within ±I_max, with or without the link."
+    text = (
+        f"{at} the current command is beyond ±I_max for {sig(sat_b)} s without the link "
+        f"and for {sig(sat_c)} s with it (settling times {sig(ts_b)} s and {sig(ts_c)} s), "
+        f"and the piston moves at up to {sig(1e3 * v)} mm/s"
+    )
+    if sat_b >= 0.5 * ts_b and sat_c >= 0.5 * ts_c:
+        text += (
+            ": the step is rate-limited by the valve's flow at the current limit, with or "
+            "without the link"
+        )
+    return text + "."
+
+
+def _overshoot_sentence(a: AmplitudeStudy) -> str:
+    """The link's overshoot at the configured step, physical against linear."""
+    ov = float(np.asarray(a.corrected.overshoot)[-1])
+    ov_lin = a.linear_corrected["overshoot"]
+    at = f"at the configured {volts(abs(a.configured))} step"
+    if ov > 0:
+        text = f"On the physical drive the link overshoots by {pct(ov)} {at}"
+    else:
+        text = f"On the physical drive the link does not overshoot {at}"
+    lin = f"the linear model's {pct(ov_lin)}" if ov_lin > 0 else "none in the linear model"
+    return f"{text} ({lin})."
+
+
+def _physical_sentences(r: StudyResult) -> list[str]:
+    a = r.amplitude
+    if a is None:
+        return []
+    out = [a.sentence(), _uncorrected_range_sentence(a)]
+    beyond = _beyond_sentence(a)
+    if beyond is not None:
+        out.append(beyond)
+    out += [_saturation_sentence(a), _overshoot_sentence(a)]
+    return out
+
+
 def conclusions(result: StudyResult) -> Conclusions:
     """The sentences of conclusion of every study, computed from ``result``.
 
@@ -543,12 +668,14 @@ def conclusions(result: StudyResult) -> Conclusions:
         inertia=_inertia_sentences(result),
         map=_map_sentences(result),
         frequency=_frequency_sentences(result),
+        physical=_physical_sentences(result),
     )
 
 
 def summary_paragraph(result: StudyResult, report: str | os.PathLike[str] | None = None) -> str:
     """One paragraph: the speed-up, the stability limit, the fastest monotonic design, the
-    T_in threshold and where the report is.
+    T_in threshold, with a physical drive where the linear study holds on it
+    (:meth:`~ehsd.design.saturation.AmplitudeStudy.sentence`), and where the report is.
 
     Parameters
     ----------
@@ -558,7 +685,7 @@ def summary_paragraph(result: StudyResult, report: str | os.PathLike[str] | None
         The report's path, named in the last sentence (left out if None).
     """
     c = conclusions(result)
-    sentences = [c.baseline[0], c.T_family[0], c.map[0], c.inertia[0]]
+    sentences = [c.baseline[0], c.T_family[0], c.map[0], c.inertia[0], *c.physical[:1]]
     if report is not None:
         sentences.append(f"Report: {os.fspath(report)}")
     return " ".join(sentences)
