@@ -6,7 +6,8 @@ r"""The study's report: one directory written all at once, or not at all.
                     inline, no script, nothing fetched from a network)
     figures/        every figure as PNG (150 dpi) and SVG
     data/           the transients, the inertia study, the map, Bode data and poles as CSV,
-                    header lines with units
+                    header lines with units (with a physical drive also the sweep over
+                    the step's height and the responses at the configured step)
     summary.json    StudyResult.summary(), deterministic (identical input, identical bytes)
 
 Everything is built in a temporary sibling directory (``DIR.tmp-XXXX``) and then swapped
@@ -38,7 +39,7 @@ from ehsd.errors import OutputError
 from ehsd.model.links import RealPD
 from ehsd.model.parameters import DriveParameters
 from ehsd.model.transfer import transfer_function
-from ehsd.report import plots
+from ehsd.report import physical_plots, plots
 from ehsd.report.conclusions import (
     character,
     conclusions,
@@ -50,6 +51,7 @@ from ehsd.report.conclusions import (
     right_half,
     summary_paragraph,
     values_text,
+    volts,
 )
 from ehsd.report.data import metrics_csv, study_csv, summary_json
 from ehsd.report.definitions import html_text
@@ -71,13 +73,16 @@ from ehsd.report.text import (
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
+    from ehsd.design.saturation import AmplitudeStudy
     from ehsd.design.study import Family, StudyResult
 
 __all__ = [
     "DEFAULT_DIRECTORY",
     "FIGURES",
+    "PHYSICAL_FIGURES",
     "check_study_directory",
     "conclusions",
+    "figure_names",
     "metrics_csv",
     "report_html",
     "study_csv",
@@ -101,19 +106,24 @@ FIGURES = (
     "poles",
 )
 
-#: The sections of the page: anchor and title.
+#: The figures a physical drive adds (:mod:`ehsd.report.physical_plots`), after
+#: :data:`FIGURES`: the sweep over the step's height and the responses at the configured
+#: step.
+PHYSICAL_FIGURES = ("amplitude_sweep", "amplitude_responses")
+
+#: The sections of the page: anchor and title, without the number (given by the order).
 _SECTIONS = (
-    ("summary", "Summary"),
-    ("drive", "1. The drive and its correcting link"),
-    ("tf", "2. Transfer function, eq. (4)"),
-    ("baseline", "3. Uncorrected against corrected"),
-    ("family-k", "4. Family over k"),
-    ("family-T", "5. Family over T and the stability limit"),
-    ("inertia", "6. Inertia of the link, condition (3)"),
-    ("map", "7. The (k, T) map"),
-    ("frequency", "8. Frequency domain"),
-    ("definitions", "9. Definitions of the figures"),
-    ("run", "10. About this run"),
+    ("drive", "The drive and its correcting link"),
+    ("tf", "Transfer function, eq. (4)"),
+    ("baseline", "Uncorrected against corrected"),
+    ("family-k", "Family over k"),
+    ("family-T", "Family over T and the stability limit"),
+    ("inertia", "Inertia of the link, condition (3)"),
+    ("map", "The (k, T) map"),
+    ("frequency", "Frequency domain"),
+    ("physical", "The physical drive: where the linear study holds"),
+    ("definitions", "Definitions of the figures"),
+    ("run", "About this run"),
 )
 
 #: How each kind of correction enters the scheme, in the drive section's sentence.
@@ -126,6 +136,32 @@ _ENTRY_TEXT = {
 }
 
 Progress = Callable[[str, int, int], None]
+
+
+def figure_names(result: StudyResult) -> tuple[str, ...]:
+    """The figures of ``result``'s report, in its order: :data:`FIGURES`, and with a
+    physical drive :data:`PHYSICAL_FIGURES`.
+
+    Parameters
+    ----------
+    result
+        The study.
+    """
+    return FIGURES + (PHYSICAL_FIGURES if result.amplitude is not None else ())
+
+
+def _sections(result: StudyResult) -> tuple[dict[str, int], list[tuple[str, str]]]:
+    """The page's sections: each one's number, and the list of contents (anchor, numbered
+    title); the physical drive's only with one."""
+    shown = [
+        (anchor, title)
+        for anchor, title in _SECTIONS
+        if anchor != "physical" or result.amplitude is not None
+    ]
+    numbers = {anchor: i for i, (anchor, _) in enumerate(shown, start=1)}
+    contents = [("summary", "Summary")]
+    contents += [(anchor, f"{numbers[anchor]}. {title}") for anchor, title in shown]
+    return numbers, contents
 
 
 # --------------------------------------------------------------------------- figures
@@ -236,6 +272,19 @@ def study_figures(result: StudyResult) -> dict[str, Figure]:
     labels = ["none (uncorrected)", corrected]
     figures["bode"] = fg.bode_figure(r.frequency, labels)
     figures["poles"] = fg.poles_figure(r.frequency.poles, labels)
+    if r.amplitude is not None:
+        short = parameters_text(r.link, skip_idle_inertia=True)
+        names = ("none (uncorrected)", f"{r.link.kind} {short}" if short else r.link.kind)
+        figures["amplitude_sweep"] = physical_plots.amplitude_figure(
+            r.amplitude, labels=names, k_yu=float(r.drive.k_yu)
+        )
+        figures["amplitude_responses"] = physical_plots.amplitude_responses_figure(
+            r.amplitude,
+            labels=names,
+            steady_state=float(r.drive.k_yu) * r.step,
+            band=band,
+            linear=(r.t, r.y_baseline, r.y_corrected),
+        )
     return figures
 
 
@@ -504,6 +553,117 @@ def _frequency_tables(r: StudyResult) -> tuple[Table, Table]:
     return margins, Table(header, prow, [False, True, True, True])
 
 
+def _step_cell(u: float, none: str) -> str:
+    """A step height [V] of the key table: 3 significant digits, or why there is none."""
+    return sig(u, 3) if u > 0 else none
+
+
+def _physical(r: StudyResult, a: AmplitudeStudy) -> SimpleNamespace:
+    """The physical drive's section: the key figures and the sweep over ΔU."""
+    base, corr = a.baseline, a.corrected
+    link = parameters_text(r.link, number=plain_number, skip_idle_inertia=True) or r.link.kind
+    configured = volts(abs(a.configured))
+    tol = f"{100 * a.tolerance:g} %"
+
+    def last(values: Any) -> float:
+        return float(np.asarray(values)[-1])
+
+    key_rows = [
+        [
+            "linear range of ΔU: current command within ±I_max [V]",
+            _step_cell(a.range_baseline, "none"),
+            _step_cell(a.range_corrected, "none: an ideal derivative asks for an impulse"),
+        ],
+        [
+            f"the linear figures hold within {tol} up to ΔU [V]",
+            _step_cell(a.holds_baseline, "at no step"),
+            _step_cell(a.holds_corrected, "at no step"),
+        ],
+        [
+            f"settling time at ΔU = {configured}, linear model [s]",
+            table_number(a.linear_baseline["settling_time"]),
+            table_number(a.linear_corrected["settling_time"]),
+        ],
+        [
+            f"settling time at ΔU = {configured}, physical drive [s]",
+            table_number(last(base.settling_time)),
+            table_number(last(corr.settling_time)),
+        ],
+        [
+            f"overshoot at ΔU = {configured}, linear model [%]",
+            table_number(a.linear_baseline["overshoot"], 3),
+            table_number(a.linear_corrected["overshoot"], 3),
+        ],
+        [
+            f"overshoot at ΔU = {configured}, physical drive [%]",
+            table_number(last(base.overshoot), 3),
+            table_number(last(corr.overshoot), 3),
+        ],
+        [
+            f"current command beyond ±I_max at ΔU = {configured} [s]",
+            table_number(last(base.saturated_time), 3),
+            table_number(last(corr.saturated_time), 3),
+        ],
+        [
+            f"peak piston velocity at ΔU = {configured} [m/s]",
+            table_number(last(base.peak_velocity), 3),
+            table_number(last(corr.peak_velocity), 3),
+        ],
+    ]
+    key = Table(["figure", "uncorrected", link], key_rows, [False, True, True])
+    header = ["ΔU [V]"]
+    group = [
+        "settling time [s]",
+        "overshoot [%]",
+        "time beyond ±I_max [s]",
+        "peak current asked for [A]",
+    ]
+    header += group + group + ["speed-up [-]"]
+    rows: list[list[Any]] = [
+        [
+            Markup("<i>linear model, any ΔU</i>"),
+            table_number(a.linear_baseline["settling_time"]),
+            table_number(a.linear_baseline["overshoot"], 3),
+            "—",
+            "—",
+            table_number(a.linear_corrected["settling_time"]),
+            table_number(a.linear_corrected["overshoot"], 3),
+            "—",
+            "—",
+            table_number(a.linear_speedup, 3),
+        ]
+    ]
+    for i, u in enumerate(np.asarray(a.steps, dtype=float).tolist()):
+        row = [sig(u, 3)]
+        for f in (base, corr):
+            row += [
+                table_number(float(np.asarray(f.settling_time)[i])),
+                table_number(float(np.asarray(f.overshoot)[i]), 3),
+                table_number(float(np.asarray(f.saturated_time)[i]), 3),
+                table_number(float(np.asarray(f.peak_command)[i]), 3),
+            ]
+        row.append(table_number(float(np.asarray(a.speedup)[i]), 3))
+        rows.append(row)
+    sweep = Table(
+        header,
+        rows,
+        [True] * len(header),
+        groups=[("", 1), ("uncorrected", 4), (link, 4), ("", 1)],
+    )
+    return SimpleNamespace(
+        configured=configured,
+        smallest=volts(abs(float(a.steps[0]))),
+        points=int(np.asarray(a.steps).size),
+        link=link,
+        tolerance=tol,
+        key_table=key,
+        sweep_table=sweep,
+        impulse=a.range_corrected == 0,
+        linear_speedup=sig(a.linear_speedup),
+        physical_speedup=sig(a.physical_speedup),
+    )
+
+
 def _run_tables(timings: Mapping[str, float] | None) -> tuple[Table, Table | None]:
     import matplotlib
     import numba
@@ -543,7 +703,7 @@ def report_html(
     result
         The study.
     pngs
-        PNG bytes of every figure of :data:`FIGURES`.
+        PNG bytes of every figure of the report (:func:`figure_names`).
     timings
         Seconds per stage, shown in the last section (never in ``summary.json``).
     files
@@ -571,12 +731,29 @@ def report_html(
         "phase margins, crossover frequencies and closed-loop bandwidth.",
         "poles": "Closed-loop poles of the uncorrected and the corrected drive.",
     }
+    physical = None
+    if r.amplitude is not None:
+        physical = _physical(r, r.amplitude)
+        captions["amplitude_sweep"] = (
+            f"Settling time (log scale) and overshoot against the step ΔU from "
+            f"{physical.smallest} to the configured {physical.configured}: the linear model "
+            "(dashed, with the ±"
+            f"{physical.tolerance} band) and the physical drive (markers), uncorrected and "
+            f"with {name}; dotted, each one's linear range of ΔU; dash-dotted, the largest "
+            "step for which the linear figures hold."
+        )
+        captions["amplitude_responses"] = (
+            f"Step responses at the configured ΔU = {physical.configured}: the linear model "
+            "(dashed) and the physical drive (solid), uncorrected and with "
+            f"{name}, over the whole span and on a log time axis; dotted, the settling times."
+        )
     figures = {
         key: SimpleNamespace(
             name=key, uri=data_uri(pngs[key]), caption=captions[key], number=number
         )
-        for number, key in enumerate(FIGURES, start=1)
+        for number, key in enumerate(figure_names(r), start=1)
     }
+    numbers, contents = _sections(r)
     drive_table, link_table, inputs_table = _drive_tables(r)
     baseline_table = Table(
         ["drive", *(h for _, h, _ in _QUALITY_COLUMNS)],
@@ -603,7 +780,8 @@ def report_html(
         title=f"ehsd study: {name}",
         lead=f"{cap(name)}; step ΔU = {plain_number(r.step)} V; settling band "
         f"±{plain_number(100 * r.band)} %.",
-        sections=_SECTIONS,
+        sections=contents,
+        numbers=numbers,
         summary=[
             c.baseline[0],
             c.k_family[0],
@@ -611,6 +789,7 @@ def report_html(
             c.inertia[0],
             c.map[0],
             c.frequency[0],
+            *c.physical[:1],
         ],
         c=c,
         link=SimpleNamespace(
@@ -640,6 +819,7 @@ def report_html(
         designs_table=designs_table,
         margins_table=margins_table,
         poles_table=poles_table,
+        physical=physical,
         definitions=definitions,
         versions_table=versions_table,
         timings_table=timings_table,
@@ -696,7 +876,8 @@ def write_study(
     """
 
     target = check_study_directory(directory, force=force)
-    steps = [*(f"figure {n}" for n in FIGURES), "data", "report", "summary"]
+    names = figure_names(result)
+    steps = [*(f"figure {n}" for n in names), "data", "report", "summary"]
     done = iter(range(len(steps)))
 
     def tick(step: str) -> None:
@@ -710,7 +891,7 @@ def write_study(
         start = time.perf_counter()
         figures = study_figures(result)
         pngs: dict[str, bytes] = {}
-        for name in FIGURES:
+        for name in names:
             tick(f"figure {name}")
             blobs = plots.render_formats(figures[name], ("png", "svg"))
             pngs[name] = blobs["png"]
@@ -725,7 +906,7 @@ def write_study(
         spent["data"] = time.perf_counter() - start
         tick("report")
         start = time.perf_counter()
-        files = [f"figures/{n}.{ext}" for n in FIGURES for ext in ("png", "svg")]
+        files = [f"figures/{n}.{ext}" for n in names for ext in ("png", "svg")]
         files += [f"data/{n}" for n in data] + ["summary.json"]
         page = report_html(result, pngs, timings=spent, files=files)
         atomic_write(tmp / "report.html", page)
