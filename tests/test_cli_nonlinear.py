@@ -450,3 +450,95 @@ def test_the_plot_marks_the_load_change(
     (fig,) = drawn
     assert layout_problems(fig) == []
     assert "load change" in [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
+
+
+# ---------------------------------------------------------------- the verdict
+
+
+def _record(paper: Any, **changes: Any) -> dict[str, Any]:
+    """The paper's record of ``simulate --nonlinear`` with figures changed by hand
+    (``nonlinear__p_min``: the nonlinear figure ``p_min``)."""
+    from ehsd.cli.simulate import nonlinear_record
+
+    config = paper["config"]
+    figures, _ = nonlinear_step(config.physical, config.link, config.step, band=config.band)
+    quality = step_quality(
+        config.drive, config.link, step=config.step, band=config.band, reversal_tol=1e-6
+    )
+    record = nonlinear_record(config, figures, quality, limit_current=True)
+    for key, value in changes.items():
+        part, name = key.split("__")
+        record[part][name] = value
+    return record
+
+
+def test_the_verdict_of_a_step_within_the_limits(paper: Any) -> None:
+    from ehsd.cli.simulate import verdict
+
+    ts = paper["linear"]["settling_time"]
+    record = _record(
+        paper,
+        nonlinear__saturated_time=0.0,
+        nonlinear__peak_current=0.25,
+        nonlinear__settling_time=1.03 * ts,
+    )
+    assert verdict(record) == (
+        "the current stays within ±I_max = 1 A (peak 0.25 A); the linear settling time "
+        f"holds: {fmt(ts, 3)} s linear, {fmt(1.03 * ts, 3)} s nonlinear (+3 %)"
+    )
+
+
+def test_the_verdict_names_a_failed_run_cavitation_a_reversal_and_an_unstable_model(
+    paper: Any,
+) -> None:
+    from ehsd.cli.simulate import verdict
+
+    record = _record(
+        paper,
+        nonlinear__failed=True,
+        nonlinear__steps=2_000_000.0,
+        nonlinear__cavitation=True,
+        nonlinear__p_min=-0.09e6,
+        linear__stable=False,
+        linear__settling_time=None,
+        linear__no_reversal=True,
+    )
+    clauses = verdict(record).split("; ")
+    assert clauses[0] == (
+        "the integrator stopped at its step limit (2000000 steps) before t_end = 12.6 s: "
+        "the figures cover the part simulated"
+    )
+    assert clauses[1].startswith("the current saturates for 4.48 s: the step is rate-limited")
+    assert clauses[2:] == [
+        "the linear model is unstable",
+        "the physical drive settles in 4.41 s",
+        "no reversal holds on the linear model but not on the physical drive "
+        "(back travel 11.04 µm > 1 µm)",
+        "a chamber cavitates (lowest pressure -0.09 MPa)",
+    ]
+
+
+def test_a_relative_reversal_tolerance_is_a_fraction_of_the_travel(
+    capsys: pytest.CaptureFixture[str], paper: Any
+) -> None:
+    d = run_json(capsys, "simulate", PAPER, "--nonlinear", "--reversal-tol", "0.1 %")
+    assert d["reversal_tol"] == pytest.approx(0.001 * 0.25, rel=1e-12)
+    back = paper["nonlinear"]["back_travel"]
+    assert 1e-6 < back <= 0.001 * 0.25  # fails at 1 µm, holds at 0.1 % of Δy
+    assert d["nonlinear"]["no_reversal"] is True
+    assert d["linear"]["no_reversal"] is False
+    assert d["verdict"].endswith(
+        "no reversal fails on the linear model but holds on the physical drive "
+        "(back travel 11.04 µm ≤ 250 µm)"
+    )
+
+
+def test_the_linear_simulate_writes_its_output_file_and_json_even_when_quiet(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    target = tmp_path / "lin.txt"
+    status, out, err = run(capsys, "simulate", "-o", str(target))
+    assert (status, out, err) == (0, "", f"ehsd: wrote {target}\n")
+    assert target.read_text(encoding="utf-8").startswith("link: real-pd k = 6, T = 0.04 s")
+    status, out, err = run(capsys, "simulate", "--json", "--quiet")
+    assert status == 0 and err == "" and json.loads(out)["stable"] is True

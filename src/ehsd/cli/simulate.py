@@ -264,7 +264,9 @@ def verdict(record: Mapping[str, Any]) -> str:
             f"the nonlinear response does not settle within t_end = {fmt(nl['t_end'], 3)} s "
             f"(final error {fmt(nl['final_error'], 3)} m)"
         )
-    elif linear_ok:
+    elif not linear_ok:
+        clauses.append(f"the physical drive settles in {fmt(ts_n, 3)} s")
+    else:
         holds = abs(ts_n / ts_l - 1) <= _HOLDS
         if holds:
             clauses.append(
@@ -278,16 +280,16 @@ def verdict(record: Mapping[str, Any]) -> str:
             )
     if lin["no_reversal"] is not None and lin["no_reversal"] != nl["no_reversal"]:
         tol = tolerance_text(record["reversal_tol"])
-        back = fmt(nl["back_travel"], 3)
+        back = tolerance_text(nl["back_travel"])
         if lin["no_reversal"]:
             clauses.append(
                 f"no reversal holds on the linear model but not on the physical drive "
-                f"(back travel {back} m > {tol})"
+                f"(back travel {back} > {tol})"
             )
         else:
             clauses.append(
                 f"no reversal fails on the linear model but holds on the physical drive "
-                f"(back travel {back} m ≤ {tol})"
+                f"(back travel {back} ≤ {tol})"
             )
     if nl["cavitation"]:
         clauses.append(f"a chamber cavitates (lowest pressure {fmt(nl['p_min'] / 1e6, 3)} MPa)")
