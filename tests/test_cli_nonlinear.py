@@ -542,3 +542,28 @@ def test_the_linear_simulate_writes_its_output_file_and_json_even_when_quiet(
     assert target.read_text(encoding="utf-8").startswith("link: real-pd k = 6, T = 0.04 s")
     status, out, err = run(capsys, "simulate", "--json", "--quiet")
     assert status == 0 and err == "" and json.loads(out)["stable"] is True
+
+
+def test_a_wound_up_integral_action_gets_a_longer_span_and_its_overshoot_named(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    """A PID link in the saturation winds up: it settles after the default span, which
+    is then taken 4 times (once), and overshoots far beyond its linear overshoot."""
+    path = write(
+        tmp_path,
+        '[physical]\npreset = "paper"\n[link]\ntype = "pid"\nk_p = 1.5\nk_i = 0.5\n'
+        'k_d = 0.01\nT_f = "1 ms"\n[input]\nstep = "2.7 V"\n',
+    )
+    config = load_config(path)
+    assert config.physical is not None
+    short, _ = nonlinear_step(config.physical, config.link, config.step)
+    assert math.isnan(float(short.settling_time))
+    longer, _ = nonlinear_step(
+        config.physical, config.link, config.step, t_end=4 * float(short.t_end)
+    )
+    d = run_json(capsys, "simulate", path, "--nonlinear")
+    nl = {k: v for k, v in d["nonlinear"].items() if k != "no_reversal"}
+    assert nl == {k: _plain(v) for k, v in longer.item().items()}
+    over_l, over_n = d["linear"]["overshoot_percent"], d["nonlinear"]["overshoot"]
+    assert over_n > over_l + 1
+    assert d["verdict"].endswith(f"; the overshoot {fmt(over_l, 3)} % becomes {fmt(over_n, 3)} %")

@@ -57,6 +57,10 @@ _PHYSICAL_PRESET = "paper"
 #: Samples of the nonlinear response drawn by ``--plot`` (dense enough for a zoom on the
 #: linear transient, which can be a hundred times faster).
 _PLOT_SAMPLES = 20001
+#: The verdict names an overshoot larger than the linear one by this [percentage points].
+_OVERSHOOT_POINTS = 1.0
+#: How much longer the default span becomes, once, when the response has not settled.
+_LONGER = 4.0
 #: A linear figure "holds" on the physical drive within this relative difference.
 _HOLDS = 0.10
 #: The current saturates "for the travel" (a rate-limited step) when it is beyond I_max
@@ -216,8 +220,9 @@ def verdict(record: Mapping[str, Any]) -> str:
 
     ``record`` is :func:`nonlinear_record`'s.  The sentence names the saturation of the
     current (and the rate limit ``Q_max/A`` when the step is slewed at it), the settling
-    time linear against nonlinear, a machining rule that holds on one model only, and a
-    chamber that cavitates.
+    time linear against nonlinear, an overshoot larger by more than a percentage point
+    than the linear one (an integral action wound up in the saturation), "no reversal"
+    holding on one model only, and a chamber that cavitates.
     """
     lin, nl = record["linear"], record["nonlinear"]
     ts_l, ts_n = lin["settling_time"], nl["settling_time"]
@@ -278,6 +283,10 @@ def verdict(record: Mapping[str, Any]) -> str:
                 f"the linear settling time {fmt(ts_l, 3)} s becomes {fmt(ts_n, 3)} s "
                 f"{_change(ts_l, ts_n)}"
             )
+    over_l, over_n = lin["overshoot_percent"], nl["overshoot"]
+    if linear_ok and over_l is not None and over_n is not None:
+        if over_n - over_l > _OVERSHOOT_POINTS:
+            clauses.append(f"the overshoot {fmt(over_l, 3)} % becomes {fmt(over_n, 3)} %")
     if lin["no_reversal"] is not None and lin["no_reversal"] != nl["no_reversal"]:
         tol = tolerance_text(record["reversal_tol"])
         back = tolerance_text(nl["back_travel"])
@@ -437,12 +446,20 @@ def _run_nonlinear(
                 f"{cfg.source}: {ParameterError('input.step', written, exc.expected)}"
             ) from None
 
-    span = t_end
-    if span is None and cfg.load is not None and cfg.load.times:
+    if t_end is not None:
+        return run(t_end, samples)
+    figures, response = run(None, 0)
+    span = float(np.asarray(figures.t_end).ravel()[0])
+    if cfg.load is not None and cfg.load.times:
         # the default span follows the step; a load change later is seen, and recovered
-        default = float(np.asarray(run(None, 0)[0].t_end).ravel()[0])
-        span = default + max(cfg.load.times)
-    return run(span, samples)
+        span += max(cfg.load.times)
+        figures, response = run(span, 0)
+    if not np.isfinite(figures.settling_time).all() and not figures.failed.any():
+        # the default span is the slew and the loop's small-signal settling; an integral
+        # action wound up in the saturation takes longer: give it that time, once
+        span *= _LONGER
+        figures, response = run(span, 0)
+    return run(span, samples) if samples else (figures, response)
 
 
 def _written_step(cfg: Config) -> object:
@@ -584,7 +601,8 @@ def simulate(
             "--t-end",
             metavar="TIME",
             help="With --nonlinear: the simulated span [s], e.g. '5 s' (default: the slew "
-            "at Q_max/A and the loop's settling).",
+            "at Q_max/A and the loop's settling, after the last load change; 4 times "
+            "that if the response has not settled).",
         ),
     ] = None,
     json_out: JsonOpt = False,
