@@ -56,3 +56,16 @@ def test_the_paper_step_is_rate_limited_with_and_without_the_link():
     assert a.linear_speedup > 4.0
     assert "instead of the linear" in a.sentence()
     assert math.isfinite(a.record()["physical_speedup"])
+
+
+def test_linear_range_leaves_the_command_that_holds_the_load():
+    """A load held against leakage needs a current at rest, I_N x_0: the step has
+    I_max - |I_N x_0| left, at k_eb per volt for the uncorrected block."""
+    from ehsd.config.document import load_config
+    from ehsd.model.physical import operating_point
+
+    physical = load_config("examples/feed-drive.toml").physical
+    held = float(physical.I_N) * float(operating_point(physical).x[0])
+    assert held != 0.0
+    want = (float(physical.I_max) - abs(held)) / float(physical.k_eb)
+    assert linear_range(physical, NoLink()) == pytest.approx(want, rel=1e-6)

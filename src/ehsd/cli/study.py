@@ -100,12 +100,13 @@ def study(
             progress=stage,
             physical=cfg.physical,
         )
-        stage("report", 6, 6)
+        stages = 7 if cfg.physical is not None else 6
+        stage("report", stages, stages)
         timings.pop("report", None)
 
         def writing(name: str, done: int, total: int) -> None:
             if bar is not None:
-                bar(f"report: {name}", 6 + done / total, 7)
+                bar(f"report: {name}", stages + done / total, stages + 1)
 
         report.write_study(result, target, force=force, timings=timings, progress=writing)
     if json_out:

@@ -30,7 +30,8 @@ N_P = 35
 # ------------------------------------------------------------------ figure slots
 F_TS, F_OVER, F_BACK, F_T10, F_T90, F_IPEAK, F_ICMD, F_TSAT = 0, 1, 2, 3, 4, 5, 6, 7
 F_QPEAK, F_VPEAK, F_PMIN, F_PMAX, F_YEND, F_STEPS, F_CAV, F_FAIL = 8, 9, 10, 11, 12, 13, 14, 15
-N_F = 16
+F_DCMD = 16
+N_F = 17
 
 #: Absolute pressure below which the oil is taken to cavitate, as a fraction of p_atm.
 CAVITATION_BAND = 0.1
@@ -308,6 +309,8 @@ def _one(
     back = 0.0
     i_peak = abs(z[ii])
     icmd_peak = abs(aux[0])
+    i_rest = P[P_IN] * z0[ix]  # the command that held the spool before the step
+    dcmd_peak = abs(aux[0] - i_rest)
     t_sat = 0.0
     sat0 = abs(aux[0]) > P[P_IMAX] if P[P_LIMIT] > 0 else False
     q_peak = max(abs(aux[2]), abs(aux[3]))
@@ -434,6 +437,7 @@ def _one(
         # peaks
         i_peak = max(i_peak, abs(znew[ii]))
         icmd_peak = max(icmd_peak, abs(aux1[0]))
+        dcmd_peak = max(dcmd_peak, abs(aux1[0] - i_rest))
         if P[P_LIMIT] > 0:
             sat1 = abs(aux1[0]) > P[P_IMAX]
             if sat0 and sat1:
@@ -474,6 +478,7 @@ def _one(
     fig[F_T90] = t90
     fig[F_IPEAK] = i_peak
     fig[F_ICMD] = icmd_peak
+    fig[F_DCMD] = dcmd_peak
     fig[F_TSAT] = t_sat
     fig[F_QPEAK] = q_peak
     fig[F_VPEAK] = v_peak

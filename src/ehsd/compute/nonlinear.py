@@ -135,6 +135,8 @@ class NonlinearFigures:
         10 % to 90 % of Δy [s] (NaN if 90 % is not reached).
     peak_current, peak_command
         Largest coil current and largest current the block asked for [A].
+    command_change
+        Largest change of the command from the current that held the drive at rest [A].
     saturated_time
         Time the command spent beyond the current limit [s].
     peak_flow
@@ -161,6 +163,7 @@ class NonlinearFigures:
     rise_time: FloatArray
     peak_current: FloatArray
     peak_command: FloatArray
+    command_change: FloatArray
     saturated_time: FloatArray
     peak_flow: FloatArray
     peak_velocity: FloatArray
@@ -535,6 +538,7 @@ def nonlinear_step(
         rise_time=np.where((t90 >= 0) & (t10 >= 0), t90 - t10, np.nan),
         peak_current=col(kern.F_IPEAK),
         peak_command=col(kern.F_ICMD),
+        command_change=col(kern.F_DCMD),
         saturated_time=col(kern.F_TSAT),
         peak_flow=col(kern.F_QPEAK),
         peak_velocity=col(kern.F_VPEAK),

@@ -46,6 +46,9 @@ SMALL_STEP = 1e-2
 DEFAULT_PHASE_MARGIN = 30.0
 #: Gain margin of the small-signal loop required unless another is given [dB].
 DEFAULT_GAIN_MARGIN = 6.0
+#: Integration steps a candidate may take, in multiples of the uncorrected drive's: more
+#: means a link mode far faster than the drive (condition (3) taken to the extreme).
+STEP_BUDGET = 20
 #: Weight of the small step's settling time in the objective (a tie-break only).
 TIE_BREAK = 1e-3
 _PENALTY = 1e6
@@ -229,6 +232,9 @@ def tune_nonlinear(
     travel = abs(step) / float(drive.k_fb)
     travel_small = abs(small) / float(drive.k_fb)
     base, _ = nonlinear_step(physical, NoLink(), step, band=band)
+    # a design that needs far more integration steps than the uncorrected drive has a
+    # link mode far faster than the drive (a time constant near 0): it is not scored
+    budget = STEP_BUDGET * max(int(base.steps), 1000)
     # a candidate slower than 3× the uncorrected drive cannot win: stop it there
     ts_base = float(base.settling_time)
     span = 3.0 * ts_base if math.isfinite(ts_base) else None
@@ -250,8 +256,8 @@ def tune_nonlinear(
         x: np.ndarray,
     ) -> tuple[np.ndarray, np.ndarray, NonlinearFigures, NonlinearFigures]:
         link = link_of(x)
-        f, _ = nonlinear_step(physical, link, step, band=band, t_end=span)
-        g, _ = nonlinear_step(physical, link, small, band=band, t_end=span_small)
+        f, _ = nonlinear_step(physical, link, step, band=band, t_end=span, max_steps=budget)
+        g, _ = nonlinear_step(physical, link, small, band=band, t_end=span_small, max_steps=budget)
         count[0] += 2 * x.shape[1]
         viol = _shortfall(f, cons, reversal_tol, travel)
         viol = viol + _shortfall(g, cons, reversal_tol, travel_small)

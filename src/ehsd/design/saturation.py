@@ -33,7 +33,7 @@ from ehsd.compute.simulation import step_response
 from ehsd.errors import ParameterError
 from ehsd.model.links import Link, NoLink
 from ehsd.model.parameters import DriveParameters
-from ehsd.model.physical import PhysicalDrive
+from ehsd.model.physical import PhysicalDrive, operating_point
 from ehsd.model.records import FloatArray
 
 __all__ = ["AMPLITUDE_TOLERANCE", "AmplitudeStudy", "amplitude_study", "linear_range"]
@@ -46,16 +46,23 @@ SMALLEST = 1e-4
 
 
 def linear_range(physical: PhysicalDrive, link: Link) -> float:
-    """The largest step ΔU [V] whose current command stays within ±I_max: I_max over the
-    linear loop's peak command per volt (0 for an ideal derivative, whose command is an
+    """The largest step ΔU [V] whose current command stays within ±I_max: the headroom
+    left by the command at rest, I_max - |i_c(0)|, over the linear loop's peak command per
+    volt (0 for an ideal derivative, whose command is an
     impulse).  Measured on the physical drive at a tiny step with the limit lifted."""
     real = link.take([0], (1,)).realise()
     if float(real.E[0]) != 0.0:
         return 0.0
+    # the command at rest (a load or a leakage held by an open spool) leaves I_max - |i_c0|
+    # for the step, whose command changes by ΔU times the loop's peak per volt
     probe = 1e-6
-    fig, _ = nonlinear_step(physical, link, probe, limit_current=False)
-    per_volt = float(fig.peak_command) / probe
-    return float(physical.I_max) / per_volt if per_volt > 0 else math.inf
+    f, _ = nonlinear_step(physical, link, probe, limit_current=False)
+    per_volt = float(f.command_change) / probe
+    rest_x = operating_point(physical).x[0]
+    headroom = float(physical.I_max) - abs(float(physical.I_N) * float(rest_x))
+    if headroom <= 0:
+        return 0.0
+    return headroom / per_volt if per_volt > 0 else math.inf
 
 
 @dataclass(frozen=True, eq=False)
@@ -126,10 +133,10 @@ class AmplitudeStudy:
                 f"ΔU = {_volts(self.range_corrected)}"
             )
         holds = (
-            f"the linear figures hold within {self.tolerance:.0%} up to "
+            f"the linear figures hold within {100 * self.tolerance:g} % up to "
             f"ΔU = {_volts(self.holds_corrected)}"
             if self.holds_corrected > 0
-            else f"the linear figures do not hold within {self.tolerance:.0%} at any step"
+            else f"the linear figures do not hold within {100 * self.tolerance:g} % at any step"
         )
         if self.holds_corrected >= self.configured:
             return (
