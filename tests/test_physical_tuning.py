@@ -85,3 +85,32 @@ def test_margins_are_required_by_default_and_hold_at_the_optimum():
     mg = margins(derive(physical).drive, r.link)
     assert float(mg.phase_margin_deg) >= 30.0 and float(mg.gain_margin_db) >= 6.0
     assert r.feasible
+
+
+def test_choose_nonlinear_ranks_on_the_physical_drive(capsys, tmp_path):
+    """Every kind rides the rate limit at 27 V: the ranking is flat and says so; the
+    ranking's settling times are the nonlinear responses of the tuned links."""
+    out_dir = tmp_path / "c"
+    status, out, err = run(
+        capsys,
+        "choose",
+        "examples/paper-physical.toml",
+        "--nonlinear",
+        "--kinds",
+        "none,ideal-pd",
+        "-o",
+        str(out_dir),
+        "--json",
+    )
+    assert status == 0, err
+    data = json.loads(out)
+    physical = load_config("examples/paper-physical.toml").physical
+    for row in data["ranking"]:
+        link = make_link(
+            row["link"]["type"], **{k: v for k, v in row["link"].items() if k != "type"}
+        )
+        f, _ = nonlinear_step(physical, link, 27.0)
+        assert row["settling_time"] == pytest.approx(float(f.settling_time), rel=1e-9)
+    assert "rate-limited" in data["recommendation"]
+    assert json.loads((out_dir / "choice.json").read_text())["nonlinear"] is True
+    assert (out_dir / "ranking.csv").read_text().startswith("rank,kind,feasible")

@@ -43,6 +43,7 @@ _EXAMPLES = """Examples:
   ehsd choose --kinds real-pd,lead-lag,acceleration-fb --max-overshoot 1 --max-reversals 1
   ehsd choose drive.toml --samples 1000   # robust columns over the [tolerances]
   ehsd choose --objective criterion --min-phase-margin 60 --json
+  ehsd choose examples/paper-physical.toml --nonlinear   # ranked on the physical drive
 """
 
 #: The columns of the ranking on a terminal; a header's line break is where a narrow
@@ -188,6 +189,14 @@ def choose(
         ),
     ] = CHOICE_DIRECTORY,
     force: ForceOpt = False,
+    nonlinear: Annotated[
+        bool,
+        typer.Option(
+            "--nonlinear",
+            help="Tune and rank on the physical drive's nonlinear response (needs physical "
+            "sections); writes DIR/choice.json and DIR/ranking.csv.",
+        ),
+    ] = False,
     json_out: JsonOpt = False,
     quiet: QuietOpt = False,
 ) -> None:
@@ -203,7 +212,10 @@ def choose(
     design is also checked over N drives (worst case, violating fraction); --robust tunes
     over them.  Writes DIR/report.html, DIR/transients.png/.svg/.csv (the best transient
     of each kind), DIR/ranking.csv and DIR/choice.json at once.  When no kind meets the
-    constraints the files are still written and the exit status is 3.
+    constraints the files are still written and the exit status is 3.  With --nonlinear
+    each kind is tuned as `ehsd tune --nonlinear` does (the nonlinear settling time at the
+    step, the constraints there and at 1e-2 of it, small-signal margins of 30° and 6 dB
+    unless given) and ranked by its settling time on the physical drive.
     """
     requests.check_samples("--samples", samples or 0, tuning=robust)
     target = check_output_directory(output, force=force, what="the choice")
@@ -226,6 +238,16 @@ def choose(
     if scatter is None and (samples is not None or robust):
         requests.need_tolerances(cfg, "--robust" if robust else "--samples")
     chosen_seed = seed if seed is not None else settings.get("seed", 0)
+    if nonlinear:
+        for given, flag in ((samples, "--samples"), (robust or None, "--robust")):
+            if given is not None:
+                raise ConfigError(f"--nonlinear and {flag} cannot be combined")
+        if objective is not None and goal != "settling_time":
+            raise ConfigError(
+                f"--objective = {goal!r}: --nonlinear minimises the settling time (omit it)"
+            )
+        _choose_nonlinear(cfg, chosen, constraints, t_in, chosen_seed, target, quiet, json_out)
+        return
     with stage_bar(not quiet and sys.stderr.isatty(), "choose") as bar:
 
         def stage(kind: str, done: int, total: int) -> None:
@@ -260,6 +282,132 @@ def choose(
         fail(
             f"no kind of correction meets {constraints.describe()} within its bounds; "
             f"the ranking is in {path} (relax the constraints)",
+            EXIT_INFEASIBLE,
+        )
+        raise typer.Exit(EXIT_INFEASIBLE)
+
+
+def _choose_nonlinear(
+    cfg: ehsd.Config,
+    kinds: tuple[str, ...],
+    constraints: ehsd.Constraints,
+    t_in: float | None,
+    seed: int,
+    target: Path,
+    quiet: bool,
+    json_out: bool,
+) -> None:
+    from rich import box
+    from rich.table import Table
+
+    from ehsd.design.physical_choice import choose_nonlinear
+    from ehsd.report.data import csv_text, json_text
+    from ehsd.report.files import write_directory
+
+    if cfg.physical is None:
+        raise ConfigError(
+            f"--nonlinear needs a physical drive: {cfg.source} has no physical sections "
+            '(add [supply], [fluid], [valve], [cylinder], [load], or [physical] preset = "paper"; '
+            "see examples/paper-physical.toml)"
+        )
+    with stage_bar(not quiet and sys.stderr.isatty(), "choose") as bar:
+
+        def stage(kind: str, done: int, total: int) -> None:
+            if bar is not None:
+                bar(f"tuning {kind} on the physical drive", done, total + 1)
+
+        result = choose_nonlinear(
+            cfg.physical,
+            kinds=kinds,
+            constraints=constraints,
+            T_in=t_in,
+            seed=seed,
+            step=cfg.step,
+            band=cfg.band,
+            reversal_tol=cfg.reversal_tol,
+            progress=stage,
+        )
+        rows = result.ranking
+        header = (
+            "rank",
+            "kind",
+            "feasible",
+            "settling_time_s",
+            "linear_settling_time_s",
+            "overshoot_percent",
+            "back_travel_m",
+            "peak_command_A",
+            "saturated_time_s",
+            "phase_margin_deg",
+            "gain_margin_db",
+            "parameters",
+        )
+        columns = [
+            list(range(1, len(rows) + 1)),
+            [c.kind for c in rows],
+            [c.feasible for c in rows],
+            [c.settling_time for c in rows],
+            [c.linear_settling_time for c in rows],
+            [float(c.figures.overshoot) for c in rows],
+            [float(c.figures.back_travel) for c in rows],
+            [float(c.figures.peak_command) for c in rows],
+            [float(c.figures.saturated_time) for c in rows],
+            [c.phase_margin_deg for c in rows],
+            [c.gain_margin_db for c in rows],
+            [parameters_text(c.link) for c in rows],
+        ]
+        ranking_csv, _ = csv_text(header, columns)
+        path = write_directory(
+            target,
+            {"choice.json": json_text(result.to_dict()), "ranking.csv": ranking_csv},
+            what="the choice",
+        )
+    if json_out:
+        print_json({**result.to_dict(), "directory": str(path)})
+    elif not quiet or not result.best.feasible:
+        out = console()
+        out.print(
+            f"drive: {cfg.source} (physical); step {fmt(result.step, 4)} V, constraints also "
+            f"at {fmt(result.small_step, 4)} V: {result.constraints.describe()}"
+        )
+        table = Table(
+            title="Kinds of correction on the physical drive",
+            title_justify="left",
+            box=box.SIMPLE_HEAD,
+        )
+        for h in (
+            "#",
+            "kind",
+            "parameters",
+            "settling\n[s]",
+            "linear\n[s]",
+            "peak command\n[A]",
+            "beyond I_max\n[s]",
+            "PM\n[°]",
+            "GM\n[dB]",
+            "meets",
+        ):
+            table.add_column(h)
+        for i, c in enumerate(rows, 1):
+            table.add_row(
+                str(i),
+                c.kind,
+                parameters_text(c.link),
+                fmt(c.settling_time, 4),
+                fmt(c.linear_settling_time, 4),
+                fmt(float(c.figures.peak_command), 3),
+                fmt(float(c.figures.saturated_time), 3),
+                fmt(c.phase_margin_deg, 3),
+                fmt(c.gain_margin_db, 3),
+                "yes" if c.feasible else "no",
+            )
+        out.print(table)
+        paragraph(result.recommendation())
+        out.print(f"wrote {path}/choice.json, ranking.csv ({fmt(result.seconds, 3)} s)")
+    if not result.best.feasible:
+        fail(
+            f"no kind of correction meets {result.constraints.describe()} on the physical "
+            f"drive; the ranking is in {path} (relax the constraints)",
             EXIT_INFEASIBLE,
         )
         raise typer.Exit(EXIT_INFEASIBLE)

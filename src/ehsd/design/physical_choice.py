@@ -116,12 +116,12 @@ class NonlinearChoice:
             f"(settling in {best.settling_time:.4g} s at {self.step:.4g} V"
         )
         if base is not None and best.kind != "none" and math.isfinite(base.settling_time):
-            text += f", {base.settling_time / best.settling_time:.3g}× the uncorrected drive's"
+            text += f", {base.settling_time / best.settling_time:.2f}× the uncorrected drive's"
         text += ")."
         feasible = [c.settling_time for c in self.ranking if c.feasible]
         if len(feasible) > 1 and max(feasible) <= (1 + FLAT) * min(feasible):
             text += (
-                f" Every kind that meets the constraints settles within {FLAT:.0%} of it: "
+                f" Every kind that meets the constraints settles within {100 * FLAT:g} % of it: "
                 "at this step the drive is rate-limited by its valve (the current "
                 "saturates), so the correction does not change the settling; it does on "
                 "smaller steps (ehsd study shows where)."
