@@ -258,8 +258,8 @@ def _print_nonlinear(cfg: ehsd.Config, result: NonlinearTuneResult, seed: int) -
     out.print(table)
     phys, lin = result.speedup, result.linear_speedup
     out.print(
-        f"on the physical drive the link buys {fmt(phys, 3)}× at the configured step "
-        f"(the linear model promises {fmt(lin, 3)}× for the same design)"
+        f"on the physical drive the link buys {phys:.2f}× at the configured step "
+        f"(the linear model promises {lin:.2f}× for the same design)"
     )
     if not result.baseline_feasible:
         b = result.baseline_small.item()
