@@ -6,9 +6,9 @@ links (k, T) — 40 × 25 = 1000 designs by default, T_in held at its config def
 ideal PD) or at ``--T-in``.
 
 (a) ehsd: ``nonlinear_step(physical, RealPD(k=K, T=T, T_in=...), 27.0)``: one compiled,
-    parallel call for the whole grid (adaptive Dormand–Prince 5(4), rtol 1e-7, every
-    figure followed on the fly); the first call (compile or cache load) is apart, then
-    best of ``--repeat``.
+    parallel call for the whole grid (adaptive Dormand–Prince 5(4), or with ``--method
+    rosenbrock`` the linearly implicit Rodas4; rtol 1e-7, every figure followed on the
+    fly); the first call (compile or cache load) is apart, then best of ``--repeat``.
 (b) the reference, what a user would write without ehsd: the same equations
     (``reference_rhs``, the compiled right-hand side called from Python: the reference is
     not handicapped by a Python right-hand side) integrated by ``solve_ivp`` (LSODA,
@@ -23,6 +23,7 @@ Usage::
 
     PYTHONPATH=src python3 benchmarks/bench_nonlinear.py [--budget 40] [--repeat 3]
                                                         [--T-in 0] [--json]
+                                                        [--method dopri5|rosenbrock]
 """
 
 from __future__ import annotations
@@ -62,6 +63,7 @@ def main() -> None:
     ap.add_argument("--budget", type=int, default=40, help="designs run by the reference")
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--T-in", type=float, default=0.0, dest="T_in")
+    ap.add_argument("--method", default="dopri5", choices=("dopri5", "rosenbrock"))
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
     physical = physical_preset("paper")
@@ -70,7 +72,7 @@ def main() -> None:
     n = k.size
     step = 27.0
     t0 = time.perf_counter()
-    nonlinear_step(physical, grid.take([0], (n,)), step)
+    nonlinear_step(physical, grid.take([0], (n,)), step, method=args.method)
     first = time.perf_counter() - t0
     ours = []
     refs = []
@@ -80,7 +82,7 @@ def main() -> None:
     agree = []
     for _ in range(args.repeat):  # interleaved: both see the same state of the machine
         t0 = time.perf_counter()
-        figs, _ = nonlinear_step(physical, grid, step)
+        figs, _ = nonlinear_step(physical, grid, step, method=args.method)
         ours.append(time.perf_counter() - t0)
         t0 = time.perf_counter()
         agree = []
@@ -98,6 +100,7 @@ def main() -> None:
     result = {
         "designs": n,
         "T_in": args.T_in,
+        "method": args.method,
         "first_call_s": first,
         "ehsd_s": {"min": min(ours), "median": statistics.median(ours)},
         "ehsd_ms_per_design": 1e3 * per_design,
@@ -112,7 +115,10 @@ def main() -> None:
     if args.json:
         print(json.dumps(result, indent=2))
         return
-    print(f"nonlinear step, paper's physical drive, 27 V, {n} real PD designs (T_in = {args.T_in})")
+    print(
+        f"nonlinear step, paper's physical drive, 27 V, {n} real PD designs "
+        f"(T_in = {args.T_in}, {args.method})"
+    )
     print(f"  first call (compile or cache load): {first:.2f} s")
     print(
         f"  ehsd batch: {min(ours):.3f} s min, {statistics.median(ours):.3f} s median "

@@ -5,7 +5,9 @@ The equations are documented in :mod:`ehsd.compute.nonlinear`; this module holds
 numba code only: the right-hand side :func:`rhs` of one design (also called from Python
 by the scipy reference), and :func:`integrate`, an adaptive Dormand–Prince 5(4) scheme
 run in parallel over designs, that follows every figure of the response on the fly
-(band crossings, extrema and peaks located on the step's cubic Hermite interpolant).
+(band crossings, extrema and peaks located on the step's cubic Hermite interpolant);
+:func:`integrate_rosenbrock` is the same with the linearly implicit, L-stable Rodas4,
+whose step the spool's fast mode does not limit.
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ from numba import prange
 
 from ehsd.compute._jit import njit
 
-__all__ = ["CAVITATION_BAND", "N_F", "N_P", "integrate", "orifice", "rhs"]
+__all__ = ["CAVITATION_BAND", "N_F", "N_P", "integrate", "integrate_rosenbrock", "orifice", "rhs"]
 
 # ------------------------------------------------------------------ parameter slots
 P_PS, P_PT, P_PATM, P_BETA = 0, 1, 2, 3
@@ -522,6 +524,425 @@ def integrate(
     for d in prange(N):
         oz = out_z[d] if store else out_z[0]
         _one(
+            P[d],
+            LA[d],
+            LB[d],
+            LC[d],
+            LD[d],
+            FA[d],
+            FB[d],
+            FC[d],
+            FD[d],
+            fsig,
+            z0[d],
+            scale[d],
+            y_ss[d],
+            band,
+            t_end[d],
+            rtol,
+            lt,
+            lf,
+            out_t,
+            oz,
+            store,
+            figs[d],
+            max_steps,
+        )
+
+
+# ------------------------------------------------------------------ Rosenbrock (Rodas4)
+# Rodas4 (Hairer & Wanner, Solving ODEs II, 2nd ed., Springer 1996, sec. IV.7): a
+# stiffly accurate, L-stable Rosenbrock method of order 4 with 6 stages and an embedded
+# order-3 solution.  Coefficients in the transformed form of KPP's Rosenbrock integrator
+# (A. Sandu, the Kinetic PreProcessor; e.g. lanl/palm_lanl,
+# trunk/UTIL/chemistry/gasphase_preproc/kpp4palm/templates/rosenbrock_vec.f90, ``Rodas4``):
+#   (I/(h g) - J) U_i = f(t + alpha_i h, z + sum_j a_ij U_j) + sum_j c_ij/h U_j
+#                       + h gamma_i df/dt,
+#   z_new = z + sum_i m_i U_i,   error = sum_i e_i U_i (= U_6).
+_RG = 0.25
+_RALPHA = np.array([0.0, 0.386, 0.210, 0.630, 1.0, 1.0])
+_RGAMMA = np.array([0.25, -0.1043, 0.1035, -0.3620000000000023e-01, 0.0, 0.0])
+_RA = np.zeros((6, 6))
+_RA[1, 0] = 0.1544000000000000e01
+_RA[2, 0] = 0.9466785280815826e00
+_RA[2, 1] = 0.2557011698983284e00
+_RA[3, 0] = 0.3314825187068521e01
+_RA[3, 1] = 0.2896124015972201e01
+_RA[3, 2] = 0.9986419139977817e00
+_RA[4, 0] = 0.1221224509226641e01
+_RA[4, 1] = 0.6019134481288629e01
+_RA[4, 2] = 0.1253708332932087e02
+_RA[4, 3] = -0.6878860361058950e00
+_RA[5, :4] = _RA[4, :4]
+_RA[5, 4] = 1.0
+_RC = np.zeros((6, 6))
+_RC[1, 0] = -0.5668800000000000e01
+_RC[2, 0] = -0.2430093356833875e01
+_RC[2, 1] = -0.2063599157091915e00
+_RC[3, 0] = -0.1073529058151375e00
+_RC[3, 1] = -0.9594562251023355e01
+_RC[3, 2] = -0.2047028614809616e02
+_RC[4, 0] = 0.7496443313967647e01
+_RC[4, 1] = -0.1024680431464352e02
+_RC[4, 2] = -0.3399990352819905e02
+_RC[4, 3] = 0.1170890893206160e02
+_RC[5, 0] = 0.8083246795921522e01
+_RC[5, 1] = -0.7981132988064893e01
+_RC[5, 2] = -0.3152159432874371e02
+_RC[5, 3] = 0.1631930543123136e02
+_RC[5, 4] = -0.6058818238834054e01
+_RM = np.array([_RA[4, 0], _RA[4, 1], _RA[4, 2], _RA[4, 3], 1.0, 1.0])
+
+
+@njit(cache=True)
+def _lu_factor(M: np.ndarray, piv: np.ndarray) -> bool:
+    """In place LU of the small dense M with partial pivoting (rows swapped, ``piv``
+    records them); False if a pivot is 0."""
+    n = M.shape[0]
+    for c in range(n):
+        p = c
+        best = abs(M[c, c])
+        for r in range(c + 1, n):
+            if abs(M[r, c]) > best:
+                best = abs(M[r, c])
+                p = r
+        piv[c] = p
+        if best == 0.0 or not math.isfinite(best):
+            return False
+        if p != c:
+            for j in range(n):
+                M[c, j], M[p, j] = M[p, j], M[c, j]
+        inv = 1.0 / M[c, c]
+        for r in range(c + 1, n):
+            f = M[r, c] * inv
+            M[r, c] = f
+            if f != 0.0:
+                for j in range(c + 1, n):
+                    M[r, j] -= f * M[c, j]
+    return True
+
+
+@njit(cache=True)
+def _lu_apply(M: np.ndarray, piv: np.ndarray, b: np.ndarray) -> None:
+    """Solve in place with the factors of :func:`_lu_factor`."""
+    n = M.shape[0]
+    for c in range(n):
+        p = piv[c]
+        if p != c:
+            b[c], b[p] = b[p], b[c]
+    for r in range(1, n):
+        s = b[r]
+        for k in range(r):
+            s -= M[r, k] * b[k]
+        b[r] = s
+    for r in range(n - 1, -1, -1):
+        s = b[r]
+        for k in range(r + 1, n):
+            s -= M[r, k] * b[k]
+        b[r] = s / M[r, r]
+
+
+@njit(cache=True)
+def _one_ros(
+    P: np.ndarray,
+    LA: np.ndarray,
+    LB: np.ndarray,
+    LC: np.ndarray,
+    LD: float,
+    FA: np.ndarray,
+    FB: np.ndarray,
+    FC: np.ndarray,
+    FD: float,
+    fsig: int,
+    z0: np.ndarray,
+    scale: np.ndarray,
+    y_ss: float,
+    band: float,
+    t_end: float,
+    rtol: float,
+    lt: np.ndarray,
+    lf: np.ndarray,
+    out_t: np.ndarray,
+    out_z: np.ndarray,
+    store: bool,
+    fig: np.ndarray,
+    max_steps: int,
+) -> None:
+    """:func:`_one` with the Rodas4 step: the same figures, stop and breakpoints."""
+    n = z0.size
+    m = LA.shape[0]
+    iy, iv, ii, ix, iw = m + 6, m + 5, m, m + 1, m + 2
+    ipA, ipB = m + 3, m + 4
+    z = z0.copy()
+    f0 = np.empty(n)
+    f1 = np.empty(n)
+    ft = np.empty(n)
+    ftmp = np.empty(n)
+    U = np.empty((6, n))
+    J = np.empty((n, n))
+    G = np.empty((n, n))
+    piv = np.zeros(n, dtype=np.int64)
+    aux = np.empty(5)
+    aux1 = np.empty(5)
+    auxj = np.empty(5)
+    zt = np.empty(n)
+    znew = np.empty(n)
+    rhs(0.0, z, P, LA, LB, LC, LD, FA, FB, FC, FD, fsig, lt, lf, False, f0, aux)
+    dy_ref = y_ss - P[P_Y0]
+    sgn = 1.0 if dy_ref >= 0.0 else -1.0
+    amp = abs(dy_ref)
+    tol_band = band * amp
+    # figures
+    t_in = 0.0  # last entry into the band
+    inside = abs(z[iy] - y_ss) <= tol_band
+    t10 = -1.0
+    t90 = -1.0
+    s_max = 0.0  # running maximum of the signed displacement
+    back = 0.0
+    i_peak = abs(z[ii])
+    icmd_peak = abs(aux[0])
+    i_rest = P[P_IN] * z0[ix]  # the command that held the spool before the step
+    dcmd_peak = abs(aux[0] - i_rest)
+    t_sat = 0.0
+    sat0 = abs(aux[0]) > P[P_IMAX] if P[P_LIMIT] > 0 else False
+    q_peak = max(abs(aux[2]), abs(aux[3]))
+    v_peak = abs(z[iv])
+    p_min = min(z[ipA], z[ipB])
+    p_max = max(z[ipA], z[ipB])
+    tau = min(P[P_T2A], P[P_TCW])
+    h = min(tau * 0.05, t_end)
+    t = 0.0
+    k_out = 0
+    n_out = out_t.size
+    if store:
+        while k_out < n_out and out_t[k_out] <= 0.0:
+            for j in range(n):
+                out_z[k_out, j] = z[j]
+            k_out += 1
+    jb = 0
+    steps = 0
+    fail = 0.0
+    need_jac = True
+    while t < t_end:
+        if steps >= max_steps:
+            fail = 1.0
+            break
+        t_stop = t_end
+        while jb < lt.size and lt[jb] <= t:
+            jb += 1
+        if jb < lt.size and lt[jb] < t_stop:
+            t_stop = lt[jb]
+        hh = min(h, t_stop - t)
+        last = hh >= t_stop - t
+        if need_jac:  # forward differences at the step's start (kept over rejections)
+            for k in range(n):
+                for j in range(n):
+                    zt[j] = z[j]
+                d = 1.5e-8 * max(abs(z[k]), scale[k] / rtol, 1e-300)
+                zt[k] = z[k] + d
+                d = zt[k] - z[k]
+                rhs(t, zt, P, LA, LB, LC, LD, FA, FB, FC, FD, fsig, lt, lf, False, ftmp, auxj)
+                for j in range(n):
+                    J[j, k] = (ftmp[j] - f0[j]) / d
+            need_jac = False
+        # the load's rate (piecewise linear in time: exact by a difference inside the piece)
+        for j in range(n):
+            ft[j] = 0.0
+        if lt.size > 0:
+            dt = 0.5 * (t_stop - t)
+            rhs(t + dt, z, P, LA, LB, LC, LD, FA, FB, FC, FD, fsig, lt, lf, True, ftmp, auxj)
+            for j in range(n):
+                ft[j] = (ftmp[j] - f0[j]) / dt
+        gi = 1.0 / (hh * _RG)
+        for r in range(n):
+            for c in range(n):
+                G[r, c] = -J[r, c]
+            G[r, r] += gi
+        ok = _lu_factor(G, piv)
+        err = np.inf
+        if ok:
+            for s in range(6):
+                if s == 0:
+                    for j in range(n):
+                        ftmp[j] = f0[j]
+                else:
+                    for j in range(n):
+                        a = z[j]
+                        for r in range(s):
+                            a += _RA[s, r] * U[r, j]
+                        zt[j] = a
+                    rhs(
+                        t + _RALPHA[s] * hh,
+                        zt,
+                        P,
+                        LA,
+                        LB,
+                        LC,
+                        LD,
+                        FA,
+                        FB,
+                        FC,
+                        FD,
+                        fsig,
+                        lt,
+                        lf,
+                        True,
+                        ftmp,
+                        auxj,
+                    )
+                for j in range(n):
+                    b = ftmp[j] + hh * _RGAMMA[s] * ft[j]
+                    for r in range(s):
+                        b += _RC[s, r] / hh * U[r, j]
+                    U[s, j] = b
+                _lu_apply(G, piv, U[s])
+            err = 0.0
+            for j in range(n):
+                a = z[j]
+                for r in range(6):
+                    a += _RM[r] * U[r, j]
+                znew[j] = a
+                sc = scale[j] + rtol * max(abs(z[j]), abs(a))
+                q = U[5, j] / sc
+                err += q * q
+            err = math.sqrt(err / n)
+        steps += 1
+        if not err <= 1.0 and hh > 1e-14 * max(t_end, 1.0):
+            h = hh * (max(0.2, 0.9 * err**-0.25) if math.isfinite(err) else 0.2)
+            continue
+        # accepted: the spool's stop is a constraint on the state
+        xm = P[P_XMAX]
+        if znew[ix] > xm:
+            znew[ix] = xm
+            znew[iw] = min(znew[iw], 0.0)
+        elif znew[ix] < -xm:
+            znew[ix] = -xm
+            znew[iw] = max(znew[iw], 0.0)
+        t1 = t + hh if not last else t_stop
+        # the derivative at the new point (after a load step: its value after it)
+        rhs(t1, znew, P, LA, LB, LC, LD, FA, FB, FC, FD, fsig, lt, lf, False, f1, aux1)
+        y0, fy0, y1, fy1 = z[iy], z[iv], znew[iy], znew[iv]
+        # settling: the last entry into the band
+        e0, e1 = y0 - y_ss, y1 - y_ss
+        now_in = abs(e1) <= tol_band
+        if now_in and not inside:
+            lev = y_ss + (tol_band if e1 > 0.0 or (e1 == 0.0 and e0 > 0) else -tol_band)
+            if (y0 - lev) * (y1 - lev) <= 0.0:
+                t_in = t + _cross(y0, fy0, y1, fy1, hh, lev) * hh
+            else:
+                t_in = t1
+        elif not now_in and inside:
+            t_in = -1.0  # left the band again
+        inside = now_in
+        # rise: first crossings of 10 % and 90 % of the step
+        for which, frac in ((0, 0.1), (1, 0.9)):
+            lev = P[P_Y0] + frac * dy_ref
+            if (which == 0 and t10 < 0.0) or (which == 1 and t90 < 0.0):
+                if sgn * (y1 - lev) >= 0.0 and sgn * (y0 - lev) < 0.0:
+                    tc = t + _cross(y0, fy0, y1, fy1, hh, lev) * hh
+                    if which == 0:
+                        t10 = tc
+                    else:
+                        t90 = tc
+        # extrema of the signed displacement: overshoot and back travel
+        s0 = sgn * (y0 - P[P_Y0])
+        s1 = sgn * (y1 - P[P_Y0])
+        if sgn * fy0 > 0.0 and sgn * fy1 < 0.0:  # a maximum in the step
+            s_ext = sgn * (_extremum(y0, fy0, y1, fy1, hh) - P[P_Y0])
+            s_max = max(s_max, s_ext)
+        elif sgn * fy0 < 0.0 and sgn * fy1 > 0.0:  # a minimum
+            s_ext = sgn * (_extremum(y0, fy0, y1, fy1, hh) - P[P_Y0])
+            back = max(back, s_max - s_ext)
+        s_max = max(s_max, s0, s1)
+        back = max(back, s_max - s1)
+        # peaks
+        i_peak = max(i_peak, abs(znew[ii]))
+        icmd_peak = max(icmd_peak, abs(aux1[0]))
+        dcmd_peak = max(dcmd_peak, abs(aux1[0] - i_rest))
+        if P[P_LIMIT] > 0:
+            sat1 = abs(aux1[0]) > P[P_IMAX]
+            if sat0 and sat1:
+                t_sat += hh
+            elif sat0 or sat1:
+                t_sat += 0.5 * hh
+            sat0 = sat1
+        q_peak = max(q_peak, abs(aux1[2]), abs(aux1[3]))
+        v_peak = max(v_peak, abs(znew[iv]))
+        p_min = min(p_min, znew[ipA], znew[ipB])
+        p_max = max(p_max, znew[ipA], znew[ipB])
+        # dense output
+        if store:
+            while k_out < n_out and out_t[k_out] <= t1:
+                th = (out_t[k_out] - t) / hh if hh > 0 else 1.0
+                for j in range(n):
+                    out_z[k_out, j] = _hermite(z[j], f0[j], znew[j], f1[j], hh, th)
+                out_z[k_out, ix] = min(max(out_z[k_out, ix], -P[P_XMAX]), P[P_XMAX])
+                k_out += 1
+        t = t1
+        for j in range(n):
+            z[j] = znew[j]
+            f0[j] = f1[j]
+        need_jac = True
+        fac = 5.0 if err == 0.0 else min(5.0, max(0.2, 0.9 * err**-0.25))
+        h = hh * fac if not last else max(h, hh)
+    if store:
+        while k_out < n_out:
+            for j in range(n):
+                out_z[k_out, j] = z[j]
+            k_out += 1
+    fig[F_TS] = t_in if inside else np.nan
+    if inside and t_in < 0.0:
+        fig[F_TS] = np.nan
+    fig[F_OVER] = max(0.0, s_max - amp) / amp * 100.0 if amp > 0 else 0.0
+    fig[F_BACK] = back
+    fig[F_T10] = t10
+    fig[F_T90] = t90
+    fig[F_IPEAK] = i_peak
+    fig[F_ICMD] = icmd_peak
+    fig[F_DCMD] = dcmd_peak
+    fig[F_TSAT] = t_sat
+    fig[F_QPEAK] = q_peak
+    fig[F_VPEAK] = v_peak
+    fig[F_PMIN] = p_min
+    fig[F_PMAX] = p_max
+    fig[F_YEND] = z[iy]
+    fig[F_STEPS] = steps
+    fig[F_CAV] = 1.0 if p_min + P[P_PATM] < CAVITATION_BAND * P[P_PATM] else 0.0
+    fig[F_FAIL] = fail
+
+
+@njit(parallel=True, cache=True)
+def integrate_rosenbrock(
+    P: np.ndarray,
+    LA: np.ndarray,
+    LB: np.ndarray,
+    LC: np.ndarray,
+    LD: np.ndarray,
+    FA: np.ndarray,
+    FB: np.ndarray,
+    FC: np.ndarray,
+    FD: np.ndarray,
+    fsig: int,
+    z0: np.ndarray,
+    scale: np.ndarray,
+    y_ss: np.ndarray,
+    band: float,
+    t_end: np.ndarray,
+    rtol: float,
+    lt: np.ndarray,
+    lf: np.ndarray,
+    out_t: np.ndarray,
+    out_z: np.ndarray,
+    figs: np.ndarray,
+    max_steps: int,
+) -> None:
+    """:func:`integrate` with the linearly implicit Rodas4 scheme (L-stable: its step
+    follows the accuracy, not the spool's fast mode); same arguments and outputs."""
+    N = P.shape[0]
+    store = out_z.shape[0] == N and out_t.size > 0
+    for d in prange(N):
+        oz = out_z[d] if store else out_z[0]
+        _one_ros(
             P[d],
             LA[d],
             LB[d],

@@ -407,6 +407,7 @@ def nonlinear_step(
     samples: int = 0,
     max_steps: int = 2_000_000,
     y_start: float | None = None,
+    method: str = "dopri5",
 ) -> tuple[NonlinearFigures, NonlinearResponse | None]:
     r"""Step responses of the nonlinear drive for a batch of designs.
 
@@ -437,6 +438,9 @@ def nonlinear_step(
         Integration steps allowed per design.
     y_start
         Position the step starts from [m] (default: the travel centred on mid-stroke).
+    method
+        ``"dopri5"`` (explicit Dormand–Prince 5(4)) or ``"rosenbrock"`` (the linearly
+        implicit, L-stable Rodas4 with a finite-difference Jacobian per step).
 
     Returns
     -------
@@ -446,6 +450,9 @@ def nonlinear_step(
     """
     if link.entry == "drive":
         raise ParameterError("link", link.kind, "a series link or an additional feedback")
+    if method not in ("dopri5", "rosenbrock"):
+        raise ParameterError("method", method, '"dopri5" or "rosenbrock"')
+    solver = kern.integrate if method == "dopri5" else kern.integrate_rosenbrock
     step_arr = np.asarray(step, dtype=float)
     shape = np.broadcast_shapes(physical.shape, link.shape, step_arr.shape)
     n = int(np.prod(shape, dtype=np.int64))
@@ -489,7 +496,7 @@ def nonlinear_step(
             out_t = np.zeros(0)
             out_z = np.zeros((1, 0, nz))
         f = np.full((k, kern.N_F), np.nan)
-        kern.integrate(
+        solver(
             prep.P,
             prep.LA,
             prep.LB,

@@ -1,0 +1,93 @@
+"""The linearly implicit Rodas4 integrator (``nonlinear_step(..., method="rosenbrock")``).
+
+Every test of :mod:`test_nonlinear` that integrates is run again with the Rosenbrock
+kernel in place of Dormand–Prince (the small steps against the linear model, the rate
+limit, the plateau, the mass balance, LSODA, the spool's stop and the load step), and the
+figures of the paper's 27 V step equal those of Dormand–Prince.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+import pytest
+import test_nonlinear as tn
+
+from ehsd.compute.nonlinear import nonlinear_step
+from ehsd.errors import ParameterError
+from ehsd.model.links import NoLink, RealPD
+
+
+@pytest.fixture
+def rosenbrock(monkeypatch: pytest.MonkeyPatch) -> None:
+    """test_nonlinear's nonlinear_step, with the Rosenbrock kernel."""
+    monkeypatch.setattr(
+        tn, "nonlinear_step", functools.partial(nonlinear_step, method="rosenbrock")
+    )
+
+
+@pytest.mark.usefixtures("rosenbrock")
+@pytest.mark.parametrize(
+    ("link", "limit"),
+    [(NoLink(), True)] + [(link, False) for link in tn.LINKS[1:]],
+    ids=lambda v: getattr(v, "kind", str(v)),
+)
+def test_small_step_gives_the_linear_figures(link, limit):
+    tn.test_small_step_gives_the_linear_figures(link, limit)
+
+
+@pytest.mark.usefixtures("rosenbrock")
+def test_large_step_is_rate_limited_at_q_max_over_a():
+    tn.test_large_step_is_rate_limited_at_q_max_over_a()
+
+
+@pytest.mark.usefixtures("rosenbrock")
+def test_plateau_with_leakage_and_friction_is_the_closed_form_balance():
+    tn.test_plateau_with_leakage_and_friction_is_the_closed_form_balance()
+
+
+@pytest.mark.usefixtures("rosenbrock")
+@pytest.mark.parametrize("drive", [tn.PAPER, tn.OTHER], ids=["paper", "asymmetric-loaded"])
+def test_mass_balance_of_each_chamber(drive):
+    tn.test_mass_balance_of_each_chamber(drive)
+
+
+@pytest.mark.usefixtures("rosenbrock")
+def test_batched_integrator_agrees_with_solve_ivp():
+    tn.test_batched_integrator_agrees_with_solve_ivp()
+
+
+@pytest.mark.usefixtures("rosenbrock")
+def test_spool_stays_within_its_stop_and_a_load_step_has_the_static_deflection():
+    tn.test_spool_stays_within_its_stop_and_a_load_step_has_the_static_deflection()
+
+
+LINKS_27V = [
+    NoLink(),
+    RealPD(k=6.0, T=0.04, T_in=0.0),
+    RealPD(k=6.0, T=0.04, T_in=1.17e-4),
+    RealPD(k=[2.0, 4.0, 8.0], T=[0.0, 0.03, 0.06], T_in=1.17e-4),
+]
+
+
+@pytest.mark.parametrize("link", LINKS_27V, ids=["none", "pd", "pd-t_in", "pd-batch"])
+def test_figures_of_the_27_v_step_equal_dormand_prince(link):
+    """rtol 1e-7, the paper's preset: the same figures (settling time within 1e-5) in far
+    fewer steps, the spool's fast mode no longer limiting the step."""
+    a, _ = nonlinear_step(tn.PAPER, link, 27.0, rtol=1e-7)
+    b, _ = nonlinear_step(tn.PAPER, link, 27.0, rtol=1e-7, method="rosenbrock")
+    assert not np.any(b.failed)
+    assert np.all(np.abs(b.settling_time / a.settling_time - 1) < 1e-5)
+    assert np.all(np.abs(b.rise_time / a.rise_time - 1) < 1e-5)
+    for name in ("peak_current", "peak_command", "peak_velocity", "p_min", "p_max"):
+        x, y = getattr(a, name), getattr(b, name)
+        assert np.allclose(y, x, rtol=1e-4, atol=1e-6 * np.max(np.abs(x))), name
+    assert np.allclose(b.overshoot, a.overshoot, rtol=1e-3, atol=1e-4)
+    assert np.allclose(b.saturated_time, a.saturated_time, rtol=1e-3, atol=1e-6)
+    assert np.all(b.steps < a.steps / 5)
+
+
+def test_unknown_method_is_refused():
+    with pytest.raises(ParameterError):
+        nonlinear_step(tn.PAPER, NoLink(), 27.0, method="euler")
