@@ -3,7 +3,8 @@
 Every test of :mod:`test_nonlinear` that integrates is run again with the Rosenbrock
 kernel in place of Dormand–Prince (the small steps against the linear model, the rate
 limit, the plateau, the mass balance, LSODA, the spool's stop and the load step), and the
-figures of the paper's 27 V step equal those of Dormand–Prince.
+figures of the paper's 27 V step equal those of Dormand–Prince; the kernel's analytic
+Jacobian equals central differences of the compiled right-hand side.
 """
 
 from __future__ import annotations
@@ -14,7 +15,8 @@ import numpy as np
 import pytest
 import test_nonlinear as tn
 
-from ehsd.compute.nonlinear import nonlinear_step
+from ehsd.compute import _nonlinear_kernel as kern
+from ehsd.compute.nonlinear import _prepare, nonlinear_step, reference_rhs
 from ehsd.errors import ParameterError
 from ehsd.model.links import NoLink, RealPD
 
@@ -91,3 +93,59 @@ def test_figures_of_the_27_v_step_equal_dormand_prince(link):
 def test_unknown_method_is_refused():
     with pytest.raises(ParameterError):
         nonlinear_step(tn.PAPER, NoLink(), 27.0, method="euler")
+
+
+@pytest.mark.parametrize("drive", [tn.PAPER, tn.OTHER], ids=["paper", "asymmetric-loaded"])
+@pytest.mark.parametrize("link", tn.LINKS, ids=lambda link: link.kind)
+def test_analytic_jacobian_equals_central_differences(drive, link):
+    """Along a response that saturates the current and reaches the spool's stop: every
+    entry (scaled by the states' sizes) to 1e-6 of the largest, off the model's switches
+    (the stop, the spool's centre, where a difference straddles two branches)."""
+    step = 2.0
+    f, _, _ = reference_rhs(drive, link, step)
+    prep = _prepare(
+        drive.take([0], (1,)),
+        link.take([0], (1,)),
+        np.array([step]),
+        limit_current=True,
+        t_end=1.0,
+        rtol=1.0,
+    )
+    size = prep.scale[0]
+    m = prep.LA.shape[1]
+    x_max = prep.P[0, kern.P_XMAX]
+    _, resp = nonlinear_step(drive, link, step, samples=41, t_end=1.0, method="rosenbrock")
+    n = size.size
+    checked = 0
+    for z in resp.states[0][1:]:
+        if not 1e-6 * x_max < abs(z[m + 1]) < (1 - 1e-6) * x_max:
+            continue
+        J = np.zeros((n, n))
+        kern._jacobian(
+            z.copy(),
+            prep.P[0],
+            prep.LA[0],
+            prep.LB[0],
+            prep.LC[0],
+            float(prep.LD[0]),
+            prep.FA[0],
+            prep.FB[0],
+            prep.FC[0],
+            float(prep.FD[0]),
+            prep.fsig,
+            0.0,
+            J,
+            np.zeros(n),
+            np.zeros(n),
+        )
+        Jd = np.zeros((n, n))
+        for j in range(n):
+            h = 1e-7 * max(abs(z[j]), size[j])
+            zp, zm = z.copy(), z.copy()
+            zp[j] += h
+            zm[j] -= h
+            Jd[:, j] = (f(0.5, zp) - f(0.5, zm)) / (2 * h)
+        S = size[None, :] / size[:, None]
+        assert np.max(np.abs((J - Jd) * S)) <= 1e-6 * np.max(np.abs(Jd * S))
+        checked += 1
+    assert checked >= 10

@@ -642,6 +642,206 @@ def _lu_apply(M: np.ndarray, piv: np.ndarray, b: np.ndarray) -> None:
         b[r] = s / M[r, r]
 
 
+@njit(cache=True, inline="always")
+def _orifice_slope(dp: float, lam: float) -> float:
+    """d/d(dp) of :func:`orifice`."""
+    if dp >= lam:
+        return 0.5 / math.sqrt(dp)
+    if dp <= -lam:
+        return 0.5 / math.sqrt(-dp)
+    u = dp / lam
+    return math.sqrt(lam) * (5.0 - 3.0 * u * u) * 0.25 / lam
+
+
+@njit(cache=True, inline="always")
+def _stiffness_slope(p_gauge: float, patm: float, beta: float) -> float:
+    """d/dp of :func:`_stiffness`."""
+    band = CAVITATION_BAND * patm
+    pa = p_gauge + patm
+    if pa >= band or pa <= 0.0:
+        return 0.0
+    u = pa / band
+    if beta * u * (2.0 - u) <= 1e-6 * beta:
+        return 0.0
+    return beta * (2.0 - 2.0 * u) / band
+
+
+@njit(cache=True)
+def _jacobian(
+    z: np.ndarray,
+    P: np.ndarray,
+    LA: np.ndarray,
+    LB: np.ndarray,
+    LC: np.ndarray,
+    LD: float,
+    FA: np.ndarray,
+    FB: np.ndarray,
+    FC: np.ndarray,
+    FD: float,
+    fsig: int,
+    ld: float,
+    J: np.ndarray,
+    de: np.ndarray,
+    dsig: np.ndarray,
+) -> None:
+    """The Jacobian of :func:`rhs` with respect to ``z`` (the branch each switch of the
+    model is on at ``z``), into ``J``; ``ld`` is the load's change at this time, ``de``
+    and ``dsig`` (size n) are scratch."""
+    n = z.size
+    m = LA.shape[0]
+    mf = FA.shape[0]
+    ii, ix, iw, ipA, ipB, iv, iy = m, m + 1, m + 2, m + 3, m + 4, m + 5, m + 6
+    for r in range(n):
+        for c in range(n):
+            J[r, c] = 0.0
+    i = z[ii]
+    x = z[ix]
+    w = z[iw]
+    pA = z[ipA]
+    pB = z[ipB]
+    v = z[iv]
+    y = z[iy]
+    AA, AB, L, M = P[P_AA], P[P_AB], P[P_L], P[P_M]
+    # mechanics: row iv is d(acc)
+    fr = P[P_B] * v
+    dfr = P[P_B]
+    if P[P_FC] > 0.0 or P[P_FS] > 0.0:
+        vs = v / P[P_VS]
+        g = math.exp(-vs * vs)
+        th = math.tanh(v / P[P_VREG])
+        a = P[P_FC] + (P[P_FS] - P[P_FC]) * g
+        fr += a * th
+        dfr += (P[P_FS] - P[P_FC]) * g * (-2.0 * vs / P[P_VS]) * th
+        dfr += a * (1.0 - th * th) / P[P_VREG]
+    c_stop = 2.0 * math.sqrt(P[P_KSTOP] * P[P_M])
+    f_stop = 0.0
+    dfs_y = 0.0
+    dfs_v = 0.0
+    if y < 0.0:
+        f_stop = max(0.0, -P[P_KSTOP] * y - c_stop * v)
+        if -P[P_KSTOP] * y - c_stop * v > 0.0:
+            dfs_y, dfs_v = -P[P_KSTOP], -c_stop
+    elif y > L:
+        f_stop = -max(0.0, P[P_KSTOP] * (y - L) + c_stop * v)
+        if P[P_KSTOP] * (y - L) + c_stop * v > 0.0:
+            dfs_y, dfs_v = -P[P_KSTOP], -c_stop
+    acc = (AA * pA - AB * pB - fr - P[P_FL] - ld + f_stop) / M
+    J[iv, ipA] = AA / M
+    J[iv, ipB] = -AB / M
+    J[iv, iv] = (-dfr + dfs_v) / M
+    J[iv, iy] = dfs_y / M
+    J[iy, iv] = 1.0
+    # the loop: d(e)/dz into the row of the first link state's scratch (de), then rows
+    sig = v if fsig == 1 else acc
+    for c in range(n):
+        de[c] = 0.0
+        dsig[c] = 0.0
+    if fsig == 1:
+        dsig[iv] = 1.0
+    elif fsig == 2:
+        for c in range(n):
+            dsig[c] = J[iv, c]
+    if fsig > 0:
+        for c in range(n):
+            de[c] = -FD * dsig[c]
+        for j in range(mf):
+            de[m + 7 + j] -= FC[j]
+    de[iy] -= P[P_KFB]
+    uf = 0.0
+    if fsig > 0:
+        uf = FD * sig
+        for j in range(mf):
+            uf += FC[j] * z[m + 7 + j]
+    e = P[P_E0] + P[P_DU] - P[P_KFB] * (y - P[P_Y0]) - uf
+    u = LD * e - P[P_E] * P[P_KFB] * v
+    for j in range(m):
+        u += LC[j] * z[j]
+    i_cmd = P[P_KEB] * u
+    free = True
+    if P[P_LIMIT] > 0.0 and (i_cmd > P[P_IMAX] or i_cmd < -P[P_IMAX]):
+        free = False
+    if free:
+        k = P[P_KEB] / P[P_TCW]
+        for c in range(n):
+            J[ii, c] = k * LD * de[c]
+        J[ii, iv] -= k * P[P_E] * P[P_KFB]
+        for j in range(m):
+            J[ii, j] += k * LC[j]
+    J[ii, ii] -= 1.0 / P[P_TCW]
+    # spool with its stop
+    T2, T1, xm = P[P_T2A], P[P_T1A], P[P_XMAX]
+    dw = (i / P[P_IN] - x - T1 * w / T2) / T2
+    if (x >= xm and w >= 0.0 and dw > 0.0) or (x <= -xm and w <= 0.0 and dw < 0.0):
+        J[iw, iw] = -1.0 / T2
+    else:
+        J[ix, iw] = 1.0 / T2
+        J[iw, ii] = 1.0 / (P[P_IN] * T2)
+        J[iw, ix] = -1.0 / T2
+        J[iw, iw] = -T1 / (T2 * T2)
+    # valve
+    xv = min(max(x, -xm), xm)
+    dxv = 1.0 if -xm < x < xm else 0.0
+    K, lam = P[P_KV], P[P_DPLAM]
+    ps, pt = P[P_PS], P[P_PT]
+    if xv >= 0.0:
+        qA = K * xv * orifice(ps - pA, lam)
+        qB = -K * xv * orifice(pB - pt, lam)
+        qA_x = K * orifice(ps - pA, lam) * dxv
+        qA_p = -K * xv * _orifice_slope(ps - pA, lam)
+        qB_x = -K * orifice(pB - pt, lam) * dxv
+        qB_p = -K * xv * _orifice_slope(pB - pt, lam)
+    else:
+        qA = K * xv * orifice(pA - pt, lam)
+        qB = -K * xv * orifice(ps - pB, lam)
+        qA_x = K * orifice(pA - pt, lam) * dxv
+        qA_p = K * xv * _orifice_slope(pA - pt, lam)
+        qB_x = -K * orifice(ps - pB, lam) * dxv
+        qB_p = K * xv * _orifice_slope(ps - pB, lam)
+    qA += P[P_KC] * (ps + pt - 2.0 * pA)
+    qB += P[P_KC] * (ps + pt - 2.0 * pB)
+    qA_p -= 2.0 * P[P_KC]
+    qB_p -= 2.0 * P[P_KC]
+    # chambers
+    VA = P[P_VDA] + AA * y
+    dVA = AA
+    if VA < 1e-3 * P[P_VDA]:
+        VA, dVA = 1e-3 * P[P_VDA], 0.0
+    VB = P[P_VDB] + AB * (L - y)
+    dVB = -AB
+    if VB < 1e-3 * P[P_VDB]:
+        VB, dVB = 1e-3 * P[P_VDB], 0.0
+    cip, cep = P[P_CIP], P[P_CEP]
+    QA = qA - AA * v - cip * (pA - pB) - cep * pA
+    QB = qB + AB * v + cip * (pA - pB) - cep * pB
+    bA = _stiffness(pA, P[P_PATM], P[P_BETA])
+    bB = _stiffness(pB, P[P_PATM], P[P_BETA])
+    gA = bA / VA
+    gB = bB / VB
+    J[ipA, ipA] = _stiffness_slope(pA, P[P_PATM], P[P_BETA]) / VA * QA + gA * (qA_p - cip - cep)
+    J[ipA, ipB] = gA * cip
+    J[ipA, ix] = gA * qA_x
+    J[ipA, iv] = -gA * AA
+    J[ipA, iy] = -gA * QA / VA * dVA
+    J[ipB, ipB] = _stiffness_slope(pB, P[P_PATM], P[P_BETA]) / VB * QB + gB * (qB_p - cip - cep)
+    J[ipB, ipA] = gB * cip
+    J[ipB, ix] = gB * qB_x
+    J[ipB, iv] = gB * AB
+    J[ipB, iy] = -gB * QB / VB * dVB
+    # the link and the feedback block (as rhs writes them)
+    for j in range(m):
+        for c in range(n):
+            J[j, c] = LB[j] * de[c]
+        for k in range(m):
+            J[j, k] += LA[j, k]
+    for j in range(mf):
+        s = 0.0
+        for k in range(mf):
+            s += FA[j, k]
+        for c in range(n):
+            J[m + 7 + j, c] = FB[j] * dsig[c]
+        J[m + 7 + j, m + 7 + j] += s
+
+
 @njit(cache=True)
 def _one_ros(
     P: np.ndarray,
@@ -734,16 +934,10 @@ def _one_ros(
             t_stop = lt[jb]
         hh = min(h, t_stop - t)
         last = hh >= t_stop - t
-        if need_jac:  # forward differences at the step's start (kept over rejections)
-            for k in range(n):
-                for j in range(n):
-                    zt[j] = z[j]
-                d = 1.5e-8 * max(abs(z[k]), scale[k] / rtol, 1e-300)
-                zt[k] = z[k] + d
-                d = zt[k] - z[k]
-                rhs(t, zt, P, LA, LB, LC, LD, FA, FB, FC, FD, fsig, lt, lf, False, ftmp, auxj)
-                for j in range(n):
-                    J[j, k] = (ftmp[j] - f0[j]) / d
+        if need_jac:  # at the step's start (kept over rejections)
+            _jacobian(
+                z, P, LA, LB, LC, LD, FA, FB, FC, FD, fsig, _load(t, lt, lf, False), J, zt, ftmp
+            )
             need_jac = False
         # the load's rate (piecewise linear in time: exact by a difference inside the piece)
         for j in range(n):
