@@ -440,7 +440,7 @@ def nonlinear_step(
         Position the step starts from [m] (default: the travel centred on mid-stroke).
     method
         ``"dopri5"`` (explicit Dormand–Prince 5(4)) or ``"rosenbrock"`` (the linearly
-        implicit, L-stable Rodas4 with a finite-difference Jacobian per step).
+        implicit, L-stable Rodas4 with the analytic Jacobian of the model).
 
     Returns
     -------
