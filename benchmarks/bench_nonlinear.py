@@ -6,8 +6,8 @@ links (k, T) — 40 × 25 = 1000 designs by default, T_in held at its config def
 ideal PD) or at ``--T-in``.
 
 (a) ehsd: ``nonlinear_step(physical, RealPD(k=K, T=T, T_in=...), 27.0)``: one compiled,
-    parallel call for the whole grid (adaptive Dormand–Prince 5(4), or with ``--method
-    rosenbrock`` the linearly implicit Rodas4; rtol 1e-7, every figure followed on the
+    parallel call for the whole grid (the default linearly implicit Rodas4, or with
+    ``--method dopri5`` the explicit Dormand–Prince 5(4); rtol 1e-7, every figure followed on the
     fly); the first call (compile or cache load) is apart, then best of ``--repeat``.
 (b) the reference, what a user would write without ehsd: the same equations
     (``reference_rhs``, the compiled right-hand side called from Python: the reference is
@@ -63,7 +63,7 @@ def main() -> None:
     ap.add_argument("--budget", type=int, default=40, help="designs run by the reference")
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--T-in", type=float, default=0.0, dest="T_in")
-    ap.add_argument("--method", default="dopri5", choices=("dopri5", "rosenbrock"))
+    ap.add_argument("--method", default="rosenbrock", choices=("dopri5", "rosenbrock"))
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
     physical = physical_preset("paper")

@@ -114,9 +114,10 @@ def test_text_shows_both_columns_the_limits_and_the_verdict(
     nl, lin = paper["nonlinear"], paper["linear"]
     lines = out.splitlines()
     row = next(line for line in lines if "settling time (±2 %)" in line)
-    assert row.split("│")[2:4] == [
-        f" {fmt(lin['settling_time']):>10} ",
-        f" {fmt(nl['settling_time']):>10} ",
+    # the columns' width follows their widest cell: compare the cells, not the padding
+    assert [c.strip() for c in row.split("│")[2:4]] == [
+        fmt(lin["settling_time"]),
+        fmt(nl["settling_time"]),
     ]
     for label, value, unit in (
         ("peak current asked by the block", fmt(nl["peak_command"]), "A"),

@@ -1,9 +1,10 @@
-"""The linearly implicit Rodas4 integrator (``nonlinear_step(..., method="rosenbrock")``).
+"""The two integrators of the nonlinear drive: Rodas4 (the default,
+``method="rosenbrock"``) and the explicit Dormand–Prince 5(4) (``method="dopri5"``).
 
-Every test of :mod:`test_nonlinear` that integrates is run again with the Rosenbrock
-kernel in place of Dormand–Prince (the small steps against the linear model, the rate
-limit, the plateau, the mass balance, LSODA, the spool's stop and the load step), and the
-figures of the paper's 27 V step equal those of Dormand–Prince; the kernel's analytic
+:mod:`test_nonlinear` runs with the default; every test of it that integrates is run
+again here with Dormand–Prince (the small steps against the linear model, the rate limit,
+the plateau, the mass balance, LSODA, the spool's stop and the load step), the figures of
+the paper's 27 V step are the same from both, and the Rosenbrock kernel's analytic
 Jacobian equals central differences of the compiled right-hand side.
 """
 
@@ -22,14 +23,12 @@ from ehsd.model.links import NoLink, RealPD
 
 
 @pytest.fixture
-def rosenbrock(monkeypatch: pytest.MonkeyPatch) -> None:
-    """test_nonlinear's nonlinear_step, with the Rosenbrock kernel."""
-    monkeypatch.setattr(
-        tn, "nonlinear_step", functools.partial(nonlinear_step, method="rosenbrock")
-    )
+def dopri5(monkeypatch: pytest.MonkeyPatch) -> None:
+    """test_nonlinear's nonlinear_step, with the other kernel (Dormand–Prince)."""
+    monkeypatch.setattr(tn, "nonlinear_step", functools.partial(nonlinear_step, method="dopri5"))
 
 
-@pytest.mark.usefixtures("rosenbrock")
+@pytest.mark.usefixtures("dopri5")
 @pytest.mark.parametrize(
     ("link", "limit"),
     [(NoLink(), True)] + [(link, False) for link in tn.LINKS[1:]],
@@ -39,28 +38,28 @@ def test_small_step_gives_the_linear_figures(link, limit):
     tn.test_small_step_gives_the_linear_figures(link, limit)
 
 
-@pytest.mark.usefixtures("rosenbrock")
+@pytest.mark.usefixtures("dopri5")
 def test_large_step_is_rate_limited_at_q_max_over_a():
     tn.test_large_step_is_rate_limited_at_q_max_over_a()
 
 
-@pytest.mark.usefixtures("rosenbrock")
+@pytest.mark.usefixtures("dopri5")
 def test_plateau_with_leakage_and_friction_is_the_closed_form_balance():
     tn.test_plateau_with_leakage_and_friction_is_the_closed_form_balance()
 
 
-@pytest.mark.usefixtures("rosenbrock")
+@pytest.mark.usefixtures("dopri5")
 @pytest.mark.parametrize("drive", [tn.PAPER, tn.OTHER], ids=["paper", "asymmetric-loaded"])
 def test_mass_balance_of_each_chamber(drive):
     tn.test_mass_balance_of_each_chamber(drive)
 
 
-@pytest.mark.usefixtures("rosenbrock")
+@pytest.mark.usefixtures("dopri5")
 def test_batched_integrator_agrees_with_solve_ivp():
     tn.test_batched_integrator_agrees_with_solve_ivp()
 
 
-@pytest.mark.usefixtures("rosenbrock")
+@pytest.mark.usefixtures("dopri5")
 def test_spool_stays_within_its_stop_and_a_load_step_has_the_static_deflection():
     tn.test_spool_stays_within_its_stop_and_a_load_step_has_the_static_deflection()
 
@@ -77,7 +76,7 @@ LINKS_27V = [
 def test_figures_of_the_27_v_step_equal_dormand_prince(link):
     """rtol 1e-7, the paper's preset: the same figures (settling time within 1e-5) in far
     fewer steps, the spool's fast mode no longer limiting the step."""
-    a, _ = nonlinear_step(tn.PAPER, link, 27.0, rtol=1e-7)
+    a, _ = nonlinear_step(tn.PAPER, link, 27.0, rtol=1e-7, method="dopri5")
     b, _ = nonlinear_step(tn.PAPER, link, 27.0, rtol=1e-7, method="rosenbrock")
     assert not np.any(b.failed)
     assert np.all(np.abs(b.settling_time / a.settling_time - 1) < 1e-5)

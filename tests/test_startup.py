@@ -352,7 +352,8 @@ def test_warmup_compiles_every_kernel_the_commands_call(tmp_path: Path) -> None:
         before = _jit.compiled_signatures()
         called = set(json.loads({called!r}))
         uncompiled = sorted(n for n, d in _jit.dispatchers().items()
-                            if (n in called or n == "_nonlinear_kernel.integrate")
+                            if (n in called or n in ("_nonlinear_kernel.integrate",
+                                                     "_nonlinear_kernel.integrate_rosenbrock"))
                             and not d.signatures)
         runs = [["simulate", "--json"], ["simulate", "--T-in", "0.1 ms", "--json"],
                 ["sweep", "--k", "1:6:3", "--T", "0,0.04", "--json"],
@@ -388,7 +389,9 @@ def test_warmup_reports_the_cache(capsys: pytest.CaptureFixture[str]) -> None:
         "ramp error",
         "nonlinear step",
     }
-    assert "_nonlinear_kernel.integrate" in d["kernels"]
+    assert {"_nonlinear_kernel.integrate", "_nonlinear_kernel.integrate_rosenbrock"} <= set(
+        d["kernels"]
+    )
     status, out, err = run(capsys, "warmup")
     assert status == 0 and out.startswith("numerical kernels ") and err == ""
 

@@ -294,9 +294,12 @@ def compile_all(progress: Callable[[str, int, int], None] | None = None) -> dict
         "margins": lambda: margins(drive, batch),
         "ramp error": lambda: following_error(drive, batch, rate=1.0),
         # one signature serves every link, span, load and sampling (simulate --nonlinear)
-        "nonlinear step": lambda: nonlinear_step(
-            physical_preset("paper"), RealPD(k=6.0, T=0.04), 0.27, samples=3
-        ),
+        "nonlinear step": lambda: [
+            nonlinear_step(
+                physical_preset("paper"), RealPD(k=6.0, T=0.04), 0.27, samples=3, method=method
+            )
+            for method in ("rosenbrock", "dopri5")
+        ],
     }
     timings: dict[str, float] = {}
     for done, (stage, run) in enumerate(stages.items()):

@@ -181,7 +181,7 @@ def rhs(
     for j in range(mf):
         s = FB[j] * sig
         for k in range(mf):
-            s += FA[j, k] * z[m + 7 + j]
+            s += FA[j, k] * z[m + 7 + k]
         dz[m + 7 + j] = s
     aux[0] = i_cmd
     aux[1] = i_lim
@@ -261,6 +261,193 @@ def _extremum(y0: float, f0: float, y1: float, f1: float, h: float) -> float:
     return _hermite(y0, f0, y1, f1, h, 0.5 * (lo + hi))
 
 
+# ------------------------------------------------------------------ figures, step by step
+# the state of the figures while a response is integrated (one float array per design)
+TR_TIN, TR_INSIDE, TR_T10, TR_T90, TR_SMAX, TR_BACK, TR_IPEAK, TR_ICMD = 0, 1, 2, 3, 4, 5, 6, 7
+TR_DCMD, TR_TSAT, TR_SAT0, TR_QPEAK, TR_VPEAK, TR_PMIN, TR_PMAX, TR_KOUT = (
+    8,
+    9,
+    10,
+    11,
+    12,
+    13,
+    14,
+    15,
+)
+TR_IREST = 16
+TR_N = 17
+
+
+@njit(cache=True)
+def _track_start(
+    tr: np.ndarray,
+    z: np.ndarray,
+    aux: np.ndarray,
+    P: np.ndarray,
+    m: int,
+    y_ss: float,
+    band: float,
+    out_t: np.ndarray,
+    out_z: np.ndarray,
+    store: bool,
+) -> None:
+    """The figures at t = 0 (and the output samples at 0)."""
+    iy, iv, ii, ix = m + 6, m + 5, m, m + 1
+    ipA, ipB = m + 3, m + 4
+    amp = abs(y_ss - P[P_Y0])
+    tr[TR_TIN] = 0.0  # last entry into the band
+    tr[TR_INSIDE] = 1.0 if abs(z[iy] - y_ss) <= band * amp else 0.0
+    tr[TR_T10] = -1.0
+    tr[TR_T90] = -1.0
+    tr[TR_SMAX] = 0.0  # running maximum of the signed displacement
+    tr[TR_BACK] = 0.0
+    tr[TR_IPEAK] = abs(z[ii])
+    tr[TR_ICMD] = abs(aux[0])
+    tr[TR_IREST] = P[P_IN] * z[ix]  # the command that held the spool before the step
+    tr[TR_DCMD] = abs(aux[0] - tr[TR_IREST])
+    tr[TR_TSAT] = 0.0
+    tr[TR_SAT0] = 1.0 if (P[P_LIMIT] > 0 and abs(aux[0]) > P[P_IMAX]) else 0.0
+    tr[TR_QPEAK] = max(abs(aux[2]), abs(aux[3]))
+    tr[TR_VPEAK] = abs(z[iv])
+    tr[TR_PMIN] = min(z[ipA], z[ipB])
+    tr[TR_PMAX] = max(z[ipA], z[ipB])
+    k_out = 0
+    if store:
+        while k_out < out_t.size and out_t[k_out] <= 0.0:
+            for j in range(z.size):
+                out_z[k_out, j] = z[j]
+            k_out += 1
+    tr[TR_KOUT] = k_out
+
+
+@njit(cache=True)
+def _track_step(
+    tr: np.ndarray,
+    t: float,
+    hh: float,
+    t1: float,
+    z: np.ndarray,
+    f0: np.ndarray,
+    znew: np.ndarray,
+    f1: np.ndarray,
+    aux1: np.ndarray,
+    P: np.ndarray,
+    m: int,
+    y_ss: float,
+    band: float,
+    out_t: np.ndarray,
+    out_z: np.ndarray,
+    store: bool,
+) -> None:
+    """The figures after an accepted step from (t, z, f0) to (t1, znew, f1): events on the
+    step's cubic Hermite interpolant, peaks at its ends, and the output samples in it."""
+    n = z.size
+    iy, iv, ii, ix = m + 6, m + 5, m, m + 1
+    ipA, ipB = m + 3, m + 4
+    dy_ref = y_ss - P[P_Y0]
+    sgn = 1.0 if dy_ref >= 0.0 else -1.0
+    tol_band = band * abs(dy_ref)
+    y0, fy0, y1, fy1 = z[iy], z[iv], znew[iy], znew[iv]
+    # settling: the last entry into the band
+    e0, e1 = y0 - y_ss, y1 - y_ss
+    now_in = abs(e1) <= tol_band
+    inside = tr[TR_INSIDE] > 0.0
+    if now_in and not inside:
+        lev = y_ss + (tol_band if e1 > 0.0 or (e1 == 0.0 and e0 > 0) else -tol_band)
+        if (y0 - lev) * (y1 - lev) <= 0.0:
+            tr[TR_TIN] = t + _cross(y0, fy0, y1, fy1, hh, lev) * hh
+        else:
+            tr[TR_TIN] = t1
+    elif not now_in and inside:
+        tr[TR_TIN] = -1.0  # left the band again
+    tr[TR_INSIDE] = 1.0 if now_in else 0.0
+    # rise: first crossings of 10 % and 90 % of the step
+    for slot, frac in ((TR_T10, 0.1), (TR_T90, 0.9)):
+        lev = P[P_Y0] + frac * dy_ref
+        if tr[slot] < 0.0 and sgn * (y1 - lev) >= 0.0 and sgn * (y0 - lev) < 0.0:
+            tr[slot] = t + _cross(y0, fy0, y1, fy1, hh, lev) * hh
+    # extrema of the signed displacement: overshoot and back travel
+    s0 = sgn * (y0 - P[P_Y0])
+    s1 = sgn * (y1 - P[P_Y0])
+    if sgn * fy0 > 0.0 and sgn * fy1 < 0.0:  # a maximum in the step
+        s_ext = sgn * (_extremum(y0, fy0, y1, fy1, hh) - P[P_Y0])
+        tr[TR_SMAX] = max(tr[TR_SMAX], s_ext)
+    elif sgn * fy0 < 0.0 and sgn * fy1 > 0.0:  # a minimum
+        s_ext = sgn * (_extremum(y0, fy0, y1, fy1, hh) - P[P_Y0])
+        tr[TR_BACK] = max(tr[TR_BACK], tr[TR_SMAX] - s_ext)
+    tr[TR_SMAX] = max(tr[TR_SMAX], s0, s1)
+    tr[TR_BACK] = max(tr[TR_BACK], tr[TR_SMAX] - s1)
+    # peaks
+    tr[TR_IPEAK] = max(tr[TR_IPEAK], abs(znew[ii]))
+    tr[TR_ICMD] = max(tr[TR_ICMD], abs(aux1[0]))
+    tr[TR_DCMD] = max(tr[TR_DCMD], abs(aux1[0] - tr[TR_IREST]))
+    if P[P_LIMIT] > 0:
+        sat0 = tr[TR_SAT0] > 0.0
+        sat1 = abs(aux1[0]) > P[P_IMAX]
+        if sat0 and sat1:
+            tr[TR_TSAT] += hh
+        elif sat0 or sat1:
+            tr[TR_TSAT] += 0.5 * hh
+        tr[TR_SAT0] = 1.0 if sat1 else 0.0
+    tr[TR_QPEAK] = max(tr[TR_QPEAK], abs(aux1[2]), abs(aux1[3]))
+    tr[TR_VPEAK] = max(tr[TR_VPEAK], abs(znew[iv]))
+    tr[TR_PMIN] = min(tr[TR_PMIN], znew[ipA], znew[ipB])
+    tr[TR_PMAX] = max(tr[TR_PMAX], znew[ipA], znew[ipB])
+    # dense output
+    if store:
+        k_out = int(tr[TR_KOUT])
+        while k_out < out_t.size and out_t[k_out] <= t1:
+            th = (out_t[k_out] - t) / hh if hh > 0 else 1.0
+            for j in range(n):
+                out_z[k_out, j] = _hermite(z[j], f0[j], znew[j], f1[j], hh, th)
+            # the interpolant may pass the stop between two steps; the spool does not
+            out_z[k_out, ix] = min(max(out_z[k_out, ix], -P[P_XMAX]), P[P_XMAX])
+            k_out += 1
+        tr[TR_KOUT] = k_out
+
+
+@njit(cache=True)
+def _track_end(
+    tr: np.ndarray,
+    z: np.ndarray,
+    P: np.ndarray,
+    m: int,
+    y_ss: float,
+    steps: int,
+    fail: float,
+    out_t: np.ndarray,
+    out_z: np.ndarray,
+    store: bool,
+    fig: np.ndarray,
+) -> None:
+    """The figures at the end of the response (and the output samples after it)."""
+    if store:
+        k_out = int(tr[TR_KOUT])
+        while k_out < out_t.size:
+            for j in range(z.size):
+                out_z[k_out, j] = z[j]
+            k_out += 1
+    amp = abs(y_ss - P[P_Y0])
+    inside = tr[TR_INSIDE] > 0.0
+    fig[F_TS] = tr[TR_TIN] if (inside and tr[TR_TIN] >= 0.0) else np.nan
+    fig[F_OVER] = max(0.0, tr[TR_SMAX] - amp) / amp * 100.0 if amp > 0 else 0.0
+    fig[F_BACK] = tr[TR_BACK]
+    fig[F_T10] = tr[TR_T10]
+    fig[F_T90] = tr[TR_T90]
+    fig[F_IPEAK] = tr[TR_IPEAK]
+    fig[F_ICMD] = tr[TR_ICMD]
+    fig[F_DCMD] = tr[TR_DCMD]
+    fig[F_TSAT] = tr[TR_TSAT]
+    fig[F_QPEAK] = tr[TR_QPEAK]
+    fig[F_VPEAK] = tr[TR_VPEAK]
+    fig[F_PMIN] = tr[TR_PMIN]
+    fig[F_PMAX] = tr[TR_PMAX]
+    fig[F_YEND] = z[m + 6]
+    fig[F_STEPS] = steps
+    fig[F_CAV] = 1.0 if tr[TR_PMIN] + P[P_PATM] < CAVITATION_BAND * P[P_PATM] else 0.0
+    fig[F_FAIL] = fail
+
+
 @njit(cache=True)
 def _one(
     P: np.ndarray,
@@ -289,8 +476,7 @@ def _one(
 ) -> None:
     n = z0.size
     m = LA.shape[0]
-    iy, iv, ii, ix, iw = m + 6, m + 5, m, m + 1, m + 2
-    ipA, ipB = m + 3, m + 4
+    ix, iw = m + 1, m + 2
     z = z0.copy()
     K = np.empty((7, n))
     aux = np.empty(5)
@@ -298,40 +484,14 @@ def _one(
     zt = np.empty(n)
     znew = np.empty(n)
     rhs(0.0, z, P, LA, LB, LC, LD, FA, FB, FC, FD, fsig, lt, lf, False, K[0], aux)
-    dy_ref = y_ss - P[P_Y0]
-    sgn = 1.0 if dy_ref >= 0.0 else -1.0
-    amp = abs(dy_ref)
-    tol_band = band * amp
-    # figures
-    t_in = 0.0  # last entry into the band
-    inside = abs(z[iy] - y_ss) <= tol_band
-    t10 = -1.0
-    t90 = -1.0
-    s_max = 0.0  # running maximum of the signed displacement
-    back = 0.0
-    i_peak = abs(z[ii])
-    icmd_peak = abs(aux[0])
-    i_rest = P[P_IN] * z0[ix]  # the command that held the spool before the step
-    dcmd_peak = abs(aux[0] - i_rest)
-    t_sat = 0.0
-    sat0 = abs(aux[0]) > P[P_IMAX] if P[P_LIMIT] > 0 else False
-    q_peak = max(abs(aux[2]), abs(aux[3]))
-    v_peak = abs(z[iv])
-    p_min = min(z[ipA], z[ipB])
-    p_max = max(z[ipA], z[ipB])
+    tr = np.empty(TR_N)
+    _track_start(tr, z, aux, P, m, y_ss, band, out_t, out_z, store)
     # the time grid: breakpoints of the load, and the output samples
     h = min(1e-5, t_end / 100.0)
     # an initial step from the scales: a fraction of the fastest time constant
     tau = min(P[P_T2A], P[P_TCW])
     h = min(tau * 0.05, t_end)
     t = 0.0
-    k_out = 0
-    n_out = out_t.size
-    if store:
-        while k_out < n_out and out_t[k_out] <= 0.0:
-            for j in range(n):
-                out_z[k_out, j] = z[j]
-            k_out += 1
     jb = 0
     steps = 0
     fail = 0.0
@@ -402,94 +562,14 @@ def _one(
         t1 = t + hh if not last else t_stop
         if moved or (last and t_stop < t_end):  # the derivative after the stop or the load step
             rhs(t1, znew, P, LA, LB, LC, LD, FA, FB, FC, FD, fsig, lt, lf, False, K[6], aux1)
-        y0, f0, y1, f1 = z[iy], z[iv], znew[iy], znew[iv]
-        # settling: the last entry into the band
-        e0, e1 = y0 - y_ss, y1 - y_ss
-        now_in = abs(e1) <= tol_band
-        if now_in and not inside:
-            lev = y_ss + (tol_band if e1 > 0.0 or (e1 == 0.0 and e0 > 0) else -tol_band)
-            if (y0 - lev) * (y1 - lev) <= 0.0:
-                t_in = t + _cross(y0, f0, y1, f1, hh, lev) * hh
-            else:
-                t_in = t1
-        elif not now_in and inside:
-            t_in = -1.0  # left the band again
-        inside = now_in
-        # rise: first crossings of 10 % and 90 % of the step
-        for which, frac in ((0, 0.1), (1, 0.9)):
-            lev = P[P_Y0] + frac * dy_ref
-            if (which == 0 and t10 < 0.0) or (which == 1 and t90 < 0.0):
-                if sgn * (y1 - lev) >= 0.0 and sgn * (y0 - lev) < 0.0:
-                    tc = t + _cross(y0, f0, y1, f1, hh, lev) * hh
-                    if which == 0:
-                        t10 = tc
-                    else:
-                        t90 = tc
-        # extrema of the signed displacement: overshoot and back travel
-        s0 = sgn * (y0 - P[P_Y0])
-        s1 = sgn * (y1 - P[P_Y0])
-        if sgn * f0 > 0.0 and sgn * f1 < 0.0:  # a maximum in the step
-            s_ext = sgn * (_extremum(y0, f0, y1, f1, hh) - P[P_Y0])
-            s_max = max(s_max, s_ext)
-        elif sgn * f0 < 0.0 and sgn * f1 > 0.0:  # a minimum
-            s_ext = sgn * (_extremum(y0, f0, y1, f1, hh) - P[P_Y0])
-            back = max(back, s_max - s_ext)
-        s_max = max(s_max, s0, s1)
-        back = max(back, s_max - s1)
-        # peaks
-        i_peak = max(i_peak, abs(znew[ii]))
-        icmd_peak = max(icmd_peak, abs(aux1[0]))
-        dcmd_peak = max(dcmd_peak, abs(aux1[0] - i_rest))
-        if P[P_LIMIT] > 0:
-            sat1 = abs(aux1[0]) > P[P_IMAX]
-            if sat0 and sat1:
-                t_sat += hh
-            elif sat0 or sat1:
-                t_sat += 0.5 * hh
-            sat0 = sat1
-        q_peak = max(q_peak, abs(aux1[2]), abs(aux1[3]))
-        v_peak = max(v_peak, abs(znew[iv]))
-        p_min = min(p_min, znew[ipA], znew[ipB])
-        p_max = max(p_max, znew[ipA], znew[ipB])
-        # dense output
-        if store:
-            while k_out < n_out and out_t[k_out] <= t1:
-                th = (out_t[k_out] - t) / hh if hh > 0 else 1.0
-                for j in range(n):
-                    out_z[k_out, j] = _hermite(z[j], K[0, j], znew[j], K[6, j], hh, th)
-                # the interpolant may pass the stop between two steps; the spool does not
-                out_z[k_out, ix] = min(max(out_z[k_out, ix], -P[P_XMAX]), P[P_XMAX])
-                k_out += 1
+        _track_step(tr, t, hh, t1, z, K[0], znew, K[6], aux1, P, m, y_ss, band, out_t, out_z, store)
         t = t1
         for j in range(n):
             z[j] = znew[j]
             K[0, j] = K[6, j]
         fac = 5.0 if err == 0.0 else min(5.0, max(0.2, 0.9 * err**-0.2))
         h = hh * fac if not last else max(h, hh)
-    if store:
-        while k_out < n_out:
-            for j in range(n):
-                out_z[k_out, j] = z[j]
-            k_out += 1
-    fig[F_TS] = t_in if inside else np.nan
-    if inside and t_in < 0.0:
-        fig[F_TS] = np.nan
-    fig[F_OVER] = max(0.0, s_max - amp) / amp * 100.0 if amp > 0 else 0.0
-    fig[F_BACK] = back
-    fig[F_T10] = t10
-    fig[F_T90] = t90
-    fig[F_IPEAK] = i_peak
-    fig[F_ICMD] = icmd_peak
-    fig[F_DCMD] = dcmd_peak
-    fig[F_TSAT] = t_sat
-    fig[F_QPEAK] = q_peak
-    fig[F_VPEAK] = v_peak
-    fig[F_PMIN] = p_min
-    fig[F_PMAX] = p_max
-    fig[F_YEND] = z[iy]
-    fig[F_STEPS] = steps
-    fig[F_CAV] = 1.0 if p_min + P[P_PATM] < CAVITATION_BAND * P[P_PATM] else 0.0
-    fig[F_FAIL] = fail
+    _track_end(tr, z, P, m, y_ss, steps, fail, out_t, out_z, store, fig)
 
 
 @njit(parallel=True, cache=True)
@@ -834,12 +914,10 @@ def _jacobian(
         for k in range(m):
             J[j, k] += LA[j, k]
     for j in range(mf):
-        s = 0.0
-        for k in range(mf):
-            s += FA[j, k]
         for c in range(n):
             J[m + 7 + j, c] = FB[j] * dsig[c]
-        J[m + 7 + j, m + 7 + j] += s
+        for k in range(mf):
+            J[m + 7 + j, m + 7 + k] += FA[j, k]
 
 
 @njit(cache=True)
@@ -871,8 +949,7 @@ def _one_ros(
     """:func:`_one` with the Rodas4 step: the same figures, stop and breakpoints."""
     n = z0.size
     m = LA.shape[0]
-    iy, iv, ii, ix, iw = m + 6, m + 5, m, m + 1, m + 2
-    ipA, ipB = m + 3, m + 4
+    ix, iw = m + 1, m + 2
     z = z0.copy()
     f0 = np.empty(n)
     f1 = np.empty(n)
@@ -888,37 +965,11 @@ def _one_ros(
     zt = np.empty(n)
     znew = np.empty(n)
     rhs(0.0, z, P, LA, LB, LC, LD, FA, FB, FC, FD, fsig, lt, lf, False, f0, aux)
-    dy_ref = y_ss - P[P_Y0]
-    sgn = 1.0 if dy_ref >= 0.0 else -1.0
-    amp = abs(dy_ref)
-    tol_band = band * amp
-    # figures
-    t_in = 0.0  # last entry into the band
-    inside = abs(z[iy] - y_ss) <= tol_band
-    t10 = -1.0
-    t90 = -1.0
-    s_max = 0.0  # running maximum of the signed displacement
-    back = 0.0
-    i_peak = abs(z[ii])
-    icmd_peak = abs(aux[0])
-    i_rest = P[P_IN] * z0[ix]  # the command that held the spool before the step
-    dcmd_peak = abs(aux[0] - i_rest)
-    t_sat = 0.0
-    sat0 = abs(aux[0]) > P[P_IMAX] if P[P_LIMIT] > 0 else False
-    q_peak = max(abs(aux[2]), abs(aux[3]))
-    v_peak = abs(z[iv])
-    p_min = min(z[ipA], z[ipB])
-    p_max = max(z[ipA], z[ipB])
+    tr = np.empty(TR_N)
+    _track_start(tr, z, aux, P, m, y_ss, band, out_t, out_z, store)
     tau = min(P[P_T2A], P[P_TCW])
     h = min(tau * 0.05, t_end)
     t = 0.0
-    k_out = 0
-    n_out = out_t.size
-    if store:
-        while k_out < n_out and out_t[k_out] <= 0.0:
-            for j in range(n):
-                out_z[k_out, j] = z[j]
-            k_out += 1
     jb = 0
     steps = 0
     fail = 0.0
@@ -1015,63 +1066,7 @@ def _one_ros(
         t1 = t + hh if not last else t_stop
         # the derivative at the new point (after a load step: its value after it)
         rhs(t1, znew, P, LA, LB, LC, LD, FA, FB, FC, FD, fsig, lt, lf, False, f1, aux1)
-        y0, fy0, y1, fy1 = z[iy], z[iv], znew[iy], znew[iv]
-        # settling: the last entry into the band
-        e0, e1 = y0 - y_ss, y1 - y_ss
-        now_in = abs(e1) <= tol_band
-        if now_in and not inside:
-            lev = y_ss + (tol_band if e1 > 0.0 or (e1 == 0.0 and e0 > 0) else -tol_band)
-            if (y0 - lev) * (y1 - lev) <= 0.0:
-                t_in = t + _cross(y0, fy0, y1, fy1, hh, lev) * hh
-            else:
-                t_in = t1
-        elif not now_in and inside:
-            t_in = -1.0  # left the band again
-        inside = now_in
-        # rise: first crossings of 10 % and 90 % of the step
-        for which, frac in ((0, 0.1), (1, 0.9)):
-            lev = P[P_Y0] + frac * dy_ref
-            if (which == 0 and t10 < 0.0) or (which == 1 and t90 < 0.0):
-                if sgn * (y1 - lev) >= 0.0 and sgn * (y0 - lev) < 0.0:
-                    tc = t + _cross(y0, fy0, y1, fy1, hh, lev) * hh
-                    if which == 0:
-                        t10 = tc
-                    else:
-                        t90 = tc
-        # extrema of the signed displacement: overshoot and back travel
-        s0 = sgn * (y0 - P[P_Y0])
-        s1 = sgn * (y1 - P[P_Y0])
-        if sgn * fy0 > 0.0 and sgn * fy1 < 0.0:  # a maximum in the step
-            s_ext = sgn * (_extremum(y0, fy0, y1, fy1, hh) - P[P_Y0])
-            s_max = max(s_max, s_ext)
-        elif sgn * fy0 < 0.0 and sgn * fy1 > 0.0:  # a minimum
-            s_ext = sgn * (_extremum(y0, fy0, y1, fy1, hh) - P[P_Y0])
-            back = max(back, s_max - s_ext)
-        s_max = max(s_max, s0, s1)
-        back = max(back, s_max - s1)
-        # peaks
-        i_peak = max(i_peak, abs(znew[ii]))
-        icmd_peak = max(icmd_peak, abs(aux1[0]))
-        dcmd_peak = max(dcmd_peak, abs(aux1[0] - i_rest))
-        if P[P_LIMIT] > 0:
-            sat1 = abs(aux1[0]) > P[P_IMAX]
-            if sat0 and sat1:
-                t_sat += hh
-            elif sat0 or sat1:
-                t_sat += 0.5 * hh
-            sat0 = sat1
-        q_peak = max(q_peak, abs(aux1[2]), abs(aux1[3]))
-        v_peak = max(v_peak, abs(znew[iv]))
-        p_min = min(p_min, znew[ipA], znew[ipB])
-        p_max = max(p_max, znew[ipA], znew[ipB])
-        # dense output
-        if store:
-            while k_out < n_out and out_t[k_out] <= t1:
-                th = (out_t[k_out] - t) / hh if hh > 0 else 1.0
-                for j in range(n):
-                    out_z[k_out, j] = _hermite(z[j], f0[j], znew[j], f1[j], hh, th)
-                out_z[k_out, ix] = min(max(out_z[k_out, ix], -P[P_XMAX]), P[P_XMAX])
-                k_out += 1
+        _track_step(tr, t, hh, t1, z, f0, znew, f1, aux1, P, m, y_ss, band, out_t, out_z, store)
         t = t1
         for j in range(n):
             z[j] = znew[j]
@@ -1079,30 +1074,7 @@ def _one_ros(
         need_jac = True
         fac = 5.0 if err == 0.0 else min(5.0, max(0.2, 0.9 * err**-0.25))
         h = hh * fac if not last else max(h, hh)
-    if store:
-        while k_out < n_out:
-            for j in range(n):
-                out_z[k_out, j] = z[j]
-            k_out += 1
-    fig[F_TS] = t_in if inside else np.nan
-    if inside and t_in < 0.0:
-        fig[F_TS] = np.nan
-    fig[F_OVER] = max(0.0, s_max - amp) / amp * 100.0 if amp > 0 else 0.0
-    fig[F_BACK] = back
-    fig[F_T10] = t10
-    fig[F_T90] = t90
-    fig[F_IPEAK] = i_peak
-    fig[F_ICMD] = icmd_peak
-    fig[F_DCMD] = dcmd_peak
-    fig[F_TSAT] = t_sat
-    fig[F_QPEAK] = q_peak
-    fig[F_VPEAK] = v_peak
-    fig[F_PMIN] = p_min
-    fig[F_PMAX] = p_max
-    fig[F_YEND] = z[iy]
-    fig[F_STEPS] = steps
-    fig[F_CAV] = 1.0 if p_min + P[P_PATM] < CAVITATION_BAND * P[P_PATM] else 0.0
-    fig[F_FAIL] = fail
+    _track_end(tr, z, P, m, y_ss, steps, fail, out_t, out_z, store, fig)
 
 
 @njit(parallel=True, cache=True)

@@ -33,8 +33,11 @@ The step starts from the operating point (:func:`ehsd.model.physical.operating_p
 step with an impulse: the current limit leaves nothing of it; with the limit lifted it
 becomes the jump of the winding's current that the linear model has.
 
-The integrator is an adaptive Dormand–Prince 5(4) scheme, compiled and run in parallel
-over designs (:mod:`ehsd.compute._nonlinear_kernel`); the figures are followed inside it,
+The integrator is an adaptive, linearly implicit, L-stable Rosenbrock scheme (Rodas4,
+with the model's analytic Jacobian), compiled and run in parallel over designs
+(:mod:`ehsd.compute._nonlinear_kernel`): the stiff modes of the spool and of a link's
+small inertia do not limit its steps.  An explicit Dormand–Prince 5(4) scheme beside it
+(``method="dopri5"``) is the tests' cross-check.  The figures are followed inside both,
 their events located on each step's Hermite interpolant.  :func:`reference_rhs` exposes
 the same equations to scipy's ``solve_ivp`` (the tests' reference).
 """
@@ -407,7 +410,7 @@ def nonlinear_step(
     samples: int = 0,
     max_steps: int = 2_000_000,
     y_start: float | None = None,
-    method: str = "dopri5",
+    method: str = "rosenbrock",
 ) -> tuple[NonlinearFigures, NonlinearResponse | None]:
     r"""Step responses of the nonlinear drive for a batch of designs.
 
@@ -439,8 +442,10 @@ def nonlinear_step(
     y_start
         Position the step starts from [m] (default: the travel centred on mid-stroke).
     method
-        ``"dopri5"`` (explicit Dormand–Prince 5(4)) or ``"rosenbrock"`` (the linearly
-        implicit, L-stable Rodas4 with the analytic Jacobian of the model).
+        ``"rosenbrock"`` (default: the linearly implicit, L-stable Rodas4 with the analytic
+        Jacobian of the model, whose steps the stiff spool and link modes do not limit) or
+        ``"dopri5"`` (explicit Dormand–Prince 5(4), held to about 3.4 ms steps by the
+        spool's mode: the cross-check of the tests).
 
     Returns
     -------
