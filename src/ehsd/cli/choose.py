@@ -304,12 +304,7 @@ def _choose_nonlinear(
     from ehsd.report.data import csv_text, json_text
     from ehsd.report.files import write_directory
 
-    if cfg.physical is None:
-        raise ConfigError(
-            f"--nonlinear needs a physical drive: {cfg.source} has no physical sections "
-            '(add [supply], [fluid], [valve], [cylinder], [load], or [physical] preset = "paper"; '
-            "see examples/paper-physical.toml)"
-        )
+    physical = requests.need_physical(cfg)
     with stage_bar(not quiet and sys.stderr.isatty(), "choose") as bar:
 
         def stage(kind: str, done: int, total: int) -> None:
@@ -317,7 +312,7 @@ def _choose_nonlinear(
                 bar(f"tuning {kind} on the physical drive", done, total + 1)
 
         result = choose_nonlinear(
-            cfg.physical,
+            physical,
             kinds=kinds,
             constraints=constraints,
             T_in=t_in,

@@ -29,6 +29,7 @@ from ehsd.cli.output import console, note, print_json
 from ehsd.compute.metrics import METRIC, in_view
 from ehsd.compute.quality import MAX_INTERVALS
 from ehsd.compute.reversal import Relative, ReversalTol, tolerance_text
+from ehsd.config import requests
 from ehsd.config.document import Config
 from ehsd.config.units import to_si
 from ehsd.errors import ConfigError, ParameterError, UnitError
@@ -406,12 +407,7 @@ def _physical_config(path: str | None, cfg: Config) -> Config:
             reversal_tol=cfg.reversal_tol,
             source=f"physical preset {_PHYSICAL_PRESET}",
         )
-    if cfg.physical is None:
-        raise ConfigError(
-            f"--nonlinear needs a physical drive: {cfg.source} has no physical sections; add "
-            "[supply], [fluid], [valve], [cylinder], [load], [gauge] and [amplifier], or "
-            f'[physical] preset = "{_PHYSICAL_PRESET}" (see examples/paper-physical.toml)'
-        )
+    requests.need_physical(cfg)
     return cfg
 
 

@@ -7,7 +7,7 @@ import math
 import sys
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 
@@ -99,6 +99,26 @@ def _infeasible(result: ehsd.TuneResult, robust: int | None) -> str:
     )
 
 
+def _parameters_table(link: ehsd.Link, bounds: Mapping[str, tuple[float, float]]) -> Any:
+    """The tuned parameters with their units and search ranges, as a rich table."""
+    from rich import box
+    from rich.table import Table
+
+    params = Table(title="Tuned parameters", title_justify="left", box=box.SIMPLE_HEAD)
+    for header, justify in (("parameter", "left"), ("value", "right"), ("unit", "left")):
+        params.add_column(header, justify=justify)  # type: ignore[arg-type]
+    params.add_column("search range", justify="left")
+    for name, unit in link.UNITS.items():
+        value = float(getattr(link, name))
+        if name in bounds:
+            lo, hi = bounds[name]
+            span = f"{fmt(lo, 4)} … {fmt(hi, 4)}"
+        else:
+            span = "fixed"
+        params.add_row(name, fmt(value), unit or "-", span)
+    return params
+
+
 def _print(
     cfg: ehsd.Config,
     result: ehsd.TuneResult,
@@ -130,19 +150,7 @@ def _print(
             f"criterion: {result.criterion.formula()} "
             f"(ts0 = {fmt(ts0, 4)} s, ITAE0 = {fmt(itae0, 4)} m·s²)"
         )
-    params = Table(title="Tuned parameters", title_justify="left", box=box.SIMPLE_HEAD)
-    for header, justify in (("parameter", "left"), ("value", "right"), ("unit", "left")):
-        params.add_column(header, justify=justify)  # type: ignore[arg-type]
-    params.add_column("search range", justify="left")
-    for name, unit in link.UNITS.items():
-        value = float(getattr(link, name))
-        if name in result.bounds:
-            lo, hi = result.bounds[name]
-            span = f"{fmt(lo, 4)} … {fmt(hi, 4)}"
-        else:
-            span = "fixed"
-        params.add_row(name, fmt(value), unit or "-", span)
-    out.print(params)
+    out.print(_parameters_table(link, result.bounds))
     tuned_rec, base_rec = result.quality.record(), result.baseline.record()
     figures = Table(
         title="Step response: tuned vs uncorrected drive", title_justify="left", box=box.SIMPLE_HEAD
@@ -218,19 +226,7 @@ def _print_nonlinear(cfg: ehsd.Config, result: NonlinearTuneResult, seed: int) -
         "objective: settling time of the nonlinear response at the configured step "
         f"({fmt(result.step, 4)} V), minimised; constraints also at {fmt(result.small_step, 4)} V"
     )
-    params = Table(title="Tuned parameters", title_justify="left", box=box.SIMPLE_HEAD)
-    for header, justify in (("parameter", "left"), ("value", "right"), ("unit", "left")):
-        params.add_column(header, justify=justify)  # type: ignore[arg-type]
-    params.add_column("search range", justify="left")
-    for name, unit in link.UNITS.items():
-        value = float(getattr(link, name))
-        if name in result.bounds:
-            lo, hi = result.bounds[name]
-            span = f"{fmt(lo, 4)} … {fmt(hi, 4)}"
-        else:
-            span = "fixed"
-        params.add_row(name, fmt(value), unit or "-", span)
-    out.print(params)
+    out.print(_parameters_table(link, result.bounds))
     table = Table(
         title="Nonlinear step response: tuned vs uncorrected drive",
         title_justify="left",
@@ -593,15 +589,10 @@ def _tune_nonlinear(
 ) -> None:
     from ehsd.design.physical_tuning import tune_nonlinear
 
-    if cfg.physical is None:
-        raise ConfigError(
-            f"--nonlinear needs a physical drive: {cfg.source} has no physical sections "
-            '(add [supply], [fluid], [valve], [cylinder], [load], or [physical] preset = "paper"; '
-            "see examples/paper-physical.toml)"
-        )
+    physical = requests.need_physical(cfg)
     with spinner(not quiet and sys.stderr.isatty(), "tuning on the physical drive…"):
         result = tune_nonlinear(
-            cfg.physical,
+            physical,
             kind,
             constraints=constraints,
             bounds=bounds,

@@ -278,6 +278,32 @@ TR_IREST = 16
 TR_N = 17
 
 
+@njit(cache=True, inline="always")
+def _project_stop(z: np.ndarray, ix: int, iw: int, xm: float) -> bool:
+    """Hold the spool at its stop after a step that passed it (its velocity outwards set to
+    0); True if it moved the state."""
+    if z[ix] > xm:
+        z[ix] = xm
+        z[iw] = min(z[iw], 0.0)
+        return True
+    if z[ix] < -xm:
+        z[ix] = -xm
+        z[iw] = max(z[iw], 0.0)
+        return True
+    return False
+
+
+@njit(cache=True, inline="always")
+def _next_stop(t: float, t_end: float, lt: np.ndarray, jb: int) -> tuple[float, int]:
+    """The time no step may cross (the next breakpoint of the load, else ``t_end``) and the
+    index of that breakpoint."""
+    while jb < lt.size and lt[jb] <= t:
+        jb += 1
+    if jb < lt.size and lt[jb] < t_end:
+        return lt[jb], jb
+    return t_end, jb
+
+
 @njit(cache=True)
 def _track_start(
     tr: np.ndarray,
@@ -500,11 +526,7 @@ def _one(
             fail = 1.0
             break
         # do not step across a breakpoint of the load
-        t_stop = t_end
-        while jb < lt.size and lt[jb] <= t:
-            jb += 1
-        if jb < lt.size and lt[jb] < t_stop:
-            t_stop = lt[jb]
+        t_stop, jb = _next_stop(t, t_end, lt, jb)
         hh = min(h, t_stop - t)
         last = hh >= t_stop - t
         for s in range(1, 7):
@@ -549,16 +571,7 @@ def _one(
             h = hh * max(0.2, 0.9 * err**-0.2)
             continue
         # accepted: the spool's stop is a constraint on the state
-        xm = P[P_XMAX]
-        moved = False
-        if znew[ix] > xm:
-            znew[ix] = xm
-            znew[iw] = min(znew[iw], 0.0)
-            moved = True
-        elif znew[ix] < -xm:
-            znew[ix] = -xm
-            znew[iw] = max(znew[iw], 0.0)
-            moved = True
+        moved = _project_stop(znew, ix, iw, P[P_XMAX])
         t1 = t + hh if not last else t_stop
         if moved or (last and t_stop < t_end):  # the derivative after the stop or the load step
             rhs(t1, znew, P, LA, LB, LC, LD, FA, FB, FC, FD, fsig, lt, lf, False, K[6], aux1)
@@ -978,11 +991,7 @@ def _one_ros(
         if steps >= max_steps:
             fail = 1.0
             break
-        t_stop = t_end
-        while jb < lt.size and lt[jb] <= t:
-            jb += 1
-        if jb < lt.size and lt[jb] < t_stop:
-            t_stop = lt[jb]
+        t_stop, jb = _next_stop(t, t_end, lt, jb)
         hh = min(h, t_stop - t)
         last = hh >= t_stop - t
         if need_jac:  # at the step's start (kept over rejections)
@@ -1056,13 +1065,7 @@ def _one_ros(
             h = hh * (max(0.2, 0.9 * err**-0.25) if math.isfinite(err) else 0.2)
             continue
         # accepted: the spool's stop is a constraint on the state
-        xm = P[P_XMAX]
-        if znew[ix] > xm:
-            znew[ix] = xm
-            znew[iw] = min(znew[iw], 0.0)
-        elif znew[ix] < -xm:
-            znew[ix] = -xm
-            znew[iw] = max(znew[iw], 0.0)
+        _project_stop(znew, ix, iw, P[P_XMAX])
         t1 = t + hh if not last else t_stop
         # the derivative at the new point (after a load step: its value after it)
         rhs(t1, znew, P, LA, LB, LC, LD, FA, FB, FC, FD, fsig, lt, lf, False, f1, aux1)

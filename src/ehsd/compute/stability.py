@@ -17,7 +17,7 @@ from numpy.typing import ArrayLike
 
 from ehsd.compute.kernels import hurwitz_many
 from ehsd.errors import ParameterError
-from ehsd.model.links import make_link
+from ehsd.model.links import Link, make_link
 from ehsd.model.parameters import DriveParameters
 from ehsd.model.records import FloatArray
 from ehsd.model.transfer import closed_loop_polynomials
@@ -68,7 +68,12 @@ class StabilityLimit:
 def _stable(drive: DriveParameters, kind: str, params: dict[str, Any]) -> np.ndarray:
     """Routh–Hurwitz verdict on the closed-loop characteristic polynomial (the same test
     as :func:`ehsd.step_quality`'s ``stable``), batched."""
-    link = make_link(kind, **params)
+    return hurwitz_stable(drive, make_link(kind, **params))
+
+
+def hurwitz_stable(drive: DriveParameters, link: Link) -> np.ndarray:
+    """Routh–Hurwitz stability of the closed loop of each design of a batch (the
+    broadcast shape of ``drive`` and ``link``)."""
     _, den = closed_loop_polynomials(drive, link)
     flat = np.ascontiguousarray(den.reshape(-1, den.shape[-1]))
     out = np.empty(flat.shape[0], dtype=np.bool_)

@@ -640,14 +640,9 @@ def markdown_physical() -> str:
 def update_readme(path: str | Path) -> bool:
     """Rewrite the table between :data:`BEGIN` and :data:`END` in ``path``; True if it
     changed."""
-    p = Path(path)
-    text = p.read_text(encoding="utf-8")
-    start = text.index(BEGIN) + len(BEGIN)
-    end = text.index(END, start)
-    new = text[:start] + "\n" + markdown_physical() + text[end:]
-    if new != text:
-        p.write_text(new, encoding="utf-8")
-    return new != text
+    from ehsd.config.reference import replace_between
+
+    return replace_between(path, BEGIN, END, markdown_physical())
 
 
 if __name__ == "__main__":  # pragma: no cover - a maintainer's tool

@@ -28,6 +28,7 @@ from ehsd.design.constraints import Constraints
 from ehsd.design.robust import Tolerances
 from ehsd.errors import ConfigError, ParameterError
 from ehsd.model.links import LINK_TYPES
+from ehsd.model.physical import PhysicalDrive
 
 __all__ = [
     "MAX_AXIS_POINTS",
@@ -42,6 +43,7 @@ __all__ = [
     "inertia",
     "kinds",
     "levels",
+    "need_physical",
     "need_tolerances",
     "objective",
     "range_flags",
@@ -113,6 +115,17 @@ def need_tolerances(config: Config, what: str) -> Tolerances:
             f"({where}; add e.g. [tolerances] T_c = '±20 %')"
         )
     return found
+
+
+def need_physical(config: Config, what: str = "--nonlinear") -> PhysicalDrive:
+    """The configuration's physical drive, or an error saying that ``what`` needs one."""
+    if config.physical is None:
+        raise ConfigError(
+            f"{what} needs a physical drive: {config.source} has no physical sections; add "
+            "[supply], [fluid], [valve], [cylinder], [load], [gauge] and [amplifier], or "
+            '[physical] preset = "paper" (see examples/paper-physical.toml)'
+        )
+    return config.physical
 
 
 def inertia(text: str) -> float:

@@ -26,6 +26,7 @@ from scipy.optimize import differential_evolution
 from ehsd.compute.frequency import margins
 from ehsd.compute.nonlinear import NonlinearFigures, nonlinear_step
 from ehsd.compute.quality import REVERSAL_TOL, Relative, ReversalTol
+from ehsd.compute.stability import hurwitz_stable
 from ehsd.design.bounds import search_space
 from ehsd.design.constraints import Constraints
 from ehsd.errors import ParameterError
@@ -149,18 +150,6 @@ def _shortfall(
     return out
 
 
-def _linear_stable(drive: Any, link: Link, n: int) -> np.ndarray:
-    """Routh–Hurwitz stability of the derived linear loop of each design."""
-    from ehsd.compute.kernels import hurwitz_many
-    from ehsd.model.transfer import closed_loop_polynomials
-
-    _, den = closed_loop_polynomials(drive, link)
-    den = np.ascontiguousarray(np.broadcast_to(den, (n, den.shape[-1])), dtype=float)
-    out = np.zeros(n, dtype=np.bool_)
-    hurwitz_many(den, out)
-    return out
-
-
 def tune_nonlinear(
     physical: PhysicalDrive,
     link_type: str = "real-pd",
@@ -263,7 +252,8 @@ def tune_nonlinear(
         viol = viol + _shortfall(g, cons, reversal_tol, travel_small)
         # the small-signal loop must be stable: friction may hide an unstable linear loop
         # in these responses, but not in the next one with another load or wear
-        viol = np.where(_linear_stable(drive, link, x.shape[1]), viol, np.inf)
+        stable = np.broadcast_to(hurwitz_stable(drive, link), viol.shape)
+        viol = np.where(stable, viol, np.inf)
         if need_pm or need_gm:
             ok = np.flatnonzero(viol == 0)
             if ok.size:
