@@ -20,7 +20,7 @@ import pytest
 from conftest import PAPER, run, write_files
 
 from ehsd.config.document import load_config
-from ehsd.model.physical import PHYSICAL_KEYS
+from ehsd.model.physical import PHYSICAL_KEYS, physical_preset
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 PHYSICAL_EXAMPLES = [EXAMPLES / "paper-physical.toml", EXAMPLES / "feed-drive.toml"]
@@ -108,7 +108,8 @@ def test_json_is_the_derivation(capsys: pytest.CaptureFixture[str]) -> None:
     record = json.loads(out)
     for name, value in PAPER.items():
         assert math.isclose(record["drive"][name], value, rel_tol=1e-12), name
-    assert [q["name"] for q in record["parameters"]] == list(PAPER)
+    assert [q["name"] for q in record["parameters"]] == [*PAPER, "m"]
+    assert record["drive"]["m"] == physical_preset("paper").m
     assert math.isclose(record["kappa"], KAPPA, rel_tol=1e-14)
     assert math.isclose(record["zeta_h"], math.sqrt(1 / 15), rel_tol=1e-12)
     assert math.isclose(record["omega_h"], 1 / (2.62e-3 * math.sqrt(KAPPA)), rel_tol=1e-12)
@@ -160,6 +161,7 @@ def test_toml_keeps_every_digit_and_si_units(capsys: pytest.CaptureFixture[str])
         'T_c = "0.0026199999999999986 s"',
         "zeta_c = 0.24999999999999994",
         'k_fb = "108.0 V/m"',
+        f'm = "{physical_preset("paper").m!r} kg"',
     ]
 
 

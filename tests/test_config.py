@@ -50,7 +50,8 @@ band = 0.02
 reversal_tol = "1 um"
 """
 
-PAPER_SI = PAPER  # section 4 of the paper, SI (tests/conftest.py)
+#: Section 4 of the paper, SI (tests/conftest.py), and the mass the example assumes
+PAPER_SI = {**PAPER, "m": 690.0}
 
 
 def write(tmp_path: Path, text: str, name: str = "config.toml") -> Path:
@@ -88,7 +89,11 @@ def test_example_loads_to_exactly_the_paper_values(tmp_path: Path) -> None:
 
 def test_without_preset_all_nine_parameters_suffice(tmp_path: Path) -> None:
     text = EXAMPLE.replace('preset = "paper"', "")
-    assert load_config(write(tmp_path, text)).drive.as_dict() == PAPER_SI
+    if "\nm = " in EXAMPLE:
+        assert load_config(write(tmp_path, text)).drive.as_dict() == PAPER_SI
+    # the mass is optional: without it, not given (0)
+    text = "\n".join(line for line in text.splitlines() if not line.startswith("m = "))
+    assert load_config(write(tmp_path, text)).drive.as_dict() == {**PAPER_SI, "m": 0.0}
 
 
 def test_empty_file_is_the_paper_setup(tmp_path: Path) -> None:

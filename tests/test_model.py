@@ -52,18 +52,36 @@ S_POINTS = np.concatenate(
 
 class TestDriveParameters:
     def test_preset_is_the_papers_drive(self) -> None:
-        assert DRIVE.as_dict() == PAPER
+        values = DRIVE.as_dict()
+        assert {k: values[k] for k in PAPER} == PAPER
+        # the paper gives no mass: the preset assumes the physical preset's, which
+        # reproduces T_c with its volumes and bulk modulus
+        from ehsd.model.physical import physical_preset
+
+        assert set(values) == {*PAPER, "m"}
+        assert values["m"] == pytest.approx(physical_preset("paper").m, rel=1e-3)
+
+    def test_hydraulics_reproduce_the_cylinder(self) -> None:
+        # Merritt's cylinder with K_ce, C_h: m C_h/F² = T_c², m K_ce/F² = 2 ζ_c T_c
+        K_ce, C_h = DRIVE.hydraulics()
+        assert DRIVE.m * C_h / DRIVE.F**2 == pytest.approx(DRIVE.T_c**2, rel=1e-12)
+        assert DRIVE.m * K_ce / DRIVE.F**2 == pytest.approx(2 * 0.25 * DRIVE.T_c, rel=1e-12)
+        with pytest.raises(ParameterError, match=r"drive\.m"):
+            DRIVE.replace(m=0.0).hydraulics()
 
     @pytest.mark.parametrize("name", list(DRIVE_UNITS))
     @pytest.mark.parametrize("bad", [0.0, -1.0, -1e-300, math.nan, math.inf, -math.inf])
     def test_each_field_must_be_finite_and_positive(self, name: str, bad: float) -> None:
+        if name == "m" and bad == 0.0:
+            return  # the mass may be 0: not given (test_hydraulics_reproduce_the_cylinder)
+        good = {**PAPER, "m": 690.0}
         with pytest.raises(ParameterError) as info:
-            DriveParameters(**{**PAPER, name: bad})
+            DriveParameters(**{**good, name: bad})
         assert info.value.key == name
         assert str(info.value).startswith(f"{name} = ")
         # the same check on replace() and on one bad element of a batch
         with pytest.raises(ParameterError) as info:
-            DRIVE.replace(**{name: [PAPER[name], bad]})
+            DRIVE.replace(**{name: [good[name], bad]})
         assert info.value.key == name
 
     @pytest.mark.parametrize("name", list(DRIVE_UNITS))

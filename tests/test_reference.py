@@ -64,8 +64,10 @@ def paper_eq4(
     T_c: float,
     zeta_c: float,
     k_fb: float,
+    m: float = 0.0,
 ) -> tuple[float, list[float]]:
-    """k_yu and [a6, ..., a0] of eq. (4), as printed in the paper."""
+    """k_yu and [a6, ..., a0] of eq. (4), as printed in the paper (the mass m, which
+    the paper does not give, does not enter it)."""
     D = k_eb * k_Qi * k_fb / F
     z = zeta_c
     a0 = k

@@ -118,6 +118,15 @@ def reversal_tolerance(key: str, value: object) -> ReversalTol:
     return to_si(key, text, "m")
 
 
+#: The drive parameters a ``[drive]`` table without a preset must give (the mass ``m`` may
+#: be left out: only the hydromechanical corrections need it).
+_REQUIRED_DRIVE = tuple(
+    f.name
+    for f in dataclasses.fields(DriveParameters)
+    if f.default is dataclasses.MISSING
+)
+
+
 def _in_range(record: type[BatchRecord], si: Mapping[str, float]) -> None:
     """Each value of ``si`` within its parameter's physical range, as written: a positive
     value below the range where 0 is allowed is refused here (a record takes it as 0)."""
@@ -381,7 +390,7 @@ class Reader:
             except ParameterError as exc:
                 raise self.rethrow(exc, where, "drive.") from None
         for name, unit in DRIVE_UNITS.items():
-            if name not in table:
+            if name not in table and name in _REQUIRED_DRIVE:
                 raise self.error(
                     f"drive.{name}: missing; expected {describe_unit(unit)} "
                     f'(or set preset = "{_DEFAULT_PRESET}")'

@@ -46,6 +46,10 @@ class DriveParameters(BatchRecord):
         Relative damping coefficient of the cylinder [-].
     k_fb
         Transfer coefficient of the feedback gauge [V/m].
+    m
+        Moving mass of the piston and the load [kg]; 0: not given.  The linear model does
+        not need it (the cylinder is :math:`T_c`, :math:`\zeta_c`); the hydromechanical
+        corrections and the costs against a load force do (see :meth:`hydraulics`).
 
     Examples
     --------
@@ -128,9 +132,59 @@ class DriveParameters(BatchRecord):
         low=1e-3,
         high=1e6,
     )
+    m: float | FloatArray = parameter(
+        unit="kg",
+        label="moving mass of the piston and the load",
+        latex="m",
+        low=1e-3,
+        high=1e7,
+        default=0.0,
+    )
 
     def __post_init__(self) -> None:
         self._validate()
+
+    def hydraulics(self) -> tuple[float | FloatArray, float | FloatArray]:
+        r"""The cylinder's flow-pressure coefficient and compliance behind :math:`T_c`,
+        :math:`\zeta_c`: ``(K_ce, C_h)``.
+
+        The cylinder of the linear model is Merritt's symmetric cylinder without viscous
+        friction, :math:`Q = F\dot y + C_h\dot p_L + K_{ce}p_L`,
+        :math:`F p_L = m\ddot y + F_L`, whose transfer function is
+        :math:`1/(F s (T_c^2s^2 + 2\zeta_cT_cs + 1))` with
+
+        .. math:: C_h = T_c^2F^2/m,\qquad K_{ce} = 2\zeta_cT_cF^2/m.
+
+        All of the cylinder's damping is taken as leakage (a friction that damps would
+        leave the static stiffness higher: the stiffness computed from it is a lower
+        bound).
+
+        Returns
+        -------
+        K_ce
+            Flow-pressure coefficient [m^3/(s*Pa)].
+        C_h
+            Hydraulic compliance :math:`V_t/(4\beta_e)` [m^3/Pa].
+
+        Raises
+        ------
+        ParameterError
+            If the mass ``m`` is not given (0).
+
+        Examples
+        --------
+        >>> K_ce, C_h = preset("paper").hydraulics()
+        >>> f"{K_ce:.3e} m^3/(s*Pa), {C_h:.3e} m^3/Pa"
+        '1.590e-10 m^3/(s*Pa), 8.332e-13 m^3/Pa'
+        """
+        m = np.asarray(self.m)
+        if np.any(m <= 0):
+            raise ParameterError(
+                "drive.m", 0.0, "the moving mass [kg] (hydromechanical model): give drive.m"
+            )
+        c_h = self.T_c**2 * self.F**2 / self.m
+        k_ce = 2.0 * self.zeta_c * self.T_c * self.F**2 / self.m
+        return k_ce, c_h
 
     @property
     def D_EHSD(self) -> float | FloatArray:
@@ -167,6 +221,9 @@ DRIVE_UNITS: dict[str, str] = DriveParameters.UNITS
 #: The drive of section 4 of the paper.  The paper prints ``k_eb = 1754 Ω⁻¹``; taken as
 #: 1754 A/V the closed loop is unstable at every link setting the paper shows (the tests
 #: prove it), while 1754 mA/V = 1.754 A/V (D_EHSD ≈ 10.68 1/s) reproduces its transients.
+#: The paper gives no mass: m = 690 kg is assumed, the mass with which the physical preset
+#: (16 MPa, 0.2 L dead volumes, β_e = 1.4 GPa) reproduces T_c = 2.62 ms
+#: (:func:`ehsd.model.physical.physical_preset`).
 _PAPER = DriveParameters(
     k_eb=1.754,
     T_cw=0.01,
@@ -177,6 +234,7 @@ _PAPER = DriveParameters(
     T_c=2.62e-3,
     zeta_c=0.25,
     k_fb=108.0,
+    m=690.0,
 )
 
 #: Built-in drives by name.

@@ -816,6 +816,7 @@ def derive(p: PhysicalDrive) -> Derivation:
         "T_c": float(Tc[0]),
         "zeta_c": float(zc[0]),
         "k_fb": f["k_fb"],
+        "m": m,
     }
     drive = DriveParameters(**values)
     rows = (
@@ -850,6 +851,7 @@ def derive(p: PhysicalDrive) -> Derivation:
             ("K_c", "C_ip", "C_ep", "b", "beta_e", "m", "A_A", "V_dA", "V_dB", "stroke"),
         ),
         DerivedParameter("k_fb", "V/m", f["k_fb"], None, "k_fb (gauge)", ("k_fb",)),
+        DerivedParameter("m", "kg", m, None, "m (moving mass)", ("m",)),
     )
     warnings = []
     D = drive.D_EHSD
