@@ -1,0 +1,595 @@
+"""Compiled kernels (numba) of the sampled-data loop: a digital link, its output held.
+
+Between two sample instants the held command ``δw`` is constant, so the plant's state
+deviation ``d = x_p − x_p,ss`` and ``δw`` obey the autonomous system
+
+.. math:: \\dot z = \\bar A z,\\qquad z = \\begin{bmatrix} d \\\\ δw \\end{bmatrix},\\qquad
+          \\bar A = \\begin{bmatrix} A_p & B_p \\\\ 0 & 0 \\end{bmatrix},
+
+and at each sample instant only the last component of ``z`` jumps (the digital link's new
+output).  Each sample interval is cut into ``M`` sub-intervals ``h = T_s/M`` with
+``h·ρ <= 2`` (ρ the plant's spectral radius), on which the solution is the Taylor series
+of ``e^{\\bar A τ} z`` about the sub-interval's midpoint; the events of the step figures
+are roots of those series.  The helpers (Padé exponential, balancing, Taylor rows, safe
+root finding, the reversal count) are those of :mod:`ehsd.compute.kernels`; only the
+stepping loop, which has to apply the link's update at the sample instants, is new.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import prange
+
+from ehsd.compute._jit import njit
+from ehsd.compute.kernels import (
+    F_BACK,
+    F_ISE,
+    F_ITAE,
+    F_MAX,
+    F_MAX_T,
+    F_MIN,
+    F_REVERSE,
+    F_RHO,
+    F_RISE,
+    F_SETTLING,
+    F_SIGMA,
+    F_T10,
+    F_T90,
+    F_T_END,
+    F_YSS,
+    I_EXTREMA,
+    I_INTERVALS,
+    I_REVERSALS,
+    I_SETTLED,
+    I_STABLE,
+    JMAX,
+    TAIL,
+    _balance,
+    _coeffs,
+    _dot,
+    _expm_ws,
+    _horner,
+    _matmul,
+    _matvec,
+    _norm1,
+    _root,
+    _rows_table,
+    _t_integral,
+    _taylor_order,
+    _zigzag,
+)
+from ehsd.compute.reversal import MIN_RTOL
+
+__all__ = ["sampled_metrics", "sampled_response"]
+
+
+@njit(cache=True)
+def _ise_rows(Ahh, c, M, half_h, out):  # type: ignore[no-untyped-def]
+    """out = Q_{T_s} = Σ_{j<2M} (Φ^j)ᵀ Q_{h/2} Φ^j with Φ = e^{Ahh}, the Gram matrix of
+    ∫_0^{T_s} (c z(τ))² dτ = z₀ᵀ Q z₀; ``Q_{h/2}`` by Van Loan's block exponential
+    (Van Loan 1978) over the half sub-step, where ‖Ahh‖ is small."""
+    n = Ahh.shape[0]
+    H = np.zeros((2 * n, 2 * n))
+    for r in range(n):
+        for q in range(n):
+            H[r, q] = -Ahh[q, r]
+            H[n + r, n + q] = Ahh[r, q]
+    # (h/2)·cᵀc in the upper right block (Ahh already carries the factor h/2)
+    for r in range(n):
+        for q in range(n):
+            H[r, n + q] = c[r] * c[q] * half_h
+    E = np.empty((2 * n, 2 * n))
+    _expm_ws(H, np.empty((5, 2 * n, 2 * n)), E)
+    Phh = E[n:, n:].copy()
+    Q = np.empty((n, n))
+    for r in range(n):
+        for q in range(n):
+            s = 0.0
+            for p in range(n):
+                s += Phh[p, r] * E[p, n + q]
+            Q[r, q] = s
+    # symmetrise, then Horner: out = Q + Φᵀ out Φ, 2M times
+    for r in range(n):
+        for q in range(r + 1, n):
+            m = 0.5 * (Q[r, q] + Q[q, r])
+            Q[r, q] = m
+            Q[q, r] = m
+    T1 = np.empty((n, n))
+    T2 = np.empty((n, n))
+    for r in range(n):
+        for q in range(n):
+            out[r, q] = Q[r, q]
+    PhT = Phh.T.copy()
+    for _ in range(2 * M - 1):
+        _matmul(out, Phh, T1)
+        _matmul(PhT, T1, T2)
+        for r in range(n):
+            for q in range(n):
+                out[r, q] = Q[r, q] + T2[r, q]
+
+
+@njit(cache=True)
+def _one_sampled(  # type: ignore[no-untyped-def]
+    Ap,
+    Bp,
+    cy0,
+    cv0,
+    Ad,
+    Bd,
+    Cd,
+    Dd,
+    kfb,
+    d0,
+    xl0,
+    yss,
+    Ts,
+    rho,
+    r_cl,
+    band,
+    rtol_abs,
+    rtol_rel,
+    decay_L,
+    rho_h,
+    k_min,
+    k_max,
+    of,
+    oi,
+):
+    """Figures of one stable sampled-data design; see :func:`sampled_metrics`."""
+    n = Ap.shape[0]
+    m = Ad.shape[0]
+    na = n + 1
+    nan = np.nan
+    oi[I_STABLE] = 1
+    of[F_YSS] = yss
+    if yss == 0.0 or not math.isfinite(yss):
+        return
+    rtol = rtol_abs / abs(yss) if rtol_abs > 0.0 else rtol_rel
+    rtol = max(rtol, MIN_RTOL)
+    # the decay rate of the discrete loop: |λ|^k = e^{−σ t_k}
+    if r_cl > 0.0:
+        sigma = -math.log(r_cl) / Ts
+    else:
+        sigma = max(rho, 1.0 / Ts)
+    sigma = min(sigma, max(rho, 1.0 / Ts))
+    Ms = max(1, math.ceil(Ts * rho / rho_h))
+    h = Ts / Ms
+    t_end = decay_L / sigma
+    K = max(math.ceil(t_end / h), k_min)
+    of[F_SIGMA] = sigma
+    of[F_RHO] = rho
+    if K > k_max:
+        of[F_T_END] = t_end
+        return
+    # augmented plant, balanced (exact similarity by powers of two)
+    Aa = np.zeros((na, na))
+    for r in range(n):
+        for c in range(n):
+            Aa[r, c] = Ap[r, c]
+        Aa[r, n] = Bp[r]
+    sc = np.ones(na)  # becomes 1/f_j: z'_j = z_j·sc_j
+    rows = np.zeros((2, na))
+    for r in range(n):
+        rows[0, r] = cy0[r]
+        rows[1, r] = cv0[r]
+    _balance(Aa, sc, rows)
+    cy = rows[0].copy()
+    cv = rows[1].copy()
+    Ahh = np.empty((na, na))
+    for r in range(na):
+        for c in range(na):
+            Ahh[r, c] = Aa[r, c] * (0.5 * h)
+    WS = np.empty((5, na, na))
+    Phh = np.empty((na, na))
+    _expm_ws(Ahh, WS, Phh)
+    Phi = np.empty((na, na))
+    _matmul(Phh, Phh, Phi)
+    PT = Phi.T.copy()
+    J = min(_taylor_order(_norm1(Ahh)), JMAX)
+    Ry = np.empty((JMAX + 1, na))
+    Rv = np.empty((JMAX + 1, na))
+    _rows_table(cy, Ahh, J, 1.0 / yss, Ry)
+    _rows_table(cv, Ahh, J, 1.0 / yss, Rv)
+    # ∫ over a sub-interval of (t_k + τ)·e: rows on the midpoint state, moved to its start
+    W0m = np.zeros(na)
+    W1m = np.zeros(na)
+    for j in range(J + 1):
+        for r in range(na):
+            if j % 2 == 0:
+                W0m[r] += Ry[j, r] / (j + 1)
+            else:
+                W1m[r] += Ry[j, r] / (j + 2)
+    W0 = np.zeros(na)
+    W1 = np.zeros(na)
+    for c in range(na):
+        s0 = 0.0
+        s1 = 0.0
+        for r in range(na):
+            s0 += W0m[r] * Phh[r, c]
+            s1 += W1m[r] * Phh[r, c]
+        W0[c] = s0
+        W1[c] = s1
+    # Gram matrix of the ISE over one sample interval
+    Q = np.empty((na, na))
+    _ise_rows(Ahh, cy, Ms, 0.5 * h, Q)
+    ry = Ry[0].copy()
+    rv = Rv[0].copy()
+    ra = Rv[1].copy()  # (h/2)·dv/dt ÷ y_ss: its sign at the sub-interval's ends
+    z = np.empty(na)
+    zn = np.empty(na)
+    dmid = np.empty(na)
+    for r in range(n):
+        z[r] = d0[r] * sc[r]
+    z[n] = 0.0
+    xl = xl0.copy()
+    xln = np.empty(m)
+    ce = np.empty(JMAX + 1)
+    cw = np.empty(JMAX + 1)
+    cdw = np.empty(JMAX + 1)
+    pa = np.empty(3)
+    pb = np.empty(3)
+    pea = np.empty(3)
+    peb = np.empty(3)
+    zz = np.zeros(5)
+    e0 = -1.0
+    v0 = 0.0
+    a0 = 0.0
+    vsign = 0.0
+    t10 = nan
+    t90 = nan
+    ts = nan
+    pending = True
+    mx = 0.0
+    mx_t = nan
+    mn = 0.0
+    top = -1.0
+    back = 0.0
+    vlow = 0.0
+    itae = 0.0
+    lobe = 0.0  # ∫ t·e since the last zero of e (÷ y_ss)
+    have_zero = False
+    ise = 0.0
+    next_ = 0
+    env = 0.0
+    leak = math.exp(-sigma * h)
+    k = -1
+    while True:
+        k += 1
+        if k >= K:
+            t_now = k * h
+            rest = env * (t_now / sigma + 1.0 / (sigma * sigma))
+            open_itae = have_zero and rest > 1e-7 * (itae + abs(lobe))
+            if k >= 8 * K or not (env > TAIL or open_itae):
+                break
+        if k % Ms == 0:
+            # a sample instant: the link reads e_k, its new output is held from now on
+            ek = -kfb * _dot(cy, z)
+            w = Dd * ek
+            for r in range(m):
+                w += Cd[r] * xl[r]
+            for r in range(m):
+                s = Bd[r] * ek
+                for c in range(m):
+                    s += Ad[r, c] * xl[c]
+                xln[r] = s
+            for r in range(m):
+                xl[r] = xln[r]
+            z[n] = w * sc[n]
+            q = 0.0
+            for r in range(na):
+                s = 0.0
+                for c in range(na):
+                    s += Q[r, c] * z[c]
+                q += z[r] * s
+            ise += q
+        for r in range(na):
+            zn[r] = 0.0
+        for c in range(na):
+            zc = z[c]
+            for r in range(na):
+                zn[r] += PT[c, r] * zc
+        e1 = _dot(ry, zn)
+        v1 = _dot(rv, zn)
+        a1 = _dot(ra, zn)
+        tk = k * h
+        piece = h * ((tk + 0.5 * h) * _dot(W0, z) + 0.5 * h * _dot(W1, z))
+        turn = vsign != 0.0 and v1 * vsign < 0.0
+        dip = vsign != 0.0 and not turn and a0 * a1 < 0.0 and (a0 * vsign < 0.0)
+        Jw = 0
+        tha = 0.0
+        va = 0.0
+        have_mid = False
+        if dip:
+            _matvec(Phh, z, dmid)
+            have_mid = True
+            Jw = _coeffs(Rv, dmid, J, cw)
+            for j in range(Jw):
+                cdw[j] = (j + 1) * cw[j + 1]
+            tha = _root(cdw, max(Jw - 1, 0), 0.0, -1.0, 1.0, a0, a1)
+            va, _g = _horner(cw, Jw, tha)
+            dip = va * vsign < 0.0
+        if a0 < 0.0 <= a1 and (v0 < 0.0 or v1 < 0.0 or (have_mid and vsign > 0.0)):
+            if have_mid:
+                vlow = min(vlow, va)
+            else:
+                _matvec(Phh, z, dmid)
+                have_mid = True
+                Jw = _coeffs(Rv, dmid, J, cw)
+                if Jw >= 1:
+                    for j in range(Jw):
+                        cdw[j] = (j + 1) * cw[j + 1]
+                    thm = _root(cdw, Jw - 1, 0.0, -1.0, 1.0, a0, a1)
+                    vm, _g = _horner(cw, Jw, thm)
+                    vlow = min(vlow, vm)
+        vlow = min(vlow, v1)
+        if not (
+            turn
+            or dip
+            or (e0 < -0.9 <= e1)
+            or (e0 < -0.1 <= e1)
+            or (e0 < 0.0 <= e1)
+            or (e0 > 0.0 >= e1)
+            or (abs(e0) > band >= abs(e1))
+        ):
+            lobe += piece
+            if abs(e1) > band:
+                pending = True
+        else:
+            if not have_mid:
+                _matvec(Phh, z, dmid)
+            Je = _coeffs(Ry, dmid, J, ce)
+            npieces = 1
+            pa[0] = -1.0
+            pb[0] = 1.0
+            pea[0] = e0
+            peb[0] = e1
+            if turn:
+                Jw = _coeffs(Rv, dmid, J, cw)
+                the = _root(cw, Jw, 0.0, -1.0, 1.0, v0 if v0 != 0.0 else vsign, v1)
+                ee, _g = _horner(ce, Je, the)
+                npieces = 2
+                pb[0] = the
+                peb[0] = ee
+                pa[1] = the
+                pb[1] = 1.0
+                pea[1] = ee
+                peb[1] = e1
+            elif dip:
+                r1_ = _root(cw, Jw, 0.0, -1.0, tha, v0, va)
+                r2_ = _root(cw, Jw, 0.0, tha, 1.0, va, v1)
+                e_r1, _g = _horner(ce, Je, r1_)
+                e_r2, _g = _horner(ce, Je, r2_)
+                npieces = 3
+                pb[0] = r1_
+                peb[0] = e_r1
+                pa[1] = r1_
+                pb[1] = r2_
+                pea[1] = e_r1
+                peb[1] = e_r2
+                pa[2] = r2_
+                pb[2] = 1.0
+                pea[2] = e_r2
+                peb[2] = e1
+            done = 0.0  # ∫ t·e from the sub-interval's start to its last zero so far
+            for pc in range(npieces):
+                ta = pa[pc]
+                tb = pb[pc]
+                ea = pea[pc]
+                eb = peb[pc]
+                if math.isnan(t10) and ea < -0.9 <= eb:
+                    t10 = (k + 0.5 * (_root(ce, Je, -0.9, ta, tb, ea, eb) + 1.0)) * h
+                if math.isnan(t90) and ea < -0.1 <= eb:
+                    t90 = (k + 0.5 * (_root(ce, Je, -0.1, ta, tb, ea, eb) + 1.0)) * h
+                if (ea < 0.0 and eb >= 0.0) or (ea > 0.0 and eb <= 0.0):
+                    thz = _root(ce, Je, 0.0, ta, tb, ea, eb)
+                    upto = h * _t_integral(ce, Je, tk, h, thz)
+                    lobe += upto - done
+                    itae += abs(lobe)
+                    lobe = 0.0
+                    done = upto
+                    have_zero = True
+                if abs(eb) > band:
+                    pending = True
+                elif abs(ea) > band:
+                    lvl = band if ea > 0.0 else -band
+                    ts = (k + 0.5 * (_root(ce, Je, lvl, ta, tb, ea, eb) + 1.0)) * h
+                    pending = False
+                if pc < npieces - 1:
+                    next_ += 1
+                    yv = 1.0 + eb
+                    if yv > mx:
+                        mx = yv
+                        mx_t = (k + 0.5 * (tb + 1.0)) * h
+                    mn = min(mn, yv)
+                    if eb > top:
+                        top = eb
+                    else:
+                        back = max(back, top - eb)
+                    _zigzag(yv, rtol, zz)
+            lobe += piece - done
+        if v1 != 0.0:
+            vsign = 1.0 if v1 > 0.0 else -1.0
+        for r in range(na):
+            z[r] = zn[r]
+        e0 = e1
+        v0 = v1
+        a0 = a1
+        env = max(env * leak, abs(e1), abs(v1) / rho)
+    if zz[0] > 0.0 and zz[1] - 1.0 > rtol:
+        zz[4] += 1.0
+    elif zz[0] < 0.0 and 1.0 - zz[1] > rtol:
+        zz[4] += 1.0
+    itae += abs(lobe)
+    of[F_RISE] = t90 - t10
+    of[F_T10] = t10
+    of[F_T90] = t90
+    of[F_SETTLING] = ts if not pending else nan
+    of[F_MAX] = mx
+    of[F_MAX_T] = mx_t
+    of[F_MIN] = mn
+    of[F_ITAE] = itae * abs(yss)
+    of[F_ISE] = ise
+    of[F_T_END] = k * h
+    of[F_BACK] = max(back, top)
+    of[F_REVERSE] = max(0.0, -vlow)
+    oi[I_REVERSALS] = int(zz[4])
+    oi[I_SETTLED] = 0 if pending else 1
+    oi[I_INTERVALS] = k
+    oi[I_EXTREMA] = next_
+
+
+@njit(parallel=True, cache=True)
+def sampled_metrics(  # type: ignore[no-untyped-def]
+    Ap,
+    Bp,
+    cy,
+    cv,
+    Ad,
+    Bd,
+    Cd,
+    Dd,
+    kfb,
+    d0,
+    xl0,
+    yss,
+    Ts,
+    rho,
+    r_cl,
+    stable,
+    band,
+    rtol_abs,
+    rtol_rel,
+    decay_L,
+    rho_h,
+    k_min,
+    k_max,
+    nthreads,
+    out_f,
+    out_i,
+):
+    """Exact step figures of N sampled-data designs (the slots of
+    :func:`ehsd.compute.kernels.step_metrics`).
+
+    ``Ap`` (N, n, n), ``Bp``, ``cy``, ``cv`` (N, n): the continuous plant from the held
+    command [V] to the piston's displacement and velocity; ``Ad`` (N, m, m), ``Bd``,
+    ``Cd`` (N, m), ``Dd`` (N,): the digital link (delay included) from the sampled error
+    to the command; ``kfb`` (N,) the gauge; ``d0`` (N, n) and ``xl0`` (N, m) the initial
+    deviations from the loop's fixed point (``−x_ss``), ``yss`` (N,) its displacement;
+    ``Ts`` (N,) the sample time, ``rho`` (N,) the plant's spectral radius (sets the
+    sub-step), ``r_cl`` (N,) the closed-loop transition matrix's spectral radius (sets
+    the span ``decay_L/σ``, ``σ = −ln r_cl / T_s``), ``stable`` (N,) the verdict.
+    """
+    N = Ap.shape[0]
+    T = min(N, 4 * nthreads)
+    for t in prange(T):
+        for i in range(t, N, T):
+            for j in range(out_f.shape[1]):
+                out_f[i, j] = np.nan
+            for j in range(out_i.shape[1]):
+                out_i[i, j] = 0
+            if not stable[i]:
+                continue
+            _one_sampled(
+                Ap[i],
+                Bp[i],
+                cy[i],
+                cv[i],
+                Ad[i],
+                Bd[i],
+                Cd[i],
+                Dd[i],
+                kfb[i],
+                d0[i],
+                xl0[i],
+                yss[i],
+                Ts[i],
+                rho[i],
+                r_cl[i],
+                band,
+                rtol_abs,
+                rtol_rel,
+                decay_L,
+                rho_h,
+                k_min,
+                k_max,
+                out_f[i],
+                out_i[i],
+            )
+
+
+@njit(parallel=True, cache=True)
+def sampled_response(  # type: ignore[no-untyped-def]
+    Ap, Bp, cy, cv, Ad, Bd, Cd, Dd, kfb, U, Ts, t, out_y, out_v, out_w
+):
+    """Exact response from rest of N sampled-data loops to a step ``U`` (N,) [V], at the
+    times ``t`` (K,) (sorted, >= 0): displacement, velocity and held command.
+
+    The loop runs from sample to sample on absolute states (so an unstable design is
+    simulated too); at a time ``t = t_k + τ`` the plant's state is
+    ``[x; w] ← e^{\\bar A τ}[x_k; w_k]``, one exact exponential per distinct ``τ``.
+    """
+    N = Ap.shape[0]
+    n = Ap.shape[1]
+    m = Ad.shape[1]
+    na = n + 1
+    K = t.size
+    for i in prange(N):
+        Aa = np.zeros((na, na))
+        for r in range(n):
+            for c in range(n):
+                Aa[r, c] = Ap[i, r, c]
+            Aa[r, n] = Bp[i, r]
+        sc = np.ones(na)
+        rows = np.zeros((2, na))
+        for r in range(n):
+            rows[0, r] = cy[i, r]
+            rows[1, r] = cv[i, r]
+        _balance(Aa, sc, rows)
+        WS = np.empty((5, na, na))
+        Phi = np.empty((na, na))
+        At = np.empty((na, na))
+        for r in range(na):
+            for c in range(na):
+                At[r, c] = Aa[r, c] * Ts[i]
+        _expm_ws(At, WS, Phi)
+        E = np.empty((na, na))
+        z = np.zeros(na)
+        zn = np.empty(na)
+        xl = np.zeros(m)
+        xln = np.empty(m)
+        ks = -1  # samples applied so far: z holds the state at t_ks
+        w = 0.0
+        tau_prev = -1.0
+        for j in range(K):
+            kj = math.floor(t[j] / Ts[i] + 1e-9)
+            while ks < kj:
+                if ks >= 0:
+                    _matvec(Phi, z, zn)
+                    for r in range(na):
+                        z[r] = zn[r]
+                ks += 1
+                ek = U[i] - kfb[i] * _dot(rows[0], z)
+                w = Dd[i] * ek
+                for r in range(m):
+                    w += Cd[i, r] * xl[r]
+                for r in range(m):
+                    s = Bd[i, r] * ek
+                    for c in range(m):
+                        s += Ad[i, r, c] * xl[c]
+                    xln[r] = s
+                for r in range(m):
+                    xl[r] = xln[r]
+                z[n] = w * sc[n]
+            tau = t[j] - kj * Ts[i]
+            if tau != tau_prev:
+                for r in range(na):
+                    for c in range(na):
+                        At[r, c] = Aa[r, c] * tau
+                _expm_ws(At, WS, E)
+                tau_prev = tau
+            _matvec(E, z, zn)
+            out_y[i, j] = _dot(rows[0], zn)
+            out_v[i, j] = _dot(rows[1], zn)
+            out_w[i, j] = w
