@@ -1,0 +1,398 @@
+"""The digital correcting link: discretisation, the sampled-data loop and its figures.
+
+Reference tests (marked ``reference``) check against independent sources:
+
+* scipy.signal.cont2discrete (``bilinear``, ``backward_diff``, ``zoh``) and
+  scipy.signal.bilinear for the link's discrete equivalents;
+* the closed-form recursions of the first-order lag 1/(T s + 1) (backward Euler
+  y_k = (T y_{k-1} + T_s u_k)/(T + T_s), ZOH y_k = a y_{k-1} + (1 - a) u_{k-1} with
+  a = e^{-T_s/T}, Tustin y_k = ((2T - T_s) y_{k-1} + T_s (u_k + u_{k-1}))/(2T + T_s));
+* python-control: the whole loop discretised with ``control.sample_system`` and closed
+  with ``control.feedback``, simulated with ``control.forced_response`` on the samples;
+* the continuous figures of ``ehsd.step_quality`` as T_s -> 0: the sampler and hold delay
+  the command by T_s/2 on average, so the difference is first order in T_s
+  (measured: about 80·T_s relative for the settling time, 360·T_s for the overshoot of
+  the paper's design); the limit is checked by Richardson extrapolation,
+  2 f(T_s/2) - f(T_s) = f(0) + O(T_s²), to 1e-6, and the first order itself by halving.
+"""
+
+from __future__ import annotations
+
+import math
+
+import control as ct
+import numpy as np
+import pytest
+import scipy.signal
+
+import ehsd
+from ehsd.compute.sampled import (
+    discretise,
+    sampled_loop,
+    sampled_step_quality,
+    sampled_step_response,
+)
+from ehsd.errors import ParameterError
+
+DRIVE = ehsd.preset("paper")
+PAPER_LINK = ehsd.RealPD(k=6.0, T=0.04, T_in=1.17e-4)
+TIMES = ("rise_time", "settling_time", "peak_time")
+#: figures compared relative to the travel |y_ss| (a small overshoot's relative change
+#: is no measure of the response's)
+LENGTHS = ("peak", "max_back_travel")
+
+
+def _figures(q: ehsd.StepQuality, i: int | tuple[int, ...] = ()) -> dict[str, float]:
+    out = {name: float(np.asarray(getattr(q, name))[i]) for name in (*TIMES, *LENGTHS)}
+    out["overshoot"] = float(np.asarray(q.overshoot_percent)[i]) / 100.0  # of the travel
+    out["itae"] = float(np.asarray(q.itae)[i])
+    out["ise"] = float(np.asarray(q.ise)[i])
+    out["y_ss"] = float(np.asarray(q.steady_state)[i])
+    return out
+
+
+def _rel(a: dict[str, float], b: dict[str, float]) -> dict[str, float]:
+    """Differences: times, ITAE and ISE relative; lengths and overshoot in travels
+    (0 where both are the same infinity: a peak time without overshoot)."""
+    out = {}
+    for name in a:
+        if a[name] == b[name]:
+            out[name] = 0.0
+            continue
+        if name in ("peak", "max_back_travel"):
+            scale = abs(b["y_ss"])
+        elif name == "overshoot":
+            scale = 1.0
+        else:
+            scale = abs(b[name])
+        out[name] = abs(a[name] - b[name]) / scale
+    return out
+
+
+# ------------------------------------------------------------------ discretisation
+
+
+def _scipy(link: ehsd.Link, ts: float, method: str) -> tuple[np.ndarray, ...]:
+    A, B, C, D, E = link.realise()
+    assert np.all(E == 0)
+    sc = {"tustin": "bilinear", "backward-euler": "backward_diff", "zoh": "zoh"}[method]
+    ad, bd, cd, dd, _ = scipy.signal.cont2discrete(
+        (A[0], B[0][:, None], C[0][None, :], D[0]), ts, method=sc
+    )
+    return ad, bd[:, 0], cd[0], dd.ravel()
+
+
+@pytest.mark.reference
+@pytest.mark.parametrize("method", ["tustin", "backward-euler", "zoh"])
+@pytest.mark.parametrize(
+    "link",
+    [
+        ehsd.RealPD(k=6.0, T=0.04, T_in=1.17e-4),
+        ehsd.RealPD(k=2.0, T=0.0, T_in=3e-3),
+        ehsd.LeadLag(k=2.0, T_1=0.05, T_2=0.005),
+        ehsd.PID(k_p=2.0, k_i=5.0, k_d=0.01, T_f=1e-3),
+        ehsd.Lag(k=3.0, T=0.02),
+    ],
+    ids=["paper", "lag-pd", "lead-lag", "pid", "lag"],
+)
+def test_discretise_matches_scipy(link: ehsd.Link, method: str) -> None:
+    ts = 2.5e-4
+    d = discretise(link, ts, method)
+    ad, bd, cd, dd = _scipy(link, ts, method)
+    np.testing.assert_allclose(d.A[0], ad, rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(d.B[0], bd, rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(d.C[0], cd, rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(d.D, dd, rtol=1e-12)
+
+
+def _simulate(d: object, u: np.ndarray) -> np.ndarray:
+    A, B, C, D = (np.asarray(a)[0] for a in d)  # type: ignore[attr-defined]
+    x = np.zeros(A.shape[0])
+    out = np.empty(u.size)
+    for k, uk in enumerate(u):
+        out[k] = C @ x + D * uk
+        x = A @ x + B * uk
+    return out
+
+
+@pytest.mark.reference
+def test_first_order_lag_closed_forms() -> None:
+    T, ts = 0.01, 2e-3
+    lag = ehsd.RealPD(k=1.0, T=0.0, T_in=T)  # 1/(T s + 1)
+    u = np.random.default_rng(1).normal(size=40)
+    y_be = np.zeros(u.size)
+    y_zoh = np.zeros(u.size)
+    y_tu = np.zeros(u.size)
+    a = math.exp(-ts / T)
+    for k in range(u.size):
+        prev = (y_be[k - 1], y_zoh[k - 1], y_tu[k - 1], u[k - 1]) if k else (0, 0, 0, 0)
+        y_be[k] = (T * prev[0] + ts * u[k]) / (T + ts)
+        y_zoh[k] = a * prev[1] + (1 - a) * prev[3]
+        y_tu[k] = ((2 * T - ts) * prev[2] + ts * (u[k] + prev[3])) / (2 * T + ts)
+    np.testing.assert_allclose(
+        _simulate(discretise(lag, ts, "backward-euler"), u), y_be, rtol=1e-12, atol=1e-14
+    )
+    np.testing.assert_allclose(
+        _simulate(discretise(lag, ts, "zoh"), u), y_zoh, rtol=1e-12, atol=1e-14
+    )
+    np.testing.assert_allclose(
+        _simulate(discretise(lag, ts, "tustin"), u), y_tu, rtol=1e-12, atol=1e-14
+    )
+
+
+@pytest.mark.reference
+def test_ideal_pd_tustin_and_backward_euler() -> None:
+    k, T, ts = 6.0, 0.04, 1e-3
+    pd = ehsd.IdealPD(k=k, T=T)
+    # Tustin: the transfer function of the realisation is scipy's bilinear of T s + k
+    d = discretise(pd, ts, "tustin")
+    num, den = scipy.signal.ss2tf(d.A[0], d.B[0][:, None], d.C[0][None, :], d.D[:1])
+    bz, az = scipy.signal.bilinear([T, k], [1.0], fs=1 / ts)
+    np.testing.assert_allclose(num[0] / den[0], bz / az[0], rtol=1e-12)
+    np.testing.assert_allclose(den, az / az[0], rtol=1e-12)
+    # backward Euler: w_k = k e_k + T (e_k - e_{k-1})/T_s
+    u = np.random.default_rng(2).normal(size=30)
+    w = _simulate(discretise(pd, ts, "backward-euler"), u)
+    np.testing.assert_allclose(w, k * u + T * np.diff(u, prepend=0.0) / ts, rtol=1e-12)
+    with pytest.raises(ParameterError, match=r"link\.discretisation") as err:
+        discretise(pd, ts, "zoh")
+    assert "T_in > 0" in str(err.value)
+
+
+# ------------------------------------------------------------------ the loop at the samples
+
+
+def _control_plant(drive: ehsd.DriveParameters) -> ct.StateSpace:
+    """The drive's continuous plant from the command to y, built from python-control's
+    transfer-function blocks of Fig. 3 (independent of ehsd's scheme)."""
+    p = drive.as_dict()
+    winding = ct.tf([1.0], [p["T_cw"], 1.0])
+    amplifier = ct.tf([p["k_Qi"]], [p["T_2a"] ** 2, p["T_1a"], 1.0])
+    F, T_c, zeta_c = p["F"], p["T_c"], p["zeta_c"]
+    cylinder = ct.tf([1.0], [F * T_c**2, F * 2 * zeta_c * T_c, F, 0.0])
+    return ct.ss(p["k_eb"] * winding * amplifier * cylinder)
+
+
+def _control_loop(
+    drive: ehsd.DriveParameters,
+    num: list[float],
+    den: list[float],
+    ts: float,
+    method: str,
+    delay: bool,
+) -> ct.StateSpace:
+    plant = ct.sample_system(_control_plant(drive), ts, "zoh")
+    link = ct.sample_system(ct.ss(ct.tf(num, den)), ts, method)
+    if delay:
+        link = ct.ss(ct.tf([1.0], [1.0, 0.0], ts)) * link
+    return ct.feedback(plant * link, float(drive.k_fb))
+
+
+@pytest.mark.reference
+@pytest.mark.parametrize(
+    ("link", "num", "den", "ts", "method", "delay"),
+    [
+        (PAPER_LINK, [0.04, 6.0], [1.17e-4, 1.0], 1e-4, "tustin", False),
+        (PAPER_LINK, [0.04, 6.0], [1.17e-4, 1.0], 5e-4, "tustin", True),
+        (ehsd.RealPD(k=3.0, T=0.02, T_in=1e-3), [0.02, 3.0], [1e-3, 1.0], 1e-3, "zoh", False),
+        (ehsd.RealPD(k=3.0, T=0.02, T_in=1e-3), [0.02, 3.0], [1e-3, 1.0], 2e-3, "zoh", True),
+        (ehsd.NoLink(), [1.0], [1.0], 5e-3, "tustin", True),
+    ],
+    ids=["paper-tustin", "paper-tustin-delay", "zoh", "zoh-delay", "none-delay"],
+)
+def test_samples_match_python_control(
+    link: ehsd.Link, num: list[float], den: list[float], ts: float, method: str, delay: bool
+) -> None:
+    cl = _control_loop(DRIVE, num, den, ts, method, delay)
+    t = np.arange(600) * ts
+    ref = ct.forced_response(cl, T=t, U=np.full(t.size, 27.0)).outputs
+    r = sampled_step_response(DRIVE, link, t, sample_time=ts, method=method, delay=delay)
+    np.testing.assert_allclose(r.y, ref, rtol=0, atol=1e-9 * 0.25)
+    # and the loop's poles are the python-control system's
+    loop = sampled_loop(DRIVE, link, sample_time=ts, method=method, delay=delay)
+    np.testing.assert_allclose(
+        np.sort_complex(loop.poles[0]), np.sort_complex(cl.poles()), rtol=1e-7, atol=1e-9
+    )
+
+
+@pytest.mark.reference
+def test_ideal_pd_tustin_matches_python_control() -> None:
+    ts = 2e-4
+    pd = ehsd.IdealPD(k=6.0, T=0.04)
+    bz, az = scipy.signal.bilinear([0.04, 6.0], [1.0], fs=1 / ts)
+    plant = ct.sample_system(_control_plant(DRIVE), ts, "zoh")
+    cl = ct.feedback(plant * ct.ss(ct.tf(bz, az, ts)), 108.0)
+    t = np.arange(400) * ts
+    ref = ct.forced_response(cl, T=t, U=np.full(t.size, 27.0)).outputs
+    r = sampled_step_response(DRIVE, pd, t, sample_time=ts, method="tustin")
+    np.testing.assert_allclose(r.y, ref, rtol=0, atol=1e-9 * 0.25)
+
+
+def test_response_between_samples_and_hold() -> None:
+    """Between samples the command is held: y is the continuous plant's response to it."""
+    ts = 1e-3
+    t = np.linspace(0.0, 0.05, 501)
+    r = sampled_step_response(DRIVE, PAPER_LINK, t, sample_time=ts)
+    held = r.command[np.searchsorted(t, np.floor(t / ts + 1e-9) * ts)]
+    np.testing.assert_array_equal(r.command, held)
+    # the plant from rest driven by the held command, simulated by ehsd's forced response
+    # of a unit link (piecewise-linear input: exact when the steps are resolved)
+    fine = np.arange(0, 50_001) * 1e-6
+    cmd = np.repeat(r.command[::10][:50], 1000)
+    cmd = np.append(cmd, cmd[-1])
+    from ehsd.compute.sampled import _plant  # the plant alone
+
+    plant = _plant(DRIVE.flat(()))
+    sys_ = ct.ss(plant.A[0], plant.B[0][:, None], plant.C[0][None, :], 0.0)
+    y = ct.forced_response(sys_, T=fine, U=cmd).outputs
+    np.testing.assert_allclose(r.y[:-1], y[::100][:-1], atol=2e-3 * 0.25)
+
+
+# ------------------------------------------------------------------ stability and delay
+
+
+def test_delay_is_less_damped_and_adds_a_root() -> None:
+    ts = 1e-3
+    fast = sampled_step_quality(DRIVE, PAPER_LINK, sample_time=ts)
+    late = sampled_step_quality(DRIVE, PAPER_LINK, sample_time=ts, delay=True)
+    assert bool(fast.stable) and bool(late.stable)
+    assert float(late.overshoot_percent) > float(fast.overshoot_percent) + 0.5  # 2.34 % vs 1.65 %
+    a = sampled_loop(DRIVE, PAPER_LINK, sample_time=ts)
+    b = sampled_loop(DRIVE, PAPER_LINK, sample_time=ts, delay=True)
+    assert b.F.shape[-1] == a.F.shape[-1] + 1
+    assert b.spectral_radius[0] > a.spectral_radius[0]
+
+
+@pytest.mark.reference
+@pytest.mark.parametrize("delay", [False, True])
+def test_characteristic_polynomial_closed_form(delay: bool) -> None:
+    """1 + k_fb·z^{-d}·W(z)·P(z) = 0: the char. polynomial is z^d·D_P·D_W + k_fb·N_P·N_W
+    (P the plant's ZOH equivalent, W the link's Tustin), one degree more with the delay."""
+    ts = 1e-3
+    p = DRIVE.as_dict()
+    num = [p["k_eb"] * p["k_Qi"]]
+    den = np.polymul(
+        np.polymul([p["T_cw"], 1.0], [p["T_2a"] ** 2, p["T_1a"], 1.0]),
+        [p["F"] * p["T_c"] ** 2, p["F"] * 2 * p["zeta_c"] * p["T_c"], p["F"], 0.0],
+    )
+    nP, dP, _ = scipy.signal.cont2discrete((num, den), ts, method="zoh")
+    nW, dW = scipy.signal.bilinear([0.04, 6.0], [1.17e-4, 1.0], fs=1 / ts)
+    char = np.polyadd(
+        np.polymul(np.polymul(dP, dW), [1.0, 0.0] if delay else [1.0]),
+        p["k_fb"] * np.polymul(np.trim_zeros(nP[0], "f"), nW),
+    )
+    char = char / char[0]
+    loop = sampled_loop(DRIVE, PAPER_LINK, sample_time=ts, delay=delay)
+    mine = loop.characteristic_polynomial()[0]
+    assert mine.size == 8 + int(delay) == char.size
+    np.testing.assert_allclose(mine, char, rtol=1e-6, atol=1e-9)
+
+
+def test_unstable_design_is_a_result() -> None:
+    """A long sample time destabilises the loop: a verdict, not an error.  (With Tustin
+    the paper's link k = 6, T = 0.04 s, T_in = 0.117 ms is stable again at 10 ms, where
+    2·T_in/T_s is small and the link's pole sits near z = -1; python-control agrees.)"""
+    link = ehsd.RealPD(k=6.0, T=0.04, T_in=1.17e-4)
+    q = sampled_step_quality(DRIVE, link, sample_time=10e-3, method="zoh")
+    assert not bool(q.stable)
+    assert str(q.character) == "unstable"
+    assert math.isnan(float(q.settling_time))
+    loop = sampled_loop(DRIVE, link, sample_time=10e-3, method="zoh")
+    assert loop.spectral_radius[0] > 4.0
+    t = np.linspace(0, 0.2, 50)
+    r = sampled_step_response(DRIVE, link, t, sample_time=10e-3, method="zoh")
+    assert np.abs(r.y[-1]) > 1.0  # it grows
+    # the ideal PD (T_in = 0) by Tustin at 5 ms, in a batch beside a stable design
+    ideal = ehsd.RealPD(k=6.0, T=0.04)
+    qb = sampled_step_quality(
+        DRIVE, ideal, sample_time=np.array([5e-3, 5e-3]), method=np.array(["tustin"])[0]
+    )
+    assert not qb.stable.any()
+    qb = sampled_step_quality(DRIVE, link, sample_time=np.array([1e-4, 10e-3, 5e-3]), method="zoh")
+    assert qb.stable.tolist() == [True, False, False]
+    assert math.isfinite(float(qb.settling_time[0]))
+    assert qb.character.tolist() == ["oscillatory", "unstable", "unstable"]
+
+
+# ------------------------------------------------------------------ bad input
+
+
+@pytest.mark.parametrize("ts", [0.0, -1e-3, math.nan, math.inf, "fast"])
+def test_bad_sample_time(ts: object) -> None:
+    with pytest.raises(ParameterError, match=r"link\.sample_time") as err:
+        sampled_step_quality(DRIVE, PAPER_LINK, sample_time=ts)  # type: ignore[arg-type]
+    assert "> 0" in str(err.value)
+    with pytest.raises(ParameterError, match=r"link\.sample_time"):
+        discretise(PAPER_LINK, ts, "tustin")  # type: ignore[arg-type]
+
+
+def test_bad_method_and_kind() -> None:
+    with pytest.raises(ParameterError, match=r"link\.discretisation = 'euler'") as err:
+        sampled_step_quality(DRIVE, PAPER_LINK, sample_time=1e-4, method="euler")
+    assert "tustin, backward-euler, zoh" in str(err.value)
+    fb = ehsd.VelocityFeedback(k_v=2.0)
+    with pytest.raises(ParameterError, match=r"link\.type") as err:
+        sampled_step_quality(DRIVE, fb, sample_time=1e-4)
+    assert "series" in str(err.value)
+    with pytest.raises(ParameterError, match=r"link\.type"):
+        discretise(fb, 1e-4)
+
+
+# ------------------------------------------------------------------ T_s -> 0: the continuous link
+
+LIMIT_DESIGNS = ehsd.RealPD(
+    k=np.array([6.0, 1.0, 3.0, 5.0, 2.0])[:, None],
+    T=np.array([0.04, 0.0, 0.02, 0.06, 0.01])[:, None],
+    T_in=np.array([1.17e-4, 1e-4, 5e-4, 2e-4, 1e-3])[:, None],
+)
+
+
+@pytest.mark.reference
+def test_limit_direct_paper_design() -> None:
+    """At T_s = 10 ns the figures are today's to 1e-6: the difference is first order in
+    T_s with a coefficient of about 80/s (settling time, relative), so 1e-8 s bounds it by
+    8e-7 (1e-7 s would give 8e-6)."""
+    q = sampled_step_quality(DRIVE, PAPER_LINK, sample_time=1e-8)
+    c = ehsd.step_quality(DRIVE, PAPER_LINK)
+    assert str(q.character) == str(c.character) == "oscillatory"
+    assert int(q.velocity_reversals) == int(c.velocity_reversals)
+    diff = _rel(_figures(q), _figures(c))
+    assert max(diff.values()) < 1e-6, diff
+
+
+@pytest.mark.reference
+def test_limit_first_order_and_richardson() -> None:
+    """Halving T_s halves every figure's difference from the continuous link (first
+    order: the hold's mean delay T_s/2); the Richardson extrapolation 2 f(T_s/2) - f(T_s)
+    cancels it and agrees with ehsd.step_quality to 1e-6."""
+    ts = np.array([4e-6, 2e-6, 1e-6])
+    q = sampled_step_quality(DRIVE, LIMIT_DESIGNS, sample_time=ts)
+    c = ehsd.step_quality(DRIVE, LIMIT_DESIGNS)
+    assert q.shape == (5, 3)
+    assert (q.character == c.character).all()
+    for i in range(5):
+        f0 = _figures(c, (i, 0))
+        f = [_figures(q, (i, j)) for j in range(3)]
+        err = [_rel(x, f0) for x in f]
+        for name in f0:
+            if err[2][name] > 1e-9:  # figures that move with T_s
+                assert 1.95 < err[0][name] / err[1][name] < 2.05, (i, name)
+                assert 1.95 < err[1][name] / err[2][name] < 2.05, (i, name)
+                assert err[2][name] < 1e-3  # about 1e-4·(T_s/1 µs) at most
+        rich = {n: (2 * f[2][n] - f[1][n]) if math.isfinite(f0[n]) else f[2][n] for n in f0}
+        assert max(_rel(rich, f0).values()) < 1e-6, (i, _rel(rich, f0))
+
+
+@pytest.mark.parametrize(
+    ("method", "bound"), [("tustin", 1e-4), ("backward-euler", 1e-4), ("zoh", 4e-3)]
+)
+def test_every_method_converges(method: str, bound: float) -> None:
+    """Every method tends to the continuous link at first order.  The ZOH equivalent's
+    coefficient is 45 times Tustin's on the paper's link: it holds the error *into* the
+    link, and the lag C x of the lead's large feed-through D = T/T_in = 342 then lags by
+    T_s/2, an error of the derivative action amplified by T/T_in."""
+    q = sampled_step_quality(DRIVE, PAPER_LINK, sample_time=np.array([2e-6, 1e-6]), method=method)
+    c = _figures(ehsd.step_quality(DRIVE, PAPER_LINK))
+    e = [_rel(_figures(q, j), c)["settling_time"] for j in range(2)]
+    assert e[1] < bound
+    assert 1.9 < e[0] / e[1] < 2.1
