@@ -246,6 +246,10 @@ def choose(
             raise ConfigError(
                 f"--objective = {goal!r}: --nonlinear minimises the settling time (omit it)"
             )
+        from ehsd.compute.nonlinear import NONLINEAR_KINDS
+
+        if kinds is None:  # every kind the nonlinear model has
+            chosen = NONLINEAR_KINDS
         _choose_nonlinear(cfg, chosen, constraints, t_in, chosen_seed, target, quiet, json_out)
         return
     with stage_bar(not quiet and sys.stderr.isatty(), "choose") as bar:

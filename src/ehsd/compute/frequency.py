@@ -57,7 +57,7 @@ from ehsd.model.links import Link
 from ehsd.model.parameters import DriveParameters
 from ehsd.model.poly import polyadd, polymul, trim
 from ehsd.model.records import FloatArray
-from ehsd.model.transfer import poles
+from ehsd.model.transfer import injection_polynomial, poles
 
 __all__ = [
     "BODE_POINTS",
@@ -195,15 +195,26 @@ class _Loop:
         den = np.broadcast_to(den, (*shape, den.shape[-1])).reshape(self.size, -1)
         # an additional feedback u_f = (N_f/D_f)·y joins the gauge k_fb: the loop broken
         # at the error carries (D_f + N_f/k_fb)/D_f, the closed loop the inverse of it
-        n_f, d_f = link.feedback_polynomials()
+        n_f, d_f = link.feedback_polynomials(drive)
         k_fb = np.broadcast_to(np.asarray(drive.k_fb, dtype=float), shape).ravel()
         n_f = np.broadcast_to(n_f, (*shape, n_f.shape[-1])).reshape(self.size, -1)
         d_f = np.broadcast_to(d_f, (*shape, d_f.shape[-1])).reshape(self.size, -1)
-        sensed = trim(polyadd(d_f, n_f / k_fb[:, None]))
-        self.num = _Polynomial(trim(polymul(num, sensed)))
+        if link.point == "input":
+            sensed = trim(polyadd(d_f, n_f / k_fb[:, None]))
+            self.num = _Polynomial(trim(polymul(num, sensed)))
+            self.gauge = _Polynomial(d_f)  # D_f
+            self.sensed = _Polynomial(sensed)  # D_f + N_f/k_fb
+        else:
+            # a feedback that joins after the electronic block: the loop is broken where
+            # both paths pass (the winding's current, the cylinder's flow), and
+            # L = D (N_c D_f + M N_f/k_fb)/(s P D_c D_f) (ehsd.model.transfer)
+            inject = injection_polynomial(drive, link.point, num, den, shape)
+            gauge = trim(polymul(num, d_f))
+            whole = trim(polyadd(gauge, polymul(inject, n_f / k_fb[:, None])))
+            self.num = _Polynomial(whole)
+            self.gauge = _Polynomial(gauge)  # N_c D_f
+            self.sensed = _Polynomial(whole)  # N_c D_f + M N_f/k_fb
         self.den = _Polynomial(trim(polymul(den, d_f)))
-        self.gauge = _Polynomial(d_f)  # D_f
-        self.sensed = _Polynomial(sensed)  # D_f + N_f/k_fb
         if np.any(self.den.zero):
             raise ParameterError("link", link.describe(), "a link with a non-zero denominator")
         #: integrators of the loop: the cylinder's one, the link's poles at the origin,

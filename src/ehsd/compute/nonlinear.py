@@ -53,11 +53,12 @@ from numpy.typing import ArrayLike
 
 from ehsd.compute import _nonlinear_kernel as kern
 from ehsd.errors import ParameterError
-from ehsd.model.links import Link
+from ehsd.model.links import LINK_TYPES, Link
 from ehsd.model.physical import PhysicalDrive, operating_point
 from ehsd.model.records import FloatArray
 
 __all__ = [
+    "NONLINEAR_KINDS",
     "LoadForce",
     "NonlinearFigures",
     "NonlinearResponse",
@@ -65,6 +66,13 @@ __all__ = [
     "reference_rhs",
     "state_names",
 ]
+
+
+#: The kinds the nonlinear model has (:attr:`ehsd.Link.nonlinear`), in the registry's order.
+NONLINEAR_KINDS: tuple[str, ...] = tuple(
+    k for k, c in LINK_TYPES.items() if c.nonlinear and c.entry != "drive"
+)
+NONLINEAR = ", ".join(NONLINEAR_KINDS)
 
 
 @dataclass(frozen=True)
@@ -453,8 +461,8 @@ def nonlinear_step(
         The figures (arrays of the broadcast shape) and, with ``samples > 0``, the
         sampled states (flat over the batch).
     """
-    if link.entry == "drive":
-        raise ParameterError("link", link.kind, "a series link or an additional feedback")
+    if link.entry == "drive" or not link.nonlinear:
+        raise ParameterError("link", link.kind, f"a kind of the nonlinear model ({NONLINEAR})")
     if method not in ("dopri5", "rosenbrock"):
         raise ParameterError("method", method, '"dopri5" or "rosenbrock"')
     solver = kern.integrate if method == "dopri5" else kern.integrate_rosenbrock

@@ -26,6 +26,7 @@ __all__ = [
     "CHUNK",
     "Response",
     "default_time",
+    "design_spans",
     "forced_response",
     "ramp_response",
     "step_response",
@@ -45,19 +46,26 @@ def default_time(
     The span is ``decay / min σ*`` over the stable designs (σ* = −max Re λ); if no design
     is stable, the span of the fastest-growing pole's ``1/|Re λ|`` times ``decay`` is used.
     """
+    spans = design_spans(drive, link, decay=decay)
+    return np.linspace(0.0, float(np.max(spans)), samples)
+
+
+def design_spans(drive: DriveParameters, link: Link, *, decay: float = 10.0) -> FloatArray:
+    """Each design's span (flat): ``decay / σ*`` for a stable design; for an unstable one
+    the span of the batch's fastest-growing pole's ``1/|Re λ|`` times ``decay``."""
     _, den = closed_loop_polynomials(drive, link)
     den = den.reshape(-1, den.shape[-1])
-    spans = []
-    for p in den:
+    spans = np.full(den.shape[0], np.nan)
+    for j, p in enumerate(den):
         if poly_hurwitz(p):
-            spans.append(decay / poly_decay_rate(p, poly_rho_bound(p)))
-    if spans:
-        t_end = max(spans)
-    else:
+            spans[j] = decay / poly_decay_rate(p, poly_rho_bound(p))
+    if np.any(np.isnan(spans)):
         lam = np.concatenate([np.roots(p[np.flatnonzero(p)[0] :]) for p in den])
         growth = lam.real[lam.real >= 0].max(initial=0.0)
-        t_end = decay / max(growth, 1e-3)
-    return np.linspace(0.0, float(t_end), samples)
+        fallback = decay / max(growth, 1e-3)
+        stable = spans[~np.isnan(spans)]
+        spans[np.isnan(spans)] = stable.max() if stable.size else fallback
+    return spans
 
 
 @dataclass(frozen=True, eq=False)

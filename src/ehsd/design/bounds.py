@@ -60,6 +60,7 @@ def drive_scale(drive: DriveParameters) -> DriveScale:
         T_min=float(drive.T_min),
         D_EHSD=float(drive.D_EHSD),
         k_fb=float(drive.k_fb),
+        drive=drive,
     )
 
 

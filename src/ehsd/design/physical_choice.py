@@ -17,10 +17,9 @@ from dataclasses import dataclass
 from typing import Any
 
 from ehsd.compute.frequency import margins
-from ehsd.compute.nonlinear import NonlinearFigures
+from ehsd.compute.nonlinear import NONLINEAR, NONLINEAR_KINDS, NonlinearFigures
 from ehsd.compute.quality import REVERSAL_TOL, ReversalTol, plain_value, step_quality
 from ehsd.design.bounds import drive_scale, search_space
-from ehsd.design.choice import KINDS
 from ehsd.design.constraints import Constraints
 from ehsd.design.physical_tuning import NonlinearTuneResult, tune_nonlinear
 from ehsd.errors import ParameterError
@@ -154,7 +153,7 @@ class NonlinearChoice:
 def choose_nonlinear(
     physical: PhysicalDrive,
     *,
-    kinds: tuple[str, ...] = KINDS,
+    kinds: tuple[str, ...] = NONLINEAR_KINDS,
     constraints: Constraints | None = None,
     T_in: float | None = None,
     seed: int = 0,
@@ -172,7 +171,8 @@ def choose_nonlinear(
     physical
         One physical drive.
     kinds
-        The kinds compared (series kinds and the additional feedbacks).
+        The kinds compared (:data:`ehsd.compute.nonlinear.NONLINEAR_KINDS`: the series kinds
+        and the additional feedbacks into the electronic block).
     constraints, seed, step, band, reversal_tol
         As for :func:`ehsd.design.physical_tuning.tune_nonlinear`.
     T_in
@@ -183,9 +183,11 @@ def choose_nonlinear(
         Called as ``progress(kind, done, total)`` before each kind.
     """
     t0 = time.perf_counter()
-    unknown = [k for k in kinds if k not in KINDS]
+    unknown = [k for k in kinds if k not in NONLINEAR_KINDS]
     if unknown or not kinds:
-        raise ParameterError("kinds", list(kinds), f"kinds among {', '.join(KINDS)}")
+        raise ParameterError(
+            "kinds", ",".join(unknown or kinds), f"kinds of the nonlinear model among {NONLINEAR}"
+        )
     drive = derive(physical).drive
     scale = drive_scale(drive)
     opts: dict[str, Any] = {"step": step, "band": band, "reversal_tol": reversal_tol}

@@ -24,7 +24,7 @@ import numpy as np
 from scipy.optimize import differential_evolution
 
 from ehsd.compute.frequency import margins
-from ehsd.compute.nonlinear import NonlinearFigures, nonlinear_step
+from ehsd.compute.nonlinear import NONLINEAR_KINDS, NonlinearFigures, nonlinear_step
 from ehsd.compute.quality import REVERSAL_TOL, Relative, ReversalTol
 from ehsd.compute.stability import hurwitz_stable
 from ehsd.design.bounds import search_space
@@ -210,8 +210,10 @@ def tune_nonlinear(
     cls = link_class(link_type)
     if not cls.PARAMETERS:
         raise ParameterError("link.type", link_type, "a link type with parameters")
-    if cls.entry == "drive":
-        raise ParameterError("link.type", link_type, "a series link or an additional feedback")
+    if link_type not in NONLINEAR_KINDS:
+        raise ParameterError(
+            "link.type", link_type, f"a kind of the nonlinear model ({', '.join(NONLINEAR_KINDS)})"
+        )
     drive = derive(physical).drive
     box, held = search_space(drive, link_type, bounds=bounds, fixed=fixed)
     names = list(box)

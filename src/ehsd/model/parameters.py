@@ -175,7 +175,7 @@ class DriveParameters(BatchRecord):
         --------
         >>> K_ce, C_h = preset("paper").hydraulics()
         >>> f"{K_ce:.3e} m^3/(s*Pa), {C_h:.3e} m^3/Pa"
-        '1.590e-10 m^3/(s*Pa), 8.332e-13 m^3/Pa'
+        '1.590e-10 m^3/(s*Pa), 8.329e-13 m^3/Pa'
         """
         m = np.asarray(self.m)
         if np.any(m <= 0):

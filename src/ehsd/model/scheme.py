@@ -23,7 +23,16 @@ from ehsd.model.links import FeedbackBlock, Link, LinkRealisation
 from ehsd.model.parameters import DriveParameters
 from ehsd.model.records import FloatArray
 
-__all__ = ["StateSpace", "closed_loop", "feedback", "forward_path", "series", "structure_groups"]
+__all__ = [
+    "StateSpace",
+    "closed_loop",
+    "feedback",
+    "forward_path",
+    "injection_column",
+    "series",
+    "signal_row",
+    "structure_groups",
+]
 
 
 @dataclass(frozen=True, eq=False)
@@ -168,7 +177,7 @@ def closed_loop(drive: DriveParameters, link: Link) -> StateSpace:
     d = drive.flat(shape)
     flat = link.take(np.arange(int(np.prod(shape, dtype=np.int64))), shape)
     forward = forward_path(d, flat.realise())
-    extra = flat.feedback_block()
+    extra = flat.feedback_block(d)
     if extra is None:
         return feedback(forward, d["k_fb"])
     return _feedback_with(forward, d, extra)
@@ -177,25 +186,59 @@ def closed_loop(drive: DriveParameters, link: Link) -> StateSpace:
 def _feedback_with(forward: StateSpace, d: dict[str, FloatArray], fb: FeedbackBlock) -> StateSpace:
     r"""Close the loop through the gauge ``k_fb`` and an additional feedback ``fb``.
 
-    The electronic block sees :math:`e = U - k_{fb}y - u_f`, :math:`u_f = C_z z + D_z s`,
-    :math:`z' = A_z z + B_z s`, with the signal ``s`` a row of the cylinder's states
-    (velocity ``v``, or acceleration :math:`\dot v = v_d/T_c`).
+    The electronic block sees :math:`e = U - k_{fb}y`; the feedback
+    :math:`u_f = C_z z + D_z s`, :math:`z' = A_z z + B_z s` of the signal ``s`` (a row of
+    the cylinder's states: velocity ``v``, acceleration :math:`\dot v = v_d/T_c`, load
+    pressure :math:`p_L = m v_d/(F T_c)`) joins at its point: subtracted from ``e``
+    (``"input"``), from the current the amplifier sees as :math:`k_{eb}u_f`
+    (``"current"``), or from the flow into the cylinder (``"flow"``, :math:`u_f` in m³/s).
     """
     N, n, m = forward.A.shape[0], forward.order, fb.A.shape[-1]
-    sig = forward.row("v")
-    if fb.signal == "acceleration":
-        sig = forward.row("v_d") / d["T_c"][:, None]
+    sig = signal_row(forward, d, fb.signal)
+    inject = injection_column(forward, d, fb.point)
     A = np.zeros((N, n + m, n + m))
     Bf = forward.B[:, :, None]
-    out_rows = d["k_fb"][:, None] * forward.C + fb.D[:, None] * sig
-    A[:, :n, :n] = forward.A - Bf * out_rows[:, None, :]
-    A[:, :n, n:] = -Bf * fb.C[:, None, :]
+    A[:, :n, :n] = (
+        forward.A
+        - Bf * (d["k_fb"][:, None] * forward.C)[:, None, :]
+        - inject[:, :, None] * (fb.D[:, None] * sig)[:, None, :]
+    )
+    A[:, :n, n:] = -inject[:, :, None] * fb.C[:, None, :]
     A[:, n:, :n] = fb.B[:, :, None] * sig[:, None, :]
     A[:, n:, n:] = fb.A
     B = np.concatenate([forward.B, np.zeros((N, m))], axis=1)
     C = np.concatenate([forward.C, np.zeros((N, m))], axis=1)
     names = (*forward.states, *(f"fb{j}" for j in range(m)))
     return StateSpace(A, B, C, forward.D.copy(), names)
+
+
+def signal_row(forward: StateSpace, d: dict[str, FloatArray], signal: str) -> FloatArray:
+    r"""The row (N, n) of a measured signal over the forward path's states, without load
+    force: ``"velocity"`` :math:`v`, ``"acceleration"`` :math:`v_d/T_c`, ``"pressure"``
+    :math:`p_L = m\,v_d/(F T_c)` (:meth:`ehsd.DriveParameters.hydraulics`)."""
+    if signal == "velocity":
+        return forward.row("v")
+    if signal == "acceleration":
+        return forward.row("v_d") / d["T_c"][:, None]
+    if signal == "pressure":
+        return forward.row("v_d") * (d["m"] / (d["F"] * d["T_c"]))[:, None]
+    raise ValueError(f"unknown feedback signal {signal!r}")
+
+
+def injection_column(forward: StateSpace, d: dict[str, FloatArray], point: str) -> FloatArray:
+    """The column (N, n) through which a unit of feedback ``u_f`` enters the forward
+    path's state equation (with a minus sign) at ``point``."""
+    if point == "input":
+        return forward.B
+    col = np.zeros_like(forward.B)
+    if point == "current":  # the amplifier's input, i - k_eb u_f
+        g = d["k_Qi"] / d["F"]
+        col[:, forward.states.index("q_d")] = d["k_eb"] * g / d["T_2a"]
+    elif point == "flow":  # the cylinder's input q = Q/F
+        col[:, forward.states.index("v_d")] = 1.0 / (d["F"] * d["T_c"])
+    else:
+        raise ValueError(f"unknown injection point {point!r}")
+    return col
 
 
 def structure_groups(

@@ -442,7 +442,7 @@ def _build(link: str, inertia: bool) -> SymbolicTF:
     for name, value in changes.items():
         setattr(d, name, value)
     num_c, den_c = (_polynomial(c, s) for c in cls.series(p))
-    fb = cls.feedback(p)
+    fb = cls.feedback(p, d)
     num_f, den_f = (
         (sympy.Integer(0), sympy.Integer(1))
         if fb is None
@@ -458,7 +458,13 @@ def _build(link: str, inertia: bool) -> SymbolicTF:
     if {"k_eb", "k_Qi", "k_fb", "F"} & set(changes):
         gain = d.k_eb * d.k_Qi * d.k_fb / d.F
     n_coeffs = _expand_coefficients(num_c * den_f, s)
-    link_part = _expand_coefficients(num_c * (den_f + S("k_yu") * num_f), s)
+    # where the additional feedback joins (ehsd.model.transfer.injection_polynomial)
+    inject = {
+        "input": num_c,
+        "current": (d.T_cw * s + 1) * den_c,
+        "flow": (d.T_cw * s + 1) * (d.T_2a**2 * s**2 + d.T_1a * s + 1) * den_c / (d.k_eb * d.k_Qi),
+    }[cls.point]
+    link_part = _expand_coefficients(num_c * den_f + inject * S("k_yu") * num_f, s)
     plant_part = _expand_coefficients(s * plant * den_c * den_f, s)
     degree = max(len(link_part), len(plant_part)) - 1
     n_full = [sympy.Integer(0)] * (degree + 1 - len(link_part)) + link_part

@@ -64,6 +64,35 @@ def _cancel_s(num: FloatArray, den: FloatArray) -> tuple[FloatArray, FloatArray]
     return num, den
 
 
+def injection_polynomial(
+    drive: DriveParameters,
+    point: str,
+    num_c: FloatArray,
+    den_c: FloatArray,
+    shape: tuple[int, ...],
+) -> FloatArray:
+    r"""The factor :math:`M` of an additional feedback's term :math:`M N_f/k_{fb}` in the
+    characteristic polynomial, by where it joins the loop (flat, ``(size, m)``).
+
+    With :math:`y = G_e(U - k_{fb}y) - G_p u_f` and :math:`\Pi` the common denominator of
+    the forward path, :math:`M = \Pi G_p/(k_{eb}k_{Qi})`: the link's numerator
+    :math:`N_c` at the electronic block's input; :math:`(T_{cw}s + 1)D_c` after the winding
+    (:math:`u_f` in volts, times :math:`k_{eb}`); :math:`(T_{cw}s+1)(T_{2a}^2s^2+T_{1a}s+1)
+    D_c/(k_{eb}k_{Qi})` at the cylinder's flow (:math:`u_f` in m³/s).
+    """
+    if point == "input":
+        return num_c
+    d = drive.flat(shape)
+    winding = np.stack([d["T_cw"], np.ones_like(d["T_cw"])], -1)
+    out = polymul(winding, den_c)
+    if point == "current":
+        return out
+    if point == "flow":
+        amp = np.stack([d["T_2a"] ** 2, d["T_1a"], np.ones_like(d["T_1a"])], -1)
+        return polymul(amp, out) / (d["k_eb"] * d["k_Qi"])[:, None]
+    raise ValueError(f"unknown injection point {point!r}")
+
+
 def loop_polynomials(
     drive: DriveParameters, link: Link
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
@@ -86,13 +115,14 @@ def loop_polynomials(
     P = drive_polynomial(drive, shape)
     D = np.broadcast_to(np.asarray(drive.D_EHSD, dtype=float), shape).ravel()
     # additional feedback u_f = (N_f/D_f)·y (zero for series links); N_f has a factor s
-    n_f, d_f = link.feedback_polynomials()
+    n_f, d_f = link.feedback_polynomials(drive)
     k_fb = np.broadcast_to(np.asarray(drive.k_fb, dtype=float), shape).ravel()
     n_f = np.broadcast_to(n_f, (*shape, n_f.shape[-1])).reshape(size, -1) / k_fb[:, None]
     d_f = np.broadcast_to(d_f, (*shape, d_f.shape[-1])).reshape(size, -1)
     num = polymul(num_c, d_f)
+    inject = injection_polynomial(drive, link.point, num_c, den_c, shape)
     err = polyadd(
-        polymul(num_c, n_f[:, :-1]), polymul(polymul(P / D[:, None], den_c), d_f)
+        polymul(inject, n_f[:, :-1]), polymul(polymul(P / D[:, None], den_c), d_f)
     )  # (den - num)/s, formed without cancellation
     den = polyadd(num, np.concatenate([err, np.zeros((size, 1))], axis=1))
     return trim(num), trim(den), trim(err)

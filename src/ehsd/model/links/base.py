@@ -51,6 +51,7 @@ __all__ = [
     "FeedbackBlock",
     "Link",
     "LinkRealisation",
+    "Point",
     "link_class",
     "make_link",
     "unregister",
@@ -59,6 +60,12 @@ __all__ = [
 
 #: Where a kind of correction enters the structural scheme.
 Entry = Literal["series", "feedback", "drive"]
+
+#: Where an additional feedback's output joins the loop: the electronic block's input
+#: (``u_f`` [V], beside the gauge), after the control winding (``k_eb u_f`` [A] subtracted
+#: from the current the amplifier sees, as with a current amplifier) or the cylinder's flow
+#: (``u_f`` [m³/s] taken from the flow into the cylinder, a hydraulic device).
+Point = Literal["input", "current", "flow"]
 
 #: Coefficient lists of a polynomial, highest power first (numbers, arrays or symbols).
 Coefficients = Sequence[Any]
@@ -78,9 +85,10 @@ class LinkRealisation(NamedTuple):
 
 
 class FeedbackBlock(NamedTuple):
-    """Additional feedback from a measured signal of the drive into the electronic block's
-    input: ``z' = A z + B s``, ``u_f = C z + D s`` with ``s`` the named signal
-    (``"velocity"`` [m/s] or ``"acceleration"`` [m/s²]).
+    """Additional feedback from a measured signal of the drive into the loop:
+    ``z' = A z + B s``, ``u_f = C z + D s`` with ``s`` the named signal (``"velocity"``
+    [m/s], ``"acceleration"`` [m/s²] or ``"pressure"``, the load pressure p_L [Pa]),
+    joining the loop at ``point`` (:data:`Point`).
 
     Shapes: ``A`` (N, m, m), ``B`` (N, m), ``C`` (N, m), ``D`` (N,).
     """
@@ -90,6 +98,7 @@ class FeedbackBlock(NamedTuple):
     B: FloatArray
     C: FloatArray
     D: FloatArray
+    point: str = "input"
 
 
 @dataclass(frozen=True)
@@ -109,6 +118,9 @@ class DriveScale:
         Open-loop gain [1/s].
     k_fb
         Transfer coefficient of the feedback gauge [V/m].
+    drive
+        The drive itself (a :class:`ehsd.DriveParameters`), for the scales of the
+        hydromechanical kinds (its mass and :meth:`~ehsd.DriveParameters.hydraulics`).
     """
 
     k_max: float
@@ -116,6 +128,7 @@ class DriveScale:
     T_min: float
     D_EHSD: float
     k_fb: float
+    drive: Any = None
 
 
 def zero_blocks(n: int, m: int) -> tuple[FloatArray, FloatArray, FloatArray]:
@@ -152,6 +165,16 @@ class Link(BatchRecord):
     entry: ClassVar[Entry] = "series"
     #: The parameter that is the link's own inertia (0 is the idealised link), or None.
     inertia: ClassVar[str | None] = None
+    #: Where its additional feedback joins the loop (kinds with one).
+    point: ClassVar[Point] = "input"
+    #: It acts on the load pressure or the cylinder's hydraulics: it needs the drive's
+    #: moving mass :attr:`ehsd.DriveParameters.m` (see
+    #: :meth:`ehsd.DriveParameters.hydraulics`).
+    hydromechanical: ClassVar[bool] = False
+    #: The nonlinear physical model (:func:`ehsd.compute.nonlinear.nonlinear_step`) has
+    #: it: a series link, or a feedback of the velocity or the acceleration into the
+    #: electronic block's input.
+    nonlinear: ClassVar[bool] = True
     KEY_PREFIX: ClassVar[str] = "link."
 
     def __init_subclass__(cls, **kwargs: Any) -> None:
@@ -188,10 +211,13 @@ class Link(BatchRecord):
         return [1.0], [1.0]
 
     @staticmethod
-    def feedback(p: Any) -> tuple[Coefficients, Coefficients] | None:
+    def feedback(p: Any, d: Any) -> tuple[Coefficients, Coefficients] | None:
         """Numerator and denominator of the additional feedback
-        :math:`u_f = (N_f/D_f)\\,y` into the electronic block's input [V/m], or None
-        (series links).  :math:`N_f` has a factor :math:`s` (a derivative)."""
+        :math:`u_f = (N_f/D_f)\\,y` at :attr:`point` (in the units of that point per m
+        of displacement), or None (series links), from the link's parameters ``p`` and the
+        drive's ``d``.  :math:`N_f` has a factor :math:`s` (a derivative).  A law on the
+        load pressure uses :math:`p_L = (m/F)\\,s^2 y` (the step response: no load
+        force)."""
         return None
 
     @staticmethod
@@ -223,17 +249,39 @@ class Link(BatchRecord):
         num, den = self.series(self.values())
         return self._stack(num), self._stack(den)
 
-    def feedback_polynomials(self) -> tuple[FloatArray, FloatArray]:
-        """Additional feedback into the electronic block's input, ``u_f = (N_f/D_f)·y``
-        [V]; shapes ``self.shape + (m,)``.  Series links have none: ``0/1``."""
-        fb = self.feedback(self.values())
+    def feedback_polynomials(self, drive: Any) -> tuple[FloatArray, FloatArray]:
+        """Additional feedback at :attr:`point`, ``u_f = (N_f/D_f)·y``; shapes
+        ``broadcast(self.shape, drive.shape) + (m,)``.  Series links have none: ``0/1``.
+        ``drive`` is the :class:`ehsd.DriveParameters` as the link leaves it
+        (:meth:`drive_for`)."""
+        shape = np.broadcast_shapes(self.shape, drive.shape)
+        fb = self.feedback(self.values(), drive)
         if fb is None:
-            return np.zeros((*self.shape, 1)), np.ones((*self.shape, 1))
-        return self._stack(fb[0]), self._stack(fb[1])
+            return np.zeros((*shape, 1)), np.ones((*shape, 1))
+
+        def stack(coefficients: Coefficients) -> FloatArray:
+            return np.stack(
+                [np.broadcast_to(np.asarray(c, dtype=np.float64), shape) for c in coefficients],
+                axis=-1,
+            )
+
+        return stack(fb[0]), stack(fb[1])
+
+    def check_drive(self, drive: Any) -> None:
+        """Raise unless the drive has what the kind needs (a hydromechanical correction:
+        the moving mass)."""
+        if self.hydromechanical and np.any(np.asarray(drive.m) <= 0):
+            raise ParameterError(
+                "drive.m",
+                0.0,
+                f"the moving mass [kg]: the {self.title} acts on the load pressure "
+                "(give drive.m, or a physical drive)",
+            )
 
     def drive_for(self, drive: Any) -> Any:
         """The drive as the link leaves it (:meth:`drive_change`); broadcast with the
         link's batch.  ``drive`` is a :class:`ehsd.DriveParameters`."""
+        self.check_drive(drive)
         changes = self.drive_change(drive, self.values())
         return drive.replace(**changes) if changes else drive
 
@@ -252,8 +300,10 @@ class Link(BatchRecord):
         gain = np.broadcast_to((num[..., 0] / den[..., 0]), self.shape).ravel()
         return LinkRealisation(*zero_blocks(n, 0), np.broadcast_to(gain, (n,)).copy(), np.zeros(n))
 
-    def feedback_block(self) -> FeedbackBlock | None:
-        """Realisation of the additional feedback (flat batch), or ``None``."""
+    def feedback_block(self, drive: dict[str, FloatArray] | None = None) -> FeedbackBlock | None:
+        """Realisation of the additional feedback (flat batch), or ``None``; ``drive``
+        is the flat drive (:meth:`ehsd.DriveParameters.flat`) as the link leaves it, for
+        a feedback whose gain holds drive parameters."""
         return None
 
     def one_structure(self) -> None:

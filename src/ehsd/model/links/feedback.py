@@ -15,7 +15,7 @@ from ehsd.model.links.base import Coefficients, DriveScale, FeedbackBlock, Link,
 from ehsd.model.links.lags import negligible_time
 from ehsd.model.records import FloatArray, parameter
 
-__all__ = ["AccelerationFeedback", "VelocityFeedback"]
+__all__ = ["AccelerationFeedback", "AccelerationFeedbackCurrent", "VelocityFeedback"]
 
 
 class _FeedbackLink(Link):
@@ -47,7 +47,8 @@ class AccelerationFeedback(_FeedbackLink):
 
     Examples
     --------
-    >>> AccelerationFeedback(k_a=0.5, T_a=0.002).feedback_polynomials()
+    >>> from ehsd import preset
+    >>> AccelerationFeedback(k_a=0.5, T_a=0.002).feedback_polynomials(preset("paper"))
     (array([0.5, 0. , 0. ]), array([0.002, 1.   ]))
     """
 
@@ -70,7 +71,7 @@ class AccelerationFeedback(_FeedbackLink):
     )
 
     @staticmethod
-    def feedback(p: Any) -> tuple[Coefficients, Coefficients] | None:
+    def feedback(p: Any, d: Any) -> tuple[Coefficients, Coefficients] | None:
         return [p.k_a, 0.0, 0.0], [p.T_a, 1.0]
 
     def tuned_remark(self, drive: Any) -> str | None:
@@ -86,14 +87,14 @@ class AccelerationFeedback(_FeedbackLink):
             )
         return None
 
-    def feedback_block(self) -> FeedbackBlock:
+    def feedback_block(self, drive: dict[str, FloatArray] | None = None) -> FeedbackBlock:
         p = self.flat()
         n = p["k_a"].size
         A, B, C = zero_blocks(n, 1)
         A[:, 0, 0] = -1.0 / p["T_a"]
         B[:, 0] = p["k_a"] / p["T_a"]
         C[:, 0] = 1.0
-        return FeedbackBlock("acceleration", A, B, C, np.zeros(n))
+        return FeedbackBlock("acceleration", A, B, C, np.zeros(n), self.point)
 
     @classmethod
     def tuning(
@@ -105,6 +106,26 @@ class AccelerationFeedback(_FeedbackLink):
             "T_a": (scale.T_min, 1.0),
         }
         return bounds, {}
+
+
+@dataclass(frozen=True, eq=False)
+class AccelerationFeedbackCurrent(AccelerationFeedback):
+    r"""The acceleration feedback of :class:`AccelerationFeedback` injected after the
+    control winding, as with a current amplifier: the amplifier sees
+    :math:`i - k_{eb}\,u_f`, :math:`u_f = k_a s^2/(T_a s + 1)\,y` [V], so the
+    feedback does not pass the winding's lag :math:`1/(T_{cw}s+1)` (nor the series gain).
+
+    Parameters
+    ----------
+    k_a, T_a, k
+        As for :class:`AccelerationFeedback`.
+    """
+
+    kind = "acceleration-fb-current"
+    title = "acceleration feedback after the winding"
+    formula = "i_a = i - k_eb·k_a·s²/(T_a·s + 1)·y, W_c = k"
+    point = "current"
+    nonlinear = False  # the nonlinear drive injects feedback at the electronic block only
 
 
 @dataclass(frozen=True, eq=False)
@@ -126,7 +147,8 @@ class VelocityFeedback(_FeedbackLink):
 
     Examples
     --------
-    >>> VelocityFeedback(k_v=2.0).feedback_polynomials()
+    >>> from ehsd import preset
+    >>> VelocityFeedback(k_v=2.0).feedback_polynomials(preset("paper"))
     (array([2., 0.]), array([0., 1.]))
     """
 
@@ -150,7 +172,7 @@ class VelocityFeedback(_FeedbackLink):
     )
 
     @staticmethod
-    def feedback(p: Any) -> tuple[Coefficients, Coefficients] | None:
+    def feedback(p: Any, d: Any) -> tuple[Coefficients, Coefficients] | None:
         return [p.k_v, 0.0], [p.T_v, 1.0]
 
     def tuned_remark(self, drive: Any) -> str | None:
@@ -168,7 +190,7 @@ class VelocityFeedback(_FeedbackLink):
     def structure(self) -> FloatArray:
         return np.broadcast_to(np.asarray(self.T_v) > 0, self.shape).astype(float)
 
-    def feedback_block(self) -> FeedbackBlock:
+    def feedback_block(self, drive: dict[str, FloatArray] | None = None) -> FeedbackBlock:
         p = self.flat()
         n = p["k_v"].size
         if np.all(p["T_v"] == 0):
