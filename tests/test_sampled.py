@@ -396,3 +396,72 @@ def test_every_method_converges(method: str, bound: float) -> None:
     e = [_rel(_figures(q, j), c)["settling_time"] for j in range(2)]
     assert e[1] < bound
     assert 1.9 < e[0] / e[1] < 2.1
+
+
+# ------------------------------------------------------------------ between the samples
+
+
+def _reversals(y: np.ndarray, tol: float) -> int:
+    """The documented reversal count (hysteresis ``tol``) on samples of y/y_ss."""
+    direction, extreme, lo, hi, count = 0, y[0], y[0], y[0], 0
+    for v in y[1:]:
+        if direction == 0:
+            lo, hi = min(lo, v), max(hi, v)
+            if v - lo > tol:
+                direction, extreme = 1, v
+            elif hi - v > tol:
+                direction, extreme = -1, v
+        elif direction > 0:
+            if v >= extreme:
+                extreme = v
+            elif extreme - v > tol:
+                count, direction, extreme = count + 1, -1, v
+        elif v <= extreme:
+            extreme = v
+        elif v - extreme > tol:
+            count, direction, extreme = count + 1, 1, v
+    if (direction > 0 and extreme - 1 > tol) or (direction < 0 and 1 - extreme > tol):
+        count += 1
+    return count
+
+
+@pytest.mark.reference
+@pytest.mark.parametrize(
+    ("ts", "method", "delay"),
+    [
+        (2e-3, "tustin", False),
+        (1e-2, "tustin", False),
+        (2e-4, "zoh", True),
+        (5e-4, "backward-euler", True),
+    ],
+)
+def test_figures_against_a_dense_exact_grid(ts: float, method: str, delay: bool) -> None:
+    """At long sample times (the inter-sample motion large; at 10 ms four sub-intervals
+    per sample) every figure agrees with brute force on 200 000 exact points of
+    sampled_step_response: the maximum, the last exit from the band and the 10/90 %
+    crossings within a grid step, ITAE and ISE by the trapezoidal rule."""
+    q = sampled_step_quality(DRIVE, PAPER_LINK, sample_time=ts, method=method, delay=delay)
+    assert bool(q.stable) and bool(q.settled)
+    t = np.linspace(0.0, float(q.t_end), 200_001)
+    dt = t[1]
+    y = sampled_step_response(DRIVE, PAPER_LINK, t, sample_time=ts, method=method, delay=delay).y
+    yss = float(q.steady_state)
+    assert yss == pytest.approx(0.25, rel=1e-12)
+    e = y / yss - 1.0
+    slope = np.abs(np.diff(y)).max() / yss  # largest change over one grid step
+    assert float(q.peak) / yss >= y.max() / yss - 1e-12
+    assert float(q.peak) / yss - y.max() / yss < 1e-6
+    out = np.flatnonzero(np.abs(e) > q.band)
+    assert t[out[-1]] <= float(q.settling_time) <= t[out[-1]] + dt
+    t10 = t[np.argmax(e >= -0.9)]
+    t90 = t[np.argmax(e >= -0.1)]
+    assert abs(float(q.rise_time) - (t90 - t10)) <= 2 * dt
+    itae = np.trapezoid(t * np.abs(y - yss), t)
+    ise = np.trapezoid((y - yss) ** 2, t)
+    assert float(q.itae) == pytest.approx(itae, rel=1e-6)
+    assert float(q.ise) == pytest.approx(ise, rel=1e-6)
+    # back travel: the largest retreat from the highest point reached so far
+    back = (np.maximum.accumulate(y) - y).max()
+    assert float(q.max_back_travel) >= back - 1e-12
+    assert float(q.max_back_travel) - back < slope * yss
+    assert int(q.velocity_reversals) == _reversals(y / yss, float(q.reversal_tol) / yss)
