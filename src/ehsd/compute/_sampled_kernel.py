@@ -24,6 +24,7 @@ from numba import prange
 
 from ehsd.compute._jit import njit
 from ehsd.compute.kernels import (
+    _NP,
     F_BACK,
     F_ISE,
     F_ITAE,
@@ -56,6 +57,8 @@ from ehsd.compute.kernels import (
     _norm1,
     _root,
     _rows_table,
+    _step8,
+    _stepn,
     _t_integral,
     _taylor_order,
     _zigzag,
@@ -108,6 +111,50 @@ def _ise_rows(Ahh, c, M, half_h, out):  # type: ignore[no-untyped-def]
         for r in range(n):
             for q in range(n):
                 out[r, q] = Q[r, q] + T2[r, q]
+
+
+@njit(cache=True)
+def _ise_sum(Q, Tin, Tend, Ms, na, S0):  # type: ignore[no-untyped-def]
+    """∫_0^∞ (y − y_ss)² dt = Σ_j z_jᵀ Q z_j = S_0ᵀ P S_0 with P = Σ_j 𝒯^{jT} Q 𝒯^j and
+    𝒯 = T_end T_in^{M−1} the transition over one sample: the Stein equation summed by
+    doubling (P ← P + AᵀPA, A ← A², 2^i terms after i steps)."""
+    npad = Tin.shape[0]
+    A = Tend.copy()
+    W = np.empty((npad, npad))
+    for _ in range(Ms - 1):
+        _matmul(A, Tin, W)
+        for r in range(npad):
+            for c in range(npad):
+                A[r, c] = W[r, c]
+    P = np.zeros((npad, npad))
+    for r in range(na):
+        for c in range(na):
+            P[r, c] = Q[r, c]
+    W2 = np.empty((npad, npad))
+    for _ in range(80):
+        _matmul(P, A, W)
+        for r in range(npad):
+            for c in range(npad):
+                s = 0.0
+                for q in range(npad):
+                    s += A[q, r] * W[q, c]
+                W2[r, c] = s
+        for r in range(npad):
+            for c in range(npad):
+                P[r, c] += W2[r, c]
+        _matmul(A, A, W)
+        for r in range(npad):
+            for c in range(npad):
+                A[r, c] = W[r, c]
+        if _norm1(A) < 1e-10:  # the next terms are below 1e-20 of P's
+            break
+    total = 0.0
+    for r in range(npad):
+        s = 0.0
+        for c in range(npad):
+            s += P[r, c] * S0[c]
+        total += S0[r] * s
+    return total
 
 
 @njit(cache=True)
@@ -186,7 +233,6 @@ def _one_sampled(  # type: ignore[no-untyped-def]
     _expm_ws(Ahh, WS, Phh)
     Phi = np.empty((na, na))
     _matmul(Phh, Phh, Phi)
-    PT = Phi.T.copy()
     J = min(_taylor_order(_norm1(Ahh)), JMAX)
     Ry = np.empty((JMAX + 1, na))
     Rv = np.empty((JMAX + 1, na))
@@ -214,17 +260,56 @@ def _one_sampled(  # type: ignore[no-untyped-def]
     # Gram matrix of the ISE over one sample interval
     Q = np.empty((na, na))
     _ise_rows(Ahh, cy, Ms, 0.5 * h, Q)
-    ry = Ry[0].copy()
-    rv = Rv[0].copy()
-    ra = Rv[1].copy()  # (h/2)·dv/dt ÷ y_ss: its sign at the sub-interval's ends
-    z = np.empty(na)
-    zn = np.empty(na)
-    dmid = np.empty(na)
+    # the state of the stepping loop, S = [z; x_l] (x_l: the link's state for the next
+    # sample), padded to a compile-time size for the unrolled step of kernels.py
+    p = na + m
+    npad = _NP if p <= _NP else p
+    U = np.zeros((npad, npad))  # the update at a sample instant
+    for r in range(npad):
+        U[r, r] = 1.0
+    # e_k = −k_fb·y-deviation; w_k = C_d x_l + D_d e_k; x_l ← A_d x_l + B_d e_k
+    U[n, n] = 0.0
+    for c in range(n):
+        U[n, c] = -kfb * Dd * cy[c] * sc[n]
+        for r in range(m):
+            U[na + r, c] = -kfb * Bd[r] * cy[c]
+    for r in range(m):
+        U[n, na + r] = Cd[r] * sc[n]
+        for c in range(m):
+            U[na + r, na + c] = Ad[r, c]
+    Tin = np.zeros((npad, npad))  # a sub-step inside a sample interval
+    for r in range(npad):
+        Tin[r, r] = 1.0
+    for r in range(na):
+        for c in range(na):
+            Tin[r, c] = Phi[r, c]
+    Tend = np.empty((npad, npad))  # the last sub-step, the next sample's update included
+    _matmul(U, Tin, Tend)
+    PTin = Tin.T.copy()
+    PTend = Tend.T.copy()
+    # the vectors of the loop, padded with exact zeros
+    PV = np.zeros((8, npad))
+    ry = PV[0]
+    rv = PV[1]
+    ra = PV[2]  # (h/2)·dv/dt ÷ y_ss: its sign at the sub-interval's ends
+    w0 = PV[3]
+    w1 = PV[4]
+    S = PV[5]
+    Sn = PV[6]
+    for r in range(na):
+        ry[r] = Ry[0, r]
+        rv[r] = Rv[0, r]
+        ra[r] = Rv[1, r]
+        w0[r] = W0[r]
+        w1[r] = W1[r]
     for r in range(n):
-        z[r] = d0[r] * sc[r]
-    z[n] = 0.0
-    xl = xl0.copy()
-    xln = np.empty(m)
+        Sn[r] = d0[r] * sc[r]
+    for r in range(m):
+        Sn[na + r] = xl0[r]
+    _matvec(U, Sn, S)  # the first sample, at t = 0
+    S0 = S.copy()
+    z = S[:na]
+    dmid = np.empty(na)
     ce = np.empty(JMAX + 1)
     cw = np.empty(JMAX + 1)
     cdw = np.empty(JMAX + 1)
@@ -250,9 +335,10 @@ def _one_sampled(  # type: ignore[no-untyped-def]
     itae = 0.0
     lobe = 0.0  # ∫ t·e since the last zero of e (÷ y_ss)
     have_zero = False
-    ise = 0.0
     next_ = 0
     env = 0.0
+    sub = 0
+    inv_rho = 1.0 / rho
     leak = math.exp(-sigma * h)
     k = -1
     while True:
@@ -263,38 +349,21 @@ def _one_sampled(  # type: ignore[no-untyped-def]
             open_itae = have_zero and rest > 1e-7 * (itae + abs(lobe))
             if k >= 8 * K or not (env > TAIL or open_itae):
                 break
-        if k % Ms == 0:
-            # a sample instant: the link reads e_k, its new output is held from now on
-            ek = -kfb * _dot(cy, z)
-            w = Dd * ek
-            for r in range(m):
-                w += Cd[r] * xl[r]
-            for r in range(m):
-                s = Bd[r] * ek
-                for c in range(m):
-                    s += Ad[r, c] * xl[c]
-                xln[r] = s
-            for r in range(m):
-                xl[r] = xln[r]
-            z[n] = w * sc[n]
-            q = 0.0
-            for r in range(na):
-                s = 0.0
-                for c in range(na):
-                    s += Q[r, c] * z[c]
-                q += z[r] * s
-            ise += q
-        for r in range(na):
-            zn[r] = 0.0
-        for c in range(na):
-            zc = z[c]
-            for r in range(na):
-                zn[r] += PT[c, r] * zc
-        e1 = _dot(ry, zn)
-        v1 = _dot(rv, zn)
-        a1 = _dot(ra, zn)
+        # a counter, not k % M, and no conditional array expression: both cost more
+        # than the unrolled step itself
+        sub += 1
+        if sub == Ms:
+            sub = 0
+            if npad == _NP:
+                e1, v1, a1 = _step8(PTend, S, Sn, ry, rv, ra)
+            else:
+                e1, v1, a1 = _stepn(PTend, S, Sn, ry, rv, ra)
+        elif npad == _NP:
+            e1, v1, a1 = _step8(PTin, S, Sn, ry, rv, ra)
+        else:
+            e1, v1, a1 = _stepn(PTin, S, Sn, ry, rv, ra)
         tk = k * h
-        piece = h * ((tk + 0.5 * h) * _dot(W0, z) + 0.5 * h * _dot(W1, z))
+        piece = h * ((tk + 0.5 * h) * _dot(w0, S) + 0.5 * h * _dot(w1, S))
         turn = vsign != 0.0 and v1 * vsign < 0.0
         dip = vsign != 0.0 and not turn and a0 * a1 < 0.0 and (a0 * vsign < 0.0)
         Jw = 0
@@ -411,17 +480,18 @@ def _one_sampled(  # type: ignore[no-untyped-def]
             lobe += piece - done
         if v1 != 0.0:
             vsign = 1.0 if v1 > 0.0 else -1.0
-        for r in range(na):
-            z[r] = zn[r]
+        for r in range(npad):
+            S[r] = Sn[r]
         e0 = e1
         v0 = v1
         a0 = a1
-        env = max(env * leak, abs(e1), abs(v1) / rho)
+        env = max(env * leak, abs(e1), abs(v1) * inv_rho)
     if zz[0] > 0.0 and zz[1] - 1.0 > rtol:
         zz[4] += 1.0
     elif zz[0] < 0.0 and 1.0 - zz[1] > rtol:
         zz[4] += 1.0
     itae += abs(lobe)
+    ise = _ise_sum(Q, Tin, Tend, Ms, na, S0)
     of[F_RISE] = t90 - t10
     of[F_T10] = t10
     of[F_T90] = t90
