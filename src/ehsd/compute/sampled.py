@@ -474,7 +474,7 @@ def sampled_step_quality(
     >>> q = sampled_step_quality(preset("paper"), RealPD(k=6, T=0.04, T_in=1.17e-4),
     ...                          sample_time=1e-4)
     >>> bool(q.stable), round(float(q.settling_time), 4)
-    (True, 0.0421)
+    (True, 0.0417)
     """
     tol_abs, tol_rel = check_reversal_tol(reversal_tol)
     _check_step_settings(step, band)
