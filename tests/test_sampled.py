@@ -18,6 +18,7 @@ Reference tests (marked ``reference``) check against independent sources:
 
 from __future__ import annotations
 
+import json
 import math
 
 import control as ct
@@ -32,6 +33,7 @@ from ehsd.compute.sampled import (
     sampled_step_quality,
     sampled_step_response,
 )
+from ehsd.design.sampling import sampling_study
 from ehsd.errors import ParameterError
 
 DRIVE = ehsd.preset("paper")
@@ -465,3 +467,64 @@ def test_figures_against_a_dense_exact_grid(ts: float, method: str, delay: bool)
     assert float(q.max_back_travel) >= back - 1e-12
     assert float(q.max_back_travel) - back < slope * yss
     assert int(q.velocity_reversals) == _reversals(y / yss, float(q.reversal_tol) / yss)
+
+
+# ------------------------------------------------------------------ the sampling study
+
+
+@pytest.mark.parametrize(("method", "delay"), [("tustin", False), ("tustin", True)])
+def test_sampling_study_against_a_fine_grid(method: str, delay: bool) -> None:
+    """The bisected threshold is the first exit from the 5 % band that a brute-force
+    grid of 600 sample times finds (within its spacing)."""
+    grid = np.geomspace(1e-5, 2e-3, 8)
+    s = sampling_study(DRIVE, PAPER_LINK, grid, method=method, delay=delay)
+    assert s.within_range and 0.0 < s.threshold < grid[-1]
+    fine = np.geomspace(grid[0], grid[-1], 600)
+    q = sampled_step_quality(DRIVE, PAPER_LINK, sample_time=fine, method=method, delay=delay)
+    ts0 = s.continuous_settling_time
+    assert ts0 == pytest.approx(float(ehsd.step_quality(DRIVE, PAPER_LINK).settling_time))
+    ok = q.stable & (np.abs(q.settling_time / ts0 - 1) < 0.05)
+    j = int(np.argmax(~ok))
+    assert ok[:j].all()
+    assert fine[j - 1] * (1 - 1e-4) <= s.threshold <= fine[j]
+    assert s.ratio == pytest.approx(s.threshold / DRIVE.T_min)
+    # the grid's figures are the batch's
+    np.testing.assert_allclose(
+        s.settling_time,
+        sampled_step_quality(
+            DRIVE, PAPER_LINK, sample_time=grid, method=method, delay=delay
+        ).settling_time,
+    )
+
+
+def test_sampling_study_words_and_json() -> None:
+    s = sampling_study(DRIVE, PAPER_LINK, np.geomspace(1e-5, 2e-3, 8))
+    text = s.sentence()
+    assert text.startswith("The digital link (Tustin, held output) stays within 5 % of")
+    assert f"T_s = {s.threshold * 1e3:.3g} ms = T_min/{1 / s.ratio:.2g}" in text
+    d = s.to_dict()
+    assert json.loads(json.dumps(d)) == d  # plain values only (NaN as None)
+    assert d["threshold"] == s.threshold and d["sentence"] == text
+    z = sampling_study(DRIVE, PAPER_LINK, np.geomspace(1e-5, 2e-3, 8), method="zoh").to_dict()
+    assert json.loads(json.dumps(z)) == z
+    assert z["stable"].count(False) >= 1 and None in z["settling_time"]  # unstable at 1 ms
+    # never outside over the range: the top of the range, said as such
+    whole = sampling_study(DRIVE, PAPER_LINK, [1e-6, 1e-5])
+    assert not whole.within_range and whole.threshold == 1e-5
+    assert "over the whole range" in whole.sentence()
+    # outside from the start: the ZOH equivalent at 0.1 ms already
+    none = sampling_study(DRIVE, PAPER_LINK, [1e-4, 1e-3], method="zoh")
+    assert none.threshold == 0.0 and "already at the shortest" in none.sentence()
+
+
+def test_sampling_study_bad_input() -> None:
+    with pytest.raises(ParameterError, match="single design"):
+        sampling_study(DRIVE, ehsd.RealPD(k=[1.0, 2.0], T=0.01, T_in=1e-4), [1e-4, 1e-3])
+    with pytest.raises(ParameterError, match=r"link\.sample_time"):
+        sampling_study(DRIVE, PAPER_LINK, [1e-4, -1.0])
+    with pytest.raises(ParameterError, match="sample_times"):
+        sampling_study(DRIVE, PAPER_LINK, [1e-4])
+    with pytest.raises(ParameterError, match="tolerance"):
+        sampling_study(DRIVE, PAPER_LINK, [1e-4, 1e-3], tolerance=5.0)
+    with pytest.raises(ParameterError, match=r"link\.discretisation"):
+        sampling_study(DRIVE, PAPER_LINK, [1e-4, 1e-3], method="bilinear")
