@@ -65,7 +65,16 @@ from ehsd.compute.kernels import (
 )
 from ehsd.compute.reversal import MIN_RTOL
 
-__all__ = ["sampled_metrics", "sampled_response"]
+__all__ = ["expm_many", "sampled_metrics", "sampled_response"]
+
+
+@njit(parallel=True, cache=True)
+def expm_many(A, out):  # type: ignore[no-untyped-def]
+    """out[i] = e^{A[i]} (kernels.py's Padé [7/7] with scaling and squaring), in parallel:
+    scipy's batched expm loops over the batch in Python (14 µs a 7×7 matrix)."""
+    n = A.shape[1]
+    for i in prange(A.shape[0]):
+        _expm_ws(A[i], np.empty((5, n, n)), out[i])
 
 
 @njit(cache=True)

@@ -60,11 +60,10 @@ from typing import NamedTuple
 
 import numba
 import numpy as np
-import scipy.linalg
 from numpy.typing import ArrayLike
 
 from ehsd.compute import kernels as K
-from ehsd.compute._sampled_kernel import sampled_metrics, sampled_response
+from ehsd.compute._sampled_kernel import expm_many, sampled_metrics, sampled_response
 from ehsd.compute.quality import (
     DECAY_SPAN,
     MIN_INTERVALS,
@@ -176,7 +175,7 @@ def _discretise_realisation(real: LinkRealisation, ts: FloatArray, method: str) 
         aug = np.zeros((N, m + 1, m + 1))
         aug[:, :m, :m] = A
         aug[:, :m, m] = B
-        ex: FloatArray = scipy.linalg.expm(aug * ts[:, None, None])
+        ex = _expm(aug * ts[:, None, None])
         return DiscreteLink(ex[:, :m, :m], ex[:, :m, m].copy(), C.copy(), D.copy())
     alpha = _ALPHA[method]
     if m:
@@ -199,6 +198,14 @@ def _discretise_realisation(real: LinkRealisation, ts: FloatArray, method: str) 
     B2 = np.concatenate([Bd, np.ones((N, 1))], axis=1)
     C2 = np.concatenate([Cd, (-(1.0 + beta) * g)[:, None]], axis=1)
     return DiscreteLink(A2, B2, C2, Dd + g)
+
+
+def _expm(A: FloatArray) -> FloatArray:
+    """The matrix exponential of each matrix of a batch (N, n, n)."""
+    out = np.empty_like(A)
+    if A.shape[0]:
+        expm_many(np.ascontiguousarray(A), out)
+    return out
 
 
 def _with_delay(dl: DiscreteLink) -> DiscreteLink:
@@ -328,7 +335,7 @@ def _loop(
     aug = np.zeros((N, n + 1, n + 1))
     aug[:, :n, :n] = plant.A
     aug[:, :n, n] = plant.B
-    ex = scipy.linalg.expm(aug * ts[:, None, None])
+    ex = _expm(aug * ts[:, None, None])
     Phi, Gam = ex[:, :n, :n], ex[:, :n, n]
     cy = plant.row("y")
     kfb = d["k_fb"]
