@@ -87,6 +87,8 @@ __all__ = [
     "DiscreteLink",
     "SampledLoop",
     "SampledResponse",
+    "check_discretisation",
+    "check_sample_time",
     "discretise",
     "sampled_loop",
     "sampled_step_quality",
@@ -118,7 +120,14 @@ class DiscreteLink(NamedTuple):
     D: FloatArray
 
 
-def _check_sample_time(sample_time: ArrayLike) -> FloatArray:
+def check_sample_time(sample_time: ArrayLike) -> FloatArray:
+    """The sample time(s) as an array, checked: finite and > 0 [s].
+
+    Raises
+    ------
+    ParameterError
+        Keyed ``link.sample_time``, naming the first bad value.
+    """
     try:
         ts = np.asarray(sample_time, dtype=np.float64)
     except (TypeError, ValueError):
@@ -134,7 +143,14 @@ def _check_sample_time(sample_time: ArrayLike) -> FloatArray:
     return ts
 
 
-def _check_method(method: object) -> str:
+def check_discretisation(method: object) -> str:
+    """The discretisation, checked: one of :data:`METHODS`.
+
+    Raises
+    ------
+    ParameterError
+        Keyed ``link.discretisation``.
+    """
     if not isinstance(method, str) or method not in METHODS:
         raise ParameterError("link.discretisation", method, f"one of {', '.join(METHODS)}")
     return method
@@ -253,8 +269,8 @@ def discretise(link: Link, sample_time: ArrayLike, method: str = "tustin") -> Di
     (0.5, 23.0)
     """
     _check_series(link)
-    method = _check_method(method)
-    ts = _check_sample_time(sample_time)
+    method = check_discretisation(method)
+    ts = check_sample_time(sample_time)
     shape = np.broadcast_shapes(link.shape, ts.shape)
     N = int(np.prod(shape, dtype=np.int64))
     flat = link.take(np.arange(N), shape) if link.PARAMETERS else link
@@ -358,7 +374,7 @@ def _flat_designs(
 ) -> tuple[tuple[int, ...], DriveParameters, Link, FloatArray]:
     """Drive, link and sample time broadcast together and raveled (validated)."""
     _check_series(link)
-    ts = _check_sample_time(sample_time)
+    ts = check_sample_time(sample_time)
     drive = link.drive_for(drive)
     shape = np.broadcast_shapes(drive.shape, link.shape, ts.shape)
     N = int(np.prod(shape, dtype=np.int64))
@@ -398,7 +414,7 @@ def sampled_loop(
     >>> loop.F.shape, bool(loop.stable[0])
     ((1, 7, 7), True)
     """
-    method = _check_method(method)
+    method = check_discretisation(method)
     _, d, lk, ts = _flat_designs(drive, link, sample_time)
     lk.one_structure()
     return _loop(d.flat(), lk, ts, method, bool(delay))
@@ -485,7 +501,7 @@ def sampled_step_quality(
     """
     tol_abs, tol_rel = check_reversal_tol(reversal_tol)
     _check_step_settings(step, band)
-    method = _check_method(method)
+    method = check_discretisation(method)
     shape, d, lk, ts = _flat_designs(drive, link, sample_time)
     size = ts.size
     f = np.full((size, K.N_FLOAT), np.nan)
@@ -682,7 +698,7 @@ def sampled_step_response(
     >>> round(float(r.y[-1]), 6)
     0.25
     """
-    method = _check_method(method)
+    method = check_discretisation(method)
     _check_step_settings(step, 0.5)
     tt = np.asarray(t, dtype=np.float64)
     if tt.ndim != 1 or tt.size == 0 or not np.all(np.isfinite(tt)):

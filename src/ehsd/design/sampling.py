@@ -23,7 +23,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ehsd.compute.quality import REVERSAL_TOL, ReversalTol, StepQuality, plain_value, step_quality
-from ehsd.compute.sampled import _check_method, _check_sample_time, sampled_step_quality
+from ehsd.compute.sampled import check_discretisation, check_sample_time, sampled_step_quality
 from ehsd.errors import ParameterError
 from ehsd.model.links import Link
 from ehsd.model.parameters import DriveParameters
@@ -217,8 +217,8 @@ def sampling_study(
     >>> round(s.threshold * 1e3, 2), round(s.ratio, 2)
     (0.42, 0.36)
     """
-    method = _check_method(method)
-    ts = np.unique(_check_sample_time(sample_times).ravel())
+    method = check_discretisation(method)
+    ts = np.unique(check_sample_time(sample_times).ravel())
     if ts.size < 2:
         raise ParameterError("sample_times", ts.tolist(), "at least 2 distinct sample times")
     if not (isinstance(tolerance, (int, float)) and 0.0 < tolerance < 1.0):
