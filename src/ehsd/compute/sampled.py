@@ -36,7 +36,12 @@ exactly, :math:`\begin{bmatrix}Φ & Γ\\0 & I\end{bmatrix} =
 .. math:: F = \begin{bmatrix} Φ - k_{fb}ΓD_d c_y & ΓC_d \\ -k_{fb}B_d c_y & A_d
           \end{bmatrix},\qquad G = \begin{bmatrix} ΓD_d \\ B_d \end{bmatrix},
 
-and the design is stable when every eigenvalue of :math:`F` lies inside the unit circle.
+and the design is stable when every eigenvalue of :math:`F` lies inside the unit circle
+(by more than :data:`MARGINAL`).  The Tustin ideal PD (:math:`T_{in} = 0`) is not: its
+differentiator's pole at :math:`z = -1` meets the sampling zero near :math:`-1` of the
+drive's ZOH equivalent (relative degree 6) and stays on the unit circle (to rounding for
+:math:`T_s` below about 0.1 ms, outside it above): the loop rings at the Nyquist
+frequency.  Backward Euler, or :math:`T_{in} > 0`, realises it.
 
 **The figures** (:func:`sampled_step_quality`) are those of
 :func:`ehsd.compute.quality.step_quality`, with the same definitions
@@ -82,6 +87,7 @@ from ehsd.model.records import FloatArray
 from ehsd.model.scheme import StateSpace, forward_path, structure_groups
 
 __all__ = [
+    "MARGINAL",
     "MAX_SAMPLED_INTERVALS",
     "METHODS",
     "DiscreteLink",
@@ -102,6 +108,12 @@ METHODS: tuple[str, ...] = ("tustin", "backward-euler", "zoh")
 #: the drive's time constants needs ``span/T_s`` of them (1e-7 s: a few million); above
 #: this the design is left unresolved (stable, ``settled = False``, no figures).
 MAX_SAMPLED_INTERVALS = 1 << 27
+
+#: A pole with |λ| >= 1 - MARGINAL counts as not stable: it never decays within any span
+#: a simulation can follow (σ·T_s < 1e-12), and it is what rounding leaves of a pole on the
+#: unit circle, such as the one the Tustin ideal PD (T_in = 0) puts at z ≈ −1, where the
+#: drive's ZOH equivalent (relative degree 6) has a sampling zero.
+MARGINAL = 1e-12
 
 #: α of the generalised bilinear transform of each rational method.
 _ALPHA = {"tustin": 0.5, "backward-euler": 1.0}
@@ -312,7 +324,7 @@ class SampledLoop:
     spectral_radius
         :math:`\max |λ(F)|`, (N,).
     stable
-        All poles inside the unit circle, (N,).
+        All poles inside the unit circle, by more than :data:`MARGINAL`, (N,).
     """
 
     plant: StateSpace
@@ -365,7 +377,7 @@ def _loop(
     C = np.concatenate([cy, np.zeros((N, m))], axis=1)
     poles = np.linalg.eigvals(F) if N else np.zeros((0, p), dtype=complex)
     radius = np.abs(poles).max(axis=1, initial=0.0)
-    stable = np.isfinite(radius) & (radius < 1.0)
+    stable = np.isfinite(radius) & (radius < 1.0 - MARGINAL)
     return SampledLoop(plant, dl, ts, kfb, F, G, C, poles, radius, stable)
 
 
