@@ -532,14 +532,16 @@ def test_sampling_study_bad_input() -> None:
 
 def test_tustin_ideal_pd_is_marginal_backward_euler_is_not() -> None:
     """The Tustin ideal PD leaves a pole on the unit circle at z ≈ -1 (its
-    differentiator's pole against the ZOH plant's sampling zero near -1): not stable, at
-    any sample time; backward Euler of the same link is stable and tends to the
+    differentiator's pole against the ZOH plant's sampling zero near -1): not stable at
+    any sample time up to 5 ms (at 6-17 ms, far slower than the drive, it is again);
+    backward Euler of the same link is stable and tends to the
     continuous figures."""
     pd = ehsd.IdealPD(k=6.0, T=0.04)
     ts = np.array([1e-7, 1e-5, 1e-3])
     loop = sampled_loop(DRIVE, pd, sample_time=ts)
     assert not loop.stable.any()
     assert np.all(np.abs(loop.spectral_radius - 1.0) < 1e-5)
+    assert not sampled_loop(DRIVE, pd, sample_time=np.geomspace(1e-3, 5e-3, 9)).stable.any()
     near = loop.poles[np.arange(3), np.argmax(np.abs(loop.poles), axis=1)]
     np.testing.assert_allclose(near, -1.0, atol=1e-2)
     q = sampled_step_quality(DRIVE, pd, sample_time=1e-6, method="backward-euler")

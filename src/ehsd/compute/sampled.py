@@ -40,8 +40,10 @@ and the design is stable when every eigenvalue of :math:`F` lies inside the unit
 (by more than :data:`MARGINAL`).  The Tustin ideal PD (:math:`T_{in} = 0`) is not: its
 differentiator's pole at :math:`z = -1` meets the sampling zero near :math:`-1` of the
 drive's ZOH equivalent (relative degree 6) and stays on the unit circle (to rounding for
-:math:`T_s` below about 0.1 ms, outside it above): the loop rings at the Nyquist
-frequency.  Backward Euler, or :math:`T_{in} > 0`, realises it.
+:math:`T_s` below about 0.1 ms, just outside it up to about 5 ms): the loop rings at the
+Nyquist frequency.  Backward Euler, or :math:`T_{in} > 0`, realises it.  (From about
+6 ms to 17 ms, far slower than the drive, the loop is stable again: the ZOH plant's
+zeros have moved.)
 
 **The figures** (:func:`sampled_step_quality`) are those of
 :func:`ehsd.compute.quality.step_quality`, with the same definitions
