@@ -25,6 +25,8 @@ import control as ct
 import numpy as np
 import pytest
 import scipy.signal
+from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import strategies as st
 
 import ehsd
 from ehsd.compute.sampled import (
@@ -548,3 +550,52 @@ def test_tustin_ideal_pd_is_marginal_backward_euler_is_not() -> None:
     c = ehsd.step_quality(DRIVE, pd)
     assert bool(q.stable)
     assert float(q.settling_time) == pytest.approx(float(c.settling_time), rel=1e-4)
+
+
+# ------------------------------------------------------------------ properties
+
+
+@settings(
+    deadline=None,
+    max_examples=30,
+    derandomize=True,
+    database=None,
+    suppress_health_check=[HealthCheck.too_slow],
+)
+@given(
+    k=st.floats(1.0, 6.0),
+    T=st.floats(0.0, 0.06),
+    T_in=st.floats(5e-5, 2e-3),
+    ts=st.floats(2e-5, 2e-3),
+    method=st.sampled_from(["tustin", "backward-euler", "zoh"]),
+    delay=st.booleans(),
+)
+def test_random_designs_against_exact_points(
+    k: float, T: float, T_in: float, ts: float, method: str, delay: bool
+) -> None:
+    """Over random digital designs: the figures bound what 20 000 exact points of the
+    response show (the peak above their maximum, the last exit from the band within a
+    grid step of theirs), the steady state is ΔU/k_fb, and the response at the samples
+    is the recursion X_{k+1} = F X_k + G ΔU of the loop's matrices."""
+    link = ehsd.RealPD(k=k, T=T, T_in=T_in)
+    q = sampled_step_quality(DRIVE, link, sample_time=ts, method=method, delay=delay)
+    loop = sampled_loop(DRIVE, link, sample_time=ts, method=method, delay=delay)
+    assert bool(q.stable) == bool(loop.stable[0])
+    samples = np.arange(60) * ts
+    r = sampled_step_response(DRIVE, link, samples, sample_time=ts, method=method, delay=delay)
+    X = np.zeros(loop.F.shape[-1])
+    ys = []
+    for _ in samples:
+        ys.append(loop.C[0] @ X)
+        X = loop.F[0] @ X + loop.G[0] * 27.0
+    scale = max(0.25, float(np.abs(ys).max()))
+    np.testing.assert_allclose(r.y, ys, rtol=0, atol=1e-9 * scale)
+    assume(bool(q.stable) and bool(q.settled))
+    assert float(q.steady_state) == pytest.approx(27.0 / 108.0, rel=1e-9)
+    t = np.linspace(0.0, float(q.t_end), 20_001)
+    y = sampled_step_response(DRIVE, link, t, sample_time=ts, method=method, delay=delay).y
+    yss = float(q.steady_state)
+    assert float(q.peak) >= y.max() - 1e-12 * yss
+    out = np.flatnonzero(np.abs(y / yss - 1) > q.band)
+    if out.size:
+        assert t[out[-1]] <= float(q.settling_time) * (1 + 1e-12) <= t[out[-1] + 1]
