@@ -61,7 +61,9 @@ the command by :math:`T_s/2` on average, so the difference is :math:`O(T_s)`.
 
 from __future__ import annotations
 
+import contextlib
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -230,11 +232,26 @@ def _discretise_realisation(real: LinkRealisation, ts: FloatArray, method: str) 
     return DiscreteLink(A2, B2, C2, Dd + g)
 
 
+@contextlib.contextmanager
+def _threads(designs: int) -> Iterator[int]:
+    """Run the compiled calls inside on at most one thread per design: waking a second
+    thread for a single design costs more than the design (measured 1.3 ms on one
+    thread, 12 ms on two of a loaded 2-core machine)."""
+    old = numba.get_num_threads()
+    use = max(1, min(old, designs))
+    numba.set_num_threads(use)
+    try:
+        yield use
+    finally:
+        numba.set_num_threads(old)
+
+
 def _expm(A: FloatArray) -> FloatArray:
     """The matrix exponential of each matrix of a batch (N, n, n)."""
     out = np.empty_like(A)
     if A.shape[0]:
-        expm_many(np.ascontiguousarray(A), out)
+        with _threads(A.shape[0]):
+            expm_many(np.ascontiguousarray(A), out)
     return out
 
 
@@ -566,34 +583,35 @@ def _run(
     of = np.empty((N, K.N_FLOAT))
     oi = np.empty((N, K.N_INT), dtype=np.int64)
     c = np.ascontiguousarray
-    sampled_metrics(
-        c(P.A),
-        c(P.B),
-        c(P.row("y")),
-        c(P.row("v")),
-        c(dl.A),
-        c(dl.B),
-        c(dl.C),
-        c(dl.D),
-        c(loop.k_fb),
-        c(-xp),
-        c(-xl),
-        c(yss),
-        c(loop.sample_time),
-        c(rho),
-        c(loop.spectral_radius),
-        c(stable),
-        band,
-        tol_abs,
-        tol_rel,
-        DECAY_SPAN,
-        RHO_H,
-        MIN_INTERVALS,
-        MAX_SAMPLED_INTERVALS,
-        numba.get_num_threads(),
-        of,
-        oi,
-    )
+    with _threads(N) as threads:
+        sampled_metrics(
+            c(P.A),
+            c(P.B),
+            c(P.row("y")),
+            c(P.row("v")),
+            c(dl.A),
+            c(dl.B),
+            c(dl.C),
+            c(dl.D),
+            c(loop.k_fb),
+            c(-xp),
+            c(-xl),
+            c(yss),
+            c(loop.sample_time),
+            c(rho),
+            c(loop.spectral_radius),
+            c(stable),
+            band,
+            tol_abs,
+            tol_rel,
+            DECAY_SPAN,
+            RHO_H,
+            MIN_INTERVALS,
+            MAX_SAMPLED_INTERVALS,
+            threads,
+            of,
+            oi,
+        )
     f[where] = of
     iv[where] = oi
 
@@ -732,23 +750,24 @@ def sampled_step_response(
         oy = np.empty((idx.size, tt.size))
         ov = np.empty_like(oy)
         ow = np.empty_like(oy)
-        sampled_response(
-            c(P.A),
-            c(P.B),
-            c(P.row("y")),
-            c(P.row("v")),
-            c(dl.A),
-            c(dl.B),
-            c(dl.C),
-            c(dl.D),
-            c(loop.k_fb),
-            np.full(idx.size, float(step)),
-            c(loop.sample_time),
-            c(tt),
-            oy,
-            ov,
-            ow,
-        )
+        with _threads(idx.size):
+            sampled_response(
+                c(P.A),
+                c(P.B),
+                c(P.row("y")),
+                c(P.row("v")),
+                c(dl.A),
+                c(dl.B),
+                c(dl.C),
+                c(dl.D),
+                c(loop.k_fb),
+                np.full(idx.size, float(step)),
+                c(loop.sample_time),
+                c(tt),
+                oy,
+                ov,
+                ow,
+            )
         y[idx], v[idx], w[idx] = oy, ov, ow
     return SampledResponse(
         tt,
