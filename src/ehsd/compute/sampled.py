@@ -21,12 +21,16 @@ with the electronic block's gain :math:`k_{eb}`) is the continuous plant of
   ``"bilinear"`` and ``"backward_diff"``).  The derivative feed-through of an improper
   link (the ideal PD, :math:`E \ne 0`) maps to the proper
   :math:`E\,\tfrac{z-1}{αT_s(z+β)}`, :math:`β = (1-α)/α`, realised in parallel with one
-  more state (for Tustin it has a pole at :math:`z = -1`, the Tustin differentiator's
-  ringing at the Nyquist frequency, which the loop moves).
+  more state (for Tustin a pole at :math:`z = -1`, the Tustin differentiator's ringing
+  at the Nyquist frequency: see the stability verdict below).
 * ``"zoh"`` is the exact discretisation of the link with its input held:
   :math:`A_d = e^{A T_s}`, :math:`B_d = \int_0^{T_s} e^{Aτ}dτ\,B`, :math:`C_d = C`,
   :math:`D_d = D`.  An improper link has no such equivalent (the derivative of a held,
-  piecewise-constant input is a train of impulses): :math:`E \ne 0` is refused.
+  piecewise-constant input is a train of impulses): :math:`E \ne 0` is refused.  It is
+  the least accurate of the three for a lead link: holding the error *into* the link
+  delays the lag :math:`C x_l` against the large feed-through :math:`D = T/T_{in}`, an
+  error of the derivative action amplified by :math:`T/T_{in}` (on the paper's link the
+  settling time's first-order error is 45 times Tustin's).
 
 **The loop at the samples** (:func:`sampled_loop`).  With the plant discretised
 exactly, :math:`\begin{bmatrix}Φ & Γ\\0 & I\end{bmatrix} =
