@@ -584,6 +584,7 @@ def _run(
         )
         xp[s], xl[s], yss[s] = _fixed_point(sub, step)
     rho = np.abs(np.linalg.eigvals(P.A)).max(axis=1) if N else np.zeros(0)
+    rho = np.where(rho > 0.0, rho, 1.0 / loop.sample_time)  # (a plant of integrators only)
     of = np.empty((N, K.N_FLOAT))
     oi = np.empty((N, K.N_INT), dtype=np.int64)
     c = np.ascontiguousarray
