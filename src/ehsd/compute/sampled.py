@@ -143,6 +143,11 @@ class DiscreteLink(NamedTuple):
 def check_sample_time(sample_time: ArrayLike) -> FloatArray:
     """The sample time(s) as an array, checked: finite and > 0 [s].
 
+    Parameters
+    ----------
+    sample_time
+        :math:`T_s` [s], a number or an array.
+
     Raises
     ------
     ParameterError
@@ -165,6 +170,11 @@ def check_sample_time(sample_time: ArrayLike) -> FloatArray:
 
 def check_discretisation(method: object) -> str:
     """The discretisation, checked: one of :data:`METHODS`.
+
+    Parameters
+    ----------
+    method
+        Its config name (``"tustin"``, ``"backward-euler"``, ``"zoh"``).
 
     Raises
     ------
