@@ -45,8 +45,10 @@ def test_every_parameter_declares_a_physical_range() -> None:
         for name, spec in record.PARAMETERS.items():
             assert spec.has_range, f"{record.__name__}.{name}"
             assert 0 < spec.low < spec.high < math.inf, f"{record.__name__}.{name}"
-            # wide enough for real drives, far from float64's ends
-            assert spec.low >= 1e-12 and spec.high <= 1e12, f"{record.__name__}.{name}"
+            # wide enough for real drives, far from float64's ends; a leakage coefficient
+            # in SI, m³/(s·Pa), is ~1e-10 on a real cylinder (the paper's K_ce: 1.6e-10)
+            low = 1e-16 if spec.unit == "m^3/(s*Pa)" else 1e-12
+            assert spec.low >= low and spec.high <= 1e12, f"{record.__name__}.{name}"
 
 
 def test_the_readme_table_of_parameters_is_generated_from_the_declarations() -> None:
@@ -163,6 +165,15 @@ def test_whatever_passes_the_ranges_computes_without_warnings(
     design: tuple[ehsd.DriveParameters, ehsd.Link],
 ) -> None:
     drive, link = design
+    if link.hydromechanical and drive.m == 0:
+        drive = drive.replace(m=1.0)  # a mass not given is refused (test_hydraulic)
+    try:
+        link.drive_for(drive)
+    except ParameterError as exc:
+        # in-range values whose combination moves a block of the drive out of its range
+        # (a bypass leak that makes zeta_c > 10) are refused, naming the link
+        assert exc.key == "link" and "within its range" in str(exc), str(exc)
+        return
     with warnings.catch_warnings(), np.errstate(all="raise", under="ignore"):
         # underflow to 0 (exp of a fast mode's decay) is exact enough and not an error
         warnings.simplefilter("error")
@@ -215,6 +226,7 @@ def drive_scale_free(drive: ehsd.DriveParameters) -> DriveScale:
         T_min=float(drive.T_min),
         D_EHSD=float(drive.D_EHSD),
         k_fb=float(drive.k_fb),
+        drive=drive,
     )
 
 

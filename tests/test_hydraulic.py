@@ -11,7 +11,7 @@ Merritt's equations of the symmetric cylinder (H. E. Merritt, *Hydraulic Control
     U = e + k_fb (y_m + n) + u_f                      (the electronic block)
 
 with C_h = T_c² F²/m, K_ce = 2 ζ_c T_c F²/m.  Given the displacement y (and F_L, n) the
-chain is solved backwards for U: W(s) = y/U.  The static stiffness has a closed form for
+chain is solved backwards for U: W(s) = y/U.  The static static_stiffness has a closed form for
 each kind: S = F² D_EHSD k/K_ce for a proportional loop, K_ce + C_b with a bypass leak,
 1/S = 1/S_0 + 1/k_s on an elastic support, the same S_0 for the corrections that vanish in
 the steady state.
@@ -186,13 +186,14 @@ def test_the_load_step_recovers_to_the_static_deflection() -> None:
     for link in LINKS:
         c = correction_costs(DRIVE, link, load_step=500.0)
         S0 = float(static_stiffness(DRIVE, link))
-        assert float(c.load_final) == pytest.approx(500.0 / S0, rel=1e-12)
-        assert float(c.load_peak) >= float(c.load_final) * (1 - 1e-3)
-        assert 0 < float(c.load_recovery) < 2.0
+        assert float(c.load_final_deflection) == pytest.approx(500.0 / S0, rel=1e-12)
+        assert float(c.load_peak_deflection) >= float(c.load_final_deflection) * (1 - 1e-3)
+        assert 0 < float(c.load_recovery_time) < 2.0
         # linear: twice the force, twice the deflection, the same recovery
         c2 = correction_costs(DRIVE, link, load_step=1000.0)
-        assert float(c2.load_peak) == pytest.approx(2 * float(c.load_peak), rel=1e-9)
-        assert float(c2.load_recovery) == pytest.approx(float(c.load_recovery), rel=1e-9)
+        twice = 2 * float(c.load_peak_deflection)
+        assert float(c2.load_peak_deflection) == pytest.approx(twice, rel=1e-9)
+        assert float(c2.load_recovery_time) == pytest.approx(float(c.load_recovery_time), rel=1e-9)
 
 
 def test_load_step_response_against_a_partial_fraction_solution() -> None:
@@ -207,7 +208,7 @@ def test_load_step_response_against_a_partial_fraction_solution() -> None:
     y = np.real((res / lam) @ (np.exp(np.outer(lam, t)) - 1)) + d[0]
     deflection = -1000.0 * y
     costs = correction_costs(DRIVE, link, load_step=1000.0)
-    assert float(costs.load_peak) == pytest.approx(deflection.max(), rel=1e-5)
+    assert float(costs.load_peak_deflection) == pytest.approx(deflection.max(), rel=1e-5)
 
 
 def test_peak_current_and_flow_against_the_nonlinear_free_response() -> None:
@@ -216,8 +217,8 @@ def test_peak_current_and_flow_against_the_nonlinear_free_response() -> None:
     c = correction_costs(DRIVE, link)
     io = loop_io(DRIVE, link)
     # the initial current jump of a real PD: k_eb·T/T_in·27 V filtered by the winding
-    assert float(c.peak_current) > 100.0
-    assert float(c.peak_flow) == pytest.approx(
+    assert float(c.valve_peak_current) > 100.0
+    assert float(c.valve_peak_flow) == pytest.approx(
         float(np.max(np.abs(_sampled(io, "flow")))) * 27.0, rel=1e-6
     )
 
@@ -298,7 +299,7 @@ def test_a_drive_without_mass_names_the_missing_value() -> None:
     # the spool damper and the electronic links need no mass
     assert bool(ehsd.step_quality(light, SpoolDamper(zeta_d=0.5)).stable)
     c = correction_costs(light, ehsd.RealPD(k=2.0, T=0.01))
-    assert math.isnan(float(c.stiffness)) and float(c.peak_current) > 0
+    assert math.isnan(float(c.static_stiffness)) and float(c.valve_peak_current) > 0
 
 
 def test_costs_in_a_batch_equal_one_by_one() -> None:
@@ -306,7 +307,8 @@ def test_costs_in_a_batch_equal_one_by_one() -> None:
     c = correction_costs(DRIVE, batch)
     for j in range(3):
         one = correction_costs(DRIVE, BypassLeakage(C_b=float(batch.C_b[j]), k=float(batch.k[j])))
-        for name in ("stiffness", "load_peak", "peak_current", "noise_current"):
+        names = ("static_stiffness", "load_peak_deflection", "valve_peak_current", "noise_current")
+        for name in names:
             assert float(getattr(c, name)[j]) == pytest.approx(float(getattr(one, name)), rel=1e-12)
 
 

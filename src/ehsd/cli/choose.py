@@ -103,6 +103,52 @@ def _ranking(choice: ehsd.Choice, *, parameters: bool) -> Any:
     return table
 
 
+def _costs(choice: ehsd.Choice) -> Any:
+    """What each ranked design costs, as a rich table (display units)."""
+    from rich import box
+    from rich.table import Table
+
+    from ehsd.compute.costs import COST_UNITS
+    from ehsd.report.text import table_number
+
+    first = choice.ranking[0].costs
+    load = f"{fmt(first.get('load_step', 0.0) / 1e3, 3)} kN" if first else "a"
+    table = Table(
+        title=f"What each correction costs (load step {load}, noise white to "
+        f"{fmt(first.get('noise_bandwidth', 0.0), 4)} Hz)",
+        title_justify="left",
+        box=box.SIMPLE_HEAD,
+        collapse_padding=True,
+        pad_edge=False,
+    )
+    columns = (
+        ("static_stiffness", "stiffness"),
+        ("load_peak_deflection", "load peak"),
+        ("load_recovery_time", "recovery"),
+        ("valve_peak_current", "peak current"),
+        ("valve_peak_flow", "peak flow"),
+        ("noise_current", "noise current"),
+        ("noise_gain", "noise gain"),
+    )
+    table.add_column("#", justify="right")
+    table.add_column("kind", justify="left", no_wrap=True)
+    for name, head in columns:
+        unit = COST_UNITS[name][0]
+        table.add_column(f"{head}\n[{unit or '-'}]", justify="right", overflow="fold")
+    rated = choice.rated is not None
+    if rated:
+        table.add_column("saturates", justify="left")
+    for i, c in enumerate(choice.ranking, start=1):
+        row = [str(i), c.kind]
+        for name, _ in columns:
+            value = c.costs.get(name, float("nan"))
+            row.append(table_number(value * COST_UNITS[name][1], 3))  # ∞ stays ∞
+        if rated:
+            row.append({True: "yes", False: "no", None: "—"}[c.saturates])
+        table.add_row(*row)
+    return table
+
+
 def _parameters(candidate: ehsd.Candidate) -> str:
     text = parameters_text(candidate.link) or "—"
     return text + (" (ideal)" if candidate.idealised else "")
@@ -126,6 +172,9 @@ def _print(cfg: ehsd.Config, choice: ehsd.Choice, path: Path) -> None:
             paragraph(f"{i} {c.kind}: {_parameters(c)}")
     if any(not c.feasible for c in choice.ranking):
         out.print("✗: does not meet the constraints within its bounds")
+    out.print(_costs(choice))
+    for kind, why in choice.skipped.items():
+        paragraph(f"not compared: {kind} ({why})")
     paragraph(choice.recommendation())
     paragraph(f"wrote {path}/report.html, transients.png/.svg/.csv, ranking.csv, choice.json")
 
@@ -252,6 +301,7 @@ def choose(
             chosen = NONLINEAR_KINDS
         _choose_nonlinear(cfg, chosen, constraints, t_in, chosen_seed, target, quiet, json_out)
         return
+    extra: dict[str, Any] = {"robust_samples": samples} if samples is not None else {}
     with stage_bar(not quiet and sys.stderr.isatty(), "choose") as bar:
 
         def stage(kind: str, done: int, total: int) -> None:
@@ -273,7 +323,12 @@ def choose(
             band=cfg.band,
             reversal_tol=cfg.reversal_tol,
             progress=stage,
-            **({"robust_samples": samples} if samples is not None else {}),
+            rated=(
+                (float(cfg.physical.I_max), float(cfg.physical.Q_max))
+                if cfg.physical is not None
+                else None
+            ),
+            **extra,
         )
         if bar is not None:
             bar("writing", len(chosen), len(chosen) + 1)

@@ -40,7 +40,6 @@ from typing import Any
 import numpy as np
 
 from ehsd.compute.kernels import grid_response
-from ehsd.compute.quality import plain_value
 from ehsd.compute.simulation import design_spans
 from ehsd.errors import ParameterError
 from ehsd.model.links import Link
@@ -80,12 +79,12 @@ NOISE_POINTS = 4001
 
 #: Each figure of :class:`Costs` with its display unit and the factor from SI to it.
 COST_UNITS: dict[str, tuple[str, float]] = {
-    "stiffness": ("N/µm", 1e-6),
-    "load_peak": ("µm", 1e6),
-    "load_final": ("µm", 1e6),
-    "load_recovery": ("ms", 1e3),
-    "peak_current": ("A", 1.0),
-    "peak_flow": ("L/min", 6e4),
+    "static_stiffness": ("N/µm", 1e-6),
+    "load_peak_deflection": ("µm", 1e6),
+    "load_final_deflection": ("µm", 1e6),
+    "load_recovery_time": ("ms", 1e3),
+    "valve_peak_current": ("A", 1.0),
+    "valve_peak_flow": ("L/min", 6e4),
     "noise_current": ("mA/µm", 1e-3),
     "noise_gain": ("", 1.0),
 }
@@ -255,19 +254,19 @@ class Costs:
 
     Attributes
     ----------
-    stiffness
+    static_stiffness
         Static stiffness against a load force [N/m].
-    load_peak
+    load_peak_deflection
         Largest deflection under the step load force :attr:`load_step` [m] (> 0: against
         the force).
-    load_final
-        Its final deflection, :attr:`load_step`/:attr:`stiffness` [m].
-    load_recovery
+    load_final_deflection
+        Its final deflection, :attr:`load_step`/:attr:`static_stiffness` [m].
+    load_recovery_time
         Recovery time [s]: the last time the deflection is farther than :attr:`band` of
-        :attr:`load_peak` from :attr:`load_final`.
-    peak_current
+        :attr:`load_peak_deflection` from :attr:`load_final_deflection`.
+    valve_peak_current
         Largest current the valve's amplifier sees on the step :attr:`step` [A].
-    peak_flow
+    valve_peak_flow
         Largest valve flow on the step [m³/s].
     noise_current
         RMS valve current per RMS gauge noise, white over :attr:`noise_bandwidth` [A/m].
@@ -275,12 +274,12 @@ class Costs:
         The link's high-frequency gain (:func:`high_frequency_gain`) [-].
     """
 
-    stiffness: FloatArray
-    load_peak: FloatArray
-    load_final: FloatArray
-    load_recovery: FloatArray
-    peak_current: FloatArray
-    peak_flow: FloatArray
+    static_stiffness: FloatArray
+    load_peak_deflection: FloatArray
+    load_final_deflection: FloatArray
+    load_recovery_time: FloatArray
+    valve_peak_current: FloatArray
+    valve_peak_flow: FloatArray
     noise_current: FloatArray
     noise_gain: FloatArray
     step: float
@@ -289,20 +288,21 @@ class Costs:
     noise_bandwidth: float
 
     FIGURES = (
-        "stiffness",
-        "load_peak",
-        "load_final",
-        "load_recovery",
-        "peak_current",
-        "peak_flow",
+        "static_stiffness",
+        "load_peak_deflection",
+        "load_final_deflection",
+        "load_recovery_time",
+        "valve_peak_current",
+        "valve_peak_flow",
         "noise_current",
         "noise_gain",
     )
 
     def record(self, index: int | tuple[int, ...] = ()) -> dict[str, Any]:
-        """One design's costs, SI (``None`` for NaN, ``inf`` as the string)."""
+        """One design's costs as floats, SI (NaN: not defined, ``inf`` kept: an
+        integrator's stiffness, an ideal PD's noise gain), and the settings."""
         out: dict[str, Any] = {
-            name: plain_value(np.asarray(getattr(self, name))[index]) for name in self.FIGURES
+            name: float(np.asarray(getattr(self, name))[index]) for name in self.FIGURES
         }
         out.update(
             step=self.step,
@@ -342,7 +342,7 @@ def correction_costs(
     --------
     >>> from ehsd import preset, RealPD
     >>> c = correction_costs(preset("paper"), RealPD(k=6, T=0.04, T_in=1e-4))
-    >>> round(float(c.noise_gain)), round(float(c.peak_current), 1)
+    >>> round(float(c.noise_gain)), round(float(c.valve_peak_current), 1)
     (400, 219.8)
     """
     for key, value in (("load_step", load_step), ("noise_bandwidth", noise_bandwidth)):
@@ -362,22 +362,22 @@ def correction_costs(
         io = loop_io(d, lk)
         ok = stable[idx]
         h = spans[idx] / (SAMPLES - 1)  # each design on its own grid
-        cols["stiffness"][idx] = _stiffness(io)
+        cols["static_stiffness"][idx] = _stiffness(io)
         # the load step: deflection against the force is positive
         y = _responses(io, "F_L", ("y",), h)[:, 0] * (-load_step)
         peak, _ = _peak(y, h)
-        final = load_step * (1.0 / cols["stiffness"][idx])
-        cols["load_peak"][idx] = peak
-        cols["load_final"][idx] = final
+        final = load_step * (1.0 / cols["static_stiffness"][idx])
+        cols["load_peak_deflection"][idx] = peak
+        cols["load_final_deflection"][idx] = final
         off = np.abs(y - final[:, None]) > band * np.abs(peak)[:, None]
         # the first sample after the last one off the band
         last = SAMPLES - 1 - np.argmax(off[:, ::-1], axis=1)
         after = np.minimum(last + 1, SAMPLES - 1) * h
-        cols["load_recovery"][idx] = np.where(off.any(axis=1), after, 0.0)
+        cols["load_recovery_time"][idx] = np.where(off.any(axis=1), after, 0.0)
         # the valve on the step of the control voltage
         valve = _responses(io, "U", ("current", "flow"), h) * step
-        cols["peak_current"][idx] = _peak(np.abs(valve[:, 0]), h)[0]
-        cols["peak_flow"][idx] = _peak(np.abs(valve[:, 1]), h)[0]
+        cols["valve_peak_current"][idx] = _peak(np.abs(valve[:, 0]), h)[0]
+        cols["valve_peak_flow"][idx] = _peak(np.abs(valve[:, 1]), h)[0]
         cols["noise_current"][idx] = _noise(io, freqs)
         for name in cols:
             if name != "noise_gain":

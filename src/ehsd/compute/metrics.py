@@ -18,7 +18,7 @@ Examples
 ('s', 'settling time')
 >>> [m.limit.key for m in METRIC.values() if m.limit is not None]  # doctest: +NORMALIZE_WHITESPACE
 ['max_overshoot', 'max_reversals', 'max_back_travel', 'max_reverse_speed',
- 'min_phase_margin', 'min_gain_margin']
+ 'min_phase_margin', 'min_gain_margin', 'max_noise_gain']
 """
 
 from __future__ import annotations
@@ -41,8 +41,9 @@ __all__ = [
     "in_view",
 ]
 
-#: Where a figure comes from.
-Source = Literal["step", "frequency", "ramp", "study"]
+#: Where a figure comes from (``"cost"``: :mod:`ehsd.compute.costs`, the load, the valve
+#: and the gauge's noise).
+Source = Literal["step", "frequency", "ramp", "cost", "study"]
 
 #: The tables and panels that show figures: the ``simulate`` table, ``tune``'s table
 #: (tuned against uncorrected), the ``sweep`` table, the percentiles of
@@ -485,6 +486,94 @@ _METRICS = (
         "V/(D_EHSD·k) for a PD link with V = k_yu·rate; ``inf`` without an integrator.",
         "ramp",
         views=_views("rank"),
+    ),
+    # ------------------------------------------------------------------ costs
+    Metric(
+        "static_stiffness",
+        "static stiffness",
+        "N/m",
+        "S",
+        "S = −ΔF_L/Δy, the load force per displacement it leaves in the steady state (the "
+        "loop's DC gain from a load force on the piston); F²·D_EHSD·k/K_ce for a "
+        "proportional loop, with K_ce the cylinder's flow-pressure coefficient (all of "
+        "ζ_c taken as leakage: a lower bound); ``inf`` with an integrator in the link.",
+        "cost",
+        digits=3,
+        views=_views("rank"),
+    ),
+    Metric(
+        "load_peak_deflection",
+        "peak deflection under a load step",
+        "m",
+        r"\Delta y_{L}",
+        "The largest displacement against a step of the load force (1 kN unless "
+        "``load_step`` says otherwise), exact at 20001 samples and refined by a parabola.",
+        "cost",
+        digits=3,
+        views=_views("rank"),
+    ),
+    Metric(
+        "load_recovery_time",
+        "recovery time after a load step",
+        "s",
+        "t_{L}",
+        "The last time the deflection under the load step is farther than the settling "
+        "band (of the peak deflection) from its final value F_L/S.",
+        "cost",
+        digits=3,
+        views=_views("rank"),
+    ),
+    Metric(
+        "valve_peak_current",
+        "peak valve current",
+        "A",
+        "i_{max}",
+        "The largest current the valve's amplifier sees on the step of the control voltage "
+        "(the linear model: a real valve saturates at its rated current).",
+        "cost",
+        digits=3,
+        views=_views("rank"),
+    ),
+    Metric(
+        "valve_peak_flow",
+        "peak valve flow",
+        "m^3/s",
+        "Q_{max}",
+        "The largest flow of the valve on the step of the control voltage (linear model).",
+        "cost",
+        digits=3,
+        views=_views("rank"),
+    ),
+    Metric(
+        "noise_current",
+        "noise current",
+        "A/m",
+        r"i_{n}/n",
+        "RMS valve current per RMS noise of the position gauge, for white noise over "
+        "0–1 kHz (``noise_bandwidth``): sqrt((1/B)∫₀^B |T_ni(j2πf)|² df).",
+        "cost",
+        digits=3,
+        views=_views("rank"),
+    ),
+    Metric(
+        "noise_gain",
+        "noise gain",
+        "",
+        r"|W_c(j\infty)|",
+        "The link's high-frequency gain lim |W_c(jω)|, ω → ∞: the factor by which it passes "
+        "the gauge's fast noise to the winding (a real PD: T/T_in; an ideal PD: ``inf``).",
+        "cost",
+        digits=3,
+        views=_views("rank"),
+        limit=Limit(
+            "max_noise_gain",
+            "max",
+            None,
+            low=1e-9,
+            expected="a gain > 0",
+            help="Largest high-frequency gain of the link allowed, |W_c(j∞)| (a real PD: "
+            "T/T_in; default: none).",
+        ),
     ),
     # ------------------------------------------------------------------ the study
     Metric(

@@ -121,9 +121,7 @@ def reversal_tolerance(key: str, value: object) -> ReversalTol:
 #: The drive parameters a ``[drive]`` table without a preset must give (the mass ``m`` may
 #: be left out: only the hydromechanical corrections need it).
 _REQUIRED_DRIVE = tuple(
-    f.name
-    for f in dataclasses.fields(DriveParameters)
-    if f.default is dataclasses.MISSING
+    f.name for f in dataclasses.fields(DriveParameters) if f.default is dataclasses.MISSING
 )
 
 

@@ -13,11 +13,12 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
+from ehsd.compute.costs import LOAD_STEP, NOISE_BANDWIDTH, correction_costs
 from ehsd.compute.frequency import margins
 from ehsd.compute.metrics import DEFAULT_OBJECTIVE
 from ehsd.compute.quality import (
@@ -30,7 +31,7 @@ from ehsd.compute.quality import (
 )
 from ehsd.compute.simulation import step_response
 from ehsd.design.bounds import drive_scale, search_space
-from ehsd.design.constraints import Constraints
+from ehsd.design.constraints import Constraints, link_figures
 from ehsd.design.criterion import Criterion, references
 from ehsd.design.robust import Tolerances, sample_drives
 from ehsd.design.tuning import TuneResult, tune
@@ -74,6 +75,12 @@ class Candidate:
         The link has no inertia (an ideal PD): a real device has T_in > 0.
     tuning
         The tuning result (``None`` for ``none``).
+    costs
+        What the design costs (:class:`ehsd.compute.costs.Costs`, one design's record:
+        the figures of source ``"cost"`` by name, SI, and the settings).
+    saturates
+        With a physical drive's rated current and flow: whether the linear design asks
+        the valve for more on the step (``None`` without a physical drive).
     """
 
     kind: str
@@ -88,6 +95,21 @@ class Candidate:
     robust_violation: float
     idealised: bool
     tuning: TuneResult | None
+    costs: dict[str, Any] = field(default_factory=dict)
+    saturates: bool | None = None
+
+    def figure(self, name: str) -> Any:
+        """A figure of the ranking's columns by its name (:data:`ehsd.METRIC`)."""
+        if name in self.costs:
+            return self.costs[name]
+        other = {
+            "gain_margin_db": self.gain_margin_db,
+            "phase_margin_deg": self.phase_margin_deg,
+            "ramp_following_error": self.following_error,
+        }
+        if name in other:
+            return other[name]
+        return self.quality.plain(name)
 
     def record(self) -> dict[str, Any]:
         """JSON form of the row."""
@@ -104,6 +126,8 @@ class Candidate:
             "robust_violation": plain_value(self.robust_violation),
             "idealised": self.idealised,
             "evaluations": self.tuning.evaluations if self.tuning is not None else 0,
+            "costs": {k: plain_value(v) for k, v in self.costs.items()},
+            "saturates": self.saturates,
         }
 
 
@@ -130,6 +154,12 @@ class Choice:
         each kind was tuned over them (else tuned on the nominal drive, then checked).
     seconds
         Wall time of the whole choice.
+    skipped
+        Kinds left out, with the reason (the hydromechanical corrections on a drive
+        without a mass).
+    rated
+        The physical valve's rated current [A] and largest flow [m³/s] the costs were
+        judged against, or ``None``.
     """
 
     ranking: list[Candidate]
@@ -145,6 +175,8 @@ class Choice:
     robust_samples: int
     robust_tuned: bool
     seconds: float
+    skipped: dict[str, str] = field(default_factory=dict)
+    rated: tuple[float, float] | None = None
 
     @property
     def best(self) -> Candidate:
@@ -193,15 +225,24 @@ class Choice:
                 f" (phase margin {best.phase_margin_deg:.3g}°, "
                 f"gain margin {best.gain_margin_db:.3g} dB)"
             )
-        if len(feasible) > 1:
+        if len(feasible) > 1 and not best.costs:  # with costs: the runner-up's sentence
             second = feasible[1]
             ratio = float(second.quality.settling_time) / ts
             text += f"; the next best, {second.kind}, settles {ratio:.2f} times slower"
         text += "."
+        text += self._costs_text()
         infeasible = [c.kind for c in self.ranking if not c.feasible]
         if infeasible:
             text += f" Not within the constraints: {', '.join(infeasible)}."
+        inert = [c.kind for c in self.ranking if c.feasible and c.link.inert(self.drive)]
+        if len(inert) > 1:
+            text += (
+                f" Tuned to nothing, only their series gain k acting: {', '.join(inert)}; under "
+                "these constraints they do not pay on this drive."
+            )
         for c in self.ranking:
+            if len(inert) > 1 and c.kind in inert:
+                continue
             remark = c.link.tuned_remark(self.drive) if c.feasible else None
             if remark:
                 text += " " + remark
@@ -219,6 +260,8 @@ class Choice:
                 f"{vel.following_error * 1e3:.3g} mm of error against "
                 f"{best.following_error * 1e3:.3g} mm for the recommendation."
             )
+        for kind, why in self.skipped.items():
+            text += f" Not compared: {kind} ({why})."
         if math.isfinite(best.robust_violation):
             worst = (
                 f"its worst case {best.robust_worst:.4g}"
@@ -228,6 +271,88 @@ class Choice:
             text += (
                 f" Over {self.robust_samples} drives within tolerance, "
                 f"{best.robust_violation * 100:.3g} % violate a constraint ({worst})."
+            )
+        return text
+
+    def _costs_text(self) -> str:
+        """What the recommendation costs, and what decides against the runner-up."""
+        best = self.best
+        c1 = best.costs
+        if not best.feasible or not c1:
+            return ""
+        base = next((c for c in self.ranking if c.kind == "none"), None)
+        text = ""
+        S1, i1, q1 = c1["static_stiffness"], c1["valve_peak_current"], c1["valve_peak_flow"]
+        n1, g1 = c1["noise_current"], c1["noise_gain"]
+        if math.isfinite(S1):
+            text += f" It holds {S1 * 1e-6:.3g} N/µm against a load force"
+            S0 = base.costs.get("static_stiffness", math.nan) if base is not None else math.nan
+            if math.isfinite(S0):
+                text += f" ({S1 / S0:.2g} times the uncorrected drive's)"
+            text += ", "
+        elif math.isinf(S1):
+            text += " It holds any constant load force (an integrator), "
+        else:
+            text += " "
+        text += (
+            f"asks the valve for {i1:.3g} A and {q1 * 6e4:.3g} L/min on the {self.step:g} V step"
+        )
+        if best.saturates is not None and self.rated is not None:
+            I_max, Q_max = self.rated
+            text += f" (the valve is rated {I_max:.3g} A, {Q_max * 6e4:.3g} L/min: " + (
+                "it saturates, see --nonlinear)" if best.saturates else "it does not saturate)"
+            )
+        gain = "an unbounded" if math.isinf(g1) else f"a {g1:.3g}-fold"
+        text += (
+            f", and passes the gauge's fast noise with {gain} high-frequency gain "
+            f"({n1 * 1e-3:.3g} mA RMS of valve current per µm RMS of gauge noise to "
+            f"{c1['noise_bandwidth']:g} Hz)."
+        )
+        feasible = [c for c in self.ranking if c.feasible]
+        if len(feasible) < 2:
+            return text
+        second = feasible[1]
+        c2 = second.costs
+        ts1 = float(best.quality.settling_time)
+        ts2 = float(second.quality.settling_time)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            worse = {
+                "its speed": ts2 / ts1,
+                "the stiffness": S1 / c2["static_stiffness"],
+                "the noise": c2["noise_current"] / n1,
+                "the valve current": c2["valve_peak_current"] / i1,
+            }
+        worse = {k: float(v) for k, v in worse.items() if np.isfinite(v)}
+        parts = [f"settles {ts2 / ts1:.3g} times slower"]
+        if "the stiffness" in worse:
+            parts.append(f"holds {1 / worse['the stiffness']:.2g} times the stiffness")
+        parts.append(f"draws {worse.get('the noise', math.nan):.2g} times the noise current")
+        parts.append(f"{worse.get('the valve current', math.nan):.2g} times the peak current")
+        decider = max(worse, key=lambda k: worse[k])
+        text += f" The runner-up, {second.kind}, {', '.join(parts[:-1])} and {parts[-1]}"
+        text += f": {decider} decides." if worse[decider] > 1 else "."
+        cheaper = [k for k in ("the noise", "the valve current") if worse.get(k, 2.0) < 1 / 1.5]
+        if ts2 / ts1 <= 1.05 and cheaper:
+            text += (
+                f" Within 5 % of its settling time, {second.kind} costs much less in "
+                f"{' and '.join(c.removeprefix('the ') for c in cheaper)}: prefer it where "
+                "they matter."
+            )
+        # the paper's question: the hydraulic devices against the electronic link
+        hydraulic = [
+            c
+            for c in feasible
+            if c.link.hydromechanical and not c.link.inert(self.drive) and c is not best
+        ]
+        if hydraulic and not best.link.hydromechanical and hydraulic[0] is not second:
+            h = hydraulic[0]
+            ch = h.costs
+            text += (
+                f" Of the hydromechanical corrections {h.kind} does best: it settles "
+                f"{float(h.quality.settling_time) / ts1:.3g} times slower with "
+                f"{ch['static_stiffness'] / S1:.2g} times the stiffness, "
+                f"{ch['noise_current'] / n1:.2g} times the noise current and "
+                f"{ch['valve_peak_current'] / i1:.2g} times the peak current."
             )
         return text
 
@@ -286,6 +411,9 @@ def choose(
     step: float = 27.0,
     band: float = 0.02,
     reversal_tol: ReversalTol = REVERSAL_TOL,
+    load_step: float = LOAD_STEP,
+    noise_bandwidth: float = NOISE_BANDWIDTH,
+    rated: tuple[float, float] | None = None,
     progress: Callable[[str, int, int], None] | None = None,
 ) -> Choice:
     """Tune each kind of correction under the same objective and constraints, then rank.
@@ -313,8 +441,16 @@ def choose(
         Seed of every tuning and draw.
     step, band, reversal_tol
         As for :func:`ehsd.step_quality`.
+    load_step, noise_bandwidth
+        Of the costs (:func:`ehsd.compute.costs.correction_costs`).
+    rated
+        The valve's rated current [A] and largest flow [m³/s] (a physical drive's): each
+        design's :attr:`Candidate.saturates` says whether the step asks for more.
     progress
         Called as ``progress(kind, done, total)`` before each kind.
+
+    A hydromechanical kind (:attr:`ehsd.Link.hydromechanical`) on a drive without a mass
+    (``drive.m = 0``) is left out, with the reason in :attr:`Choice.skipped`.
 
     Examples
     --------
@@ -343,6 +479,12 @@ def choose(
     )
     scale = drive_scale(drive)
     rows: list[Candidate] = []
+    skipped = {
+        k: "the drive's moving mass m is not given (drive.m)"
+        for k in kinds
+        if LINK_TYPES[k].hydromechanical and float(np.min(drive.m)) <= 0
+    }
+    kinds = tuple(k for k in kinds if k not in skipped)
     for i, kind in enumerate(kinds):
         if progress is not None:
             progress(kind, i, len(kinds))
@@ -355,7 +497,9 @@ def choose(
             m = margins(drive, link)
             pm, gm = float(m.phase_margin_deg), float(m.gain_margin_db)
             value = float(_objective(q, objective, crit, pm, refs))
-            feasible = bool(cons.violation(q, {"phase_margin_deg": pm, "gain_margin_db": gm}) == 0)
+            figures: dict[str, Any] = {"phase_margin_deg": pm, "gain_margin_db": gm}
+            figures.update(link_figures(link, ()))
+            feasible = bool(cons.violation(q, figures) == 0)
             if drives is not None:
                 worst, violation = _over_drives(drives, link, objective, cons, crit, refs, opts)
                 if robust_tune:
@@ -383,6 +527,19 @@ def choose(
             pm, gm = float(m.phase_margin_deg), float(m.gain_margin_db)
             if drives is not None:
                 worst, violation = _over_drives(drives, link, objective, cons, crit, refs, opts)
+        cost = correction_costs(
+            drive,
+            link,
+            step=step,
+            band=band,
+            load_step=load_step,
+            noise_bandwidth=noise_bandwidth,
+        ).record()
+        saturates = (
+            bool(cost["valve_peak_current"] > rated[0] or cost["valve_peak_flow"] > rated[1])
+            if rated is not None and bool(q.stable)
+            else None
+        )
         rows.append(
             Candidate(
                 kind=kind,
@@ -397,6 +554,8 @@ def choose(
                 robust_violation=violation,
                 idealised=link.idealised(),
                 tuning=result,
+                costs=cost,
+                saturates=saturates,
             )
         )
     ranking = sorted(
@@ -416,6 +575,8 @@ def choose(
         robust_samples=robust_samples if tolerances is not None else 0,
         robust_tuned=robust_tune,
         seconds=time.perf_counter() - t0,
+        skipped=skipped,
+        rated=rated,
     )
 
 
@@ -449,6 +610,10 @@ def _over_drives(
     value = np.asarray(_objective(q, objective, crit, pm if pm is not None else np.nan, refs))
     settled = np.asarray(q.stable) & np.asarray(q.settled)
     worst = float(np.max(value)) if bool(np.all(settled)) else math.inf
-    figures = {"phase_margin_deg": pm, "gain_margin_db": gm}
+    figures = {
+        "phase_margin_deg": pm,
+        "gain_margin_db": gm,
+        **link_figures(link, tuple(np.shape(q.stable))),
+    }
     violation = float(np.mean(cons.violation(q, figures) > 0))
     return worst, violation

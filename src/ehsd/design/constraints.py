@@ -21,10 +21,23 @@ from ehsd.compute.quality import StepQuality
 from ehsd.errors import ParameterError
 from ehsd.model.records import FloatArray
 
-__all__ = ["Constraints", "Figures"]
+__all__ = ["Constraints", "Figures", "link_figures"]
 
 #: Figures that are not of the step response (the margins), by metric name, per design.
 Figures = Mapping[str, ArrayLike | None]
+
+
+def link_figures(link: Any, shape: tuple[int, ...]) -> dict[str, FloatArray]:
+    """The constrained figures that depend on the link alone (its noise gain), broadcast
+    to ``shape`` (the step figures' shape), for :meth:`Constraints.violation`."""
+    from ehsd.compute.costs import high_frequency_gain
+
+    gain = np.asarray(high_frequency_gain(link), dtype=float)
+    return {
+        "noise_gain": np.broadcast_to(
+            gain.reshape(gain.shape + (1,) * (len(shape) - gain.ndim)), shape
+        )
+    }
 
 
 @dataclass(frozen=True)
@@ -46,6 +59,9 @@ class Constraints:
         Largest speed against the step allowed [m/s] (``None``: no constraint).
     min_gain_margin
         Smallest gain margin allowed [dB] (``None``: no constraint).
+    max_noise_gain
+        Largest high-frequency gain of the link allowed [-]
+        (:func:`ehsd.compute.costs.high_frequency_gain`; ``None``: no constraint).
 
     Examples
     --------
@@ -59,6 +75,7 @@ class Constraints:
     max_reverse_speed: float | None = None
     min_phase_margin: float | None = None
     min_gain_margin: float | None = None
+    max_noise_gain: float | None = None
 
     def __post_init__(self) -> None:
         for key, metric in LIMITS.items():

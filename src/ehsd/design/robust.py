@@ -19,7 +19,7 @@ import numpy as np
 from ehsd.compute.frequency import margins
 from ehsd.compute.metrics import LIMITS, in_view
 from ehsd.compute.quality import REVERSAL_TOL, ReversalTol, StepQuality, plain_value, step_quality
-from ehsd.design.constraints import Constraints
+from ehsd.design.constraints import Constraints, link_figures
 from ehsd.errors import ParameterError
 from ehsd.model.links import Link
 from ehsd.model.parameters import DRIVE_UNITS, DriveParameters
@@ -211,12 +211,12 @@ def check_robust(
         stable_parts.append(np.broadcast_to(np.asarray(q.stable), idx.shape))
         # an unresolved design (stable, figures not computed) counts as violating
         st = np.broadcast_to(np.asarray(q.stable) & np.asarray(q.settled), idx.shape)
-        figures: dict[str, np.ndarray] = {}
+        figures: dict[str, np.ndarray] = dict(link_figures(link, idx.shape))
         if with_margins:
             m = margins(part, link)
-            figures = {
-                n: np.broadcast_to(np.asarray(getattr(m, n), float), idx.shape) for n in _MARGINS
-            }
+            figures.update(
+                {n: np.broadcast_to(np.asarray(getattr(m, n), float), idx.shape) for n in _MARGINS}
+            )
         for name in names:
             v = figures[name] if name in figures else q.metric(name)
             values[name].append(np.broadcast_to(np.asarray(v, float), idx.shape)[st])

@@ -29,7 +29,7 @@ from ehsd.compute.frequency import margins
 from ehsd.compute.metrics import DEFAULT_OBJECTIVE, OBJECTIVES
 from ehsd.compute.quality import REVERSAL_TOL, ReversalTol, StepQuality, step_quality
 from ehsd.design.bounds import Bounds, default_bounds, search_space
-from ehsd.design.constraints import Constraints
+from ehsd.design.constraints import Constraints, link_figures
 from ehsd.design.criterion import Criterion, references
 from ehsd.design.robust import Tolerances, sample_drives
 from ehsd.errors import ParameterError
@@ -250,9 +250,16 @@ _SCENARIOS = 16
 _TUNE_MARGIN_POINTS = 400
 
 
-def _margin_figures(pm: np.ndarray | None, gm: np.ndarray | None) -> dict[str, Any]:
-    """The margins as figures of the constraints (:meth:`Constraints.violation`)."""
-    return {"phase_margin_deg": pm, "gain_margin_db": gm}
+def _margin_figures(
+    pm: np.ndarray | None, gm: np.ndarray | None, link: Link, q: StepQuality
+) -> dict[str, Any]:
+    """The margins and the link's own figures (its noise gain) as figures of the
+    constraints (:meth:`Constraints.violation`)."""
+    return {
+        "phase_margin_deg": pm,
+        "gain_margin_db": gm,
+        **link_figures(link, tuple(np.shape(q.stable))),
+    }
 
 
 class _Problem:
@@ -403,7 +410,7 @@ class _Problem:
         else:
             value = np.asarray(q.metric(self.objective), dtype=float)
         value = np.nan_to_num(value, nan=_PENALTY).reshape(S, -1)
-        viol = self.cons.violation(q, _margin_figures(pm, gm)).reshape(S, -1)
+        viol = self.cons.violation(q, _margin_figures(pm, gm, link, q)).reshape(S, -1)
         return value, viol, q, pm, gm
 
     def score(self, x: np.ndarray) -> np.ndarray:
@@ -520,7 +527,7 @@ class _Problem:
         S = X.shape[1]
         out = {
             name: bool(np.any(v.reshape(S, -1).any(axis=1) & better))
-            for name, v in self.cons.violated(q, _margin_figures(pm, gm)).items()
+            for name, v in self.cons.violated(q, _margin_figures(pm, gm, self.link(X), q)).items()
         }
         for n, x, a, b in zip(self.names, best, self.lo, self.hi, strict=True):
             near = _AT_BOUND * (b - a)  # the polish stops short of an end by about this

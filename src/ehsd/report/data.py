@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ehsd.compute.metrics import in_view
+from ehsd.compute.metrics import METRIC, in_view
 from ehsd.compute.quality import METRIC_UNITS_ASCII, METRICS, StepQuality
 from ehsd.report.text import plain_number
 
@@ -255,6 +255,8 @@ def choice_csv(choice: Choice) -> dict[str, str]:
         "robust_violation [-]",
         "idealised",
     ]
+    costs = [m.name for m in in_view("rank") if m.source == "cost"]
+    header += [f"{m} [{METRIC[m].unit or '-'}]" for m in costs] + ["saturates"]
     rows = [c.record() for c in choice.ranking]
     cols: list[list[Any]] = [
         list(range(1, len(rows) + 1)),
@@ -273,6 +275,8 @@ def choice_csv(choice: Choice) -> dict[str, str]:
         "idealised",
     ):
         cols.append([r[key] for r in rows])
+    cols += [[r["costs"].get(m) for r in rows] for m in costs]
+    cols.append([r["saturates"] for r in rows])
     ranking, _ = csv_text(header, cols)
     t, ys = choice.transients()
     names = [c.kind for c, y in zip(choice.ranking, ys, strict=True) if y is not None]

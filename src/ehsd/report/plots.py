@@ -1234,7 +1234,7 @@ def choice_figure(choice: Choice, *, title: str | None = None) -> Figure:
     Kinds whose best transients coincide share one curve and one entry
     (``"ideal-pd = pid = real-pd: ..."``).
     """
-    fig = _new_figure(7.5, 4.6)
+    fig = _new_figure(10.0, 4.8)
     ax = fig.subplots()
     t, ys = choice.transients()
     # transients a reader could not tell apart (within 1 % of y_ss) and equally feasible
@@ -1254,7 +1254,10 @@ def choice_figure(choice: Choice, *, title: str | None = None) -> Figure:
     for i, y, cands in groups:
         times = [short(float(c.quality.settling_time)) for c in cands]
         shown = times[0] if len(set(times)) == 1 else f"{times[0]}–{max(times, key=float)}"
-        label = " = ".join(c.kind for c in cands) + f": $t_s$ = {shown} s"
+        names = [c.kind for c in cands]
+        # two kinds a line: a long list of equal transients stays beside the axes
+        label = " =\n".join(" = ".join(names[j : j + 2]) for j in range(0, len(names), 2))
+        label += f": $t_s$ = {shown} s"
         if not cands[0].feasible:
             label += " (infeasible)"
         ax.plot(
@@ -1270,7 +1273,8 @@ def choice_figure(choice: Choice, *, title: str | None = None) -> Figure:
     ax.set_xlabel("time $t$ [s]")
     ax.set_ylabel("displacement $y / y_{ss}$ [-]")
     ax.grid(True, linewidth=0.4, alpha=0.5)
-    ax.legend(loc="lower right", fontsize="small")
+    # beside the axes: with a dozen kinds a legend inside hides the rising curves
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="small", frameon=False)
     heading = title if title is not None else "Best transient of each kind of correction"
     ax.set_title(f"{heading}\n{choice.constraints.describe()}")
     return fig

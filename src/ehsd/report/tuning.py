@@ -43,7 +43,7 @@ def _unit(unit: str) -> str:
 
 def _ranking_table(choice: Choice) -> Table:
     robust = choice.robust_samples > 0
-    figures = in_view("rank")
+    figures = tuple(m for m in in_view("rank") if m.source != "cost")
     header = ["rank", "kind", "parameters", "objective"]
     header += [f"{m.label} [{m.display_unit or '-'}]" for m in figures]
     if robust:
@@ -51,12 +51,6 @@ def _ranking_table(choice: Choice) -> Table:
     rows, classes = [], []
     for i, c in enumerate(choice.ranking, start=1):
         q = c.quality.record()
-        figures_of = {
-            **q,
-            "gain_margin_db": c.gain_margin_db,
-            "phase_margin_deg": c.phase_margin_deg,
-            "ramp_following_error": c.following_error,
-        }
         params = ", ".join(
             # a line breaks between the parameters, never inside one
             f"{k} = {table_number(v)}{_unit(c.link.UNITS[k])}".replace(" ", "\u00a0")
@@ -67,7 +61,7 @@ def _ranking_table(choice: Choice) -> Table:
             params += " (ideal: T_in\u00a0=\u00a00)"
         row = [str(i), c.kind, params or "—", table_number(c.value)]
         for m in figures:
-            value = figures_of[m.name]
+            value = c.figure(m.name)
             if m.kind == "count":
                 row.append(str(value) if q["stable"] else "—")
             else:
@@ -78,6 +72,76 @@ def _ranking_table(choice: Choice) -> Table:
         classes.append("" if c.feasible else "unstable")
     numeric = [True, False, False] + [True] * (len(header) - 3)
     return Table(header, rows, numeric, classes)
+
+
+def _costs_table(choice: Choice) -> Table:
+    """What each ranked design costs, in the units an engineer reads (N/µm, µm, ms, A,
+    L/min, mA/µm)."""
+    from ehsd.compute.costs import COST_UNITS
+
+    figures = tuple(m for m in in_view("rank") if m.source == "cost")
+    rated = choice.rated is not None
+    header = ["rank", "kind"]
+    header += [f"{m.label} [{COST_UNITS[m.name][0] or '-'}]" for m in figures]
+    if rated:
+        header.append("saturates the valve")
+    rows, classes = [], []
+    for i, c in enumerate(choice.ranking, start=1):
+        row = [str(i), c.kind]
+        for m in figures:
+            value = c.costs.get(m.name)
+            row.append("—" if value is None else table_number(value * COST_UNITS[m.name][1], 3))
+        if rated:
+            row.append({True: "yes", False: "no", None: "—"}[c.saturates])
+        rows.append(row)
+        classes.append("" if c.feasible else "unstable")
+    numeric = [True, False] + [True] * len(figures) + ([False] if rated else [])
+    return Table(header, rows, numeric, classes)
+
+
+def _cost_facts(choice: Choice) -> str:
+    """How the costs were measured, and the physical values they rest on."""
+    from ehsd.model.parameters import PRESETS
+
+    first = next((c.costs for c in choice.ranking if c.costs), None)
+    if first is None:
+        return ""
+    d = choice.drive
+    text = (
+        f"Costs: the load response to a {first['load_step'] / 1e3:g} kN step of the load "
+        f"force (recovery: within {100 * choice.band:g} % of its peak from its final "
+        f"deflection); the valve's peak current and flow on the {choice.step:g} V step of "
+        "the linear model; the RMS valve current per RMS gauge noise, white to "
+        f"{first['noise_bandwidth']:g} Hz; the noise gain is the link's high-frequency gain "
+        "|W_c(j∞)|."
+    )
+    if float(d.m) > 0:
+        K_ce, C_h = d.hydraulics()
+        paper = PRESETS["paper"]
+        assumed = (
+            " (assumed: the paper gives no mass; the physical preset's, which reproduces "
+            "T_c; set drive.m)"
+            if d.as_dict() == paper.as_dict()
+            else " (drive.m)"
+        )
+        text += (
+            f" The load figures and the hydromechanical corrections rest on the moving mass "
+            f"m = {float(d.m):.4g} kg{assumed} and Merritt's cylinder without viscous "
+            f"friction, all of ζ_c taken as leakage: K_ce = 2ζ_cT_cF²/m = {float(K_ce):.3g} "
+            f"m³/(s·Pa), C_h = T_c²F²/m = {float(C_h):.3g} m³/Pa (a friction that damps "
+            "would make the drive stiffer: the stiffness is a lower bound)."
+        )
+    else:
+        text += (
+            " The drive has no mass (drive.m): no load figures, and the hydromechanical "
+            "corrections are not compared."
+        )
+    if choice.rated is not None:
+        text += (
+            f" The physical valve is rated {choice.rated[0]:.3g} A and "
+            f"{choice.rated[1] * 6e4:.3g} L/min."
+        )
+    return text
 
 
 def choice_html(choice: Choice, png: bytes) -> str:
@@ -108,6 +172,8 @@ def choice_html(choice: Choice, png: bytes) -> str:
         recommendation=choice.recommendation(),
         facts=facts,
         ranking=_ranking_table(choice),
+        costs=_costs_table(choice),
+        cost_facts=_cost_facts(choice),
         figure=data_uri(png),
         seconds=f"{choice.seconds:.3g}",
     )

@@ -283,7 +283,19 @@ class Link(BatchRecord):
         link's batch.  ``drive`` is a :class:`ehsd.DriveParameters`."""
         self.check_drive(drive)
         changes = self.drive_change(drive, self.values())
-        return drive.replace(**changes) if changes else drive
+        if not changes:
+            return drive
+        try:
+            return drive.replace(**changes)
+        except ParameterError as exc:
+            # in-range values whose combination moves a block of the drive out of range
+            spec = type(drive).PARAMETERS[exc.key]
+            raise ParameterError(
+                "link",
+                self.describe(),
+                f"a {self.title} that leaves the drive's {exc.key} within its range "
+                f"({spec.range_text}; it makes it {exc.value})",
+            ) from None
 
     def structure(self) -> FloatArray:
         """An integer code per design; designs with equal codes share one realisation."""
@@ -333,6 +345,12 @@ class Link(BatchRecord):
         :class:`ehsd.DriveParameters`), for the choice's recommendation (a PID tuned to
         k_i = 0: its integral action cannot pay), or None."""
         return None
+
+    def inert(self, drive: Any) -> bool:
+        """The correction is tuned to nothing on ``drive``: only its series gain acts (an
+        additional feedback or a hydraulic device whose effect is negligible).  A single
+        design."""
+        return False
 
     def pd_point(self) -> dict[str, float] | None:
         """The design as a point ``{k, T, T_in}`` of the paper's real PD link (the study's

@@ -74,15 +74,19 @@ class AccelerationFeedback(_FeedbackLink):
     def feedback(p: Any, d: Any) -> tuple[Coefficients, Coefficients] | None:
         return [p.k_a, 0.0, 0.0], [p.T_a, 1.0]
 
-    def tuned_remark(self, drive: Any) -> str | None:
+    def inert(self, drive: Any) -> bool:
         # zero in effect: its time scale √(k_a/k_fb) is negligible on the drive
         k_a = np.asarray(self.k_a, dtype=float)
-        if negligible_time(np.sqrt(np.maximum(k_a, 0.0) / np.asarray(drive.k_fb)), drive):
+        return bool(negligible_time(np.sqrt(np.maximum(k_a, 0.0) / np.asarray(drive.k_fb)), drive))
+
+    def tuned_remark(self, drive: Any) -> str | None:
+        k_a = np.asarray(self.k_a, dtype=float)
+        if self.inert(drive):
             value = (
                 "k_a = 0" if np.all(k_a == 0.0) else f"k_a = {float(np.max(k_a)):.2g} V·s²/m ≈ 0"
             )
             return (
-                f"The acceleration feedback is tuned to zero ({value}): under these "
+                f"The {self.title} is tuned to zero ({value}): under these "
                 "constraints it does not pay on this drive."
             )
         return None
@@ -175,10 +179,14 @@ class VelocityFeedback(_FeedbackLink):
     def feedback(p: Any, d: Any) -> tuple[Coefficients, Coefficients] | None:
         return [p.k_v, 0.0], [p.T_v, 1.0]
 
-    def tuned_remark(self, drive: Any) -> str | None:
+    def inert(self, drive: Any) -> bool:
         # zero in effect: its time scale k_v/k_fb is negligible on the drive
         k_v = np.asarray(self.k_v, dtype=float)
-        if negligible_time(k_v / np.asarray(drive.k_fb), drive):
+        return bool(negligible_time(k_v / np.asarray(drive.k_fb), drive))
+
+    def tuned_remark(self, drive: Any) -> str | None:
+        k_v = np.asarray(self.k_v, dtype=float)
+        if self.inert(drive):
             value = "k_v = 0" if np.all(k_v == 0.0) else f"k_v = {float(np.max(k_v)):.2g} V·s/m ≈ 0"
             return (
                 f"The velocity feedback is tuned to zero ({value}): only its series gain k "

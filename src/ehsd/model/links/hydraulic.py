@@ -47,6 +47,23 @@ class _Hydraulic(Link):
 
     nonlinear = False  # the nonlinear drive has no model of these devices yet
 
+    def effect(self, drive: Any) -> FloatArray:
+        """The size of the correction against what the drive has without it (the added
+        leakage over K_ce, the support's compliance over the oil's, the added damping
+        ratio): below 1e-3 it does nothing."""
+        raise NotImplementedError
+
+    def inert(self, drive: Any) -> bool:
+        return bool(np.all(np.asarray(self.effect(drive)) < 1e-3))
+
+    def tuned_remark(self, drive: Any) -> str | None:
+        if self.inert(drive):
+            return (
+                f"The {self.title} is tuned to nothing: under these constraints it does not "
+                "pay on this drive (only its series gain k acts)."
+            )
+        return None
+
     @staticmethod
     def series(p: Any) -> tuple[Coefficients, Coefficients]:
         return [p.k], [1.0]
@@ -89,7 +106,7 @@ class BypassLeakage(_Hydraulic):
     entry = "drive"
     hydromechanical = True
     C_b: float | FloatArray = parameter(
-        unit="m^3/(s*Pa)", label="bypass leakage coefficient", latex="C_{b}", low=1e-18, high=1e-6
+        unit="m^3/(s*Pa)", label="bypass leakage coefficient", latex="C_{b}", low=1e-16, high=1e-6
     )
     k: float | FloatArray = parameter(
         unit="", label="series gain", latex="k", positive=True, low=1e-6, high=1e6, default=1.0
@@ -98,6 +115,9 @@ class BypassLeakage(_Hydraulic):
     @staticmethod
     def drive_change(d: Any, p: Any) -> dict[str, Any]:
         return {"zeta_c": d.zeta_c + p.C_b * d.m / (2 * d.T_c * d.F**2)}
+
+    def effect(self, drive: Any) -> FloatArray:
+        return np.asarray(self.C_b / drive.hydraulics()[0])
 
     @classmethod
     def tuning(
@@ -137,7 +157,7 @@ class DynamicLeakage(_Hydraulic):
         unit="m^3/(s*Pa)",
         label="dynamic leakage coefficient",
         latex="K_{d}",
-        low=1e-18,
+        low=1e-16,
         high=1e-6,
     )
     T_d: float | FloatArray = parameter(
@@ -158,6 +178,9 @@ class DynamicLeakage(_Hydraulic):
 
     def feedback_block(self, drive: dict[str, FloatArray] | None = None) -> FeedbackBlock:
         return _pressure_high_pass(self.flat(), "K_d", "T_d", "flow")
+
+    def effect(self, drive: Any) -> FloatArray:
+        return np.asarray(self.K_d / drive.hydraulics()[0])
 
     @classmethod
     def tuning(
@@ -200,7 +223,7 @@ class ElasticSupport(_Hydraulic):
         latex="k_{s}",
         positive=True,
         low=1e2,
-        high=1e13,
+        high=1e12,
     )
     k: float | FloatArray = parameter(
         unit="", label="series gain", latex="k", positive=True, low=1e-6, high=1e6, default=1.0
@@ -222,6 +245,10 @@ class ElasticSupport(_Hydraulic):
         n = max(k_s.size, drive["F"].size)
         gain = np.broadcast_to(drive["k_fb"] * drive["F"] / k_s, (n,)).copy()
         return FeedbackBlock("pressure", *zero_blocks(n, 0), gain, "input")
+
+    def effect(self, drive: Any) -> FloatArray:
+        # the support's compliance F²/k_s over the oil's C_h
+        return np.asarray(drive.F**2 / self.k_s / drive.hydraulics()[1])
 
     @classmethod
     def tuning(
@@ -278,6 +305,9 @@ class SpoolDamper(_Hydraulic):
         T_2a = d.T_2a * (1 + p.mu_d) ** 0.5
         return {"T_2a": T_2a, "T_1a": d.T_1a + 2 * p.zeta_d * T_2a}
 
+    def effect(self, drive: Any) -> FloatArray:
+        return np.asarray(self.zeta_d)
+
     @classmethod
     def tuning(
         cls, scale: DriveScale, *, realisable: bool = False
@@ -310,7 +340,7 @@ class PressureFeedback(_Hydraulic):
     entry = "feedback"
     hydromechanical = True
     k_p: float | FloatArray = parameter(
-        unit="V/Pa", label="pressure feedback gain", latex="k_{p}", low=1e-15, high=1e-2
+        unit="V/Pa", label="pressure feedback gain", latex="k_{p}", low=1e-12, high=1e-2
     )
     T_p: float | FloatArray = parameter(
         unit="s",
@@ -330,6 +360,10 @@ class PressureFeedback(_Hydraulic):
 
     def feedback_block(self, drive: dict[str, FloatArray] | None = None) -> FeedbackBlock:
         return _pressure_high_pass(self.flat(), "k_p", "T_p", "input")
+
+    def effect(self, drive: Any) -> FloatArray:
+        # the flow k·k_eb·k_Qi·k_p·p_L it commands, over the cylinder's own leak K_ce·p_L
+        return np.asarray(self.k * drive.k_eb * drive.k_Qi * self.k_p / drive.hydraulics()[0])
 
     @classmethod
     def tuning(
