@@ -607,7 +607,9 @@ def sampled_response(  # type: ignore[no-untyped-def]
 
     The loop runs from sample to sample on absolute states (so an unstable design is
     simulated too); at a time ``t = t_k + τ`` the plant's state is
-    ``[x; w] ← e^{\\bar A τ}[x_k; w_k]``, one exact exponential per distinct ``τ``.
+    ``[x; w] ← e^{\\bar A τ}[x_k; w_k]`` for the first time of each sample interval and
+    ``e^{\\bar A Δt}`` on from the previous time after it (a uniform grid needs two
+    exponentials per distinct phase, not one per point).
     """
     N = Ap.shape[0]
     n = Ap.shape[1]
@@ -634,13 +636,17 @@ def sampled_response(  # type: ignore[no-untyped-def]
                 At[r, c] = Aa[r, c] * Ts[i]
         _expm_ws(At, WS, Phi)
         E = np.empty((na, na))
+        Ed = np.empty((na, na))
         z = np.zeros(na)
         zn = np.empty(na)
+        zc = np.empty(na)  # the state at the previous output time, inside interval jk
         xl = np.zeros(m)
         xln = np.empty(m)
         ks = -1  # samples applied so far: z holds the state at t_ks
+        jk = -1
         w = 0.0
         tau_prev = -1.0
+        dt_prev = -1.0
         for j in range(K):
             kj = math.floor(t[j] / Ts[i] + 1e-9)
             while ks < kj:
@@ -661,14 +667,31 @@ def sampled_response(  # type: ignore[no-untyped-def]
                 for r in range(m):
                     xl[r] = xln[r]
                 z[n] = w * sc[n]
-            tau = t[j] - kj * Ts[i]
-            if tau != tau_prev:
-                for r in range(na):
-                    for c in range(na):
-                        At[r, c] = Aa[r, c] * tau
-                _expm_ws(At, WS, E)
-                tau_prev = tau
-            _matvec(E, z, zn)
-            out_y[i, j] = _dot(rows[0], zn)
-            out_v[i, j] = _dot(rows[1], zn)
+            if kj != jk:
+                # the first output time of a sample interval: from the sample instant
+                tau = t[j] - kj * Ts[i]
+                if tau != tau_prev:
+                    for r in range(na):
+                        for c in range(na):
+                            At[r, c] = Aa[r, c] * tau
+                    _expm_ws(At, WS, E)
+                    tau_prev = tau
+                _matvec(E, z, zc)
+                jk = kj
+            else:
+                # the next one in the same interval: on from the previous (a uniform grid
+                # needs one exponential; a step equal to 1e-10 relative counts as equal)
+                dtj = t[j] - t[j - 1]
+                if dtj > 0.0:
+                    if abs(dtj - dt_prev) > 1e-10 * dtj:
+                        for r in range(na):
+                            for c in range(na):
+                                At[r, c] = Aa[r, c] * dtj
+                        _expm_ws(At, WS, Ed)
+                        dt_prev = dtj
+                    _matvec(Ed, zc, zn)
+                    for r in range(na):
+                        zc[r] = zn[r]
+            out_y[i, j] = _dot(rows[0], zc)
+            out_v[i, j] = _dot(rows[1], zc)
             out_w[i, j] = w
