@@ -88,7 +88,7 @@ def show(value: object, limit: int = MAX_SHOWN) -> str:
 
 
 #: Longest line a ConfigError keeps before it cuts what it quotes.
-_MAX_LINE = 300
+_MAX_LINE = 500  # room for the list of the kinds of correction
 
 
 def _cut_line(message: str) -> str:

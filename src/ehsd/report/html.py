@@ -85,7 +85,8 @@ def render(template: str, **context: Any) -> str:
     Examples
     --------
     >>> page = render("choice.html.j2", title="t", recommendation="r", facts="f",
-    ...               ranking=Table(["a"], [["1"]]), figure=data_uri(b""), seconds="1")
+    ...               ranking=Table(["a"], [["1"]]), costs=Table(["b"], [["2"]]),
+    ...               cost_facts="c", figure=data_uri(b""), seconds="1")
     >>> page.startswith("<!DOCTYPE html>"), "<script" in page
     (True, False)
     """

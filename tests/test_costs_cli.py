@@ -1,0 +1,96 @@
+"""The costs of a correction in ``tune`` and ``choose`` (issue 11, part 2): the noise gain as
+a constraint, the cost columns of the ranking and its files, and the recommendation that
+names the cost that decides.  Values are checked against :mod:`ehsd.compute.costs` called
+directly (itself tested against hand derivations in ``tests/test_hydraulic.py``) and
+closed forms.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from pathlib import Path
+
+import pytest
+from conftest import run
+
+import ehsd
+from ehsd.compute.costs import correction_costs, high_frequency_gain
+
+DRIVE = ehsd.preset("paper")
+
+
+def test_the_noise_gain_constrains_the_tuner(capsys: pytest.CaptureFixture[str]) -> None:
+    status, out, _ = run(capsys, "tune", "--T-in", "0.117 ms", "--max-noise-gain", "50", "--json")
+    assert status == 0
+    record = json.loads(out)
+    link = record["link"]
+    # the real PD's high-frequency gain T/T_in, at most 50
+    assert link["T"] / link["T_in"] <= 50 * (1 + 1e-9)
+    assert record["constraints"]["max_noise_gain"] == 50.0
+    # without it the optimum passes noise ~400-fold: the constraint binds
+    status, out, _ = run(capsys, "tune", "--T-in", "0.117 ms", "--json")
+    free = json.loads(out)["link"]
+    assert free["T"] / free["T_in"] > 100
+    status, _, err = run(capsys, "tune", "--max-noise-gain", "-1")
+    assert status == 2 and "max_noise_gain" in err.replace("-", "_") and err.count("\n") == 1
+
+
+def test_choose_shows_and_writes_what_each_kind_costs(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    target = tmp_path / "choice"
+    kinds = "none,real-pd,bypass-leakage,dynamic-leakage"
+    status, out, _ = run(capsys, "choose", "--kinds", kinds, "-o", str(target), "--json")
+    assert status == 0
+    record = json.loads(out)
+    rows = {row["kind"]: row for row in record["ranking"]}
+    for kind, row in rows.items():
+        params = {k: v for k, v in row["link"].items() if k != "type"}
+        direct = correction_costs(DRIVE, ehsd.make_link(kind, **params)).record()
+        for name in ("static_stiffness", "valve_peak_current", "noise_current"):
+            assert row["costs"][name] == pytest.approx(direct[name], rel=1e-12), (kind, name)
+    # the closed form of the stiffness of a proportional loop: F² D k / K_ce
+    K_ce, _ = DRIVE.hydraulics()
+    k = rows["dynamic-leakage"]["link"]["k"]
+    S = DRIVE.F**2 * DRIVE.D_EHSD * k / K_ce
+    assert rows["dynamic-leakage"]["costs"]["static_stiffness"] == pytest.approx(S, rel=1e-9)
+    with (target / "ranking.csv").open(encoding="utf-8") as f:
+        table = list(csv.DictReader(f))
+    assert [r["kind"] for r in table] == [r["kind"] for r in record["ranking"]]
+    assert float(table[0]["noise_gain [-]"]) == pytest.approx(
+        record["ranking"][0]["costs"]["noise_gain"], rel=1e-12
+    )
+    html = (target / "report.html").read_text(encoding="utf-8")
+    assert "What each correction costs" in html and "m = 690 kg" in html
+    assert "assumed" in html
+    text = record["recommendation"]
+    assert "N/µm against a load force" in text and "decides" in text
+
+
+def test_the_deciding_cost_is_the_runner_ups_worst_ratio() -> None:
+    c = ehsd.choose(DRIVE, kinds=("none", "real-pd", "dynamic-leakage"))
+    best, second = c.ranking[0], c.ranking[1]
+    ratios = {
+        "its speed": float(second.quality.settling_time) / float(best.quality.settling_time),
+        "the stiffness": best.costs["static_stiffness"] / second.costs["static_stiffness"],
+        "the noise": second.costs["noise_current"] / best.costs["noise_current"],
+        "the valve current": second.costs["valve_peak_current"] / best.costs["valve_peak_current"],
+    }
+    decider = max(ratios, key=lambda k: ratios[k])
+    assert f"{decider} decides" in c.recommendation()
+
+
+def test_a_drive_without_mass_leaves_the_hydraulic_kinds_out() -> None:
+    light = DRIVE.replace(m=0.0)
+    c = ehsd.choose(light, kinds=("none", "real-pd", "bypass-leakage"))
+    assert [r.kind for r in c.ranking] == ["real-pd", "none"]
+    assert "bypass-leakage" in c.skipped and "drive.m" in c.skipped["bypass-leakage"]
+    assert "Not compared: bypass-leakage" in c.recommendation()
+    assert math.isnan(c.ranking[0].costs["static_stiffness"])
+
+
+def test_high_frequency_gain_of_the_tuned_lead_lag() -> None:
+    link = ehsd.LeadLag(k=5.726, T_1=0.01102, T_2=0.004637)
+    assert float(high_frequency_gain(link)) == pytest.approx(5.726 * 0.01102 / 0.004637)
