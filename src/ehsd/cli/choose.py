@@ -14,11 +14,14 @@ from ehsd.cli.app import command
 from ehsd.cli.messages import EXIT_INFEASIBLE, fail
 from ehsd.cli.options import (
     ConfigArg,
+    DelayOpt,
+    DiscretisationOpt,
     ForceOpt,
     JsonOpt,
     ObjectiveOpt,
     QuietOpt,
     ReversalOpt,
+    SampleTimeOpt,
     SeedOpt,
     configure,
     with_limits,
@@ -44,6 +47,7 @@ _EXAMPLES = """Examples:
   ehsd choose drive.toml --samples 1000   # robust columns over the [tolerances]
   ehsd choose --objective criterion --min-phase-margin 60 --json
   ehsd choose examples/paper-physical.toml --nonlinear   # ranked on the physical drive
+  ehsd choose --sample-time "100 us" --max-noise-gain 50  # digital links, quiet ones
 """
 
 #: The columns of the ranking on a terminal; a header's line break is where a narrow
@@ -246,6 +250,9 @@ def choose(
             "sections); writes DIR/choice.json and DIR/ranking.csv.",
         ),
     ] = False,
+    sample_time: SampleTimeOpt = None,
+    discretisation: DiscretisationOpt = None,
+    delay: DelayOpt = None,
     json_out: JsonOpt = False,
     quiet: QuietOpt = False,
 ) -> None:
@@ -287,6 +294,9 @@ def choose(
     if scatter is None and (samples is not None or robust):
         requests.need_tolerances(cfg, "--robust" if robust else "--samples")
     chosen_seed = seed if seed is not None else settings.get("seed", 0)
+    digital = requests.sampling(cfg, sample_time, discretisation, delay)
+    if digital is not None and nonlinear:
+        raise ConfigError("--sample-time and --nonlinear cannot be combined")
     if nonlinear:
         for given, flag in ((samples, "--samples"), (robust or None, "--robust")):
             if given is not None:
@@ -328,6 +338,7 @@ def choose(
                 if cfg.physical is not None
                 else None
             ),
+            sampling=digital,
             **extra,
         )
         if bar is not None:

@@ -21,12 +21,15 @@ from ehsd.config.document import Config, load_config, override
 __all__ = [
     "BandOpt",
     "ConfigArg",
+    "DelayOpt",
+    "DiscretisationOpt",
     "ForceOpt",
     "JsonOpt",
     "KOpt",
     "ObjectiveOpt",
     "QuietOpt",
     "ReversalOpt",
+    "SampleTimeOpt",
     "SeedOpt",
     "StepOpt",
     "TOpt",
@@ -68,6 +71,31 @@ ReversalOpt = Annotated[
         metavar="R",
         help="Hysteresis of the velocity-reversal count: a length ('1 um', the default) "
         "or a fraction of y_ss ('0.1 %').",
+    ),
+]
+SampleTimeOpt = Annotated[
+    str | None,
+    typer.Option(
+        "--sample-time",
+        metavar="T_S",
+        help="The link as a digital controller sampled every T_S ('100 us'; default: "
+        "[link] sample_time, else continuous).",
+    ),
+]
+DiscretisationOpt = Annotated[
+    str | None,
+    typer.Option(
+        "--discretisation",
+        metavar="M",
+        help="With a sample time: tustin (default), backward-euler or zoh.",
+    ),
+]
+DelayOpt = Annotated[
+    bool | None,
+    typer.Option(
+        "--delay/--no-delay",
+        help="With a sample time: one sample of computation delay (default: [link] delay).",
+        show_default=False,
     ),
 ]
 JsonOpt = Annotated[bool, typer.Option("--json", help="Print one JSON object on stdout.")]

@@ -16,10 +16,13 @@ from ehsd.cli.app import command
 from ehsd.cli.options import (
     BandOpt,
     ConfigArg,
+    DelayOpt,
+    DiscretisationOpt,
     JsonOpt,
     KOpt,
     QuietOpt,
     ReversalOpt,
+    SampleTimeOpt,
     StepOpt,
     TinOpt,
     TOpt,
@@ -51,6 +54,7 @@ _EXAMPLES = """Examples:
   ehsd simulate --ramp "10 V/s"           # adds the steady ramp following error
   ehsd simulate examples/paper-physical.toml --nonlinear --plot step.png
   ehsd simulate examples/paper-physical.toml --nonlinear --no-current-limit --step "2.7 mV"
+  ehsd simulate --T-in "0.117 ms" --sample-time "200 us" --delay   # the link as a controller
 """
 
 #: The physical drive ``simulate --nonlinear`` uses without a CONFIG (as ``ehsd derive``).
@@ -100,6 +104,12 @@ def _print(config: ehsd.Config, record: Mapping[str, Any]) -> None:
     out = console()
     drive = record["drive"]
     out.print(f"link: {link_label(config.link)}")
+    if "sampling" in record:
+        from ehsd.design.sampling import Sampling
+
+        s = record["sampling"]
+        built = Sampling(s["sample_time"], s["discretisation"], s["delay"]).describe()
+        out.print(f"the link as built: {built} (the poles below: the continuous loop's)")
     out.print(
         f"drive: {config.source}; D_EHSD = {fmt(drive['D_EHSD'])} 1/s, "
         f"k_yu = {fmt(drive['k_yu'])} m/V, T_min = {fmt(drive['T_min'])} s"
@@ -612,6 +622,9 @@ def simulate(
             "--output", "-o", metavar="FILE", help="Write the output to FILE instead of stdout."
         ),
     ] = None,
+    sample_time: SampleTimeOpt = None,
+    discretisation: DiscretisationOpt = None,
+    delay: DelayOpt = None,
     quiet: QuietOpt = False,
 ) -> None:
     """Simulate the step response of one design and report its transient quality.
@@ -628,6 +641,11 @@ def simulate(
     was beyond I_max, the peak flow and velocity, the chamber pressures, cavitation,
     the final error, and a verdict.  [load] step and step_time, or table, change the
     load force during the response (not in the linear model).
+
+    With --sample-time (or [link] sample_time) the link is a digital controller: the
+    error sampled every T_s, the link's law discretised (--discretisation), its output
+    held, optionally one sample of computation delay (--delay); the figures are those of
+    the exactly simulated sampled-data loop, the poles the continuous loop's.
     """
     from ehsd.report.plots import FIGURE_FORMATS
 
@@ -644,6 +662,9 @@ def simulate(
     cfg = configure(
         config, k=k, T=T, T_in=T_in, step=step, ramp=ramp, band=band, reversal_tol=reversal_tol
     )
+    digital = requests.sampling(cfg, sample_time, discretisation, delay)
+    if digital is not None and nonlinear:
+        raise ConfigError("--sample-time and --nonlinear cannot be combined")
     if nonlinear:
         _simulate_nonlinear(
             config,
@@ -657,14 +678,33 @@ def simulate(
             output=output,
         )
         return
-    quality = ehsd.step_quality(
-        cfg.drive, cfg.link, step=cfg.step, band=cfg.band, reversal_tol=cfg.reversal_tol
+    opts: dict[str, Any] = {"step": cfg.step, "band": cfg.band, "reversal_tol": cfg.reversal_tol}
+    quality = (
+        ehsd.step_quality(cfg.drive, cfg.link, **opts)
+        if digital is None
+        else digital.quality(cfg.drive, cfg.link, **opts)
     )
     record = _record(cfg, quality, ehsd.poles(cfg.drive, cfg.link))
+    if digital is not None:
+        record["sampling"] = digital.to_dict()
     if plot is not None:
         from ehsd.report.plots import save_figure, step_figure
 
         response = ehsd.step_response(cfg.drive, cfg.link, step=cfg.step)
+        if digital is not None:
+            from ehsd.compute.sampled import sampled_step_response
+            from ehsd.compute.simulation import Response
+
+            sampled = sampled_step_response(
+                cfg.drive,
+                cfg.link,
+                response.t,
+                sample_time=digital.sample_time,
+                method=digital.method,
+                delay=digital.delay,
+                step=cfg.step,
+            )
+            response = Response(response.t, response.u, sampled.y, sampled.v)
         title = f"Step response, ΔU = {fmt(cfg.step)} V"
         if not record["stable"]:
             title += " (unstable)"

@@ -99,8 +99,9 @@ def study(
             settings=settings,
             progress=stage,
             physical=cfg.physical,
+            sampling=cfg.sampling,
         )
-        stages = 7 if cfg.physical is not None else 6
+        stages = 8 if cfg.physical is not None else 7
         stage("report", stages, stages)
         timings.pop("report", None)
 

@@ -16,11 +16,14 @@ from ehsd.cli.app import command
 from ehsd.cli.messages import EXIT_INFEASIBLE, fail
 from ehsd.cli.options import (
     ConfigArg,
+    DelayOpt,
+    DiscretisationOpt,
     ForceOpt,
     JsonOpt,
     ObjectiveOpt,
     QuietOpt,
     ReversalOpt,
+    SampleTimeOpt,
     SeedOpt,
     configure,
     with_limits,
@@ -132,6 +135,18 @@ def _print(
     out = console()
     link = result.link
     out.print(f"link: {link.kind} (tuned {', '.join(result.bounds)}); drive: {cfg.source}")
+    if result.sampling is not None:
+        out.print(
+            f"the link as built: {result.sampling.describe()}; the figures are the sampled "
+            "loop's, the margins the continuous link's"
+        )
+        inertia = type(link).inertia
+        if result.sampling.method == "tustin" and inertia and float(getattr(link, inertia)) == 0:
+            out.print(
+                f"note: with {inertia} = 0 Tustin puts the derivative's pole at z = -1, on the "
+                "unit circle (the loop rings at the Nyquist frequency): give the link an "
+                f"inertia (--T-in) or --discretisation backward-euler"
+            )
     label = OBJECTIVE_LABELS.get(result.objective, result.objective)
     how = "minimised"
     if robust is not None:
@@ -457,6 +472,9 @@ def tune(
             "its settling time at the step, the constraints at the step and at 1e-2 of it.",
         ),
     ] = False,
+    sample_time: SampleTimeOpt = None,
+    discretisation: DiscretisationOpt = None,
+    delay: DelayOpt = None,
     json_out: JsonOpt = False,
     quiet: QuietOpt = False,
 ) -> None:
@@ -475,7 +493,9 @@ def tune(
     weights of --objective criterion.  With --pareto the fastest design is tuned at each
     allowed overshoot and the front is written to DIR.  With --nonlinear (a config with
     physical sections) the objective is the nonlinear settling time at the configured step
-    and the constraints hold on the nonlinear response there and at a small step.
+    and the constraints hold on the nonlinear response there and at a small step.  With
+    --sample-time (or [link] sample_time) the link is tuned as a digital controller: every
+    candidate's figures are those of the sampled-data loop (a series kind).
     """
     requests.check_samples("--robust", robust or 0, tuning=True)
     if nonlinear:
@@ -537,6 +557,11 @@ def tune(
         raise ConfigError("--fraction applies only with --robust N")
     flag_bounds = requests.range_flags(kind, k_range, T_range, ranges or [])
     space = requests.search(cfg, settings, kind, T_in, flag_bounds)
+    digital = requests.sampling(cfg, sample_time, discretisation, delay)
+    if digital is not None and (nonlinear or pareto):
+        raise ConfigError(
+            f"--sample-time and {'--nonlinear' if nonlinear else '--pareto'} cannot be combined"
+        )
     if pareto:
         assert target is not None
         _pareto(cfg, kind, constraints, space, chosen_seed, levels, target, quiet, json_out)
@@ -545,6 +570,7 @@ def tune(
     if nonlinear:
         _tune_nonlinear(cfg, kind, constraints, bounds, fixed, chosen_seed, quiet, json_out)
         return
+    extra: dict[str, Any] = {"robust_samples": robust} if robust is not None else {}
     with spinner(not quiet and sys.stderr.isatty(), "tuning…"):
         result = ehsd.tune(
             cfg.drive,
@@ -561,7 +587,8 @@ def tune(
             robust=tolerances,
             robust_quantile=quantile,
             robust_fraction=fraction,
-            **({"robust_samples": robust} if robust is not None else {}),
+            sampling=digital,
+            **extra,
         )
     if json_out:
         print_json(result.to_dict())

@@ -51,6 +51,7 @@ from ehsd.model.records import BatchRecord, as_field
 
 if TYPE_CHECKING:
     from ehsd.compute.nonlinear import LoadForce
+    from ehsd.design.sampling import Sampling
 
 __all__ = [
     "MAX_CONFIG_BYTES",
@@ -118,6 +119,9 @@ def reversal_tolerance(key: str, value: object) -> ReversalTol:
     return to_si(key, text, "m")
 
 
+#: The keys of ``[link]`` that make the link digital (:class:`ehsd.design.sampling.Sampling`).
+SAMPLING_KEYS = ("sample_time", "discretisation", "delay")
+
 #: The drive parameters a ``[drive]`` table without a preset must give (the mass ``m`` may
 #: be left out: only the hydromechanical corrections need it).
 _REQUIRED_DRIVE = tuple(
@@ -184,6 +188,9 @@ class Config:
         A change of the load force during the nonlinear response (``[load] step`` and
         ``step_time``, or ``table``; :func:`ehsd.config.physical.read_load`), on top of
         the physical drive's ``F_L``, or None.  Needs ``physical``.
+    sampling
+        The link as a digital controller (``[link] sample_time``, ``discretisation``,
+        ``delay``; :class:`ehsd.design.sampling.Sampling`), or None: continuous.
 
     Raises
     ------
@@ -211,6 +218,7 @@ class Config:
     notes: tuple[str, ...] = ()
     physical: PhysicalDrive | None = None
     load: LoadForce | None = None
+    sampling: Sampling | None = None
 
     def __post_init__(self) -> None:
         if self.load is not None and self.physical is None:
@@ -453,9 +461,10 @@ class Reader:
                 expected += did_you_mean(kind, LINK_TYPES, fallback=False)
             raise self.invalid("link.type", kind, expected)
         units = LINK_TYPES[kind].UNITS
-        if not units and (extra := [k for k in table if k != "type"]):
+        extra = [k for k in table if k != "type" and k not in SAMPLING_KEYS]
+        if not units and extra:
             raise self.error(f"link.{extra[0]}: unknown key; link type {kind} has no parameters")
-        self.check_keys(table, "link", ("type", *units), what=f" for {kind}")
+        self.check_keys(table, "link", ("type", *units, *SAMPLING_KEYS), what=f" for {kind}")
         si = {
             name: self.quantity(f"link.{name}", table[name], unit)
             for name, unit in units.items()
@@ -471,6 +480,31 @@ class Reader:
                     f"link.{name}: missing; expected {describe_unit(units[name])} for {kind}"
                 ) from None
             raise self.rethrow(exc, {f"link.{n}": (f"link.{n}", table[n]) for n in si}) from None
+
+    def sampling(self, data: Mapping[str, Any]) -> Sampling | None:
+        """The digital realisation of ``[link]`` (``sample_time``, ``discretisation``,
+        ``delay``), or None."""
+        table = self.section(data, "link") or {}
+        given = [k for k in SAMPLING_KEYS if k in table]
+        if not given:
+            return None
+        if "sample_time" not in table:
+            raise self.error(
+                f"link.{given[0]}: needs link.sample_time (a digital link's sample time, "
+                "e.g. '100 us')"
+            )
+        from ehsd.design.sampling import Sampling  # the sampled kernels: only when asked
+
+        ts = self.quantity("link.sample_time", table["sample_time"], "s")
+        method = table.get("discretisation", "tustin")
+        delay = table.get("delay", False)
+        try:
+            return Sampling(ts, method, delay)
+        except ParameterError as exc:
+            raise self.rethrow(
+                exc,
+                {f"link.{k}": (f"link.{k}", table[k]) for k in given},
+            ) from None
 
     def options(
         self, data: Mapping[str, Any]
@@ -551,6 +585,7 @@ def config_from_dict(data: Mapping[str, Any], source: str = "<dict>") -> Config:
         notes = tuple(f"{source}: {line}" for line in derivation.warnings)
     load = None if physical is None else _physical.read_load(reader, data)
     link = reader.link(data)
+    sampling = reader.sampling(data)
     options, where = reader.options(data)
     try:
         return Config(
@@ -561,6 +596,7 @@ def config_from_dict(data: Mapping[str, Any], source: str = "<dict>") -> Config:
             notes=notes,
             physical=physical,
             load=load,
+            sampling=sampling,
             **options,  # step, ramp, band, reversal_tol
         )
     except ParameterError as exc:

@@ -14,7 +14,7 @@ import itertools
 import math
 import re
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -29,6 +29,9 @@ from ehsd.design.robust import Tolerances
 from ehsd.errors import ConfigError, ParameterError
 from ehsd.model.links import LINK_TYPES
 from ehsd.model.physical import PhysicalDrive
+
+if TYPE_CHECKING:
+    from ehsd.design.sampling import Sampling
 
 __all__ = [
     "MAX_AXIS_POINTS",
@@ -126,6 +129,34 @@ def need_physical(config: Config, what: str = "--nonlinear") -> PhysicalDrive:
             '[physical] preset = "paper" (see examples/paper-physical.toml)'
         )
     return config.physical
+
+
+def sampling(
+    cfg: Config, sample_time: str | None, discretisation: str | None, delay: bool | None
+) -> Sampling | None:
+    """The digital realisation asked for: ``--sample-time`` (with ``--discretisation`` and
+    ``--delay``) over the config's ``[link]`` keys; None for a continuous link."""
+    given = cfg.sampling
+    if sample_time is None and given is None:
+        for flag, value in (("--discretisation", discretisation), ("--delay", delay)):
+            if value is not None:
+                raise ConfigError(
+                    f"{flag} needs a sample time (--sample-time or [link] sample_time)"
+                )
+        return None
+    from ehsd.design.sampling import Sampling
+
+    ts = given.sample_time if given is not None else 0.0
+    if sample_time is not None:
+        ts = to_si("--sample-time", sample_time, "s")
+    method = discretisation or (given.method if given is not None else "tustin")
+    late = delay if delay is not None else (given.delay if given is not None else False)
+    flags = {"link.sample_time": "--sample-time", "link.discretisation": "--discretisation"}
+    try:
+        return Sampling(ts, method, late)
+    except ParameterError as exc:
+        flag = flags.get(exc.key, exc.key)
+        raise ConfigError(f"{flag} = {exc.value!r}: expected {exc.expected}") from None
 
 
 def inertia(text: str) -> float:

@@ -46,6 +46,8 @@ _STUDY_KEYS: dict[str, tuple[str, str]] = {
     "t_in_range": ("list", ""),
     "t_in_points": ("int", ""),
     "t_in_tolerance": ("number", ""),
+    "sample_range": ("list", ""),
+    "sample_points": ("int", ""),
     "map_k": ("axis", ""),
     "map_T": ("axis", "s"),
     "limit_rtol": ("number", ""),
@@ -64,7 +66,9 @@ def study_settings(config: Config) -> StudySettings:
         T_family_k = 6                          # default: the configured link's k
         t_in_range = [0.001, 10]                # multiples of T_min
         t_in_points = 41
-        t_in_tolerance = "5 %"
+        t_in_tolerance = "5 %"                  # also of the sampling study
+        sample_range = [0.01, 2]                # the digital link's T_s, multiples of T_min
+        sample_points = 25
         map_k = [0.5, 8, 200]                   # start, stop, points
         map_T = ["0 s", "0.6 s", 200]
 

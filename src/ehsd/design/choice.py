@@ -14,7 +14,7 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -39,6 +39,9 @@ from ehsd.errors import ParameterError
 from ehsd.model.links import LINK_TYPES, Link, NoLink
 from ehsd.model.parameters import DriveParameters
 from ehsd.model.records import FloatArray
+
+if TYPE_CHECKING:
+    from ehsd.design.sampling import Sampling
 
 __all__ = ["KINDS", "Candidate", "Choice", "choose"]
 
@@ -160,6 +163,8 @@ class Choice:
     rated
         The physical valve's rated current [A] and largest flow [m³/s] the costs were
         judged against, or ``None``.
+    sampling
+        The digital realisation the series kinds were tuned as, or ``None``.
     """
 
     ranking: list[Candidate]
@@ -177,6 +182,7 @@ class Choice:
     seconds: float
     skipped: dict[str, str] = field(default_factory=dict)
     rated: tuple[float, float] | None = None
+    sampling: Sampling | None = None
 
     @property
     def best(self) -> Candidate:
@@ -215,7 +221,11 @@ class Choice:
                 f"these constraints. The uncorrected drive settles in {ts:.4g} s, with "
             )
         else:
-            text = f"Recommended: {best.kind} ({params}). It settles in {ts:.4g} s, {faster}, with "
+            built = f", as a {self.sampling.describe()}" if self.sampling is not None else ""
+            text = (
+                f"Recommended: {best.kind} ({params}{built}). It settles in {ts:.4g} s, "
+                f"{faster}, with "
+            )
         text += (
             f"{float(best.quality.overshoot_percent):.3g} % overshoot and "
             f"{int(best.quality.velocity_reversals)} velocity reversals"
@@ -386,6 +396,8 @@ class Choice:
             "ranking": [c.record() for c in self.ranking],
             "recommendation": self.recommendation(),
             "seconds": self.seconds,
+            "sampling": None if self.sampling is None else self.sampling.to_dict(),
+            "skipped": self.skipped,
         }
         if self.criterion is not None:
             out["criterion"] = {
@@ -414,6 +426,7 @@ def choose(
     load_step: float = LOAD_STEP,
     noise_bandwidth: float = NOISE_BANDWIDTH,
     rated: tuple[float, float] | None = None,
+    sampling: Sampling | None = None,
     progress: Callable[[str, int, int], None] | None = None,
 ) -> Choice:
     """Tune each kind of correction under the same objective and constraints, then rank.
@@ -446,6 +459,11 @@ def choose(
     rated
         The valve's rated current [A] and largest flow [m³/s] (a physical drive's): each
         design's :attr:`Candidate.saturates` says whether the step asks for more.
+    sampling
+        Tune and rank the series kinds as digital controllers
+        (:class:`ehsd.design.sampling.Sampling`); the kinds that are no series link are
+        left out (their sampled form is not modelled), the uncorrected drive stays
+        continuous.
     progress
         Called as ``progress(kind, done, total)`` before each kind.
 
@@ -484,6 +502,15 @@ def choose(
         for k in kinds
         if LINK_TYPES[k].hydromechanical and float(np.min(drive.m)) <= 0
     }
+    if sampling is not None:
+        skipped.update(
+            {
+                k: f"a digital link is a series link; the sampled {LINK_TYPES[k].entry} "
+                "kinds are not modelled"
+                for k in kinds
+                if LINK_TYPES[k].entry != "series" and k not in skipped
+            }
+        )
     kinds = tuple(k for k in kinds if k not in skipped)
     for i, kind in enumerate(kinds):
         if progress is not None:
@@ -501,7 +528,9 @@ def choose(
             figures.update(link_figures(link, ()))
             feasible = bool(cons.violation(q, figures) == 0)
             if drives is not None:
-                worst, violation = _over_drives(drives, link, objective, cons, crit, refs, opts)
+                worst, violation = _over_drives(
+                    drives, link, objective, cons, crit, refs, opts, sampling
+                )
                 if robust_tune:
                     # judged as the tuned kinds are: its worst case over every drive
                     value, feasible = worst, violation == 0.0
@@ -520,13 +549,16 @@ def choose(
                 seed=seed,
                 robust=tolerances if robust_tune else None,
                 robust_samples=robust_samples,
+                sampling=sampling,
                 **opts,
             )
             link, q, value, feasible = result.link, result.quality, result.value, result.feasible
             m = margins(drive, link)
             pm, gm = float(m.phase_margin_deg), float(m.gain_margin_db)
             if drives is not None:
-                worst, violation = _over_drives(drives, link, objective, cons, crit, refs, opts)
+                worst, violation = _over_drives(
+                    drives, link, objective, cons, crit, refs, opts, sampling
+                )
         cost = correction_costs(
             drive,
             link,
@@ -577,6 +609,7 @@ def choose(
         seconds=time.perf_counter() - t0,
         skipped=skipped,
         rated=rated,
+        sampling=sampling,
     )
 
 
@@ -600,9 +633,11 @@ def _over_drives(
     crit: Criterion | None,
     refs: tuple[float, float],
     opts: dict[str, Any],
+    sampling: Sampling | None = None,
 ) -> tuple[float, float]:
     """Worst case of the objective and the violating fraction over the drives."""
-    q = step_quality(drives, link, **opts)
+    digital = sampling is not None and link.entry == "series" and link.kind != "none"
+    q = sampling.quality(drives, link, **opts) if digital else step_quality(drives, link, **opts)  # type: ignore[union-attr]
     pm = gm = None
     if cons.needs_margins or (crit is not None and crit.needs_margins):
         mg = margins(drives, link)

@@ -29,7 +29,7 @@ from ehsd.model.links import Link
 from ehsd.model.parameters import DriveParameters
 from ehsd.model.records import FloatArray
 
-__all__ = ["METHOD_NAMES", "SamplingStudy", "sampling_study"]
+__all__ = ["METHOD_NAMES", "Sampling", "SamplingStudy", "sampling_study"]
 
 #: Each discretisation in words.
 METHOD_NAMES = {
@@ -40,6 +40,78 @@ METHOD_NAMES = {
 
 #: Bisection stops when the bracket [a, b] of the threshold has b/a - 1 below this.
 BISECTION_RTOL = 1e-4
+
+
+@dataclass(frozen=True)
+class Sampling:
+    """The link as it is built: a digital controller.
+
+    The error is sampled every :attr:`sample_time`, the link's law discretised by
+    :attr:`method`, its output held (zero-order hold); with :attr:`delay` the output
+    computed from a sample is applied one sample later (the computation's time).
+
+    Parameters
+    ----------
+    sample_time
+        :math:`T_s` [s], > 0.
+    method
+        ``"tustin"``, ``"backward-euler"`` or ``"zoh"`` (:data:`METHOD_NAMES`).
+    delay
+        One sample of computation delay.
+
+    Examples
+    --------
+    >>> Sampling(1e-4).describe()
+    'digital: T_s = 0.1 ms, Tustin, held output'
+    """
+
+    sample_time: float
+    method: str = "tustin"
+    delay: bool = False
+
+    def __post_init__(self) -> None:
+        ts = check_sample_time(self.sample_time)
+        if ts.ndim != 0:
+            raise ParameterError("link.sample_time", self.sample_time, "one sample time [s]")
+        object.__setattr__(self, "sample_time", float(ts))
+        check_discretisation(self.method)
+        if not isinstance(self.delay, bool):
+            raise ParameterError("link.delay", self.delay, "true or false")
+
+    def quality(
+        self,
+        drive: DriveParameters,
+        link: Link,
+        *,
+        step: float = 27.0,
+        band: float = 0.02,
+        reversal_tol: ReversalTol = REVERSAL_TOL,
+    ) -> StepQuality:
+        """The step figures of the designs as digital links
+        (:func:`ehsd.compute.sampled.sampled_step_quality`)."""
+        return sampled_step_quality(
+            drive,
+            link,
+            sample_time=self.sample_time,
+            method=self.method,
+            delay=self.delay,
+            step=step,
+            band=band,
+            reversal_tol=reversal_tol,
+        )
+
+    def describe(self) -> str:
+        """In words: ``digital: T_s = 0.1 ms, Tustin, held output``."""
+        text = f"digital: T_s = {_ms(self.sample_time)}, {METHOD_NAMES[self.method]}, held output"
+        return text + (", one sample of computation delay" if self.delay else "")
+
+    def to_dict(self) -> dict[str, Any]:
+        """``{sample_time, discretisation, delay}`` (the ``[link]`` keys), SI."""
+        return {
+            "sample_time": self.sample_time,
+            "discretisation": self.method,
+            "delay": self.delay,
+        }
 
 
 @dataclass(frozen=True, eq=False)
@@ -68,6 +140,8 @@ class SamplingStudy:
         The allowed relative change of the settling time (0.05 = 5 %).
     method, delay
         The discretisation and the computation delay.
+    link
+        The design studied.
     """
 
     sample_times: FloatArray
@@ -79,6 +153,7 @@ class SamplingStudy:
     tolerance: float
     method: str
     delay: bool
+    link: Link | None = None
 
     @property
     def settling_time(self) -> FloatArray:
@@ -108,6 +183,7 @@ class SamplingStudy:
     def to_dict(self) -> dict[str, Any]:
         """The study as plain values for JSON (NaN and infinity as ``None``)."""
         return {
+            "link": None if self.link is None else self.link.describe(),
             "method": self.method,
             "delay": self.delay,
             "tolerance": self.tolerance,
@@ -250,6 +326,7 @@ def sampling_study(
             float(tolerance),
             method,
             bool(delay),
+            link,
         )
 
     ok = within(q)

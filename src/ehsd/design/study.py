@@ -38,9 +38,10 @@ from ehsd.compute.quality import (
 )
 from ehsd.compute.simulation import default_time, step_response
 from ehsd.compute.stability import StabilityLimit, stability_limit
+from ehsd.design.sampling import Sampling, SamplingStudy, sampling_study
 from ehsd.design.saturation import AmplitudeStudy, amplitude_study
 from ehsd.errors import ParameterError
-from ehsd.model.links import Link, NoLink, RealPD
+from ehsd.model.links import Link, NoLink, RealPD, make_link
 from ehsd.model.parameters import DriveParameters
 from ehsd.model.physical import PhysicalDrive
 from ehsd.model.records import FloatArray
@@ -92,7 +93,13 @@ class StudySettings:
     t_in_points
         Points of the inertia study.
     t_in_tolerance
-        Relative change of the settling time that T_in may cause (0.05 = 5 %).
+        Relative change of the settling time that T_in may cause (0.05 = 5 %); also the
+        tolerance of the sampling study's sample time.
+    sample_range
+        Sample-time range of the sampling study (the digital link), as multiples of
+        T_min (lo, hi), log-spaced.
+    sample_points
+        Points of the sampling study.
     map_k, map_T
         ``(start, stop, points)`` of the map's axes [-], [s].
     limit_rtol
@@ -107,6 +114,8 @@ class StudySettings:
     t_in_range: tuple[float, float] = (1e-3, 10.0)
     t_in_points: int = 41
     t_in_tolerance: float = 0.05
+    sample_range: tuple[float, float] = (0.01, 2.0)
+    sample_points: int = 25
     map_k: tuple[float, float, int] = (0.5, 8.0, 200)
     map_T: tuple[float, float, int] = (0.0, 0.6, 200)
     limit_rtol: float = 1e-4
@@ -126,7 +135,14 @@ class StudySettings:
                 "study.t_in_range", list(self.t_in_range), "[lo, hi] with 0 < lo < hi"
             )
         set_(self, "t_in_range", (lo, hi))
-        for name in ("t_in_points", "samples"):
+        rng = _floats("study.sample_range", self.sample_range)
+        lo, hi = (*rng, math.nan, math.nan)[:2]
+        if len(rng) != 2 or not 0 < lo < hi:
+            raise ParameterError(
+                "study.sample_range", list(self.sample_range), "[lo, hi] with 0 < lo < hi"
+            )
+        set_(self, "sample_range", (lo, hi))
+        for name in ("t_in_points", "sample_points", "samples"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 2:
                 raise ParameterError(f"study.{name}", v, "a whole number >= 2")
@@ -312,6 +328,9 @@ class StudyResult:
         The frequency-domain study.
     amplitude
         With a physical drive, the step's amplitude on the nonlinear drive (else None).
+    sampling
+        The digital link against its sample time (the twin of ``inertia``), or None
+        where the link is no series link.
     """
 
     drive: DriveParameters
@@ -333,6 +352,7 @@ class StudyResult:
     map: StabilityMap
     frequency: FrequencyStudy
     amplitude: AmplitudeStudy | None = None
+    sampling: SamplingStudy | None = None
 
     def summary(self) -> dict[str, Any]:
         """JSON-ready summary (plain floats, ``None`` for inf/nan), deterministic."""
@@ -375,6 +395,7 @@ class StudyResult:
                 for i, name in enumerate(("baseline", "corrected"))
             },
             "amplitude": None if self.amplitude is None else self.amplitude.record(),
+            "sampling": None if self.sampling is None else self.sampling.to_dict(),
         }
 
 
@@ -456,6 +477,7 @@ def run_study(
     settings: StudySettings | None = None,
     progress: Progress | None = None,
     physical: PhysicalDrive | None = None,
+    sampling: Sampling | None = None,
 ) -> StudyResult:
     """Compute the whole study for one drive and its correcting link.
 
@@ -475,6 +497,11 @@ def run_study(
     physical
         The physical drive ``drive`` is derived from: adds the amplitude study (where the
         linear study holds on the nonlinear drive).
+    sampling
+        The digital realisation of the link (its discretisation and delay; the study
+        sweeps the sample time).  Without it: Tustin, no delay.  The sampling study is of
+        the link as built: a series link, with an inertia left at 0 set to T_min/10
+        (condition (3)), since a digital derivative needs one (Tustin's pole at z = -1).
 
     Examples
     --------
@@ -488,7 +515,15 @@ def run_study(
         raise ParameterError("design", "a batch", "a single drive and link")
     s = settings or StudySettings()
     opts: dict[str, Any] = {"step": step, "band": band, "reversal_tol": reversal_tol}
-    stages: tuple[str, ...] = ("baseline", "k family", "T family", "inertia", "map", "frequency")
+    stages: tuple[str, ...] = (
+        "baseline",
+        "k family",
+        "T family",
+        "inertia",
+        "sampling",
+        "map",
+        "frequency",
+    )
     if physical is not None:
         stages = (*stages, "physical drive")
 
@@ -536,6 +571,9 @@ def run_study(
     inertia = _inertia(drive, pd, s, step, band, reversal_tol)
 
     tick(4)
+    digital = _sampling(drive, link, s, sampling, step, band, reversal_tol)
+
+    tick(5)
     k_axis = np.linspace(*s.map_k[:2], s.map_k[2])
     T_axis = np.linspace(*s.map_T[:2], s.map_T[2])
     grid = RealPD(k=k_axis[:, None], T=T_axis[None, :], T_in=t_in_link)
@@ -559,7 +597,7 @@ def run_study(
         fastest = {"k": float(k_axis[i]), "T": float(T_axis[j]), "settling_time": float(ts[i, j])}
     smap = StabilityMap(k_axis, T_axis, mq, boundary, fastest)
 
-    tick(5)
+    tick(6)
     both = [NoLink(), link]
     marg = _stack_margins([margins(drive, lk) for lk in both])
     bw = np.array([float(bandwidth(drive, lk)) for lk in both])
@@ -575,7 +613,7 @@ def run_study(
     )
     amplitude = None
     if physical is not None:
-        tick(6)
+        tick(7)
         amplitude = amplitude_study(physical, drive, link, step=step, band=band)
     return StudyResult(
         drive,
@@ -597,6 +635,43 @@ def run_study(
         smap,
         freq,
         amplitude,
+        digital,
+    )
+
+
+def _sampling(
+    drive: DriveParameters,
+    link: Link,
+    s: StudySettings,
+    sampling: Sampling | None,
+    step: float,
+    band: float,
+    reversal_tol: ReversalTol,
+) -> SamplingStudy | None:
+    """The digital link as built against its sample time (None for a link that is no
+    series link, or none at all)."""
+    if link.entry != "series" or not link.PARAMETERS:
+        return None
+    t_min = float(drive.T_min)
+    inertia = type(link).inertia
+    point = link.pd_point()
+    built = link
+    if point is not None:  # the paper's link (an ideal PD too) with a realisable inertia
+        built = RealPD(k=point["k"], T=point["T"], T_in=point["T_in"] or t_min / 10.0)
+    elif inertia is not None and float(getattr(link, inertia)) == 0.0:
+        values = {n: float(v) for n, v in link.parameters().items()}  # type: ignore[arg-type]
+        built = make_link(link.kind, **{**values, inertia: t_min / 10.0})
+    lo, hi = s.sample_range
+    return sampling_study(
+        drive,
+        built,
+        np.geomspace(lo * t_min, hi * t_min, s.sample_points),
+        method=sampling.method if sampling is not None else "tustin",
+        delay=sampling.delay if sampling is not None else False,
+        step=step,
+        band=band,
+        reversal_tol=reversal_tol,
+        tolerance=s.t_in_tolerance,
     )
 
 

@@ -19,7 +19,7 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, replace
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from scipy.optimize import differential_evolution
@@ -36,6 +36,9 @@ from ehsd.errors import ParameterError
 from ehsd.model.links import LINK_TYPES, Link, NoLink, link_class, make_link
 from ehsd.model.parameters import DriveParameters
 from ehsd.model.records import FloatArray
+
+if TYPE_CHECKING:
+    from ehsd.design.sampling import Sampling
 
 __all__ = [
     "OBJECTIVES",
@@ -84,6 +87,9 @@ class TuneResult:
     robust
         ``None``, or what ``value`` is over when tuned robustly: ``samples``,
         ``quantile`` (1: the worst case), ``tolerances`` and ``distribution``.
+    sampling
+        ``None`` (a continuous link), or the digital realisation it was tuned as
+        (:class:`ehsd.design.sampling.Sampling`): its step figures are the sampled loop's.
     """
 
     link: Link
@@ -102,6 +108,7 @@ class TuneResult:
     evaluations: int
     seconds: float
     robust: dict[str, Any] | None = None
+    sampling: Sampling | None = None
 
     @property
     def idealised(self) -> bool:
@@ -128,6 +135,7 @@ class TuneResult:
             "evaluations": self.evaluations,
             "seconds": self.seconds,
             "robust": self.robust,
+            "sampling": None if self.sampling is None else self.sampling.to_dict(),
         }
         if self.criterion is not None:
             out["criterion"] = {
@@ -162,6 +170,7 @@ def tune(
     robust_samples: int = 256,
     robust_quantile: float = 1.0,
     robust_fraction: float = 1.0,
+    sampling: Sampling | None = None,
 ) -> TuneResult:
     """Best link parameters under hard constraints (global search, then local polish).
 
@@ -200,6 +209,10 @@ def tune(
     robust_fraction
         Fraction of the Monte Carlo drives on which the constraints must hold (1.0: on
         every one).
+    sampling
+        Tune the link as a digital controller (:class:`ehsd.design.sampling.Sampling`):
+        every candidate's step figures are those of the sampled-data loop.  A series kind
+        only; the margins stay those of the continuous link.
 
     Examples
     --------
@@ -233,6 +246,7 @@ def tune(
         robust_quantile=robust_quantile,
         robust_fraction=robust_fraction,
         seed=seed,
+        sampling=sampling,
     )
     worst_case = robust_quantile == 1.0 and robust_fraction == 1.0
     if robust is not None and worst_case and robust_samples > _SCENARIOS:
@@ -281,6 +295,7 @@ class _Problem:
         robust_quantile: float,
         seed: int,
         robust_fraction: float = 1.0,
+        sampling: Sampling | None = None,
     ) -> None:
         bounds, fixed = space  # complete and checked (search_space)
         self.drive = drive
@@ -316,6 +331,21 @@ class _Problem:
         )
         self.need_gm = constraints.min_gain_margin is not None
         self.step_cons = constraints.step_only()
+        self.sampling = sampling
+        if sampling is not None and link_class(link_type).entry != "series":
+            raise ParameterError(
+                "link.sample_time",
+                sampling.sample_time,
+                f"a series link to sample ({link_type} enters the scheme as "
+                f"{link_class(link_type).entry!r}: its digital form is not modelled)",
+            )
+
+    def quality(self, drives: DriveParameters, link: Link, *, search: bool) -> StepQuality:
+        """The step figures of the candidates: of the sampled-data loop for a digital
+        link, else exact continuous ones (``search``: with the span cut-off)."""
+        if self.sampling is not None:
+            return self.sampling.quality(drives, link, **self.opts)
+        return step_quality(drives, link, **(self.search_opts if search else self.opts))
 
     def use(self, indices: np.ndarray | None) -> None:
         """Score on the Monte Carlo drives at ``indices`` only (None: on all of them)."""
@@ -384,7 +414,7 @@ class _Problem:
         and the margins where they were computed."""
         S = x.shape[1]
         link = self.link(x)
-        q = step_quality(self.drives, link, **self.search_opts)
+        q = self.quality(self.drives, link, search=True)
         self.count += S * self.m
         pm = gm = None
         if self.need_pm or self.need_gm:
@@ -537,7 +567,7 @@ class _Problem:
     def result(self, best: np.ndarray, best_f: float, seconds: float) -> TuneResult:
         """The TuneResult of the point ``best`` (re-simulated without the span cut-off)."""
         link = self.link(best)
-        q = step_quality(self.drive, link, **self.opts)
+        q = self.quality(self.drive, link, search=False)
         mg = margins(self.drive, link)
         pm_v = float(mg.phase_margin_deg)
         feasible = bool(best_f < _PENALTY)  # on the nominal drive, or on every sampled one
@@ -576,6 +606,7 @@ class _Problem:
                 "tolerances": dict(self.robust.relative),
                 "distribution": self.robust.distribution,
             },
+            sampling=self.sampling,
         )
 
 

@@ -147,6 +147,10 @@ def study_csv(result: StudyResult) -> dict[str, str]:
         names = [_family_name(f.parameter, float(v)) for v in f.values]
         out[f"family_{f.parameter}.csv"] = _transients_csv(f.t, names, list(f.y))
     out["inertia_T_in.csv"] = metrics_csv({"T_in": (r.inertia.t_in, "s")}, r.inertia.quality)[0]
+    if r.sampling is not None:
+        out["sampling_T_s.csv"] = metrics_csv(
+            {"T_s": (r.sampling.sample_times, "s")}, r.sampling.quality
+        )[0]
     out["map_kT.csv"] = metrics_csv({"k": (r.map.k, ""), "T": (r.map.T, "s")}, r.map.quality)[0]
     fr = r.frequency
     header = ["omega [rad/s]"]

@@ -44,8 +44,10 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
     from ehsd.compute.nonlinear import NonlinearResponse
+    from ehsd.compute.quality import StepQuality
     from ehsd.design.choice import Choice
     from ehsd.design.robust import RobustCheck
+    from ehsd.design.sampling import SamplingStudy
     from ehsd.design.study import FrequencyStudy, InertiaStudy
     from ehsd.design.tuning import ParetoFront
 
@@ -63,6 +65,7 @@ __all__ = [
     "render_figure",
     "render_formats",
     "robust_histograms_figure",
+    "sampling_figure",
     "save_figure",
     "step_figure",
     "transient_figure",
@@ -743,15 +746,79 @@ def inertia_figure(study: InertiaStudy, *, title: str | None = None) -> Figure:
     title
         Figure title.
     """
-    t_in = np.asarray(study.t_in, dtype=float)
-    ts = np.asarray(study.quality.settling_time, dtype=float)
-    ov = np.asarray(study.quality.overshoot_percent, dtype=float)
-    ts0 = float(study.reference.settling_time)
-    ov0 = float(study.reference.overshoot_percent)
-    t_min, tol = study.t_min, study.tolerance
+    return _threshold_figure(
+        np.asarray(study.t_in, dtype=float),
+        study.quality,
+        study.reference,
+        threshold=study.threshold if study.within_range else 0.0,
+        t_min=study.t_min,
+        tol=study.tolerance,
+        curve="real PD link",
+        reference="ideal link (T_in = 0)",
+        symbol="T_in",
+        axis=r"inertia of the link $T_{in}$ [s]",
+        ratio=r"$T_{in}/T_{min}$ [-]",
+        bound="condition (3): 0.1·T_min",
+        title=title if title is not None else "Inertia of the correcting link, condition (3)",
+    )
+
+
+def sampling_figure(study: SamplingStudy, *, title: str | None = None) -> Figure:
+    """Settling time [s] and overshoot [%] of the digital link against its sample time
+    T_s [s] (log scale): the twin of :func:`inertia_figure`.
+
+    Parameters
+    ----------
+    study
+        The sampling study of :func:`ehsd.design.study.run_study`.
+    title
+        Figure title.
+    """
+    from ehsd.design.sampling import METHOD_NAMES
+
+    how = METHOD_NAMES[study.method] + (", delay" if study.delay else ", held output")
+    return _threshold_figure(
+        np.asarray(study.sample_times, dtype=float),
+        study.quality,
+        study.reference,
+        threshold=study.threshold if study.within_range else 0.0,
+        t_min=study.t_min,
+        tol=study.tolerance,
+        curve=f"digital link ({how})",
+        reference="continuous link",
+        symbol="T_s",
+        axis=r"sample time $T_s$ [s]",
+        ratio=r"$T_s/T_{min}$ [-]",
+        bound="0.1·T_min",
+        title=title if title is not None else "The digital link: its sample time",
+    )
+
+
+def _threshold_figure(
+    x: np.ndarray,
+    quality: StepQuality,
+    ref: StepQuality,
+    *,
+    threshold: float,
+    t_min: float,
+    tol: float,
+    curve: str,
+    reference: str,
+    symbol: str,
+    axis: str,
+    ratio: str,
+    bound: str,
+    title: str,
+) -> Figure:
+    """Settling time and overshoot against a time of the link (log scale), with the
+    reference's ±tolerance band, the threshold, T_min and 0.1·T_min marked."""
+    ts = np.asarray(quality.settling_time, dtype=float)
+    ov = np.asarray(quality.overshoot_percent, dtype=float)
+    ts0 = float(ref.settling_time)
+    ov0 = float(ref.overshoot_percent)
     fig = _new_figure(7.0, 6.0)
     top, bottom = fig.subplots(2, 1, sharex=True, height_ratios=(3, 2))
-    top.plot(t_in, ts, color="C0", linewidth=1.5, marker=".", markersize=4, label="real PD link")
+    top.plot(x, ts, color="C0", linewidth=1.5, marker=".", markersize=4, label=curve)
     top.axhspan(ts0 * (1 - tol), ts0 * (1 + tol), color="0.85", alpha=0.6, linewidth=0)
     top.axhline(
         ts0,
@@ -759,45 +826,43 @@ def inertia_figure(study: InertiaStudy, *, title: str | None = None) -> Figure:
         linestyle=":",
         linewidth=1.0,
         label=(
-            f"ideal link (T_in = 0): {ts0:.3g} s, ±{100 * tol:g} % band"
+            f"{reference}: {ts0:.3g} s, ±{100 * tol:g} % band"
             if math.isfinite(ts0)
-            else "ideal link (T_in = 0): unstable"
+            else f"{reference}: unstable"
         ),
     )
-    bottom.plot(t_in, ov, color="C1", linewidth=1.5, marker=".", markersize=4)
+    bottom.plot(x, ov, color="C1", linewidth=1.5, marker=".", markersize=4)
     bottom.axhline(ov0, color="0.4", linestyle=":", linewidth=1.0)
     for ax in (top, bottom):
         ax.axvline(t_min, color="C3", linewidth=1.0)
         ax.axvline(0.1 * t_min, color="C3", linewidth=1.0, linestyle="--")
-        if study.within_range and study.threshold > 0:
-            ax.axvline(study.threshold, color="C2", linewidth=1.4)
+        if threshold > 0:
+            ax.axvline(threshold, color="C2", linewidth=1.4)
         ax.grid(True, which="major", linewidth=0.4, alpha=0.5)
         ax.set_xscale("log")
     top.plot([], [], color="C3", linewidth=1.0, label=f"T_min = {t_min * 1e3:.3g} ms")
-    top.plot([], [], color="C3", linewidth=1.0, linestyle="--", label="condition (3): 0.1·T_min")
-    if study.within_range and study.threshold > 0:
+    top.plot([], [], color="C3", linewidth=1.0, linestyle="--", label=bound)
+    if threshold > 0:
         top.plot(
             [],
             [],
             color="C2",
             linewidth=1.4,
-            label=f"threshold T_in = {study.threshold * 1e3:.3g} ms ({100 * tol:g} % change)",
+            label=f"threshold {symbol} = {threshold * 1e3:.3g} ms ({100 * tol:g} % change)",
         )
-    unstable = ~np.asarray(study.quality.stable)
+    unstable = ~np.asarray(quality.stable)
     if np.any(unstable):
         y0 = float(np.nanmin(ts)) if np.any(np.isfinite(ts)) else 0.0
-        top.plot(
-            t_in[unstable], np.full(int(unstable.sum()), y0), "x", color="C3", label="unstable"
-        )
+        top.plot(x[unstable], np.full(int(unstable.sum()), y0), "x", color="C3", label="unstable")
     top.set_ylabel(r"settling time $t_s$ [s]")
     bottom.set_ylabel(r"overshoot $\sigma$ [%]")
-    bottom.set_xlabel(r"inertia of the link $T_{in}$ [s]")
+    bottom.set_xlabel(axis)
     top.legend(loc="upper left", fontsize="small")
     # an eighth of a decade to spare at each end: the end points' markers are not cut
-    top.set_xlim(float(t_in[0]) / 1.33, float(t_in[-1]) * 1.33)
+    top.set_xlim(float(x[0]) / 1.33, float(x[-1]) * 1.33)
     sec = top.secondary_xaxis("top", functions=(lambda v: v / t_min, lambda v: v * t_min))
-    sec.set_xlabel(r"$T_{in}/T_{min}$ [-]")
-    fig.suptitle(title if title is not None else "Inertia of the correcting link, condition (3)")
+    sec.set_xlabel(ratio)
+    fig.suptitle(title)
     return fig
 
 

@@ -106,6 +106,9 @@ FIGURES = (
     "poles",
 )
 
+#: The figure of the digital link's sample time, after the inertia's (a series link).
+SAMPLING_FIGURES = ("sampling_T_s",)
+
 #: The figures a physical drive adds (:mod:`ehsd.report.physical_plots`), after
 #: :data:`FIGURES`: the sweep over the step's height and the responses at the configured
 #: step.
@@ -119,6 +122,7 @@ _SECTIONS = (
     ("family-k", "Family over k"),
     ("family-T", "Family over T and the stability limit"),
     ("inertia", "Inertia of the link, condition (3)"),
+    ("sampling", "The digital link: its sample time"),
     ("map", "The (k, T) map"),
     ("frequency", "Frequency domain"),
     ("physical", "The physical drive: where the linear study holds"),
@@ -139,15 +143,20 @@ Progress = Callable[[str, int, int], None]
 
 
 def figure_names(result: StudyResult) -> tuple[str, ...]:
-    """The figures of ``result``'s report, in its order: :data:`FIGURES`, and with a
-    physical drive :data:`PHYSICAL_FIGURES`.
+    """The figures of ``result``'s report, in its order: :data:`FIGURES` (with
+    :data:`SAMPLING_FIGURES` after the inertia's where the link can be sampled), and with
+    a physical drive :data:`PHYSICAL_FIGURES`.
 
     Parameters
     ----------
     result
         The study.
     """
-    return FIGURES + (PHYSICAL_FIGURES if result.amplitude is not None else ())
+    names = list(FIGURES)
+    if result.sampling is not None:
+        at = names.index("inertia_T_in") + 1
+        names[at:at] = SAMPLING_FIGURES
+    return (*names, *(PHYSICAL_FIGURES if result.amplitude is not None else ()))
 
 
 def _sections(result: StudyResult) -> tuple[dict[str, int], list[tuple[str, str]]]:
@@ -156,7 +165,8 @@ def _sections(result: StudyResult) -> tuple[dict[str, int], list[tuple[str, str]
     shown = [
         (anchor, title)
         for anchor, title in _SECTIONS
-        if anchor != "physical" or result.amplitude is not None
+        if (anchor != "physical" or result.amplitude is not None)
+        and (anchor != "sampling" or result.sampling is not None)
     ]
     numbers = {anchor: i for i, (anchor, _) in enumerate(shown, start=1)}
     contents = [("summary", "Summary")]
@@ -237,6 +247,12 @@ def study_figures(result: StudyResult) -> dict[str, Figure]:
             else "Inertia of the link against condition (3)"
         ),
     )
+    if r.sampling is not None:
+        figures["sampling_T_s"] = fg.sampling_figure(
+            r.sampling,
+            title="The digital link: "
+            + (parameters_text(r.sampling.link) if r.sampling.link is not None else "its T_s"),
+        )
     m = r.map
     marks = []
     point = configured_point(r)
@@ -487,6 +503,46 @@ def _inertia(r: StudyResult) -> SimpleNamespace:
     )
 
 
+def _sampling(r: StudyResult) -> SimpleNamespace | None:
+    st = r.sampling
+    if st is None:
+        return None
+    ts0 = float(st.reference.settling_time)
+    n = st.sample_times.size
+    every = max(1, math.ceil(n / 12))
+    idx = sorted(set(range(0, n, every)) | {n - 1})
+    rows = []
+    for i in idx:
+        ts = figure(st.quality, "settling_time", i)
+        change = 100 * (ts / ts0 - 1) if math.isfinite(ts) and ts0 > 0 else math.nan
+        rows.append(
+            [
+                sig(float(st.sample_times[i]) * 1e3, 3),
+                sig(float(st.sample_times[i]) / st.t_min, 3),
+                table_number(ts),
+                table_number(change, 3),
+                table_number(figure(st.quality, "overshoot_percent", i), 3),
+                character(st.quality, i),
+            ]
+        )
+    header = [
+        "T_s [ms]",
+        "T_s/T_min [-]",
+        "settling time [s]",
+        "change [%]",
+        "overshoot [%]",
+        "character",
+    ]
+    link = parameters_text(st.link, number=plain_number) if st.link is not None else ""
+    return SimpleNamespace(
+        link=link,
+        sentence=st.sentence(),
+        every=every,
+        points=n,
+        table=Table(header, rows, [True, True, True, True, True]),
+    )
+
+
 def _map_tables(r: StudyResult) -> tuple[Table, Table | None]:
     m = r.map
     chars = np.asarray(m.quality.character)
@@ -724,6 +780,9 @@ def report_html(
         f"at k = {T_k}, T_in = {t_in_fixed} s (unstable members not drawn).",
         "inertia_T_in": "Settling time and overshoot against the link's inertia T_in (log "
         "scale), with the ideal link's band, T_min and 0.1·T_min.",
+        "sampling_T_s": "Settling time and overshoot of the link as a digital controller "
+        "against its sample time T_s (log scale), with the continuous link's band, T_min and "
+        "0.1·T_min.",
         "map_kT": "Character of the transient over the (k, T) plane, with the refined stability "
         "boundary T*(k), contours of settling time and overshoot, the configured and the "
         "fastest monotonic design.",
@@ -815,6 +874,7 @@ def report_html(
         T_table=_family_table(Tf),
         unstable_table=_unstable_table(Tf),
         inertia=_inertia(r),
+        sampling=_sampling(r),
         map_table=map_table,
         designs_table=designs_table,
         margins_table=margins_table,
