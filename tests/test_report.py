@@ -155,10 +155,12 @@ def test_figures_as_png_and_svg(paper: dict[str, Any]) -> None:
     from PIL import Image
 
     figures = paper["dir"] / "figures"
+    # the paper's real PD link is a series link: the sampling figure after the inertia's
+    names = (*_report.FIGURES[:4], *_report.SAMPLING_FIGURES, *_report.FIGURES[4:])
     assert sorted(p.name for p in figures.iterdir()) == sorted(
-        f"{n}.{ext}" for n in _report.FIGURES for ext in ("png", "svg")
+        f"{n}.{ext}" for n in names for ext in ("png", "svg")
     )
-    for name in _report.FIGURES:
+    for name in names:
         png = figures / f"{name}.png"
         blob = png.read_bytes()
         assert blob.startswith(PNG_SIGNATURE), name
@@ -218,7 +220,7 @@ def test_report_is_self_contained(paper: dict[str, Any]) -> None:
     assert not re.search(r"""(?:src|href)\s*=\s*["']?\s*(?:[a-z]+:)?//""", page, re.I)
     assert "<script" not in page.lower() and "<link" not in page.lower()
     images = re.findall(r"<img\b[^>]*>", page)
-    assert len(images) == len(_report.FIGURES)
+    assert len(images) == len(_report.FIGURES) + len(_report.SAMPLING_FIGURES)
     for tag in images:
         assert re.search(r'src="data:image/png;base64,[A-Za-z0-9+/=]+"', tag), tag[:80]
     # every section, and the conclusions computed from the numbers

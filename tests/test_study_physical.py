@@ -120,10 +120,11 @@ def _agrees(cell: str, value: float, digits: int) -> bool:
 
 def test_the_section_appears_for_the_physical_drive(physical: dict[str, Any]) -> None:
     page = physical["page"]
-    assert '<a href="#physical">9. The physical drive: where the linear study holds</a>' in page
-    assert '<h2 id="physical">9. The physical drive: where the linear study holds</h2>' in page
-    assert '<h2 id="definitions">10. Definitions' in page and '<h2 id="run">11. About' in page
-    names = _report.FIGURES + _report.PHYSICAL_FIGURES
+    assert '<a href="#physical">10. The physical drive: where the linear study holds</a>' in page
+    assert '<h2 id="physical">10. The physical drive: where the linear study holds</h2>' in page
+    assert '<h2 id="definitions">11. Definitions' in page and '<h2 id="run">12. About' in page
+    # the series link adds the sampling figure
+    names = _report.FIGURES + _report.SAMPLING_FIGURES + _report.PHYSICAL_FIGURES
     assert len(re.findall(r"<img\b", page)) == len(names)
     for name in _report.PHYSICAL_FIGURES:
         assert f'id="fig-{name}"' in _section(page)
@@ -136,9 +137,10 @@ def test_the_section_appears_for_the_physical_drive(physical: dict[str, Any]) ->
 def test_no_section_without_a_physical_drive(linear: dict[str, Any]) -> None:
     page = linear["page"]
     assert 'id="physical"' not in page and "physical drive" not in page
-    assert '<h2 id="definitions">9. Definitions' in page and '<h2 id="run">10. About' in page
+    assert '<h2 id="definitions">10. Definitions' in page and '<h2 id="run">11. About' in page
     figures = sorted(p.stem for p in (linear["dir"] / "figures").iterdir())
-    assert figures == sorted(n for n in _report.FIGURES for _ in ("png", "svg"))
+    shown = _report.FIGURES + _report.SAMPLING_FIGURES
+    assert figures == sorted(n for n in shown for _ in ("png", "svg"))
     assert not list((linear["dir"] / "data").glob("amplitude_*"))
 
 

@@ -846,6 +846,7 @@ def report_html(
             c.k_family[0],
             c.T_family[0],
             c.inertia[0],
+            *([r.sampling.sentence()] if r.sampling is not None else []),
             c.map[0],
             c.frequency[0],
             *c.physical[:1],
