@@ -303,7 +303,7 @@ class Choice:
         elif math.isinf(S1):
             text += " It holds any constant load force (an integrator), "
         else:
-            text += " "
+            text += " It "
         text += (
             f"asks the valve for {i1:.3g} A and {q1 * 6e4:.3g} L/min on the {self.step:g} V step"
         )
@@ -311,6 +311,12 @@ class Choice:
             I_max, Q_max = self.rated
             text += f" (the valve is rated {I_max:.3g} A, {Q_max * 6e4:.3g} L/min: " + (
                 "it saturates, see --nonlinear)" if best.saturates else "it does not saturate)"
+            )
+        eps0 = base.following_error if base is not None else math.nan
+        if math.isfinite(best.following_error) and math.isfinite(eps0) and eps0 > 0:
+            text += (
+                f", follows a {self.ramp_rate:g} V/s ramp {best.following_error * 1e3:.3g} mm "
+                f"behind ({best.following_error / eps0:.2g} times the uncorrected drive's lag)"
             )
         gain = "an unbounded" if math.isinf(g1) else f"a {g1:.3g}-fold"
         text += (
@@ -498,7 +504,7 @@ def choose(
     scale = drive_scale(drive)
     rows: list[Candidate] = []
     skipped = {
-        k: "the drive's moving mass m is not given (drive.m)"
+        k: "the drive's moving mass drive.m is not given"
         for k in kinds
         if LINK_TYPES[k].hydromechanical and float(np.min(drive.m)) <= 0
     }
