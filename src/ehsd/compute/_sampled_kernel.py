@@ -10,9 +10,11 @@ and at each sample instant only the last component of ``z`` jumps (the digital l
 output).  Each sample interval is cut into ``M`` sub-intervals ``h = T_s/M`` with
 ``h·ρ <= 2`` (ρ the plant's spectral radius), on which the solution is the Taylor series
 of ``e^{\\bar A τ} z`` about the sub-interval's midpoint; the events of the step figures
-are roots of those series.  The helpers (Padé exponential, balancing, Taylor rows, safe
-root finding, the reversal count) are those of :mod:`ehsd.compute.kernels`; only the
-stepping loop, which has to apply the link's update at the sample instants, is new.
+are roots of those series.  The helpers (Padé exponential, balancing, Taylor rows) and
+the events of an interval with the figures they make (``_interval_events``,
+``_store_events``) are those of :mod:`ehsd.compute.kernels`; only the stepping loop,
+which applies the link's update at the sample instants, the ITAE's lobes (accumulated
+per sub-interval, in units of y_ss) and the ISE (a Stein sum) are this module's own.
 """
 
 from __future__ import annotations
@@ -25,43 +27,31 @@ from numba import prange
 from ehsd.compute._jit import njit
 from ehsd.compute.kernels import (
     _NP,
-    F_BACK,
     F_ISE,
     F_ITAE,
-    F_MAX,
-    F_MAX_T,
-    F_MIN,
-    F_REVERSE,
     F_RHO,
-    F_RISE,
-    F_SETTLING,
     F_SIGMA,
-    F_T10,
-    F_T90,
     F_T_END,
     F_YSS,
-    I_EXTREMA,
-    I_INTERVALS,
-    I_REVERSALS,
-    I_SETTLED,
     I_STABLE,
     JMAX,
     TAIL,
     _balance,
-    _coeffs,
+    _candidates,
     _dot,
     _expm_ws,
-    _horner,
+    _figures_at_rest,
+    _interval_events,
+    _interval_tail,
     _matmul,
     _matvec,
     _norm1,
-    _root,
     _rows_table,
     _step8,
     _stepn,
+    _store_events,
     _t_integral,
     _taylor_order,
-    _zigzag,
 )
 from ehsd.compute.reversal import MIN_RTOL
 
@@ -197,7 +187,6 @@ def _one_sampled(  # type: ignore[no-untyped-def]
     n = Ap.shape[0]
     m = Ad.shape[0]
     na = n + 1
-    nan = np.nan
     oi[I_STABLE] = 1
     of[F_YSS] = yss
     if yss == 0.0 or not math.isfinite(yss):
@@ -322,29 +311,16 @@ def _one_sampled(  # type: ignore[no-untyped-def]
     ce = np.empty(JMAX + 1)
     cw = np.empty(JMAX + 1)
     cdw = np.empty(JMAX + 1)
-    pa = np.empty(3)
-    pb = np.empty(3)
-    pea = np.empty(3)
-    peb = np.empty(3)
+    pieces = np.empty((5, 3))
     zz = np.zeros(5)
     e0 = -1.0
     v0 = 0.0
     a0 = 0.0
     vsign = 0.0
-    t10 = nan
-    t90 = nan
-    ts = nan
-    pending = True
-    mx = 0.0
-    mx_t = nan
-    mn = 0.0
-    top = -1.0
-    back = 0.0
-    vlow = 0.0
+    fig = _figures_at_rest()
     itae = 0.0
     lobe = 0.0  # ∫ t·e since the last zero of e (÷ y_ss)
     have_zero = False
-    next_ = 0
     env = 0.0
     sub = 0
     inv_rho = 1.0 / rho
@@ -373,120 +349,50 @@ def _one_sampled(  # type: ignore[no-untyped-def]
             e1, v1, a1 = _stepn(PTin, S, Sn, ry, rv, ra)
         tk = k * h
         piece = h * ((tk + 0.5 * h) * _dot(w0, S) + 0.5 * h * _dot(w1, S))
-        turn = vsign != 0.0 and v1 * vsign < 0.0
-        dip = vsign != 0.0 and not turn and a0 * a1 < 0.0 and (a0 * vsign < 0.0)
-        Jw = 0
-        tha = 0.0
-        va = 0.0
-        have_mid = False
-        if dip:
-            _matvec(Phh, z, dmid)
-            have_mid = True
-            Jw = _coeffs(Rv, dmid, J, cw)
-            for j in range(Jw):
-                cdw[j] = (j + 1) * cw[j + 1]
-            tha = _root(cdw, max(Jw - 1, 0), 0.0, -1.0, 1.0, a0, a1)
-            va, _g = _horner(cw, Jw, tha)
-            dip = va * vsign < 0.0
-        if a0 < 0.0 <= a1 and (v0 < 0.0 or v1 < 0.0 or (have_mid and vsign > 0.0)):
-            if have_mid:
-                vlow = min(vlow, va)
-            else:
-                _matvec(Phh, z, dmid)
-                have_mid = True
-                Jw = _coeffs(Rv, dmid, J, cw)
-                if Jw >= 1:
-                    for j in range(Jw):
-                        cdw[j] = (j + 1) * cw[j + 1]
-                    thm = _root(cdw, Jw - 1, 0.0, -1.0, 1.0, a0, a1)
-                    vm, _g = _horner(cw, Jw, thm)
-                    vlow = min(vlow, vm)
-        vlow = min(vlow, v1)
-        if not (
-            turn
-            or dip
-            or (e0 < -0.9 <= e1)
-            or (e0 < -0.1 <= e1)
-            or (e0 < 0.0 <= e1)
-            or (e0 > 0.0 >= e1)
-            or (abs(e0) > band >= abs(e1))
-        ):
-            lobe += piece
-            if abs(e1) > band:
-                pending = True
-        else:
-            if not have_mid:
-                _matvec(Phh, z, dmid)
-            Je = _coeffs(Ry, dmid, J, ce)
-            npieces = 1
-            pa[0] = -1.0
-            pb[0] = 1.0
-            pea[0] = e0
-            peb[0] = e1
-            if turn:
-                Jw = _coeffs(Rv, dmid, J, cw)
-                the = _root(cw, Jw, 0.0, -1.0, 1.0, v0 if v0 != 0.0 else vsign, v1)
-                ee, _g = _horner(ce, Je, the)
-                npieces = 2
-                pb[0] = the
-                peb[0] = ee
-                pa[1] = the
-                pb[1] = 1.0
-                pea[1] = ee
-                peb[1] = e1
-            elif dip:
-                r1_ = _root(cw, Jw, 0.0, -1.0, tha, v0, va)
-                r2_ = _root(cw, Jw, 0.0, tha, 1.0, va, v1)
-                e_r1, _g = _horner(ce, Je, r1_)
-                e_r2, _g = _horner(ce, Je, r2_)
-                npieces = 3
-                pb[0] = r1_
-                peb[0] = e_r1
-                pa[1] = r1_
-                pb[1] = r2_
-                pea[1] = e_r1
-                peb[1] = e_r2
-                pa[2] = r2_
-                pb[2] = 1.0
-                pea[2] = e_r2
-                peb[2] = e1
-            done = 0.0  # ∫ t·e from the sub-interval's start to its last zero so far
-            for pc in range(npieces):
-                ta = pa[pc]
-                tb = pb[pc]
-                ea = pea[pc]
-                eb = peb[pc]
-                if math.isnan(t10) and ea < -0.9 <= eb:
-                    t10 = (k + 0.5 * (_root(ce, Je, -0.9, ta, tb, ea, eb) + 1.0)) * h
-                if math.isnan(t90) and ea < -0.1 <= eb:
-                    t90 = (k + 0.5 * (_root(ce, Je, -0.1, ta, tb, ea, eb) + 1.0)) * h
-                if (ea < 0.0 and eb >= 0.0) or (ea > 0.0 and eb <= 0.0):
-                    thz = _root(ce, Je, 0.0, ta, tb, ea, eb)
-                    upto = h * _t_integral(ce, Je, tk, h, thz)
-                    lobe += upto - done
-                    itae += abs(lobe)
-                    lobe = 0.0
-                    done = upto
-                    have_zero = True
-                if abs(eb) > band:
-                    pending = True
-                elif abs(ea) > band:
-                    lvl = band if ea > 0.0 else -band
-                    ts = (k + 0.5 * (_root(ce, Je, lvl, ta, tb, ea, eb) + 1.0)) * h
-                    pending = False
-                if pc < npieces - 1:
-                    next_ += 1
-                    yv = 1.0 + eb
-                    if yv > mx:
-                        mx = yv
-                        mx_t = (k + 0.5 * (tb + 1.0)) * h
-                    mn = min(mn, yv)
-                    if eb > top:
-                        top = eb
-                    else:
-                        back = max(back, top - eb)
-                    _zigzag(yv, rtol, zz)
-            lobe += piece - done
+        turn, dip, low, crossing = _candidates(e0, e1, v0, v1, a0, a1, vsign, band)
+        nz = 0
+        Je = 0
+        if turn or dip or low or crossing:
+            nz, Je, fig = _interval_events(
+                k,
+                h,
+                band,
+                rtol,
+                e0,
+                e1,
+                v0,
+                v1,
+                a0,
+                a1,
+                vsign,
+                turn,
+                dip,
+                low,
+                crossing,
+                z,
+                Phh,
+                Ry,
+                Rv,
+                J,
+                dmid,
+                ce,
+                cw,
+                cdw,
+                pieces,
+                zz,
+                fig,
+            )
+        fig = _interval_tail(fig, e1, v1, band)
+        # ∫ t·e over the sub-interval, a lobe closed at each zero of the error
+        done = 0.0  # ∫ t·e from the sub-interval's start to its last zero so far
+        for iz in range(nz):
+            upto = h * _t_integral(ce, Je, tk, h, pieces[4, iz])
+            lobe += upto - done
+            itae += abs(lobe)
+            lobe = 0.0
+            done = upto
+            have_zero = True
+        lobe += piece - done
         if v1 != 0.0:
             vsign = 1.0 if v1 > 0.0 else -1.0
         for r in range(npad):
@@ -495,28 +401,10 @@ def _one_sampled(  # type: ignore[no-untyped-def]
         v0 = v1
         a0 = a1
         env = max(env * leak, abs(e1), abs(v1) * inv_rho)
-    if zz[0] > 0.0 and zz[1] - 1.0 > rtol:
-        zz[4] += 1.0
-    elif zz[0] < 0.0 and 1.0 - zz[1] > rtol:
-        zz[4] += 1.0
+    _store_events(fig, zz, rtol, k, h, of, oi)
     itae += abs(lobe)
-    ise = _ise_sum(Q, Tin, Tend, Ms, na, S0)
-    of[F_RISE] = t90 - t10
-    of[F_T10] = t10
-    of[F_T90] = t90
-    of[F_SETTLING] = ts if not pending else nan
-    of[F_MAX] = mx
-    of[F_MAX_T] = mx_t
-    of[F_MIN] = mn
     of[F_ITAE] = itae * abs(yss)
-    of[F_ISE] = ise
-    of[F_T_END] = k * h
-    of[F_BACK] = max(back, top)
-    of[F_REVERSE] = max(0.0, -vlow)
-    oi[I_REVERSALS] = int(zz[4])
-    oi[I_SETTLED] = 0 if pending else 1
-    oi[I_INTERVALS] = k
-    oi[I_EXTREMA] = next_
+    of[F_ISE] = _ise_sum(Q, Tin, Tend, Ms, na, S0)
 
 
 @njit(parallel=True, cache=True)

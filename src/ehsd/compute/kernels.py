@@ -706,6 +706,234 @@ JMAX = 199
 TAIL = 1e-10
 
 
+@njit(cache=True, inline="always")
+def _figures_at_rest():  # type: ignore[no-untyped-def]
+    """The running figures of the event loop before the step: ``(t10, t90, ts, pending,
+    mx, mx_t, mn, top, back, vlow, extrema)``, ``pending`` whether the response is
+    outside the band, ``mx``/``mn`` the largest and smallest y/y_ss at the extrema and
+    ``mx_t`` the time of the largest, ``top`` the largest error e = y/y_ss − 1 reached
+    so far (at rest −1), ``back`` the largest retreat from it, ``vlow`` the lowest
+    velocity ÷ y_ss (< 0 against the step)."""
+    nan = np.nan
+    return (nan, nan, nan, True, 0.0, nan, 0.0, -1.0, 0.0, 0.0, 0)
+
+
+@njit(cache=True, inline="always")
+def _candidates(e0, e1, v0, v1, a0, a1, vsign, band):  # type: ignore[no-untyped-def]
+    """What the values at the ends of an interval say it may hold: ``(turn, dip, low,
+    crossing)``.
+
+    ``e``, ``v`` and ``a`` are the normalised error, velocity and velocity slope at the
+    interval's start (0) and end (1), ``vsign`` the sign of the last non-zero velocity.
+    ``turn``: the velocity changes sign.  ``dip``: it has an extremum inside the interval
+    but the same sign at its ends, so it may dip through zero and back (two turns of the
+    piston between samples).  ``low``: a minimum of the velocity that may lie against the
+    step.  ``crossing``: the error crosses a level (10 %, 90 %, zero) or enters the band.
+    None of them (the common case): the interval needs no series, and only
+    :func:`_interval_tail` moves the figures.  Scalars only, inlined: a few comparisons.
+    """
+    turn = vsign != 0.0 and v1 * vsign < 0.0
+    dip = vsign != 0.0 and not turn and a0 * a1 < 0.0 and (a0 * vsign < 0.0)
+    low = a0 < 0.0 <= a1 and (v0 < 0.0 or v1 < 0.0 or (dip and vsign > 0.0))
+    crossing = (
+        (e0 < -0.9 <= e1)
+        or (e0 < -0.1 <= e1)
+        or (e0 < 0.0 <= e1)
+        or (e0 > 0.0 >= e1)
+        or (abs(e0) > band >= abs(e1))
+    )
+    return turn, dip, low, crossing
+
+
+@njit(cache=True, inline="always")
+def _interval_tail(fig, e1, v1, band):  # type: ignore[no-untyped-def]
+    """What every interval moves in the running figures (after :func:`_interval_events`
+    where it ran, which leaves these two as they are): the lowest velocity takes the end
+    value, and an end outside the band leaves the response unsettled."""
+    t10, t90, ts, pending, mx, mx_t, mn, top, back, vlow, next_ = fig
+    vlow = min(vlow, v1)
+    if abs(e1) > band:
+        pending = True
+    return (t10, t90, ts, pending, mx, mx_t, mn, top, back, vlow, next_)
+
+
+@njit(cache=True, inline="always")
+def _interval_events(  # type: ignore[no-untyped-def]
+    k,
+    h,
+    band,
+    rtol,
+    e0,
+    e1,
+    v0,
+    v1,
+    a0,
+    a1,
+    vsign,
+    turn,
+    dip,
+    low,
+    crossing,
+    d,
+    Phh,
+    Ry,
+    Rv,
+    J,
+    dmid,
+    ce,
+    cw,
+    cdw,
+    pieces,
+    zz,
+    fig,
+):
+    """The events of the interval [t_k, t_k + h], shared by the continuous kernel and the
+    sampled one, each refined to a root of the interval's Taylor series: the 10 % and
+    90 % crossings, the extrema and turns of the piston (a dip of the velocity through
+    zero and back included), the last entry into the band, the lowest velocity, and the
+    zeros of the error.
+
+    Called only where :func:`_candidates` flags something (``turn, dip, low, crossing``
+    are its verdicts; a call per interval would cost more than the interval's step).
+    ``e0 … vsign`` as there; ``d`` the state at t_k (``dmid = Phh d`` the midpoint's),
+    ``Ry``/``Rv`` the Taylor rows of the error and velocity, of degree ``J``; ``ce, cw,
+    cdw`` (JMAX + 1,) and ``pieces`` (5, >= 3) workspaces (the pieces' ends in σ and their
+    errors, then the zeros); ``zz`` the reversal count's state, ``fig`` the running
+    figures (:func:`_figures_at_rest`).  (At most 30 arguments: CPython passes more as a
+    tuple, which numba cannot inline.)
+
+    Returns ``(nz, Je, fig)``: the zeros of the error at σ = ``pieces[4, :nz]`` (σ = 2θ − 1 on
+    the interval), in order, roots of the series ``ce[:Je + 1]`` (each kernel adds its
+    own ITAE there), and the figures.
+    """
+    t10, t90, ts, pending, mx, mx_t, mn, top, back, vlow, next_ = fig
+    nz = 0
+    Je = 0
+    Jw = 0
+    tha = 0.0
+    va = 0.0
+    have_mid = False
+    if dip:
+        # the velocity at its own extremum σa decides (the series of v, then of v')
+        _matvec(Phh, d, dmid)
+        have_mid = True
+        Jw = _coeffs(Rv, dmid, J, cw)
+        for j in range(Jw):
+            cdw[j] = (j + 1) * cw[j + 1]
+        tha = _root(cdw, max(Jw - 1, 0), 0.0, -1.0, 1.0, a0, a1)
+        va, _g = _horner(cw, Jw, tha)
+        dip = va * vsign < 0.0
+    if low:
+        # its exact value (found above when the velocity dips from the step's direction)
+        if have_mid:
+            vlow = min(vlow, va)
+        else:
+            _matvec(Phh, d, dmid)
+            have_mid = True
+            Jw = _coeffs(Rv, dmid, J, cw)
+            if Jw >= 1:
+                for j in range(Jw):
+                    cdw[j] = (j + 1) * cw[j + 1]
+                thm = _root(cdw, Jw - 1, 0.0, -1.0, 1.0, a0, a1)
+                vm, _g = _horner(cw, Jw, thm)
+                vlow = min(vlow, vm)
+    if turn or dip or crossing:
+        if not have_mid:
+            _matvec(Phh, d, dmid)
+        Je = _coeffs(Ry, dmid, J, ce)
+        npieces = 1
+        pieces[0, 0] = -1.0
+        pieces[1, 0] = 1.0
+        pieces[2, 0] = e0
+        pieces[3, 0] = e1
+        if turn:
+            Jw = _coeffs(Rv, dmid, J, cw)
+            the = _root(cw, Jw, 0.0, -1.0, 1.0, v0 if v0 != 0.0 else vsign, v1)
+            ee, _g = _horner(ce, Je, the)
+            npieces = 2
+            pieces[1, 0] = the
+            pieces[3, 0] = ee
+            pieces[0, 1] = the
+            pieces[1, 1] = 1.0
+            pieces[2, 1] = ee
+            pieces[3, 1] = e1
+        elif dip:
+            # two sign changes of the velocity: a turn on each side of θa
+            r1_ = _root(cw, Jw, 0.0, -1.0, tha, v0, va)
+            r2_ = _root(cw, Jw, 0.0, tha, 1.0, va, v1)
+            e_r1, _g = _horner(ce, Je, r1_)
+            e_r2, _g = _horner(ce, Je, r2_)
+            npieces = 3
+            pieces[1, 0] = r1_
+            pieces[3, 0] = e_r1
+            pieces[0, 1] = r1_
+            pieces[1, 1] = r2_
+            pieces[2, 1] = e_r1
+            pieces[3, 1] = e_r2
+            pieces[0, 2] = r2_
+            pieces[1, 2] = 1.0
+            pieces[2, 2] = e_r2
+            pieces[3, 2] = e1
+        for pc in range(npieces):
+            ta = pieces[0, pc]
+            tb = pieces[1, pc]
+            ea = pieces[2, pc]
+            eb = pieces[3, pc]
+            if math.isnan(t10) and ea < -0.9 <= eb:
+                t10 = (k + 0.5 * (_root(ce, Je, -0.9, ta, tb, ea, eb) + 1.0)) * h
+            if math.isnan(t90) and ea < -0.1 <= eb:
+                t90 = (k + 0.5 * (_root(ce, Je, -0.1, ta, tb, ea, eb) + 1.0)) * h
+            if (ea < 0.0 and eb >= 0.0) or (ea > 0.0 and eb <= 0.0):
+                pieces[4, nz] = _root(ce, Je, 0.0, ta, tb, ea, eb)
+                nz += 1
+            if abs(eb) > band:
+                pending = True
+            elif abs(ea) > band:
+                lvl = band if ea > 0.0 else -band
+                ts = (k + 0.5 * (_root(ce, Je, lvl, ta, tb, ea, eb) + 1.0)) * h
+                pending = False
+            if pc < npieces - 1:
+                # an extremum of the displacement at σ = tb, value y/y_ss = 1 + eb
+                next_ += 1
+                yv = 1.0 + eb
+                if yv > mx:
+                    mx = yv
+                    mx_t = (k + 0.5 * (tb + 1.0)) * h
+                mn = min(mn, yv)
+                if eb > top:
+                    top = eb
+                else:
+                    back = max(back, top - eb)
+                _zigzag(yv, rtol, zz)
+    return nz, Je, (t10, t90, ts, pending, mx, mx_t, mn, top, back, vlow, next_)
+
+
+@njit(cache=True)
+def _store_events(fig, zz, rtol, k, h, of, oi):  # type: ignore[no-untyped-def]
+    """Close the reversal count (the limit y/y_ss = 1 is its last turning point) and store
+    the event figures after ``k`` intervals of ``h``: every slot but y_ss, ITAE, ISE, σ
+    and ρ, which each kernel computes its own way."""
+    t10, t90, ts, pending, mx, mx_t, mn, top, back, vlow, next_ = fig
+    if zz[0] > 0.0 and zz[1] - 1.0 > rtol:
+        zz[4] += 1.0
+    elif zz[0] < 0.0 and 1.0 - zz[1] > rtol:
+        zz[4] += 1.0
+    of[F_RISE] = t90 - t10
+    of[F_T10] = t10
+    of[F_T90] = t90
+    of[F_SETTLING] = ts if not pending else np.nan
+    of[F_MAX] = mx
+    of[F_MAX_T] = mx_t
+    of[F_MIN] = mn
+    of[F_T_END] = k * h
+    of[F_BACK] = max(back, top)  # the limit y_ss closes the last retreat
+    of[F_REVERSE] = max(0.0, -vlow)
+    oi[I_REVERSALS] = int(zz[4])
+    oi[I_SETTLED] = 0 if pending else 1
+    oi[I_INTERVALS] = k
+    oi[I_EXTREMA] = next_
+
+
 @njit(cache=True)
 def _one_design(  # type: ignore[no-untyped-def]
     A0,
@@ -734,11 +962,10 @@ def _one_design(  # type: ignore[no-untyped-def]
     PM,
     PV,
 ):
-    """Figures of one design (see :func:`step_metrics`); WM (11, n, n), WV (12, n),
+    """Figures of one design (see :func:`step_metrics`); WM (11, n, n), WV (13, n),
     WT (2, JMAX + 1, n), WC (3, JMAX + 1), PM (p, p) and PV (5, p) with p = max(n, 8) are
     the calling thread's workspaces."""
     n = A0.shape[0]
-    nan = np.nan
     if not poly_hurwitz(p):
         return
     Ai = WM[6]
@@ -837,28 +1064,15 @@ def _one_design(  # type: ignore[no-untyped-def]
     ce = WC[0]
     cw = WC[1]
     cdw = WC[2]
-    pa = WV[8]
-    pb = WV[9]
-    pea = WV[10]
-    peb = WV[11]
+    pieces = WV[8:13]
     zz = np.zeros(5)  # zigzag state: direction, extreme, min, max, count
     e0 = -1.0
     v0 = 0.0
     a0 = 0.0
     vsign = 0.0
-    t10 = nan
-    t90 = nan
-    ts = nan
-    pending = True
-    mx = 0.0
-    mx_t = nan
-    mn = 0.0
-    top = -1.0  # the largest error e = y/y_ss - 1 reached so far (at rest: -1)
-    back = 0.0  # the largest retreat from it
-    vlow = 0.0  # the lowest velocity (÷ y_ss): < 0 against the step
+    fig = _figures_at_rest()
     Fprev = 0.0  # ITAE antiderivative F(t) = C(tA^-1 - A^-2)d(t) at the last zero of e
     itae = 0.0
-    next_ = 0
     # peak-hold of |e|/|y_ss| leaking at the slowest decay rate: an envelope of the error
     env = 0.0
     leak = math.exp(-sigma * h)
@@ -882,139 +1096,63 @@ def _one_design(  # type: ignore[no-untyped-def]
             e1, v1, a1 = _step8(PT, d8, dn8, ry8, rv8, ra8)
         else:
             e1, v1, a1 = _stepn(PT, d8, dn8, ry8, rv8, ra8)
-        turn = vsign != 0.0 and v1 * vsign < 0.0
-        # the velocity has an extremum inside the interval but the same sign at its ends:
-        # it may dip through zero and back (two turns of the piston between samples)
-        dip = vsign != 0.0 and not turn and a0 * a1 < 0.0 and (a0 * vsign < 0.0)
-        Jw = 0
-        tha = 0.0
-        va = 0.0
-        have_mid = False
-        if dip:
-            # the velocity at its own extremum σa decides (the series of v, then of v')
-            _matvec(Phh, d, dmid)
-            have_mid = True
-            Jw = _coeffs(Rv, dmid, J, cw)
-            for j in range(Jw):
-                cdw[j] = (j + 1) * cw[j + 1]
-            tha = _root(cdw, max(Jw - 1, 0), 0.0, -1.0, 1.0, a0, a1)
-            va, _g = _horner(cw, Jw, tha)
-            dip = va * vsign < 0.0
-        if a0 < 0.0 <= a1 and (v0 < 0.0 or v1 < 0.0 or (have_mid and vsign > 0.0)):
-            # a minimum of the velocity that may lie against the step: its exact value
-            # (found above when the velocity dips from the step's direction)
-            if have_mid:
-                vlow = min(vlow, va)
-            else:
-                _matvec(Phh, d, dmid)
-                have_mid = True
-                Jw = _coeffs(Rv, dmid, J, cw)
-                if Jw >= 1:
-                    for j in range(Jw):
-                        cdw[j] = (j + 1) * cw[j + 1]
-                    thm = _root(cdw, Jw - 1, 0.0, -1.0, 1.0, a0, a1)
-                    vm, _g = _horner(cw, Jw, thm)
-                    vlow = min(vlow, vm)
-        vlow = min(vlow, v1)
-        if not (
-            turn
-            or dip
-            or (e0 < -0.9 <= e1)
-            or (e0 < -0.1 <= e1)
-            or (e0 < 0.0 <= e1)
-            or (e0 > 0.0 >= e1)
-            or (abs(e0) > band >= abs(e1))
-        ):
-            # fast path: one monotone piece with no event in it
-            if abs(e1) > band:
-                pending = True
-        else:
-            if not have_mid:
-                _matvec(Phh, d, dmid)
-            Je = _coeffs(Ry, dmid, J, ce)
-            npieces = 1
-            pa[0] = -1.0
-            pb[0] = 1.0
-            pea[0] = e0
-            peb[0] = e1
-            if turn:
-                Jw = _coeffs(Rv, dmid, J, cw)
-                the = _root(cw, Jw, 0.0, -1.0, 1.0, v0 if v0 != 0.0 else vsign, v1)
-                ee, _g = _horner(ce, Je, the)
-                npieces = 2
-                pb[0] = the
-                peb[0] = ee
-                pa[1] = the
-                pb[1] = 1.0
-                pea[1] = ee
-                peb[1] = e1
-            elif dip:
-                # two sign changes of the velocity: a turn on each side of θa
-                r1_ = _root(cw, Jw, 0.0, -1.0, tha, v0, va)
-                r2_ = _root(cw, Jw, 0.0, tha, 1.0, va, v1)
-                e_r1, _g = _horner(ce, Je, r1_)
-                e_r2, _g = _horner(ce, Je, r2_)
-                npieces = 3
-                pb[0] = r1_
-                peb[0] = e_r1
-                pa[1] = r1_
-                pb[1] = r2_
-                pea[1] = e_r1
-                peb[1] = e_r2
-                pa[2] = r2_
-                pb[2] = 1.0
-                pea[2] = e_r2
-                peb[2] = e1
-            for pc in range(npieces):
-                ta = pa[pc]
-                tb = pb[pc]
-                ea = pea[pc]
-                eb = peb[pc]
-                if math.isnan(t10) and ea < -0.9 <= eb:
-                    t10 = (k + 0.5 * (_root(ce, Je, -0.9, ta, tb, ea, eb) + 1.0)) * h
-                if math.isnan(t90) and ea < -0.1 <= eb:
-                    t90 = (k + 0.5 * (_root(ce, Je, -0.1, ta, tb, ea, eb) + 1.0)) * h
-                if (ea < 0.0 and eb >= 0.0) or (ea > 0.0 and eb <= 0.0):
-                    if not have_r12:
-                        # rows C A^-1 and C A^-2 of the ITAE antiderivative, once
-                        for r in range(n):
-                            for c in range(n):
-                                M[r, c] = Ai[c, r]
-                            rhs[r, 0] = cyi[r]
-                        _lu_solve(M, rhs)
-                        for r in range(n):
-                            r1[r] = rhs[r, 0]
-                            for c in range(n):
-                                M[r, c] = Ai[c, r]
-                        _lu_solve(M, rhs)
-                        for r in range(n):
-                            r2[r] = rhs[r, 0]
-                        have_r12 = True
-                        Fprev = _dot(r2, xss)  # F(0) = -C A^-2 d0 with d0 = -x_ss
-                    thz = _root(ce, Je, 0.0, ta, tb, ea, eb)
-                    tk = k * h
-                    Fz = tk * _dot(r1, d) - _dot(r2, d) + yss * h * _t_integral(ce, Je, tk, h, thz)
-                    itae += abs(Fz - Fprev)
-                    Fprev = Fz
-                if abs(eb) > band:
-                    pending = True
-                elif abs(ea) > band:
-                    lvl = band if ea > 0.0 else -band
-                    ts = (k + 0.5 * (_root(ce, Je, lvl, ta, tb, ea, eb) + 1.0)) * h
-                    pending = False
-                if pc < npieces - 1:
-                    # an extremum of the displacement at σ = tb, value y/y_ss = 1 + eb
-                    next_ += 1
-                    yv = 1.0 + eb
-                    if yv > mx:
-                        mx = yv
-                        mx_t = (k + 0.5 * (tb + 1.0)) * h
-                    mn = min(mn, yv)
-                    if eb > top:
-                        top = eb
-                    else:
-                        back = max(back, top - eb)
-                    _zigzag(yv, rtol, zz)
+        turn, dip, low, crossing = _candidates(e0, e1, v0, v1, a0, a1, vsign, band)
+        nz = 0
+        Je = 0
+        if turn or dip or low or crossing:
+            nz, Je, fig = _interval_events(
+                k,
+                h,
+                band,
+                rtol,
+                e0,
+                e1,
+                v0,
+                v1,
+                a0,
+                a1,
+                vsign,
+                turn,
+                dip,
+                low,
+                crossing,
+                d,
+                Phh,
+                Ry,
+                Rv,
+                J,
+                dmid,
+                ce,
+                cw,
+                cdw,
+                pieces,
+                zz,
+                fig,
+            )
+        fig = _interval_tail(fig, e1, v1, band)
+        for iz in range(nz):
+            if not have_r12:
+                # rows C A^-1 and C A^-2 of the ITAE antiderivative, once
+                for r in range(n):
+                    for c in range(n):
+                        M[r, c] = Ai[c, r]
+                    rhs[r, 0] = cyi[r]
+                _lu_solve(M, rhs)
+                for r in range(n):
+                    r1[r] = rhs[r, 0]
+                    for c in range(n):
+                        M[r, c] = Ai[c, r]
+                _lu_solve(M, rhs)
+                for r in range(n):
+                    r2[r] = rhs[r, 0]
+                have_r12 = True
+                Fprev = _dot(r2, xss)  # F(0) = -C A^-2 d0 with d0 = -x_ss
+            tk = k * h
+            Fz = (
+                tk * _dot(r1, d) - _dot(r2, d) + yss * h * _t_integral(ce, Je, tk, h, pieces[4, iz])
+            )
+            itae += abs(Fz - Fprev)
+            Fprev = Fz
         if v1 != 0.0:
             vsign = 1.0 if v1 > 0.0 else -1.0
         for r in range(npad):
@@ -1023,11 +1161,7 @@ def _one_design(  # type: ignore[no-untyped-def]
         v0 = v1
         a0 = a1
         env = max(env * leak, abs(e1), abs(v1) / rho)
-    # the limit y/y_ss = 1 closes the zigzag
-    if zz[0] > 0.0 and zz[1] - 1.0 > rtol:
-        zz[4] += 1.0
-    elif zz[0] < 0.0 and 1.0 - zz[1] > rtol:
-        zz[4] += 1.0
+    _store_events(fig, zz, rtol, k, h, of, oi)
     if have_r12:
         itae += abs(Fprev)  # F(∞) = 0
     else:
@@ -1046,24 +1180,10 @@ def _one_design(  # type: ignore[no-untyped-def]
             s += rhs[r, 0] * xss[r]
         itae = abs(s)
     of[F_YSS] = yss
-    of[F_RISE] = t90 - t10
-    of[F_T10] = t10
-    of[F_T90] = t90
-    of[F_SETTLING] = ts if not pending else nan
-    of[F_MAX] = mx
-    of[F_MAX_T] = mx_t
-    of[F_MIN] = mn
     of[F_ITAE] = itae
     of[F_ISE] = _ise(p, e) * yscale * yscale
-    of[F_T_END] = k * h
     of[F_SIGMA] = sigma
     of[F_RHO] = rho
-    of[F_BACK] = max(back, top)  # the limit y_ss closes the last retreat
-    of[F_REVERSE] = max(0.0, -vlow)
-    oi[I_REVERSALS] = int(zz[4])
-    oi[I_SETTLED] = 0 if pending else 1
-    oi[I_INTERVALS] = k
-    oi[I_EXTREMA] = next_
 
 
 @njit(parallel=True, cache=True)
@@ -1109,7 +1229,7 @@ def step_metrics(  # type: ignore[no-untyped-def]
     T = min(N, 4 * nthreads)
     for t in prange(T):
         WM = np.empty((11, n, n))
-        WV = np.empty((12, n))
+        WV = np.empty((13, n))
         WT = np.empty((2, JMAX + 1, n))
         WC = np.empty((3, JMAX + 1))
         npad = n if n == 6 else max(n, _NP)  # the paper's order runs unpadded
