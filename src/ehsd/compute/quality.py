@@ -49,8 +49,10 @@ __all__ = [
     "ReversalTol",
     "StepQuality",
     "check_reversal_tol",
+    "check_step_settings",
     "following_error",
     "plain_value",
+    "quality_from_slots",
     "step_quality",
     "tolerance_setting",
     "tolerance_text",
@@ -211,6 +213,100 @@ def plain_value(value: Any) -> Any:
     return v if math.isfinite(v) else None
 
 
+def check_step_settings(step: float, band: float | None = None) -> None:
+    """Check the settings of a step's figures.
+
+    Parameters
+    ----------
+    step
+        Step of the control voltage ΔU [V]: finite and non-zero.
+    band
+        Settling band as a fraction of ``|y_ss|``, in (0, 1); ``None`` for a response
+        without figures (nothing to check).
+
+    Raises
+    ------
+    ParameterError
+        Keyed ``band`` or ``step``, with the value.
+    """
+    if band is not None and not (
+        isinstance(band, (int, float)) and math.isfinite(band) and 0.0 < band < 1.0
+    ):
+        raise ParameterError("band", band, "a fraction in (0, 1)")
+    if not (math.isfinite(step) and step != 0.0):
+        raise ParameterError("step", step, "a finite, non-zero voltage")
+
+
+def quality_from_slots(
+    f: FloatArray,
+    iv: np.ndarray,
+    shape: tuple[int, ...],
+    band: float,
+    reversal_tol: ReversalTol,
+    step: float,
+) -> StepQuality:
+    """The step figures of a flat batch from the slots its kernel filled.
+
+    Parameters
+    ----------
+    f, iv
+        The float (N, :data:`ehsd.compute.kernels.N_FLOAT`) and integer
+        (N, :data:`ehsd.compute.kernels.N_INT`) slots of
+        :func:`ehsd.compute.kernels.step_metrics` (or of the sampled-data kernel, which
+        fills the same ones), N the batch's size.
+    shape
+        The batch's shape.
+    band, reversal_tol, step
+        The settings the slots were computed with (checked already; stored in the
+        result).
+
+    Returns
+    -------
+    StepQuality
+        The figures; an unresolved design (stable, no interval run) has ``steady_state``
+        only, an unstable one NaN figures and ``velocity_reversals`` = -1.
+    """
+    tol_abs, _ = check_reversal_tol(reversal_tol)
+    stable = iv[:, K.I_STABLE] == 1
+    yss = f[:, K.F_YSS]
+    mx, mn = f[:, K.F_MAX], f[:, K.F_MIN]
+    attained = mx >= 1.0
+    resolved = stable & (iv[:, K.I_INTERVALS] > 0)  # stable designs without figures ran no interval
+    peak = np.where(resolved, np.where(attained, mx, 1.0) * yss, np.nan)
+    peak_time = np.where(resolved, np.where(attained, f[:, K.F_MAX_T], np.inf), np.nan)
+    rev = np.where(resolved, iv[:, K.I_REVERSALS], -1)
+    travel = np.abs(yss)
+    back = np.where(resolved, f[:, K.F_BACK] * travel, np.nan)
+    reverse = np.where(resolved, f[:, K.F_REVERSE] * travel, np.nan)
+    char = np.where(stable, np.where(resolved, np.minimum(iv[:, K.I_REVERSALS], 2), 4), 3)
+
+    def r(a: np.ndarray) -> np.ndarray:
+        return a.reshape(shape)
+
+    return StepQuality(
+        stable=r(stable),
+        steady_state=r(yss),
+        rise_time=r(f[:, K.F_RISE]),
+        settling_time=r(f[:, K.F_SETTLING]),
+        overshoot_percent=r(np.where(stable, 100.0 * np.maximum(0.0, mx - 1.0), np.nan)),
+        undershoot_percent=r(np.where(stable, 100.0 * np.maximum(0.0, -mn) + 0.0, np.nan)),
+        peak=r(peak),
+        peak_time=r(peak_time),
+        velocity_reversals=r(rev),
+        max_back_travel=r(back),
+        max_reverse_speed=r(reverse),
+        itae=r(f[:, K.F_ITAE]),
+        ise=r(f[:, K.F_ISE]),
+        settled=r(iv[:, K.I_SETTLED] == 1),
+        t_end=r(f[:, K.F_T_END]),
+        intervals=r(iv[:, K.I_INTERVALS]),
+        band=float(band),
+        reversal_tol=reversal_tol if isinstance(reversal_tol, Relative) else tol_abs,
+        step=float(step),
+        _character=r(char),
+    )
+
+
 def step_quality(
     drive: DriveParameters,
     link: Link,
@@ -259,10 +355,7 @@ def step_quality(
     """
     # a zero reversal tolerance would count ever smaller wiggles of a decaying oscillation
     tol_abs, tol_rel = check_reversal_tol(reversal_tol)
-    if not (isinstance(band, (int, float)) and math.isfinite(band) and 0.0 < band < 1.0):
-        raise ParameterError("band", band, "a fraction in (0, 1)")
-    if not (math.isfinite(step) and step != 0.0):
-        raise ParameterError("step", step, "a finite, non-zero voltage")
+    check_step_settings(step, band)
     if refine < 1 or int(refine) != refine:
         raise ParameterError("refine", refine, "a whole number >= 1")
     shape, groups = structure_groups(drive, link)
@@ -313,44 +406,7 @@ def step_quality(
             done += n
             if progress is not None:
                 progress(done, size)
-    stable = iv[:, K.I_STABLE] == 1
-    yss = f[:, K.F_YSS]
-    mx, mn = f[:, K.F_MAX], f[:, K.F_MIN]
-    attained = mx >= 1.0
-    resolved = stable & (iv[:, K.I_INTERVALS] > 0)  # stable designs without figures ran no interval
-    peak = np.where(resolved, np.where(attained, mx, 1.0) * yss, np.nan)
-    peak_time = np.where(resolved, np.where(attained, f[:, K.F_MAX_T], np.inf), np.nan)
-    rev = np.where(resolved, iv[:, K.I_REVERSALS], -1)
-    travel = np.abs(yss)
-    back = np.where(resolved, f[:, K.F_BACK] * travel, np.nan)
-    reverse = np.where(resolved, f[:, K.F_REVERSE] * travel, np.nan)
-    char = np.where(stable, np.where(resolved, np.minimum(iv[:, K.I_REVERSALS], 2), 4), 3)
-
-    def r(a: np.ndarray) -> np.ndarray:
-        return a.reshape(shape)
-
-    return StepQuality(
-        stable=r(stable),
-        steady_state=r(yss),
-        rise_time=r(f[:, K.F_RISE]),
-        settling_time=r(f[:, K.F_SETTLING]),
-        overshoot_percent=r(np.where(stable, 100.0 * np.maximum(0.0, mx - 1.0), np.nan)),
-        undershoot_percent=r(np.where(stable, 100.0 * np.maximum(0.0, -mn) + 0.0, np.nan)),
-        peak=r(peak),
-        peak_time=r(peak_time),
-        velocity_reversals=r(rev),
-        max_back_travel=r(back),
-        max_reverse_speed=r(reverse),
-        itae=r(f[:, K.F_ITAE]),
-        ise=r(f[:, K.F_ISE]),
-        settled=r(iv[:, K.I_SETTLED] == 1),
-        t_end=r(f[:, K.F_T_END]),
-        intervals=r(iv[:, K.I_INTERVALS]),
-        band=float(band),
-        reversal_tol=reversal_tol if isinstance(reversal_tol, Relative) else tol_abs,
-        step=float(step),
-        _character=r(char),
-    )
+    return quality_from_slots(f, iv, shape, band, reversal_tol, step)
 
 
 def following_error(drive: DriveParameters, link: Link, *, rate: float = 1.0) -> FloatArray:

@@ -66,7 +66,6 @@ the command by :math:`T_s/2` on average, so the difference is :math:`O(T_s)`.
 from __future__ import annotations
 
 import contextlib
-import math
 from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import NamedTuple
@@ -82,10 +81,11 @@ from ehsd.compute.quality import (
     MIN_INTERVALS,
     REVERSAL_TOL,
     RHO_H,
-    Relative,
     ReversalTol,
     StepQuality,
     check_reversal_tol,
+    check_step_settings,
+    quality_from_slots,
 )
 from ehsd.compute.simulation import CHUNK
 from ehsd.errors import ParameterError
@@ -493,13 +493,6 @@ def _fixed_point(loop: SampledLoop, step: float) -> tuple[FloatArray, FloatArray
     return xp, xl, np.einsum("ni,ni->n", P.row("y"), xp)
 
 
-def _check_step_settings(step: float, band: float) -> None:
-    if not (isinstance(band, (int, float)) and math.isfinite(band) and 0.0 < band < 1.0):
-        raise ParameterError("band", band, "a fraction in (0, 1)")
-    if not (math.isfinite(step) and step != 0.0):
-        raise ParameterError("step", step, "a finite, non-zero voltage")
-
-
 def sampled_step_quality(
     drive: DriveParameters,
     link: Link,
@@ -545,7 +538,7 @@ def sampled_step_quality(
     (True, 0.0417)
     """
     tol_abs, tol_rel = check_reversal_tol(reversal_tol)
-    _check_step_settings(step, band)
+    check_step_settings(step, band)
     method = check_discretisation(method)
     shape, d, lk, ts = _flat_designs(drive, link, sample_time)
     size = ts.size
@@ -559,7 +552,7 @@ def sampled_step_quality(
             ll = lg.take(np.arange(start, start + sub.size), (idx.size,)) if lg.PARAMETERS else lg
             loop = _loop(dd, ll, ts[sub], method, bool(delay))
             _run(loop, float(step), float(band), tol_abs, tol_rel, f, iv, sub)
-    return _quality(f, iv, shape, float(band), reversal_tol, tol_abs, float(step))
+    return quality_from_slots(f, iv, shape, float(band), reversal_tol, float(step))
 
 
 def _run(
@@ -631,56 +624,6 @@ def _run(
     iv[where] = oi
 
 
-def _quality(
-    f: FloatArray,
-    iv: np.ndarray,
-    shape: tuple[int, ...],
-    band: float,
-    reversal_tol: ReversalTol,
-    tol_abs: float,
-    step: float,
-) -> StepQuality:
-    """The kernel's slots as a :class:`StepQuality` (as :func:`ehsd.step_quality` does)."""
-    stable = iv[:, K.I_STABLE] == 1
-    yss = f[:, K.F_YSS]
-    mx, mn = f[:, K.F_MAX], f[:, K.F_MIN]
-    attained = mx >= 1.0
-    resolved = stable & (iv[:, K.I_INTERVALS] > 0)
-    peak = np.where(resolved, np.where(attained, mx, 1.0) * yss, np.nan)
-    peak_time = np.where(resolved, np.where(attained, f[:, K.F_MAX_T], np.inf), np.nan)
-    rev = np.where(resolved, iv[:, K.I_REVERSALS], -1)
-    travel = np.abs(yss)
-    back = np.where(resolved, f[:, K.F_BACK] * travel, np.nan)
-    reverse = np.where(resolved, f[:, K.F_REVERSE] * travel, np.nan)
-    char = np.where(stable, np.where(resolved, np.minimum(iv[:, K.I_REVERSALS], 2), 4), 3)
-
-    def r(a: np.ndarray) -> np.ndarray:
-        return a.reshape(shape)
-
-    return StepQuality(
-        stable=r(stable),
-        steady_state=r(yss),
-        rise_time=r(f[:, K.F_RISE]),
-        settling_time=r(f[:, K.F_SETTLING]),
-        overshoot_percent=r(np.where(stable, 100.0 * np.maximum(0.0, mx - 1.0), np.nan)),
-        undershoot_percent=r(np.where(stable, 100.0 * np.maximum(0.0, -mn) + 0.0, np.nan)),
-        peak=r(peak),
-        peak_time=r(peak_time),
-        velocity_reversals=r(rev),
-        max_back_travel=r(back),
-        max_reverse_speed=r(reverse),
-        itae=r(f[:, K.F_ITAE]),
-        ise=r(f[:, K.F_ISE]),
-        settled=r(iv[:, K.I_SETTLED] == 1),
-        t_end=r(f[:, K.F_T_END]),
-        intervals=r(iv[:, K.I_INTERVALS]),
-        band=band,
-        reversal_tol=reversal_tol if isinstance(reversal_tol, Relative) else tol_abs,
-        step=step,
-        _character=r(char),
-    )
-
-
 @dataclass(frozen=True, eq=False)
 class SampledResponse:
     """Exact response of a batch of sampled-data designs on a time grid.
@@ -746,7 +689,7 @@ def sampled_step_response(
     0.25
     """
     method = check_discretisation(method)
-    _check_step_settings(step, 0.5)
+    check_step_settings(step)
     tt = np.asarray(t, dtype=np.float64)
     if tt.ndim != 1 or tt.size == 0 or not np.all(np.isfinite(tt)):
         raise ParameterError("t", f"an array of shape {tt.shape}", "a 1-D array of finite times")
