@@ -231,18 +231,23 @@ def on_compile(callback: Callable[[], None]) -> Iterator[None]:
 
 def dispatchers() -> dict[str, Any]:
     """The compiled functions of :mod:`ehsd.compute.kernels`, by name, and those of the
-    nonlinear drive's :mod:`ehsd.compute._nonlinear_kernel`, by ``_nonlinear_kernel.name``
-    (its private helpers share names with the linear kernels' own)."""
+    nonlinear drive's :mod:`ehsd.compute._nonlinear_kernel` and of the digital link's
+    :mod:`ehsd.compute._sampled_kernel`, by ``_nonlinear_kernel.name`` and
+    ``_sampled_kernel.name`` (their private helpers share names with the linear kernels'
+    own; the helpers the sampled kernel imports from :mod:`ehsd.compute.kernels` are
+    listed once, under their own name)."""
     from numba.core.registry import CPUDispatcher
 
-    from ehsd.compute import _nonlinear_kernel, kernels
+    from ehsd.compute import _nonlinear_kernel, _sampled_kernel, kernels
 
     found = {n: f for n, f in vars(kernels).items() if isinstance(f, CPUDispatcher)}
-    found.update(
-        (f"_nonlinear_kernel.{n}", f)
-        for n, f in vars(_nonlinear_kernel).items()
-        if isinstance(f, CPUDispatcher)
-    )
+    for module in (_nonlinear_kernel, _sampled_kernel):
+        prefix = module.__name__.rpartition(".")[2]
+        found.update(
+            (f"{prefix}.{n}", f)
+            for n, f in vars(module).items()
+            if isinstance(f, CPUDispatcher) and f.py_func.__module__ == module.__name__
+        )
     return found
 
 
@@ -256,7 +261,8 @@ def compile_all(progress: Callable[[str, int, int], None] | None = None) -> dict
 
     Runs each computation of :mod:`ehsd.compute` that calls a kernel on a small problem
     (the paper's drive with a real PD link and a lead-lag, a single design and a batch;
-    a small nonlinear step of the physical preset ``paper``), so that the compiled code
+    a small nonlinear step of the physical preset ``paper``; the digital real PD link's
+    figures and response), so that the compiled code
     lands in the cache (:data:`CACHE_DIR`) and a later run only loads it.  Kernels
     already in the cache load in a moment.
 
@@ -275,6 +281,7 @@ def compile_all(progress: Callable[[str, int, int], None] | None = None) -> dict
     from ehsd.compute.frequency import margins
     from ehsd.compute.nonlinear import nonlinear_step
     from ehsd.compute.quality import following_error, step_quality
+    from ehsd.compute.sampled import sampled_step_quality, sampled_step_response
     from ehsd.compute.simulation import step_response
     from ehsd.compute.stability import stability_limit
     from ehsd.model.links import LeadLag, RealPD
@@ -300,6 +307,15 @@ def compile_all(progress: Callable[[str, int, int], None] | None = None) -> dict
             )
             for method in ("rosenbrock", "dopri5")
         ],
+        "digital link": lambda: (
+            sampled_step_quality(drive, RealPD(k=6.0, T=0.04, T_in=1.17e-4), sample_time=1e-4),
+            sampled_step_response(
+                drive,
+                RealPD(k=6.0, T=0.04, T_in=1.17e-4),
+                np.linspace(0.0, 1e-3, 3),
+                sample_time=1e-4,
+            ),
+        ),
     }
     timings: dict[str, float] = {}
     for done, (stage, run) in enumerate(stages.items()):
