@@ -24,6 +24,7 @@ import importlib
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:  # the names for type checkers; at run time :func:`__getattr__` loads them
+    from ehsd.compute.costs import Costs, correction_costs, high_frequency_gain, static_stiffness
     from ehsd.compute.frequency import (
         Margins,
         bandwidth,
@@ -42,6 +43,15 @@ if TYPE_CHECKING:  # the names for type checkers; at run time :func:`__getattr__
         step_quality,
     )
     from ehsd.compute.reversal import REVERSAL_TOL, Relative
+    from ehsd.compute.sampled import (
+        DiscreteLink,
+        SampledLoop,
+        SampledResponse,
+        discretise,
+        sampled_loop,
+        sampled_step_quality,
+        sampled_step_response,
+    )
     from ehsd.compute.simulation import Response, forced_response, ramp_response, step_response
     from ehsd.compute.stability import StabilityLimit, stability_limit
     from ehsd.config.document import Config, config_from_dict, load_config, override
@@ -51,6 +61,7 @@ if TYPE_CHECKING:  # the names for type checkers; at run time :func:`__getattr__
     from ehsd.design.constraints import Constraints
     from ehsd.design.criterion import Criterion
     from ehsd.design.robust import PERCENTILES, RobustCheck, Tolerances, check_robust, sample_drives
+    from ehsd.design.sampling import SamplingStudy, sampling_study
     from ehsd.design.study import StudyResult, StudySettings, run_study
     from ehsd.design.sweep import SweepResult, sweep
     from ehsd.design.tuning import (
@@ -66,12 +77,18 @@ if TYPE_CHECKING:  # the names for type checkers; at run time :func:`__getattr__
         LINK_TYPES,
         PID,
         AccelerationFeedback,
+        AccelerationFeedbackCurrent,
+        BypassLeakage,
+        DynamicLeakage,
+        ElasticSupport,
         IdealPD,
         Lag,
         LeadLag,
         Link,
         NoLink,
+        PressureFeedback,
         RealPD,
+        SpoolDamper,
         VelocityFeedback,
         make_link,
     )
@@ -101,14 +118,20 @@ __all__ = [
     "PRESETS",
     "REVERSAL_TOL",
     "AccelerationFeedback",
+    "AccelerationFeedbackCurrent",
+    "BypassLeakage",
     "Candidate",
     "Choice",
     "Config",
     "ConfigError",
     "Constraints",
+    "Costs",
     "Criterion",
+    "DiscreteLink",
     "DriveParameters",
+    "DynamicLeakage",
     "EhsdError",
+    "ElasticSupport",
     "IdealPD",
     "Lag",
     "LeadLag",
@@ -121,10 +144,15 @@ __all__ = [
     "ParameterError",
     "ParetoFront",
     "PoleTable",
+    "PressureFeedback",
     "RealPD",
     "Relative",
     "Response",
     "RobustCheck",
+    "SampledLoop",
+    "SampledResponse",
+    "SamplingStudy",
+    "SpoolDamper",
     "StabilityLimit",
     "StateSpace",
     "StepQuality",
@@ -143,10 +171,13 @@ __all__ = [
     "closed_loop",
     "closed_loop_response",
     "config_from_dict",
+    "correction_costs",
     "criterion",
     "default_bounds",
+    "discretise",
     "following_error",
     "forced_response",
+    "high_frequency_gain",
     "load_config",
     "make_link",
     "margins",
@@ -158,7 +189,12 @@ __all__ = [
     "ramp_response",
     "run_study",
     "sample_drives",
+    "sampled_loop",
+    "sampled_step_quality",
+    "sampled_step_response",
+    "sampling_study",
     "stability_limit",
+    "static_stiffness",
     "step_quality",
     "step_response",
     "study_settings",
@@ -176,6 +212,7 @@ __version__ = "0.1.0"
 
 #: Where each public name is defined: module → names, in the order of the engineering.
 _EXPORTS: dict[str, tuple[str, ...]] = {
+    "ehsd.compute.costs": ("Costs", "correction_costs", "static_stiffness", "high_frequency_gain"),
     "ehsd.compute.frequency": (
         "Margins",
         "bandwidth",
@@ -194,6 +231,15 @@ _EXPORTS: dict[str, tuple[str, ...]] = {
         "step_quality",
     ),
     "ehsd.compute.reversal": ("REVERSAL_TOL", "Relative"),
+    "ehsd.compute.sampled": (
+        "DiscreteLink",
+        "SampledLoop",
+        "SampledResponse",
+        "discretise",
+        "sampled_loop",
+        "sampled_step_quality",
+        "sampled_step_response",
+    ),
     "ehsd.compute.simulation": ("Response", "forced_response", "ramp_response", "step_response"),
     "ehsd.compute.stability": ("StabilityLimit", "stability_limit"),
     "ehsd.config.document": ("Config", "config_from_dict", "load_config", "override"),
@@ -209,6 +255,7 @@ _EXPORTS: dict[str, tuple[str, ...]] = {
         "check_robust",
         "sample_drives",
     ),
+    "ehsd.design.sampling": ("SamplingStudy", "sampling_study"),
     "ehsd.design.study": ("StudyResult", "StudySettings", "run_study"),
     "ehsd.design.sweep": ("SweepResult", "sweep"),
     "ehsd.design.tuning": (
@@ -224,12 +271,18 @@ _EXPORTS: dict[str, tuple[str, ...]] = {
         "LINK_TYPES",
         "PID",
         "AccelerationFeedback",
+        "AccelerationFeedbackCurrent",
+        "BypassLeakage",
+        "DynamicLeakage",
+        "ElasticSupport",
         "IdealPD",
         "Lag",
         "LeadLag",
         "Link",
         "NoLink",
+        "PressureFeedback",
         "RealPD",
+        "SpoolDamper",
         "VelocityFeedback",
         "make_link",
     ),
