@@ -94,3 +94,40 @@ def test_a_drive_without_mass_leaves_the_hydraulic_kinds_out() -> None:
 def test_high_frequency_gain_of_the_tuned_lead_lag() -> None:
     link = ehsd.LeadLag(k=5.726, T_1=0.01102, T_2=0.004637)
     assert float(high_frequency_gain(link)) == pytest.approx(5.726 * 0.01102 / 0.004637)
+
+
+def test_tune_says_what_the_tuned_design_costs(capsys: pytest.CaptureFixture[str]) -> None:
+    status, out, _ = run(capsys, "tune", "--T-in", "0.117 ms", "--json")
+    assert status == 0
+    record = json.loads(out)
+    k = record["link"]["k"]
+    K_ce, _ = DRIVE.hydraulics()
+    F2D = DRIVE.F**2 * DRIVE.D_EHSD
+    assert record["costs"]["tuned"]["static_stiffness"] == pytest.approx(F2D * k / K_ce, rel=1e-9)
+    assert record["costs"]["uncorrected"]["static_stiffness"] == pytest.approx(F2D / K_ce, rel=1e-9)
+    T, T_in = record["link"]["T"], record["link"]["T_in"]
+    assert record["costs"]["tuned"]["noise_gain"] == pytest.approx(T / T_in, rel=1e-12)
+    status, out, _ = run(capsys, "tune")
+    assert status == 0 and "What it costs" in out and "static stiffness" in out
+
+
+def test_the_costs_section_sets_the_load_step_and_the_noise_band(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = tmp_path / "c.toml"
+    path.write_text('[costs]\nload_step = "5 kN"\nnoise_bandwidth = "200 Hz"\n', encoding="utf-8")
+    status, out, _ = run(capsys, "tune", str(path), "--T-in", "0.117 ms", "--json")
+    assert status == 0
+    record = json.loads(out)
+    link = ehsd.make_link("real-pd", **{k: v for k, v in record["link"].items() if k != "type"})
+    direct = correction_costs(DRIVE, link, load_step=5000.0, noise_bandwidth=200.0).record()
+    got = record["costs"]["tuned"]
+    assert got["load_step"] == 5000.0 and got["noise_bandwidth"] == 200.0
+    assert got["load_peak_deflection"] == pytest.approx(direct["load_peak_deflection"], rel=1e-12)
+    assert got["noise_current"] == pytest.approx(direct["noise_current"], rel=1e-12)
+    path.write_text('[costs]\nload_step = "-1 kN"\n', encoding="utf-8")
+    status, _, err = run(capsys, "tune", str(path))
+    assert status == 2 and "costs.load_step = '-1 kN': expected a value > 0" in err
+    path.write_text('[costs]\nload = "1 kN"\n', encoding="utf-8")
+    status, _, err = run(capsys, "tune", str(path))
+    assert status == 2 and "costs.load: unknown key" in err

@@ -29,7 +29,7 @@ from ehsd.cli.options import (
 from ehsd.cli.output import console, note, paragraph, print_json, stage_bar
 from ehsd.compute.metrics import OBJECTIVE_LABELS
 from ehsd.config import requests
-from ehsd.config.sections import criterion, tolerances, tune_settings
+from ehsd.config.sections import cost_settings, criterion, tolerances, tune_settings
 from ehsd.errors import ConfigError
 from ehsd.model.links import LINK_TYPES  # the kinds of ehsd.KINDS, in their order
 from ehsd.report.files import check_output_directory
@@ -312,6 +312,7 @@ def choose(
         _choose_nonlinear(cfg, chosen, constraints, t_in, chosen_seed, target, quiet, json_out)
         return
     extra: dict[str, Any] = {"robust_samples": samples} if samples is not None else {}
+    extra.update(cost_settings(cfg))  # load_step, noise_bandwidth
     with stage_bar(not quiet and sys.stderr.isatty(), "choose") as bar:
 
         def stage(kind: str, done: int, total: int) -> None:

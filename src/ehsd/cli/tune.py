@@ -29,13 +29,13 @@ from ehsd.cli.options import (
     with_limits,
 )
 from ehsd.cli.output import console, print_json, progress_bar, spinner
-from ehsd.compute.metrics import DEFAULT_OBJECTIVE, LIMITS, OBJECTIVE_LABELS, in_view
+from ehsd.compute.metrics import DEFAULT_OBJECTIVE, LIMITS, METRIC, OBJECTIVE_LABELS, in_view
 from ehsd.config import requests
-from ehsd.config.sections import criterion, tune_settings
+from ehsd.config.sections import cost_settings, criterion, tune_settings
 from ehsd.design.physical_tuning import NonlinearTuneResult
 from ehsd.errors import ConfigError
 from ehsd.report.files import check_output_directory
-from ehsd.report.text import fmt, parameters_text
+from ehsd.report.text import fmt, parameters_text, table_number
 from ehsd.report.tuning import PARETO_DIRECTORY, write_pareto
 
 __all__ = ["tune"]
@@ -122,6 +122,22 @@ def _parameters_table(link: ehsd.Link, bounds: Mapping[str, tuple[float, float]]
     return params
 
 
+def record_costs(
+    cfg: ehsd.Config, result: ehsd.TuneResult
+) -> tuple[dict[str, Any], dict[str, Any]] | None:
+    """What the tuned and the uncorrected design cost (:mod:`ehsd.compute.costs`), or
+    None where the tuned design is unstable."""
+    from ehsd.compute.costs import correction_costs
+
+    if not bool(result.quality.stable):
+        return None
+    opts: dict[str, Any] = {"step": cfg.step, "band": cfg.band, **cost_settings(cfg)}
+    return (
+        correction_costs(cfg.drive, result.link, **opts).record(),
+        correction_costs(cfg.drive, ehsd.NoLink(), **opts).record(),
+    )
+
+
 def _print(
     cfg: ehsd.Config,
     result: ehsd.TuneResult,
@@ -188,6 +204,25 @@ def _print(
             f"{ratio} (settling time "
             f"{fmt(base_rec['settling_time'], 4)} s → {fmt(tuned_rec['settling_time'], 4)} s)"
         )
+    costs = record_costs(cfg, result)
+    if costs is not None:
+        from ehsd.compute.costs import COST_UNITS
+
+        tuned_c, base_c = costs
+        cost = Table(title="What it costs", title_justify="left", box=box.SIMPLE_HEAD)
+        for head, justify in (("figure", "left"), ("tuned", "right"), ("uncorrected", "right")):
+            cost.add_column(head, justify=justify)  # type: ignore[arg-type]
+        cost.add_column("unit")
+        for name, (unit, factor) in COST_UNITS.items():
+            if name == "load_final_deflection":
+                continue
+            cost.add_row(
+                METRIC[name].label,
+                table_number(tuned_c[name] * factor, 3),
+                table_number(base_c[name] * factor, 3),
+                unit or "-",
+            )
+        out.print(cost)
     mg = result.margins
     out.print(
         f"margins: phase {fmt(mg['phase_margin_deg'], 4)}° at "
@@ -591,7 +626,20 @@ def tune(
             **extra,
         )
     if json_out:
-        print_json(result.to_dict())
+        from ehsd.compute.quality import plain_value
+
+        costs = record_costs(cfg, result)
+        print_json(
+            {
+                **result.to_dict(),
+                "costs": None
+                if costs is None
+                else {
+                    "tuned": {k: plain_value(v) for k, v in costs[0].items()},
+                    "uncorrected": {k: plain_value(v) for k, v in costs[1].items()},
+                },
+            }
+        )
     elif not quiet or not result.feasible:
         _print(
             cfg,

@@ -25,6 +25,7 @@ from ehsd.model.links import LINK_TYPES
 from ehsd.model.parameters import DRIVE_UNITS
 
 __all__ = [
+    "cost_settings",
     "criterion",
     "limit_value",
     "margin_value",
@@ -517,3 +518,43 @@ def criterion(config: Config) -> Criterion | None:
     except ParameterError as exc:
         shown = table if exc.key == "criterion" else exc.value
         raise reader.invalid(exc.key, shown, exc.expected) from None
+
+
+# --------------------------------------------------------------------------- [costs]
+
+
+def cost_settings(config: Config) -> dict[str, float]:
+    """The ``[costs]`` section: how the costs of a correction are measured
+    (:func:`ehsd.compute.costs.correction_costs`), as keyword arguments.
+
+    Both keys are optional::
+
+        [costs]
+        load_step = "1 kN"          # the step of the load force of the load response
+        noise_bandwidth = "1 kHz"   # the gauge's white noise is white up to here
+
+    Raises
+    ------
+    ConfigError
+        One line naming the dotted key, the value as written and what is expected.
+
+    Examples
+    --------
+    >>> from ehsd.config.document import config_from_dict
+    >>> cost_settings(config_from_dict({"costs": {"load_step": "5 kN"}}))
+    {'load_step': 5000.0}
+    """
+    reader = Reader(config.source)
+    table = reader.section(config.raw, "costs")
+    if table is None:
+        return {}
+    units = {"load_step": "N", "noise_bandwidth": "Hz"}
+    reader.check_keys(table, "costs", units)
+    out: dict[str, float] = {}
+    for name, raw in table.items():
+        value = reader.quantity(f"costs.{name}", raw, units[name])
+        if not (math.isfinite(value) and value > 0):
+            example = "'1 kN'" if name == "load_step" else "'1 kHz'"
+            raise reader.invalid(f"costs.{name}", raw, f"a value > 0, e.g. {example}")
+        out[name] = value
+    return out
