@@ -388,8 +388,12 @@ def test_warmup_reports_the_cache(capsys: pytest.CaptureFixture[str]) -> None:
         "margins",
         "ramp error",
         "nonlinear step",
+        "digital link",
     }
     assert {"_nonlinear_kernel.integrate", "_nonlinear_kernel.integrate_rosenbrock"} <= set(
+        d["kernels"]
+    )
+    assert {"_sampled_kernel.sampled_metrics", "_sampled_kernel.sampled_response"} <= set(
         d["kernels"]
     )
     status, out, err = run(capsys, "warmup")

@@ -215,6 +215,12 @@ def static_stiffness(drive: DriveParameters, link: Link) -> FloatArray:
     designs, ``inf`` where the loop holds its position against any force (an integrator in
     the link).
 
+    Parameters
+    ----------
+    drive, link
+        The designs; their shapes broadcast together (the drive needs its mass,
+        :attr:`ehsd.DriveParameters.m`; NaN without it).
+
     Examples
     --------
     >>> from ehsd import preset, RealPD
