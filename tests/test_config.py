@@ -268,7 +268,7 @@ UNKNOWN = [
     (
         "[output]\n",
         "output: unknown section; expected one of drive, link, input, quality, study, "
-        "criterion, tolerances, tune",
+        "criterion, tolerances, tune, costs",
     ),
     ("k_eb = 1\n", "k_eb: unknown top-level key; put it under [drive]"),
     (
