@@ -320,3 +320,26 @@ def test_bad_cost_arguments() -> None:
     ):
         with pytest.raises(ehsd.ParameterError, match=key):
             correction_costs(DRIVE, ehsd.NoLink(), **kwargs)  # type: ignore[arg-type]
+
+
+def test_the_acceleration_feedbacks_injection_point_is_a_config_option() -> None:
+    from ehsd.config.document import config_from_dict
+
+    table = {"type": "acceleration-fb", "k_a": 0.02, "T_a": "3 ms", "k": 2}
+    for point, cls in (("input", AccelerationFeedback), ("current", AccelerationFeedbackCurrent)):
+        link = config_from_dict({"link": {**table, "injection": point}}).link
+        assert type(link) is cls and link.point == point
+    assert type(config_from_dict({"link": table}).link) is AccelerationFeedback
+    # after the winding the feedback skips T_cw: another loop, the same static stiffness
+    a, b = (
+        AccelerationFeedback(k_a=0.02, T_a=0.003, k=2.0),
+        AccelerationFeedbackCurrent(k_a=0.02, T_a=0.003, k=2.0),
+    )
+    assert abs(hand_W(a, 60j) - hand_W(b, 60j)) > 1e-3 * abs(hand_W(a, 60j))
+    assert float(static_stiffness(DRIVE, a)) == pytest.approx(float(static_stiffness(DRIVE, b)))
+    for bad, needle in (
+        ({**table, "injection": "flow"}, "link.injection = 'flow': expected 'input' or 'current'"),
+        ({"type": "real-pd", "k": 1, "T": 0, "injection": "current"}, "only acceleration-fb"),
+    ):
+        with pytest.raises(ehsd.ConfigError, match=needle):
+            config_from_dict({"link": bad})

@@ -119,6 +119,11 @@ def reversal_tolerance(key: str, value: object) -> ReversalTol:
     return to_si(key, text, "m")
 
 
+#: ``[link] injection`` of the kinds that have one: the point's name to the kind.
+_INJECTION: dict[str, dict[str, str]] = {
+    "acceleration-fb": {"input": "acceleration-fb", "current": "acceleration-fb-current"},
+}
+
 #: The keys of ``[link]`` that make the link digital (:class:`ehsd.design.sampling.Sampling`).
 SAMPLING_KEYS = ("sample_time", "discretisation", "delay")
 
@@ -460,6 +465,20 @@ class Reader:
             if isinstance(kind, str):
                 expected += did_you_mean(kind, LINK_TYPES, fallback=False)
             raise self.invalid("link.type", kind, expected)
+        if "injection" in table:
+            # the acceleration feedback's injection point: its two kinds
+            point = table["injection"]
+            choices = _INJECTION.get(kind)
+            if choices is None:
+                with_point = ", ".join(sorted(_INJECTION))
+                raise self.error(
+                    f"link.injection: unknown key for {kind}; only {with_point} has an "
+                    "injection point"
+                )
+            if point not in choices:
+                raise self.invalid("link.injection", point, " or ".join(map(repr, choices)))
+            kind = choices[point]
+            table = {k: v for k, v in table.items() if k != "injection"}
         units = LINK_TYPES[kind].UNITS
         extra = [k for k in table if k != "type" and k not in SAMPLING_KEYS]
         if not units and extra:
