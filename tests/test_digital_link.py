@@ -136,9 +136,16 @@ def test_the_study_has_the_sampling_section(tmp_path: Path) -> None:
     assert 0 < r.sampling.ratio < 2 and math.isfinite(r.sampling.threshold)
     summary = r.summary()["sampling"]
     assert summary["threshold"] == r.sampling.threshold
+    # the study also says what the configured link costs (compute.costs, called directly)
+    from ehsd.compute.costs import correction_costs
+
+    costs = r.summary()["costs"]["corrected"]
+    direct = correction_costs(DRIVE, ehsd.RealPD(k=6, T=0.04)).record()
+    assert costs["static_stiffness"] == pytest.approx(direct["static_stiffness"], rel=1e-12)
     path = write_study(r, tmp_path / "study")
     html = (path / "report.html").read_text(encoding="utf-8")
     assert 'id="sampling"' in html and "The digital link: its sample time" in html
+    assert "what it costs" in html and "static stiffness [N/µm]" in html
     assert (path / "data" / "sampling_T_s.csv").is_file()
     assert (path / "figures" / "sampling_T_s.png").is_file()
     # a feedback kind has no digital form: no section

@@ -26,6 +26,7 @@ from typing import Any
 
 import numpy as np
 
+from ehsd.compute.costs import correction_costs
 from ehsd.compute.frequency import Margins, bandwidth, bode_data, margins
 from ehsd.compute.quality import (
     CHARACTERS,
@@ -331,6 +332,9 @@ class StudyResult:
     sampling
         The digital link against its sample time (the twin of ``inertia``), or None
         where the link is no series link.
+    costs
+        What the uncorrected and the corrected drive cost (two records of
+        :meth:`ehsd.compute.costs.Costs.record`; NaN where a design is unstable).
     """
 
     drive: DriveParameters
@@ -353,6 +357,7 @@ class StudyResult:
     frequency: FrequencyStudy
     amplitude: AmplitudeStudy | None = None
     sampling: SamplingStudy | None = None
+    costs: tuple[dict[str, Any], dict[str, Any]] | None = None
 
     def summary(self) -> dict[str, Any]:
         """JSON-ready summary (plain floats, ``None`` for inf/nan), deterministic."""
@@ -396,6 +401,12 @@ class StudyResult:
             },
             "amplitude": None if self.amplitude is None else self.amplitude.record(),
             "sampling": None if self.sampling is None else self.sampling.to_dict(),
+            "costs": None
+            if self.costs is None
+            else {
+                name: {k: plain_value(v) for k, v in record.items()}
+                for name, record in zip(("baseline", "corrected"), self.costs, strict=True)
+            },
         }
 
 
@@ -547,6 +558,10 @@ def run_study(
     )
     ts_b, ts_c = float(base_q.settling_time), float(corr_q.settling_time)
     speedup = ts_b / ts_c if (bool(corr_q.stable) and ts_c > 0) else math.nan
+    costs = (
+        correction_costs(drive, NoLink(), step=step, band=band).record(),
+        correction_costs(drive, link, step=step, band=band).record(),
+    )
 
     tick(1)
     k_family = _family(
@@ -636,6 +651,7 @@ def run_study(
         freq,
         amplitude,
         digital,
+        costs,
     )
 
 

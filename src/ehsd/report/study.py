@@ -503,6 +503,27 @@ def _inertia(r: StudyResult) -> SimpleNamespace:
     )
 
 
+def _costs_table(r: StudyResult) -> Table | None:
+    """What the uncorrected and the corrected drive cost, in an engineer's units."""
+    from ehsd.compute.costs import COST_UNITS
+
+    if r.costs is None:
+        return None
+    base, corrected = r.costs
+    rows = []
+    for name, (unit, factor) in COST_UNITS.items():
+        if name == "load_final_deflection":
+            continue
+        rows.append(
+            [
+                f"{METRIC[name].label} [{unit or '-'}]",
+                table_number(base[name] * factor, 3),
+                table_number(corrected[name] * factor, 3),
+            ]
+        )
+    return Table(["what it costs", "uncorrected", "corrected"], rows, [False, True, True])
+
+
 def _sampling(r: StudyResult) -> SimpleNamespace | None:
     st = r.sampling
     if st is None:
@@ -864,6 +885,8 @@ def report_html(
         tf=_tf(r),
         figures=SimpleNamespace(**figures),
         baseline_table=baseline_table,
+        costs_table=_costs_table(r),
+        mass=plain_number(float(r.drive.m)),
         speedup=sig(r.speedup) if math.isfinite(r.speedup) else "",
         k_table=_family_table(kf),
         T_k=T_k,
