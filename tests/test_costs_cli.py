@@ -70,16 +70,33 @@ def test_choose_shows_and_writes_what_each_kind_costs(
 
 
 def test_the_deciding_cost_is_the_runner_ups_worst_ratio() -> None:
+    # real PD first, the transient leak 1 % slower with 0.58 of its stiffness (0.0635 s
+    # against 0.0644 s; 28.5 against 16.5 N/µm): the stiffness decides, not the speed
     c = ehsd.choose(DRIVE, kinds=("none", "real-pd", "dynamic-leakage"))
-    best, second = c.ranking[0], c.ranking[1]
-    ratios = {
-        "its speed": float(second.quality.settling_time) / float(best.quality.settling_time),
-        "the stiffness": best.costs["static_stiffness"] / second.costs["static_stiffness"],
-        "the noise": second.costs["noise_current"] / best.costs["noise_current"],
-        "the valve current": second.costs["valve_peak_current"] / best.costs["valve_peak_current"],
-    }
-    decider = max(ratios, key=lambda k: ratios[k])
-    assert f"{decider} decides" in c.recommendation()
+    assert [r.kind for r in c.ranking[:2]] == ["real-pd", "dynamic-leakage"]
+    S = [r.costs["static_stiffness"] for r in c.ranking[:2]]
+    assert S[0] / S[1] > 1.5
+    assert "the stiffness decides" in c.recommendation()
+    # two kinds tuned to the same design (the PID with k_i = 0 is the real PD) differ
+    # by nothing that decides
+    same = ehsd.choose(DRIVE, kinds=("real-pd", "pid"))
+    assert "the two are equivalent" in same.recommendation()
+    assert "decides" not in same.recommendation()
+
+
+def test_an_integrator_holds_any_force_and_the_sentence_says_so() -> None:
+    from ehsd.design.constraints import Constraints
+
+    c = ehsd.choose(
+        DRIVE,
+        kinds=("none", "pid", "real-pd"),
+        objective="itae",
+        constraints=Constraints(max_overshoot=20.0, max_reversals=None),  # type: ignore[arg-type]
+    )
+    pid = next(r for r in c.ranking if r.kind == "pid")
+    assert float(pid.link.k_i) > 0 and pid.costs["static_stiffness"] == math.inf  # type: ignore[attr-defined]
+    text = c.recommendation()
+    assert "any constant" in text and "nan" not in text and "inf" not in text
 
 
 def test_a_drive_without_mass_leaves_the_hydraulic_kinds_out() -> None:
@@ -131,3 +148,18 @@ def test_the_costs_section_sets_the_load_step_and_the_noise_band(
     path.write_text('[costs]\nload = "1 kN"\n', encoding="utf-8")
     status, _, err = run(capsys, "tune", str(path))
     assert status == 2 and "costs.load: unknown key" in err
+
+
+def test_the_noise_gain_constrains_the_nonlinear_tuner_too() -> None:
+    from ehsd.compute.costs import noise_gain
+    from ehsd.design.constraints import Constraints
+    from ehsd.design.physical_tuning import tune_nonlinear
+    from ehsd.model.physical import physical_preset
+
+    physical = physical_preset("paper")
+    free = tune_nonlinear(physical, "real-pd", fixed={"T_in": 1.17e-4})
+    assert float(noise_gain(free.link)) > 60  # unconstrained, the optimum passes more
+    r = tune_nonlinear(
+        physical, "real-pd", fixed={"T_in": 1.17e-4}, constraints=Constraints(max_noise_gain=20)
+    )
+    assert r.feasible and float(noise_gain(r.link)) <= 20 * (1 + 1e-9)

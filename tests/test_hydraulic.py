@@ -174,9 +174,9 @@ def test_static_stiffness_closed_forms() -> None:
     }
     for name, (link, expected) in cases.items():
         assert float(static_stiffness(DRIVE, link)) == pytest.approx(expected, rel=1e-9), name
-    # the paper's drive with k = 6: D k m/(2 ζ_c T_c) = 33.8 N/µm
-    S6 = 6 * DRIVE.D_EHSD * DRIVE.m / (2 * 0.25 * 2.62e-3)
-    assert S6 * 1e-6 == pytest.approx(33.76, abs=0.01)
+    # the paper's drive with k = 6: D k m/(2 ζ_c T_c), from the paper's numbers and m
+    S6 = 6 * (1.754 * 5.16e-4 * 108 / 9.15e-3) * 690.0 / (2 * 0.25 * 2.62e-3)
+    assert float(static_stiffness(DRIVE, ehsd.RealPD(k=6.0, T=0.04))) == pytest.approx(S6)
     # an integrator in the link holds any force
     pid = ehsd.PID(k_p=2.0, k_i=5.0, k_d=0.0)
     assert float(static_stiffness(DRIVE, pid)) == math.inf
@@ -211,16 +211,17 @@ def test_load_step_response_against_a_partial_fraction_solution() -> None:
     assert float(costs.load_peak_deflection) == pytest.approx(deflection.max(), rel=1e-5)
 
 
-def test_peak_current_and_flow_against_the_nonlinear_free_response() -> None:
-    # the real PD on the 27 V step asks the valve for ~200 A: the paper's drive saturates
+def test_peak_current_and_flow_against_a_dense_modal_solution() -> None:
+    # independent of the kernel: the response from the eigenvectors on 300 001 points
     link = ehsd.RealPD(k=6.0, T=0.04, T_in=1.17e-4)
     c = correction_costs(DRIVE, link)
     io = loop_io(DRIVE, link)
-    # the initial current jump of a real PD: k_eb·T/T_in·27 V filtered by the winding
-    assert float(c.valve_peak_current) > 100.0
-    assert float(c.valve_peak_flow) == pytest.approx(
-        float(np.max(np.abs(_sampled(io, "flow")))) * 27.0, rel=1e-6
-    )
+    for name, out in (("valve_peak_current", "current"), ("valve_peak_flow", "flow")):
+        dense = float(np.max(np.abs(_sampled(io, out)))) * 27.0
+        assert float(getattr(c, name)) == pytest.approx(dense, rel=1e-6), name
+    # the real PD on the 27 V step asks the valve for about 220 A (the paper's drive
+    # saturates long before: the physical preset's valve is rated 1 A)
+    assert 150.0 < float(c.valve_peak_current) < 300.0
 
 
 def _sampled(io: Any, out: str) -> np.ndarray:
@@ -257,6 +258,13 @@ def test_high_frequency_gain_closed_forms() -> None:
         pytest.approx(2.0 + 0.1 / 0.01)
     )
     assert float(high_frequency_gain(BypassLeakage(C_b=1e-10, k=3.0))) == 3.0
+    # a lag has no gain at high frequency; its noise gain is its static gain k
+    from ehsd.compute.costs import noise_gain
+
+    lag = ehsd.Lag(k=2.14, T=2.9e-6)
+    assert float(high_frequency_gain(lag)) == 0.0 and float(noise_gain(lag)) == 2.14
+    assert float(noise_gain(ehsd.RealPD(k=6, T=0.04, T_in=1e-4))) == pytest.approx(400.0)
+    assert float(noise_gain(ehsd.PID(k_p=2.0, k_i=1.0, k_d=0.1, T_f=0.01))) == pytest.approx(12.0)
     batch = high_frequency_gain(ehsd.RealPD(k=6, T=np.array([0.01, 0.04]), T_in=1e-4))
     np.testing.assert_allclose(batch, [100.0, 400.0])
 
@@ -300,6 +308,8 @@ def test_a_drive_without_mass_names_the_missing_value() -> None:
     assert bool(ehsd.step_quality(light, SpoolDamper(zeta_d=0.5)).stable)
     c = correction_costs(light, ehsd.RealPD(k=2.0, T=0.01))
     assert math.isnan(float(c.static_stiffness)) and float(c.valve_peak_current) > 0
+    for name in ("load_peak_deflection", "load_final_deflection", "load_recovery_time"):
+        assert math.isnan(float(getattr(c, name))), name
 
 
 def test_costs_in_a_batch_equal_one_by_one() -> None:

@@ -344,7 +344,7 @@ def choose(
         )
         if bar is not None:
             bar("writing", len(chosen), len(chosen) + 1)
-        path = write_choice(result, target, force=True)
+        path = write_choice(result, target, force=True, mass_assumed=cfg.mass_assumed)
     if json_out:
         print_json({**result.to_dict(), "directory": str(path)})
     elif not quiet or not result.best.feasible:

@@ -24,8 +24,9 @@ The figures (per design, batched):
   its final value);
 * the peak current and flow on the configured step of the control voltage;
 * the RMS valve current per RMS gauge noise, for white noise over ``[0, B]`` Hz;
-* the link's high-frequency gain :math:`|W_c(j\infty)|`, the factor by which the link
-  passes the gauge's fast noise (a real PD: :math:`T/T_{in}`; an ideal PD: infinite).
+* the link's noise gain: its high-frequency gain :math:`|W_c(j\infty)|`, the factor by
+  which it passes the gauge's fast noise (a real PD: :math:`T/T_{in}`; an ideal PD:
+  infinite), or its static gain where that is larger (a lag).
 
 Responses are exact at the samples (the matrix exponential of the compiled kernel of
 :func:`ehsd.compute.simulation.forced_response`) on a grid of :data:`SAMPLES` samples; a
@@ -64,6 +65,7 @@ __all__ = [
     "correction_costs",
     "high_frequency_gain",
     "loop_io",
+    "noise_gain",
     "static_stiffness",
 ]
 
@@ -209,6 +211,30 @@ def high_frequency_gain(link: Link) -> FloatArray:
     return out.reshape(link.shape) if link.shape else np.float64(out[0])  # type: ignore[return-value]
 
 
+def noise_gain(link: Link) -> FloatArray:
+    r"""The largest gain the link has for the gauge's noise: the larger of
+    :func:`high_frequency_gain` and its static gain :math:`|W_c(0)|` (where finite).
+
+    For the links of ehsd, whose gain is monotone in frequency, this is the largest gain
+    at any frequency but the low ones of an integrator: a real PD's :math:`T/T_{in}`, a
+    lead-lag's :math:`kT_1/T_2`, a lag's (or a proportional link's) :math:`k`, a PID's
+    :math:`k_p + k_d/T_f`.
+
+    Examples
+    --------
+    >>> from ehsd import RealPD, Lag
+    >>> float(noise_gain(RealPD(k=6, T=0.04, T_in=1e-4))), float(noise_gain(Lag(k=2, T=0.1)))
+    (400.0, 2.0)
+    """
+    high = np.asarray(high_frequency_gain(link), dtype=float)
+    num, den = link.polynomials()
+    with np.errstate(divide="ignore", invalid="ignore"):
+        static = np.abs(num[..., -1] / den[..., -1])
+    static = np.where(np.isfinite(static), static, 0.0)
+    out = np.maximum(high, np.broadcast_to(static, np.shape(high)))
+    return out if np.ndim(out) else np.float64(out)  # type: ignore[return-value]
+
+
 def static_stiffness(drive: DriveParameters, link: Link) -> FloatArray:
     r"""Static stiffness :math:`S = -\Delta F_L/\Delta y` [N/m] of each design against a load
     force (the closed loop's DC gain from :math:`F_L` to :math:`y`); NaN for unstable
@@ -277,7 +303,7 @@ class Costs:
     noise_current
         RMS valve current per RMS gauge noise, white over :attr:`noise_bandwidth` [A/m].
     noise_gain
-        The link's high-frequency gain (:func:`high_frequency_gain`) [-].
+        The link's largest gain for the gauge's noise (:func:`noise_gain`) [-].
     """
 
     static_stiffness: FloatArray
@@ -379,7 +405,9 @@ def correction_costs(
         # the first sample after the last one off the band
         last = SAMPLES - 1 - np.argmax(off[:, ::-1], axis=1)
         after = np.minimum(last + 1, SAMPLES - 1) * h
-        cols["load_recovery_time"][idx] = np.where(off.any(axis=1), after, 0.0)
+        recovered = np.where(off.any(axis=1), after, 0.0)
+        defined = np.isfinite(final) & np.isfinite(peak)  # no mass: no load response
+        cols["load_recovery_time"][idx] = np.where(defined, recovered, np.nan)
         # the valve on the step of the control voltage
         valve = _responses(io, "U", ("current", "flow"), h) * step
         cols["valve_peak_current"][idx] = _peak(np.abs(valve[:, 0]), h)[0]
@@ -388,7 +416,7 @@ def correction_costs(
         for name in cols:
             if name != "noise_gain":
                 cols[name][idx[~ok]] = np.nan
-    cols["noise_gain"] = np.broadcast_to(high_frequency_gain(link), shape).ravel().astype(float)
+    cols["noise_gain"] = np.broadcast_to(noise_gain(link), shape).ravel().astype(float)
 
     def r(a: FloatArray) -> FloatArray:
         return a.reshape(shape)

@@ -561,7 +561,8 @@ _METRICS = (
         "",
         r"|W_c(j\infty)|",
         "The link's high-frequency gain lim |W_c(jω)|, ω → ∞: the factor by which it passes "
-        "the gauge's fast noise to the winding (a real PD: T/T_in; an ideal PD: ``inf``).",
+        "the gauge's fast noise to the winding (a real PD: T/T_in; an ideal PD: ``inf``); "
+        "its static gain |W_c(0)| where that is larger (a lag k/(Ts + 1): k).",
         "cost",
         digits=3,
         views=_views("rank"),

@@ -251,6 +251,15 @@ class Config:
         except ParameterError as exc:
             raise ParameterError("quality.reversal_tol", exc.value, exc.expected) from None
 
+    @property
+    def mass_assumed(self) -> bool:
+        """The drive's moving mass comes from its preset, not from the file or a physical
+        drive (the paper gives none: the preset's is an assumption)."""
+        if self.physical is not None or not float(self.drive.m) > 0:
+            return False
+        table = self.raw.get("drive")
+        return not (isinstance(table, Mapping) and "m" in table)
+
 
 # --------------------------------------------------------------------------- messages
 

@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ehsd.compute.costs import LOAD_STEP, NOISE_BANDWIDTH, correction_costs
+from ehsd.compute.costs import COST_UNITS, LOAD_STEP, NOISE_BANDWIDTH, correction_costs
 from ehsd.compute.frequency import margins
 from ehsd.compute.metrics import DEFAULT_OBJECTIVE
 from ehsd.compute.quality import (
@@ -295,7 +295,7 @@ class Choice:
         S1, i1, q1 = c1["static_stiffness"], c1["valve_peak_current"], c1["valve_peak_flow"]
         n1, g1 = c1["noise_current"], c1["noise_gain"]
         if math.isfinite(S1):
-            text += f" It holds {S1 * 1e-6:.3g} N/µm against a load force"
+            text += f" It holds {_shown('static_stiffness', S1)} against a load force"
             S0 = base.costs.get("static_stiffness", math.nan) if base is not None else math.nan
             if math.isfinite(S0):
                 text += f" ({S1 / S0:.2g} times the uncorrected drive's)"
@@ -305,12 +305,15 @@ class Choice:
         else:
             text += " It "
         text += (
-            f"asks the valve for {i1:.3g} A and {q1 * 6e4:.3g} L/min on the {self.step:g} V step"
+            f"asks the valve for {_shown('valve_peak_current', i1)} and "
+            f"{_shown('valve_peak_flow', q1)} on the {self.step:g} V step"
         )
         if best.saturates is not None and self.rated is not None:
             I_max, Q_max = self.rated
-            text += f" (the valve is rated {I_max:.3g} A, {Q_max * 6e4:.3g} L/min: " + (
-                "it saturates, see --nonlinear)" if best.saturates else "it does not saturate)"
+            text += (
+                f" (the valve is rated {_shown('valve_peak_current', I_max)}, "
+                f"{_shown('valve_peak_flow', Q_max)}: "
+                + ("it saturates, see --nonlinear)" if best.saturates else "it does not saturate)")
             )
         eps0 = base.following_error if base is not None else math.nan
         if math.isfinite(best.following_error) and math.isfinite(eps0) and eps0 > 0:
@@ -321,54 +324,43 @@ class Choice:
         gain = "an unbounded" if math.isinf(g1) else f"a {g1:.3g}-fold"
         text += (
             f", and passes the gauge's fast noise with {gain} high-frequency gain "
-            f"({n1 * 1e-3:.3g} mA RMS of valve current per µm RMS of gauge noise to "
+            f"({_shown('noise_current', n1)} RMS of valve current per RMS of gauge noise to "
             f"{c1['noise_bandwidth']:g} Hz)."
         )
+        if self.sampling is not None:
+            text += " (The costs are of the continuous link.)"
         feasible = [c for c in self.ranking if c.feasible]
         if len(feasible) < 2:
             return text
         second = feasible[1]
-        c2 = second.costs
         ts1 = float(best.quality.settling_time)
         ts2 = float(second.quality.settling_time)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            worse = {
-                "its speed": ts2 / ts1,
-                "the stiffness": S1 / c2["static_stiffness"],
-                "the noise": c2["noise_current"] / n1,
-                "the valve current": c2["valve_peak_current"] / i1,
-            }
-        worse = {k: float(v) for k, v in worse.items() if np.isfinite(v)}
-        parts = [f"settles {ts2 / ts1:.3g} times slower"]
-        if "the stiffness" in worse:
-            parts.append(f"holds {1 / worse['the stiffness']:.2g} times the stiffness")
-        parts.append(f"draws {worse.get('the noise', math.nan):.2g} times the noise current")
-        parts.append(f"{worse.get('the valve current', math.nan):.2g} times the peak current")
-        decider = max(worse, key=lambda k: worse[k])
-        text += f" The runner-up, {second.kind}, {', '.join(parts[:-1])} and {parts[-1]}"
-        text += f": {decider} decides." if worse[decider] > 1 else "."
-        cheaper = [k for k in ("the noise", "the valve current") if worse.get(k, 2.0) < 1 / 1.5]
-        if ts2 / ts1 <= 1.05 and cheaper:
+        text += f" The runner-up, {second.kind}, {_against(best, second)}"
+        worse = _worse(best, second)
+        decider = max(worse, key=lambda k: worse[k]) if worse else None
+        if decider is not None and worse[decider] > DECIDES:
+            text += f": {decider} decides."
+        else:
+            text += f": within {100 * (DECIDES - 1):g} % in every one, the two are equivalent."
+        cheaper = [
+            k for k in ("the noise", "the valve current") if _ratio(second.costs, c1, k) < 1 / 1.5
+        ]
+        if ts2 / ts1 <= DECIDES and cheaper:
             text += (
-                f" Within 5 % of its settling time, {second.kind} costs much less in "
-                f"{' and '.join(c.removeprefix('the ') for c in cheaper)}: prefer it where "
-                "they matter."
+                f" Within {100 * (DECIDES - 1):g} % of its settling time, {second.kind} costs "
+                f"much less in {' and '.join(c.removeprefix('the ') for c in cheaper)}: "
+                "prefer it where they matter."
             )
         # the paper's question: the hydraulic devices against the electronic link
         hydraulic = [
             c
             for c in feasible
-            if c.link.hydromechanical and not c.link.inert(self.drive) and c is not best
+            if c.link.hydraulic and not c.link.inert(self.drive) and c is not best
         ]
-        if hydraulic and not best.link.hydromechanical and hydraulic[0] is not second:
+        if hydraulic and not best.link.hydraulic and hydraulic[0] is not second:
             h = hydraulic[0]
-            ch = h.costs
             text += (
-                f" Of the hydromechanical corrections {h.kind} does best: it settles "
-                f"{float(h.quality.settling_time) / ts1:.3g} times slower with "
-                f"{ch['static_stiffness'] / S1:.2g} times the stiffness, "
-                f"{ch['noise_current'] / n1:.2g} times the noise current and "
-                f"{ch['valve_peak_current'] / i1:.2g} times the peak current."
+                f" Of the hydromechanical corrections {h.kind} does best: it {_against(best, h)}."
             )
         return text
 
@@ -617,6 +609,69 @@ def choose(
         rated=rated,
         sampling=sampling,
     )
+
+
+#: A runner-up worse than the recommendation by more than this factor in some figure has
+#: that figure decide against it; within it, the two are equivalent.
+DECIDES = 1.05
+
+#: The figures the runner-up is weighed on: (its name in the sentence, the cost's name).
+_WEIGHED = (
+    ("the stiffness", "static_stiffness"),
+    ("the noise", "noise_current"),
+    ("the valve current", "valve_peak_current"),
+)
+
+
+def _shown(name: str, value: float) -> str:
+    """A cost in its display unit (:data:`ehsd.compute.costs.COST_UNITS`): ``28.5 N/µm``."""
+    unit, factor = COST_UNITS[name]
+    return f"{value * factor:.3g} {unit}".rstrip()
+
+
+def _ratio(other: dict[str, Any], best: dict[str, Any], what: str) -> float:
+    """How much more of a cost ``other`` has than ``best`` (> 1: it costs more); for the
+    stiffness, where more is better, the best's over the other's.  NaN where it is not
+    defined (no mass, 0/0); an infinite stiffness (an integrator) beats any finite one."""
+    name = dict(_WEIGHED)[what]
+    a, b = float(other.get(name, math.nan)), float(best.get(name, math.nan))
+    if what == "the stiffness":
+        a, b = b, a
+    if math.isinf(a) and math.isinf(b):
+        return 1.0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r = float(np.float64(a) / np.float64(b))
+    return r if not math.isnan(r) else math.nan
+
+
+def _worse(best: Candidate, other: Candidate) -> dict[str, float]:
+    """By how much ``other`` is worse than ``best`` in each weighed figure (its speed
+    first); the figures where the ratio is not defined are left out."""
+    out = {"its speed": float(other.quality.settling_time) / float(best.quality.settling_time)}
+    for what, _ in _WEIGHED:
+        r = _ratio(other.costs, best.costs, what)
+        if not math.isnan(r):
+            out[what] = r
+    return out
+
+
+def _against(best: Candidate, other: Candidate) -> str:
+    """``settles 1.78 times slower, holds 0.89 times the stiffness, ...``: ``other``
+    against ``best``, each figure that is defined."""
+    r = _worse(best, other)
+    parts = [f"settles {r['its speed']:.3g} times slower"]
+    S = _ratio(other.costs, best.costs, "the stiffness")
+    if math.isinf(other.costs.get("static_stiffness", math.nan)) and S == 0.0:
+        parts.append("holds any constant force (an integrator)")
+    elif math.isinf(best.costs.get("static_stiffness", math.nan)) and math.isinf(S):
+        parts.append(f"holds {_shown('static_stiffness', other.costs['static_stiffness'])}")
+    elif "the stiffness" in r:
+        parts.append(f"holds {1 / S:.2g} times the stiffness")
+    if "the noise" in r:
+        parts.append(f"draws {r['the noise']:.2g} times the noise current")
+    if "the valve current" in r:
+        parts.append(f"{r['the valve current']:.2g} times the peak current")
+    return ", ".join(parts[:-1]) + " and " + parts[-1] if len(parts) > 1 else parts[0]
 
 
 def _objective(

@@ -30,9 +30,9 @@ Figures = Mapping[str, ArrayLike | None]
 def link_figures(link: Any, shape: tuple[int, ...]) -> dict[str, FloatArray]:
     """The constrained figures that depend on the link alone (its noise gain), broadcast
     to ``shape`` (the step figures' shape), for :meth:`Constraints.violation`."""
-    from ehsd.compute.costs import high_frequency_gain
+    from ehsd.compute.costs import noise_gain
 
-    gain = np.asarray(high_frequency_gain(link), dtype=float)
+    gain = np.asarray(noise_gain(link), dtype=float)
     return {
         "noise_gain": np.broadcast_to(
             gain.reshape(gain.shape + (1,) * (len(shape) - gain.ndim)), shape

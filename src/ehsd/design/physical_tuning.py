@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 from scipy.optimize import differential_evolution
 
+from ehsd.compute.costs import noise_gain
 from ehsd.compute.frequency import margins
 from ehsd.compute.nonlinear import NONLINEAR_KINDS, NonlinearFigures, nonlinear_step
 from ehsd.compute.quality import REVERSAL_TOL, Relative, ReversalTol
@@ -256,6 +257,9 @@ def tune_nonlinear(
         # in these responses, but not in the next one with another load or wear
         stable = np.broadcast_to(hurwitz_stable(drive, link), viol.shape)
         viol = np.where(stable, viol, np.inf)
+        if cons.max_noise_gain is not None:  # the link's own figure: as for the linear tuner
+            gain = np.broadcast_to(noise_gain(link), viol.shape)
+            viol = viol + np.maximum(0.0, gain - cons.max_noise_gain)
         if need_pm or need_gm:
             ok = np.flatnonzero(viol == 0)
             if ok.size:

@@ -24,6 +24,7 @@ from numpy.typing import ArrayLike
 
 from ehsd.compute.quality import REVERSAL_TOL, ReversalTol, StepQuality, plain_value, step_quality
 from ehsd.compute.sampled import check_discretisation, check_sample_time, sampled_step_quality
+from ehsd.design.threshold import first_exit
 from ehsd.errors import ParameterError
 from ehsd.model.links import Link
 from ehsd.model.parameters import DriveParameters
@@ -37,9 +38,6 @@ METHOD_NAMES = {
     "backward-euler": "backward Euler",
     "zoh": "zero-order-hold matched",
 }
-
-#: Bisection stops when the bracket [a, b] of the threshold has b/a - 1 below this.
-BISECTION_RTOL = 1e-4
 
 
 @dataclass(frozen=True)
@@ -282,7 +280,7 @@ def sampling_study(
     SamplingStudy
         The figures on the grid, the continuous link's, and the largest sample time
         within the tolerance (bisection in log T_s between the grid points around the
-        first exit, to a relative width of :data:`BISECTION_RTOL`).
+        first exit, to a relative width of :data:`ehsd.design.threshold.BISECTION_RTOL`).
 
     Examples
     --------
@@ -329,20 +327,13 @@ def sampling_study(
             link,
         )
 
-    ok = within(q)
-    if ok.all() or not math.isfinite(ts0):
-        return study(float(ts[-1]) if math.isfinite(ts0) else 0.0, False)
-    first = int(np.argmax(~ok))
-    if first == 0:
-        return study(0.0, True)
-    a, b = math.log(ts[first - 1]), math.log(ts[first])
-    while b - a > BISECTION_RTOL:
-        mid = 0.5 * (a + b)
-        if within(sampled_step_quality(drive, link, sample_time=math.exp(mid), **sampled))[0]:
-            a = mid
-        else:
-            b = mid
-    return study(math.exp(a), True)
+    if not math.isfinite(ts0):
+        return study(0.0, False)
+
+    def inside(x: float) -> bool:
+        return bool(within(sampled_step_quality(drive, link, sample_time=x, **sampled))[0])
+
+    return study(*first_exit(ts, within(q), inside))
 
 
 def _flat(q: StepQuality, size: int) -> StepQuality:

@@ -41,6 +41,7 @@ from ehsd.compute.simulation import default_time, step_response
 from ehsd.compute.stability import StabilityLimit, stability_limit
 from ehsd.design.sampling import Sampling, SamplingStudy, sampling_study
 from ehsd.design.saturation import AmplitudeStudy, amplitude_study
+from ehsd.design.threshold import first_exit
 from ehsd.errors import ParameterError
 from ehsd.model.links import Link, NoLink, RealPD, make_link
 from ehsd.model.parameters import DriveParameters
@@ -460,22 +461,13 @@ def _inertia(
             res: np.ndarray = stable & (np.abs(ts / ts0 - 1.0) < tol)
         return res
 
+    def inside(x: float) -> bool:
+        qm = step_quality(drive, RealPD(k=k, T=T, T_in=x), **opts)
+        return bool(within(np.asarray(qm.settling_time), np.asarray(qm.stable)))
+
     ok = within(np.asarray(q.settling_time), np.asarray(q.stable))
-    if ok.all():
-        return InertiaStudy(t_in, q, ref, float(t_in[-1]), False, t_min, tol)
-    first = int(np.argmax(~ok))
-    if first == 0:
-        return InertiaStudy(t_in, q, ref, 0.0, True, t_min, tol)
-    a, b = math.log(t_in[first - 1]), math.log(t_in[first])
-    # bisection in log T_in on "within tolerance" (the first exit from it)
-    while b - a > 1e-4:
-        mid = 0.5 * (a + b)
-        qm = step_quality(drive, RealPD(k=k, T=T, T_in=math.exp(mid)), **opts)
-        if within(np.asarray(qm.settling_time), np.asarray(qm.stable)):
-            a = mid
-        else:
-            b = mid
-    return InertiaStudy(t_in, q, ref, math.exp(a), True, t_min, tol)
+    threshold, inside_range = first_exit(t_in, ok, inside)
+    return InertiaStudy(t_in, q, ref, threshold, inside_range, t_min, tol)
 
 
 def run_study(

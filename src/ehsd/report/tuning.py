@@ -99,8 +99,9 @@ def _costs_table(choice: Choice) -> Table:
     return Table(header, rows, numeric, classes)
 
 
-def _cost_facts(choice: Choice) -> str:
+def _cost_facts(choice: Choice, mass_assumed: bool | None) -> str:
     """How the costs were measured, and the physical values they rest on."""
+    from ehsd.compute.costs import COST_UNITS
     from ehsd.model.parameters import PRESETS
 
     first = next((c.costs for c in choice.ranking if c.costs), None)
@@ -117,11 +118,12 @@ def _cost_facts(choice: Choice) -> str:
     )
     if float(d.m) > 0:
         K_ce, C_h = d.hydraulics()
-        paper = PRESETS["paper"]
+        if mass_assumed is None:  # not told: the paper preset's drive is its assumption
+            mass_assumed = d.as_dict() == PRESETS["paper"].as_dict()
         assumed = (
             " (assumed: the paper gives no mass; the physical preset's, which reproduces "
             "T_c; set drive.m)"
-            if d.as_dict() == paper.as_dict()
+            if mass_assumed
             else " (drive.m)"
         )
         text += (
@@ -139,12 +141,13 @@ def _cost_facts(choice: Choice) -> str:
     if choice.rated is not None:
         text += (
             f" The physical valve is rated {choice.rated[0]:.3g} A and "
-            f"{choice.rated[1] * 6e4:.3g} L/min."
+            f"{choice.rated[1] * COST_UNITS['valve_peak_flow'][1]:.3g} "
+            f"{COST_UNITS['valve_peak_flow'][0]}."
         )
     return text
 
 
-def choice_html(choice: Choice, png: bytes) -> str:
+def choice_html(choice: Choice, png: bytes, *, mass_assumed: bool | None = None) -> str:
     """One self-contained page: the recommendation, the ranking and the overlay figure."""
     objective = OBJECTIVE_LABELS.get(choice.objective, choice.objective)
     if choice.criterion is not None:
@@ -173,17 +176,23 @@ def choice_html(choice: Choice, png: bytes) -> str:
         facts=facts,
         ranking=_ranking_table(choice),
         costs=_costs_table(choice),
-        cost_facts=_cost_facts(choice),
+        cost_facts=_cost_facts(choice, mass_assumed),
         figure=data_uri(png),
         seconds=f"{choice.seconds:.3g}",
     )
 
 
 def write_choice(
-    choice: Choice, directory: str | os.PathLike[str] = CHOICE_DIRECTORY, *, force: bool = False
+    choice: Choice,
+    directory: str | os.PathLike[str] = CHOICE_DIRECTORY,
+    *,
+    force: bool = False,
+    mass_assumed: bool | None = None,
 ) -> Path:
     """Write ``report.html``, ``ranking.csv``, ``transients.{png,svg,csv}`` and
-    ``choice.json`` as the directory, at once.
+    ``choice.json`` as the directory, at once.  ``mass_assumed`` says whether the
+    drive's mass is an assumption (a preset's) rather than given (:attr:`ehsd.Config.mass_assumed`;
+    None: where the drive is the paper preset's).
 
     Raises
     ------
@@ -199,7 +208,7 @@ def write_choice(
         "transients.svg": blobs["svg"],
         **choice_csv(choice),
         "choice.json": json_text(choice.to_dict()),
-        "report.html": choice_html(choice, blobs["png"]),
+        "report.html": choice_html(choice, blobs["png"], mass_assumed=mass_assumed),
     }
     return write_directory(target, files, what="the choice")
 

@@ -171,6 +171,9 @@ class Link(BatchRecord):
     #: moving mass :attr:`ehsd.DriveParameters.m` (see
     #: :meth:`ehsd.DriveParameters.hydraulics`).
     hydromechanical: ClassVar[bool] = False
+    #: It is a hydraulic device (the paper's hydromechanical corrections), not an
+    #: electronic link.
+    hydraulic: ClassVar[bool] = False
     #: The nonlinear physical model (:func:`ehsd.compute.nonlinear.nonlinear_step`) has
     #: it: a series link, or a feedback of the velocity or the acceleration into the
     #: electronic block's input.
@@ -293,8 +296,8 @@ class Link(BatchRecord):
             raise ParameterError(
                 "link",
                 self.describe(),
-                f"a {self.title} that leaves the drive's {exc.key} within its range "
-                f"({spec.range_text}; it makes it {exc.value})",
+                f"a correction ({self.title}) that leaves the drive's {exc.key} within its "
+                f"range ({spec.range_text}; it makes it {exc.value})",
             ) from None
 
     def structure(self) -> FloatArray:

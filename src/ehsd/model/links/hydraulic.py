@@ -46,6 +46,7 @@ class _Hydraulic(Link):
     """A correction with a proportional series gain ``W_c = k``."""
 
     nonlinear = False  # the nonlinear drive has no model of these devices yet
+    hydraulic = True
 
     def effect(self, drive: Any) -> FloatArray:
         """The size of the correction against what the drive has without it (the added
@@ -306,7 +307,8 @@ class SpoolDamper(_Hydraulic):
         return {"T_2a": T_2a, "T_1a": d.T_1a + 2 * p.zeta_d * T_2a}
 
     def effect(self, drive: Any) -> FloatArray:
-        return np.asarray(self.zeta_d)
+        # its moving parts slow the valve even without damping
+        return np.asarray(self.zeta_d + self.mu_d)
 
     @classmethod
     def tuning(
