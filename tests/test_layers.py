@@ -33,7 +33,8 @@ ALLOWED: dict[str, set[str]] = {
     "design": {"errors", "model", "compute"},
     "config": {"errors", "model", "compute", "design"},
     "report": {"errors", "model", "compute", "design"},
-    "cli": {"errors", "model", "compute", "design", "config", "report", "__init__"},
+    "serve": {"errors", "model", "compute", "design", "config", "report"},
+    "cli": {"errors", "model", "compute", "design", "config", "report", "serve", "__init__"},
 }
 
 #: Libraries of the outer layers, which the core never imports.

@@ -52,6 +52,7 @@ COMMANDS: Mapping[str, CommandEntry] = {
     "choose": CommandEntry("choose", "Tune every kind of correction, then rank them."),
     "derive": CommandEntry("derive", "The linear model derived from the physical drive."),
     "warmup": CommandEntry("warmup", "Compile the numerical kernels now (once per install)."),
+    "serve": CommandEntry("serve", "The interactive tuner in the browser (a local server)."),
 }
 
 #: What a command says on a terminal when its first run compiles the kernels.
