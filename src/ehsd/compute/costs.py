@@ -353,6 +353,8 @@ def correction_costs(
     load_step: float = LOAD_STEP,
     band: float = 0.02,
     noise_bandwidth: float = NOISE_BANDWIDTH,
+    samples: int = SAMPLES,
+    noise_points: int = NOISE_POINTS,
 ) -> Costs:
     """What each design costs: stiffness, the load step, current and flow, noise.
 
@@ -369,6 +371,9 @@ def correction_costs(
         Fraction of the peak deflection that ends the recovery.
     noise_bandwidth
         Bandwidth of the gauge's white noise [Hz].
+    samples, noise_points
+        Samples of the responses and frequencies of the noise integral (fewer: faster,
+        for an interactive view; the peaks' relative error grows as the cube of the step).
 
     Examples
     --------
@@ -384,32 +389,35 @@ def correction_costs(
         raise ParameterError("step", step, "a finite, non-zero voltage")
     if not 0 < band < 1:
         raise ParameterError("band", band, "a fraction in (0, 1)")
+    for key, n in (("samples", samples), ("noise_points", noise_points)):
+        if isinstance(n, bool) or not isinstance(n, int) or not 101 <= n <= 1_000_001:
+            raise ParameterError(key, n, "a whole number from 101 to 1000001")
     shape, groups = structure_groups(drive, link)
     size = int(np.prod(shape, dtype=np.int64))
     stable = np.asarray(poles(drive, link).stable).ravel()
     cols = {name: np.full(size, np.nan) for name in Costs.FIGURES}
     spans = design_spans(drive, link, decay=12.0)
-    freqs = np.linspace(0.0, noise_bandwidth, NOISE_POINTS)
+    freqs = np.linspace(0.0, noise_bandwidth, noise_points)
     for idx, d, lk in groups:
         io = loop_io(d, lk)
         ok = stable[idx]
-        h = spans[idx] / (SAMPLES - 1)  # each design on its own grid
+        h = spans[idx] / (samples - 1)  # each design on its own grid
         cols["static_stiffness"][idx] = _stiffness(io)
         # the load step: deflection against the force is positive
-        y = _responses(io, "F_L", ("y",), h)[:, 0] * (-load_step)
+        y = _responses(io, "F_L", ("y",), h, samples)[:, 0] * (-load_step)
         peak, _ = _peak(y, h)
         final = load_step * (1.0 / cols["static_stiffness"][idx])
         cols["load_peak_deflection"][idx] = peak
         cols["load_final_deflection"][idx] = final
         off = np.abs(y - final[:, None]) > band * np.abs(peak)[:, None]
         # the first sample after the last one off the band
-        last = SAMPLES - 1 - np.argmax(off[:, ::-1], axis=1)
-        after = np.minimum(last + 1, SAMPLES - 1) * h
+        last = samples - 1 - np.argmax(off[:, ::-1], axis=1)
+        after = np.minimum(last + 1, samples - 1) * h
         recovered = np.where(off.any(axis=1), after, 0.0)
         defined = np.isfinite(final) & np.isfinite(peak)  # no mass: no load response
         cols["load_recovery_time"][idx] = np.where(defined, recovered, np.nan)
         # the valve on the step of the control voltage
-        valve = _responses(io, "U", ("current", "flow"), h) * step
+        valve = _responses(io, "U", ("current", "flow"), h, samples) * step
         cols["valve_peak_current"][idx] = _peak(np.abs(valve[:, 0]), h)[0]
         cols["valve_peak_flow"][idx] = _peak(np.abs(valve[:, 1]), h)[0]
         cols["noise_current"][idx] = _noise(io, freqs)
@@ -430,20 +438,22 @@ def correction_costs(
     )
 
 
-def _responses(io: LoopIO, inp: str, outputs: tuple[str, ...], h: FloatArray) -> FloatArray:
-    """Responses (N, len(outputs), SAMPLES) to a unit step of ``inp`` on each design's
+def _responses(
+    io: LoopIO, inp: str, outputs: tuple[str, ...], h: FloatArray, samples: int
+) -> FloatArray:
+    """Responses (N, len(outputs), samples) to a unit step of ``inp`` on each design's
     grid of step ``h`` (exact at the samples, feed-through included)."""
     A, b, _, _ = io.system(inp, outputs[0])
     rows = [io.OUTPUTS.index(o) for o in outputs]
     C = np.ascontiguousarray(io.C[:, rows, :])
     N = A.shape[0]
-    out = np.empty((N, len(rows), SAMPLES))
+    out = np.empty((N, len(rows), samples))
     grid_response(
         np.ascontiguousarray(A),
         np.ascontiguousarray(b),
         C,
         np.ascontiguousarray(h),
-        np.ones((N, SAMPLES)),
+        np.ones((N, samples)),
         out,
     )
     d = io.D[:, rows, io.INPUTS.index(inp)]

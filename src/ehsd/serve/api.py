@@ -54,6 +54,10 @@ MAP_K = (0.5, 8.0, 60)
 MAP_T = (0.0, 0.3, 60)
 #: Samples of the drawn responses.
 SAMPLES = 801
+#: The Bode diagram's frequencies [rad/s] and the margins' search grid (the crossovers are
+#: refined to :data:`ehsd.compute.frequency.RTOL` whatever the grid).
+OMEGA = np.logspace(-1.0, 4.5, 400)
+MARGIN_POINTS = 400
 
 
 class RequestError(EhsdError, ValueError):
@@ -100,6 +104,7 @@ class Session:
 
     config: Config
     _maps: OrderedDict[str, dict[str, Any]] = field(default_factory=OrderedDict)
+    _uncorrected: OrderedDict[str, dict[str, Any]] = field(default_factory=OrderedDict)
     _lock: threading.Lock = field(default_factory=threading.Lock)
     _generations: OrderedDict[str, int] = field(default_factory=OrderedDict)
     _generation_lock: threading.Lock = field(default_factory=threading.Lock)
@@ -243,11 +248,11 @@ class Session:
         t0 = time.perf_counter()
         opts: dict[str, Any] = {"step": d.step, "band": d.band, "reversal_tol": d.reversal_tol}
         q = step_quality(d.drive, d.link, **opts)
-        base = step_quality(d.drive, NoLink(), **opts)
+        base = self._base(d, opts)
         figures = q.record()
         stable = bool(q.stable)
-        mg = margins(d.drive, d.link).record()
-        t = default_time(d.drive, NoLink(), decay=8.0, samples=SAMPLES)
+        mg = margins(d.drive, d.link, points=MARGIN_POINTS).record()
+        t = base["t"]
         ts = float(q.settling_time)
         if stable and math.isfinite(ts):
             t = np.linspace(0.0, max(1.6 * ts, float(t[-1]) * 0.5), SAMPLES)
@@ -256,14 +261,19 @@ class Session:
             if stable
             else np.full(t.size, np.nan)
         )
-        y0 = step_response(d.drive, NoLink(), step=d.step, t=t).y
-        omega, mag, ph = bode_data(d.drive, d.link)
-        _, mag0, ph0 = bode_data(d.drive, NoLink(), omega)
+        # the uncorrected drive's, computed once per drive, drawn on this design's grids
+        y0 = np.interp(t, base["dense_t"], base["y"])
+        omega, mag, ph = bode_data(d.drive, d.link, OMEGA)
+        mag0, ph0 = base["magnitude_db"], base["phase_deg"]
         lam = np.asarray(poles(d.drive, d.link).poles).ravel()
         lam = lam[~np.isnan(lam.real)]
         ramp = float(following_error(d.drive, d.link, rate=1.0)) if stable else math.nan
         costs = (
-            correction_costs(d.drive, d.link, step=d.step, band=d.band).record() if stable else {}
+            correction_costs(
+                d.drive, d.link, step=d.step, band=d.band, samples=4001, noise_points=801
+            ).record()
+            if stable
+            else {}
         )
         figs: dict[str, Any] = {
             "phase_margin_deg": np.float64(mg["phase_margin_deg"] or np.nan),
@@ -274,7 +284,7 @@ class Session:
         checks = {k: bool(np.nan_to_num(v, nan=1.0) == 0) for k, v in shortfalls.items()}
         out: dict[str, Any] = {
             "figures": figures,
-            "uncorrected": base.record(),
+            "uncorrected": base["figures"],
             "margins": mg,
             "ramp_following_error": plain_value(ramp),
             "costs": {k: plain_value(v) for k, v in costs.items()},
@@ -298,6 +308,28 @@ class Session:
         if d.nonlinear:
             out["nonlinear"] = self._nonlinear(d)
         out["ms"] = 1e3 * (time.perf_counter() - t0)
+        return out
+
+    def _base(self, d: Design, opts: dict[str, Any]) -> dict[str, Any]:
+        """The uncorrected drive's figures, response (dense) and Bode diagram, cached."""
+        key = json.dumps([d.drive.as_dict(), opts], sort_keys=True)
+        if key in self._uncorrected:
+            self._uncorrected.move_to_end(key)
+            return self._uncorrected[key]
+        t = default_time(d.drive, NoLink(), decay=8.0, samples=SAMPLES)
+        dense = np.linspace(0.0, 4.0 * float(t[-1]), 16 * SAMPLES)
+        _, mag, ph = bode_data(d.drive, NoLink(), OMEGA)
+        out = {
+            "figures": step_quality(d.drive, NoLink(), **opts).record(),
+            "t": t,
+            "dense_t": dense,
+            "y": step_response(d.drive, NoLink(), step=d.step, t=dense).y,
+            "magnitude_db": np.asarray(mag),
+            "phase_deg": np.asarray(ph),
+        }
+        self._uncorrected[key] = out
+        while len(self._uncorrected) > 16:
+            self._uncorrected.popitem(last=False)
         return out
 
     def _nonlinear(self, d: Design) -> dict[str, Any]:
