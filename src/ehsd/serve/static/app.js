@@ -215,9 +215,13 @@
   }
 
   function setKind(kind, params) {
+    var carry = {};
+    if (!params && PD_KINDS[kind] && PD_KINDS[S.kind] && kind !== S.kind && !S.perKind[kind]) {
+      carry = { k: S.params.k, T: S.params.T };   // the two PD links share k and T
+    }
     S.kind = kind;
     $("kind").value = kind;
-    S.params = params ? Object.assign(initialParams(kind), params) : initialParams(kind);
+    S.params = Object.assign(initialParams(kind), carry, params || {});
     S.perKind[kind] = Object.assign({}, S.params);
     buildParams();
     updateMapTab();
@@ -546,7 +550,7 @@
   }
   function scheduleMap() {
     if (mapTimer) clearTimeout(mapTimer);
-    mapTimer = setTimeout(runMap, 250);
+    mapTimer = setTimeout(runMap, 600);
   }
   function runMap() {
     mapTimer = null;
@@ -559,18 +563,21 @@
     mapCtl = ctl;
     var seq = ++mapSeq;
     mapState = "computing the (k, T) map…";
+    $("plot-map").classList.add("stale");
     status((statusBase || "") + mapStatus());
     post("/api/map", body, ctl.signal).then(function (res) {
       if (seq !== mapSeq || res.superseded) return;
       mapCtl = null;
       S.mapKey = key; S.mapData = res; S.mapDirty = false;
-      mapState = "map " + (res.ms !== undefined ? sig(num(res.ms), 3) + " ms" : "done");
+      $("plot-map").classList.remove("stale");
+      mapState = "map " + (res.ms !== undefined ? sig(num(res.ms), 3) + " ms" : "done") + (res.cached ? " (cached)" : "");
       status((statusBase || "") + mapStatus());
       try { renderMap(); } catch (e) { reportError("map", e); }
     }).catch(function (e) {
       if (isAbort(e) || seq !== mapSeq) return;
       mapCtl = null;
       mapState = "";
+      $("plot-map").classList.remove("stale");
       status("map: " + e.message, true);
     });
   }
@@ -647,11 +654,15 @@
     });
     var kr = [Math.min.apply(null, k), Math.max.apply(null, k)];
     var Tr = [Math.min.apply(null, T), Math.max.apply(null, T)];
-    var ax = function (log, r) {
-      if (!log) return { type: "linear" };
-      return { type: "log", range: [Math.log10(r[0]), Math.log10(r[1])] };
+    // the axes span the grid's cells (a design outside does not stretch the map)
+    var ax = function (log, r, a) {
+      if (!log) {
+        var h = a.length > 1 ? 0.5 * (r[1] - r[0]) / (a.length - 1) : 0.5;
+        return { type: "linear", range: [r[0] - h, r[1] + h], autorange: false };
+      }
+      return { type: "log", range: [Math.log10(r[0]), Math.log10(r[1])], autorange: false };
     };
-    var xa = ax(logk, kr), ya = ax(logT, Tr);
+    var xa = ax(logk, kr, k), ya = ax(logT, Tr, T);
     S.mapXLog = logk; S.mapYLog = logT; S.mapXRange = kr; S.mapYRange = Tr;
     if (logk) xa.dtick = "D2";
     if (logT) ya.dtick = "D2";
@@ -663,6 +674,7 @@
       legend: { orientation: "v", x: 1.01, xanchor: "left", y: 1, yanchor: "top", bgcolor: "rgba(255,255,255,0.7)" },
       margin: { l: 64, r: 18, t: 40, b: 48 },
       shapes: [designShape(dk, dT)],
+      annotations: outsideNote(dk, dT, kr, Tr),
       uirevision: "map"
     }), Object.assign({}, PLOT_CONFIG, { edits: { shapePosition: true } })).then(function () {
       // the ring's size in pixels needs the axes' lengths, known once drawn
@@ -672,13 +684,19 @@
     });
     bindMapEvents();
   }
+  function outsideNote(k, T, kr, Tr) {
+    if (k >= kr[0] && k <= kr[1] && T >= Tr[0] && T <= Tr[1]) return [];
+    return [{ xref: "paper", yref: "paper", x: 0.99, y: 0.02, xanchor: "right", yanchor: "bottom", showarrow: false,
+      text: "the design (k = " + sig(k, 4) + ", T = " + sig(T, 4) + " s) is outside the map",
+      bgcolor: "rgba(255,255,255,0.85)", bordercolor: "#888", borderwidth: 1, font: { size: 12 } }];
+  }
   function updateMapMarker() {
     var gd = $("plot-map");
     if (!S.mapData || !gd.data || !isPD()) return;
     var dk = num(S.params.k), dT = num(S.params.T);
     var idx = gd.data.length - 1;
     Plotly.restyle(gd, { x: [[dk]], y: [[dT]] }, [idx]);
-    Plotly.relayout(gd, { shapes: [designShape(dk, dT)] });
+    Plotly.relayout(gd, { shapes: [designShape(dk, dT)], annotations: outsideNote(dk, dT, S.mapXRange, S.mapYRange) });
   }
   var mapBound = false;
   function bindMapEvents() {
@@ -777,6 +795,7 @@
     setBusy(true, "tuning every kind of correction…");
     var body = designBody();
     delete body.link;
+    delete body.nonlinear;   // the choice ranks the linear designs
     var t0 = performance.now();
     post("/api/choose", body).then(function (res) {
       setBusy(false);
