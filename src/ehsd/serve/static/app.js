@@ -195,7 +195,7 @@
     Object.keys(S.setup.drive).forEach(function (n) {
       var meta = S.setup.drive[n];
       var v = num(meta.value);
-      var r = v > 0 ? [v / 3, v * 3, true] : [num(meta.low) || 0, num(meta.high) || 1, false];
+      var r = v > 0 ? [v / 3, v * 3, true] : paramRange({}, n, meta);
       var c = new Control("drive", n, meta, v, r, onDrive);
       S.controls["drive-" + n] = c;
       box.appendChild(c.node);
@@ -478,6 +478,10 @@
       shapes.push({ type: "line", xref: "x", yref: "paper", x0: ts, x1: ts, y0: 0, y1: 1, line: { color: "#1a7f37", width: 1, dash: "dot" } });
       annotations.push({ x: ts, y: 0.03, xref: "x", yref: "paper", text: " t_s = " + sig(ts, 4) + " s", showarrow: false, xanchor: "left", yanchor: "bottom", font: { color: "#1a7f37", size: 11 }, bgcolor: "rgba(255,255,255,0.8)" });
     }
+    var drawn = (r.y || []).some(function (v) { return v !== null && isFinite(num(v)); });
+    if (!drawn) annotations.push({ xref: "paper", yref: "paper", x: 0.5, y: 0.5, showarrow: false,
+      text: res.figures && res.figures.stable === false ? "unstable: the design's step response diverges" : "no step response of the design",
+      font: { size: 14, color: "#c62828" }, bgcolor: "rgba(255,255,255,0.85)" });
     Plotly.react("plot-step", traces, baseLayout({
       title: { text: "step response", x: 0.99, xanchor: "right", y: 0.98, font: { size: 13 } },
       xaxis: { title: { text: "t [s]" }, zeroline: false, range: [t[0] || 0, tEnd] },
