@@ -76,6 +76,7 @@ def test_an_unstable_design_is_a_result(base: str) -> None:
     )
     assert status == 200
     assert answer["figures"]["stable"] is False and answer["feasible"] is False
+    assert answer["checks"] == {"max_overshoot": False, "max_reversals": False}
     assert any(re_ > 0 for re_, _ in answer["poles"])
 
 
@@ -182,6 +183,8 @@ def test_the_page_is_served_whole_with_a_strict_policy(base: str) -> None:
     assert " style=" not in page and " on" + "click=" not in page
     assert "http://" not in page and "https://" not in page
     for src in re.findall(r'(?:src|href)="([^"]+)"', page):
+        if src == "data:,":  # the empty favicon: no request at all
+            continue
         assert src.startswith("/"), src
         assert request(base, src)[0] == 200, src
     status, headers, js = request(base, "/static/plotly.min.js")

@@ -282,6 +282,8 @@ class Session:
         }
         shortfalls = d.constraints.shortfalls(q, figs)
         checks = {k: bool(np.nan_to_num(v, nan=1.0) == 0) for k, v in shortfalls.items()}
+        if not (stable and bool(q.settled)):  # no figures: no constraint of the step is met
+            checks.update({k: False for k in checks if LIMITS[k].source == "step"})
         out: dict[str, Any] = {
             "figures": figures,
             "uncorrected": base["figures"],
