@@ -1,0 +1,125 @@
+"""``ehsd serve`` in a browser (issue 12): Debian's chromium driven by playwright, as the
+report's test does.  The page's numbers are checked against the library (the settling time
+``ehsd simulate --json`` prints, ``ehsd tune``'s optimum), the map moves the design, the
+export reloads, and the console stays clean.  A screenshot goes to
+``test-artifacts/serve.png``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import pytest
+from conftest_serve import running
+
+import ehsd
+from ehsd.config.document import load_config
+
+CHROMIUM = Path("/usr/bin/chromium")
+ARTIFACTS = Path(__file__).resolve().parents[1] / "test-artifacts"
+DRIVE = ehsd.preset("paper")
+
+
+def _value(page: Any, selector: str) -> float:
+    return float(page.input_value(selector))
+
+
+def _settling(page: Any) -> float:
+    text = page.inner_text("#fig-settling_time")
+    return float(text.split()[0])
+
+
+def _wait_settling(page: Any, expected: float) -> None:
+    page.wait_for_function(
+        """e => { const c = document.getElementById('fig-settling_time');
+                  const v = c ? parseFloat(c.textContent) : NaN;
+                  return isFinite(v) && Math.abs(v / e - 1) < 1e-3; }""",
+        arg=expected,
+        timeout=30_000,
+    )
+
+
+def test_the_tuner_in_the_browser(tmp_path: Path) -> None:
+    if not CHROMIUM.exists():
+        pytest.fail(f"{CHROMIUM} is missing: install the Debian package 'chromium'")
+    from playwright.sync_api import sync_playwright
+
+    errors: list[str] = []
+    outside: list[str] = []
+    with running() as base, sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=str(CHROMIUM), args=["--no-sandbox"])
+        try:
+            page = browser.new_page(viewport={"width": 1500, "height": 1300}, accept_downloads=True)
+            page.on(
+                "console",
+                lambda m: errors.append(m.text) if m.type in ("error", "warning") else None,
+            )
+            page.on("pageerror", lambda e: errors.append(str(e)))
+            page.on(
+                "request",
+                lambda r: None if r.url.startswith((base, "data:")) else outside.append(r.url),
+            )
+            page.goto(base + "/")
+            # the configured design, as `ehsd simulate --json` reports it
+            q = ehsd.step_quality(DRIVE, ehsd.RealPD(k=6.0, T=0.04))
+            _wait_settling(page, float(q.settling_time))
+            # move k (typed entry): the settling time follows the library's
+            page.fill("#param-k-value", "4")
+            page.dispatch_event("#param-k-value", "change")
+            q4 = ehsd.step_quality(DRIVE, ehsd.RealPD(k=4.0, T=0.04))
+            _wait_settling(page, float(q4.settling_time))
+            assert _settling(page) == pytest.approx(float(q4.settling_time), rel=1e-3)
+            # a click on the map moves the design there
+            page.click("#tab-map")
+            page.wait_for_selector("#plot-map .nsewdrag", timeout=60_000)
+            box = page.locator("#plot-map .nsewdrag").first.bounding_box()
+            assert box is not None
+            before = (_value(page, "#param-k-value"), _value(page, "#param-T-value"))
+            page.mouse.click(box["x"] + 0.25 * box["width"], box["y"] + 0.9 * box["height"])
+            page.wait_for_function(
+                "k => Math.abs(parseFloat(document.getElementById('param-k-value').value) - k)"
+                " > 1e-6",
+                arg=before[0],
+                timeout=30_000,
+            )
+            k_map, T_map = _value(page, "#param-k-value"), _value(page, "#param-T-value")
+            assert (k_map, T_map) != before and 0.5 <= k_map <= 8.0 and 0.0 <= T_map <= 0.3
+            q_map = ehsd.step_quality(DRIVE, ehsd.RealPD(k=k_map, T=T_map))
+            _wait_settling(page, float(q_map.settling_time))
+            # Tune: the controls land on ehsd tune's optimum (T_in held at the shown 0)
+            page.click("#tune")
+            page.wait_for_function(
+                "() => document.getElementById('progress').classList.contains('hidden')"
+                " && !document.getElementById('tune').disabled",
+                timeout=120_000,
+            )
+            tuned = ehsd.tune(DRIVE, "real-pd", fixed={"T_in": 0.0})
+            assert _value(page, "#param-k-value") == pytest.approx(float(tuned.link.k), rel=1e-4)  # type: ignore[attr-defined]
+            assert _value(page, "#param-T-value") == pytest.approx(float(tuned.link.T), rel=1e-4)  # type: ignore[attr-defined]
+            _wait_settling(page, float(tuned.quality.settling_time))
+            # Export: three downloads; the TOML reloads to the shown design
+            downloads: list[Any] = []
+            page.on("download", downloads.append)
+            page.click("#export")
+            page.wait_for_function("() => true")
+            for _ in range(100):
+                if len(downloads) >= 3:
+                    break
+                page.wait_for_timeout(100)
+            names = sorted(d.suggested_filename for d in downloads)
+            assert names == ["design.toml", "figures.json", "response.csv"]
+            toml = next(d for d in downloads if d.suggested_filename == "design.toml")
+            path = tmp_path / "design.toml"
+            toml.save_as(path)
+            cfg = load_config(path)
+            assert cfg.link.kind == "real-pd"
+            assert float(cfg.link.k) == pytest.approx(float(tuned.link.k), rel=1e-4)  # type: ignore[attr-defined]
+            again = ehsd.step_quality(cfg.drive, cfg.link)
+            assert float(again.settling_time) == pytest.approx(_settling(page), rel=1e-3)
+            ARTIFACTS.mkdir(exist_ok=True)
+            page.screenshot(path=str(ARTIFACTS / "serve.png"), full_page=True)
+        finally:
+            browser.close()
+    assert errors == []
+    assert outside == []
