@@ -123,3 +123,39 @@ def test_the_tuner_in_the_browser(tmp_path: Path) -> None:
             browser.close()
     assert errors == []
     assert outside == []
+
+
+def test_the_physical_drive_beside_the_linear_model(tmp_path: Path) -> None:
+    if not CHROMIUM.exists():
+        pytest.fail(f"{CHROMIUM} is missing: install the Debian package 'chromium'")
+    from playwright.sync_api import sync_playwright
+
+    from ehsd.compute.nonlinear import nonlinear_step
+
+    root = Path(__file__).resolve().parents[1]
+    cfg = load_config(root / "examples" / "paper-physical.toml")
+    assert cfg.physical is not None
+    figures, _ = nonlinear_step(cfg.physical, cfg.link, cfg.step, band=cfg.band)
+    expected = float(figures.settling_time)
+    errors: list[str] = []
+    with running(cfg) as base, sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=str(CHROMIUM), args=["--no-sandbox"])
+        try:
+            page = browser.new_page(viewport={"width": 1500, "height": 1300})
+            page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
+            page.on("pageerror", lambda e: errors.append(str(e)))
+            page.goto(base + "/")
+            page.wait_for_selector("#fig-settling_time", timeout=30_000)
+            page.check("#nonlinear")
+            page.wait_for_function(
+                """e => { const c = document.getElementById('fig-nonlinear-settling_time');
+                          const v = c ? parseFloat(c.textContent) : NaN;
+                          return isFinite(v) && Math.abs(v / e - 1) < 1e-3; }""",
+                arg=expected,
+                timeout=60_000,
+            )
+            ARTIFACTS.mkdir(exist_ok=True)
+            page.screenshot(path=str(ARTIFACTS / "serve-physical.png"), full_page=True)
+        finally:
+            browser.close()
+    assert errors == []

@@ -425,6 +425,29 @@
       tr.appendChild(markCell(checks[k], k));
       tbody.appendChild(tr);
     });
+    var nl = res.nonlinear && res.nonlinear.figures;
+    if (nl) {
+      var phys = [
+        ["settling time", nl.settling_time, function (v) { return v === null ? "not settled" : sig(v, 4) + " s"; }],
+        ["overshoot", nl.overshoot, function (v) { return v === null ? "—" : sig(v, 3) + " %"; }],
+        ["back travel", nl.back_travel, function (v) { return v === null ? "—" : sig(v * 1e6, 4) + " µm"; }],
+        ["peak current", nl.peak_current, function (v) { return v === null ? "—" : sig(v, 4) + " A"; }],
+        ["command beyond I_max", nl.saturated_time, function (v) { return v === null ? "—" : sig(v, 4) + " s"; }],
+        ["peak velocity", nl.peak_velocity, function (v) { return v === null ? "—" : sig(v * 1e3, 4) + " mm/s"; }]
+      ];
+      var head = el("tr", { "class": "subhead" });
+      head.appendChild(el("td", { "colspan": "3" }, "physical drive (nonlinear)"));
+      tbody.appendChild(head);
+      phys.forEach(function (p) {
+        var tr = el("tr", { "data-name": "nonlinear-" + p[0].replace(/ /g, "_") });
+        tr.appendChild(el("td", null, p[0]));
+        var cell = el("td", { "class": "r" }, p[2](p[1] === undefined ? null : num(p[1])));
+        if (p[0] === "settling time") cell.id = "fig-nonlinear-settling_time";
+        tr.appendChild(cell);
+        tr.appendChild(el("td", null, ""));
+        tbody.appendChild(tr);
+      });
+    }
     var f = res.figures || {};
     var verdict = $("verdict");
     var parts = [];
@@ -462,7 +485,13 @@
     var mm = function (x) { return x * 1e3; };
     var traces = [];
     if (r.y_uncorrected) traces.push({ x: t, y: arr(r.y_uncorrected, mm), name: "uncorrected", mode: "lines", line: { color: "#9aa3ad", width: 1.5, dash: "dot" } });
-    traces.push({ x: t, y: arr(r.y, mm), name: "design", mode: "lines", line: { color: "#1f5fbf", width: 2.2 } });
+    traces.push({ x: t, y: arr(r.y, mm), name: S.nonlinear ? "design (linear)" : "design", mode: "lines", line: { color: "#1f5fbf", width: 2.2 } });
+    var nl = res.nonlinear;
+    if (nl && nl.t) {
+      traces.push({ x: nl.t, y: arr(nl.y, mm), name: "physical drive", mode: "lines", line: { color: "#c2410c", width: 2 } });
+      var tn = nl.t.length ? nl.t[nl.t.length - 1] : 0;
+      if (tn > (t.length ? t[t.length - 1] : 0)) t = t.concat([tn]);
+    }
     var shapes = [];
     var yss = num(res.figures && res.figures.steady_state);
     var tEnd = t.length ? t[t.length - 1] : 1;
