@@ -70,6 +70,20 @@ def test_the_tuner_in_the_browser(tmp_path: Path) -> None:
             q4 = ehsd.step_quality(DRIVE, ehsd.RealPD(k=4.0, T=0.04))
             _wait_settling(page, float(q4.settling_time))
             assert _settling(page) == pytest.approx(float(q4.settling_time), rel=1e-3)
+            # move the k slider itself: its entry and the figures follow
+            page.eval_on_selector(
+                "#param-k",
+                """s => { s.value = String(Number(s.min) + 0.3 * (Number(s.max) - Number(s.min)));
+                          s.dispatchEvent(new Event('input', {bubbles: true}));
+                          s.dispatchEvent(new Event('change', {bubbles: true})); }""",
+            )
+            page.wait_for_function(
+                "() => Math.abs(parseFloat(document.getElementById('param-k-value').value) - 4)"
+                " > 1e-6"
+            )
+            k_slider = _value(page, "#param-k-value")
+            q_slider = ehsd.step_quality(DRIVE, ehsd.RealPD(k=k_slider, T=0.04))
+            _wait_settling(page, float(q_slider.settling_time))
             # a click on the map moves the design there
             page.click("#tab-map")
             page.wait_for_selector("#plot-map .nsewdrag", timeout=60_000)
@@ -87,6 +101,27 @@ def test_the_tuner_in_the_browser(tmp_path: Path) -> None:
             assert (k_map, T_map) != before and 0.5 <= k_map <= 8.0 and 0.0 <= T_map <= 0.3
             q_map = ehsd.step_quality(DRIVE, ehsd.RealPD(k=k_map, T=T_map))
             _wait_settling(page, float(q_map.settling_time))
+            # drag the design's marker (an editable shape) to another place
+            marker = page.locator("#plot-map .shapelayer path").last
+            mb = marker.bounding_box()
+            assert mb is not None
+            cx, cy = mb["x"] + mb["width"] / 2, mb["y"] + mb["height"] / 2
+            page.mouse.move(cx, cy)
+            page.mouse.down()
+            page.mouse.move(cx + 0.2 * box["width"], cy - 0.05 * box["height"], steps=8)
+            page.mouse.up()
+            page.wait_for_function(
+                "k => Math.abs(parseFloat(document.getElementById('param-k-value').value) - k)"
+                " > 1e-6",
+                arg=k_map,
+                timeout=30_000,
+            )
+            k_drag = _value(page, "#param-k-value")
+            assert k_drag > k_map  # dragged to the right: a larger k
+            q_drag = ehsd.step_quality(
+                DRIVE, ehsd.RealPD(k=k_drag, T=_value(page, "#param-T-value"))
+            )
+            _wait_settling(page, float(q_drag.settling_time))
             # Tune: the controls land on ehsd tune's optimum (T_in held at the shown 0)
             page.click("#tune")
             page.wait_for_function(
