@@ -256,3 +256,29 @@ def test_a_port_in_use_is_a_usage_error(capsys: pytest.CaptureFixture[str]) -> N
         port = s.getsockname()[1]
         status, _, err = run(capsys, "serve", "--port", str(port))
     assert status == 2 and f"--port {port} on 127.0.0.1: cannot listen" in err
+
+
+def test_a_physical_drive_is_its_physical_values() -> None:
+    from ehsd.model.physical import derive
+
+    root = Path(__file__).resolve().parents[1]
+    cfg = load_config(root / "examples" / "paper-physical.toml")
+    assert cfg.physical is not None
+    with running(cfg) as url:
+        status, _, setup = request(url, "/api/setup")
+        assert setup["physical"] is True and setup["physical_parameters"]["m"]["unit"] == "kg"
+        body = {"physical": {"m": 1380.0}, "link": {"type": "real-pd", "k": 6, "T": 0.04}}
+        status, _, answer = request(url, "/api/design", body)
+        assert status == 200, answer
+        q = ehsd.step_quality(derive(cfg.physical.replace(m=1380.0)).drive, cfg.link)
+        assert answer["figures"]["settling_time"] == pytest.approx(float(q.settling_time))
+        for bad, needle in (
+            ({"physical": {"m": 1.0}, "drive": {"T_cw": 0.01}}, "drive: derived from the physical"),
+            ({"physical": {"mass": 1.0}}, "physical.mass: unknown physical parameter"),
+            ({"physical": {"m": -1.0}}, "physical.m = -1.0"),
+        ):
+            status, _, answer = request(url, "/api/design", bad)
+            assert status == 400 and needle in answer["error"], answer
+    with running() as url:
+        status, _, answer = request(url, "/api/design", {"physical": {"m": 1.0}})
+        assert status == 400 and "no physical drive" in answer["error"]

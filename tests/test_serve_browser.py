@@ -166,6 +166,7 @@ def test_the_physical_drive_beside_the_linear_model(tmp_path: Path) -> None:
     from playwright.sync_api import sync_playwright
 
     from ehsd.compute.nonlinear import nonlinear_step
+    from ehsd.model.physical import derive
 
     root = Path(__file__).resolve().parents[1]
     cfg = load_config(root / "examples" / "paper-physical.toml")
@@ -189,6 +190,19 @@ def test_the_physical_drive_beside_the_linear_model(tmp_path: Path) -> None:
                 arg=expected,
                 timeout=60_000,
             )
+            # a physical value changes the derived drive and the nonlinear response
+            page.click("#physical summary")
+            page.fill("#physical-m-value", "1380")
+            page.dispatch_event("#physical-m-value", "change")
+            heavy = cfg.physical.replace(m=1380.0)
+            # the linear model follows the physical drive (T_c grows with the mass) ...
+            linear = ehsd.step_quality(derive(heavy).drive, cfg.link, step=cfg.step)
+            _wait_settling(page, float(linear.settling_time))
+            # ... and the nonlinear response is of the heavier drive (rate-limited: nearly
+            # the same settling time)
+            slower, _ = nonlinear_step(heavy, cfg.link, cfg.step, band=cfg.band)
+            shown = float(page.inner_text("#fig-nonlinear-settling_time").split()[0])
+            assert shown == pytest.approx(float(slower.settling_time), rel=1e-3)
             ARTIFACTS.mkdir(exist_ok=True)
             page.screenshot(path=str(ARTIFACTS / "serve-physical.png"), full_page=True)
         finally:

@@ -41,6 +41,7 @@ from ehsd.design.tuning import tune
 from ehsd.errors import EhsdError, ParameterError
 from ehsd.model.links import LINK_TYPES, Link, NoLink, RealPD, make_link
 from ehsd.model.parameters import DRIVE_UNITS, DriveParameters
+from ehsd.model.physical import PHYSICAL_KEYS, PHYSICAL_SECTIONS, PhysicalDrive, derive
 from ehsd.model.transfer import poles
 
 __all__ = ["MAX_BODY", "MAX_MAP", "RequestError", "Session"]
@@ -96,6 +97,7 @@ class Design:
     reversal_tol: float
     constraints: Constraints
     nonlinear: bool
+    physical: PhysicalDrive | None = None
 
 
 @dataclass
@@ -115,7 +117,7 @@ class Session:
         """The design a request body names (missing parts: the configuration's)."""
         b = _table("body", body)
         known = {"drive", "link", "step", "band", "reversal_tol", "constraints", "nonlinear"}
-        known |= {"T_in", "kinds", "map_k", "map_T"}
+        known |= {"T_in", "kinds", "map_k", "map_T", "physical"}
         for key in b:
             if key not in known:
                 raise RequestError(
@@ -123,13 +125,33 @@ class Session:
                 )
         cfg = self.config
         drive_in = _table("drive", b.get("drive"))
+        physical = cfg.physical
+        if "physical" in b:
+            if physical is None:
+                raise RequestError("physical: the configuration has no physical drive")
+            if drive_in:
+                raise RequestError(
+                    "drive: derived from the physical drive; send its physical values instead"
+                )
+            phys_changes = {}
+            for name, value in _table("physical", b.get("physical")).items():
+                if name not in PHYSICAL_KEYS:
+                    raise RequestError(f"physical.{name}: unknown physical parameter")
+                phys_changes[name] = _number(f"physical.{name}", value)
+            try:
+                physical = physical.replace(**phys_changes) if phys_changes else physical
+                derived = derive(physical).drive
+            except ParameterError as exc:
+                raise RequestError(f"physical.{exc}") from None
+        else:
+            derived = cfg.drive
         changes = {}
         for name, value in drive_in.items():
             if name not in DRIVE_UNITS:
                 raise RequestError(f"drive.{name}: unknown drive parameter")
             changes[name] = _number(f"drive.{name}", value)
         try:
-            drive = cfg.drive.replace(**changes) if changes else cfg.drive
+            drive = derived.replace(**changes) if changes else derived
         except ParameterError as exc:
             raise RequestError(f"drive.{exc}") from None
         link = cfg.link
@@ -168,7 +190,7 @@ class Session:
             raise RequestError(f"nonlinear = {nonlinear!r}: expected true or false")
         if nonlinear and cfg.physical is None:
             raise RequestError("nonlinear = true: the configuration has no physical drive")
-        return Design(drive, link, step, band, reversal, constraints, nonlinear)
+        return Design(drive, link, step, band, reversal, constraints, nonlinear, physical)
 
     # ------------------------------------------------------------------ supersede
 
@@ -241,6 +263,19 @@ class Session:
             "reversal_tol": cfg.reversal_tol if isinstance(cfg.reversal_tol, float) else 1e-6,
             "constraints": Constraints().to_dict(),
             "physical": cfg.physical is not None,
+            "physical_parameters": None
+            if cfg.physical is None
+            else {
+                name: {
+                    "value": float(getattr(cfg.physical, name)),
+                    "unit": spec.unit,
+                    "label": spec.label,
+                    "low": spec.low,
+                    "high": spec.high,
+                    "section": PHYSICAL_SECTIONS[name],
+                }
+                for name, spec in PhysicalDrive.PARAMETERS.items()
+            },
         }
 
     def design(self, d: Design) -> dict[str, Any]:
@@ -337,7 +372,7 @@ class Session:
     def _nonlinear(self, d: Design) -> dict[str, Any]:
         from ehsd.compute.nonlinear import nonlinear_step
 
-        physical = self.config.physical
+        physical = d.physical
         assert physical is not None
         if not d.link.nonlinear or d.link.entry == "drive":
             raise RequestError(f"link.type = {d.link.kind!r}: not in the nonlinear model")

@@ -176,8 +176,8 @@ def create_app(config: Config | None = None) -> Starlette:
 
 
 _STATIC_FILES = ("app.js", "app.css")
-_MAP_KEYS = ("drive", "step", "band", "reversal_tol", "T_in", "map_k", "map_T")
-_CHOOSE_KEYS = ("drive", "step", "band", "reversal_tol", "constraints", "kinds")
+_MAP_KEYS = ("drive", "physical", "step", "band", "reversal_tol", "T_in", "map_k", "map_T")
+_CHOOSE_KEYS = ("drive", "physical", "step", "band", "reversal_tol", "constraints", "kinds")
 
 
 def _only(body: Any, keys: tuple[str, ...]) -> Any:

@@ -14,6 +14,7 @@
     params: {},          // the selected kind's parameters
     perKind: {},         // remembered parameters of every kind visited
     drive: {},
+    physical: {},        // the physical drive's parameters, when the configuration has one
     step: 27, band: 0.02, reversal: 1e-6,
     constraints: {},
     nonlinear: false,
@@ -202,6 +203,31 @@
     });
   }
 
+  // with a physical drive its parameters are the controls; the linear ones are derived
+  function buildPhysical() {
+    var box = $("physical-params");
+    box.textContent = "";
+    var meta = S.setup.physical_parameters || {};
+    var section = null;
+    Object.keys(meta).forEach(function (n) {
+      var m = meta[n];
+      if (m.section !== section) {
+        section = m.section;
+        box.appendChild(el("div", { "class": "section-name" }, section));
+      }
+      var v = num(m.value);
+      var r = v > 0 ? [v / 3, v * 3, true] : paramRange({}, n, m);
+      var c = new Control("physical", n, m, v, r, onPhysical);
+      S.controls["physical-" + n] = c;
+      box.appendChild(c.node);
+    });
+  }
+  function onPhysical(name, v) {
+    S.physical[name] = v;
+    mapChanged();
+    scheduleDesign();
+  }
+
   function onParam(name, v) {
     S.params[name] = v;
     S.perKind[S.kind] = Object.assign({}, S.params);
@@ -312,7 +338,11 @@
       drive: Object.assign({}, S.drive), link: linkBody(), step: S.step, band: S.band,
       reversal_tol: S.reversal, constraints: constraintsBody()
     };
-    if (S.setup.physical) b.nonlinear = S.nonlinear;
+    if (S.setup.physical) {
+      b.nonlinear = S.nonlinear;
+      delete b.drive;   // derived from the physical drive
+      b.physical = Object.assign({}, S.physical);
+    }
     return b;
   }
 
@@ -571,8 +601,10 @@
   function isPD() { return !!PD_KINDS[S.kind]; }
   function mapStatus() { return mapState ? " · " + mapState : ""; }
   function mapBody() {
-    return { drive: Object.assign({}, S.drive), T_in: S.kind === "real-pd" ? (num(S.params.T_in) || 0) : 0,
+    var b = { drive: Object.assign({}, S.drive), T_in: S.kind === "real-pd" ? (num(S.params.T_in) || 0) : 0,
       step: S.step, band: S.band, reversal_tol: S.reversal };
+    if (S.setup.physical) { delete b.drive; b.physical = Object.assign({}, S.physical); }
+    return b;
   }
   function mapChanged() {
     if (!isPD()) return;
@@ -926,6 +958,14 @@
       scheduleDesign();
     });
     buildDrive();
+    if (setup.physical && setup.physical_parameters) {
+      Object.keys(setup.physical_parameters).forEach(function (n) {
+        S.physical[n] = num(setup.physical_parameters[n].value);
+      });
+      buildPhysical();
+      $("physical").classList.remove("hidden");
+      $("drive").classList.add("hidden");   // the linear parameters follow from the physical
+    }
     bindInputs();
     S.kind = kind;
     setKind(kind);
