@@ -29,7 +29,7 @@ from ehsd.cli.options import (
     with_limits,
 )
 from ehsd.cli.output import console, print_json, progress_bar, spinner
-from ehsd.compute.metrics import DEFAULT_OBJECTIVE, LIMITS, METRIC, OBJECTIVE_LABELS, in_view
+from ehsd.compute.metrics import DEFAULT_OBJECTIVE, LIMITS, OBJECTIVE_LABELS, in_view
 from ehsd.config import requests
 from ehsd.config.sections import cost_settings, criterion, tune_settings
 from ehsd.design.physical_tuning import NonlinearTuneResult
@@ -213,11 +213,11 @@ def _print(
         for head, justify in (("figure", "left"), ("tuned", "right"), ("uncorrected", "right")):
             cost.add_column(head, justify=justify)  # type: ignore[arg-type]
         cost.add_column("unit")
-        for name, (unit, factor) in COST_UNITS.items():
-            if name == "load_final_deflection":
-                continue
+        for m in in_view("rank", "cost"):  # the costs the ranking shows, in its order
+            unit, factor = COST_UNITS[m.name]
+            name = m.name
             cost.add_row(
-                METRIC[name].label,
+                m.label,
                 table_number(tuned_c[name] * factor, 3),
                 table_number(base_c[name] * factor, 3),
                 unit or "-",

@@ -464,34 +464,44 @@ def _unstable_table(f: Family) -> Table | None:
     return Table([head, "poles with Re ≥ 0", "poles"], rows, [True, True])
 
 
-def _inertia(r: StudyResult) -> SimpleNamespace:
-    st = r.inertia
-    ts0 = float(st.reference.settling_time)
-    n = st.t_in.size
+def _threshold_table(
+    x: np.ndarray, quality: Any, reference: Any, t_min: float, symbol: str
+) -> tuple[Table, int, int]:
+    """The table of a threshold study (the inertia's, the sample time's): at most about a
+    dozen of its points, the last always; with how many points were skipped and of how
+    many."""
+    ts0 = float(reference.settling_time)
+    n = x.size
     every = max(1, math.ceil(n / 12))
     idx = sorted(set(range(0, n, every)) | {n - 1})
     rows = []
     for i in idx:
-        ts = figure(st.quality, "settling_time", i)
+        ts = figure(quality, "settling_time", i)
         change = 100 * (ts / ts0 - 1) if math.isfinite(ts) and ts0 > 0 else math.nan
         rows.append(
             [
-                sig(float(st.t_in[i]) * 1e3, 3),
-                sig(float(st.t_in[i]) / st.t_min, 3),
+                sig(float(x[i]) * 1e3, 3),
+                sig(float(x[i]) / t_min, 3),
                 table_number(ts),
                 table_number(change, 3),
-                table_number(figure(st.quality, "overshoot_percent", i), 3),
-                character(st.quality, i),
+                table_number(figure(quality, "overshoot_percent", i), 3),
+                character(quality, i),
             ]
         )
     header = [
-        "T_in [ms]",
-        "T_in/T_min [-]",
+        f"{symbol} [ms]",
+        f"{symbol}/T_min [-]",
         "settling time [s]",
         "change [%]",
         "overshoot [%]",
         "character",
     ]
+    return Table(header, rows, [True, True, True, True, True]), every, n
+
+
+def _inertia(r: StudyResult) -> SimpleNamespace:
+    st = r.inertia
+    table, every, n = _threshold_table(st.t_in, st.quality, st.reference, st.t_min, "T_in")
     return SimpleNamespace(
         t_min_ms=sig(st.t_min * 1e3),
         threshold_ms=sig(st.threshold * 1e3),
@@ -499,7 +509,7 @@ def _inertia(r: StudyResult) -> SimpleNamespace:
         tolerance=f"{100 * st.tolerance:g}",
         every=every,
         points=n,
-        table=Table(header, rows, [True, True, True, True, True]),
+        table=table,
     )
 
 
@@ -511,12 +521,12 @@ def _costs_table(r: StudyResult) -> Table | None:
         return None
     base, corrected = r.costs
     rows = []
-    for name, (unit, factor) in COST_UNITS.items():
-        if name == "load_final_deflection":
-            continue
+    for m in in_view("rank", "cost"):  # the costs the ranking shows, in its order
+        name = m.name
+        unit, factor = COST_UNITS[name]
         rows.append(
             [
-                f"{METRIC[name].label} [{unit or '-'}]",
+                f"{m.label} [{unit or '-'}]",
                 table_number(base[name] * factor, 3),
                 table_number(corrected[name] * factor, 3),
             ]
@@ -528,39 +538,14 @@ def _sampling(r: StudyResult) -> SimpleNamespace | None:
     st = r.sampling
     if st is None:
         return None
-    ts0 = float(st.reference.settling_time)
-    n = st.sample_times.size
-    every = max(1, math.ceil(n / 12))
-    idx = sorted(set(range(0, n, every)) | {n - 1})
-    rows = []
-    for i in idx:
-        ts = figure(st.quality, "settling_time", i)
-        change = 100 * (ts / ts0 - 1) if math.isfinite(ts) and ts0 > 0 else math.nan
-        rows.append(
-            [
-                sig(float(st.sample_times[i]) * 1e3, 3),
-                sig(float(st.sample_times[i]) / st.t_min, 3),
-                table_number(ts),
-                table_number(change, 3),
-                table_number(figure(st.quality, "overshoot_percent", i), 3),
-                character(st.quality, i),
-            ]
-        )
-    header = [
-        "T_s [ms]",
-        "T_s/T_min [-]",
-        "settling time [s]",
-        "change [%]",
-        "overshoot [%]",
-        "character",
-    ]
+    table, every, n = _threshold_table(st.sample_times, st.quality, st.reference, st.t_min, "T_s")
     link = parameters_text(st.link, number=plain_number) if st.link is not None else ""
     return SimpleNamespace(
         link=link,
         sentence=st.sentence(),
         every=every,
         points=n,
-        table=Table(header, rows, [True, True, True, True, True]),
+        table=table,
     )
 
 
