@@ -289,7 +289,8 @@ def compile_all(progress: Callable[[str, int, int], None] | None = None) -> dict
     from ehsd.model.physical import physical_preset
 
     drive = preset("paper")
-    batch = RealPD(k=np.array([2.0, 6.0]), T=np.array([0.0, 0.04]))
+    # a batch large enough for the parallel kernels (smaller ones run serially)
+    batch = RealPD(k=np.array([2.0, 3.0, 4.0, 6.0]), T=np.array([0.0, 0.01, 0.02, 0.04]))
     stages: dict[str, Callable[[], object]] = {
         "step figures": lambda: (
             step_quality(drive, RealPD(k=6.0, T=0.04)),

@@ -67,6 +67,7 @@ __all__ = [
     "poly_rho_bound",
     "poly_step_radius",
     "step_metrics",
+    "step_metrics_serial",
 ]
 
 _PADE7 = np.array([17297280.0, 8648640.0, 1995840.0, 277200.0, 25200.0, 1512.0, 56.0, 1.0])
@@ -1186,6 +1187,76 @@ def _one_design(  # type: ignore[no-untyped-def]
     of[F_RHO] = rho
 
 
+@njit(cache=True)
+def _designs_of(  # type: ignore[no-untyped-def]
+    t,
+    T,  # type: ignore[no-untyped-def]
+    A,
+    b,
+    cy,
+    cv,
+    den,
+    errp,
+    yscale,
+    t_final,
+    n_int,
+    band,
+    rtol_abs,
+    rtol_rel,
+    decay_L,
+    rho_h,
+    k_min,
+    k_max,
+    max_span,
+    nthreads,
+    out_f,
+    out_i,
+):
+    """The designs ``t, t + T, t + 2T, ...`` of :func:`step_metrics`, in one thread, with
+    that thread's workspaces."""
+    N = A.shape[0]
+    n = A.shape[1]
+    WM = np.empty((11, n, n))
+    WV = np.empty((13, n))
+    WT = np.empty((2, JMAX + 1, n))
+    WC = np.empty((3, JMAX + 1))
+    npad = n if n == 6 else max(n, _NP)  # the paper's order runs unpadded
+    PM = np.empty((npad, npad))
+    PV = np.empty((5, npad))
+    for i in range(t, N, T):
+        for j in range(out_f.shape[1]):
+            out_f[i, j] = np.nan
+        for j in range(out_i.shape[1]):
+            out_i[i, j] = 0
+        _one_design(
+            A[i],
+            b[i],
+            cy[i],
+            cv[i],
+            den[i],
+            errp[i],
+            yscale[i],
+            t_final[i],
+            n_int[i],
+            band,
+            rtol_abs,
+            rtol_rel,
+            decay_L,
+            rho_h,
+            k_min,
+            k_max,
+            max_span,
+            out_f[i],
+            out_i[i],
+            WM,
+            WV,
+            WT,
+            WC,
+            PM,
+            PV,
+        )
+
+
 @njit(parallel=True, cache=True)
 def step_metrics(  # type: ignore[no-untyped-def]
     A,
@@ -1223,50 +1294,86 @@ def step_metrics(  # type: ignore[no-untyped-def]
     span exceeds ``max_span`` [s] get only y_ss (``settled`` = 0).
     """
     N = A.shape[0]
-    n = A.shape[1]
     # designs differ widely in cost (the span grows near the stability boundary):
     # interleave them over the threads instead of giving each thread one contiguous block
     T = min(N, 4 * nthreads)
     for t in prange(T):
-        WM = np.empty((11, n, n))
-        WV = np.empty((13, n))
-        WT = np.empty((2, JMAX + 1, n))
-        WC = np.empty((3, JMAX + 1))
-        npad = n if n == 6 else max(n, _NP)  # the paper's order runs unpadded
-        PM = np.empty((npad, npad))
-        PV = np.empty((5, npad))
-        for i in range(t, N, T):
-            for j in range(out_f.shape[1]):
-                out_f[i, j] = np.nan
-            for j in range(out_i.shape[1]):
-                out_i[i, j] = 0
-            _one_design(
-                A[i],
-                b[i],
-                cy[i],
-                cv[i],
-                den[i],
-                errp[i],
-                yscale[i],
-                t_final[i],
-                n_int[i],
-                band,
-                rtol_abs,
-                rtol_rel,
-                decay_L,
-                rho_h,
-                k_min,
-                k_max,
-                max_span,
-                out_f[i],
-                out_i[i],
-                WM,
-                WV,
-                WT,
-                WC,
-                PM,
-                PV,
-            )
+        _designs_of(
+            t,
+            T,
+            A,
+            b,
+            cy,
+            cv,
+            den,
+            errp,
+            yscale,
+            t_final,
+            n_int,
+            band,
+            rtol_abs,
+            rtol_rel,
+            decay_L,
+            rho_h,
+            k_min,
+            k_max,
+            max_span,
+            nthreads,
+            out_f,
+            out_i,
+        )
+
+
+@njit(cache=True)
+def step_metrics_serial(  # type: ignore[no-untyped-def]
+    A,
+    b,
+    cy,
+    cv,
+    den,
+    errp,
+    yscale,
+    t_final,
+    n_int,
+    band,
+    rtol_abs,
+    rtol_rel,
+    decay_L,
+    rho_h,
+    k_min,
+    k_max,
+    max_span,
+    nthreads,
+    out_f,
+    out_i,
+):
+    """:func:`step_metrics` in the calling thread: for a batch too small to pay for waking
+    the thread pool (whose idle threads spin, and on a busy machine wait for a core).
+    ``nthreads`` is ignored."""
+    _designs_of(
+        0,
+        1,
+        A,
+        b,
+        cy,
+        cv,
+        den,
+        errp,
+        yscale,
+        t_final,
+        n_int,
+        band,
+        rtol_abs,
+        rtol_rel,
+        decay_L,
+        rho_h,
+        k_min,
+        k_max,
+        max_span,
+        nthreads,
+        out_f,
+        out_i,
+    )
 
 
 # ---------------------------------------------------------------- sampled responses

@@ -21,7 +21,7 @@ import numba
 import numpy as np
 
 from ehsd.compute import kernels as K
-from ehsd.compute.kernels import step_metrics
+from ehsd.compute.kernels import step_metrics, step_metrics_serial
 from ehsd.compute.metrics import METRIC
 from ehsd.compute.reversal import (
     REVERSAL_TOL,
@@ -307,6 +307,12 @@ def quality_from_slots(
     )
 
 
+#: Batches smaller than this run in the calling thread (:func:`kernels.step_metrics_serial`):
+#: waking the thread pool costs more than a second core saves on so few designs, and on a
+#: busy machine its spinning threads wait for a core (``benchmarks/bench_small_batch.py``).
+SERIAL_BELOW = 4
+
+
 def step_quality(
     drive: DriveParameters,
     link: Link,
@@ -379,7 +385,8 @@ def step_quality(
             n = sl.stop - sl.start
             of = np.empty((n, K.N_FLOAT))
             oi = np.empty((n, K.N_INT), dtype=np.int64)
-            step_metrics(
+            kernel = step_metrics_serial if n < SERIAL_BELOW else step_metrics
+            kernel(
                 ss.A,
                 ss.B * step,
                 ss.row("y"),
