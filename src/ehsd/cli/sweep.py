@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import contextlib
+import math
 import sys
-from typing import Annotated, Any
+from pathlib import Path
+from typing import TYPE_CHECKING, Annotated, Any
 
 import numpy as np
 import typer
@@ -22,10 +25,14 @@ from ehsd.cli.options import (
 from ehsd.cli.output import console, note, paragraph, print_json, progress_bar
 from ehsd.compute.metrics import in_view
 from ehsd.config import requests
+from ehsd.design.sweep import GridFigures, SweepChunk, sweep_chunks
 from ehsd.errors import ConfigError
-from ehsd.report.data import metrics_csv
-from ehsd.report.files import atomic_write, check_output_path
+from ehsd.report.data import metrics_csv_header, metrics_csv_rows
+from ehsd.report.files import atomic_writer, check_output_path
 from ehsd.report.text import fmt, unit_suffix
+
+if TYPE_CHECKING:
+    from ehsd.report.plots import MapQuality
 
 __all__ = ["MAX_TABLE_ROWS", "sweep"]
 
@@ -44,66 +51,90 @@ _EXAMPLES = """Examples:
 """
 
 
-def _print(result: ehsd.SweepResult, units: dict[str, str]) -> None:
+def _header(link_type: str, fixed: dict[str, float], units: dict[str, str]) -> str:
+    shown = ", ".join(f"{k} = {fmt(v)}{unit_suffix(units.get(k, ''))}" for k, v in fixed.items())
+    return f"link: {link_type}" + (f" with {shown}" if shown else "")
+
+
+def _print(
+    link_type: str,
+    fixed: dict[str, float],
+    units: dict[str, str],
+    parts: list[SweepChunk],
+    total: int,
+) -> None:
+    """The table of the grid's first :data:`MAX_TABLE_ROWS` designs (``parts``, the chunks
+    that hold them) and how many more there are."""
     from rich import box
     from rich.table import Table
 
     out = console()
-    fixed = ", ".join(
-        f"{k} = {fmt(v)}{unit_suffix(units.get(k, ''))}" for k, v in result.fixed.items()
-    )
-    out.print(f"link: {result.link_type}" + (f" with {fixed}" if fixed else ""))
+    out.print(_header(link_type, fixed, units))
     shown = in_view("sweep", "step")
     table = Table(box=box.SIMPLE_HEAD)
-    for name in result.axes:
+    names = list(parts[0].values) if parts else []
+    for name in names:
         table.add_column(f"{name} [{units[name] or '-'}]", justify="right")
     for m in shown:
         table.add_column(m.label + (f" [{m.display_unit}]" if m.unit else ""), justify="right")
-    grids = [g.ravel() for g in np.meshgrid(*result.axes.values(), indexing="ij")]
-    columns = [np.asarray(result.quality.metric(m.name)).ravel() for m in shown]
-    stable = np.asarray(result.quality.stable).ravel()
-    total = stable.size
-    for i in range(min(total, MAX_TABLE_ROWS)):
-        cells = [fmt(g[i]) for g in grids]
-        for m, column in zip(shown, columns, strict=True):
-            cells.append("—" if not stable[i] and m.kind != "name" else fmt(column[i]))
-        table.add_row(*cells)
+    rows = 0
+    for part in parts:
+        columns = [np.asarray(part.quality.metric(m.name)) for m in shown]
+        stable = np.asarray(part.quality.stable)
+        for i in range(min(stable.size, MAX_TABLE_ROWS - rows)):
+            cells = [fmt(part.values[name][i]) for name in names]
+            for m, column in zip(shown, columns, strict=True):
+                cells.append("—" if not stable[i] and m.kind != "name" else fmt(column[i]))
+            table.add_row(*cells)
+            rows += 1
     out.print(table)
     if total > MAX_TABLE_ROWS:
         out.print(f"... {total - MAX_TABLE_ROWS} more rows; use --csv FILE or --json for all")
 
 
-def _summary(result: ehsd.SweepResult, units: dict[str, str]) -> None:
+def _summary(
+    link_type: str,
+    fixed: dict[str, float],
+    units: dict[str, str],
+    axes: dict[str, np.ndarray],
+    figures: GridFigures,
+) -> None:
     """A few lines about the grid: its size and how many designs have each character (the
     short form printed with ``--plot``, whose map shows the rest)."""
     from ehsd.compute.quality import CHARACTERS
 
-    fixed = ", ".join(
-        f"{k} = {fmt(v)}{unit_suffix(units.get(k, ''))}" for k, v in result.fixed.items()
-    )
-    paragraph(f"link: {result.link_type}" + (f" with {fixed}" if fixed else ""))
+    paragraph(_header(link_type, fixed, units))
     ranges = ", ".join(
         f"{name} {fmt(float(v[0]))}..{fmt(float(v[-1]))}{unit_suffix(units.get(name, ''))}"
-        for name, v in result.axes.items()
+        for name, v in axes.items()
     )
-    character = np.asarray(result.quality.character).ravel()
     counts = ", ".join(
-        f"{n} {name}" for name in CHARACTERS if (n := int(np.count_nonzero(character == name)))
+        f"{n} {name}"
+        for code, name in enumerate(CHARACTERS)
+        if (n := int(np.count_nonzero(figures.codes == code)))
     )
-    paragraph(f"{character.size} designs ({ranges}): {counts}; use --csv FILE or --json for all")
+    paragraph(
+        f"{figures.codes.size} designs ({ranges}): {counts}; use --csv FILE or --json for all"
+    )
 
 
-def _map(cfg: ehsd.Config, result: ehsd.SweepResult, plot: str) -> Any:
+def _map(
+    cfg: ehsd.Config,
+    axes: dict[str, np.ndarray],
+    fixed_values: dict[str, float],
+    figures: MapQuality,
+    plot: str,
+) -> Any:
     """The map figure of a 2-D sweep, written to ``plot``."""
     from ehsd.report.plots import map_figure, save_figure
 
-    (x_name, x), (y_name, y) = result.axes.items()
+    (x_name, x), (y_name, y) = axes.items()
     units = cfg.link.UNITS
     limit = ehsd.stability_limit(
         cfg.drive,
-        result.link_type,
+        cfg.link.kind,
         y_name,
-        {x_name: x, **result.fixed},
+        {x_name: x, **fixed_values},
         start=float(y[0]),
         stop=float(y[-1]),
         rtol=1e-4,
@@ -117,18 +148,17 @@ def _map(cfg: ehsd.Config, result: ehsd.SweepResult, plot: str) -> Any:
             f"{y_name} = {fmt(cy, 4)}{unit_suffix(units[y_name])}"
         )
         marks.append((f"configured: {where}", cx, cy, "*"))
-    fixed = ", ".join(f"{n} = {fmt(v, 4)}{unit_suffix(units[n])}" for n, v in result.fixed.items())
+    fixed = ", ".join(f"{n} = {fmt(v, 4)}{unit_suffix(units[n])}" for n, v in fixed_values.items())
     figure = map_figure(
         x,
         y,
-        result.quality,
+        figures,
         x_param=cfg.link.PARAMETERS[x_name],
         y_param=cfg.link.PARAMETERS[y_name],
         boundary=(x, np.asarray(limit.limit, dtype=float)),
         boundary_label=f"stability limit {y_name}*({x_name})",
         marks=marks,
-        title=f"{result.link_type} link over ({x_name}, {y_name})"
-        + (f", {fixed}" if fixed else ""),
+        title=f"{cfg.link.kind} link over ({x_name}, {y_name})" + (f", {fixed}" if fixed else ""),
     )
     return save_figure(figure, plot, what="--plot")
 
@@ -198,7 +228,8 @@ def sweep(
         check_output_path(plot, what="--plot", suffixes=FIGURE_FORMATS)
     cfg = configure(config, step=step, band=band, reversal_tol=reversal_tol)
     axes = {name: requests.axis_values(cfg, name, flag, spec) for name, flag, spec in specs}
-    requests.check_sweep_size(axes, [f for _, f, _ in specs], rows=json_out or bool(csv_path))
+    # only --json holds the whole table; --csv writes it a chunk at a time
+    requests.check_sweep_size(axes, [f for _, f, _ in specs], rows=json_out)
     if plot is not None:
         for (_, flag, spec), values in zip(specs, axes.values(), strict=True):
             if values.size < 2 or not np.all(np.diff(values) > 0):
@@ -206,30 +237,47 @@ def sweep(
                     f"--plot: {flag} = {spec!r}: a map needs at least 2 increasing values"
                 )
     fixed = {n: float(v) for n, v in cfg.link.parameters().items() if n not in axes}  # type: ignore[arg-type]
-    with progress_bar(not quiet and sys.stderr.isatty()) as progress:
-        result = ehsd.sweep(
-            cfg.drive,
-            cfg.link.kind,
-            axes,
-            fixed=fixed,
-            step=cfg.step,
-            band=cfg.band,
-            reversal_tol=cfg.reversal_tol,
-            progress=progress,
-        )
     units = dict(cfg.link.UNITS)
-    if plot is not None:
-        written = _map(cfg, result, plot)
-        note(f"wrote {written}", quiet)
-    if json_out:
+    settings: dict[str, Any] = {
+        "fixed": fixed,
+        "step": cfg.step,
+        "band": cfg.band,
+        "reversal_tol": cfg.reversal_tol,
+    }
+    if json_out:  # the whole grid in one document
+        with progress_bar(not quiet and sys.stderr.isatty()) as progress:
+            result = ehsd.sweep(cfg.drive, cfg.link.kind, axes, **settings, progress=progress)
+        if plot is not None:
+            note(f"wrote {_map(cfg, axes, result.fixed, result.quality, plot)}", quiet)
         print_json(result.to_dict())
-    elif csv_path is not None:
-        text, rows = metrics_csv(
-            {name: (values, units[name]) for name, values in result.axes.items()}, result.quality
+        return
+    # otherwise a chunk at a time: its rows written, what the map needs kept, then dropped
+    total = math.prod(v.size for v in axes.values())
+    figures = GridFigures.empty(tuple(v.size for v in axes.values())) if plot else None
+    table = csv_path is None and plot is None and not quiet
+    stop = min(total, MAX_TABLE_ROWS) if table else None  # the table shows no more
+    kept: list[SweepChunk] = []
+    with contextlib.ExitStack() as stack:
+        write = None
+        if csv_path is not None:
+            write = stack.enter_context(atomic_writer(csv_path, what="--csv"))
+            write(metrics_csv_header({name: units[name] for name in axes}))
+        progress = stack.enter_context(progress_bar(not quiet and sys.stderr.isatty()))
+        parts = sweep_chunks(
+            cfg.drive, cfg.link.kind, axes, **settings, stop=stop, progress=progress
         )
-        written = atomic_write(csv_path, text, what="--csv")
-        note(f"wrote {rows} rows to {written}", quiet)
-    elif not quiet and plot is not None:
-        _summary(result, units)
-    elif not quiet:
-        _print(result, units)
+        for part in parts:
+            if write is not None:
+                write(metrics_csv_rows(list(part.values.values()), part.quality)[0])
+            if figures is not None:
+                figures.fill(part)
+            if table:
+                kept.append(part)
+        if figures is not None and plot is not None:  # before the CSV is put in place
+            note(f"wrote {_map(cfg, axes, fixed, figures, plot)}", quiet)
+    if csv_path is not None:
+        note(f"wrote {total} rows to {Path(csv_path)}", quiet)
+    elif not quiet and figures is not None:
+        _summary(cfg.link.kind, fixed, units, axes, figures)
+    elif table:
+        _print(cfg.link.kind, fixed, units, kept, total)

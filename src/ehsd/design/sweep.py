@@ -1,12 +1,15 @@
 """Parameter studies: the step quality over the grid of all combinations of axes.
 
-Each axis is one parameter of the correcting link (or of the drive); the grid is
-evaluated as one batch by :func:`ehsd.step_quality` (compiled, chunked, parallel).
+Each axis is one parameter of the correcting link (or of the drive).  :func:`sweep`
+evaluates the grid as one batch by :func:`ehsd.step_quality` (compiled, chunked,
+parallel) and returns every figure; :func:`sweep_chunks` yields the same figures a chunk
+of designs at a time (the grid in C order), so that a caller writing them out holds one
+chunk, not the grid: memory bounded whatever the grid's size.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -14,6 +17,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ehsd.compute.quality import (
+    CHARACTERS,
     METRICS,
     REVERSAL_TOL,
     ReversalTol,
@@ -26,10 +30,14 @@ from ehsd.model.links import LINK_TYPES, Link, make_link
 from ehsd.model.parameters import DRIVE_UNITS, DriveParameters
 from ehsd.model.records import FloatArray
 
-__all__ = ["SweepResult", "sweep"]
+__all__ = ["GridFigures", "SweepChunk", "SweepResult", "sweep", "sweep_chunks"]
 
 #: Largest grid accepted in one call (the result arrays, not the work, bound memory).
 MAX_POINTS = 50_000_000
+
+#: Designs per chunk of :func:`sweep_chunks`: one compiled call of the step figures
+#: (:data:`ehsd.compute.simulation.CHUNK`); a chunk's figures and its CSV rows take a few MB.
+SWEEP_CHUNK = 8192
 
 
 @dataclass(frozen=True, eq=False)
@@ -101,37 +109,225 @@ def sweep(
     >>> r.quality.shape, r.quality.character.tolist()
     ((2, 2), [['monotonic', 'oscillatory'], ['oscillatory', 'oscillatory']])
     """
-    if link_type not in LINK_TYPES:
-        raise ParameterError("link.type", link_type, f"one of {', '.join(LINK_TYPES)}")
-    if not axes:
-        raise ParameterError("axes", "none", "at least one parameter to sweep")
-    fixed = dict(fixed or {})
-    values: dict[str, FloatArray] = {}
-    for name, v in axes.items():
-        arr = np.asarray(v, dtype=np.float64)
-        if arr.ndim != 1 or arr.size == 0:
-            raise ParameterError(name, f"an array of shape {arr.shape}", "a non-empty 1-D list")
-        values[name] = arr
-    shape = tuple(a.size for a in values.values())
-    if int(np.prod(shape, dtype=np.int64)) > MAX_POINTS:
-        raise ParameterError(
-            "grid", "×".join(map(str, shape)), f"at most {MAX_POINTS} points in one sweep"
+    grid = _Grid.of(drive, link_type, axes, fixed)
+    q = step_quality(
+        grid.drive, grid.link, step=step, band=band, reversal_tol=reversal_tol, progress=progress
+    )
+    return SweepResult(grid.values, link_type, grid.fixed_values(), q)
+
+
+@dataclass(frozen=True, eq=False)
+class SweepChunk:
+    """The figures of one chunk of a sweep's grid (designs ``start`` to ``stop - 1`` of the
+    grid in C order, the last axis fastest).
+
+    Attributes
+    ----------
+    start, stop
+        Flat indices of the chunk's first design and one past its last.
+    values
+        Parameter name → the value of each design of the chunk (SI), shape ``(n,)``.
+    quality
+        The figures of the chunk's designs, shape ``(n,)``.
+    """
+
+    start: int
+    stop: int
+    values: dict[str, FloatArray]
+    quality: StepQuality
+
+
+def sweep_chunks(
+    drive: DriveParameters,
+    link_type: str,
+    axes: Mapping[str, ArrayLike],
+    fixed: Mapping[str, float] | None = None,
+    *,
+    step: float = 27.0,
+    band: float = 0.02,
+    reversal_tol: ReversalTol = REVERSAL_TOL,
+    chunk: int | None = None,
+    stop: int | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> Iterator[SweepChunk]:
+    """The figures of :func:`sweep`, a chunk of designs at a time.
+
+    The grid's designs are taken in C order (the last axis varies fastest, as the rows of
+    ``SweepResult``'s arrays raveled); each chunk is computed when the iterator reaches it,
+    so memory holds one chunk.  The figures are those :func:`sweep` gives, design by design.
+
+    Parameters
+    ----------
+    drive, link_type, axes, fixed, step, band, reversal_tol
+        As for :func:`sweep` (checked before the first chunk is computed).
+    chunk
+        Designs per chunk (>= 1); default :data:`SWEEP_CHUNK`.
+    stop
+        Compute only the first ``stop`` designs of the grid (``None``: all of them).
+    progress
+        Called as ``progress(done, total)`` after each compiled batch, ``total`` the
+        designs asked for.
+
+    Examples
+    --------
+    >>> from ehsd import preset
+    >>> parts = list(sweep_chunks(preset("paper"), "real-pd", {"k": [1, 6], "T": [0, 0.04]},
+    ...                           chunk=3))
+    >>> [(c.start, c.stop) for c in parts], parts[1].values
+    ([(0, 3), (3, 4)], {'k': array([6.]), 'T': array([0.04])})
+    >>> parts[0].quality.character.tolist()
+    ['monotonic', 'oscillatory', 'oscillatory']
+    """
+    chunk = SWEEP_CHUNK if chunk is None else chunk
+    if isinstance(chunk, bool) or not isinstance(chunk, int) or chunk < 1:
+        raise ParameterError("chunk", chunk, "a whole number >= 1")
+    grid = _Grid.of(drive, link_type, axes, fixed)
+    total = grid.size if stop is None else max(0, min(int(stop), grid.size))
+    return _chunks(grid, total, chunk, step, band, reversal_tol, progress)
+
+
+def _chunks(
+    grid: _Grid,
+    total: int,
+    chunk: int,
+    step: float,
+    band: float,
+    reversal_tol: ReversalTol,
+    progress: Callable[[int, int], None] | None,
+) -> Iterator[SweepChunk]:
+    for start in range(0, total, chunk):
+        end = min(start + chunk, total)
+        index = np.unravel_index(np.arange(start, end), grid.shape)
+        values = {name: arr[i] for (name, arr), i in zip(grid.values.items(), index, strict=True)}
+        link_params: dict[str, Any] = dict(grid.fixed)
+        drive_params: dict[str, Any] = {}
+        for name, v in values.items():
+            (drive_params if name in DRIVE_UNITS else link_params)[name] = v
+        link = make_link(grid.link_type, **link_params)
+        d = grid.base.replace(**drive_params) if drive_params else grid.base
+
+        def report(done: int, _: int, offset: int = start) -> None:
+            if progress is not None:
+                progress(offset + done, total)
+
+        q = step_quality(d, link, step=step, band=band, reversal_tol=reversal_tol, progress=report)
+        yield SweepChunk(start, end, values, q)
+
+
+@dataclass(frozen=True, eq=False)
+class GridFigures:
+    """The figures a map of a sweep draws, over its whole grid: the character, stability,
+    settling time and overshoot (18 bytes a design; the rest of the figures is not kept).
+
+    Filled a chunk at a time (:meth:`fill`) from :func:`sweep_chunks`; it has the
+    attributes of :class:`~ehsd.compute.quality.StepQuality` that a map reads.
+
+    Attributes
+    ----------
+    stable
+        Per design (bool), shape of the grid.
+    settling_time, overshoot_percent
+        [s], [%], shape of the grid.
+    codes
+        Index of each design's character in :data:`~ehsd.compute.quality.CHARACTERS`.
+    """
+
+    stable: np.ndarray
+    settling_time: FloatArray
+    overshoot_percent: FloatArray
+    codes: np.ndarray
+
+    @classmethod
+    def empty(cls, shape: tuple[int, ...]) -> GridFigures:
+        """Figures of a grid of ``shape``, to be filled (NaN, unstable, unresolved)."""
+        return cls(
+            np.zeros(shape, dtype=bool),
+            np.full(shape, np.nan),
+            np.full(shape, np.nan),
+            np.full(shape, CHARACTERS.index("unresolved"), dtype=np.int8),
         )
-    link_params: dict[str, Any] = dict(fixed)
-    drive_params: dict[str, Any] = {}
-    nd = len(shape)
-    for dim, (name, arr) in enumerate(values.items()):
-        grid = arr.reshape([arr.size if j == dim else 1 for j in range(nd)])
-        if name in DRIVE_UNITS:
-            drive_params[name] = grid
-        else:
-            link_params[name] = grid
-    if drive.shape != ():
-        raise ParameterError("drive", f"a batch of shape {drive.shape}", "a single drive")
-    link: Link = make_link(link_type, **link_params)
-    d = drive.replace(**drive_params) if drive_params else drive
-    q = step_quality(d, link, step=step, band=band, reversal_tol=reversal_tol, progress=progress)
-    # broadcast figures to the full grid (an axis that is a no-op still gets its dimension)
-    if q.shape != shape:
-        raise ParameterError("axes", list(values), "parameters that each change the design")
-    return SweepResult(values, link_type, {k: float(v) for k, v in fixed.items()}, q)
+
+    def fill(self, part: SweepChunk) -> None:
+        """Take the figures of one chunk."""
+        q = part.quality
+        sl = slice(part.start, part.stop)
+        self.stable.reshape(-1)[sl] = q.stable
+        self.settling_time.reshape(-1)[sl] = q.settling_time
+        self.overshoot_percent.reshape(-1)[sl] = q.overshoot_percent
+        names = np.asarray(q.character)
+        codes = self.codes.reshape(-1)
+        for code, name in enumerate(CHARACTERS):
+            codes[sl][names == name] = code
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        """The grid's shape."""
+        return tuple(self.stable.shape)
+
+    @property
+    def character(self) -> np.ndarray:
+        """The name of each design's character (object array, shape of the grid)."""
+        names: np.ndarray = np.asarray(CHARACTERS, dtype=object)[self.codes]
+        return names
+
+
+@dataclass(frozen=True, eq=False)
+class _Grid:
+    """A sweep's request, checked: the axes, the fixed parameters, the drive."""
+
+    base: DriveParameters  # the single drive
+    drive: DriveParameters  # the whole grid's drive and link (parameters broadcast, not copied)
+    link: Link
+    link_type: str
+    values: dict[str, FloatArray]
+    fixed: dict[str, Any]
+    shape: tuple[int, ...]
+
+    @property
+    def size(self) -> int:
+        return int(np.prod(self.shape, dtype=np.int64))
+
+    def fixed_values(self) -> dict[str, float]:
+        return {k: float(v) for k, v in self.fixed.items()}
+
+    @classmethod
+    def of(
+        cls,
+        drive: DriveParameters,
+        link_type: str,
+        axes: Mapping[str, ArrayLike],
+        fixed: Mapping[str, float] | None,
+    ) -> _Grid:
+        if link_type not in LINK_TYPES:
+            raise ParameterError("link.type", link_type, f"one of {', '.join(LINK_TYPES)}")
+        if not axes:
+            raise ParameterError("axes", "none", "at least one parameter to sweep")
+        fixed = dict(fixed or {})
+        values: dict[str, FloatArray] = {}
+        for name, v in axes.items():
+            arr = np.asarray(v, dtype=np.float64)
+            if arr.ndim != 1 or arr.size == 0:
+                raise ParameterError(name, f"an array of shape {arr.shape}", "a non-empty 1-D list")
+            values[name] = arr
+        shape = tuple(a.size for a in values.values())
+        if int(np.prod(shape, dtype=np.int64)) > MAX_POINTS:
+            raise ParameterError(
+                "grid", "×".join(map(str, shape)), f"at most {MAX_POINTS} points in one sweep"
+            )
+        link_params: dict[str, Any] = dict(fixed)
+        drive_params: dict[str, Any] = {}
+        nd = len(shape)
+        for dim, (name, arr) in enumerate(values.items()):
+            grid = arr.reshape([arr.size if j == dim else 1 for j in range(nd)])
+            if name in DRIVE_UNITS:
+                drive_params[name] = grid
+            else:
+                link_params[name] = grid
+        if drive.shape != ():
+            raise ParameterError("drive", f"a batch of shape {drive.shape}", "a single drive")
+        link: Link = make_link(link_type, **link_params)
+        d = drive.replace(**drive_params) if drive_params else drive
+        # an axis that is a no-op would not get its dimension in the figures
+        if np.broadcast_shapes(d.shape, link.shape) != shape:
+            raise ParameterError("axes", list(values), "parameters that each change the design")
+        return cls(drive, d, link, link_type, values, fixed, shape)

@@ -33,6 +33,8 @@ __all__ = [
     "csv_text",
     "json_text",
     "metrics_csv",
+    "metrics_csv_header",
+    "metrics_csv_rows",
     "pareto_csv",
     "study_csv",
     "summary_json",
@@ -74,13 +76,18 @@ def csv_text(header: Sequence[str], columns: Sequence[Any]) -> tuple[str, int]:
     """A CSV document: the header line, then one row per index of the columns."""
     buffer = io.StringIO()
     csv.writer(buffer, lineterminator="\n").writerow(header)
+    rows, count = _rows_text(columns)
+    return buffer.getvalue() + rows, count
+
+
+def _rows_text(columns: Sequence[Any]) -> tuple[str, int]:
+    """One CSV line per index of the columns."""
     cells = [_column(c) for c in columns]
     rows = len(cells[0]) if cells else 0
     if any(len(c) != rows for c in cells):
         raise ValueError("CSV columns of different lengths")
     # the cells are numbers, names and booleans: nothing to quote
-    buffer.writelines(",".join(row) + "\n" for row in zip(*cells, strict=True))
-    return buffer.getvalue(), rows
+    return "".join(",".join(row) + "\n" for row in zip(*cells, strict=True)), rows
 
 
 def metrics_csv(axes: Mapping[str, tuple[Any, str]], quality: StepQuality) -> tuple[str, int]:
@@ -108,17 +115,53 @@ def metrics_csv(axes: Mapping[str, tuple[Any, str]], quality: StepQuality) -> tu
     >>> text.splitlines()[0].split(",")[:4], rows
     (['k [-]', 'stable', 'character', 'steady_state [m]'], 2)
     """
-    header = [f"{n} [{unit or '-'}]" for n, (_, unit) in axes.items()]
-    header += [f"{m} [{METRIC_UNITS_ASCII[m]}]" if METRIC_UNITS_ASCII[m] else m for m in METRICS]
     values = [np.asarray(v, dtype=float) for v, _ in axes.values()]
     columns: list[Any] = list(np.meshgrid(*values, indexing="ij")) if values else []
+    header = metrics_csv_header({n: unit for n, (_, unit) in axes.items()})
+    rows, count = metrics_csv_rows(columns, quality)
+    return header + rows, count
+
+
+def metrics_csv_header(axes: Mapping[str, str]) -> str:
+    """The header line of :func:`metrics_csv` (newline included).
+
+    Parameters
+    ----------
+    axes
+        Name → SI unit of each grid dimension, in the grid's order.
+    """
+    header = [f"{n} [{unit or '-'}]" for n, unit in axes.items()]
+    header += [f"{m} [{METRIC_UNITS_ASCII[m]}]" if METRIC_UNITS_ASCII[m] else m for m in METRICS]
+    buffer = io.StringIO()
+    csv.writer(buffer, lineterminator="\n").writerow(header)
+    return buffer.getvalue()
+
+
+def metrics_csv_rows(axes: Sequence[Any], quality: StepQuality) -> tuple[str, int]:
+    """The data rows of :func:`metrics_csv` for a batch of designs (no header): a chunk of
+    a grid written a part at a time (``ehsd sweep --csv``) gives the same bytes.
+
+    Parameters
+    ----------
+    axes
+        The value of each swept parameter for each design, one array per grid dimension
+        (the shape of ``quality``).
+    quality
+        The designs' figures.
+
+    Returns
+    -------
+    text, rows
+        The rows and their number.
+    """
+    columns: list[Any] = list(axes)
     stable = np.asarray(quality.stable)
     for m in METRICS:
         value = np.asarray(quality.metric(m))
         if m == "velocity_reversals":
             value = np.where(stable, value.astype(object), np.array(None))  # none if unstable
         columns.append(value)
-    return csv_text(header, columns)
+    return _rows_text(columns)
 
 
 def _transients_csv(t: np.ndarray, names: Sequence[str], ys: Sequence[np.ndarray]) -> str:

@@ -28,7 +28,7 @@ import shutil
 import sys
 import tempfile
 import time
-from collections.abc import Iterable, Iterator, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from pathlib import Path
 
 from ehsd.errors import OutputError
@@ -36,6 +36,7 @@ from ehsd.errors import OutputError
 __all__ = [
     "MARKER",
     "atomic_write",
+    "atomic_writer",
     "check_output_directory",
     "check_output_path",
     "check_writable",
@@ -204,33 +205,86 @@ def atomic_write(path: str | os.PathLike[str], data: bytes | str, *, what: str =
     ...     p.read_text(), sorted(q.name for q in Path(tmp).iterdir())
     ('x = 1\\n', ['a.txt'])
     """
+    with atomic_writer(path, what=what) as write:
+        write(data)
+    return Path(path)
+
+
+@contextlib.contextmanager
+def atomic_writer(
+    path: str | os.PathLike[str], *, what: str = ""
+) -> Iterator[Callable[[bytes | str], None]]:
+    """Write the file ``path`` a part at a time, atomically: the parts go to a temporary
+    file beside it, which takes the place of ``path`` when the block ends without error.
+
+    The context yields ``write(data)`` (``str`` is encoded as UTF-8).  An error or an
+    interruption in the block (a write that fails, a computation that raises, Ctrl-C)
+    removes the temporary file and leaves a file already at ``path`` as it was.
+
+    Parameters
+    ----------
+    path
+        The output file; its directory must exist.
+    what
+        How the user named the file (``"--csv"``), as the prefix of messages.
+
+    Raises
+    ------
+    OutputError
+        If the directory does not exist or the file cannot be written; the block's own
+        errors pass through unchanged.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     with atomic_writer(Path(tmp) / "a.csv") as write:
+    ...         write("x\\n")
+    ...         write(b"1\\n")
+    ...     (Path(tmp) / "a.csv").read_text(), sorted(q.name for q in Path(tmp).iterdir())
+    ('x\\n1\\n', ['a.csv'])
+    """
     p = Path(path)
     prefix = f"{what} {p}" if what else str(p)
-    blob = data.encode("utf-8") if isinstance(data, str) else bytes(data)
     directory = _directory(p)
     if not directory.is_dir():
         raise OutputError(f"{prefix}: cannot write file (directory '{directory}' does not exist)")
+
+    def failed(exc: OSError) -> OutputError:
+        return OutputError(f"{prefix}: cannot write file ({exc.strerror or exc})")
+
     mode = _new_file_mode(p)
-    tmp: str | None = None
     try:
         fd, tmp = tempfile.mkstemp(dir=directory, prefix=f".{p.name}.", suffix=".tmp")
-        try:
-            _write_all(fd, blob)
-            os.fsync(fd)
-        finally:
-            os.close(fd)
-        os.chmod(tmp, mode)
-        os.replace(tmp, p)
-        tmp = None
     except OSError as exc:
-        raise OutputError(f"{prefix}: cannot write file ({exc.strerror or exc})") from None
+        raise failed(exc) from None
+    is_open, placed = True, False
+
+    def write(data: bytes | str) -> None:
+        try:
+            _write_all(fd, data.encode("utf-8") if isinstance(data, str) else bytes(data))
+        except OSError as exc:
+            raise failed(exc) from None
+
+    try:
+        yield write
+        try:
+            os.fsync(fd)
+            is_open = False
+            os.close(fd)
+            os.chmod(tmp, mode)
+            os.replace(tmp, p)
+        except OSError as exc:
+            raise failed(exc) from None
+        placed = True
     finally:
-        if tmp is not None:
+        if is_open:
+            os.close(fd)
+        if not placed:
             try:
                 os.unlink(tmp)
             except OSError:
                 pass
-    return p
 
 
 # ---------------------------------------------------------------- whole directories

@@ -26,7 +26,7 @@ import math
 import os
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
@@ -55,6 +55,7 @@ __all__ = [
     "CHARACTER_COLOURS",
     "DPI",
     "FIGURE_FORMATS",
+    "MapQuality",
     "bode_figure",
     "choice_figure",
     "inertia_figure",
@@ -85,6 +86,27 @@ CHARACTER_COLOURS: dict[str, str] = {
     "unstable": "#e0e0e0",
     "unresolved": "#ffffff",
 }
+
+
+class MapQuality(Protocol):
+    """What :func:`map_figure` reads of a grid's figures: a
+    :class:`~ehsd.compute.quality.StepQuality`, or the few arrays of a sweep written a
+    chunk at a time (:class:`ehsd.design.sweep.GridFigures`)."""
+
+    @property
+    def shape(self) -> tuple[int, ...]: ...
+
+    @property
+    def character(self) -> np.ndarray: ...
+
+    @property
+    def stable(self) -> np.ndarray: ...
+
+    @property
+    def settling_time(self) -> np.ndarray: ...
+
+    @property
+    def overshoot_percent(self) -> np.ndarray: ...
 
 
 def _new_figure(width: float, height: float) -> Figure:
@@ -483,7 +505,7 @@ def _fill_to_boundary(
 def map_figure(
     x: np.ndarray,
     y: np.ndarray,
-    quality: StepQuality,
+    quality: MapQuality,
     *,
     x_param: Parameter = RealPD.PARAMETERS["k"],
     y_param: Parameter = RealPD.PARAMETERS["T"],
