@@ -35,7 +35,7 @@ from ehsd.compute.simulation import CHUNK
 from ehsd.errors import ParameterError
 from ehsd.model.links import Link
 from ehsd.model.parameters import DriveParameters
-from ehsd.model.records import FloatArray
+from ehsd.model.records import FloatArray, batch_shape
 from ehsd.model.scheme import closed_loop, structure_groups
 from ehsd.model.transfer import loop_polynomials, poles
 
@@ -365,24 +365,28 @@ def step_quality(
     if refine < 1 or int(refine) != refine:
         raise ParameterError("refine", refine, "a whole number >= 1")
     shape, groups = structure_groups(drive, link)
-    size = int(np.prod(shape, dtype=np.int64))
-    f = np.full((size, K.N_FLOAT), np.nan)
-    iv = np.zeros((size, K.N_INT), dtype=np.int64)
+    size = math.prod(shape)
+    whole = len(groups) == 1 and 0 < size <= CHUNK  # one kernel call fills all, in order
+    if not whole:
+        f = np.full((size, K.N_FLOAT), np.nan)
+        iv = np.zeros((size, K.N_INT), dtype=np.int64)
     tf = 0.0 if t_final is None else float(t_final)
     ni = 0 if intervals is None else int(intervals) * refine
     done = 0
     for idx, d, lk in groups:
         _, den, err = loop_polynomials(d, lk)
-        gshape = np.broadcast_shapes(d.shape, lk.shape)
+        gshape = batch_shape(d.shape, lk.shape)
         k_yu = 1.0 / lk.drive_for(d).flat(gshape)["k_fb"]
         for start in range(0, idx.size, CHUNK):
             sl = slice(start, min(start + CHUNK, idx.size))
-            if sl.stop - sl.start == idx.size:
+            n = sl.stop - sl.start
+            if n == idx.size:
                 ss = closed_loop(d, lk)  # the whole group in one chunk: no copies
+                c_den, c_err, c_k_yu = den, err, k_yu
             else:
                 sub = np.arange(sl.start, sl.stop)
                 ss = closed_loop(d.take(sub, gshape), lk.take(sub, gshape))
-            n = sl.stop - sl.start
+                c_den, c_err, c_k_yu = den[sl], err[sl], k_yu[sl]
             of = np.empty((n, K.N_FLOAT))
             oi = np.empty((n, K.N_INT), dtype=np.int64)
             kernel = step_metrics_serial if n < SERIAL_BELOW else step_metrics
@@ -391,9 +395,9 @@ def step_quality(
                 ss.B * step,
                 ss.row("y"),
                 ss.row("v"),
-                np.ascontiguousarray(den[sl]),
-                np.ascontiguousarray(err[sl]),
-                np.ascontiguousarray(k_yu[sl] * step),
+                np.ascontiguousarray(c_den),
+                np.ascontiguousarray(c_err),
+                c_k_yu * step,
                 np.full(n, tf),
                 np.full(n, ni, dtype=np.int64),
                 float(band),
@@ -408,8 +412,11 @@ def step_quality(
                 of,
                 oi,
             )
-            f[idx[sl]] = of
-            iv[idx[sl]] = oi
+            if whole:
+                f, iv = of, oi
+            else:
+                f[idx[sl]] = of
+                iv[idx[sl]] = oi
             done += n
             if progress is not None:
                 progress(done, size)

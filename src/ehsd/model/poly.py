@@ -25,8 +25,14 @@ def polymul(a: ArrayLike, b: ArrayLike) -> FloatArray:
     """
     a = np.asarray(a, dtype=np.float64)
     b = np.asarray(b, dtype=np.float64)
-    shape = np.broadcast_shapes(a.shape[:-1], b.shape[:-1])
     na, nb = a.shape[-1], b.shape[-1]
+    if na == 1 or nb == 1:
+        # each coefficient is one product, added to 0 as in the sum below (-0 becomes 0)
+        one: FloatArray = a * b
+        one += 0.0
+        return one
+    lead_a, lead_b = a.shape[:-1], b.shape[:-1]
+    shape = lead_a if lead_a == lead_b else np.broadcast_shapes(lead_a, lead_b)
     out = np.zeros((*shape, na + nb - 1))
     for i in range(na):
         out[..., i : i + nb] += a[..., i : i + 1] * b
@@ -43,10 +49,12 @@ def polyadd(a: ArrayLike, b: ArrayLike) -> FloatArray:
     """
     a = np.asarray(a, dtype=np.float64)
     b = np.asarray(b, dtype=np.float64)
-    n = max(a.shape[-1], b.shape[-1])
-    pad_a = np.concatenate([np.zeros((*a.shape[:-1], n - a.shape[-1])), a], axis=-1)
-    pad_b = np.concatenate([np.zeros((*b.shape[:-1], n - b.shape[-1])), b], axis=-1)
-    out: FloatArray = pad_a + pad_b
+    if a.shape[-1] < b.shape[-1]:
+        a, b = b, a  # the sum is symmetric: pad the shorter one, b
+    n = a.shape[-1]
+    if b.shape[-1] < n:
+        b = np.concatenate([np.zeros((*b.shape[:-1], n - b.shape[-1])), b], axis=-1)
+    out: FloatArray = a + b
     return out
 
 
@@ -63,6 +71,7 @@ def polyval(p: ArrayLike, s: ArrayLike) -> np.ndarray:
 def trim(p: ArrayLike) -> FloatArray:
     """Drop leading coefficients that are zero in every polynomial of the batch."""
     p = np.asarray(p, dtype=np.float64)
-    nz = np.flatnonzero(np.any(p.reshape(-1, p.shape[-1]) != 0, axis=0))
-    start = int(nz[0]) if nz.size else p.shape[-1] - 1
+    m = p.shape[-1]
+    used = (p.reshape(-1, m) != 0).any(axis=0)
+    start = int(used.argmax()) if used.any() else m - 1
     return p[..., start:]

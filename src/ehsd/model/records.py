@@ -36,6 +36,7 @@ __all__ = [
     "FloatArray",
     "Parameter",
     "as_field",
+    "batch_shape",
     "declared_parameters",
     "format_range",
     "parameter",
@@ -78,6 +79,24 @@ def as_field(
         return float(arr)
     arr.setflags(write=False)
     return arr
+
+
+def batch_shape(*shapes: tuple[int, ...]) -> tuple[int, ...]:
+    """The broadcast of record shapes (:func:`numpy.broadcast_shapes`), at once where they
+    are equal or one design's ``()``: the common case of a batch with a single drive.
+
+    Examples
+    --------
+    >>> batch_shape((), (3,)), batch_shape((2, 1), (1, 4))
+    ((3,), (2, 4))
+    """
+    if len(shapes) == 2:
+        a, b = shapes
+        if a == b or b == ():
+            return tuple(a)
+        if a == ():
+            return tuple(b)
+    return tuple(np.broadcast_shapes(*shapes))
 
 
 def format_range(low: float, high: float, unit: str, *, zero: bool = False) -> str:
@@ -171,6 +190,11 @@ class Parameter:
         """
         if not self.has_range:
             return value
+        if type(value) is float:  # one design: the same rule in plain floats, fast
+            below_ = 0.0 < value < self.low
+            if value > self.high or ((self.positive or strict) and below_):
+                raise ParameterError(key, value, self.range_text)
+            return 0.0 if below_ and not self.positive else value
         arr = np.asarray(value)
         below = (arr > 0) & (arr < self.low)  # 0 itself passed the sign check
         bad = arr > self.high
@@ -238,6 +262,12 @@ class BatchRecord:
     Subclasses declare their fields with :func:`parameter`; :attr:`PARAMETERS` and
     :attr:`UNITS` are read from those declarations, and construction checks every field
     (finite, its sign and its range; see :meth:`Parameter.check`).
+
+    A record is frozen, so what is derived from its fields alone is kept once it is known:
+    its broadcast :attr:`shape` and, for a single design, its :meth:`flat` arrays
+    (read-only).  These caches are not fields: ``dataclasses.replace`` builds a record
+    that derives its own, equality and hashing never see them, and pickling leaves them
+    out (a record that arrives in a worker process derives them again).
     """
 
     #: The parameters by name, in field order.
@@ -254,6 +284,16 @@ class BatchRecord:
             cls.PARAMETERS = MappingProxyType(own)
             cls.UNITS = {name: p.unit for name, p in own.items()}
 
+    @classmethod
+    def _field_names(cls) -> tuple[str, ...]:
+        """The dataclass fields' names, in order (read once per class: a class's fields
+        are fixed once :func:`dataclasses.dataclass` has made it)."""
+        names: tuple[str, ...] | None = cls.__dict__.get("_FIELD_NAMES")
+        if names is None:
+            names = tuple(f.name for f in dataclasses.fields(cls))  # type: ignore[arg-type]
+            cls._FIELD_NAMES = names  # type: ignore[attr-defined]
+        return names
+
     def _validate(self) -> None:
         """Convert every declared parameter to a checked float or read-only array."""
         for name, spec in self.PARAMETERS.items():
@@ -262,30 +302,56 @@ class BatchRecord:
                 key, getattr(self, name), positive=spec.positive, nonnegative=not spec.positive
             )
             object.__setattr__(self, name, spec.check(key, value))
+        self.__dict__.pop(_SHAPE, None)  # fields set anew: derive the shape from them
+        self.__dict__.pop(_FLAT, None)
         _ = self.shape  # fields must broadcast together
 
+    def __getstate__(self) -> dict[str, Any]:
+        # the caches stay behind: the receiver derives them from the fields
+        return {k: v for k, v in self.__dict__.items() if k not in _CACHES}
+
     def _numeric_fields(self) -> dict[str, float | FloatArray]:
-        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}  # type: ignore[arg-type]
+        return {name: getattr(self, name) for name in self._field_names()}
 
     @property
     def shape(self) -> tuple[int, ...]:
         """Broadcast shape of all fields (``()`` for a single design)."""
-        try:
-            return np.broadcast_shapes(*(np.shape(v) for v in self._numeric_fields().values()))
-        except ValueError:
-            shapes = {k: np.shape(v) for k, v in self._numeric_fields().items()}
-            raise ParameterError(
-                type(self).__name__, shapes, "field arrays that broadcast to one shape"
-            ) from None
+        shape: tuple[int, ...] | None = self.__dict__.get(_SHAPE)
+        if shape is not None:
+            return shape
+        values = [getattr(self, name) for name in self._field_names()]
+        if all(type(v) is float for v in values):
+            shape = ()
+        else:
+            try:
+                shape = np.broadcast_shapes(*(np.shape(v) for v in values))
+            except ValueError:
+                shapes = {k: np.shape(v) for k, v in self._numeric_fields().items()}
+                raise ParameterError(
+                    type(self).__name__, shapes, "field arrays that broadcast to one shape"
+                ) from None
+        object.__setattr__(self, _SHAPE, shape)
+        return shape
 
     @property
     def size(self) -> int:
         """Number of designs in the batch."""
-        return int(np.prod(self.shape, dtype=np.int64))
+        return math.prod(self.shape)
 
     def flat(self, shape: tuple[int, ...] | None = None) -> dict[str, FloatArray]:
         """All fields broadcast to ``shape`` (default: own shape) and raveled, as arrays."""
-        target = self.shape if shape is None else shape
+        own = self.shape
+        target = own if shape is None else shape
+        if own == () and target == ():
+            # a single design: one read-only row of all fields, derived once
+            row: dict[str, FloatArray] | None = self.__dict__.get(_FLAT)
+            if row is None:
+                names = self._field_names()
+                values = np.array([getattr(self, k) for k in names], dtype=np.float64)
+                values.setflags(write=False)
+                row = {k: values[i : i + 1] for i, k in enumerate(names)}
+                object.__setattr__(self, _FLAT, row)
+            return dict(row)
         return {
             k: np.broadcast_to(np.asarray(v, dtype=np.float64), target).ravel()
             for k, v in self._numeric_fields().items()
@@ -308,3 +374,9 @@ class BatchRecord:
         for k, v in self._numeric_fields().items():
             out[k] = float(v) if np.ndim(v) == 0 else np.asarray(v).tolist()
         return out
+
+
+# the names of a record's caches in its __dict__ (no field has a leading underscore)
+_SHAPE = "_cached_shape"
+_FLAT = "_cached_flat"
+_CACHES = frozenset((_SHAPE, _FLAT))

@@ -15,13 +15,14 @@ flow per unit area ``q = Q/F`` [m/s] and ``q_d = T_2a·dq/dt`` [m/s], the piston
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from ehsd.model.links import FeedbackBlock, Link, LinkRealisation
 from ehsd.model.parameters import DriveParameters
-from ehsd.model.records import FloatArray
+from ehsd.model.records import FloatArray, batch_shape
 
 __all__ = [
     "StateSpace",
@@ -66,11 +67,16 @@ def series(first: StateSpace, second: StateSpace) -> StateSpace:
     n1, n2 = first.order, second.order
     N = max(first.A.shape[0], second.A.shape[0])
     A = np.zeros((N, n1 + n2, n1 + n2))
-    A[:, :n1, :n1] = first.A
+    if n1:
+        A[:, :n1, :n1] = first.A
+        A[:, n1:, :n1] = second.B[:, :, None] * first.C[:, None, :]
     A[:, n1:, n1:] = second.A
-    A[:, n1:, :n1] = second.B[:, :, None] * first.C[:, None, :]
-    B = np.concatenate([np.broadcast_to(first.B, (N, n1)), second.B * first.D[:, None]], axis=1)
-    C = np.concatenate([second.D[:, None] * first.C, np.broadcast_to(second.C, (N, n2))], axis=1)
+    B = np.empty((N, n1 + n2))
+    B[:, :n1] = first.B
+    B[:, n1:] = second.B * first.D[:, None]
+    C = np.empty((N, n1 + n2))
+    C[:, :n1] = second.D[:, None] * first.C
+    C[:, n1:] = second.C
     return StateSpace(A, B, C, second.D * first.D, first.states + second.states)
 
 
@@ -102,9 +108,10 @@ def _link_and_winding(link: LinkRealisation, T_cw: FloatArray) -> StateSpace:
     """
     m = link.A.shape[-1]
     N = T_cw.size
-    link = LinkRealisation(
-        *(np.broadcast_to(a, (N, *np.shape(a)[1:])) for a in link)  # NoLink is a batch of one
-    )
+    if link.A.shape[0] != N:
+        link = LinkRealisation(
+            *(np.broadcast_to(a, (N, *np.shape(a)[1:])) for a in link)  # NoLink: a batch of one
+        )
     A = np.zeros((N, m + 1, m + 1))
     A[:, :m, :m] = link.A
     A[:, m, :m] = link.C / T_cw[:, None]
@@ -173,9 +180,12 @@ def closed_loop(drive: DriveParameters, link: Link) -> StateSpace:
     (6, ('i', 'q', 'q_d', 'v', 'v_d', 'y'))
     """
     drive = link.drive_for(drive)  # a correction that changes the drive's own blocks
-    shape = np.broadcast_shapes(drive.shape, link.shape)
+    shape = batch_shape(drive.shape, link.shape)
     d = drive.flat(shape)
-    flat = link.take(np.arange(int(np.prod(shape, dtype=np.int64))), shape)
+    if link.shape == shape and len(shape) <= 1:
+        flat = link  # its own flat arrays are the batch's already
+    else:
+        flat = link.take(np.arange(math.prod(shape)), shape)
     forward = forward_path(d, flat.realise())
     extra = flat.feedback_block(d)
     if extra is None:
@@ -250,9 +260,12 @@ def structure_groups(
     with a single structure the subsets are the records themselves (broadcasting to the
     whole batch, flat order = ``flat_indices``).
     """
-    shape = np.broadcast_shapes(drive.shape, link.shape)
+    shape = batch_shape(drive.shape, link.shape)
+    size = math.prod(shape)
+    if size <= 1:  # a single design has a single structure
+        return shape, [(np.arange(size), drive, link)]
     codes = np.broadcast_to(link.structure(), shape).ravel()
-    if codes.size == 0 or np.all(codes == codes[0]):
+    if np.all(codes == codes[0]):
         # one structure: the records themselves, in broadcast order
         return shape, [(np.arange(codes.size), drive, link)]
     groups = []

@@ -13,6 +13,7 @@ of products, no cancellation); simulation never uses them.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -21,7 +22,7 @@ import numpy as np
 from ehsd.model.links import Link
 from ehsd.model.parameters import DriveParameters
 from ehsd.model.poly import polyadd, polymul, trim
-from ehsd.model.records import FloatArray
+from ehsd.model.records import FloatArray, batch_shape
 from ehsd.model.scheme import closed_loop, structure_groups
 
 if TYPE_CHECKING:
@@ -38,22 +39,37 @@ __all__ = [
 ]
 
 
+def _factors(d: dict[str, FloatArray]) -> tuple[FloatArray, FloatArray, FloatArray]:
+    r"""The drive's lag factors as coefficient rows of the flat drive ``d``: the winding
+    :math:`T_{cw}s+1`, the amplifier :math:`T_{2a}^2s^2+T_{1a}s+1` and the cylinder
+    :math:`T_c^2s^2+2\zeta_cT_cs+1`, each ``(N, degree + 1)``."""
+    T_cw = d["T_cw"]
+    n = T_cw.size
+    winding = np.empty((n, 2))
+    winding[:, 0] = T_cw
+    winding[:, 1] = 1.0
+    amplifier = np.empty((n, 3))
+    amplifier[:, 0] = d["T_2a"] ** 2
+    amplifier[:, 1] = d["T_1a"]
+    amplifier[:, 2] = 1.0
+    cylinder = np.empty((n, 3))
+    cylinder[:, 0] = d["T_c"] ** 2
+    cylinder[:, 1] = 2 * d["zeta_c"] * d["T_c"]
+    cylinder[:, 2] = 1.0
+    return winding, amplifier, cylinder
+
+
 def drive_polynomial(drive: DriveParameters, shape: tuple[int, ...] | None = None) -> FloatArray:
     """:math:`P(s)`, the product of the drive's lag factors (highest power first)."""
-    d = drive.flat(shape)
-    p = polymul(
-        polymul(
-            np.stack([d["T_cw"], np.ones_like(d["T_cw"])], -1),
-            np.stack([d["T_2a"] ** 2, d["T_1a"], np.ones_like(d["T_1a"])], -1),
-        ),
-        np.stack([d["T_c"] ** 2, 2 * d["zeta_c"] * d["T_c"], np.ones_like(d["T_c"])], -1),
-    )
-    return p
+    winding, amplifier, cylinder = _factors(drive.flat(shape))
+    return polymul(polymul(winding, amplifier), cylinder)
 
 
 def _cancel_s(num: FloatArray, den: FloatArray) -> tuple[FloatArray, FloatArray]:
     """Cancel, design by design, powers of ``s`` common to numerator and denominator
-    (rows shift right, zero-padded on the left)."""
+    (rows shift right, zero-padded on the left); without one, the arrays themselves."""
+    if not ((num[:, -1] == 0) & (den[:, -1] == 0)).any():
+        return num, den
     num, den = num.copy(), den.copy()
     for _ in range(num.shape[-1] - 1):
         common = (num[:, -1] == 0) & (den[:, -1] == 0) & np.any(num != 0, axis=1)
@@ -83,13 +99,12 @@ def injection_polynomial(
     if point == "input":
         return num_c
     d = drive.flat(shape)
-    winding = np.stack([d["T_cw"], np.ones_like(d["T_cw"])], -1)
+    winding, amplifier, _ = _factors(d)
     out = polymul(winding, den_c)
     if point == "current":
         return out
     if point == "flow":
-        amp = np.stack([d["T_2a"] ** 2, d["T_1a"], np.ones_like(d["T_1a"])], -1)
-        return polymul(amp, out) / (d["k_eb"] * d["k_Qi"])[:, None]
+        return polymul(amplifier, out) / (d["k_eb"] * d["k_Qi"])[:, None]
     raise ValueError(f"unknown injection point {point!r}")
 
 
@@ -106,19 +121,17 @@ def loop_polynomials(
     Shapes ``(size, m)``, zero-padded on the left to a common degree.
     """
     drive = link.drive_for(drive)  # a correction that changes the drive's own blocks
-    shape = np.broadcast_shapes(drive.shape, link.shape)
-    size = int(np.prod(shape, dtype=np.int64))
+    shape = batch_shape(drive.shape, link.shape)
+    size = math.prod(shape)
     num_c, den_c = link.polynomials()
-    num_c = np.broadcast_to(num_c, (*shape, num_c.shape[-1])).reshape(size, -1)
-    den_c = np.broadcast_to(den_c, (*shape, den_c.shape[-1])).reshape(size, -1)
-    num_c, den_c = _cancel_s(num_c, den_c)
+    num_c, den_c = _cancel_s(_rows(num_c, shape, size), _rows(den_c, shape, size))
     P = drive_polynomial(drive, shape)
-    D = np.broadcast_to(np.asarray(drive.D_EHSD, dtype=float), shape).ravel()
+    D = _rows(np.asarray(drive.D_EHSD, dtype=float)[..., None], shape, size)[:, 0]
     # additional feedback u_f = (N_f/D_f)·y (zero for series links); N_f has a factor s
     n_f, d_f = link.feedback_polynomials(drive)
-    k_fb = np.broadcast_to(np.asarray(drive.k_fb, dtype=float), shape).ravel()
-    n_f = np.broadcast_to(n_f, (*shape, n_f.shape[-1])).reshape(size, -1) / k_fb[:, None]
-    d_f = np.broadcast_to(d_f, (*shape, d_f.shape[-1])).reshape(size, -1)
+    k_fb = _rows(np.asarray(drive.k_fb, dtype=float)[..., None], shape, size)[:, 0]
+    n_f = _rows(n_f, shape, size) / k_fb[:, None]
+    d_f = _rows(d_f, shape, size)
     num = polymul(num_c, d_f)
     inject = injection_polynomial(drive, link.point, num_c, den_c, shape)
     err = polyadd(
@@ -128,12 +141,19 @@ def loop_polynomials(
     return trim(num), trim(den), trim(err)
 
 
+def _rows(p: FloatArray, shape: tuple[int, ...], size: int) -> FloatArray:
+    """Coefficients ``p`` (``(..., m)``, broadcasting to ``shape``) as ``(size, m)`` rows."""
+    if p.shape[:-1] != shape:
+        p = np.broadcast_to(p, (*shape, p.shape[-1]))
+    return p.reshape(size, -1)
+
+
 def closed_loop_polynomials(drive: DriveParameters, link: Link) -> tuple[FloatArray, FloatArray]:
     """Numerator ``N_c`` and denominator ``N_c + s P D_c / D`` for the broadcast batch.
 
     Shapes ``shape + (m,)``, highest power first.
     """
-    shape = np.broadcast_shapes(drive.shape, link.shape)
+    shape = batch_shape(drive.shape, link.shape)
     num, den, _ = loop_polynomials(drive, link)
     return num.reshape(*shape, -1), den.reshape(*shape, -1)
 

@@ -42,7 +42,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ehsd.errors import ParameterError
-from ehsd.model.records import BatchRecord, FloatArray
+from ehsd.model.records import BatchRecord, FloatArray, batch_shape
 
 __all__ = [
     "LINK_TYPES",
@@ -238,6 +238,8 @@ class Link(BatchRecord):
 
     def _stack(self, coefficients: Coefficients) -> FloatArray:
         shape = self.shape
+        if shape == ():  # one design: the coefficients are numbers
+            return np.array([np.asarray(c, dtype=np.float64) for c in coefficients])
         return np.stack(
             [np.broadcast_to(np.asarray(c, dtype=np.float64), shape) for c in coefficients],
             axis=-1,
@@ -257,7 +259,7 @@ class Link(BatchRecord):
         ``broadcast(self.shape, drive.shape) + (m,)``.  Series links have none: ``0/1``.
         ``drive`` is the :class:`ehsd.DriveParameters` as the link leaves it
         (:meth:`drive_for`)."""
-        shape = np.broadcast_shapes(self.shape, drive.shape)
+        shape = batch_shape(self.shape, drive.shape)
         fb = self.feedback(self.values(), drive)
         if fb is None:
             return np.zeros((*shape, 1)), np.ones((*shape, 1))
@@ -285,6 +287,8 @@ class Link(BatchRecord):
         """The drive as the link leaves it (:meth:`drive_change`); broadcast with the
         link's batch.  ``drive`` is a :class:`ehsd.DriveParameters`."""
         self.check_drive(drive)
+        if type(self).drive_change is Link.drive_change:
+            return drive  # the kind changes nothing (as most do)
         changes = self.drive_change(drive, self.values())
         if not changes:
             return drive
