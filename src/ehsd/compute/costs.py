@@ -196,18 +196,16 @@ def high_frequency_gain(link: Link) -> FloatArray:
     num, den = link.polynomials()
     num = num.reshape(-1, num.shape[-1])
     den = den.reshape(-1, den.shape[-1])
-    out = np.zeros(num.shape[0])
-    for row in range(num.shape[0]):
-        nz_n = np.flatnonzero(num[row])
-        nz_d = np.flatnonzero(den[row])
-        if nz_n.size == 0:
-            continue
-        deg_n = num.shape[1] - 1 - nz_n[0]
-        deg_d = den.shape[1] - 1 - nz_d[0]
-        if deg_n > deg_d:
-            out[row] = np.inf
-        elif deg_n == deg_d:
-            out[row] = abs(num[row, nz_n[0]] / den[row, nz_d[0]])
+    rows = np.arange(num.shape[0])
+    # the leading (first nonzero) coefficient of every row, and the degree it gives
+    lead_n = np.argmax(num != 0, axis=1)
+    lead_d = np.argmax(den != 0, axis=1)
+    deg_n = num.shape[1] - 1 - lead_n
+    deg_d = den.shape[1] - 1 - lead_d
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.abs(num[rows, lead_n] / den[rows, lead_d])
+    out = np.where(deg_n > deg_d, np.inf, np.where(deg_n == deg_d, ratio, 0.0))
+    out[~np.any(num != 0, axis=1)] = 0.0  # a zero numerator: no gain at all
     return out.reshape(link.shape) if link.shape else np.float64(out[0])  # type: ignore[return-value]
 
 

@@ -21,10 +21,14 @@ from ehsd.compute.quality import StepQuality
 from ehsd.errors import ParameterError
 from ehsd.model.records import FloatArray
 
-__all__ = ["Constraints", "Figures", "link_figures"]
+__all__ = ["LINK_FIGURES", "Constraints", "Figures", "link_figures"]
 
 #: Figures that are not of the step response (the margins), by metric name, per design.
 Figures = Mapping[str, ArrayLike | None]
+
+#: The constrained figures of the link alone, by metric name (what :func:`link_figures`
+#: gives).
+LINK_FIGURES = ("noise_gain",)
 
 
 def link_figures(link: Any, shape: tuple[int, ...]) -> dict[str, FloatArray]:
@@ -99,6 +103,12 @@ class Constraints:
     def limits(self) -> dict[str, float]:
         """The limits that are set, by key."""
         return {k: v for k in LIMITS if (v := getattr(self, k)) is not None}
+
+    @property
+    def needs_link_figures(self) -> bool:
+        """A figure of the link alone (:data:`LINK_FIGURES`) is constrained: the figures of
+        :func:`link_figures` must be computed."""
+        return any(LIMITS[k].name in LINK_FIGURES for k in self.limits())
 
     @property
     def needs_margins(self) -> bool:

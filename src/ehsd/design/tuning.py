@@ -259,21 +259,23 @@ def tune(
 #: Monte Carlo drives of the first active set of robust (worst-case) tuning.
 _SCENARIOS = 16
 
+#: Drives of the first screen of a worst-case polish (:meth:`_Problem._screen`).
+_SCREENED = 4
+
 #: Points of the frequency grid that brackets the crossovers while tuning (the final
 #: design's margins use the full default grid).
 _TUNE_MARGIN_POINTS = 400
 
 
 def _margin_figures(
-    pm: np.ndarray | None, gm: np.ndarray | None, link: Link, q: StepQuality
+    pm: np.ndarray | None, gm: np.ndarray | None, link: Link, q: StepQuality, cons: Constraints
 ) -> dict[str, Any]:
-    """The margins and the link's own figures (its noise gain) as figures of the
-    constraints (:meth:`Constraints.violation`)."""
-    return {
-        "phase_margin_deg": pm,
-        "gain_margin_db": gm,
-        **link_figures(link, tuple(np.shape(q.stable))),
-    }
+    """The margins and, where ``cons`` limits one, the link's own figures (its noise gain)
+    as figures of the constraints (:meth:`Constraints.violation`)."""
+    out: dict[str, Any] = {"phase_margin_deg": pm, "gain_margin_db": gm}
+    if cons.needs_link_figures:
+        out.update(link_figures(link, tuple(np.shape(q.stable))))
+    return out
 
 
 class _Problem:
@@ -440,7 +442,7 @@ class _Problem:
         else:
             value = np.asarray(q.metric(self.objective), dtype=float)
         value = np.nan_to_num(value, nan=_PENALTY).reshape(S, -1)
-        viol = self.cons.violation(q, _margin_figures(pm, gm, link, q)).reshape(S, -1)
+        viol = self.cons.violation(q, _margin_figures(pm, gm, link, q, self.cons)).reshape(S, -1)
         return value, viol, q, pm, gm
 
     def score(self, x: np.ndarray) -> np.ndarray:
@@ -449,6 +451,10 @@ class _Problem:
         else penalty + violation."""
         x = np.atleast_2d(x)
         value, viol, *_ = self.evaluate(x)
+        return self._penalised(value, viol)
+
+    def _penalised(self, value: np.ndarray, viol: np.ndarray) -> np.ndarray:
+        """:meth:`score` from the objective and violation (S, m) of a population."""
         worst = np.quantile(value, self.quantile, axis=1)
         if self.fraction >= 1.0:
             v = viol.max(axis=1)
@@ -519,10 +525,14 @@ class _Problem:
         rng = np.random.default_rng(seed)
         span = (hi - lo) * 0.02
         cloud_size = 64 if self.m <= 64 else 16  # a robust point costs m designs
+        screen = self._screen(best, best_f)
         for _ in range(40):
             cloud = best[:, None] + span[:, None] * rng.uniform(-1.0, 1.0, (best.size, cloud_size))
             cloud = np.clip(cloud, lo[:, None], hi[:, None])
-            f = self.score(cloud)
+            if screen is None:
+                f = self.score(cloud)
+            else:
+                f, screen = self._screened(cloud, best_f, screen)
             j = int(np.argmin(f))
             if f[j] < best_f:
                 best, best_f = cloud[:, j], float(f[j])
@@ -531,6 +541,46 @@ class _Problem:
             if np.all(span < 1e-9 * np.maximum(np.abs(hi - lo), 1e-12)):
                 break
         return best, best_f
+
+    def _screen(self, best: np.ndarray, best_f: float) -> np.ndarray | None:
+        """The drives that screen a polish's trial points (indices into the drives scored
+        on), or None where the polish scores every point on every drive.
+
+        Under the worst case (quantile and fraction 1) a point's score over some of the
+        drives is a lower bound of its score over all of them, so a point that does not
+        beat the feasible ``best_f`` on the screen cannot beat it at all, and only the
+        others need every drive (:meth:`_screened`).  The screen starts with the drives
+        that do worst at ``best``.
+        """
+        if self.m <= _SCREENED or self.quantile < 1.0 or self.fraction < 1.0:
+            return None
+        if not best_f < _PENALTY:
+            return None
+        value, _, *_ = self.evaluate(best[:, None])
+        return np.sort(np.argsort(-value[0], kind="stable")[:_SCREENED])
+
+    def _screened(
+        self, cloud: np.ndarray, best_f: float, screen: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The scores of ``cloud`` (n_params, S), exact where they beat ``best_f`` (else a
+        lower bound, which does not), and the screen grown by the drive that decided
+        against each point the screen let through."""
+        drives, m = self.drives, self.m
+        self.drives, self.m = drives.take(screen), int(screen.size)
+        try:
+            f = self.score(cloud)
+        finally:
+            self.drives, self.m = drives, m
+        hope = np.flatnonzero(f < best_f)
+        if hope.size:
+            value, viol, *_ = self.evaluate(cloud[:, hope])
+            f[hope] = self._penalised(value, viol)
+            missed = [
+                int(np.argmax(viol[r])) if viol[r].max() > 0 else int(np.argmax(value[r]))
+                for r in np.flatnonzero(f[hope] >= best_f)
+            ]
+            screen = np.union1d(screen, np.array(missed, dtype=int))
+        return f, screen
 
     def binding(self, best: np.ndarray) -> dict[str, bool]:
         """Which constraints bind at the feasible point ``best``: a constraint is active
@@ -557,7 +607,9 @@ class _Problem:
         S = X.shape[1]
         out = {
             name: bool(np.any(v.reshape(S, -1).any(axis=1) & better))
-            for name, v in self.cons.violated(q, _margin_figures(pm, gm, self.link(X), q)).items()
+            for name, v in self.cons.violated(
+                q, _margin_figures(pm, gm, self.link(X), q, self.cons)
+            ).items()
         }
         for n, x, a, b in zip(self.names, best, self.lo, self.hi, strict=True):
             near = _AT_BOUND * (b - a)  # the polish stops short of an end by about this
