@@ -34,6 +34,7 @@ import os
 import platform
 import statistics
 import time
+from typing import Any
 
 import numpy as np
 from scipy.integrate import solve_ivp
@@ -58,31 +59,27 @@ def _reference(physical, link, step: float, t_end: float, band: float) -> float:
     return float(t[out[-1] + 1]) if out.size and out[-1] + 1 < t.size else float("nan")
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--budget", type=int, default=40, help="designs run by the reference")
-    ap.add_argument("--repeat", type=int, default=3)
-    ap.add_argument("--T-in", type=float, default=0.0, dest="T_in")
-    ap.add_argument("--method", default="rosenbrock", choices=("dopri5", "rosenbrock"))
-    ap.add_argument("--json", action="store_true")
-    args = ap.parse_args()
+def measure(
+    budget: int = 40, repeat: int = 3, T_in: float = 0.0, method: str = "rosenbrock"
+) -> dict[str, Any]:
+    """Run the benchmark; the record ``--json`` prints (times as its keys say)."""
     physical = physical_preset("paper")
     k, T = np.meshgrid(np.linspace(1.0, 8.0, 40), np.linspace(0.0, 0.06, 25), indexing="ij")
-    grid = RealPD(k=k.ravel(), T=T.ravel(), T_in=args.T_in)
+    grid = RealPD(k=k.ravel(), T=T.ravel(), T_in=T_in)
     n = k.size
     step = 27.0
     t0 = time.perf_counter()
-    nonlinear_step(physical, grid.take([0], (n,)), step, method=args.method)
+    nonlinear_step(physical, grid.take([0], (n,)), step, method=method)
     first = time.perf_counter() - t0
     ours = []
     refs = []
     rng = np.random.default_rng(0)
-    pick = rng.choice(n, size=min(args.budget, n), replace=False)
+    pick = rng.choice(n, size=min(budget, n), replace=False)
     figs = None
     agree = []
-    for _ in range(args.repeat):  # interleaved: both see the same state of the machine
+    for _ in range(repeat):  # interleaved: both see the same state of the machine
         t0 = time.perf_counter()
-        figs, _ = nonlinear_step(physical, grid, step, method=args.method)
+        figs, _ = nonlinear_step(physical, grid, step, method=method)
         ours.append(time.perf_counter() - t0)
         t0 = time.perf_counter()
         agree = []
@@ -99,8 +96,8 @@ def main() -> None:
     load = os.getloadavg()
     result = {
         "designs": n,
-        "T_in": args.T_in,
-        "method": args.method,
+        "T_in": T_in,
+        "method": method,
         "first_call_s": first,
         "ehsd_s": {"min": min(ours), "median": statistics.median(ours)},
         "ehsd_ms_per_design": 1e3 * per_design,
@@ -112,26 +109,44 @@ def main() -> None:
         "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores",
         "load_average": load,
     }
+    return result
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--budget", type=int, default=40, help="designs run by the reference")
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--T-in", type=float, default=0.0, dest="T_in")
+    ap.add_argument("--method", default="rosenbrock", choices=("dopri5", "rosenbrock"))
+    ap.add_argument("--json", action="store_true")
+    args = ap.parse_args()
+    result = measure(args.budget, args.repeat, args.T_in, args.method)
     if args.json:
         print(json.dumps(result, indent=2))
         return
+    r = result
+    ours, ref = r["ehsd_s"], r["solve_ivp_ms_per_design"]
     print(
-        f"nonlinear step, paper's physical drive, 27 V, {n} real PD designs "
+        f"nonlinear step, paper's physical drive, 27 V, {r['designs']} real PD designs "
         f"(T_in = {args.T_in}, {args.method})"
     )
-    print(f"  first call (compile or cache load): {first:.2f} s")
+    print(f"  first call (compile or cache load): {r['first_call_s']:.2f} s")
     print(
-        f"  ehsd batch: {min(ours):.3f} s min, {statistics.median(ours):.3f} s median "
-        f"= {1e3 * per_design:.3f} ms per design ({np.median(figs.steps):.0f} steps median)"
+        f"  ehsd batch: {ours['min']:.3f} s min, {ours['median']:.3f} s median "
+        f"= {r['ehsd_ms_per_design']:.3f} ms per design ({r['median_steps']:.0f} steps median)"
     )
     print(
-        f"  solve_ivp (LSODA) one by one on {pick.size} designs: {1e3 * ref_per:.1f} ms per "
-        f"design (median {1e3 * statistics.median(refs):.1f} ms)"
+        f"  solve_ivp (LSODA) one by one on {r['reference_designs']} designs: "
+        f"{ref['min']:.1f} ms per design (median {ref['median']:.1f} ms)"
     )
-    print(f"  ratio: {ratio:.0f}× (target >= 50×, <= 2 ms per design)")
-    if diffs:
-        print(f"  settling times agree to {max(diffs):.2g} relative (reference on a 1 ms grid)")
-    print(f"  machine: {result['machine']}; load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}")
+    print(f"  ratio: {r['ratio']:.0f}× (target >= 50×, <= 2 ms per design)")
+    if r["settling_time_rel_diff_max"] is not None:
+        print(
+            f"  settling times agree to {r['settling_time_rel_diff_max']:.2g} relative"
+            " (reference on a 1 ms grid)"
+        )
+    load = r["load_average"]
+    print(f"  machine: {r['machine']}; load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}")
 
 
 if __name__ == "__main__":

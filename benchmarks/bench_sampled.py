@@ -33,6 +33,7 @@ import os
 import platform
 import sys
 import time
+from typing import Any
 
 import control as ct
 import numba
@@ -54,40 +55,34 @@ def _plant(p: dict[str, float]) -> ct.StateSpace:
     return ct.ss(p["k_eb"] * winding * amplifier * cylinder)
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--grid", type=int, default=50, help="points per axis (default 50)")
-    parser.add_argument(
-        "--sample", type=int, default=100, help="designs timed with python-control (default 100)"
-    )
-    parser.add_argument("--Ts", type=float, default=1e-4, help="sample time [s] (default 1e-4)")
-    parser.add_argument("--seed", type=int, default=0, help="seed of the sample (default 0)")
-    parser.add_argument("--repeat", type=int, default=3, help="ehsd timings, best of (default 3)")
-    args = parser.parse_args(argv)
-    if args.grid < 2 or args.sample < 1 or args.repeat < 1 or not args.Ts > 0:
-        parser.error("--grid must be >= 2, --sample and --repeat >= 1, --Ts > 0")
-
+def measure(
+    grid: int = 50, sample: int = 100, Ts: float = 1e-4, seed: int = 0, repeat: int = 3
+) -> dict[str, Any]:
+    """Run the benchmark; every figure the report prints, in one dict (times in seconds,
+    ``passed``: the agreement checks)."""
+    if grid < 2 or sample < 1 or repeat < 1 or not Ts > 0:
+        raise ValueError("grid must be >= 2, sample and repeat >= 1, Ts > 0")
     drive = ehsd.preset("paper")
-    ts = args.Ts
-    k_axis = np.linspace(1.0, 6.0, args.grid)
-    T_axis = np.linspace(0.0, 0.06, args.grid)
+    ts = Ts
+    k_axis = np.linspace(1.0, 6.0, grid)
+    T_axis = np.linspace(0.0, 0.06, grid)
     link = ehsd.RealPD(k=k_axis[:, None], T=T_axis[None, :], T_in=T_IN)
-    n_designs = args.grid * args.grid
+    n_designs = grid * grid
 
     # (a) ehsd, batched; the first call compiles (or loads) the kernels and is not timed
     sampled_step_quality(drive, ehsd.RealPD(k=[1.0, 6.0], T=[0.0, 0.04], T_in=T_IN), sample_time=ts)
     times = []
-    for _ in range(args.repeat):
+    for _ in range(repeat):
         t0 = time.perf_counter()
         q = sampled_step_quality(drive, link, sample_time=ts)
         times.append(time.perf_counter() - t0)
     t_ehsd = min(times) / n_designs
 
     # (b) python-control on a random sample of the stable designs
-    rng = np.random.default_rng(args.seed)
+    rng = np.random.default_rng(seed)
     stable_flat = np.flatnonzero(q.stable.ravel())
-    sample = rng.choice(stable_flat, size=min(args.sample, stable_flat.size), replace=False)
-    ij = [np.unravel_index(int(f), q.shape) for f in sample]
+    pick = rng.choice(stable_flat, size=min(sample, stable_flat.size), replace=False)
+    ij = [np.unravel_index(int(f), q.shape) for f in pick]
     params = {k: float(v) for k, v in drive.as_dict().items()}  # type: ignore[arg-type]
     plant = _plant(params)
     k_fb = params["k_fb"]
@@ -140,12 +135,60 @@ def main(argv: list[str] | None = None) -> int:
         else:
             mismatches.append(f"{tag}: peak {info['Peak']:.6g} vs {float(q.peak[i, j]):.6g}")
 
+    return {
+        "grid": grid,
+        "seed": seed,
+        "repeat": repeat,
+        "Ts": ts,
+        "designs": n_designs,
+        "batch_seconds": times,
+        "ehsd_batched": t_ehsd,
+        "ehsd_single": t_single,
+        "control": t_pc,
+        "ratio_batched": t_pc / t_ehsd,
+        "ratio_single": t_pc / t_single,
+        "mean_intervals": float(np.mean(q.intervals)),
+        "sample": m,
+        "ok_steady_state": ok_ss,
+        "ok_settling_time": ok_ts,
+        "ok_peak": ok_pk,
+        "unsettled": unsettled,
+        "mismatches": mismatches,
+        "passed": not mismatches,
+        "load_average": os.getloadavg(),
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--grid", type=int, default=50, help="points per axis (default 50)")
+    parser.add_argument(
+        "--sample", type=int, default=100, help="designs timed with python-control (default 100)"
+    )
+    parser.add_argument("--Ts", type=float, default=1e-4, help="sample time [s] (default 1e-4)")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the sample (default 0)")
+    parser.add_argument("--repeat", type=int, default=3, help="ehsd timings, best of (default 3)")
+    args = parser.parse_args(argv)
+    if args.grid < 2 or args.sample < 1 or args.repeat < 1 or not args.Ts > 0:
+        parser.error("--grid must be >= 2, --sample and --repeat >= 1, --Ts > 0")
+
+    r = measure(args.grid, args.sample, args.Ts, args.seed, args.repeat)
+    ts, n_designs, times, m = args.Ts, r["designs"], r["batch_seconds"], r["sample"]
+    t_ehsd, t_single, t_pc = r["ehsd_batched"], r["ehsd_single"], r["control"]
+    ok_ss, ok_ts, ok_pk, unsettled = (
+        r["ok_steady_state"],
+        r["ok_settling_time"],
+        r["ok_peak"],
+        r["unsettled"],
+    )
+    mismatches = r["mismatches"]
+
     # (d) report
     print("ehsd digital-link (sampled-data) benchmark")
     print(
         f"  machine     : {platform.processor() or platform.machine()} ({platform.platform()}),"
         f" os.cpu_count() = {os.cpu_count()}, numba threads = {numba.get_num_threads()},"
-        f" load average {', '.join(f'{x:.2f}' for x in os.getloadavg())}"
+        f" load average {', '.join(f'{x:.2f}' for x in r['load_average'])}"
     )
     print(
         f"  versions    : python {platform.python_version()}, numpy {np.__version__},"
@@ -159,7 +202,7 @@ def main(argv: list[str] | None = None) -> int:
     print(
         f"  ehsd batch  : {min(times):.4f} s total, best of {args.repeat}"
         f" ({', '.join(f'{t:.4f}' for t in times)}); mean internal steps a design"
-        f" {float(np.mean(q.intervals)):.0f}"
+        f" {r['mean_intervals']:.0f}"
     )
     print()
     print("  per design                                          time")

@@ -28,6 +28,7 @@ import time
 import urllib.error
 import urllib.request
 from collections.abc import Iterator
+from typing import Any
 
 import numpy as np
 
@@ -103,42 +104,25 @@ def python_control(ks: np.ndarray) -> float:
     return float(np.median(times))
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--requests", type=int, default=500)
-    ap.add_argument("--clients", type=int, default=20)
-    ap.add_argument("--seconds", type=float, default=10.0)
-    args = ap.parse_args()
-    print("ehsd serve benchmark")
-    print(
-        f"  machine : {platform.machine()} ({platform.platform()}), os.cpu_count() = "
-        f"{os.cpu_count()}, load average {', '.join(f'{x:.2f}' for x in os.getloadavg())}"
-    )
+def measure(requests: int = 500, clients: int = 20, seconds: float = 10.0) -> dict[str, Any]:
+    """Run the benchmark: the server's and the round-trip times of the slider moves [ms]
+    (p50, p99), python-control's time for the same figures [ms], and the load test."""
+    load = os.getloadavg()
     with running() as base:
         post(base, "/api/design", design(5.0), "warm")  # the caches and the kernels
-        ks = np.linspace(1.0, 6.0, args.requests)
+        ks = np.linspace(1.0, 6.0, requests)
         server, trip = [], []
         for k in ks:
             status, dt, answer = post(base, "/api/design", design(float(k)), "slider")
             if status != 200:
-                raise SystemExit(f"request failed: {status}")
+                raise RuntimeError(f"request failed: {status}")
             server.append(answer["ms"])
             trip.append(1e3 * dt)
-        peer = 1e3 * python_control(ks[:: max(1, args.requests // 30)])
-        print(f"\n  {args.requests} slider moves (POST /api/design), one after another")
-        for name, v in (("server time", server), ("round trip", trip)):
-            print(
-                f"    {name:12s} p50 {np.percentile(v, 50):7.1f} ms   "
-                f"p99 {np.percentile(v, 99):7.1f} ms"
-            )
-        print(f"    python-control, the same figures of one move: {peer:7.1f} ms (median)")
-        print(
-            f"    ratio python-control / ehsd server p50: {peer / np.percentile(server, 50):.1f}x"
-        )
+        peer = 1e3 * python_control(ks[:: max(1, requests // 30)])
 
         lat: list[float] = []
         fails = [0]
-        stop = time.monotonic() + args.seconds
+        stop = time.monotonic() + seconds
         lock = threading.Lock()
 
         def client(i: int) -> None:
@@ -150,19 +134,61 @@ def main() -> None:
                     if status != 200:
                         fails[0] += 1
 
-        threads = [threading.Thread(target=client, args=(i,)) for i in range(args.clients)]
+        threads = [threading.Thread(target=client, args=(i,)) for i in range(clients)]
         for t in threads:
             t.start()
         for t in threads:
             t.join()
-        print(f"\n  load: {args.clients} clients for {args.seconds:g} s")
-        print(
-            f"    {len(lat)} requests, {fails[0]} failed; round trip p50 "
-            f"{np.percentile(lat, 50):.0f} ms, p99 {np.percentile(lat, 99):.0f} ms "
-            f"(target: p99 < 1000 ms, none failed)"
-        )
-        if fails[0]:
-            raise SystemExit("failed requests under load")
+    pct = {
+        name: {"p50": float(np.percentile(v, 50)), "p99": float(np.percentile(v, 99))}
+        for name, v in (("server", server), ("trip", trip), ("load", lat))
+    }
+    return {
+        "requests": requests,
+        "clients": clients,
+        "seconds": seconds,
+        "load_average": load,
+        "server_ms": pct["server"],
+        "trip_ms": pct["trip"],
+        "python_control_ms": peer,
+        "ratio": peer / pct["server"]["p50"],
+        "load_requests": len(lat),
+        "load_failed": fails[0],
+        "load_trip_ms": pct["load"],
+    }
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--requests", type=int, default=500)
+    ap.add_argument("--clients", type=int, default=20)
+    ap.add_argument("--seconds", type=float, default=10.0)
+    args = ap.parse_args()
+    try:
+        r = measure(args.requests, args.clients, args.seconds)
+    except RuntimeError as e:
+        raise SystemExit(str(e)) from None
+    print("ehsd serve benchmark")
+    print(
+        f"  machine : {platform.machine()} ({platform.platform()}), os.cpu_count() = "
+        f"{os.cpu_count()}, load average {', '.join(f'{x:.2f}' for x in r['load_average'])}"
+    )
+    print(f"\n  {args.requests} slider moves (POST /api/design), one after another")
+    for name, key in (("server time", "server_ms"), ("round trip", "trip_ms")):
+        print(f"    {name:12s} p50 {r[key]['p50']:7.1f} ms   p99 {r[key]['p99']:7.1f} ms")
+    print(
+        "    python-control, the same figures of one move:"
+        f" {r['python_control_ms']:7.1f} ms (median)"
+    )
+    print(f"    ratio python-control / ehsd server p50: {r['ratio']:.1f}x")
+    print(f"\n  load: {args.clients} clients for {args.seconds:g} s")
+    print(
+        f"    {r['load_requests']} requests, {r['load_failed']} failed; round trip p50 "
+        f"{r['load_trip_ms']['p50']:.0f} ms, p99 {r['load_trip_ms']['p99']:.0f} ms "
+        f"(target: p99 < 1000 ms, none failed)"
+    )
+    if r["load_failed"]:
+        raise SystemExit("failed requests under load")
 
 
 if __name__ == "__main__":

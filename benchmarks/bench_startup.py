@@ -30,6 +30,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 SRC = Path(__file__).resolve().parents[1] / "src"
 
@@ -73,6 +74,22 @@ def _load() -> str:
     return ", ".join(f"{x:.2f}" for x in os.getloadavg())
 
 
+def measure(repeat: int = 5, cold: int = 2) -> dict[str, Any]:
+    """Run the benchmark: the wall times [s] of every case, warm and cold, by label, and the
+    load average before and after."""
+    before = _load()
+    with tempfile.TemporaryDirectory(prefix="ehsd-bench-") as tmp:
+        warm_cache = Path(tmp) / "warm"
+        for _, case in CASES:  # fill the warm cache, untimed
+            _time(case, warm_cache)
+        warm = {label: [_time(case, warm_cache) for _ in range(repeat)] for label, case in CASES}
+        colds: dict[str, list[float]] = {label: [] for label, _ in CASES}
+        for i in range(cold):
+            for n, (label, case) in enumerate(CASES):
+                colds[label].append(_time(case, Path(tmp) / f"cold-{i}-{n}"))
+    return {"warm": warm, "cold": colds, "load_before": before, "load_after": _load()}
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=5, help="warm runs of each (default 5)")
@@ -85,25 +102,15 @@ def main() -> int:
         f"  machine  : {platform.processor() or platform.machine()}, os.cpu_count() ="
         f" {os.cpu_count()}, Python {platform.python_version()}"
     )
-    print(f"  load average before (1, 5, 15 min): {_load()}")
-    with tempfile.TemporaryDirectory(prefix="ehsd-bench-") as tmp:
-        warm_cache = Path(tmp) / "warm"
-        for _, case in CASES:  # fill the warm cache, untimed
-            _time(case, warm_cache)
-        warm = {
-            label: [_time(case, warm_cache) for _ in range(args.repeat)] for label, case in CASES
-        }
-        cold: dict[str, list[float]] = {label: [] for label, _ in CASES}
-        for i in range(args.cold):
-            for n, (label, case) in enumerate(CASES):
-                cold[label].append(_time(case, Path(tmp) / f"cold-{i}-{n}"))
+    r = measure(args.repeat, args.cold)
+    print(f"  load average before (1, 5, 15 min): {r['load_before']}")
     print("warm (the kernels in the cache):")
     for label, _ in CASES:
-        print(_line(label, warm[label]))
+        print(_line(label, r["warm"][label]))
     print("cold (an empty cache: the compile of the kernels a command calls included):")
     for label, _ in CASES:
-        print(_line(label, cold[label]))
-    print(f"  load average after (1, 5, 15 min): {_load()}")
+        print(_line(label, r["cold"][label]))
+    print(f"  load average after (1, 5, 15 min): {r['load_after']}")
     return 0
 
 

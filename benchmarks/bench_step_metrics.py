@@ -32,12 +32,14 @@ import os
 import platform
 import sys
 import time
+from typing import Any
 
 import control as ct
 import numba
 import numpy as np
 
 import ehsd
+from ehsd.model.scheme import closed_loop
 
 STEP = 27.0  # V, section 4 of the paper
 
@@ -78,41 +80,37 @@ def _reversals(y: np.ndarray, tol: float) -> int:
     return count
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--grid", type=int, default=100, help="points per axis (default 100)")
-    parser.add_argument(
-        "--sample", type=int, default=200, help="designs timed with python-control (default 200)"
-    )
-    parser.add_argument("--seed", type=int, default=0, help="seed of the sample (default 0)")
-    parser.add_argument("--repeat", type=int, default=7, help="ehsd timings, best of (default 7)")
-    args = parser.parse_args(argv)
-    if args.grid < 2 or args.sample < 1 or args.repeat < 1:
-        parser.error("--grid must be >= 2, --sample and --repeat >= 1")
+def measure(grid: int = 100, sample: int = 200, seed: int = 0, repeat: int = 7) -> dict[str, Any]:
+    """Run the benchmark; every figure the report prints, in one dict (times in seconds).
 
+    ``passed`` tells whether the agreement checks passed; ``mean_intervals`` is the mean
+    number of sample intervals per design of the batched run (``StepQuality.intervals``)
+    and ``order`` the closed loop's order, for ``run_all.py``'s FLOP bound.
+    """
+    if grid < 2 or sample < 1 or repeat < 1:
+        raise ValueError("grid must be >= 2, sample and repeat >= 1")
     drive = ehsd.preset("paper")
-    k_axis = np.linspace(1.0, 6.0, args.grid)
-    T_axis = np.linspace(0.0, 0.1, args.grid)
+    k_axis = np.linspace(1.0, 6.0, grid)
+    T_axis = np.linspace(0.0, 0.1, grid)
     link = ehsd.RealPD(k=k_axis[:, None], T=T_axis[None, :])
-    n_designs = args.grid * args.grid
+    n_designs = grid * grid
 
     # (a) ehsd, batched; the first call compiles (or loads) the kernels and is not timed
     ehsd.step_quality(drive, ehsd.RealPD(k=[1.0, 6.0], T=[0.0, 0.04]))
     times = []
-    for _ in range(args.repeat):
+    for _ in range(repeat):
         t0 = time.perf_counter()
         q = ehsd.step_quality(drive, link)
         times.append(time.perf_counter() - t0)
     t_ehsd = min(times) / n_designs
 
     # (b) python-control on a random sample of the stable designs of the same grid
-    rng = np.random.default_rng(args.seed)
+    rng = np.random.default_rng(seed)
     stable_flat = np.flatnonzero(q.stable.ravel())
-    sample = rng.choice(stable_flat, size=min(args.sample, stable_flat.size), replace=False)
-    ij = [np.unravel_index(int(f), q.shape) for f in sample]
+    pick = rng.choice(stable_flat, size=min(sample, stable_flat.size), replace=False)
+    ij = [np.unravel_index(int(f), q.shape) for f in pick]
     designs = [(float(k_axis[i]), float(T_axis[j])) for i, j in ij]
     systems = [ct.ss(ehsd.to_control(drive, ehsd.RealPD(k=k, T=T))) for k, T in designs]
-
     t_resp = t_info = t_build = t_single = 0.0
     infos = []
     grids = []
@@ -173,6 +171,48 @@ def main(argv: list[str] | None = None) -> int:
         if min(rev, 2) == min(int(q.velocity_reversals[i, j]), 2):
             ok_char += 1
 
+    return {
+        "grid": grid,
+        "seed": seed,
+        "repeat": repeat,
+        "designs": n_designs,
+        "batch_seconds": times,
+        "ehsd_batched": t_ehsd,
+        "ehsd_single": t_single,
+        "control_step_response": t_resp,
+        "control_step_info": t_info,
+        "control_build": t_build,
+        "control_total": t_resp + t_info,
+        "ratio_batched": (t_resp + t_info) / t_ehsd,
+        "ratio_single": (t_resp + t_info) / t_single,
+        "sample": m,
+        "median_dt": float(np.median(grids)),
+        "ok_steady_state": ok_ss,
+        "ok_settling_time": ok_ts,
+        "ok_overshoot_sign": ok_os,
+        "ok_character": ok_char,
+        "unsettled": unsettled,
+        "mismatches": mismatches,
+        "passed": not mismatches,
+        "mean_intervals": float(np.mean(q.intervals)),  # all designs: the batch's work
+        "order": int(closed_loop(drive, ehsd.RealPD(k=6.0, T=0.04)).A.shape[-1]),
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--grid", type=int, default=100, help="points per axis (default 100)")
+    parser.add_argument(
+        "--sample", type=int, default=200, help="designs timed with python-control (default 200)"
+    )
+    parser.add_argument("--seed", type=int, default=0, help="seed of the sample (default 0)")
+    parser.add_argument("--repeat", type=int, default=7, help="ehsd timings, best of (default 7)")
+    args = parser.parse_args(argv)
+    if args.grid < 2 or args.sample < 1 or args.repeat < 1:
+        parser.error("--grid must be >= 2, --sample and --repeat >= 1")
+    r = measure(args.grid, args.sample, args.seed, args.repeat)
+    m, times = r["sample"], r["batch_seconds"]
+
     # (d) report
     print("ehsd step-metrics benchmark")
     print(
@@ -184,7 +224,7 @@ def main(argv: list[str] | None = None) -> int:
         f" numba {numba.__version__}, control {ct.__version__}, ehsd {ehsd.__version__}"
     )
     print(
-        f"  designs     : ehsd {args.grid}x{args.grid} = {n_designs} (k in [1, 6], T in"
+        f"  designs     : ehsd {args.grid}x{args.grid} = {r['designs']} (k in [1, 6], T in"
         f" [0, 0.1] s, paper drive); python-control sample {m} (seed {args.seed})"
     )
     print(
@@ -193,36 +233,39 @@ def main(argv: list[str] | None = None) -> int:
     )
     print()
     print("  per design                                    time")
-    print(f"  ehsd step_quality, batched                 {t_ehsd * 1e6:10.1f} us")
-    print(f"  ehsd step_quality, one design per call     {t_single * 1e6:10.1f} us")
-    print(f"  control.step_response(27*sys)              {t_resp * 1e6:10.1f} us")
-    print(f"  control.step_info(samples of that response){t_info * 1e6:10.1f} us")
-    print(f"  control step_response + step_info          {(t_resp + t_info) * 1e6:10.1f} us")
-    print(f"  (building sys with ct.tf + ct.feedback     {t_build * 1e6:10.1f} us, not in ratio)")
-    print()
-    ratio = (t_resp + t_info) / t_ehsd
-    print(f"  ratio (step_response + step_info) / ehsd batched : {ratio:8.0f}x")
+    print(f"  ehsd step_quality, batched                 {r['ehsd_batched'] * 1e6:10.1f} us")
+    print(f"  ehsd step_quality, one design per call     {r['ehsd_single'] * 1e6:10.1f} us")
     print(
-        f"  ratio (step_response + step_info) / ehsd single  : {(t_resp + t_info) / t_single:8.1f}x"
+        f"  control.step_response(27*sys)              {r['control_step_response'] * 1e6:10.1f} us"
     )
+    print(f"  control.step_info(samples of that response){r['control_step_info'] * 1e6:10.1f} us")
+    print(f"  control step_response + step_info          {r['control_total'] * 1e6:10.1f} us")
+    print(
+        f"  (building sys with ct.tf + ct.feedback     {r['control_build'] * 1e6:10.1f} us,"
+        " not in ratio)"
+    )
+    print()
+    print(f"  ratio (step_response + step_info) / ehsd batched : {r['ratio_batched']:8.0f}x")
+    print(f"  ratio (step_response + step_info) / ehsd single  : {r['ratio_single']:8.1f}x")
     print()
     print(
         f"  agreement on {m} designs (python-control's grid: median dt"
-        f" {np.median(grids) * 1e3:.3f} ms):"
+        f" {r['median_dt'] * 1e3:.3f} ms):"
     )
-    print(f"    steady state (rel 1e-9)                  {ok_ss}/{m}")
+    print(f"    steady state (rel 1e-9)                  {r['ok_steady_state']}/{m}")
     print(
-        f"    settling time in [t_s, t_s + dt]         {ok_ts}/{m - unsettled}"
-        f"  ({unsettled} not settled within python-control's span)"
+        f"    settling time in [t_s, t_s + dt]         {r['ok_settling_time']}/{m - r['unsettled']}"
+        f"  ({r['unsettled']} not settled within python-control's span)"
     )
-    print(f"    overshoot sign                           {ok_os}/{m}")
+    print(f"    overshoot sign                           {r['ok_overshoot_sign']}/{m}")
     print(
-        f"    character from python-control's samples  {ok_char}/{m}  (informational:"
+        f"    character from python-control's samples  {r['ok_character']}/{m}  (informational:"
         " coarse samples can miss small turns)"
     )
+    mismatches = r["mismatches"]
     for line in mismatches[:10]:
         print("    MISMATCH", line)
-    passed = not mismatches
+    passed = r["passed"]
     print("  checks:", "passed" if passed else f"FAILED ({len(mismatches)} mismatches)")
     return 0 if passed else 1
 

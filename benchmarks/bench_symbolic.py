@@ -20,6 +20,7 @@ import os
 import platform
 import time
 from types import SimpleNamespace
+from typing import Any
 
 import sympy as sp
 from sympy.core.cache import clear_cache
@@ -37,44 +38,45 @@ def _by_hand(kind: str) -> sp.Expr:
     p = SimpleNamespace(**{n: S[n] for n in cls.PARAMETERS})
     if cls.inertia is not None:
         setattr(p, cls.inertia, 0)
+    d = SimpleNamespace(**{n: S[n] for n in ehsd.DRIVE_UNITS})
+    for name, value in cls.drive_change(d, p).items():  # e.g. a leakage changes the drive
+        setattr(d, name, value)
+
+    def rational(coefficients: list[object]) -> sp.Expr:
+        n = len(coefficients) - 1
+        return sum(sp.nsimplify(c) * s ** (n - i) for i, c in enumerate(coefficients))
+
     num, den = cls.series(p)
-    n = len(num) - 1
-    m = len(den) - 1
-    w_c = sum(sp.nsimplify(c) * s ** (n - i) for i, c in enumerate(num)) / sum(
-        sp.nsimplify(c) * s ** (m - i) for i, c in enumerate(den)
-    )
-    plant = (
-        S["k_eb"]
-        * S["k_Qi"]
-        / (S["T_cw"] * s + 1)
-        / (S["T_2a"] ** 2 * s**2 + S["T_1a"] * s + 1)
-        / (S["F"] * s * (S["T_c"] ** 2 * s**2 + 2 * S["zeta_c"] * S["T_c"] * s + 1))
-    )
-    forward = w_c * plant
-    fb = cls.feedback(p)
-    extra = 0
-    if fb is not None:
-        a, b = fb
-        na, nb = len(a) - 1, len(b) - 1
-        extra = sum(sp.nsimplify(c) * s ** (na - i) for i, c in enumerate(a)) / sum(
-            sp.nsimplify(c) * s ** (nb - i) for i, c in enumerate(b)
-        )
-    w = sp.cancel(forward / (1 + (S["k_fb"] + extra) * forward))
+    w_c = rational(num) / rational(den)
+    winding = d.k_eb / (d.T_cw * s + 1)  # voltage -> current
+    amplifier = d.k_Qi / (d.T_2a**2 * s**2 + d.T_1a * s + 1)  # current -> flow
+    cylinder = 1 / (d.F * s * (d.T_c**2 * s**2 + 2 * d.zeta_c * d.T_c * s + 1))  # flow -> y
+    forward = w_c * winding * amplifier * cylinder
+    loop = d.k_fb * forward
+    fb = cls.feedback(p, d)
+    if fb is not None:  # the additional feedback of y, joining at the link's point
+        f = rational(fb[0]) / rational(fb[1])
+        after = {
+            "input": forward,  # at the electronic block's input, in volts
+            "current": d.k_eb * amplifier * cylinder,  # after the winding: i - k_eb u_f
+            "flow": cylinder,  # at the cylinder's flow, in m^3/s
+        }[cls.point]
+        loop = loop + f * after
+    w = sp.cancel(forward / (1 + loop))
     _, denom = sp.fraction(w)
     sp.Poly(denom, s).all_coeffs()
     return w
 
 
-def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeat", type=int, default=3, help="timed runs (default 3)")
-    args = parser.parse_args()
+def measure(repeat: int = 3) -> dict[str, Any]:
+    """Run the benchmark: per kind the best cold times [s] of ehsd and of the hand-written
+    sympy closed loop, and whether both give the same W(s)."""
     symbolic.symbolic_transfer_function("real-pd")  # sympy's own first-use cost, not timed
     _by_hand("real-pd")
-    print(f"{'kind':<18}{'ehsd [s]':>10}{'by hand [s]':>13}{'ratio':>8}")
+    kinds = []
     for kind in ehsd.LINK_TYPES:
         ours, theirs = [], []
-        for _ in range(args.repeat):
+        for _ in range(repeat):
             symbolic._build.cache_clear()
             clear_cache()  # sympy's own cache too: every run is cold
             t0 = time.perf_counter()
@@ -100,14 +102,25 @@ def main() -> int:
         subs[sp.Symbol("s", positive=True)] = s0
         hand_w = complex(w.subs(subs).evalf())
         agree = abs(ours_w - hand_w) <= 1e-9 * abs(hand_w)
-        print(
-            f"{kind:<18}{min(ours):>10.3f}{min(theirs):>13.3f}{min(theirs) / min(ours):>7.1f}×"
-            + ("" if agree else "  DISAGREE")
-        )
+        kinds.append({"kind": kind, "ehsd": min(ours), "by_hand": min(theirs), "agree": agree})
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    return {"kinds": kinds, "repeat": repeat, "load": load, "sympy": sp.__version__}
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeat", type=int, default=3, help="timed runs (default 3)")
+    args = parser.parse_args()
+    r = measure(args.repeat)
+    print(f"{'kind':<18}{'ehsd [s]':>10}{'by hand [s]':>13}{'ratio':>8}")
+    for k in r["kinds"]:
+        print(
+            f"{k['kind']:<18}{k['ehsd']:>10.3f}{k['by_hand']:>13.3f}"
+            f"{k['by_hand'] / k['ehsd']:>7.1f}×" + ("" if k["agree"] else "  DISAGREE")
+        )
     print(
         f"machine: {platform.machine()}, {os.cpu_count()} cores, Python "
-        f"{platform.python_version()}, sympy {sp.__version__}; load {load:.2f}; best of "
+        f"{platform.python_version()}, sympy {sp.__version__}; load {r['load']:.2f}; best of "
         f"{args.repeat}"
     )
     return 0

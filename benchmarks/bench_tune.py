@@ -258,35 +258,23 @@ def machine() -> dict[str, Any]:
     }
 
 
-def main(argv: list[str] | None = None) -> int:
+def measure(
+    budget: int = 600, repeat: int = 3, seed: int | None = None, full: bool = False
+) -> dict[str, Any]:
+    """Run the benchmark; the record ``--json`` prints (``seed`` None: tune's default).
+
+    Raises RuntimeError when the reference does not model the same drive as ehsd or
+    ``ehsd.tune`` is not reproducible from its seed.
+    """
     defaults = {
         n: p.default
         for n, p in inspect.signature(ehsd.tune).parameters.items()
         if p.default is not inspect.Parameter.empty
     }
-    parser = argparse.ArgumentParser(description=(__doc__ or "").split("\n\n")[0])
-    parser.add_argument(
-        "--budget",
-        type=int,
-        default=600,
-        help="designs timed with the reference objective, per round (default 600)",
-    )
-    parser.add_argument(
-        "--repeat",
-        type=int,
-        default=3,
-        help="timed rounds (one ehsd.tune call + one reference pass each), best of (default 3)",
-    )
-    parser.add_argument(
-        "--seed", type=int, default=int(defaults.get("seed", 0)), help="seed (tune's default)"
-    )
-    parser.add_argument(
-        "--full", action="store_true", help="also run the complete reference search (minutes)"
-    )
-    parser.add_argument("--json", action="store_true", help="print a JSON record instead")
-    args = parser.parse_args(argv)
-    if args.budget < 1 or args.repeat < 1:
-        parser.error("--budget and --repeat must be >= 1")
+    if seed is None:
+        seed = int(defaults.get("seed", 0))
+    if budget < 1 or repeat < 1:
+        raise ValueError("budget and repeat must be >= 1")
     popsize, maxiter = int(defaults.get("popsize", 24)), int(defaults.get("maxiter", 60))
 
     # tf2ss warns when T -> 0 makes the numerator's leading coefficient vanish: harmless
@@ -295,7 +283,7 @@ def main(argv: list[str] | None = None) -> int:
     cons = ehsd.Constraints(max_overshoot=0, max_reversals=0)
 
     def run() -> ehsd.TuneResult:
-        return ehsd.tune(drive, "real-pd", constraints=cons, seed=args.seed)
+        return ehsd.tune(drive, "real-pd", constraints=cons, seed=seed)
 
     # (a) ehsd's first call compiles (or loads) the kernels: timed apart, not counted
     t0 = time.perf_counter()
@@ -313,17 +301,16 @@ def main(argv: list[str] | None = None) -> int:
         np.allclose(num, tf.k_yu * tf.numerator, rtol=1e-12, atol=0)
         and np.allclose(den, tf.denominator, rtol=1e-12, atol=0)
     ):
-        print("bench_tune: the reference's eq. (4) differs from ehsd.transfer_function")
-        return 1
+        raise RuntimeError("the reference's eq. (4) differs from ehsd.transfer_function")
     bounds = ehsd.default_bounds(drive, "real-pd")
     at_ehsd = ref.figures(k_best, T_best)
 
     # (c) the reference's cost per design, on designs of ehsd's own search
     designs = recorded_designs(run)
-    rng = np.random.default_rng(args.seed)
+    rng = np.random.default_rng(seed)
     if designs is not None:
         source = "random sample of the designs ehsd's run scored (same tune call, recorded)"
-        pick = rng.choice(designs.shape[0], size=min(args.budget, designs.shape[0]), replace=False)
+        pick = rng.choice(designs.shape[0], size=min(budget, designs.shape[0]), replace=False)
         sample = designs[pick]
     else:  # ehsd's internals changed: the first designs of the reference DE instead
         source = "first designs of the reference DE (maxiter limited; ehsd's not recordable)"
@@ -337,12 +324,12 @@ def main(argv: list[str] | None = None) -> int:
             first,
             [bounds["k"], bounds["T"]],
             updating="deferred",
-            seed=args.seed,
+            seed=seed,
             popsize=popsize,
-            maxiter=max(0, math.ceil(args.budget / (2 * popsize)) - 1),
+            maxiter=max(0, math.ceil(budget / (2 * popsize)) - 1),
             **DE_FIXED,
         )
-        sample = np.array(limited[: args.budget])
+        sample = np.array(limited[:budget])
     m = sample.shape[0]
     ref(sample[0])  # python-control's first call
 
@@ -352,14 +339,13 @@ def main(argv: list[str] | None = None) -> int:
     values = np.empty(m)
     stage_us: dict[str, float] = {}
     outcomes: dict[str, int] = {}
-    for _ in range(args.repeat):
+    for _ in range(repeat):
         t0 = time.perf_counter()
         r = run()
         times.append(time.perf_counter() - t0)
         inner.append(r.seconds)
         if r.evaluations != n_eval:
-            print("bench_tune: ehsd.tune is not reproducible from its seed")
-            return 1
+            raise RuntimeError("ehsd.tune is not reproducible from its seed")
         ref.seconds = dict.fromkeys(STAGES, 0.0)
         ref.outcomes.clear()
         t0 = time.perf_counter()
@@ -400,22 +386,22 @@ def main(argv: list[str] | None = None) -> int:
     t_ref_extrapolated = n_eval * per_eval_ref
     ratio = t_ref_extrapolated / t_ehsd
 
-    full: dict[str, Any] | None = None
-    if args.full:
+    full_record: dict[str, Any] | None = None
+    if full:
         ref_full = Reference(drive, cons)
         around = []
         t0 = time.perf_counter()
         run()
         around.append(time.perf_counter() - t0)
         t0 = time.perf_counter()
-        best, best_f = reference_search(ref_full, bounds, args.seed, popsize, maxiter)
+        best, best_f = reference_search(ref_full, bounds, seed, popsize, maxiter)
         t_full = time.perf_counter() - t0
         t0 = time.perf_counter()
         run()
         around.append(time.perf_counter() - t0)
         fig = ref_full.figures(float(best[0]), float(best[1]))
         exact = ehsd.step_quality(drive, ehsd.RealPD(k=float(best[0]), T=float(best[1])))
-        full = {
+        full_record = {
             "seconds": t_full,
             "evaluations": ref_full.calls,
             "us_per_evaluation": t_full / ref_full.calls * 1e6,
@@ -442,7 +428,7 @@ def main(argv: list[str] | None = None) -> int:
             "link": "real-pd",
             "constraints": {"max_overshoot": 0, "max_reversals": 0},
             "bounds": {k: list(v) for k, v in bounds.items()},
-            "seed": args.seed,
+            "seed": seed,
             "popsize": popsize,
             "maxiter": maxiter,
             **{k: v for k, v in DE_FIXED.items()},
@@ -473,14 +459,64 @@ def main(argv: list[str] | None = None) -> int:
             "extrapolated_seconds": t_ref_extrapolated,
             "at_ehsd_optimum": at_ehsd,
             "agreement": agreement,
-            "full": full,
+            "full": full_record,
         },
         "ratio": ratio,
     }
+    return record
+
+
+def main(argv: list[str] | None = None) -> int:
+    defaults = {
+        n: p.default
+        for n, p in inspect.signature(ehsd.tune).parameters.items()
+        if p.default is not inspect.Parameter.empty
+    }
+    parser = argparse.ArgumentParser(description=(__doc__ or "").split("\n\n")[0])
+    parser.add_argument(
+        "--budget",
+        type=int,
+        default=600,
+        help="designs timed with the reference objective, per round (default 600)",
+    )
+    parser.add_argument(
+        "--repeat",
+        type=int,
+        default=3,
+        help="timed rounds (one ehsd.tune call + one reference pass each), best of (default 3)",
+    )
+    parser.add_argument(
+        "--seed", type=int, default=int(defaults.get("seed", 0)), help="seed (tune's default)"
+    )
+    parser.add_argument(
+        "--full", action="store_true", help="also run the complete reference search (minutes)"
+    )
+    parser.add_argument("--json", action="store_true", help="print a JSON record instead")
+    args = parser.parse_args(argv)
+    if args.budget < 1 or args.repeat < 1:
+        parser.error("--budget and --repeat must be >= 1")
+    try:
+        record = measure(args.budget, args.repeat, args.seed, args.full)
+    except RuntimeError as err:
+        print(f"bench_tune: {err}")
+        return 1
     if args.json:
         print(json.dumps(record, indent=2, default=float))
         return 0
 
+    s, e, ref = record["search"], record["ehsd"], record["reference"]
+    popsize, maxiter, bounds = s["popsize"], s["maxiter"], s["bounds"]
+    t_first, t_ehsd, times = e["first_call_seconds"], e["seconds"], e["seconds_all"]
+    k_best, T_best, n_eval = e["k"], e["T"], e["evaluations"]
+    at_ehsd, m, source, passes = (
+        ref["at_ehsd_optimum"],
+        ref["measured_designs"],
+        ref["source"],
+        ref["measured_seconds_all"],
+    )
+    stage_us, outcomes, agreement = ref["us_per_stage"], ref["outcomes"], ref["agreement"]
+    per_eval_ref, t_ref_extrapolated = ref["us_per_evaluation"] / 1e6, ref["extrapolated_seconds"]
+    agree, ratio, full = agreement["same_class"], record["ratio"], ref["full"]
     mc = record["machine"]
     print("ehsd tune benchmark: fastest real PD, no overshoot, no reversal (paper drive)")
     print(
@@ -501,14 +537,14 @@ def main(argv: list[str] | None = None) -> int:
     print(
         f"  ehsd.tune   : first call {t_first:.3f} s (compile/cache load, not counted);"
         f" best of {args.repeat}: {t_ehsd:.3f} s ({', '.join(f'{t:.3f}' for t in times)});"
-        f" TuneResult.seconds {min(inner):.3f} s"
+        f" TuneResult.seconds {e['result_seconds']:.3f} s"
     )
     print(
         f"  ehsd found  : k = {k_best:.4f}, T = {T_best:.5f} s, settling time"
-        f" {float(r.quality.settling_time):.5f} s, overshoot"
-        f" {float(r.quality.overshoot_percent):.3g} %, reversals"
-        f" {int(r.quality.velocity_reversals)}, {r.quality.character},"
-        f" feasible {r.feasible}, {n_eval} evaluations"
+        f" {e['settling_time']:.5f} s, overshoot"
+        f" {e['overshoot_percent']:.3g} %, reversals"
+        f" {e['velocity_reversals']}, {e['character']},"
+        f" feasible {e['feasible']}, {n_eval} evaluations"
     )
     if at_ehsd["status"] == "ok":
         print(
