@@ -408,7 +408,7 @@ def step_quality(
                 MIN_INTERVALS * refine,
                 MAX_INTERVALS * refine,
                 math.inf if max_span is None else float(max_span),
-                numba.get_num_threads(),
+                1 if kernel is step_metrics_serial else numba.get_num_threads(),
                 of,
                 oi,
             )

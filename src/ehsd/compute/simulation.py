@@ -8,6 +8,7 @@ chunks by a compiled kernel, in parallel, with no Python loop per design or time
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -90,12 +91,20 @@ class Response:
     v: FloatArray
 
 
+def _close_to(dt: FloatArray, h: float) -> bool:
+    """``np.allclose(dt, h, rtol=1e-9, atol=0)``, at once where ``h`` is finite (then so is
+    every ``dt``, whose mean it is, and the test is ``|dt - h| <= 1e-9 |h|``)."""
+    if math.isfinite(h):
+        return bool((np.abs(dt - h) <= 1e-9 * abs(h)).all())
+    return bool(np.allclose(dt, h, rtol=1e-9, atol=0))
+
+
 def _uniform_step(t: FloatArray) -> float:
     if t.ndim != 1 or t.size < 2:
         raise ParameterError("t", f"an array of shape {t.shape}", "at least 2 sample times")
     dt = np.diff(t)
     h = float(dt.mean())
-    if not (np.all(np.isfinite(t)) and h > 0 and np.allclose(dt, h, rtol=1e-9, atol=0)):
+    if not (np.all(np.isfinite(t)) and h > 0 and _close_to(dt, h)):
         raise ParameterError("t", "non-uniform or decreasing times", "uniformly spaced times")
     if t[0] != 0.0:
         raise ParameterError("t", float(t[0]), "a grid that starts at t = 0 (the design at rest)")
@@ -111,19 +120,22 @@ def _simulate(
     A, B = ss.A, ss.B
     y = np.empty((N, t.size))
     v = np.empty((N, t.size))
+    from ehsd.compute.sampled import _threads  # (sampled imports this module)
+
     for start in range(0, N, CHUNK):
         sl = slice(start, min(start + CHUNK, N))
         n = sl.stop - sl.start
         out = np.empty((n, 2, t.size))
         uu = np.ascontiguousarray(np.broadcast_to(u[sl] if u.shape[0] > 1 else u, (n, t.size)))
-        grid_response(
-            np.ascontiguousarray(A[sl]),
-            np.ascontiguousarray(B[sl]),
-            np.ascontiguousarray(C[sl]),
-            np.full(n, h),
-            uu,
-            out,
-        )
+        with _threads(n):  # one design runs in the calling thread
+            grid_response(
+                np.ascontiguousarray(A[sl]),
+                np.ascontiguousarray(B[sl]),
+                np.ascontiguousarray(C[sl]),
+                np.full(n, h),
+                uu,
+                out,
+            )
         y[sl] = out[:, 0]
         v[sl] = out[:, 1]
         if progress is not None:

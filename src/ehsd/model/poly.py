@@ -26,7 +26,7 @@ def polymul(a: ArrayLike, b: ArrayLike) -> FloatArray:
     a = np.asarray(a, dtype=np.float64)
     b = np.asarray(b, dtype=np.float64)
     na, nb = a.shape[-1], b.shape[-1]
-    if na == 1 or nb == 1:
+    if (na == 1 or nb == 1) and na + nb > 1:
         # each coefficient is one product, added to 0 as in the sum below (-0 becomes 0)
         one: FloatArray = a * b
         one += 0.0
@@ -34,6 +34,8 @@ def polymul(a: ArrayLike, b: ArrayLike) -> FloatArray:
     lead_a, lead_b = a.shape[:-1], b.shape[:-1]
     shape = lead_a if lead_a == lead_b else np.broadcast_shapes(lead_a, lead_b)
     out = np.zeros((*shape, na + nb - 1))
+    if nb == 0:
+        return out  # an empty factor: the empty sum
     for i in range(na):
         out[..., i : i + nb] += a[..., i : i + 1] * b
     return out
@@ -72,6 +74,8 @@ def trim(p: ArrayLike) -> FloatArray:
     """Drop leading coefficients that are zero in every polynomial of the batch."""
     p = np.asarray(p, dtype=np.float64)
     m = p.shape[-1]
-    used = (p.reshape(-1, m) != 0).any(axis=0)
-    start = int(used.argmax()) if used.any() else m - 1
+    used = np.asarray(p.reshape(-1, m).any(axis=0))  # a coefficient != 0 (or NaN)
+    start = int(used.argmax())
+    if not used[start]:
+        start = m - 1
     return p[..., start:]

@@ -21,10 +21,10 @@ from __future__ import annotations
 import dataclasses
 import inspect
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from types import MappingProxyType
-from typing import Any, ClassVar, Self
+from typing import Any, ClassVar, Self, TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -43,6 +43,8 @@ __all__ = [
 ]
 
 FloatArray = NDArray[np.float64]
+
+_T = TypeVar("_T")
 
 
 def as_field(
@@ -302,13 +304,22 @@ class BatchRecord:
                 key, getattr(self, name), positive=spec.positive, nonnegative=not spec.positive
             )
             object.__setattr__(self, name, spec.check(key, value))
-        self.__dict__.pop(_SHAPE, None)  # fields set anew: derive the shape from them
-        self.__dict__.pop(_FLAT, None)
-        _ = self.shape  # fields must broadcast together
+        _ = self.shape  # fields must broadcast together (and the shape is kept)
 
     def __getstate__(self) -> dict[str, Any]:
         # the caches stay behind: the receiver derives them from the fields
-        return {k: v for k, v in self.__dict__.items() if k not in _CACHES}
+        return {k: v for k, v in self.__dict__.items() if not k.startswith(_CACHED)}
+
+    def _derived(self, name: str, make: Callable[[], _T]) -> _T:
+        """``make()``, computed once for this record: a value derived from its fields alone
+        (kept beside them as a cache; see the class documentation)."""
+        key = _CACHED + name
+        try:
+            value: _T = self.__dict__[key]
+        except KeyError:
+            value = make()
+            object.__setattr__(self, key, value)
+        return value
 
     def _numeric_fields(self) -> dict[str, float | FloatArray]:
         return {name: getattr(self, name) for name in self._field_names()}
@@ -343,19 +354,18 @@ class BatchRecord:
         own = self.shape
         target = own if shape is None else shape
         if own == () and target == ():
-            # a single design: one read-only row of all fields, derived once
-            row: dict[str, FloatArray] | None = self.__dict__.get(_FLAT)
-            if row is None:
-                names = self._field_names()
-                values = np.array([getattr(self, k) for k in names], dtype=np.float64)
-                values.setflags(write=False)
-                row = {k: values[i : i + 1] for i, k in enumerate(names)}
-                object.__setattr__(self, _FLAT, row)
-            return dict(row)
+            return dict(self._derived("flat", self._row))  # a single design: derived once
         return {
             k: np.broadcast_to(np.asarray(v, dtype=np.float64), target).ravel()
             for k, v in self._numeric_fields().items()
         }
+
+    def _row(self) -> dict[str, FloatArray]:
+        """The fields of a single design as arrays of one, views of one read-only row."""
+        names = self._field_names()
+        values = np.array([getattr(self, k) for k in names], dtype=np.float64)
+        values.setflags(write=False)
+        return {k: values[i : i + 1] for i, k in enumerate(names)}
 
     def take(self, index: ArrayLike, shape: tuple[int, ...] | None = None) -> Self:
         """The sub-batch at flat positions ``index`` of the record broadcast to ``shape``."""
@@ -376,7 +386,6 @@ class BatchRecord:
         return out
 
 
-# the names of a record's caches in its __dict__ (no field has a leading underscore)
-_SHAPE = "_cached_shape"
-_FLAT = "_cached_flat"
-_CACHES = frozenset((_SHAPE, _FLAT))
+# the prefix of a record's caches in its __dict__ (no field has a leading underscore)
+_CACHED = "_cached_"
+_SHAPE = _CACHED + "shape"

@@ -86,7 +86,7 @@ def feedback(forward: StateSpace, gain: FloatArray) -> StateSpace:
     The input of the result is the reference ``U``; ``forward`` is driven by
     ``U - gain·y``.
     """
-    if np.any(forward.D != 0):
+    if (forward.D != 0).any():
         from ehsd.errors import ParameterError
 
         raise ParameterError("forward path", "a feed-through D != 0", "a strictly proper path")
@@ -113,8 +113,9 @@ def _link_and_winding(link: LinkRealisation, T_cw: FloatArray) -> StateSpace:
             *(np.broadcast_to(a, (N, *np.shape(a)[1:])) for a in link)  # NoLink: a batch of one
         )
     A = np.zeros((N, m + 1, m + 1))
-    A[:, :m, :m] = link.A
-    A[:, m, :m] = link.C / T_cw[:, None]
+    if m:
+        A[:, :m, :m] = link.A
+        A[:, m, :m] = link.C / T_cw[:, None]
     A[:, m, m] = -1.0 / T_cw
     e_over = link.E / T_cw
     B = np.concatenate([link.B, ((link.D - e_over) / T_cw)[:, None]], axis=1)
@@ -154,16 +155,40 @@ def _cylinder(T_c: FloatArray, zeta_c: FloatArray) -> StateSpace:
     return StateSpace(A, B, C, np.zeros(N), ("v", "v_d", "y"))
 
 
-def forward_path(drive: dict[str, FloatArray], link: LinkRealisation) -> StateSpace:
-    """Open chain from the error voltage ``e`` to the displacement ``y`` (flat batch)."""
-    chain = _gain(drive["k_eb"])
-    for block in (
-        _link_and_winding(link, drive["T_cw"]),
+def _plant(drive: dict[str, FloatArray]) -> tuple[StateSpace, StateSpace]:
+    """The drive's blocks after the control winding: the amplifier and the cylinder."""
+    return (
         _amplifier(drive["k_Qi"] / drive["F"], drive["T_2a"], drive["T_1a"]),
         _cylinder(drive["T_c"], drive["zeta_c"]),
-    ):
+    )
+
+
+def _kept_plant(drive: DriveParameters) -> tuple[StateSpace, StateSpace]:
+    """:func:`_plant` of a single drive, kept by the record (read-only): a tuner closes
+    the loop of one drive with design after design."""
+
+    def make() -> tuple[StateSpace, StateSpace]:
+        blocks = _plant(drive.flat())
+        for block in blocks:
+            for a in (block.A, block.B, block.C, block.D):
+                a.setflags(write=False)
+        return blocks
+
+    return drive._derived("plant", make)
+
+
+def _chain(
+    drive: dict[str, FloatArray], link: LinkRealisation, plant: tuple[StateSpace, ...]
+) -> StateSpace:
+    chain = _gain(drive["k_eb"])
+    for block in (_link_and_winding(link, drive["T_cw"]), *plant):
         chain = series(chain, block)
     return chain
+
+
+def forward_path(drive: dict[str, FloatArray], link: LinkRealisation) -> StateSpace:
+    """Open chain from the error voltage ``e`` to the displacement ``y`` (flat batch)."""
+    return _chain(drive, link, _plant(drive))
 
 
 def closed_loop(drive: DriveParameters, link: Link) -> StateSpace:
@@ -186,7 +211,8 @@ def closed_loop(drive: DriveParameters, link: Link) -> StateSpace:
         flat = link  # its own flat arrays are the batch's already
     else:
         flat = link.take(np.arange(math.prod(shape)), shape)
-    forward = forward_path(d, flat.realise())
+    plant = _kept_plant(drive) if shape == () else _plant(d)
+    forward = _chain(d, flat.realise(), plant)
     extra = flat.feedback_block(d)
     if extra is None:
         return feedback(forward, d["k_fb"])

@@ -60,9 +60,22 @@ def _factors(d: dict[str, FloatArray]) -> tuple[FloatArray, FloatArray, FloatArr
 
 
 def drive_polynomial(drive: DriveParameters, shape: tuple[int, ...] | None = None) -> FloatArray:
-    """:math:`P(s)`, the product of the drive's lag factors (highest power first)."""
-    winding, amplifier, cylinder = _factors(drive.flat(shape))
-    return polymul(polymul(winding, amplifier), cylinder)
+    """:math:`P(s)`, the product of the drive's lag factors (highest power first); flat,
+    ``(size, 6)``.  A single drive keeps its own (read-only): a tuner asks for it at every
+    design."""
+
+    def product() -> FloatArray:
+        winding, amplifier, cylinder = _factors(drive.flat(shape))
+        return polymul(polymul(winding, amplifier), cylinder)
+
+    if drive.shape == () and not shape:
+        return drive._derived("P", lambda: _read_only(product()))
+    return product()
+
+
+def _read_only(a: FloatArray) -> FloatArray:
+    a.setflags(write=False)
+    return a
 
 
 def _cancel_s(num: FloatArray, den: FloatArray) -> tuple[FloatArray, FloatArray]:
