@@ -935,6 +935,186 @@ def _store_events(fig, zz, rtol, k, h, of, oi):  # type: ignore[no-untyped-def]
     oi[I_EXTREMA] = next_
 
 
+#: Designs whose nominal grid has at least this many intervals (a slow mode near the
+#: stability boundary) look for the tail in which only that mode is left (:func:`_slow_pair`),
+#: and there step over whole periods of it in closed form instead of one interval at a time.
+JUMP_MIN = 2048
+
+
+@njit(cache=True)
+def _slow_pair(A, p):  # type: ignore[no-untyped-def]
+    """``(σ1, ω1, σ2)``: the decay rate and angular frequency of the slowest mode of A
+    (whose characteristic polynomial is ``p``, descending) and the decay rate of the next
+    slower one (the other modes'); ω1 = 0 where the slowest mode is real (its conjugate is
+    skipped)."""
+    n = A.shape[0]
+    Z = np.empty((n, n), dtype=np.complex128)
+    for r in range(n):
+        for c in range(n):
+            Z[r, c] = A[r, c]
+    lam = np.linalg.eigvals(Z)
+    i1 = 0
+    for i in range(n):
+        if lam[i].real > lam[i1].real or (lam[i].real == lam[i1].real and lam[i].imag > 0.0):
+            i1 = i
+    l1 = lam[i1]
+    if abs(l1.imag) <= 1e-9 * abs(l1):
+        return -l1.real, 0.0, 0.0
+    # the conjugate: the other root nearest to conj(λ1)
+    ic = -1
+    for i in range(n):
+        if i != i1 and (ic < 0 or abs(lam[i] - l1.conjugate()) < abs(lam[ic] - l1.conjugate())):
+            ic = i
+    s2 = np.inf
+    for i in range(n):
+        if i != i1 and i != ic:
+            s2 = min(s2, -lam[i].real)
+    # polish λ1 by Newton on the characteristic polynomial (roots scaled by ω0): the
+    # eigenvalue of a non-normal A may be off by far more than the tail's closed forms
+    # allow in the period's phase and the decay
+    c, w0 = _normalised(p)
+    if w0 > 0.0:
+        z = l1 / w0
+        for _ in range(4):
+            f = 0.0j
+            df = 0.0j
+            for j in range(c.size):
+                df = df * z + f
+                f = f * z + c[j]
+            if df == 0.0:
+                break
+            z -= f / df
+        if abs(z * w0 - l1) <= 1e-6 * abs(l1):
+            l1 = z * w0
+    return -l1.real, abs(l1.imag), s2
+
+
+@njit(cache=True)
+def _s_integral(c, J, sz):  # type: ignore[no-untyped-def]
+    """∫_0^θz e(θ) dθ for the series e = poly(c)(σ), σ = 2θ − 1, up to σ = sz."""
+    s1 = 0.0
+    p = sz
+    m = -1.0
+    for j in range(J + 1):
+        s1 += c[j] * (p - m) / (j + 1)
+        p *= sz
+        m *= -1.0
+    return 0.5 * s1
+
+
+@njit(cache=True)
+def _geometric_sums(r, M):  # type: ignore[no-untyped-def]
+    """``(Σ r^j, Σ j·r^j)`` over j = 0 … M − 1 (0 < r < 1), by doubling blocks: sums of
+    positive terms only, no cancellation where 1 − r is tiny."""
+    S0 = 0.0
+    S1 = 0.0
+    length = 0
+    rL = 1.0  # r^length
+    b0 = 1.0  # the block j = 0 … blen − 1
+    b1 = 0.0
+    blen = 1
+    br = r  # r^blen
+    rest = M
+    while rest > 0:
+        if rest & 1:
+            S1 += rL * (length * b0 + b1)
+            S0 += rL * b0
+            length += blen
+            rL *= br
+        b1 = b1 + br * (b1 + blen * b0)
+        b0 = b0 * (1.0 + br)
+        blen *= 2
+        br *= br
+        rest >>= 1
+    return S0, S1
+
+
+@njit(cache=True)
+def _tail_jump(  # type: ignore[no-untyped-def]
+    kt,
+    h,
+    K,
+    band,
+    rtol,
+    sigma,
+    sig1,
+    L2,
+    P,
+    E,
+    pending,
+    env,
+    Fprev,
+    itae,
+    tz,
+    vz,
+    zz,
+    fig,
+):
+    """How many whole periods of the slow pair to step over, where nothing but it is
+    left (checked by the caller) and no figure can change on the way, and the counters
+    after them.
+
+    The caller is at the end ``(kt + 1)·h`` of an interval that holds a zero of the error
+    at ``tz``, where the velocity is ``vz`` [m/s]; ``E`` is the size of the last extremum
+    of e = y/y_ss − 1, ``P`` the pair's period, ``sig1`` its decay rate and ``L2`` = |λ|²:
+    each later half period is the last one times −r, r = e^(−σ1·P/2).  So the extrema are
+    E·r^j and the swings between them E·r^j·(1 + r), and m periods can be skipped as long
+    as the thresholds the figures depend on — the band (exits and entries) and the
+    reversal tolerance (each extremum a reversal) — are still ahead two half periods
+    after the landing: the counters take 2m extrema, 2m reversals, 2m lobes of the ITAE
+    (in closed form, below), and the state (landed by the caller) the factor r^2m.  With
+    both thresholds behind and the response in the band, nothing but the ITAE's lobes can
+    follow: they are summed to infinity and the run ends where the envelope would have
+    fallen below :data:`TAIL`.
+
+    Returns ``(m, t_stop, Fprev, itae, env, fig)``: m = 0 no jump, m < 0 finished (the
+    figures are complete, the span ends at ``t_stop``).
+    """
+    t10, t90, ts, pend, mx, mx_t, mn, top, back, vlow, next_ = fig
+    a = 0.5 * sig1 * P
+    rr = math.exp(-a)
+    t_b = (kt + 1.0) * h
+    band_ahead = E * rr > band
+    rtol_ahead = E * (1.0 + rr) > rtol
+    finish = not band_ahead and not rtol_ahead and not pending
+    m = int((8.0 * K - kt - 1.0) * h / P) - 1
+    if band_ahead:
+        m = min(m, math.floor((math.log(E / band) / a - 1.0) / 2.0) - 1)
+    if rtol_ahead:
+        m = min(m, math.floor((math.log(E * (1.0 + rr) / rtol) / a - 3.0) / 2.0))
+    if not finish and m < 2:
+        return 0, 0.0, Fprev, itae, env, fig
+    # the pair's ITAE antiderivatives at the zero, from its velocity there: with
+    # e = Re(w e^{λt}), Re w = 0 at the zero and v = −ω·Im w, so H = CA⁻¹d = −v/|λ|² and
+    # G = C(tA⁻¹ − A⁻²)d = t·H − 2σ1·v/|λ|⁴ (the other modes' share of them, amplified by
+    # A⁻¹, is left out with those modes).  Half a period later both take the factor −r and
+    # G also picks up (P/2)·H: lobe j (from z + jP/2 to the next zero) holds
+    # r^j·(L0 + j·(P/2)·I0)
+    H0 = -vz / L2
+    G0 = tz * H0 - 2.0 * sig1 * vz / (L2 * L2)
+    L0 = abs(-rr * (G0 + 0.5 * P * H0) - G0)
+    I0 = abs(H0) * (1.0 + rr)
+    if finish:
+        S0 = 1.0 / -math.expm1(-a)
+        itae += L0 * S0 + 0.5 * P * I0 * rr * S0 * S0
+        span = math.log(env / TAIL) / sigma if env > TAIL else 0.0
+        t_stop = max(K * h, t_b + span)
+        next_ += 2 * int((t_stop - t_b) / P)
+        fig = (t10, t90, ts, pend, mx, mx_t, mn, top, back, vlow, next_)
+        return -1, t_stop, 0.0, itae, env, fig
+    S0, S1 = _geometric_sums(rr, 2 * m)
+    itae += L0 * S0 + 0.5 * P * I0 * S1
+    qm = math.exp(-2.0 * a * m)
+    Fprev = qm * (G0 + m * P * H0)
+    if rtol_ahead:
+        zz[4] += 2.0 * m
+        zz[1] = 1.0 + (zz[1] - 1.0) * qm
+    next_ += 2 * m
+    env *= math.exp(-sigma * m * P)  # as the envelope's own leak would have taken it
+    fig = (t10, t90, ts, pend, mx, mx_t, mn, top, back, vlow, next_)
+    return m, 0.0, Fprev, itae, env, fig
+
+
 @njit(cache=True)
 def _one_design(  # type: ignore[no-untyped-def]
     A0,
@@ -963,7 +1143,7 @@ def _one_design(  # type: ignore[no-untyped-def]
     PM,
     PV,
 ):
-    """Figures of one design (see :func:`step_metrics`); WM (11, n, n), WV (13, n),
+    """Figures of one design (see :func:`step_metrics`); WM (14, n, n), WV (13, n),
     WT (2, JMAX + 1, n), WC (3, JMAX + 1), PM (p, p) and PV (5, p) with p = max(n, 8) are
     the calling thread's workspaces."""
     n = A0.shape[0]
@@ -1077,19 +1257,47 @@ def _one_design(  # type: ignore[no-untyped-def]
     # peak-hold of |e|/|y_ss| leaking at the slowest decay rate: an envelope of the error
     env = 0.0
     leak = math.exp(-sigma * h)
+    # the tail of a slow oscillatory mode (see JUMP_MIN): its pair's decay rate, period,
+    # |λ|², its decay over one period q and Φ over one period; the last extremum of e
+    tail = False
+    sig1 = 0.0
+    P = 0.0
+    L2 = 0.0
+    q = 1.0
+    t_pure = 0.0
+    PhP = WM[11]
+    tmp = WV[7]
+    if K >= JUMP_MIN and t_final <= 0.0 and n_int <= 0:
+        sig1, w1, sig2 = _slow_pair(Ai, p)
+        if w1 > 0.0 and sig1 > 0.0 and sig2 >= 3.0 * sig1:
+            tail = True
+            P = 2.0 * math.pi / w1
+            L2 = sig1 * sig1 + w1 * w1
+            q = math.exp(-sig1 * P)
+            t_pure = 20.0 / sig2  # the other modes down by e^-20 of their start
+            AP = WM[12]
+            for r in range(n):
+                for c in range(n):
+                    AP[r, c] = Ai[r, c] * P
+            _expm_ws(AP, WM[0:5], PhP)
+    e_ext = 0.0
+    finished = False
+    t_stop = 0.0
     k = -1
+    kt = -1.0  # the interval's start ÷ h: k, advanced further by the tail's jumps
     while True:
         k += 1
-        if k >= K:
+        kt += 1.0
+        if kt >= K:
             # past the nominal span: step on while an event above the resolution can
             # still follow (the envelope of the error, leaking at the slowest decay rate,
             # is above TAIL), or while the error still crosses zero and the rest of the
             # ITAE, ∫_t^∞ τ|e| dτ <= env·|y_ss|·(t/σ + 1/σ²), exceeds 1e-7 of it (its
             # t-weighted lobes would cancel in |F(t)|)
-            t_now = k * h
+            t_now = kt * h
             rest = env * abs(yss) * (t_now / sigma + 1.0 / (sigma * sigma))
             open_itae = have_r12 and rest > 1e-7 * (itae + abs(Fprev))
-            if k >= 8 * K or not (env > TAIL or open_itae):
+            if kt >= 8 * K or not (env > TAIL or open_itae):
                 break
         if npad == 6:
             e1, v1, a1 = _step6(PT, d8, dn8, ry8, rv8, ra8)
@@ -1101,8 +1309,9 @@ def _one_design(  # type: ignore[no-untyped-def]
         nz = 0
         Je = 0
         if turn or dip or low or crossing:
+            extrema_before = fig[10]
             nz, Je, fig = _interval_events(
-                k,
+                kt,
                 h,
                 band,
                 rtol,
@@ -1130,6 +1339,8 @@ def _one_design(  # type: ignore[no-untyped-def]
                 zz,
                 fig,
             )
+            if fig[10] > extrema_before:
+                e_ext = pieces[3, fig[10] - extrema_before - 1]
         fig = _interval_tail(fig, e1, v1, band)
         for iz in range(nz):
             if not have_r12:
@@ -1148,12 +1359,76 @@ def _one_design(  # type: ignore[no-untyped-def]
                     r2[r] = rhs[r, 0]
                 have_r12 = True
                 Fprev = _dot(r2, xss)  # F(0) = -C A^-2 d0 with d0 = -x_ss
-            tk = k * h
+            tk = kt * h
             Fz = (
                 tk * _dot(r1, d) - _dot(r2, d) + yss * h * _t_integral(ce, Je, tk, h, pieces[4, iz])
             )
             itae += abs(Fz - Fprev)
             Fprev = Fz
+        if tail and nz > 0 and (kt + 1.0) * h >= t_pure and e_ext != 0.0:
+            # only the slow pair left?  Then Φ_P d = q d (the rest of Φ_P d − q d is what
+            # the other modes still hold): check it on the error and the velocity
+            _matvec(PhP, dn8[:n], tmp)
+            fe = 0.0
+            fv = 0.0
+            for r in range(n):
+                res = tmp[r] - q * dn8[r]
+                fe += ry8[r] * res
+                fv += rv8[r] * res
+            E = abs(e_ext)
+            tol = 1e-9 * E + 1e-3 * TAIL
+            t10_, t90_, _ts, pending_ = fig[0], fig[1], fig[2], fig[3]
+            if (
+                abs(fe) <= tol
+                and abs(fv) / rho <= tol
+                and not math.isnan(t10_)
+                and not math.isnan(t90_)
+            ):
+                # the velocity at the (last) zero, from its series
+                Jw = _coeffs(Rv, dmid, J, cw)
+                vz, _g = _horner(cw, Jw, pieces[4, nz - 1])
+                tz = (kt + 0.5 * (pieces[4, nz - 1] + 1.0)) * h
+                m, t_stop, Fprev, itae, env, fig = _tail_jump(
+                    kt,
+                    h,
+                    K,
+                    band,
+                    rtol,
+                    sigma,
+                    sig1,
+                    L2,
+                    P,
+                    E,
+                    pending_,
+                    env,
+                    Fprev,
+                    itae,
+                    tz,
+                    vz * yss,
+                    zz,
+                    fig,
+                )
+                if m < 0:
+                    finished = True
+                    break
+                if m > 0:
+                    # land: the state m periods on, exactly (the other modes decay as
+                    # they do), and the values at the interval's end from it
+                    AP = WM[12]
+                    for r in range(n):
+                        for c in range(n):
+                            AP[r, c] = Ai[r, c] * (m * P)
+                    _expm_ws(AP, WM[0:5], WM[13])
+                    _matvec(WM[13], dn8[:n], tmp)
+                    e1 = 0.0
+                    v1 = 0.0
+                    a1 = 0.0
+                    for r in range(n):
+                        dn8[r] = tmp[r]
+                        e1 += ry8[r] * tmp[r]
+                        v1 += rv8[r] * tmp[r]
+                        a1 += ra8[r] * tmp[r]
+                    kt += m * P / h
         if v1 != 0.0:
             vsign = 1.0 if v1 > 0.0 else -1.0
         for r in range(npad):
@@ -1163,6 +1438,7 @@ def _one_design(  # type: ignore[no-untyped-def]
         a0 = a1
         env = max(env * leak, abs(e1), abs(v1) / rho)
     _store_events(fig, zz, rtol, k, h, of, oi)
+    of[F_T_END] = t_stop if finished else kt * h
     if have_r12:
         itae += abs(Fprev)  # F(∞) = 0
     else:
@@ -1216,7 +1492,7 @@ def _designs_of(  # type: ignore[no-untyped-def]
     that thread's workspaces."""
     N = A.shape[0]
     n = A.shape[1]
-    WM = np.empty((11, n, n))
+    WM = np.empty((14, n, n))
     WV = np.empty((13, n))
     WT = np.empty((2, JMAX + 1, n))
     WC = np.empty((3, JMAX + 1))
