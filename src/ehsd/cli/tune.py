@@ -7,7 +7,7 @@ import math
 import sys
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
@@ -32,11 +32,13 @@ from ehsd.cli.output import console, print_json, progress_bar, spinner
 from ehsd.compute.metrics import DEFAULT_OBJECTIVE, LIMITS, OBJECTIVE_LABELS, in_view
 from ehsd.config import requests
 from ehsd.config.sections import cost_settings, criterion, tune_settings
-from ehsd.design.physical_tuning import NonlinearTuneResult
 from ehsd.errors import ConfigError
 from ehsd.report.files import check_output_directory
 from ehsd.report.text import fmt, parameters_text, table_number
 from ehsd.report.tuning import PARETO_DIRECTORY, write_pareto
+
+if TYPE_CHECKING:
+    from ehsd.design.physical_tuning import NonlinearTuneResult
 
 __all__ = ["tune"]
 

@@ -21,7 +21,6 @@ from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
-from scipy.optimize import differential_evolution
 
 from ehsd.compute.costs import noise_gain
 from ehsd.compute.frequency import margins
@@ -30,6 +29,7 @@ from ehsd.compute.quality import REVERSAL_TOL, Relative, ReversalTol
 from ehsd.compute.stability import hurwitz_stable
 from ehsd.design.bounds import search_space
 from ehsd.design.constraints import Constraints
+from ehsd.design.tuning import _evolution
 from ehsd.errors import ParameterError
 from ehsd.model.links import Link, NoLink, link_class, make_link
 from ehsd.model.physical import PhysicalDrive, derive
@@ -284,19 +284,10 @@ def tune_nonlinear(
         out: np.ndarray = np.where(viol == 0, value, _PENALTY + np.minimum(viol, _PENALTY))
         return out
 
-    res = differential_evolution(
-        score,
-        list(zip(lo, hi, strict=True)),
-        vectorized=True,
-        updating="deferred",
-        tol=1e-6,
-        polish=False,
-        init="sobol",
-        seed=seed,
-        popsize=popsize,
-        maxiter=maxiter,
+    # scipy's differential evolution, as ehsd.tune runs it (at a looser tolerance)
+    best, _ = _evolution(
+        lambda x, parent: score(x), lo, hi, seed=seed, popsize=popsize, maxiter=maxiter, tol=1e-6
     )
-    best = np.asarray(res.x, dtype=float)
     best_f = float(score(best[:, None])[0])
     rng = np.random.default_rng(seed)
     width = (hi - lo) * 0.02

@@ -6,11 +6,14 @@ selection is an optimisation: minimise an objective of the exact step figures (s
 time by default) subject to hard constraints (overshoot, velocity reversals, stability
 margins), over bounds of the link's parameters.
 
-The global search is scipy's differential evolution with ``vectorized=True``: each
-generation's whole population is scored in one call of the batched core.  A local
-polish then refines the best point with batched pattern search (a cloud of trial points
-per step, each scored exactly), keeping every constraint.  Everything is reproducible
-from ``seed``.
+The global search is scipy's differential evolution (``best1bin``, ``vectorized=True``,
+``updating="deferred"``, a scrambled Sobol' start), reproduced here bit for bit
+(:func:`_evolution`): each generation's whole population is scored in one call of the
+batched core, a command that tunes does not import scipy (half a second), and a
+worst-case robust search scores on every drive only the trial points that can replace
+their parent.  A local polish then refines the best point with batched pattern search (a
+cloud of trial points per step, each scored exactly), keeping every constraint.
+Everything is reproducible from ``seed``.
 """
 
 from __future__ import annotations
@@ -22,8 +25,6 @@ from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from scipy.optimize import differential_evolution
-from scipy.stats import qmc
 
 from ehsd.compute.frequency import margins
 from ehsd.compute.metrics import DEFAULT_OBJECTIVE, OBJECTIVES
@@ -256,10 +257,173 @@ def tune(
     return problem.result(best, best_f, time.perf_counter() - t0)
 
 
+#: Bits of the Sobol' sequence of the evolution's start (scipy's default).
+_SOBOL_BITS = 30
+
+#: The primitive polynomials and initial direction numbers of the first dimensions of
+#: Joe and Kuo's Sobol' sequence (``new-joe-kuo-6.21201``, as ``scipy.stats.qmc.Sobol``
+#: ships them; further dimensions are read from scipy's table).
+_SOBOL_POLY = (1, 3, 7, 11, 13, 19, 25, 37)
+_SOBOL_VINIT = (
+    (1,),
+    (1,),
+    (1, 3),
+    (1, 3, 1),
+    (1, 1, 1),
+    (1, 1, 3, 3),
+    (1, 3, 5, 13),
+    (1, 1, 5, 5, 17),
+)
+
+
+def _sobol_directions(d: int) -> np.ndarray:
+    """The direction numbers (d, bits) of the first ``d`` dimensions, scaled to the bits."""
+    poly: tuple[int, ...]
+    vinit: tuple[tuple[int, ...], ...]
+    if d <= len(_SOBOL_POLY):
+        poly = _SOBOL_POLY[:d]
+        vinit = _SOBOL_VINIT[:d]
+    else:  # scipy's table of all 21201 dimensions, read without importing scipy
+        import importlib.util
+        from pathlib import Path
+
+        spec = importlib.util.find_spec("scipy")
+        assert spec is not None and spec.origin is not None
+        with np.load(Path(spec.origin).parent / "stats" / "_sobol_direction_numbers.npz") as z:
+            poly = tuple(int(p) for p in z["poly"][:d])
+            vinit = tuple(tuple(int(v) for v in row) for row in z["vinit"][:d])
+    bits = _SOBOL_BITS
+    v = np.zeros((d, bits), dtype=np.uint64)
+    v[0, :] = 1
+    for k in range(1, d):
+        p = poly[k]
+        m = p.bit_length() - 1
+        v[k, :m] = vinit[k][:m]
+        for j in range(m, bits):
+            new = int(v[k, j - m])
+            for i in range(m):
+                if (p >> (m - 1 - i)) & 1:
+                    new ^= int(v[k, j - i - 1]) << (i + 1)
+            v[k, j] = new
+    return v << np.arange(bits - 1, -1, -1, dtype=np.uint64)
+
+
+def _sobol(d: int, n: int, rng: np.random.RandomState | np.random.Generator) -> np.ndarray:
+    """The first ``n`` points (n, d) of the scrambled Sobol' sequence (linear matrix
+    scrambling and a digital shift), drawn from ``rng`` as ``scipy.stats.qmc.Sobol(d,
+    seed=rng).random(n)`` draws them (``qmc.Sobol(d, seed=s)``: ``rng =
+    np.random.default_rng(s)``)."""
+    bits = _SOBOL_BITS
+
+    def random_bits(shape: tuple[int, ...]) -> np.ndarray:
+        if isinstance(rng, np.random.Generator):
+            return rng.integers(2, size=shape, dtype=np.uint32).astype(np.uint64)
+        return rng.randint(2, size=shape, dtype=np.uint32).astype(np.uint64)
+
+    v = _sobol_directions(d)
+    shift = random_bits((d, bits)) @ (np.uint64(1) << np.arange(bits, dtype=np.uint64))
+    ltm = np.tril(random_bits((d, bits, bits)))
+    ltm[:, np.arange(bits), np.arange(bits)] = 1
+    # row p of each matrix as a number (its first column the most significant bit)
+    rows = ltm @ (np.uint64(1) << np.arange(bits - 1, -1, -1, dtype=np.uint64))
+    scrambled = np.zeros((d, bits), dtype=np.uint64)
+    for p in range(bits):
+        # bit (bits - 1 - p) of each scrambled number: the parity of (row p) & v
+        both = rows[:, p, None] & v
+        parity = np.zeros_like(both)
+        for b in range(bits):
+            parity ^= (both >> np.uint64(b)) & np.uint64(1)
+        scrambled |= parity << np.uint64(bits - 1 - p)
+    out = np.empty((n, d))
+    quasi = shift.copy()
+    scale = 1.0 / 2**bits
+    out[0] = quasi.astype(np.float64) * scale
+    for i in range(n - 1):
+        low = (~i & (i + 1)).bit_length() - 1  # the lowest zero bit of i
+        quasi ^= scrambled[:, low]
+        out[i + 1] = quasi.astype(np.float64) * scale
+    return out
+
+
+def _evolution(
+    score: Callable[[np.ndarray, np.ndarray | None], np.ndarray],
+    lo: np.ndarray,
+    hi: np.ndarray,
+    *,
+    seed: int,
+    popsize: int,
+    maxiter: int,
+    init: np.ndarray | None = None,
+    tol: float = 1e-8,
+) -> tuple[np.ndarray, np.ndarray]:
+    """scipy's ``differential_evolution(func, bounds, strategy="best1bin", mutation=(0.5,
+    1), recombination=0.7, tol=tol, seed=seed, popsize=popsize, maxiter=maxiter,
+    init="sobol" or init, vectorized=True, updating="deferred", polish=False)``, step for
+    step and draw for draw (the same points, scores and result); returns the best point
+    and the final population (S, n_params).
+
+    ``score(x, parent)`` scores the points x (n_params, S); ``parent`` is None for the
+    first population, else the scores of the points each trial competes with: a trial
+    replaces its parent where its score is not larger, so where it is certainly larger
+    ``score`` may return any larger value instead (a lower bound, :meth:`_Problem.score_trials`).
+    """
+    rng = np.random.RandomState(seed)
+    limits = np.array(list(zip(lo, hi, strict=True)), dtype=float).T
+    mid = 0.5 * (limits[0] + limits[1])
+    width = np.fabs(limits[0] - limits[1])
+    with np.errstate(divide="ignore"):
+        inverse = 1 / width
+    inverse[~np.isfinite(inverse)] = 0
+    d = limits.shape[1]
+    n = max(5, popsize * max(1, d - int(np.count_nonzero(limits[0] == limits[1]))))
+    if init is None:
+        n = int(2 ** np.ceil(np.log2(n)))
+        pop = _sobol(d, n, rng)
+    else:
+        pop = np.clip((np.asarray(init, dtype=np.float64) - mid) * inverse + 0.5, 0, 1)
+        n = pop.shape[0]
+    index = np.arange(n)
+
+    def scaled(unit: np.ndarray) -> np.ndarray:
+        out: np.ndarray = mid + (unit - 0.5) * width
+        return out
+
+    def promote() -> None:
+        best = int(np.argmin(energies))
+        energies[[0, best]] = energies[[best, 0]]
+        pop[[0, best], :] = pop[[best, 0], :]
+
+    energies = np.asarray(score(scaled(pop).T, None), dtype=float).reshape(n)
+    promote()
+    for _ in range(maxiter):
+        scale = rng.uniform(0.5, 1.0)  # dithered mutation
+        picks = np.empty((n, 2), dtype=index.dtype)
+        for c in range(n):
+            rng.shuffle(index)
+            head = index[:6]
+            picks[c] = head[head != c][:2]
+        mutant = pop[0] + scale * (pop[picks[:, 0]] - pop[picks[:, 1]])
+        fill = rng.randint(d, size=n, dtype="int64")
+        cross = rng.uniform(size=(n, d)) < 0.7
+        cross[np.arange(n), fill] = True
+        trial = np.where(cross, mutant, pop)
+        out_of_box = (trial > 1) | (trial < 0)
+        if count := int(np.count_nonzero(out_of_box)):
+            trial[out_of_box] = rng.uniform(size=count)
+        trial_energies = np.asarray(score(scaled(trial).T, energies), dtype=float).reshape(n)
+        better = trial_energies <= energies
+        pop = np.where(better[:, None], trial, pop)
+        energies = np.where(better, trial_energies, energies)
+        promote()
+        if not np.any(np.isinf(energies)) and np.std(energies) <= tol * np.abs(np.mean(energies)):
+            break
+    return scaled(pop[0]), scaled(pop)
+
+
 #: Monte Carlo drives of the first active set of robust (worst-case) tuning.
 _SCENARIOS = 16
 
-#: Drives of the first screen of a worst-case polish (:meth:`_Problem._screen`).
+#: Drives of the first screen of a worst-case search (:meth:`_Problem._screened`).
 _SCREENED = 4
 
 #: Points of the frequency grid that brackets the crossovers while tuning (the final
@@ -467,23 +631,37 @@ class _Problem:
 
     def _evolve(
         self,
-        score: Callable[[np.ndarray], np.ndarray],
         lo: np.ndarray,
         hi: np.ndarray,
         init: np.ndarray | None = None,
-        **de: Any,
+        *,
+        embed: Callable[[np.ndarray], np.ndarray] | None = None,
+        seed: int,
+        popsize: int,
+        maxiter: int,
     ) -> tuple[np.ndarray, np.ndarray]:
-        res = differential_evolution(
-            score,
-            list(zip(lo, hi, strict=True)),
-            vectorized=True,
-            updating="deferred",
-            tol=1e-8,
-            polish=False,
-            init="sobol" if init is None else init,
-            **de,
-        )
-        return np.asarray(res.x, dtype=float), np.asarray(res.population, dtype=float)
+        """The differential evolution over the box [lo, hi] (of the points ``embed`` maps
+        into the problem's parameters; default: the parameters themselves).  Under the
+        worst case a trial is scored on every drive only where the screen's lower bound
+        lets it replace its parent (:meth:`_screened`): the same evolution."""
+        full = embed if embed is not None else (lambda x: x)
+        de = {"seed": seed, "popsize": popsize, "maxiter": maxiter}
+        if not self._screening:
+            return _evolution(lambda x, parent: self.score(full(x)), lo, hi, init=init, **de)
+        screen = np.empty(0, dtype=int)
+
+        def trials(x: np.ndarray, parent: np.ndarray | None) -> np.ndarray:
+            nonlocal screen
+            if parent is None:  # the first population: every drive, and the first screen
+                value, viol, *_ = self.evaluate(full(x))
+                f = self._penalised(value, viol)
+                j = int(np.argmin(f))
+                screen = self._worst(value[j], viol[j])
+                return f
+            f, screen = self._screened(full(x), parent, screen, ties=True)
+            return f
+
+        return _evolution(trials, lo, hi, init=init, **de)
 
     def search(
         self, *, seed: int, popsize: int, maxiter: int, init: np.ndarray | None = None
@@ -497,8 +675,7 @@ class _Problem:
         of type 2 then) and the evolution would never sample it.
         """
         lo, hi = self.lo, self.hi
-        de = {"seed": seed, "popsize": popsize, "maxiter": maxiter}
-        best, population = self._evolve(self.score, lo, hi, init, **de)
+        best, population = self._evolve(lo, hi, init, seed=seed, popsize=popsize, maxiter=maxiter)
         best_f = float(self.score(best[:, None])[0])
         if best_f >= _PENALTY and lo.size > 1:
             for i in range(lo.size):
@@ -508,9 +685,11 @@ class _Problem:
                     full = np.empty((lo.size, np.shape(x)[1] if np.ndim(x) == 2 else 1))
                     full[keep] = np.reshape(x, (keep.sum(), -1))
                     full[i] = lo[i]
-                    return self.score(full)
+                    return full
 
-                sub, _ = self._evolve(on_face, lo[keep], hi[keep], None, **de)
+                sub, _ = self._evolve(
+                    lo[keep], hi[keep], embed=on_face, seed=seed, popsize=popsize, maxiter=maxiter
+                )
                 point = np.empty(lo.size)
                 point[keep], point[i] = sub, lo[i]
                 f = float(self.score(point[:, None])[0])
@@ -525,14 +704,14 @@ class _Problem:
         rng = np.random.default_rng(seed)
         span = (hi - lo) * 0.02
         cloud_size = 64 if self.m <= 64 else 16  # a robust point costs m designs
-        screen = self._screen(best, best_f)
+        screen = self._screen(best) if self._screening and best_f < _PENALTY else None
         for _ in range(40):
             cloud = best[:, None] + span[:, None] * rng.uniform(-1.0, 1.0, (best.size, cloud_size))
             cloud = np.clip(cloud, lo[:, None], hi[:, None])
             if screen is None:
                 f = self.score(cloud)
             else:
-                f, screen = self._screened(cloud, best_f, screen)
+                f, screen = self._screened(cloud, np.array(best_f), screen, ties=False)
             j = int(np.argmin(f))
             if f[j] < best_f:
                 best, best_f = cloud[:, j], float(f[j])
@@ -542,42 +721,52 @@ class _Problem:
                 break
         return best, best_f
 
-    def _screen(self, best: np.ndarray, best_f: float) -> np.ndarray | None:
-        """The drives that screen a polish's trial points (indices into the drives scored
-        on), or None where the polish scores every point on every drive.
+    @property
+    def _screening(self) -> bool:
+        """Whether trial points are screened on a few drives (:meth:`_screened`).
 
         Under the worst case (quantile and fraction 1) a point's score over some of the
-        drives is a lower bound of its score over all of them, so a point that does not
-        beat the feasible ``best_f`` on the screen cannot beat it at all, and only the
-        others need every drive (:meth:`_screened`).  The screen starts with the drives
-        that do worst at ``best``.
-        """
-        if self.m <= _SCREENED or self.quantile < 1.0 or self.fraction < 1.0:
-            return None
-        if not best_f < _PENALTY:
-            return None
-        value, _, *_ = self.evaluate(best[:, None])
-        return np.sort(np.argsort(-value[0], kind="stable")[:_SCREENED])
+        drives is a lower bound of its score over all of them, so a point that cannot beat
+        a feasible rival on the screen cannot beat it at all: only the others need every
+        drive.  The evolution and the polish then take the same steps as without it."""
+        return self.m > _SCREENED and self.quantile >= 1.0 and self.fraction >= 1.0
+
+    @staticmethod
+    def _worst(value: np.ndarray, viol: np.ndarray) -> np.ndarray:
+        """The :data:`_SCREENED` drives where a point does worst (the most violated
+        first, then the largest objective), from its row of :meth:`evaluate`."""
+        order = np.lexsort((-value, -viol))
+        return np.sort(order[:_SCREENED])
+
+    def _screen(self, best: np.ndarray) -> np.ndarray:
+        """The first screen of a polish from ``best``: the drives where it does worst."""
+        value, viol, *_ = self.evaluate(best[:, None])
+        return self._worst(value[0], viol[0])
 
     def _screened(
-        self, cloud: np.ndarray, best_f: float, screen: np.ndarray
+        self, x: np.ndarray, rival: np.ndarray, screen: np.ndarray, *, ties: bool
     ) -> tuple[np.ndarray, np.ndarray]:
-        """The scores of ``cloud`` (n_params, S), exact where they beat ``best_f`` (else a
-        lower bound, which does not), and the screen grown by the drive that decided
-        against each point the screen let through."""
+        """The scores of the points x (n_params, S), exact wherever a point may beat its
+        rival's score (``rival``, one per point or one for all; with ``ties``, equal
+        counts as beating it), else the screen's lower bound (which does not beat it);
+        and the screen grown by the drive that decided against each point it let through.
+        A rival that is infeasible (a penalty) is never screened against."""
         drives, m = self.drives, self.m
         self.drives, self.m = drives.take(screen), int(screen.size)
         try:
-            f = self.score(cloud)
+            f = self.score(x)
         finally:
             self.drives, self.m = drives, m
-        hope = np.flatnonzero(f < best_f)
+        rival = np.broadcast_to(rival, f.shape)
+        sure = rival < _PENALTY
+        hope = np.flatnonzero(((f <= rival) if ties else (f < rival)) | ~sure)
         if hope.size:
-            value, viol, *_ = self.evaluate(cloud[:, hope])
+            value, viol, *_ = self.evaluate(x[:, hope])
             f[hope] = self._penalised(value, viol)
+            lost = (f[hope] > rival[hope]) if ties else (f[hope] >= rival[hope])
             missed = [
                 int(np.argmax(viol[r])) if viol[r].max() > 0 else int(np.argmax(value[r]))
-                for r in np.flatnonzero(f[hope] >= best_f)
+                for r in np.flatnonzero(lost & sure[hope])
             ]
             screen = np.union1d(screen, np.array(missed, dtype=int))
         return f, screen
@@ -841,7 +1030,7 @@ def pareto(
     if cloud:
         loose = replace(cons, max_overshoot=1e6, max_reversals=cons.max_reversals + 1)
         problem = fastest(replace(loose, max_back_travel=None, max_reverse_speed=None))
-        unit = qmc.Sobol(len(space[0]), seed=seed).random(int(cloud))
+        unit = _sobol(len(space[0]), int(cloud), np.random.default_rng(seed))
         x = (problem.lo + unit * (problem.hi - problem.lo)).T
         _, viol, q, *_ = problem.evaluate(x)
         ts = np.asarray(q.settling_time, dtype=float).ravel()
