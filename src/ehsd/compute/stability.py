@@ -65,6 +65,12 @@ class StabilityLimit:
         }
 
 
+#: Batches smaller than this take the Routh–Hurwitz verdict in the calling thread: about a
+#: microsecond a design, where waking the thread pool costs milliseconds on a busy machine
+#: (a bisection step of :func:`stability_limit` has one design, 5 ms on two threads).
+HURWITZ_SERIAL_BELOW = 512
+
+
 def _stable(drive: DriveParameters, kind: str, params: dict[str, Any]) -> np.ndarray:
     """Routh–Hurwitz verdict on the closed-loop characteristic polynomial (the same test
     as :func:`ehsd.step_quality`'s ``stable``), batched."""
@@ -74,10 +80,13 @@ def _stable(drive: DriveParameters, kind: str, params: dict[str, Any]) -> np.nda
 def hurwitz_stable(drive: DriveParameters, link: Link) -> np.ndarray:
     """Routh–Hurwitz stability of the closed loop of each design of a batch (the
     broadcast shape of ``drive`` and ``link``)."""
+    from ehsd.compute.sampled import _threads  # (sampled imports the step figures)
+
     _, den = closed_loop_polynomials(drive, link)
     flat = np.ascontiguousarray(den.reshape(-1, den.shape[-1]))
     out = np.empty(flat.shape[0], dtype=np.bool_)
-    hurwitz_many(flat, out)
+    with _threads(1 if flat.shape[0] < HURWITZ_SERIAL_BELOW else flat.shape[0]):
+        hurwitz_many(flat, out)
     return out.reshape(den.shape[:-1])
 
 
