@@ -21,6 +21,8 @@ imports it.
 
 from __future__ import annotations
 
+import contextlib
+import functools
 import math
 import os
 import platform
@@ -35,8 +37,8 @@ import numpy as np
 from ehsd.compute.metrics import METRIC, in_view
 from ehsd.compute.quality import CHARACTERS, StepQuality
 from ehsd.compute.reversal import Relative, ReversalTol
-from ehsd.errors import OutputError
-from ehsd.model.links import RealPD
+from ehsd.errors import OutputError, ParameterError
+from ehsd.model.links import Link, RealPD
 from ehsd.model.parameters import DriveParameters
 from ehsd.model.transfer import transfer_function
 from ehsd.report import physical_plots, plots
@@ -57,6 +59,7 @@ from ehsd.report.data import metrics_csv, study_csv, summary_json
 from ehsd.report.definitions import html_text
 from ehsd.report.files import atomic_write, check_output_directory, staging, swap_in
 from ehsd.report.html import Markup, Table, code, data_uri, render
+from ehsd.report.parallel import Helper, two_cores
 from ehsd.report.text import (
     cap,
     design_name,
@@ -80,13 +83,16 @@ __all__ = [
     "DEFAULT_DIRECTORY",
     "FIGURES",
     "PHYSICAL_FIGURES",
+    "StudyHelpers",
     "check_study_directory",
     "conclusions",
     "figure_names",
     "metrics_csv",
     "report_html",
     "study_csv",
+    "study_figure",
     "study_figures",
+    "study_helpers",
     "summary_json",
     "summary_paragraph",
     "write_study",
@@ -178,34 +184,62 @@ def _sections(result: StudyResult) -> tuple[dict[str, int], list[tuple[str, str]
 
 
 def study_figures(result: StudyResult) -> dict[str, Figure]:
-    """Every figure of the study, by name (:data:`FIGURES`), as matplotlib figures.
+    """Every figure of the study, by name (:func:`figure_names`, in its order), as
+    matplotlib figures.
 
     Parameters
     ----------
     result
         The study.
     """
+    return {name: study_figure(result, name) for name in figure_names(result)}
+
+
+def study_figure(result: StudyResult, name: str) -> Figure:
+    """One figure of the study (a name of :func:`figure_names`).
+
+    Parameters
+    ----------
+    result
+        The study.
+    name
+        The figure's name (``"map_kT"``).
+
+    Raises
+    ------
+    ParameterError
+        If the study has no figure of that name.
+    """
+    if name not in figure_names(result):
+        raise ParameterError("figure", name, f"one of {', '.join(figure_names(result))}")
     fg = plots
     r = result
     band = r.band
-    figures: dict[str, Figure] = {}
     corrected = link_label(r.link)
-    stable_c = is_stable(r.corrected)
-    ts = [figure(q, "settling_time") if is_stable(q) else None for q in (r.baseline, r.corrected)]
-    shown = [f", t_s = {sig(v)} s (dotted)" if v is not None else "" for v in ts]
-    figures["step_baseline_corrected"] = fg.transient_figure(
-        r.t,
-        [("none (uncorrected)" + shown[0], r.y_baseline), (corrected + shown[1], r.y_corrected)],
-        settling=ts,
-        title=f"Step response, ΔU = {plain_number(r.step)} V: uncorrected and corrected drive",
-        steady_state=[figure(r.baseline, "steady_state"), figure(r.corrected, "steady_state")],
-        band=band,
-        note=None if stable_c else f"{corrected}: unstable, not drawn",
-    )
-    for f, fig_title in (
-        (r.k_family, "Family over k (Fig. 5 of the paper)"),
-        (r.T_family, "Family over T (Fig. 6 of the paper)"),
-    ):
+    labels = ["none (uncorrected)", corrected]
+    if name == "step_baseline_corrected":
+        stable_c = is_stable(r.corrected)
+        ts = [
+            figure(q, "settling_time") if is_stable(q) else None for q in (r.baseline, r.corrected)
+        ]
+        shown = [f", t_s = {sig(v)} s (dotted)" if v is not None else "" for v in ts]
+        return fg.transient_figure(
+            r.t,
+            [
+                ("none (uncorrected)" + shown[0], r.y_baseline),
+                (corrected + shown[1], r.y_corrected),
+            ],
+            settling=ts,
+            title=f"Step response, ΔU = {plain_number(r.step)} V: uncorrected and corrected drive",
+            steady_state=[figure(r.baseline, "steady_state"), figure(r.corrected, "steady_state")],
+            band=band,
+            note=None if stable_c else f"{corrected}: unstable, not drawn",
+        )
+    if name in ("family_k", "family_T"):
+        f, fig_title = {
+            "family_k": (r.k_family, "Family over k (Fig. 5 of the paper)"),
+            "family_T": (r.T_family, "Family over T (Fig. 6 of the paper)"),
+        }[name]
         stable = np.asarray(f.quality.stable)
         unit = unit_suffix(RealPD.UNITS[f.parameter])
         # each entry names the member's value; the legend's title what they share
@@ -214,8 +248,8 @@ def study_figures(result: StudyResult) -> dict[str, Figure]:
             for i, v in enumerate(f.values)
         ]
         shared = ", ".join(
-            f"{name} = {plain_number(float(value))}{unit_suffix(RealPD.UNITS[name])}"
-            for name, value in f.fixed.items()
+            f"{n} = {plain_number(float(value))}{unit_suffix(RealPD.UNITS[n])}"
+            for n, value in f.fixed.items()
         )
         unstable = [float(v) for v, ok in zip(f.values, stable, strict=True) if not ok]
         note = None
@@ -223,7 +257,7 @@ def study_figures(result: StudyResult) -> dict[str, Figure]:
             note = f"unstable, not drawn: {f.parameter} = " + ", ".join(
                 plain_number(v) + unit for v in unstable
             )
-        figures[f"family_{f.parameter}"] = fg.transient_figure(
+        return fg.transient_figure(
             f.t,
             curves,
             title=fig_title,
@@ -238,70 +272,72 @@ def study_figures(result: StudyResult) -> dict[str, Figure]:
             note=note,
             legend_title=f"{RealPD.kind}, {shared}" if shared else RealPD.kind,
         )
-    figures["inertia_T_in"] = fg.inertia_figure(
-        r.inertia,
-        title=(
-            "Inertia of the link against condition (3): "
-            f"k = {plain_number(float(getattr(r.link, 'k', 6.0)))}"
-            if r.link.pd_point() is not None
-            else "Inertia of the link against condition (3)"
-        ),
-    )
-    if r.sampling is not None:
-        figures["sampling_T_s"] = fg.sampling_figure(
+    if name == "inertia_T_in":
+        return fg.inertia_figure(
+            r.inertia,
+            title=(
+                "Inertia of the link against condition (3): "
+                f"k = {plain_number(float(getattr(r.link, 'k', 6.0)))}"
+                if r.link.pd_point() is not None
+                else "Inertia of the link against condition (3)"
+            ),
+        )
+    if name == "sampling_T_s" and r.sampling is not None:
+        return fg.sampling_figure(
             r.sampling,
             title="The digital link: "
             + (parameters_text(r.sampling.link) if r.sampling.link is not None else "its T_s"),
         )
-    m = r.map
-    marks = []
-    point = configured_point(r)
-    if point is not None:
-        marks.append(
-            (
-                f"configured: k = {plain_number(point[0])}, T = {plain_number(point[1])} s",
-                *point,
-                "*",
+    if name == "map_kT":
+        m = r.map
+        marks = []
+        point = configured_point(r)
+        if point is not None:
+            marks.append(
+                (
+                    f"configured: k = {plain_number(point[0])}, T = {plain_number(point[1])} s",
+                    *point,
+                    "*",
+                )
             )
-        )
-    if m.fastest_monotonic is not None:
-        fm = m.fastest_monotonic
-        marks.append(
-            (
-                f"fastest monotonic: k = {sig(fm['k'])}, T = {sig(fm['T'])} s, "
-                f"t_s = {sig(fm['settling_time'])} s",
-                fm["k"],
-                fm["T"],
-                "D",
+        if m.fastest_monotonic is not None:
+            fm = m.fastest_monotonic
+            marks.append(
+                (
+                    f"fastest monotonic: k = {sig(fm['k'])}, T = {sig(fm['T'])} s, "
+                    f"t_s = {sig(fm['settling_time'])} s",
+                    fm["k"],
+                    fm["T"],
+                    "D",
+                )
             )
+        t_in = float(r.k_family.fixed.get("T_in", 0.0))
+        return fg.map_figure(
+            m.k,
+            m.T,
+            m.quality,
+            boundary=(m.k, np.asarray(m.limit.limit, dtype=float)),
+            boundary_label="stability boundary T*(k)",
+            marks=marks,
+            title=f"Real PD link over (k, T), T_in = {plain_number(t_in)} s",
         )
-    t_in = float(r.k_family.fixed.get("T_in", 0.0))
-    figures["map_kT"] = fg.map_figure(
-        m.k,
-        m.T,
-        m.quality,
-        boundary=(m.k, np.asarray(m.limit.limit, dtype=float)),
-        boundary_label="stability boundary T*(k)",
-        marks=marks,
-        title=f"Real PD link over (k, T), T_in = {plain_number(t_in)} s",
+    if name == "bode":
+        return fg.bode_figure(r.frequency, labels)
+    if name == "poles":
+        return fg.poles_figure(r.frequency.poles, labels)
+    a = r.amplitude
+    assert a is not None  # the names left are the physical drive's
+    short = parameters_text(r.link, skip_idle_inertia=True)
+    names = ("none (uncorrected)", f"{r.link.kind} {short}" if short else r.link.kind)
+    if name == "amplitude_sweep":
+        return physical_plots.amplitude_figure(a, labels=names, k_yu=float(r.drive.k_yu))
+    return physical_plots.amplitude_responses_figure(
+        a,
+        labels=names,
+        steady_state=float(r.drive.k_yu) * r.step,
+        band=band,
+        linear=(r.t, r.y_baseline, r.y_corrected),
     )
-    labels = ["none (uncorrected)", corrected]
-    figures["bode"] = fg.bode_figure(r.frequency, labels)
-    figures["poles"] = fg.poles_figure(r.frequency.poles, labels)
-    if r.amplitude is not None:
-        short = parameters_text(r.link, skip_idle_inertia=True)
-        names = ("none (uncorrected)", f"{r.link.kind} {short}" if short else r.link.kind)
-        figures["amplitude_sweep"] = physical_plots.amplitude_figure(
-            r.amplitude, labels=names, k_yu=float(r.drive.k_yu)
-        )
-        figures["amplitude_responses"] = physical_plots.amplitude_responses_figure(
-            r.amplitude,
-            labels=names,
-            steady_state=float(r.drive.k_yu) * r.step,
-            band=band,
-            linear=(r.t, r.y_baseline, r.y_corrected),
-        )
-    return figures
 
 
 # --------------------------------------------------------------------------- the page
@@ -409,24 +445,34 @@ def _poly_html(coefficients: Sequence[float], letter: str) -> Markup:
     return Markup(" + ".join(terms))
 
 
-def _tf(r: StudyResult) -> SimpleNamespace:
+def _symbols(link: Link) -> tuple[dict[str, str], str, str]:
+    """Eq. (4) of ``link``'s kind in symbols: each coefficient's expression (``"a3"`` →
+    sympy's text), the whole W(s) as text and as LaTeX (sympy: about 0.9 s, the import
+    included, which a helper process does while the study is computed)."""
     import sympy
 
     from ehsd.model.symbolic import symbolic_transfer_function
 
+    idle = link.inertia
+    inertia = idle is not None and float(getattr(link, idle)) > 0
+    closed = symbolic_transfer_function(link.kind, inertia=inertia)
+    symbols = {name: sympy.sstr(expr) for name, expr in closed.coefficients().items()}
+    return symbols, str(closed), closed.latex()
+
+
+def _tf(r: StudyResult, symbolic: tuple[dict[str, str], str, str] | None = None) -> SimpleNamespace:
+    """The section of eq. (4): its coefficients in numbers and (``symbolic``, else
+    computed here: :func:`_symbols`) in symbols."""
     w = transfer_function(r.drive, r.link)
     num = np.asarray(w.numerator, dtype=float).ravel().tolist()
     den = np.asarray(w.denominator, dtype=float).ravel().tolist()
-    idle = r.link.inertia
-    inertia = idle is not None and float(getattr(r.link, idle)) > 0
-    closed = symbolic_transfer_function(r.link.kind, inertia=inertia)
-    symbols = closed.coefficients()
+    symbols, text, latex = symbolic if symbolic is not None else _symbols(r.link)
     rows = []
     for letter, coeffs in (("a", den), ("b", num)):
         n = len(coeffs) - 1
         for i, c in enumerate(coeffs):
             expr = symbols.get(f"{letter}{n - i}")
-            shown = "" if expr is None else code(sympy.sstr(expr))
+            shown = "" if expr is None else code(expr)
             rows.append([Markup(f"{letter}<sub>{n - i}</sub>"), f"{c + 0.0:.10g}", shown])
     formula = Markup("W(s) = Δy(s)/ΔU(s) = k<sub>yu</sub>·({}) / ({})").format(
         _poly_html(num, "b"), _poly_html(den, "a")
@@ -437,8 +483,8 @@ def _tf(r: StudyResult) -> SimpleNamespace:
         D=f"{float(w.D_EHSD):.10g}",
         design=design_name(r.link),
         table=Table(["coefficient", "value", "in symbols"], rows, [False, True]),
-        text=str(closed),
-        latex=closed.latex(),
+        text=text,
+        latex=latex,
     )
 
 
@@ -727,7 +773,8 @@ def _physical(r: StudyResult, a: AmplitudeStudy) -> SimpleNamespace:
 
 
 def _run_tables(timings: Mapping[str, float] | None) -> tuple[Table, Table | None]:
-    import matplotlib
+    from importlib.metadata import version
+
     import numba
     import scipy
 
@@ -739,7 +786,7 @@ def _run_tables(timings: Mapping[str, float] | None) -> tuple[Table, Table | Non
         ["numpy", np.__version__],
         ["scipy", scipy.__version__],
         ["numba", numba.__version__],
-        ["matplotlib", matplotlib.__version__],
+        ["matplotlib", version("matplotlib")],  # not imported here: helpers draw
         ["machine", f"{platform.machine()}, {os.cpu_count()} cores, {platform.system()}"],
         ["generated", time.strftime("%Y-%m-%d %H:%M:%S %Z")],
     ]
@@ -771,6 +818,18 @@ def report_html(
     files
         The report's other files (relative paths), listed with links.
     """
+    return _page(result, pngs, timings=timings, files=files, equation=_tf(result))
+
+
+def _page(
+    result: StudyResult,
+    pngs: Mapping[str, bytes],
+    *,
+    timings: Mapping[str, float] | None,
+    files: Sequence[str],
+    equation: SimpleNamespace,
+) -> str:
+    """:func:`report_html` with the section of eq. (4) made already (:func:`_tf`)."""
     r = result
     c = conclusions(r)
     name = design_name(r.link)
@@ -867,7 +926,7 @@ def report_html(
         drive_table=drive_table,
         link_table=link_table,
         inputs_table=inputs_table,
-        tf=_tf(r),
+        tf=equation,
         figures=SimpleNamespace(**figures),
         baseline_table=baseline_table,
         costs_table=_costs_table(r),
@@ -898,6 +957,107 @@ def report_html(
 
 # --------------------------------------------------------------------------- the directory
 
+#: Seconds each figure takes to draw as PNG and SVG (measured on the project's 2-core
+#: machine): only to share the figures evenly between the helpers.
+_DRAWING_COST = {
+    "step_baseline_corrected": 0.2,
+    "family_k": 0.2,
+    "family_T": 0.2,
+    "inertia_T_in": 0.75,
+    "sampling_T_s": 0.55,
+    "map_kT": 0.75,
+    "bode": 0.55,
+    "poles": 0.3,
+    "amplitude_sweep": 0.6,
+    "amplitude_responses": 0.6,
+}
+
+
+#: Seconds a helper that did not warm up takes before its first figure (matplotlib's
+#: import, its fonts and math-text parser).
+_COLD_START = 1.0
+
+
+def _share(names: Sequence[str], start: Sequence[float]) -> list[list[str]]:
+    """The figures each process draws, in the report's order, given when each can start
+    (``start`` [s], one per process): the dearest first, each to the process that would
+    be done first."""
+    load = list(start)
+    taken: list[set[str]] = [set() for _ in load]
+    for name in sorted(names, key=lambda n: -_DRAWING_COST.get(n, 0.5)):
+        lane = load.index(min(load))
+        taken[lane].add(name)
+        load[lane] += _DRAWING_COST.get(name, 0.5)
+    return [[n for n in names if n in lane] for lane in taken]
+
+
+def _draw(result: StudyResult, names: Sequence[str]) -> dict[str, dict[str, bytes]]:
+    """The figures ``names`` of the study as PNG and SVG bytes."""
+    return {
+        name: plots.render_formats(study_figure(result, name), ("png", "svg")) for name in names
+    }
+
+
+def _warm(link: Link) -> tuple[dict[str, str], str, str]:
+    """A helper's work while the study is computed: load matplotlib, its fonts and its
+    math-text parser (a small figure in both formats), and eq. (4) of ``link`` in symbols
+    (:func:`_symbols`)."""
+    fig = plots.transient_figure(
+        np.linspace(0.0, 1.0, 3), [("x", np.zeros(3))], title=r"$\Delta y$", band=0.02
+    )
+    plots.render_formats(fig, ("png", "svg"))
+    return _symbols(link)
+
+
+class StudyHelpers:
+    """Two helper processes (:class:`ehsd.report.parallel.Helper`) for
+    :func:`write_study`, best started before the study is computed: the first loads what
+    drawing needs, and eq. (4) in symbols, while it runs (on the core that the study's
+    single-threaded parts leave idle); the second, which would compete with the study's
+    two-threaded map, starts its work with its figures.
+
+    Parameters
+    ----------
+    link
+        The study's correcting link (its kind decides eq. (4)).
+    ahead
+        They are started ahead of the study (else just before the figures are drawn).
+    """
+
+    def __init__(self, link: Link, *, ahead: bool = True) -> None:
+        self.helpers: list[Helper] = []
+        # when each can draw its first figure [s] (eq. (4) in symbols takes about 1 s)
+        self.start = (0.0 if ahead else _COLD_START + 1.0, _COLD_START)
+        try:
+            self.helpers.append(Helper(functools.partial(_warm, link)))
+            self.helpers.append(Helper())
+        except BaseException:
+            self.close()
+            raise
+
+    def close(self) -> None:
+        """End the helpers."""
+        for helper in self.helpers:
+            helper.close()
+
+    def __enter__(self) -> StudyHelpers:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def study_helpers(link: Link, *, ahead: bool = True) -> StudyHelpers | None:
+    """:class:`StudyHelpers` where they pay (:func:`ehsd.report.parallel.two_cores`), else
+    None (the figures are then drawn in this process).
+
+    Parameters
+    ----------
+    link, ahead
+        As for :class:`StudyHelpers`.
+    """
+    return StudyHelpers(link, ahead=ahead) if two_cores() else None
+
 
 def check_study_directory(directory: str | os.PathLike[str], *, force: bool = False) -> Path:
     """Check before any work that the study may be written to ``directory``
@@ -912,6 +1072,8 @@ def write_study(
     force: bool = False,
     timings: Mapping[str, float] | None = None,
     progress: Progress | None = None,
+    parallel: bool = True,
+    helpers: StudyHelpers | None = None,
 ) -> Path:
     """Write the study's directory: ``report.html``, ``figures/``, ``data/``, ``summary.json``.
 
@@ -931,6 +1093,12 @@ def write_study(
         Seconds per computing stage, shown in the report (not in ``summary.json``).
     progress
         Called as ``progress(step, done, total)`` before each file group.
+    parallel
+        Draw the figures in two helper processes where the machine has two cores
+        (:func:`study_helpers`; the files are the same bytes either way).
+    helpers
+        Helpers started already (before the study was computed); they are used, not
+        ended.  Default: started here if ``parallel``.
 
     Returns
     -------
@@ -954,30 +1122,56 @@ def write_study(
             progress(step, next(done), len(steps))
 
     spent: dict[str, float] = dict(timings or {})
-    with staging(target) as tmp:
+    with staging(target) as tmp, contextlib.ExitStack() as stack:
         (tmp / "figures").mkdir()
         (tmp / "data").mkdir()
         start = time.perf_counter()
-        figures = study_figures(result)
-        pngs: dict[str, bytes] = {}
+        if helpers is None and parallel:
+            helpers = study_helpers(result.link, ahead=False)
+            if helpers is not None:
+                stack.enter_context(helpers)
+        blobs: dict[str, dict[str, bytes]] = {}
+        symbolic = None
+        data_time = 0.0
+        if helpers is None:
+            for name in names:
+                tick(f"figure {name}")
+                blobs.update(_draw(result, [name]))
+        else:
+            lanes = _share(names, helpers.start)
+            given = [
+                h.submit(_draw, result, lane)
+                for h, lane in zip(helpers.helpers, lanes, strict=True)
+            ]
+            data_start = time.perf_counter()
+            data = study_csv(result)
+            data_time = time.perf_counter() - data_start
+            ok, warm = helpers.helpers[0].warmed()
+            symbolic = warm if ok else None
+            for helper, lane, sent in zip(helpers.helpers, lanes, given, strict=True):
+                ok, theirs = helper.result() if sent else (False, None)
+                for name in lane:
+                    tick(f"figure {name}")
+                # a helper that failed: its figures drawn here, raising its error here
+                blobs.update(theirs if ok and theirs is not None else _draw(result, lane))
         for name in names:
-            tick(f"figure {name}")
-            blobs = plots.render_formats(figures[name], ("png", "svg"))
-            pngs[name] = blobs["png"]
-            for fmt, blob in blobs.items():
+            for fmt, blob in blobs[name].items():
                 atomic_write(tmp / "figures" / f"{name}.{fmt}", blob)
-        spent["figures"] = time.perf_counter() - start
+        pngs = {name: blobs[name]["png"] for name in names}
+        spent["figures"] = time.perf_counter() - start - data_time
         tick("data")
         start = time.perf_counter()
-        data = study_csv(result)
+        if helpers is None:
+            data = study_csv(result)
         for name, text in data.items():
             atomic_write(tmp / "data" / name, text)
-        spent["data"] = time.perf_counter() - start
+        spent["data"] = data_time + time.perf_counter() - start
+        equation = _tf(result, symbolic)
         tick("report")
         start = time.perf_counter()
         files = [f"figures/{n}.{ext}" for n in names for ext in ("png", "svg")]
         files += [f"data/{n}" for n in data] + ["summary.json"]
-        page = report_html(result, pngs, timings=spent, files=files)
+        page = _page(result, pngs, timings=spent, files=files, equation=equation)
         atomic_write(tmp / "report.html", page)
         tick("summary")
         atomic_write(tmp / "summary.json", summary_json(result))
