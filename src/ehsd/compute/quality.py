@@ -237,6 +237,15 @@ def check_step_settings(step: float, band: float | None = None) -> None:
         raise ParameterError("step", step, "a finite, non-zero voltage")
 
 
+def _where(condition: np.ndarray) -> Callable[[np.ndarray, float], np.ndarray]:
+    """``np.where(condition, value, other)`` as a function of ``(value, other)``: the
+    value itself where the condition holds for every design (the common case: one stable
+    design)."""
+    if condition.all():
+        return lambda value, other: value
+    return lambda value, other: np.where(condition, value, other)
+
+
 def quality_from_slots(
     f: FloatArray,
     iv: np.ndarray,
@@ -272,13 +281,14 @@ def quality_from_slots(
     mx, mn = f[:, K.F_MAX], f[:, K.F_MIN]
     attained = mx >= 1.0
     resolved = stable & (iv[:, K.I_INTERVALS] > 0)  # stable designs without figures ran no interval
-    peak = np.where(resolved, np.where(attained, mx, 1.0) * yss, np.nan)
-    peak_time = np.where(resolved, np.where(attained, f[:, K.F_MAX_T], np.inf), np.nan)
-    rev = np.where(resolved, iv[:, K.I_REVERSALS], -1)
+    on_stable, on_resolved = _where(stable), _where(resolved)
+    peak = on_resolved(_where(attained)(mx, 1.0) * yss, np.nan)
+    peak_time = on_resolved(_where(attained)(f[:, K.F_MAX_T], np.inf), np.nan)
+    rev = on_resolved(iv[:, K.I_REVERSALS], -1)
     travel = np.abs(yss)
-    back = np.where(resolved, f[:, K.F_BACK] * travel, np.nan)
-    reverse = np.where(resolved, f[:, K.F_REVERSE] * travel, np.nan)
-    char = np.where(stable, np.where(resolved, np.minimum(iv[:, K.I_REVERSALS], 2), 4), 3)
+    back = on_resolved(f[:, K.F_BACK] * travel, np.nan)
+    reverse = on_resolved(f[:, K.F_REVERSE] * travel, np.nan)
+    char = on_stable(on_resolved(np.minimum(iv[:, K.I_REVERSALS], 2), 4), 3)
 
     def r(a: np.ndarray) -> np.ndarray:
         return a.reshape(shape)
@@ -288,8 +298,8 @@ def quality_from_slots(
         steady_state=r(yss),
         rise_time=r(f[:, K.F_RISE]),
         settling_time=r(f[:, K.F_SETTLING]),
-        overshoot_percent=r(np.where(stable, 100.0 * np.maximum(0.0, mx - 1.0), np.nan)),
-        undershoot_percent=r(np.where(stable, 100.0 * np.maximum(0.0, -mn) + 0.0, np.nan)),
+        overshoot_percent=r(on_stable(100.0 * np.maximum(0.0, mx - 1.0), np.nan)),
+        undershoot_percent=r(on_stable(100.0 * np.maximum(0.0, -mn) + 0.0, np.nan)),
         peak=r(peak),
         peak_time=r(peak_time),
         velocity_reversals=r(rev),

@@ -34,10 +34,14 @@ def polymul(a: ArrayLike, b: ArrayLike) -> FloatArray:
     lead_a, lead_b = a.shape[:-1], b.shape[:-1]
     shape = lead_a if lead_a == lead_b else np.broadcast_shapes(lead_a, lead_b)
     out = np.zeros((*shape, na + nb - 1))
-    if nb == 0:
-        return out  # an empty factor: the empty sum
-    for i in range(na):
-        out[..., i : i + nb] += a[..., i : i + 1] * b
+    # out[k] = sum of a[i] b[k - i] over increasing i; the loop runs over the shorter
+    # factor, in the order that keeps that sum's order (and so its rounding)
+    if na <= nb:
+        for i in range(na):
+            out[..., i : i + nb] += a[..., i : i + 1] * b
+    else:
+        for j in range(nb - 1, -1, -1):
+            out[..., j : j + na] += a * b[..., j : j + 1]
     return out
 
 
@@ -74,7 +78,9 @@ def trim(p: ArrayLike) -> FloatArray:
     """Drop leading coefficients that are zero in every polynomial of the batch."""
     p = np.asarray(p, dtype=np.float64)
     m = p.shape[-1]
-    used = np.asarray(p.reshape(-1, m).any(axis=0))  # a coefficient != 0 (or NaN)
+    rows = p.reshape(-1, m)
+    # the powers with a coefficient != 0 (or NaN) in some polynomial
+    used = rows[0] != 0 if rows.shape[0] == 1 else np.asarray(rows.any(axis=0))
     start = int(used.argmax())
     if not used[start]:
         start = m - 1

@@ -81,7 +81,7 @@ def _read_only(a: FloatArray) -> FloatArray:
 def _cancel_s(num: FloatArray, den: FloatArray) -> tuple[FloatArray, FloatArray]:
     """Cancel, design by design, powers of ``s`` common to numerator and denominator
     (rows shift right, zero-padded on the left); without one, the arrays themselves."""
-    if not ((num[:, -1] == 0) & (den[:, -1] == 0)).any():
+    if not (den[:, -1] == 0).any() or not ((num[:, -1] == 0) & (den[:, -1] == 0)).any():
         return num, den
     num, den = num.copy(), den.copy()
     for _ in range(num.shape[-1] - 1):
@@ -237,7 +237,7 @@ def transfer_function(drive: DriveParameters, link: Link) -> TransferFunction:
         plus one axis of powers.
     """
     num, den = closed_loop_polynomials(drive, link)
-    shape = np.broadcast_shapes(drive.shape, link.shape)
+    shape = batch_shape(drive.shape, link.shape)
     if shape == ():
         num, den = num.reshape(-1), den.reshape(-1)
     changed = link.drive_for(drive)
@@ -294,7 +294,7 @@ def poles(drive: DriveParameters, link: Link) -> PoleTable:
     (True, -12.6)
     """
     shape, groups = structure_groups(drive, link)
-    size = int(np.prod(shape, dtype=np.int64))
+    size = math.prod(shape)
     results = []
     for idx, d, lk in groups:
         ss = closed_loop(d, lk)
@@ -304,9 +304,12 @@ def poles(drive: DriveParameters, link: Link) -> PoleTable:
         lam = np.take_along_axis(lam, order, -1)
         results.append((idx, lam))
     n = max(r[1].shape[-1] for r in results)
-    out = np.full((size, n), np.nan + 0j)
-    for idx, lam in results:
-        out[idx, : lam.shape[-1]] = lam
+    if len(results) == 1:
+        out = results[0][1]  # one structure: the designs in order already
+    else:
+        out = np.full((size, n), np.nan + 0j)
+        for idx, lam in results:
+            out[idx, : lam.shape[-1]] = lam
     return PoleTable(out.reshape(*shape, n))
 
 

@@ -260,7 +260,7 @@ class Link(BatchRecord):
         ``drive`` is the :class:`ehsd.DriveParameters` as the link leaves it
         (:meth:`drive_for`)."""
         shape = batch_shape(self.shape, drive.shape)
-        fb = self.feedback(self.values(), drive)
+        fb = None if type(self).feedback is Link.feedback else self.feedback(self.values(), drive)
         if fb is None:
             return np.zeros((*shape, 1)), np.ones((*shape, 1))
 
