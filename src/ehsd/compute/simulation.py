@@ -60,7 +60,7 @@ def design_spans(drive: DriveParameters, link: Link, *, decay: float = 10.0) -> 
     for j, p in enumerate(den):
         if poly_hurwitz(p):
             spans[j] = decay / poly_decay_rate(p, poly_rho_bound(p))
-    if np.any(np.isnan(spans)):
+    if np.isnan(spans).any():
         lam = np.concatenate([np.roots(p[np.flatnonzero(p)[0] :]) for p in den])
         growth = lam.real[lam.real >= 0].max(initial=0.0)
         fallback = decay / max(growth, 1e-3)
@@ -104,7 +104,7 @@ def _uniform_step(t: FloatArray) -> float:
         raise ParameterError("t", f"an array of shape {t.shape}", "at least 2 sample times")
     dt = np.diff(t)
     h = float(dt.mean())
-    if not (np.all(np.isfinite(t)) and h > 0 and _close_to(dt, h)):
+    if not (np.isfinite(t).all() and h > 0 and _close_to(dt, h)):
         raise ParameterError("t", "non-uniform or decreasing times", "uniformly spaced times")
     if t[0] != 0.0:
         raise ParameterError("t", float(t[0]), "a grid that starts at t = 0 (the design at rest)")
@@ -116,7 +116,9 @@ def _simulate(
 ) -> tuple[FloatArray, FloatArray]:
     h = _uniform_step(t)
     N = ss.A.shape[0]
-    C = np.stack([ss.row("y"), ss.row("v")], axis=1)
+    C = np.zeros((N, 2, ss.order))  # the output rows: y and v
+    C[:, 0, ss.states.index("y")] = 1.0
+    C[:, 1, ss.states.index("v")] = 1.0
     A, B = ss.A, ss.B
     y = np.empty((N, t.size))
     v = np.empty((N, t.size))
@@ -177,10 +179,10 @@ def forced_response(
     t = np.asarray(t, dtype=np.float64)
     u = np.asarray(u, dtype=np.float64)
     shape, groups = structure_groups(drive, link)
-    size = int(np.prod(shape, dtype=np.int64))
+    size = math.prod(shape)
     if u.shape[-1] != t.size:
         raise ParameterError("u", f"{u.shape[-1]} samples", f"{t.size} samples, as many as t")
-    if not np.all(np.isfinite(u)):
+    if not np.isfinite(u).all():
         raise ParameterError("u", "non-finite samples", "finite input voltages")
     uf = u.reshape(1, t.size) if u.ndim == 1 else np.broadcast_to(u, (*shape, t.size))
     uf = uf.reshape(-1, t.size)
