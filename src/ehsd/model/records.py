@@ -266,10 +266,12 @@ class BatchRecord:
     (finite, its sign and its range; see :meth:`Parameter.check`).
 
     A record is frozen, so what is derived from its fields alone is kept once it is known:
-    its broadcast :attr:`shape` and, for a single design, its :meth:`flat` arrays
-    (read-only).  These caches are not fields: ``dataclasses.replace`` builds a record
-    that derives its own, equality and hashing never see them, and pickling leaves them
-    out (a record that arrives in a worker process derives them again).
+    its broadcast :attr:`shape`, for a single design its :meth:`flat` arrays (read-only),
+    and what the model derives from a single drive (its :math:`P(s)`, its amplifier and
+    cylinder blocks: :meth:`_derived`).  These caches are not fields:
+    ``dataclasses.replace`` builds a record that derives its own, equality and hashing
+    never see them, and pickling leaves them out (a record that arrives in a worker
+    process derives them again).
     """
 
     #: The parameters by name, in field order.
