@@ -33,9 +33,7 @@ from ehsd.compute.metrics import DEFAULT_OBJECTIVE, LIMITS, OBJECTIVE_LABELS, in
 from ehsd.config import requests
 from ehsd.config.sections import cost_settings, criterion, tune_settings
 from ehsd.errors import ConfigError
-from ehsd.report.files import check_output_directory
 from ehsd.report.text import fmt, parameters_text, table_number
-from ehsd.report.tuning import PARETO_DIRECTORY, write_pareto
 
 if TYPE_CHECKING:
     from ehsd.design.physical_tuning import NonlinearTuneResult
@@ -356,6 +354,8 @@ def _pareto(
             reversal_tol=cfg.reversal_tol,
             progress=bar,
         )
+    from ehsd.report.tuning import write_pareto
+
     path = write_pareto(front, target, force=True)
     others = constraints.describe(without=("max_overshoot",))
     none_feasible = not any(p.feasible for p in front.points)
@@ -557,6 +557,9 @@ def tune(
                 f"--max-overshoot = {flags['max_overshoot']!r}: the Pareto front's axis is the "
                 "overshoot; give its points with --levels"
             )
+        from ehsd.report.files import check_output_directory
+        from ehsd.report.tuning import PARETO_DIRECTORY  # the front's writer: only with it
+
         target = check_output_directory(
             output if output is not None else PARETO_DIRECTORY,
             force=force,

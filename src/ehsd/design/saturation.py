@@ -23,11 +23,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ehsd.compute.nonlinear import NonlinearFigures, nonlinear_step
 from ehsd.compute.quality import plain_value, step_quality
 from ehsd.compute.simulation import step_response
 from ehsd.errors import ParameterError
@@ -35,6 +34,9 @@ from ehsd.model.links import Link, NoLink
 from ehsd.model.parameters import DriveParameters
 from ehsd.model.physical import PhysicalDrive, operating_point
 from ehsd.model.records import FloatArray
+
+if TYPE_CHECKING:
+    from ehsd.compute.nonlinear import NonlinearFigures
 
 __all__ = ["AMPLITUDE_TOLERANCE", "AmplitudeStudy", "amplitude_study", "linear_range"]
 
@@ -50,6 +52,8 @@ def linear_range(physical: PhysicalDrive, link: Link) -> float:
     left by the command at rest, I_max - |i_c(0)|, over the linear loop's peak command per
     volt (0 for an ideal derivative, whose command is an
     impulse).  Measured on the physical drive at a tiny step with the limit lifted."""
+    from ehsd.compute.nonlinear import nonlinear_step  # its kernels: only when it runs
+
     real = link.take([0], (1,)).realise()
     if float(real.E[0]) != 0.0:
         return 0.0
@@ -216,6 +220,8 @@ def _largest_holding(
 ) -> float:
     """The largest step that holds, with all smaller ones: refined between the last grid
     step that holds and the first that does not (bisection in log ΔU)."""
+    from ehsd.compute.nonlinear import nonlinear_step
+
     if ok.all():
         return float(steps[-1])
     first = int(np.argmax(~ok))
@@ -263,6 +269,8 @@ def amplitude_study(
     samples
         Samples of the responses at the configured step.
     """
+    from ehsd.compute.nonlinear import nonlinear_step
+
     if physical.size != 1 or link.shape != ():
         raise ParameterError("design", "a batch", "a single physical drive and link")
     if points < 2:

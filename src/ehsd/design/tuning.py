@@ -424,7 +424,7 @@ def _evolution(
 _SCENARIOS = 16
 
 #: Drives of the first screen of a worst-case search (:meth:`_Problem._screened`).
-_SCREENED = 4
+_SCREENED = 2
 
 #: Points of the frequency grid that brackets the crossovers while tuning (the final
 #: design's margins use the full default grid).
@@ -619,7 +619,10 @@ class _Problem:
 
     def _penalised(self, value: np.ndarray, viol: np.ndarray) -> np.ndarray:
         """:meth:`score` from the objective and violation (S, m) of a population."""
-        worst = np.quantile(value, self.quantile, axis=1)
+        if self.quantile >= 1.0:  # the quantile 1 of finite values: their largest, exactly
+            worst = value.max(axis=1)
+        else:
+            worst = np.quantile(value, self.quantile, axis=1)
         if self.fraction >= 1.0:
             v = viol.max(axis=1)
         else:
