@@ -64,20 +64,42 @@ class StateSpace:
 
 def series(first: StateSpace, second: StateSpace) -> StateSpace:
     """``second ∘ first``: the output of ``first`` drives ``second``."""
-    n1, n2 = first.order, second.order
-    N = max(first.A.shape[0], second.A.shape[0])
-    A = np.zeros((N, n1 + n2, n1 + n2))
-    if n1:
-        A[:, :n1, :n1] = first.A
-        A[:, n1:, :n1] = second.B[:, :, None] * first.C[:, None, :]
-    A[:, n1:, n1:] = second.A
-    B = np.empty((N, n1 + n2))
-    B[:, :n1] = first.B
-    B[:, n1:] = second.B * first.D[:, None]
-    C = np.empty((N, n1 + n2))
-    C[:, :n1] = second.D[:, None] * first.C
-    C[:, n1:] = second.C
-    return StateSpace(A, B, C, second.D * first.D, first.states + second.states)
+    return _series(first, second)
+
+
+def _series(*blocks: StateSpace) -> StateSpace:
+    """``blocks[-1] ∘ … ∘ blocks[0]`` (two blocks or more): each block's output drives the
+    next, assembled at once (:func:`series` of the blocks from the first, with the same
+    products).
+
+    Block ``j`` is driven by ``y_{j-1} = c x + d u``, the output of the chain before it
+    (``c``, ``d`` carried along): it adds ``B_j c`` below its diagonal block ``A_j``,
+    ``B_j d`` to the input column, and makes the chain's output ``[D_j c, C_j]``,
+    ``D_j d``.
+    """
+    N = max(b.A.shape[0] for b in blocks)
+    n = sum(b.order for b in blocks)
+    A = np.zeros((N, n, n))
+    B = np.empty((N, n))
+    first = blocks[0]
+    o = first.order
+    if o:
+        A[:, :o, :o] = first.A
+        B[:, :o] = first.B
+    c, d = first.C, first.D
+    for block in blocks[1:]:
+        m = block.order
+        A[:, o : o + m, o : o + m] = block.A
+        if o:
+            A[:, o : o + m, :o] = block.B[:, :, None] * c[:, None, :]
+        B[:, o : o + m] = block.B * d[:, None]
+        out = np.empty((N, o + m))
+        if o:
+            out[:, :o] = block.D[:, None] * c
+        out[:, o:] = block.C
+        c, d = out, block.D * d
+        o += m
+    return StateSpace(A, B, c, d, sum((b.states for b in blocks), ()))
 
 
 def feedback(forward: StateSpace, gain: FloatArray) -> StateSpace:
@@ -180,10 +202,7 @@ def _kept_plant(drive: DriveParameters) -> tuple[StateSpace, StateSpace]:
 def _chain(
     drive: dict[str, FloatArray], link: LinkRealisation, plant: tuple[StateSpace, ...]
 ) -> StateSpace:
-    chain = _gain(drive["k_eb"])
-    for block in (_link_and_winding(link, drive["T_cw"]), *plant):
-        chain = series(chain, block)
-    return chain
+    return _series(_gain(drive["k_eb"]), _link_and_winding(link, drive["T_cw"]), *plant)
 
 
 def forward_path(drive: dict[str, FloatArray], link: LinkRealisation) -> StateSpace:
