@@ -935,10 +935,12 @@ def _store_events(fig, zz, rtol, k, h, of, oi):  # type: ignore[no-untyped-def]
     oi[I_EXTREMA] = next_
 
 
-#: Designs whose nominal grid has at least this many intervals (a slow mode near the
-#: stability boundary) look for the tail in which only that mode is left (:func:`_slow_pair`),
-#: and there step over whole periods of it in closed form instead of one interval at a time.
-JUMP_MIN = 2048
+#: Designs whose nominal grid is at least this many times its least number of intervals
+#: (2048 intervals at the default resolution: a slow mode near the stability boundary) look
+#: for the tail in which only that mode is left (:func:`_slow_pair`), and there step over
+#: whole periods of it in closed form instead of one interval at a time.  Relative to the
+#: least number, so that a refined grid (``refine``) jumps where the default one does.
+JUMP_SPAN = 32.0
 
 
 @njit(cache=True)
@@ -1257,7 +1259,7 @@ def _one_design(  # type: ignore[no-untyped-def]
     # peak-hold of |e|/|y_ss| leaking at the slowest decay rate: an envelope of the error
     env = 0.0
     leak = math.exp(-sigma * h)
-    # the tail of a slow oscillatory mode (see JUMP_MIN): its pair's decay rate, period,
+    # the tail of a slow oscillatory mode (see JUMP_SPAN): its pair's decay rate, period,
     # |λ|², its decay over one period q and Φ over one period; the last extremum of e
     tail = False
     sig1 = 0.0
@@ -1267,7 +1269,7 @@ def _one_design(  # type: ignore[no-untyped-def]
     t_pure = 0.0
     PhP = WM[11]
     tmp = WV[7]
-    if K >= JUMP_MIN and t_final <= 0.0 and n_int <= 0:
+    if t_final <= 0.0 and n_int <= 0 and t_end * rho_s >= JUMP_SPAN * rho_h * k_min:
         sig1, w1, sig2 = _slow_pair(Ai, p)
         if w1 > 0.0 and sig1 > 0.0 and sig2 >= 3.0 * sig1:
             tail = True
@@ -1466,7 +1468,7 @@ def _one_design(  # type: ignore[no-untyped-def]
 @njit(cache=True)
 def _designs_of(  # type: ignore[no-untyped-def]
     t,
-    T,  # type: ignore[no-untyped-def]
+    T,
     A,
     b,
     cy,
