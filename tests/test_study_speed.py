@@ -1,7 +1,7 @@
-"""The study's figures drawn by helper processes (:mod:`ehsd.report.parallel`,
-:func:`ehsd.report.study.study_helpers`): the same files as drawn in the calling
-process, a helper that fails or dies is replaced by the caller (which then raises any
-error itself), and Ctrl-C ends the command and its helpers with one line.
+"""The study's figures drawn by helper processes (:mod:`ehsd.report.parallel`, used by
+:func:`ehsd.report.study.write_study`): the same files as drawn in the calling process,
+a helper that fails or dies is replaced by the caller (which then raises any error
+itself), and Ctrl-C ends the command and its helpers with one line.
 """
 
 from __future__ import annotations
@@ -80,13 +80,8 @@ def test_helpers_write_the_same_files(
     _report.write_study(study, tmp_path / "a")
     assert _files(tmp_path / "a") == serial
     assert here == []  # every figure drawn by the helpers
-    with _report.StudyHelpers(study.link) as helpers:  # started ahead, as the command does
-        _report.write_study(study, tmp_path / "b", helpers=helpers)
-        assert all(h._process.is_alive() for h in helpers.helpers)  # not ended by it
-    assert _files(tmp_path / "b") == serial
-    assert not any(h._process.is_alive() for h in helpers.helpers)
-    page = (tmp_path / "b" / "report.html").read_text(encoding="utf-8")
-    assert "<code>" in page  # eq. (4) in symbols, made by a helper
+    page = (tmp_path / "a" / "report.html").read_text(encoding="utf-8")
+    assert page.count("data:image/png;base64,") == len(_report.figure_names(study))
 
 
 def test_a_failing_helper_is_replaced_by_the_caller(
@@ -135,19 +130,18 @@ def test_an_error_in_the_figures_is_raised_by_the_caller(
 
 
 def test_a_helper_does_its_work_and_reports_failure() -> None:
-    with _parallel.Helper(lambda: "ready") as helper:
-        assert helper.submit(divmod, 7, 2)
-        assert helper.warmed() == (True, "ready")
+    with _parallel.Helper(lambda: divmod(7, 2)) as helper:
         assert helper.result() == (True, (3, 1))
-        assert helper.submit(divmod, 1, 0)
-        assert helper.result() == (False, None)
-        assert not helper.submit(lambda: 1)  # a job that cannot be pickled is refused
-        assert helper.submit(divmod, 9, 4)
-        assert helper.result() == (True, (2, 1))
+    assert not helper._process.is_alive()
     with _parallel.Helper(lambda: 1 / 0) as helper:
-        assert helper.warmed() == (False, None)
-        helper.close()
         assert helper.result() == (False, None)
+    with _parallel.Helper(lambda: lambda: 1) as helper:  # a result that cannot be sent
+        assert helper.result() == (False, None)
+    with _parallel.Helper(lambda: os._exit(1)) as helper:
+        assert helper.result() == (False, None)
+    with _parallel.Helper(lambda: time.sleep(60)) as helper:
+        pass  # ended at once, not waited for
+    assert not helper._process.is_alive()
 
 
 @pytest.mark.parametrize("whom", ["process", "group"])
@@ -166,7 +160,7 @@ def test_ctrl_c_ends_the_study_and_its_helpers(tmp_path: Path, whom: str) -> Non
     )
     try:
         deadline = time.monotonic() + 120
-        # the helpers are started before the study is computed
+        # Ctrl-C while the helpers draw
         while len(_group(proc.pid)) < 3 and time.monotonic() < deadline and proc.poll() is None:
             time.sleep(0.05)
         assert proc.poll() is None and len(_group(proc.pid)) >= 3

@@ -3,7 +3,6 @@ report (the main job)."""
 
 from __future__ import annotations
 
-import contextlib
 import sys
 import time
 from typing import Annotated, Any
@@ -80,12 +79,7 @@ def study(
     cfg = configure(config, k=k, T=T, T_in=T_in, step=step, band=band, reversal_tol=reversal_tol)
     settings = study_settings(cfg)
     timings: dict[str, float] = {}
-    # the helpers that draw the figures load matplotlib and sympy while the study runs
-    helpers = report.study_helpers(cfg.link)
-    with (
-        helpers or contextlib.nullcontext(),
-        stage_bar(not quiet and sys.stderr.isatty(), "study") as bar,
-    ):
+    with stage_bar(not quiet and sys.stderr.isatty(), "study") as bar:
         current: list[Any] = [None, time.perf_counter()]
 
         def stage(name: str, done: int, total: int) -> None:
@@ -115,9 +109,7 @@ def study(
             if bar is not None:
                 bar(f"report: {name}", stages + done / total, stages + 1)
 
-        report.write_study(
-            result, target, force=force, timings=timings, progress=writing, helpers=helpers
-        )
+        report.write_study(result, target, force=force, timings=timings, progress=writing)
     if json_out:
         sys.stdout.write(report.summary_json(result))
     elif not quiet:

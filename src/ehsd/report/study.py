@@ -83,7 +83,6 @@ __all__ = [
     "DEFAULT_DIRECTORY",
     "FIGURES",
     "PHYSICAL_FIGURES",
-    "StudyHelpers",
     "check_study_directory",
     "conclusions",
     "figure_names",
@@ -92,7 +91,6 @@ __all__ = [
     "study_csv",
     "study_figure",
     "study_figures",
-    "study_helpers",
     "summary_json",
     "summary_paragraph",
     "write_study",
@@ -447,8 +445,8 @@ def _poly_html(coefficients: Sequence[float], letter: str) -> Markup:
 
 def _symbols(link: Link) -> tuple[dict[str, str], str, str]:
     """Eq. (4) of ``link``'s kind in symbols: each coefficient's expression (``"a3"`` →
-    sympy's text), the whole W(s) as text and as LaTeX (sympy: about 0.9 s, the import
-    included, which a helper process does while the study is computed)."""
+    sympy's text), the whole W(s) as text and as LaTeX (sympy: about 0.9 s with its
+    import, done while the helpers draw)."""
     import sympy
 
     from ehsd.model.symbolic import symbolic_transfer_function
@@ -466,7 +464,7 @@ def _tf(r: StudyResult, symbolic: tuple[dict[str, str], str, str] | None = None)
     w = transfer_function(r.drive, r.link)
     num = np.asarray(w.numerator, dtype=float).ravel().tolist()
     den = np.asarray(w.denominator, dtype=float).ravel().tolist()
-    symbols, text, latex = symbolic if symbolic is not None else _symbols(r.link)
+    symbols, text, latex = _symbols(r.link)
     rows = []
     for letter, coeffs in (("a", den), ("b", num)):
         n = len(coeffs) - 1
@@ -973,16 +971,10 @@ _DRAWING_COST = {
 }
 
 
-#: Seconds a helper that did not warm up takes before its first figure (matplotlib's
-#: import, its fonts and math-text parser).
-_COLD_START = 1.0
-
-
-def _share(names: Sequence[str], start: Sequence[float]) -> list[list[str]]:
-    """The figures each process draws, in the report's order, given when each can start
-    (``start`` [s], one per process): the dearest first, each to the process that would
-    be done first."""
-    load = list(start)
+def _share(names: Sequence[str], lanes: int) -> list[list[str]]:
+    """The figures each of ``lanes`` processes draws, in the report's order: the dearest
+    first, each to the process with least to do."""
+    load = [0.0] * lanes
     taken: list[set[str]] = [set() for _ in load]
     for name in sorted(names, key=lambda n: -_DRAWING_COST.get(n, 0.5)):
         lane = load.index(min(load))
@@ -996,67 +988,6 @@ def _draw(result: StudyResult, names: Sequence[str]) -> dict[str, dict[str, byte
     return {
         name: plots.render_formats(study_figure(result, name), ("png", "svg")) for name in names
     }
-
-
-def _warm(link: Link) -> tuple[dict[str, str], str, str]:
-    """A helper's work while the study is computed: load matplotlib, its fonts and its
-    math-text parser (a small figure in both formats), and eq. (4) of ``link`` in symbols
-    (:func:`_symbols`)."""
-    fig = plots.transient_figure(
-        np.linspace(0.0, 1.0, 3), [("x", np.zeros(3))], title=r"$\Delta y$", band=0.02
-    )
-    plots.render_formats(fig, ("png", "svg"))
-    return _symbols(link)
-
-
-class StudyHelpers:
-    """Two helper processes (:class:`ehsd.report.parallel.Helper`) for
-    :func:`write_study`, best started before the study is computed: the first loads what
-    drawing needs, and eq. (4) in symbols, while it runs (on the core that the study's
-    single-threaded parts leave idle); the second, which would compete with the study's
-    two-threaded map, starts its work with its figures.
-
-    Parameters
-    ----------
-    link
-        The study's correcting link (its kind decides eq. (4)).
-    ahead
-        They are started ahead of the study (else just before the figures are drawn).
-    """
-
-    def __init__(self, link: Link, *, ahead: bool = True) -> None:
-        self.helpers: list[Helper] = []
-        # when each can draw its first figure [s] (eq. (4) in symbols takes about 1 s)
-        self.start = (0.0 if ahead else _COLD_START + 1.0, _COLD_START)
-        try:
-            self.helpers.append(Helper(functools.partial(_warm, link)))
-            self.helpers.append(Helper())
-        except BaseException:
-            self.close()
-            raise
-
-    def close(self) -> None:
-        """End the helpers."""
-        for helper in self.helpers:
-            helper.close()
-
-    def __enter__(self) -> StudyHelpers:
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.close()
-
-
-def study_helpers(link: Link, *, ahead: bool = True) -> StudyHelpers | None:
-    """:class:`StudyHelpers` where they pay (:func:`ehsd.report.parallel.two_cores`), else
-    None (the figures are then drawn in this process).
-
-    Parameters
-    ----------
-    link, ahead
-        As for :class:`StudyHelpers`.
-    """
-    return StudyHelpers(link, ahead=ahead) if two_cores() else None
 
 
 def check_study_directory(directory: str | os.PathLike[str], *, force: bool = False) -> Path:
@@ -1073,7 +1004,6 @@ def write_study(
     timings: Mapping[str, float] | None = None,
     progress: Progress | None = None,
     parallel: bool = True,
-    helpers: StudyHelpers | None = None,
 ) -> Path:
     """Write the study's directory: ``report.html``, ``figures/``, ``data/``, ``summary.json``.
 
@@ -1094,11 +1024,9 @@ def write_study(
     progress
         Called as ``progress(step, done, total)`` before each file group.
     parallel
-        Draw the figures in two helper processes where the machine has two cores
-        (:func:`study_helpers`; the files are the same bytes either way).
-    helpers
-        Helpers started already (before the study was computed); they are used, not
-        ended.  Default: started here if ``parallel``.
+        Draw the figures in two helper processes (:class:`ehsd.report.parallel.Helper`)
+        where the machine has two cores, while this one writes the data and eq. (4); the
+        files are the same bytes either way.
 
     Returns
     -------
@@ -1126,30 +1054,27 @@ def write_study(
         (tmp / "figures").mkdir()
         (tmp / "data").mkdir()
         start = time.perf_counter()
-        if helpers is None and parallel:
-            helpers = study_helpers(result.link, ahead=False)
-            if helpers is not None:
-                stack.enter_context(helpers)
         blobs: dict[str, dict[str, bytes]] = {}
-        symbolic = None
         data_time = 0.0
-        if helpers is None:
+        if not (parallel and two_cores()):
             for name in names:
                 tick(f"figure {name}")
                 blobs.update(_draw(result, [name]))
+            data = None
         else:
-            lanes = _share(names, helpers.start)
-            given = [
-                h.submit(_draw, result, lane)
-                for h, lane in zip(helpers.helpers, lanes, strict=True)
+            from matplotlib.backends import backend_agg  # noqa: F401  (once, for both helpers)
+
+            lanes = _share(names, 2)
+            helpers = [
+                stack.enter_context(Helper(functools.partial(_draw, result, lane)))
+                for lane in lanes
             ]
             data_start = time.perf_counter()
             data = study_csv(result)
             data_time = time.perf_counter() - data_start
-            ok, warm = helpers.helpers[0].warmed()
-            symbolic = warm if ok else None
-            for helper, lane, sent in zip(helpers.helpers, lanes, given, strict=True):
-                ok, theirs = helper.result() if sent else (False, None)
+            equation = _tf(result)
+            for helper, lane in zip(helpers, lanes, strict=True):
+                ok, theirs = helper.result()
                 for name in lane:
                     tick(f"figure {name}")
                 # a helper that failed: its figures drawn here, raising its error here
@@ -1161,12 +1086,12 @@ def write_study(
         spent["figures"] = time.perf_counter() - start - data_time
         tick("data")
         start = time.perf_counter()
-        if helpers is None:
+        if data is None:
             data = study_csv(result)
+            equation = _tf(result)
         for name, text in data.items():
             atomic_write(tmp / "data" / name, text)
         spent["data"] = data_time + time.perf_counter() - start
-        equation = _tf(result, symbolic)
         tick("report")
         start = time.perf_counter()
         files = [f"figures/{n}.{ext}" for n in names for ext in ("png", "svg")]
