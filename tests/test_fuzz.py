@@ -21,7 +21,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 import ehsd
@@ -186,6 +186,11 @@ def workdir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     deadline=None,
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
 )
+# cases the random draw once found: a step and a ramp at the end of float64 (the input
+# vector overflowed), and the ramp error of an open loop (its A is singular)
+@example(text="\n", args=["simulate", "--step", "1.7976931348623157e308"], with_file=False)
+@example(text="\n", args=["simulate", "--ramp", "1e300", "--k", "0"], with_file=False)
+@example(text="\n", args=["simulate", "--ramp", "1", "--k", "0", "--T", "0"], with_file=False)
 @given(
     text=st.one_of(documents(), mutated_examples()),
     args=command_lines(),

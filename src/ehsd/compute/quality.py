@@ -25,6 +25,7 @@ from ehsd.compute.kernels import step_metrics, step_metrics_serial
 from ehsd.compute.metrics import METRIC
 from ehsd.compute.reversal import (
     REVERSAL_TOL,
+    STEP_RANGE,
     Relative,
     ReversalTol,
     check_reversal_tol,
@@ -219,7 +220,7 @@ def check_step_settings(step: float, band: float | None = None) -> None:
     Parameters
     ----------
     step
-        Step of the control voltage ΔU [V]: finite and non-zero.
+        Step of the control voltage ΔU [V]: of a size within :data:`STEP_RANGE`.
     band
         Settling band as a fraction of ``|y_ss|``, in (0, 1); ``None`` for a response
         without figures (nothing to check).
@@ -233,8 +234,9 @@ def check_step_settings(step: float, band: float | None = None) -> None:
         isinstance(band, (int, float)) and math.isfinite(band) and 0.0 < band < 1.0
     ):
         raise ParameterError("band", band, "a fraction in (0, 1)")
-    if not (math.isfinite(step) and step != 0.0):
-        raise ParameterError("step", step, "a finite, non-zero voltage")
+    if not (math.isfinite(step) and STEP_RANGE[0] <= abs(step) <= STEP_RANGE[1]):
+        low, high = STEP_RANGE
+        raise ParameterError("step", step, f"a voltage of size {low:g} to {high:g} V")
 
 
 def _where(condition: np.ndarray) -> Callable[[np.ndarray, float], np.ndarray]:
@@ -448,14 +450,21 @@ def following_error(drive: DriveParameters, link: Link, *, rate: float = 1.0) ->
     rate
         Rate of the input voltage [V/s].
     """
+    if not (math.isfinite(rate) and STEP_RANGE[0] <= abs(rate) <= STEP_RANGE[1]):
+        low, high = STEP_RANGE
+        raise ParameterError("rate", rate, f"a rate of size {low:g} to {high:g} V/s")
     shape, groups = structure_groups(drive, link)
     size = int(np.prod(shape, dtype=np.int64))
     out = np.full(size, np.nan)
     stable = np.asarray(poles(drive, link).stable).ravel()
     for idx, d, lk in groups:
         ss = closed_loop(d, lk)
-        x1 = np.linalg.solve(ss.A, ss.B[..., None])
-        x2 = np.linalg.solve(ss.A, x1)[..., 0]
+        # an unstable loop's A may be singular (k = T = 0: the cylinder's integrator left
+        # open): its error is NaN, so it is solved with the identity in its place
+        ok = stable[idx]
+        A = np.where(ok[:, None, None], ss.A, np.eye(ss.A.shape[-1]))
+        x1 = np.linalg.solve(A, ss.B[..., None])
+        x2 = np.linalg.solve(A, x1)[..., 0]
         g0 = -np.einsum("ni,ni->n", ss.C, x1[..., 0])
         eps = float(rate) * np.einsum("ni,ni->n", ss.C, x2)
         gshape = np.broadcast_shapes(d.shape, lk.shape)

@@ -19,6 +19,7 @@ from ehsd.errors import ParameterError
 __all__ = [
     "MIN_RTOL",
     "REVERSAL_TOL",
+    "STEP_RANGE",
     "Relative",
     "ReversalTol",
     "check_reversal_tol",
@@ -29,6 +30,11 @@ __all__ = [
 #: The default hysteresis of the reversal count [m]: 1 µm, the positioning class of a
 #: machine-tool feed drive.
 REVERSAL_TOL = 1e-6
+
+#: Sizes of the step ΔU [V] the figures are computed for: the linear model is
+#: homogeneous, and within these its state and its figures stay far inside float64
+#: (a step of 1e308 V overflowed the input vector).
+STEP_RANGE = (1e-9, 1e9)
 
 #: Smallest hysteresis of the count relative to |y_ss|: ten times the resolution of the
 #: figures (the exact solution is followed until no wiggle above 1e-10·|y_ss| can follow).

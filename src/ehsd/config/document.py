@@ -34,7 +34,13 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ehsd.compute.reversal import REVERSAL_TOL, Relative, ReversalTol, check_reversal_tol
+from ehsd.compute.reversal import (
+    REVERSAL_TOL,
+    STEP_RANGE,
+    Relative,
+    ReversalTol,
+    check_reversal_tol,
+)
 from ehsd.config import physical as _physical
 from ehsd.config.units import describe_unit, to_si
 from ehsd.errors import ConfigError, ParameterError, UnitError
@@ -232,13 +238,18 @@ class Config:
             drive = _paper_drive() if self.physical is None else derive(self.physical).drive
             object.__setattr__(self, "drive", drive)
         step = _scalar("input.step", self.step)
-        if not step > 0:
-            raise ParameterError("input.step", self.step, "a voltage > 0, e.g. '27 V'")
+        low, high = STEP_RANGE
+        if not low <= step <= high:
+            raise ParameterError(
+                "input.step", self.step, f"a voltage from {low:g} to {high:g} V, e.g. '27 V'"
+            )
         object.__setattr__(self, "step", step)
         if self.ramp is not None:
             ramp = _scalar("input.ramp", self.ramp)
-            if not ramp > 0:
-                raise ParameterError("input.ramp", self.ramp, "a rate > 0, e.g. '10 V/s'")
+            if not low <= ramp <= high:
+                raise ParameterError(
+                    "input.ramp", self.ramp, f"a rate from {low:g} to {high:g} V/s, e.g. '10 V/s'"
+                )
             object.__setattr__(self, "ramp", ramp)
         band = _scalar("quality.band", self.band)
         if not 0 < band < 1:
