@@ -23,7 +23,7 @@ from ehsd.report import study as _report
 
 SRC = Path(__file__).resolve().parents[1] / "src"
 
-pytestmark = pytest.mark.skipif(not _parallel.two_cores(), reason="helpers need 2 cores (Linux)")
+pytestmark = pytest.mark.skipif(_parallel.cores() < 2, reason="helpers need 2 cores (Linux)")
 
 SMALL = """[study]
 k_family = [1, 3, 6]
@@ -77,7 +77,7 @@ def test_helpers_write_the_same_files(
         return real(*args, **kwargs)
 
     monkeypatch.setattr(_figures, "render_formats", counted)
-    _report.write_study(study, tmp_path / "a")
+    _report.write_study(study, tmp_path / "a", parallel=True)
     assert _files(tmp_path / "a") == serial
     assert here == []  # every figure drawn by the helpers
     page = (tmp_path / "a" / "report.html").read_text(encoding="utf-8")
@@ -96,7 +96,7 @@ def test_a_failing_helper_is_replaced_by_the_caller(
         return real(*args, **kwargs)
 
     monkeypatch.setattr(_figures, "render_formats", only_here)
-    _report.write_study(study, tmp_path / "out")
+    _report.write_study(study, tmp_path / "out", parallel=True)
     assert _files(tmp_path / "out") == serial
 
 
@@ -112,7 +112,7 @@ def test_a_helper_that_dies_is_replaced_by_the_caller(
         return real(*args, **kwargs)
 
     monkeypatch.setattr(_figures, "render_formats", die_there)
-    _report.write_study(study, tmp_path / "out")
+    _report.write_study(study, tmp_path / "out", parallel=True)
     assert _files(tmp_path / "out") == serial
 
 
@@ -124,7 +124,7 @@ def test_an_error_in_the_figures_is_raised_by_the_caller(
 
     monkeypatch.setattr(_figures, "render_formats", broken)
     with pytest.raises(RuntimeError, match="disk on fire"):
-        _report.write_study(study, tmp_path / "out")
+        _report.write_study(study, tmp_path / "out", parallel=True)
     assert not (tmp_path / "out").exists()
     assert list(tmp_path.iterdir()) == []
 
@@ -149,8 +149,15 @@ def test_ctrl_c_ends_the_study_and_its_helpers(tmp_path: Path, whom: str) -> Non
     (tmp_path / "small.toml").write_text(SMALL, encoding="utf-8")
     env = {k: v for k, v in os.environ.items() if k != "EHSD_DEBUG"}
     env["PYTHONPATH"] = os.pathsep.join([str(SRC), *filter(None, [env.get("PYTHONPATH")])])
+    code = (  # the helpers used whatever the machine's load
+        "import sys\n"
+        "from ehsd.report import study\n"
+        "study.spare_core = lambda: True\n"
+        "from ehsd.cli import main\n"
+        "sys.exit(main(['study', 'small.toml', '-o', 'out']))\n"
+    )
     proc = subprocess.Popen(
-        [sys.executable, "-m", "ehsd", "study", "small.toml", "-o", "out"],
+        [sys.executable, "-c", code],
         cwd=tmp_path,
         env=env,
         stdout=subprocess.PIPE,

@@ -13,8 +13,10 @@ error is raised in the calling process exactly as without helpers.  An error or 
 interruption (Ctrl-C) in the caller ends the helpers (:meth:`Helper.close`, also at the
 end of a ``with`` block); a helper ignores Ctrl-C, which the caller handles.
 
-Used only where it pays (:func:`two_cores`): Linux (``fork``) with at least two cores
-this process may run on.
+Used only where it pays (:func:`spare_core`): Linux (``fork``) with at least two cores
+this process may run on, not all of them busy.  On a machine whose cores are all taken
+by other work, helpers only compete for them (measured: about 1 s slower on the study's
+figures at a load of 3.5 on 2 cores, against 1.7 s faster at a load of 1.3).
 """
 
 from __future__ import annotations
@@ -27,21 +29,31 @@ import warnings
 from collections.abc import Callable
 from typing import Any
 
-__all__ = ["Helper", "two_cores"]
+__all__ = ["Helper", "cores", "spare_core"]
 
 
-def two_cores() -> bool:
-    """Whether helpers can work beside this process: Linux with at least two cores this
-    process may run on."""
+def cores() -> int:
+    """The cores helpers could use: those this process may run on, on Linux (``fork``);
+    1 elsewhere."""
     if not sys.platform.startswith("linux"):
-        return False
+        return 1
     if "fork" not in multiprocessing.get_all_start_methods():
-        return False
+        return 1
     try:
-        cores = len(os.sched_getaffinity(0))
+        return len(os.sched_getaffinity(0))
     except (AttributeError, OSError):
-        cores = os.cpu_count() or 1
-    return cores >= 2
+        return os.cpu_count() or 1
+
+
+def spare_core() -> bool:
+    """Whether a helper would find a core to work on: at least two :func:`cores`, and a
+    1-minute load average below their number (some of them idle)."""
+    n = cores()
+    try:
+        load = os.getloadavg()[0]
+    except OSError:
+        load = 0.0
+    return n >= 2 and load < n
 
 
 def _serve(work: Callable[[], Any], conn: Any, other: Any) -> None:

@@ -59,7 +59,7 @@ from ehsd.report.data import metrics_csv, study_csv, summary_json
 from ehsd.report.definitions import html_text
 from ehsd.report.files import atomic_write, check_output_directory, staging, swap_in
 from ehsd.report.html import Markup, Table, code, data_uri, render
-from ehsd.report.parallel import Helper, two_cores
+from ehsd.report.parallel import Helper, cores, spare_core
 from ehsd.report.text import (
     cap,
     design_name,
@@ -1003,7 +1003,7 @@ def write_study(
     force: bool = False,
     timings: Mapping[str, float] | None = None,
     progress: Progress | None = None,
-    parallel: bool = True,
+    parallel: bool | None = None,
 ) -> Path:
     """Write the study's directory: ``report.html``, ``figures/``, ``data/``, ``summary.json``.
 
@@ -1025,8 +1025,10 @@ def write_study(
         Called as ``progress(step, done, total)`` before each file group.
     parallel
         Draw the figures in two helper processes (:class:`ehsd.report.parallel.Helper`)
-        where the machine has two cores, while this one writes the data and eq. (4); the
-        files are the same bytes either way.
+        while this one writes the data and eq. (4): ``True`` where the machine has two
+        cores, ``False`` never, ``None`` (default) where a core is spare
+        (:func:`ehsd.report.parallel.spare_core`).  The files are the same bytes either
+        way.
 
     Returns
     -------
@@ -1056,7 +1058,7 @@ def write_study(
         start = time.perf_counter()
         blobs: dict[str, dict[str, bytes]] = {}
         data_time = 0.0
-        if not (parallel and two_cores()):
+        if not (spare_core() if parallel is None else parallel and cores() >= 2):
             for name in names:
                 tick(f"figure {name}")
                 blobs.update(_draw(result, [name]))
