@@ -1064,7 +1064,9 @@ def write_study(
                 blobs.update(_draw(result, [name]))
             data = None
         else:
-            from matplotlib.backends import backend_agg  # noqa: F401  (once, for both helpers)
+            # matplotlib loaded once, here, for both helpers (else each imports it)
+            from matplotlib import figure, mathtext  # noqa: F401
+            from matplotlib.backends import backend_agg, backend_svg  # noqa: F401
 
             lanes = _share(names, 2)
             helpers = [
