@@ -37,6 +37,7 @@ from typing import Any
 __all__ = [
     "CACHE_DIR",
     "CACHE_SOURCE",
+    "OMP_WAIT_POLICY",
     "cache_directory",
     "compile_all",
     "compiled_signatures",
@@ -147,7 +148,18 @@ def cache_directory(
     return None, "none"
 
 
+#: How OpenMP's threads wait between parallel kernels, unless the user has chosen
+#: (``OMP_WAIT_POLICY``): asleep.  By default they spin for a while after each kernel; on
+#: a machine whose cores are busy the spinning thread holds a core the next kernel's other
+#: thread waits for, and a call on a few designs took 8–16 ms instead of 0.4 ms
+#: (``benchmarks/bench_small_batch.py`` at load 4 on 2 cores).  Asleep, a thread costs a
+#: wake-up (tens of µs) per kernel call.  Read by the OpenMP library when numba first
+#: starts its threads, so it is set before any kernel runs.
+OMP_WAIT_POLICY = "PASSIVE"
+
+
 def _configure() -> tuple[str | None, str]:
+    os.environ.setdefault("OMP_WAIT_POLICY", OMP_WAIT_POLICY)
     directory, source = cache_directory(os.environ)
     if source in ("user", "temporary"):
         assert directory is not None
