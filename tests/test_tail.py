@@ -101,3 +101,29 @@ def test_geometric_sums_against_the_direct_sum(r: float, M: int) -> None:
     w = r**j
     assert S0 == pytest.approx(w.sum(), rel=1e-12, abs=1e-300)
     assert S1 == pytest.approx((j * w).sum(), rel=1e-11, abs=1e-300)
+
+
+#: PID links with a small integral gain (a slow real mode: the integrator's), from a random
+#: draw over the tuner's bounds, 10⁷ to 2·10⁵ intervals stepped one by one; and a real PD
+#: with k = 0.05 (a slow real mode that is the response itself: its 90 % level and its
+#: entry into the band come after the other modes have died out).
+REAL_SLOW = [
+    ehsd.PID(k_p=4.919361337248084, k_i=0.01051982997593802, k_d=0.11214314114702902, T_f=1.17e-4),
+    ehsd.PID(k_p=0.7531578384546189, k_i=0.004807395777043309, k_d=0.1113847515051957, T_f=1.17e-4),
+    ehsd.PID(k_p=9.634665141758035, k_i=0.19598340638326328, k_d=0.06600742888680682, T_f=1.17e-4),
+    ehsd.PID(k_p=8.313298343023293, k_i=0.7780825041699102, k_d=0.13926228552270697, T_f=1.17e-4),
+    ehsd.RealPD(k=0.05, T=0.0),
+]
+
+
+@pytest.mark.parametrize("link", REAL_SLOW, ids=lambda lk: lk.kind)
+def test_a_slow_real_mode_ends_the_run_where_it_is_alone(link: ehsd.Link) -> None:
+    fast = ehsd.step_quality(DRIVE, link)
+    brute = ehsd.step_quality(DRIVE, link, t_final=float(fast.t_end))
+    assert int(fast.intervals) * 5 < int(brute.intervals)
+    assert int(fast.velocity_reversals) == int(brute.velocity_reversals)
+    # the brute force's grid is another (its span is given): its roots and sums of lobes
+    # round differently, within the grid independence test_properties holds to 1e-6
+    names = ("overshoot_percent", "peak", "peak_time", "max_back_travel", "max_reverse_speed")
+    for name in (*names, "rise_time", "settling_time", "itae"):
+        assert float(fast.metric(name)) == pytest.approx(float(brute.metric(name)), rel=1e-9)

@@ -946,9 +946,8 @@ JUMP_SPAN = 32.0
 @njit(cache=True)
 def _slow_pair(A, p):  # type: ignore[no-untyped-def]
     """``(σ1, ω1, σ2)``: the decay rate and angular frequency of the slowest mode of A
-    (whose characteristic polynomial is ``p``, descending) and the decay rate of the next
-    slower one (the other modes'); ω1 = 0 where the slowest mode is real (its conjugate is
-    skipped)."""
+    (whose characteristic polynomial is ``p``, descending; ω1 = 0: a real mode) and the
+    slowest decay rate of the others (a pair's conjugate skipped)."""
     n = A.shape[0]
     Z = np.empty((n, n), dtype=np.complex128)
     for r in range(n):
@@ -960,13 +959,15 @@ def _slow_pair(A, p):  # type: ignore[no-untyped-def]
         if lam[i].real > lam[i1].real or (lam[i].real == lam[i1].real and lam[i].imag > 0.0):
             i1 = i
     l1 = lam[i1]
-    if abs(l1.imag) <= 1e-9 * abs(l1):
-        return -l1.real, 0.0, 0.0
+    real = abs(l1.imag) <= 1e-9 * abs(l1)
+    if real:
+        l1 = l1.real + 0.0j
     # the conjugate: the other root nearest to conj(λ1)
     ic = -1
-    for i in range(n):
-        if i != i1 and (ic < 0 or abs(lam[i] - l1.conjugate()) < abs(lam[ic] - l1.conjugate())):
-            ic = i
+    if not real:
+        for i in range(n):
+            if i != i1 and (ic < 0 or abs(lam[i] - l1.conjugate()) < abs(lam[ic] - l1.conjugate())):
+                ic = i
     s2 = np.inf
     for i in range(n):
         if i != i1 and i != ic:
@@ -988,7 +989,7 @@ def _slow_pair(A, p):  # type: ignore[no-untyped-def]
             z -= f / df
         if abs(z * w0 - l1) <= 1e-6 * abs(l1):
             l1 = z * w0
-    return -l1.real, abs(l1.imag), s2
+    return -l1.real, 0.0 if real else abs(l1.imag), s2
 
 
 @njit(cache=True)
@@ -1029,6 +1030,30 @@ def _geometric_sums(r, M):  # type: ignore[no-untyped-def]
         br *= br
         rest >>= 1
     return S0, S1
+
+
+#: Intervals between the checks whether a slow real mode is alone (see :func:`_real_tail`).
+REAL_CHECK = 64
+
+
+@njit(cache=True)
+def _real_tail(fig, t_b, e_b, band, sig1):  # type: ignore[no-untyped-def]
+    """The figures complete, where only a slow real mode is left at ``t_b`` (checked by
+    the caller): e = e_b·e^(−σ1 (t − t_b)) keeps its sign and decays, so no extremum,
+    turn or zero follows (the ITAE's last lobe, to infinity, is closed as it is), and the
+    only events left are the entry into the band and the 10 % and 90 % levels where the
+    response still creeps up to them, each in closed form."""
+    t10, t90, ts, pending, mx, mx_t, mn, top, back, vlow, next_ = fig
+    size = abs(e_b)
+    if e_b < 0.0:
+        if math.isnan(t10) and size > 0.9:
+            t10 = t_b + math.log(size / 0.9) / sig1
+        if math.isnan(t90) and size > 0.1:
+            t90 = t_b + math.log(size / 0.1) / sig1
+    if size > band:
+        ts = t_b + math.log(size / band) / sig1
+        pending = False
+    return (t10, t90, ts, pending, mx, mx_t, mn, top, back, vlow, next_)
 
 
 @njit(cache=True)
@@ -1262,6 +1287,7 @@ def _one_design(  # type: ignore[no-untyped-def]
     # the tail of a slow oscillatory mode (see JUMP_SPAN): its pair's decay rate, period,
     # |λ|², its decay over one period q and Φ over one period; the last extremum of e
     tail = False
+    tail_real = False
     sig1 = 0.0
     P = 0.0
     L2 = 0.0
@@ -1277,6 +1303,18 @@ def _one_design(  # type: ignore[no-untyped-def]
             L2 = sig1 * sig1 + w1 * w1
             q = math.exp(-sig1 * P)
             t_pure = 20.0 / sig2  # the other modes down by e^-20 of their start
+            AP = WM[12]
+            for r in range(n):
+                for c in range(n):
+                    AP[r, c] = Ai[r, c] * P
+            _expm_ws(AP, WM[0:5], PhP)
+        elif w1 == 0.0 and sig1 > 0.0 and sig2 >= 3.0 * sig1:
+            # a slow real mode (a PID's integrator): once it is alone, e keeps its sign and
+            # decays as e^(−σ1 t); checked every REAL_CHECK intervals over that span
+            tail_real = True
+            P = REAL_CHECK * h
+            q = math.exp(-sig1 * P)
+            t_pure = 20.0 / sig2
             AP = WM[12]
             for r in range(n):
                 for c in range(n):
@@ -1367,6 +1405,21 @@ def _one_design(  # type: ignore[no-untyped-def]
             )
             itae += abs(Fz - Fprev)
             Fprev = Fz
+        if tail_real and k % REAL_CHECK == 0 and (kt + 1.0) * h >= t_pure and e1 != 0.0:
+            _matvec(PhP, dn8[:n], tmp)
+            fe = 0.0
+            fv = 0.0
+            for r in range(n):
+                res = tmp[r] - q * dn8[r]
+                fe += ry8[r] * res
+                fv += rv8[r] * res
+            tol = 1e-9 * abs(e1) + 1e-3 * TAIL
+            if abs(fe) <= tol and abs(fv) / rho <= tol and e1 * v1 < 0.0:
+                fig = _real_tail(fig, (kt + 1.0) * h, e1, band, sig1)
+                t_b = (kt + 1.0) * h
+                t_stop = max(K * h, t_b + (math.log(env / TAIL) / sigma if env > TAIL else 0.0))
+                finished = True
+                break
         if tail and nz > 0 and (kt + 1.0) * h >= t_pure and e_ext != 0.0:
             # only the slow pair left?  Then Φ_P d = q d (the rest of Φ_P d − q d is what
             # the other modes still hold): check it on the error and the velocity
