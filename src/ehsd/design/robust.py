@@ -4,15 +4,20 @@ A drive is built from parts whose parameters scatter: the hydromechanical time c
 the damping, the amplifier's gain.  :class:`Tolerances` states the scatter of each
 parameter (relative, uniform or normal); :func:`sample_drives` draws Monte Carlo drives
 from it (reproducibly); :func:`check_robust` gives the distribution of every figure of a
-design over those drives — in chunks, so 10^5 samples run in bounded memory.
+design over those drives — in chunks: the drives are drawn a chunk at a time (the same
+draws as :func:`sample_drives`), the figures of the stable ones wait on disk, and the
+percentiles are taken one figure at a time, so a check adds about 16 bytes a sample of
+memory (one figure's values and numpy's sort of them) whatever the number of figures.
 """
 
 from __future__ import annotations
 
+import contextlib
 import math
-from collections.abc import Callable
+import tempfile
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
-from typing import Any
+from typing import IO, Any
 
 import numpy as np
 
@@ -35,8 +40,9 @@ _FIGURES = tuple(m.name for m in in_view("robust", "step"))
 #: The frequency-domain figures that can be constrained: summarised when one of them is.
 _MARGINS = tuple(m.name for m in LIMITS.values() if m.source == "frequency")
 
-#: Samples per call of the core: bounds the memory of a check.
-_CHUNK = 32_768
+#: Samples per call of the core: bounds the memory of a check (a chunk's figures and the
+#: kernel's workspace, about 2 kB a sample).
+_CHUNK = 8192
 
 
 @dataclass(frozen=True)
@@ -93,24 +99,60 @@ def sample_drives(
     >>> bool(abs(d.T_c / 2.62e-3 - 1).max() <= 0.2)
     True
     """
+    _check_draw(drive, samples)
+    (part,) = _drive_chunks(drive, tolerances, samples, seed, samples)
+    return part
+
+
+def _check_draw(drive: DriveParameters, samples: int) -> None:
     if isinstance(samples, bool) or not isinstance(samples, int) or samples < 1:
         raise ParameterError("samples", samples, "a whole number >= 1")
     if drive.shape != ():
         raise ParameterError("drive", f"a batch of shape {drive.shape}", "a single drive")
-    rng = np.random.default_rng(seed)
-    changes: dict[str, Any] = {}
-    for name in sorted(tolerances.relative):  # sorted: the draw does not depend on order
-        width = tolerances.relative[name]
-        if tolerances.distribution == "uniform":
-            u = rng.uniform(-1.0, 1.0, samples)
-        else:
-            u = np.clip(rng.normal(0.0, 1.0 / 3.0, samples), -1.0, 1.0)
-        changes[name] = float(getattr(drive, name)) * (1.0 + width * u)
-    try:
-        return drive.replace(**changes) if changes else drive
-    except ParameterError as exc:  # the scatter leaves the parameter's physical range
-        where = f"a drive within the tolerance of {exc.key}: {exc.key}"
-        raise ParameterError(where, exc.value, f"{exc.expected}; narrow the tolerance") from None
+
+
+def _drive_chunks(
+    drive: DriveParameters, tolerances: Tolerances, samples: int, seed: int, chunk: int
+) -> Iterator[DriveParameters]:
+    """The drives of :func:`sample_drives` ``chunk`` at a time, drawn as they are needed.
+
+    The draw is the same: each parameter (in sorted order) takes the next ``samples``
+    values of one generator.  So each parameter reads from a generator of its own, set
+    where its values begin — moved on past the earlier parameters' values (one 64-bit
+    output a uniform value: ``advance``; a normal value takes a variable number, so
+    those are drawn and dropped a chunk at a time).
+    """
+    names = sorted(tolerances.relative)  # sorted: the draw does not depend on order
+    uniform = tolerances.distribution == "uniform"
+    streams: list[np.random.Generator] = []
+    bits = np.random.PCG64(seed)  # default_rng(seed)'s generator
+    for i, _name in enumerate(names):
+        streams.append(np.random.Generator(np.random.PCG64(seed)))
+        streams[-1].bit_generator.state = bits.state
+        if i < len(names) - 1:  # move `bits` past this parameter's values
+            if uniform:
+                bits.advance(samples)
+            else:
+                skip = np.random.Generator(bits)
+                for start in range(0, samples, chunk):
+                    skip.normal(0.0, 1.0 / 3.0, min(chunk, samples - start))
+    for start in range(0, samples, chunk):
+        n = min(chunk, samples - start)
+        changes: dict[str, Any] = {}
+        for name, rng in zip(names, streams, strict=True):
+            width = tolerances.relative[name]
+            if uniform:
+                u = rng.uniform(-1.0, 1.0, n)
+            else:
+                u = np.clip(rng.normal(0.0, 1.0 / 3.0, n), -1.0, 1.0)
+            changes[name] = float(getattr(drive, name)) * (1.0 + width * u)
+        try:
+            yield drive.replace(**changes) if changes else drive
+        except ParameterError as exc:  # the scatter leaves the parameter's physical range
+            where = f"a drive within the tolerance of {exc.key}: {exc.key}"
+            raise ParameterError(
+                where, exc.value, f"{exc.expected}; narrow the tolerance"
+            ) from None
 
 
 @dataclass(frozen=True, eq=False)
@@ -197,53 +239,68 @@ def check_robust(
     """
     if link.shape != ():
         raise ParameterError("link", f"a batch of shape {link.shape}", "a single design")
+    _check_draw(drive, samples)
     cons = constraints or Constraints()
-    drives = sample_drives(drive, tolerances, samples, seed=seed)
     with_margins = cons.needs_margins
     names = (*_FIGURES, *(_MARGINS if with_margins else ()))
-    values: dict[str, list[np.ndarray]] = {name: [] for name in names}
-    stable_parts: list[np.ndarray] = []
-    violating: dict[str, list[np.ndarray]] = {key: [] for key in cons.limits()}
-    for start in range(0, samples, _CHUNK):
-        idx = np.arange(start, min(start + _CHUNK, samples))
-        part = drives.take(idx) if drives.shape != () else drives
-        q: StepQuality = step_quality(part, link, step=step, band=band, reversal_tol=reversal_tol)
-        stable_parts.append(np.broadcast_to(np.asarray(q.stable), idx.shape))
-        # an unresolved design (stable, figures not computed) counts as violating
-        st = np.broadcast_to(np.asarray(q.stable) & np.asarray(q.settled), idx.shape)
-        figures: dict[str, np.ndarray] = dict(link_figures(link, idx.shape))
-        if with_margins:
-            m = margins(part, link)
-            figures.update(
-                {n: np.broadcast_to(np.asarray(getattr(m, n), float), idx.shape) for n in _MARGINS}
+    stable_count = 0
+    violating = dict.fromkeys(cons.limits(), 0)
+    with contextlib.ExitStack() as stack:
+        # each figure's finite values over the stable drives, in order, on disk
+        files = {n: stack.enter_context(tempfile.TemporaryFile()) for n in names}
+        done = 0
+        for part in _drive_chunks(drive, tolerances, samples, seed, _CHUNK):
+            shape = (part.size,) if part.shape != () else (min(_CHUNK, samples - done),)
+            q: StepQuality = step_quality(
+                part, link, step=step, band=band, reversal_tol=reversal_tol
             )
+            stable_count += int(np.count_nonzero(np.broadcast_to(np.asarray(q.stable), shape)))
+            # an unresolved design (stable, figures not computed) counts as violating
+            st = np.broadcast_to(np.asarray(q.stable) & np.asarray(q.settled), shape)
+            figures: dict[str, np.ndarray] = dict(link_figures(link, shape))
+            if with_margins:
+                m = margins(part, link)
+                figures.update(
+                    {n: np.broadcast_to(np.asarray(getattr(m, n), float), shape) for n in _MARGINS}
+                )
+            for name in names:
+                v = figures[name] if name in figures else q.metric(name)
+                v = np.broadcast_to(np.asarray(v, float), shape)[st]
+                v[np.isfinite(v)].tofile(files[name])
+            with np.errstate(invalid="ignore"):
+                for key, short in cons.shortfalls(q, figures).items():
+                    # a figure that could not be computed (nan) counts as violating
+                    bad = ~st | ~(np.broadcast_to(short, shape) <= 0)
+                    violating[key] += int(np.count_nonzero(bad))
+            done += shape[0]
+            if progress is not None:
+                progress(done, samples)
+        pct: dict[str, list[float]] = {}
+        hist: dict[str, tuple[np.ndarray, np.ndarray]] = {}
         for name in names:
-            v = figures[name] if name in figures else q.metric(name)
-            values[name].append(np.broadcast_to(np.asarray(v, float), idx.shape)[st])
-        with np.errstate(invalid="ignore"):
-            for key, short in cons.shortfalls(q, figures).items():
-                # a figure that could not be computed (nan) counts as violating
-                violating[key].append(~st | ~(np.broadcast_to(short, idx.shape) <= 0))
-        if progress is not None:
-            progress(int(idx[-1]) + 1, samples)
-    stable = np.concatenate(stable_parts)
-    pct: dict[str, list[float]] = {}
-    hist: dict[str, tuple[np.ndarray, np.ndarray]] = {}
-    for name in values:
-        v = np.concatenate(values[name])
-        v = v[np.isfinite(v)]
-        if v.size:
-            pct[name] = [float(x) for x in np.percentile(v, PERCENTILES)]
-            hist[name] = np.histogram(v, bins=bins)
-        else:
-            pct[name] = [math.nan] * len(PERCENTILES)
+            v = _read_all(files[name])
+            if v.size:
+                pct[name] = [float(x) for x in np.percentile(v, PERCENTILES)]
+                hist[name] = np.histogram(v, bins=bins)
+            else:
+                pct[name] = [math.nan] * len(PERCENTILES)
+            del v
+    # the fractions as the mean of a boolean array gives them (the count over the size)
+    stable = stable_count / samples
     return RobustCheck(
         samples=samples,
-        stable_fraction=float(stable.mean()),
+        stable_fraction=float(stable),
         percentiles=pct,
         violations={
-            "unstable": float(1.0 - stable.mean()),
-            **{k: float(np.concatenate(v).mean()) for k, v in violating.items()},
+            "unstable": float(1.0 - stable),
+            **{k: float(c / samples) for k, c in violating.items()},
         },
         histograms=hist,
     )
+
+
+def _read_all(file: IO[bytes]) -> np.ndarray:
+    """The float64 values written to ``file``, in order."""
+    file.flush()
+    file.seek(0)
+    return np.fromfile(file, dtype=np.float64)
