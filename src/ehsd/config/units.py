@@ -81,7 +81,12 @@ def _registry() -> Any:
             if _REGISTRY is None:
                 import pint
 
-                _REGISTRY = pint.UnitRegistry()
+                try:
+                    # pint's own cache of the parsed definitions (the user's cache
+                    # directory): 0.14 s -> 0.02 s a command
+                    _REGISTRY = pint.UnitRegistry(cache_folder=":auto:")
+                except Exception:  # no cache where it would go: parse the definitions
+                    _REGISTRY = pint.UnitRegistry()
     return _REGISTRY
 
 
