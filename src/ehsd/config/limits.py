@@ -24,11 +24,13 @@ MEMORY_BUDGET = 1_000_000_000
 # Measured peaks (``ru_maxrss`` of ``ehsd sweep`` / ``ehsd check-robust`` on the paper's
 # drive, 2026-12-16): the process itself takes about 0.22 GB; the step figures of a grid
 # 0.5 kB per design, 1.6 kB with its table written as CSV or JSON; a Monte Carlo drive of
-# check-robust 0.15 kB.  The estimates below round these up.
+# check-robust 0.15 kB.  The estimates below round these up.  Since then the CSV of a
+# sweep and check-robust run chunk by chunk: 10⁶ designs of a CSV sweep add 20 MB, 10⁶
+# drives of check-robust 21 MB (one figure's values and numpy's sort of them at the end).
 _BASE_BYTES = 250e6
 _FIGURE_BYTES = 600.0
 _ROW_BYTES = 2000.0
-_SAMPLE_BYTES = 200.0
+_SAMPLE_BYTES = 32.0
 #: Drives of a robust tuning are scored for a whole population at once (24 members per
 #: parameter, up to 3 parameters).
 _POPULATION = 72
@@ -109,8 +111,8 @@ def check_samples(flag: str, samples: int, *, tuning: bool = False, margins: boo
     Raises
     ------
     ConfigError
-        ``"--samples = 100000000: about 20 GB of memory and 29 h; at most 3750000 drives
-        fit in 1 GB: split the request"``.
+        ``"--samples = 100000000: about 3.45 GB of memory and 58 min; at most 23437500
+        drives fit in 1 GB: split the request"``.
 
     Examples
     --------
