@@ -23,7 +23,7 @@ import numpy as np
 import pytest
 
 import ehsd
-from ehsd.compute.quality import METRICS
+from ehsd.compute.quality import METRICS, SERIAL_BELOW
 from ehsd.design.bounds import drive_scale, search_space
 from ehsd.model.links import LINK_TYPES, Link
 from ehsd.model.poly import polyadd, polymul, trim
@@ -34,7 +34,7 @@ from ehsd.model.transfer import loop_polynomials
 DRIVE = ehsd.preset("paper")
 SCALE = drive_scale(DRIVE)
 KINDS = [kind for kind, cls in LINK_TYPES.items() if cls.PARAMETERS]  # "none": by drives
-BATCH = 6  # designs per batch: above SERIAL_BELOW, so the batch runs the parallel kernel
+BATCH = SERIAL_BELOW + 2  # designs per batch: the batch runs the parallel kernel
 
 
 def _designs(kind: str, rng: np.random.Generator, n: int) -> list[dict[str, float]]:

@@ -19,7 +19,7 @@ import os
 import numpy as np
 import ehsd
 from ehsd.compute import _jit
-ehsd.step_quality(ehsd.preset("paper"), ehsd.RealPD(k=np.linspace(2, 6, 8), T=0.04))
+ehsd.step_quality(ehsd.preset("paper"), ehsd.RealPD(k=np.linspace(2, 6, 40), T=0.04))  # parallel
 import numba
 print(os.environ.get("OMP_WAIT_POLICY"), numba.threading_layer())
 """

@@ -302,7 +302,7 @@ def compile_all(progress: Callable[[str, int, int], None] | None = None) -> dict
 
     drive = preset("paper")
     # a batch large enough for the parallel kernels (smaller ones run serially)
-    batch = RealPD(k=np.array([2.0, 3.0, 4.0, 6.0]), T=np.array([0.0, 0.01, 0.02, 0.04]))
+    batch = RealPD(k=np.linspace(2.0, 6.0, 16), T=np.linspace(0.0, 0.04, 16))
     stages: dict[str, Callable[[], object]] = {
         "step figures": lambda: (
             step_quality(drive, RealPD(k=6.0, T=0.04)),

@@ -320,9 +320,10 @@ def quality_from_slots(
 
 
 #: Batches smaller than this run in the calling thread (:func:`kernels.step_metrics_serial`):
-#: waking the thread pool costs more than a second core saves on so few designs, and on a
-#: busy machine its spinning threads wait for a core (``benchmarks/bench_small_batch.py``).
-SERIAL_BELOW = 4
+#: waking the thread pool costs more than a second core saves on so few designs
+#: (``benchmarks/bench_small_batch.py``, with the pool's threads asleep between kernels:
+#: the parallel kernel won from 16 designs on a quiet machine, from 32 on a busy one).
+SERIAL_BELOW = 16
 
 
 def step_quality(
