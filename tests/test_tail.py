@@ -127,3 +127,45 @@ def test_a_slow_real_mode_ends_the_run_where_it_is_alone(link: ehsd.Link) -> Non
     names = ("overshoot_percent", "peak", "peak_time", "max_back_travel", "max_reverse_speed")
     for name in (*names, "rise_time", "settling_time", "itae"):
         assert float(fast.metric(name)) == pytest.approx(float(brute.metric(name)), rel=1e-9)
+
+
+#: A lag and a lead-lag whose slow pair is the response itself: the first zero after the
+#: other modes have died out follows the overshoot's peak, so a jump taken there would
+#: skip the trough that sets the largest back travel (a review found the back travel
+#: 0.51-0.68 of the true one on a thousand such designs; the jumps now wait for a whole
+#: period of the pair alone).
+PAIR_IS_RESPONSE = [
+    ehsd.Lag(k=5.413780693706481, T=0.09930613805907217),
+    ehsd.LeadLag(k=4.443703511788442, T_1=0.00975427846123096, T_2=0.23189218369806533),
+]
+
+
+@pytest.mark.parametrize("link", PAIR_IS_RESPONSE, ids=lambda lk: lk.kind)
+def test_a_jump_after_the_peak_keeps_the_trough(link: ehsd.Link) -> None:
+    fast = ehsd.step_quality(DRIVE, link)
+    # over three times the span: the ITAE of a brute force stopped at the same span lacks
+    # up to 2e-9 of its tail, which the jumps sum to infinity
+    brute = ehsd.step_quality(DRIVE, link, t_final=3 * float(fast.t_end))
+    assert int(fast.intervals) * 3 < int(brute.intervals)
+    assert int(fast.velocity_reversals) == int(brute.velocity_reversals)
+    names = ("overshoot_percent", "undershoot_percent", "peak", "peak_time", "rise_time")
+    for name in (*names, "settling_time", "max_back_travel", "max_reverse_speed", "itae"):
+        assert float(fast.metric(name)) == pytest.approx(float(brute.metric(name)), rel=1e-9)
+
+
+def test_the_back_travel_of_a_lag_against_its_modes() -> None:
+    """Independent of the kernel: the largest retreat from the running maximum of y(t)
+    sampled densely from the eigen-decomposition of the closed loop."""
+    link = PAIR_IS_RESPONSE[0]
+    q = ehsd.step_quality(DRIVE, link)
+    ss = closed_loop(DRIVE, link)
+    A = ss.A.reshape(ss.A.shape[-2:])
+    b = (ss.B * 27.0).reshape(-1)
+    c = ss.row("y").reshape(-1)
+    lam, V = np.linalg.eig(A)
+    coef = np.linalg.solve(V, np.linalg.solve(A, b))  # x(0) - x_ss = A^-1 b
+    t = np.linspace(0.0, 3.0, 600_001)
+    x_ss = -np.linalg.solve(A, b)
+    y = c @ x_ss + ((c @ V) * coef * np.exp(np.outer(t, lam))).sum(axis=1).real
+    back = float((np.maximum.accumulate(y) - y).max())
+    assert float(q.max_back_travel) == pytest.approx(back, rel=1e-6)

@@ -1081,7 +1081,9 @@ def _tail_jump(  # type: ignore[no-untyped-def]
     left (checked by the caller) and no figure can change on the way, and the counters
     after them.
 
-    The caller is at the end ``(kt + 1)·h`` of an interval that holds a zero of the error
+    The caller has stepped a whole period of the pair alone (its extrema and velocity
+    minima are in the figures; the later ones are smaller and change none of them) and is
+    at the end ``(kt + 1)·h`` of an interval that holds a zero of the error
     at ``tz``, where the velocity is ``vz`` [m/s]; ``E`` is the size of the last extremum
     of e = y/y_ss − 1, ``P`` the pair's period, ``sig1`` its decay rate and ``L2`` = |λ|²:
     each later half period is the last one times −r, r = e^(−σ1·P/2).  So the extrema are
@@ -1413,16 +1415,19 @@ def _one_design(  # type: ignore[no-untyped-def]
                 res = tmp[r] - q * dn8[r]
                 fe += ry8[r] * res
                 fv += rv8[r] * res
-            tol = 1e-9 * abs(e1) + 1e-3 * TAIL
+            tol = q * (1e-9 * abs(e1) + 1e-3 * TAIL)
             if abs(fe) <= tol and abs(fv) / rho <= tol and e1 * v1 < 0.0:
                 fig = _real_tail(fig, (kt + 1.0) * h, e1, band, sig1)
                 t_b = (kt + 1.0) * h
                 t_stop = max(K * h, t_b + (math.log(env / TAIL) / sigma if env > TAIL else 0.0))
                 finished = True
                 break
-        if tail and nz > 0 and (kt + 1.0) * h >= t_pure and e_ext != 0.0:
+        if tail and nz > 0 and (kt + 1.0) * h >= t_pure + P and e_ext != 0.0:
             # only the slow pair left?  Then Φ_P d = q d (the rest of Φ_P d − q d is what
-            # the other modes still hold): check it on the error and the velocity
+            # the other modes still hold): check it on the error and the velocity, to
+            # 1e-9 of q·d.  A whole period of the pair alone has been stepped, so its
+            # extrema and velocity minima are in the figures (top, back, mn, vlow) and
+            # every later one is smaller: the jumps only have to count them
             _matvec(PhP, dn8[:n], tmp)
             fe = 0.0
             fv = 0.0
@@ -1431,7 +1436,7 @@ def _one_design(  # type: ignore[no-untyped-def]
                 fe += ry8[r] * res
                 fv += rv8[r] * res
             E = abs(e_ext)
-            tol = 1e-9 * E + 1e-3 * TAIL
+            tol = q * (1e-9 * E + 1e-3 * TAIL)
             t10_, t90_, _ts, pending_ = fig[0], fig[1], fig[2], fig[3]
             if (
                 abs(fe) <= tol
