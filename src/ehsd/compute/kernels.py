@@ -1145,6 +1145,34 @@ def _tail_jump(  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True)
+def _expm_times(A, s, AS, W, out):  # type: ignore[no-untyped-def]
+    """out = e^{A·s}; AS (n, n) and W (5, n, n) are workspaces."""
+    n = A.shape[0]
+    for r in range(n):
+        for c in range(n):
+            AS[r, c] = A[r, c] * s
+    _expm_ws(AS, W, out)
+
+
+@njit(cache=True)
+def _mode_alone(Phi, d, tmp, q, ry, rv, rho, size):  # type: ignore[no-untyped-def]
+    """Whether the state ``d`` is one slow mode's alone: ``Φ d = q d`` for the propagator
+    ``Φ`` over a span the mode decays by ``q``, on the error (row ``ry``) and the velocity
+    ÷ ρ (row ``rv``), to 1e-9 of q·``size`` (the rest of Φ d − q d is what the other modes
+    still hold)."""
+    n = Phi.shape[0]
+    _matvec(Phi, d, tmp)
+    fe = 0.0
+    fv = 0.0
+    for r in range(n):
+        res = tmp[r] - q * d[r]
+        fe += ry[r] * res
+        fv += rv[r] * res
+    tol = q * (1e-9 * size + 1e-3 * TAIL)
+    return abs(fe) <= tol and abs(fv) / rho <= tol
+
+
+@njit(cache=True)
 def _one_design(  # type: ignore[no-untyped-def]
     A0,
     b0,
@@ -1304,24 +1332,15 @@ def _one_design(  # type: ignore[no-untyped-def]
             P = 2.0 * math.pi / w1
             L2 = sig1 * sig1 + w1 * w1
             q = math.exp(-sig1 * P)
-            t_pure = 20.0 / sig2  # the other modes down by e^-20 of their start
-            AP = WM[12]
-            for r in range(n):
-                for c in range(n):
-                    AP[r, c] = Ai[r, c] * P
-            _expm_ws(AP, WM[0:5], PhP)
         elif w1 == 0.0 and sig1 > 0.0 and sig2 >= 3.0 * sig1:
             # a slow real mode (a PID's integrator): once it is alone, e keeps its sign and
             # decays as e^(−σ1 t); checked every REAL_CHECK intervals over that span
             tail_real = True
             P = REAL_CHECK * h
             q = math.exp(-sig1 * P)
-            t_pure = 20.0 / sig2
-            AP = WM[12]
-            for r in range(n):
-                for c in range(n):
-                    AP[r, c] = Ai[r, c] * P
-            _expm_ws(AP, WM[0:5], PhP)
+        if tail or tail_real:
+            t_pure = 20.0 / sig2  # the other modes down by e^-20 of their start
+            _expm_times(Ai, P, WM[12], WM[0:5], PhP)
     e_ext = 0.0
     finished = False
     t_stop = 0.0
@@ -1408,41 +1427,23 @@ def _one_design(  # type: ignore[no-untyped-def]
             itae += abs(Fz - Fprev)
             Fprev = Fz
         if tail_real and k % REAL_CHECK == 0 and (kt + 1.0) * h >= t_pure and e1 != 0.0:
-            _matvec(PhP, dn8[:n], tmp)
-            fe = 0.0
-            fv = 0.0
-            for r in range(n):
-                res = tmp[r] - q * dn8[r]
-                fe += ry8[r] * res
-                fv += rv8[r] * res
-            tol = q * (1e-9 * abs(e1) + 1e-3 * TAIL)
-            if abs(fe) <= tol and abs(fv) / rho <= tol and e1 * v1 < 0.0:
-                fig = _real_tail(fig, (kt + 1.0) * h, e1, band, sig1)
+            if e1 * v1 < 0.0 and _mode_alone(PhP, dn8[:n], tmp, q, ry8, rv8, rho, abs(e1)):
                 t_b = (kt + 1.0) * h
+                fig = _real_tail(fig, t_b, e1, band, sig1)
                 t_stop = max(K * h, t_b + (math.log(env / TAIL) / sigma if env > TAIL else 0.0))
                 finished = True
                 break
         if tail and nz > 0 and (kt + 1.0) * h >= t_pure + P and e_ext != 0.0:
-            # only the slow pair left?  Then Φ_P d = q d (the rest of Φ_P d − q d is what
-            # the other modes still hold): check it on the error and the velocity, to
-            # 1e-9 of q·d.  A whole period of the pair alone has been stepped, so its
-            # extrema and velocity minima are in the figures (top, back, mn, vlow) and
-            # every later one is smaller: the jumps only have to count them
-            _matvec(PhP, dn8[:n], tmp)
-            fe = 0.0
-            fv = 0.0
-            for r in range(n):
-                res = tmp[r] - q * dn8[r]
-                fe += ry8[r] * res
-                fv += rv8[r] * res
+            # only the slow pair left (Φ_P d = q d)?  A whole period of the pair alone
+            # has been stepped, so its extrema and velocity minima are in the figures
+            # (top, back, mn, vlow) and every later one is smaller: the jumps only have
+            # to count them
             E = abs(e_ext)
-            tol = q * (1e-9 * E + 1e-3 * TAIL)
             t10_, t90_, _ts, pending_ = fig[0], fig[1], fig[2], fig[3]
             if (
-                abs(fe) <= tol
-                and abs(fv) / rho <= tol
-                and not math.isnan(t10_)
+                not math.isnan(t10_)
                 and not math.isnan(t90_)
+                and _mode_alone(PhP, dn8[:n], tmp, q, ry8, rv8, rho, E)
             ):
                 # the velocity at the (last) zero, from its series
                 Jw = _coeffs(Rv, dmid, J, cw)
@@ -1474,11 +1475,7 @@ def _one_design(  # type: ignore[no-untyped-def]
                 if m > 0:
                     # land: the state m periods on, exactly (the other modes decay as
                     # they do), and the values at the interval's end from it
-                    AP = WM[12]
-                    for r in range(n):
-                        for c in range(n):
-                            AP[r, c] = Ai[r, c] * (m * P)
-                    _expm_ws(AP, WM[0:5], WM[13])
+                    _expm_times(Ai, m * P, WM[12], WM[0:5], WM[13])
                     _matvec(WM[13], dn8[:n], tmp)
                     e1 = 0.0
                     v1 = 0.0
