@@ -11,12 +11,16 @@ from __future__ import annotations
 import functools
 import inspect
 from collections.abc import Callable
-from typing import Annotated, Any, TypeVar
+from typing import TYPE_CHECKING, Annotated, Any, TypeVar
 
 import typer
 
 from ehsd.compute.metrics import LIMITS, OBJECTIVES
 from ehsd.config.document import Config, load_config, override
+from ehsd.errors import ConfigError
+
+if TYPE_CHECKING:
+    from ehsd.compute.cluster import ClusterSpec
 
 __all__ = [
     "BandOpt",
@@ -30,10 +34,13 @@ __all__ = [
     "QuietOpt",
     "ReversalOpt",
     "SampleTimeOpt",
+    "SchedulerOpt",
     "SeedOpt",
     "StepOpt",
     "TOpt",
     "TinOpt",
+    "WorkersOpt",
+    "cluster_spec",
     "configure",
     "with_limits",
 ]
@@ -117,6 +124,28 @@ SeedOpt = Annotated[
     ),
 ]
 
+SchedulerOpt = Annotated[
+    str | None,
+    typer.Option(
+        "--scheduler",
+        metavar="ADDR",
+        help="Run on the Dask cluster of this scheduler, e.g. tcp://10.0.0.5:8786 (default: "
+        "[compute] scheduler; the workers need ehsd installed; needs ehsd[distributed]).",
+        show_default=False,
+    ),
+]
+WorkersOpt = Annotated[
+    int | None,
+    typer.Option(
+        "--workers",
+        metavar="N",
+        min=1,
+        help="Run on a local Dask cluster of N worker processes (default: [compute] workers; "
+        "needs ehsd[distributed]).  Without --scheduler or --workers: in this process.",
+        show_default=False,
+    ),
+]
+
 #: The metavar of a limit's flag, by the unit of its figure ("" for a count).
 _METAVARS = {"%": "PERCENT", "deg": "DEG", "dB": "DB", "": "N"}
 
@@ -167,3 +196,33 @@ def with_limits(command: F) -> F:
     annotations.update({p.name: p.annotation for p in added})
     wrapper.__annotations__ = annotations
     return wrapper  # type: ignore[return-value]
+
+
+def cluster_spec(config: Config, scheduler: str | None, workers: int | None) -> ClusterSpec | None:
+    """The cluster the flags (else ``[compute]``) ask for, or ``None`` to run in process.
+
+    A flag replaces the whole ``[compute]`` section (``--workers 2`` runs locally even with
+    a scheduler configured).  Raises a one-line :class:`~ehsd.errors.ConfigError` when both
+    flags are given, or when dask is not installed.
+    """
+    from ehsd.compute.cluster import ClusterSpec, need_dask
+    from ehsd.config.sections import compute_settings
+
+    if scheduler is not None and workers is not None:
+        raise ConfigError(
+            "--scheduler and --workers cannot be combined (a running cluster, or a local one)"
+        )
+    settings = compute_settings(config)
+    if scheduler is None and workers is None:
+        scheduler, workers = settings.get("scheduler"), settings.get("workers")
+        flag = "[compute] scheduler" if scheduler is not None else "[compute] workers"
+    else:
+        flag = "--scheduler" if scheduler is not None else "--workers"
+    if scheduler is None and workers is None:
+        return None
+    if scheduler is not None and (not scheduler.strip() or any(c.isspace() for c in scheduler)):
+        raise ConfigError(
+            f"{flag} = {scheduler!r}: expected a scheduler address, e.g. tcp://10.0.0.5:8786"
+        )
+    need_dask(flag)
+    return ClusterSpec(scheduler=scheduler, workers=workers)

@@ -72,7 +72,7 @@ __all__ = [
 #: Sections this module reads.
 _SECTIONS = ("drive", "link", "input", "quality")
 #: Sections kept in ``Config.raw`` for later readers, not validated here.
-_RESERVED = ("study", "criterion", "tolerances", "tune", "costs")
+_RESERVED = ("study", "criterion", "tolerances", "tune", "costs", "compute")
 #: The preset a file without ``[drive]`` uses, and the one suggested when keys are missing.
 _DEFAULT_PRESET = "paper"
 #: The paper's correcting link (section 4): real PD with k = 6, T = 0.04 s, T_in = 0.

@@ -25,6 +25,7 @@ from ehsd.model.links import LINK_TYPES
 from ehsd.model.parameters import DRIVE_UNITS
 
 __all__ = [
+    "compute_settings",
     "cost_settings",
     "criterion",
     "limit_value",
@@ -557,4 +558,58 @@ def cost_settings(config: Config) -> dict[str, float]:
             example = "'1 kN'" if name == "load_step" else "'1 kHz'"
             raise reader.invalid(f"costs.{name}", raw, f"a value > 0, e.g. {example}")
         out[name] = value
+    return out
+
+
+_COMPUTE_KEYS = ("scheduler", "workers")
+
+
+def compute_settings(config: Config) -> dict[str, Any]:
+    """The ``[compute]`` section: where the large runs go (empty without one).
+
+    ::
+
+        [compute]
+        scheduler = "tcp://10.0.0.5:8786"   # a running dask.distributed scheduler
+        workers = 2                          # or: a local cluster of 2 worker processes
+
+    Returns
+    -------
+    dict
+        Only the keys given: ``scheduler`` (str), ``workers`` (int).
+
+    Raises
+    ------
+    ConfigError
+        One line naming the dotted key, the value and what is expected.
+
+    Examples
+    --------
+    >>> from ehsd.config.document import config_from_dict
+    >>> compute_settings(config_from_dict({"compute": {"workers": 2}}))
+    {'workers': 2}
+    """
+    reader = Reader(config.source)
+    table = reader.section(config.raw, "compute")
+    if table is None:
+        return {}
+    reader.check_keys(table, "compute", _COMPUTE_KEYS)
+    out: dict[str, Any] = {}
+    if "scheduler" in table:
+        address = table["scheduler"]
+        if not isinstance(address, str) or not address.strip() or any(c.isspace() for c in address):
+            raise reader.invalid(
+                "compute.scheduler", address, "a scheduler address, e.g. 'tcp://10.0.0.5:8786'"
+            )
+        out["scheduler"] = address
+    if "workers" in table:
+        n = table["workers"]
+        if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= 4096:
+            raise reader.invalid("compute.workers", n, "a whole number of worker processes >= 1")
+        out["workers"] = n
+    if len(out) == 2:
+        raise reader.error(
+            "compute.scheduler and compute.workers: give one (a running scheduler, or a local "
+            "cluster of that many workers)"
+        )
     return out

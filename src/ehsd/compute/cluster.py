@@ -1,0 +1,303 @@
+"""Where a large study runs: in this process, or on a Dask cluster.
+
+A sweep of 10⁷ designs or a Monte Carlo check of 10⁷ drives is a long list of
+independent chunks.  :class:`Runner` runs such a list: :class:`InProcess` one chunk
+after the other (what ehsd does without a cluster, with no import of dask), and
+:class:`DaskRunner` on the workers of a ``dask.distributed`` scheduler — an existing one
+(:attr:`ClusterSpec.scheduler`, ``tcp://host:8786``) or a :class:`~distributed.LocalCluster`
+of worker processes started for the run (:attr:`ClusterSpec.workers`).
+
+Both give the chunks' results **in the order of the chunks**, so whatever a command
+reduces from them (counts, sums, the best design, a table written chunk by chunk) is the
+same in process and on a cluster: a chunk's result depends only on its own arguments
+(its designs, or the block numbers of its random draws), never on the worker or on the
+order in which the chunks finish.  :meth:`Runner.map` keeps at most
+:attr:`Runner.window` chunks in flight, so the client holds a bounded number of
+results whatever the number of chunks; a worker that dies has its chunks run again by
+the scheduler (same arguments, same result); and an interrupt (Ctrl-C) cancels the
+chunks still in flight before it propagates.
+
+This module is the only one that imports dask, and only when a cluster is asked for.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import math
+import os
+from collections.abc import Callable, Iterable, Iterator
+from dataclasses import dataclass
+from typing import Any, TypeVar
+
+from ehsd.errors import ConfigError
+
+__all__ = [
+    "ClusterSpec",
+    "DaskRunner",
+    "InProcess",
+    "Runner",
+    "chunk_size",
+    "need_dask",
+    "runner",
+]
+
+T = TypeVar("T")
+R = TypeVar("R")
+
+#: What a flag that needs dask says when dask is not installed.
+_INSTALL = "pip install 'ehsd[distributed]'"
+
+#: Memory a chunk may take on a worker thread [bytes], when the worker's limit is not
+#: known (the chunk sizes of :func:`chunk_size`).
+CHUNK_BYTES = 256 * 2**20
+
+#: Seconds a client waits for a scheduler to answer before it gives up.
+CONNECT_TIMEOUT = 20.0
+
+
+@dataclass(frozen=True)
+class ClusterSpec:
+    """The cluster a command was asked to run on.
+
+    Attributes
+    ----------
+    scheduler
+        Address of a running ``dask.distributed`` scheduler (``tcp://10.0.0.5:8786``);
+        its workers need ehsd installed (the same version).
+    workers
+        Worker processes of a local cluster started for the run (one thread each), when
+        no scheduler is given.
+    """
+
+    scheduler: str | None = None
+    workers: int | None = None
+
+    def __post_init__(self) -> None:
+        if self.scheduler is None and self.workers is None:
+            raise ConfigError("a cluster needs a scheduler address or a number of workers")
+        if self.workers is not None and (
+            isinstance(self.workers, bool) or not isinstance(self.workers, int) or self.workers < 1
+        ):
+            raise ConfigError(f"--workers = {self.workers!r}: expected a whole number >= 1")
+        if self.scheduler is not None and (
+            not isinstance(self.scheduler, str) or not self.scheduler.strip()
+        ):
+            raise ConfigError(
+                f"--scheduler = {self.scheduler!r}: expected a scheduler address, "
+                "e.g. tcp://10.0.0.5:8786"
+            )
+
+    @property
+    def flag(self) -> str:
+        """The flag (or setting) that asked for the cluster, as error lines name it."""
+        return "--scheduler" if self.scheduler is not None else "--workers"
+
+    def describe(self) -> str:
+        """One line for the progress notes: ``scheduler tcp://…`` or ``2 local workers``."""
+        if self.scheduler is not None:
+            return f"scheduler {self.scheduler}"
+        n = self.workers
+        return f"{n} local worker{'s' if n != 1 else ''}"
+
+
+def need_dask(flag: str) -> None:
+    """Raise a one-line :class:`~ehsd.errors.ConfigError` when ``dask.distributed`` is not
+    installed (``flag`` is the option that needs it)."""
+    try:
+        import distributed  # noqa: F401
+    except ImportError:
+        raise ConfigError(
+            f"{flag} runs on a Dask cluster, and dask.distributed is not installed ({_INSTALL})"
+        ) from None
+
+
+class Runner:
+    """Runs a list of independent chunks and gives their results in order."""
+
+    #: Parallel slots (worker threads) the chunks are spread over.
+    slots: int = 1
+    #: Chunks in flight (submitted, not yet given back) at most.
+    window: int = 1
+    #: Memory a chunk may take [bytes].
+    chunk_bytes: int = CHUNK_BYTES
+    #: Whether the chunks run in this process.
+    in_process: bool = True
+
+    def map(
+        self,
+        fn: Callable[[T], R],
+        items: Iterable[T],
+        *,
+        done: Callable[[int], None] | None = None,
+        name: str = "ehsd",
+    ) -> Iterator[R]:
+        """``fn(item)`` for each item, in the order of ``items``.
+
+        ``done(i)`` is called when chunk ``i`` has finished (on a cluster possibly before
+        an earlier one: progress follows the work, not the order).
+        """
+        raise NotImplementedError
+
+
+class InProcess(Runner):
+    """The chunks one after the other in this process (no dask)."""
+
+    def map(
+        self,
+        fn: Callable[[T], R],
+        items: Iterable[T],
+        *,
+        done: Callable[[int], None] | None = None,
+        name: str = "ehsd",
+    ) -> Iterator[R]:
+        for i, item in enumerate(items):
+            result = fn(item)
+            if done is not None:
+                done(i)
+            yield result
+
+
+class DaskRunner(Runner):
+    """The chunks on the workers of a ``dask.distributed`` client.
+
+    Parameters
+    ----------
+    client
+        A connected :class:`distributed.Client`.
+    """
+
+    in_process = False
+
+    def __init__(self, client: Any) -> None:
+        self.client = client
+        info = client.scheduler_info(n_workers=-1)
+        workers = info.get("workers", {}).values()
+        self.slots = max(1, sum(int(w.get("nthreads", 1)) for w in workers))
+        self.window = 4 * self.slots
+        per_thread = [
+            int(w["memory_limit"]) // max(1, int(w.get("nthreads", 1)))
+            for w in workers
+            if w.get("memory_limit")
+        ]
+        if per_thread:
+            # a quarter of the smallest worker thread's share: the chunk's figures, its
+            # workspace and what dask keeps of the results waiting to be collected
+            self.chunk_bytes = min(CHUNK_BYTES, max(16 * 2**20, min(per_thread) // 4))
+
+    def map(
+        self,
+        fn: Callable[[T], R],
+        items: Iterable[T],
+        *,
+        done: Callable[[int], None] | None = None,
+        name: str = "ehsd",
+    ) -> Iterator[R]:
+        from distributed import as_completed
+
+        source = enumerate(items)
+        index: dict[Any, int] = {}  # future → chunk number
+        ready: dict[int, Any] = {}  # finished futures not yet given back, by chunk number
+        following = 0  # the chunk to give back next
+        queue = as_completed()
+        token = os.urandom(4).hex()
+
+        def submit() -> bool:
+            for i, item in source:
+                future = self.client.submit(fn, item, key=f"{name}-{token}-{i}", pure=False)
+                index[future] = i
+                queue.add(future)
+                return True
+            return False
+
+        try:
+            while len(index) < self.window and submit():
+                pass
+            while index:
+                if following in ready:
+                    future = ready.pop(following)
+                    del index[future]
+                    result = future.result()  # raises the chunk's own error
+                    future.release()
+                    following += 1
+                    submit()
+                    yield result
+                    continue
+                future = next(queue)
+                i = index[future]
+                if future.status == "error":
+                    future.result()  # the chunk's error, as raised on the worker
+                ready[i] = future
+                if done is not None:
+                    done(i)
+        except BaseException:  # Ctrl-C, an error in a chunk, or the consumer stopping
+            pending = list(index)
+            if pending:
+                with contextlib.suppress(Exception):
+                    self.client.cancel(pending, force=True)
+            raise
+
+
+def chunk_size(
+    total: int, item_bytes: float, runner: Runner, *, block: int, base: int | None = None
+) -> int:
+    """Items per chunk: whole blocks of ``block`` items, within the runner's memory per
+    chunk at ``item_bytes`` an item, and (on a cluster) small enough that every slot gets
+    a few chunks.
+
+    In process the chunk is ``base`` items (the command's own, when given).  The results
+    never depend on this size: every chunk's result is a function of its items alone.
+
+    >>> chunk_size(10**6, 2048, InProcess(), block=8192, base=8192)
+    8192
+    """
+    if runner.in_process and base is not None:
+        return base
+    by_memory = max(1, int(runner.chunk_bytes // max(item_bytes, 1.0)))
+    balanced = max(1, math.ceil(total / (4 * runner.slots)))
+    items = min(by_memory, balanced)
+    return max(block, (items // block) * block)
+
+
+@contextlib.contextmanager
+def runner(spec: ClusterSpec | None, *, quiet: bool = True) -> Iterator[Runner]:
+    """The runner for ``spec``: in process for ``None``, else a client of the cluster
+    (closed, and a local cluster shut down, on leaving).
+
+    Raises
+    ------
+    ConfigError
+        dask is not installed, or no scheduler answers at the address.
+    """
+    if spec is None:
+        yield InProcess()
+        return
+    need_dask(spec.flag)
+    from distributed import Client, LocalCluster
+
+    with contextlib.ExitStack() as stack:
+        if spec.scheduler is not None:
+            try:
+                client = Client(spec.scheduler, timeout=CONNECT_TIMEOUT)
+            except (OSError, TimeoutError, ValueError) as exc:
+                reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+                raise ConfigError(
+                    f"--scheduler = {spec.scheduler!r}: no Dask scheduler answered there "
+                    f"({reason}); expected the address a running scheduler prints, "
+                    "e.g. tcp://10.0.0.5:8786"
+                ) from None
+            stack.callback(client.close)
+        else:
+            cluster = LocalCluster(
+                n_workers=spec.workers,
+                threads_per_worker=1,
+                processes=True,
+                dashboard_address=None,
+                silence_logs=logging.ERROR if quiet else logging.WARNING,
+                # one thread a worker: its kernels must not start threads of their own
+                env={"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"},
+            )
+            stack.callback(cluster.close)
+            client = Client(cluster)
+            stack.callback(client.close)
+        yield DaskRunner(client)
