@@ -196,3 +196,28 @@ def assert_usage_error(status: int, out: str, err: str, *needles: str) -> None:
     assert "Traceback" not in err
     for needle in needles:
         assert needle in err, err
+
+
+@pytest.fixture(scope="session")
+def dask_cluster() -> Any:
+    """A local Dask cluster of 2 worker processes (one thread each), shared by the
+    session's cluster tests; yields its :class:`ehsd.compute.cluster.ClusterSpec`
+    (the scheduler's address, as a user's ``--scheduler`` gives it)."""
+    import logging
+
+    from distributed import LocalCluster
+
+    from ehsd.compute.cluster import ClusterSpec
+
+    cluster = LocalCluster(
+        n_workers=2,
+        threads_per_worker=1,
+        processes=True,
+        dashboard_address=None,
+        silence_logs=logging.ERROR,
+        env={"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"},
+    )
+    try:
+        yield ClusterSpec(scheduler=cluster.scheduler_address)
+    finally:
+        cluster.close()
