@@ -3,6 +3,7 @@ report (the main job)."""
 
 from __future__ import annotations
 
+import contextlib
 import sys
 import time
 from typing import Annotated, Any
@@ -16,12 +17,16 @@ from ehsd.cli.options import (
     ConfigArg,
     KOpt,
     ReversalOpt,
+    SchedulerOpt,
     StepOpt,
     TinOpt,
     TOpt,
+    WorkersOpt,
+    cluster_spec,
     configure,
 )
 from ehsd.cli.output import paragraph, stage_bar
+from ehsd.compute.cluster import runner
 from ehsd.config.sections import study_settings
 from ehsd.report import study as report
 
@@ -34,6 +39,7 @@ _EXAMPLES = """Examples:
   ehsd study drive.toml -o report --force # replace an earlier report in ./report
   ehsd study --T "30 ms" --json           # summary.json on stdout as well
   ehsd study --quiet                      # no progress, no paragraph
+  ehsd study --workers 2                  # the (k, T) map on a local Dask cluster
 """
 
 
@@ -64,6 +70,8 @@ def study(
     quiet: Annotated[
         bool, typer.Option("--quiet", "-q", help="No progress, no paragraph.")
     ] = False,
+    scheduler: SchedulerOpt = None,
+    workers: WorkersOpt = None,
 ) -> None:
     """The whole study of the correcting link, as the paper does it, and its report.
 
@@ -74,10 +82,13 @@ def study(
     bandwidth, poles).  Writes DIR/report.html (one self-contained page), DIR/figures
     (PNG and SVG), DIR/data (CSV) and DIR/summary.json, all at once: a failed run
     leaves DIR as it was.  The [study] section of CONFIG sets the families and ranges.
+    With --scheduler or --workers the (k, T) map is computed on a Dask cluster (the same
+    figures); the rest of the study runs in this process.
     """
     target = report.check_study_directory(output, force=force)
     cfg = configure(config, k=k, T=T, T_in=T_in, step=step, band=band, reversal_tol=reversal_tol)
     settings = study_settings(cfg)
+    cluster = cluster_spec(cfg, scheduler, workers)
     timings: dict[str, float] = {}
     with stage_bar(not quiet and sys.stderr.isatty(), "study") as bar:
         current: list[Any] = [None, time.perf_counter()]
@@ -90,17 +101,22 @@ def study(
             if bar is not None:
                 bar(name, done, total + 1)  # writing the report is one more stage
 
-        result = ehsd.run_study(
-            cfg.drive,
-            cfg.link,
-            step=cfg.step,
-            band=cfg.band,
-            reversal_tol=cfg.reversal_tol,
-            settings=settings,
-            progress=stage,
-            physical=cfg.physical,
-            sampling=cfg.sampling,
-        )
+        # the cluster only for the study, closed before the report forks its helpers;
+        # without one no runner at all: the map as one batch, and no import of dask
+        with contextlib.ExitStack() as stack:
+            on = None if cluster is None else stack.enter_context(runner(cluster, quiet=quiet))
+            result = ehsd.run_study(
+                cfg.drive,
+                cfg.link,
+                step=cfg.step,
+                band=cfg.band,
+                reversal_tol=cfg.reversal_tol,
+                settings=settings,
+                progress=stage,
+                physical=cfg.physical,
+                sampling=cfg.sampling,
+                runner=on,
+            )
         stages = 8 if cfg.physical is not None else 7
         stage("report", stages, stages)
         timings.pop("report", None)

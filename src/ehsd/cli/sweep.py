@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import contextlib
+import functools
 import math
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any
 
@@ -19,13 +21,17 @@ from ehsd.cli.options import (
     JsonOpt,
     QuietOpt,
     ReversalOpt,
+    SchedulerOpt,
     StepOpt,
+    WorkersOpt,
+    cluster_spec,
     configure,
 )
 from ehsd.cli.output import console, note, paragraph, print_json, progress_bar
+from ehsd.compute.cluster import runner
 from ehsd.compute.metrics import in_view
 from ehsd.config import requests
-from ehsd.design.sweep import GridFigures, SweepChunk, sweep_chunks
+from ehsd.design.sweep import GridFigures, GridPart, SweepChunk, sweep_parts
 from ehsd.errors import ConfigError
 from ehsd.report.data import metrics_csv_header, metrics_csv_rows
 from ehsd.report.files import atomic_writer, check_output_path
@@ -48,7 +54,27 @@ _EXAMPLES = """Examples:
   ehsd sweep --k 1,2,4,6 --T 0:40ms:5 --json
   ehsd sweep drive.toml --k 1:10:10 --T 0,0.02,0.04 --csv grid.csv
   ehsd sweep --k 1:6:60 --T 0:0.1:60 --plot map.png --quiet
+  ehsd sweep --k 1:10:1000 --T 0:0.2:1000 --csv grid.csv --workers 4
 """
+
+
+@dataclass(frozen=True, eq=False)
+class _Part:
+    """What the command keeps of a chunk, made where the chunk was computed (a worker):
+    its CSV rows, the figures of the map, and the chunk itself for the table."""
+
+    rows: str | None
+    figures: GridPart | None
+    chunk: SweepChunk | None
+
+
+def _reduce(csv: bool, figures: bool, table: bool, part: SweepChunk) -> _Part:
+    """The :class:`_Part` of a chunk (a module-level function: it runs on the workers)."""
+    return _Part(
+        metrics_csv_rows(list(part.values.values()), part.quality)[0] if csv else None,
+        GridPart.of(part) if figures else None,
+        part if table else None,
+    )
 
 
 def _header(link_type: str, fixed: dict[str, float], units: dict[str, str]) -> str:
@@ -194,6 +220,8 @@ def sweep(
         ),
     ] = None,
     quiet: QuietOpt = False,
+    scheduler: SchedulerOpt = None,
+    workers: WorkersOpt = None,
 ) -> None:
     """Step quality over the grid of all combinations of link parameter values.
 
@@ -204,6 +232,8 @@ def sweep(
     character of the transient, contours of settling time and overshoot, and the
     stability limit of the second parameter for each value of the first; the terminal
     then gets a summary of the grid instead of its table (--csv or --json for all).
+    With --scheduler or --workers the grid's chunks are computed on a Dask cluster, and
+    each one's CSV rows and map figures made there; the output is the same, byte for byte.
     """
     from ehsd.report.plots import FIGURE_FORMATS
 
@@ -227,6 +257,7 @@ def sweep(
             )
         check_output_path(plot, what="--plot", suffixes=FIGURE_FORMATS)
     cfg = configure(config, step=step, band=band, reversal_tol=reversal_tol)
+    cluster = cluster_spec(cfg, scheduler, workers)
     axes = {name: requests.axis_values(cfg, name, flag, spec) for name, flag, spec in specs}
     # only --json holds the whole table; --csv writes it a chunk at a time
     requests.check_sweep_size(axes, [f for _, f, _ in specs], rows=json_out)
@@ -245,8 +276,14 @@ def sweep(
         "reversal_tol": cfg.reversal_tol,
     }
     if json_out:  # the whole grid in one document
-        with progress_bar(not quiet and sys.stderr.isatty()) as progress:
-            result = ehsd.sweep(cfg.drive, cfg.link.kind, axes, **settings, progress=progress)
+        with (
+            runner(cluster, quiet=quiet) as run,
+            progress_bar(not quiet and sys.stderr.isatty()) as progress,
+        ):
+            on = None if cluster is None else run  # in process: one batch, as without a cluster
+            result = ehsd.sweep(
+                cfg.drive, cfg.link.kind, axes, **settings, progress=progress, runner=on
+            )
         if plot is not None:
             note(f"wrote {_map(cfg, axes, result.fixed, result.quality, plot)}", quiet)
         print_json(result.to_dict())
@@ -257,22 +294,32 @@ def sweep(
     table = csv_path is None and plot is None and not quiet
     stop = min(total, MAX_TABLE_ROWS) if table else None  # the table shows no more
     kept: list[SweepChunk] = []
+    reduce = functools.partial(_reduce, csv_path is not None, figures is not None, table)
     with contextlib.ExitStack() as stack:
+        # the cluster first: the output's temporary file is removed before it shuts down
+        run = stack.enter_context(runner(cluster, quiet=quiet))
         write = None
         if csv_path is not None:
             write = stack.enter_context(atomic_writer(csv_path, what="--csv"))
             write(metrics_csv_header({name: units[name] for name in axes}))
         progress = stack.enter_context(progress_bar(not quiet and sys.stderr.isatty()))
-        parts = sweep_chunks(
-            cfg.drive, cfg.link.kind, axes, **settings, stop=stop, progress=progress
+        parts = sweep_parts(
+            cfg.drive,
+            cfg.link.kind,
+            axes,
+            **settings,
+            reduce=reduce,
+            runner=run,
+            stop=stop,
+            progress=progress,
         )
-        for part in parts:
-            if write is not None:
-                write(metrics_csv_rows(list(part.values.values()), part.quality)[0])
-            if figures is not None:
-                figures.fill(part)
-            if table:
-                kept.append(part)
+        for part in parts:  # in the grid's order, whichever chunk finished first
+            if write is not None and part.rows is not None:
+                write(part.rows)
+            if figures is not None and part.figures is not None:
+                figures.fill(part.figures)
+            if part.chunk is not None:
+                kept.append(part.chunk)
         if figures is not None and plot is not None:  # before the CSV is put in place
             note(f"wrote {_map(cfg, axes, fixed, figures, plot)}", quiet)
     if csv_path is not None:

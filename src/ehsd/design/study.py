@@ -14,7 +14,9 @@
    nonlinear drive (:func:`ehsd.design.saturation.amplitude_study`).
 
 Pure core: no files, no printing, no matplotlib.  The families and the map are of the
-paper's real PD link (with the configured T_in when the link is a real PD, else 0).
+paper's real PD link (with the configured T_in when the link is a real PD, else 0).  The
+map's grid, the study's largest batch, can be computed on a Dask cluster (``runner``); the
+rest of the study runs in this process.
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ from typing import Any
 
 import numpy as np
 
+from ehsd.compute.cluster import Runner
 from ehsd.compute.costs import correction_costs
 from ehsd.compute.frequency import Margins, bandwidth, bode_data, margins
 from ehsd.compute.quality import (
@@ -41,6 +44,7 @@ from ehsd.compute.simulation import default_time, step_response
 from ehsd.compute.stability import StabilityLimit, stability_limit
 from ehsd.design.sampling import Sampling, SamplingStudy, sampling_study
 from ehsd.design.saturation import AmplitudeStudy, amplitude_study
+from ehsd.design.sweep import sweep
 from ehsd.design.threshold import first_exit
 from ehsd.errors import ParameterError
 from ehsd.model.links import Link, NoLink, RealPD, make_link
@@ -481,6 +485,7 @@ def run_study(
     progress: Progress | None = None,
     physical: PhysicalDrive | None = None,
     sampling: Sampling | None = None,
+    runner: Runner | None = None,
 ) -> StudyResult:
     """Compute the whole study for one drive and its correcting link.
 
@@ -505,6 +510,10 @@ def run_study(
         sweeps the sample time).  Without it: Tustin, no delay.  The sampling study is of
         the link as built: a series link, with an inertia left at 0 set to T_min/10
         (condition (3)), since a digital derivative needs one (Tustin's pole at z = -1).
+    runner
+        Where the map's grid is computed, a chunk of designs at a time (the workers of a
+        Dask cluster: :class:`~ehsd.compute.cluster.DaskRunner`); the figures are the same
+        bit for bit.  ``None`` (the default): in this process, as one batch.
 
     Examples
     --------
@@ -583,8 +592,12 @@ def run_study(
     tick(5)
     k_axis = np.linspace(*s.map_k[:2], s.map_k[2])
     T_axis = np.linspace(*s.map_T[:2], s.map_T[2])
-    grid = RealPD(k=k_axis[:, None], T=T_axis[None, :], T_in=t_in_link)
-    mq = step_quality(drive, grid, **opts)
+    if runner is None:
+        grid = RealPD(k=k_axis[:, None], T=T_axis[None, :], T_in=t_in_link)
+        mq = step_quality(drive, grid, **opts)
+    else:  # the same grid as a sweep, its chunks on the runner
+        axes = {"k": k_axis, "T": T_axis}
+        mq = sweep(drive, "real-pd", axes, {"T_in": t_in_link}, **opts, runner=runner).quality
     boundary = stability_limit(
         drive,
         "real-pd",
