@@ -22,11 +22,15 @@ from ehsd.cli.options import (
     QuietOpt,
     ReversalOpt,
     SampleTimeOpt,
+    SchedulerOpt,
     SeedOpt,
+    WorkersOpt,
+    cluster_spec,
     configure,
     with_limits,
 )
 from ehsd.cli.output import console, note, paragraph, print_json, stage_bar
+from ehsd.compute.cluster import runner
 from ehsd.compute.metrics import OBJECTIVE_LABELS
 from ehsd.config import requests
 from ehsd.config.sections import cost_settings, criterion, tolerances, tune_settings
@@ -253,6 +257,8 @@ def choose(
     sample_time: SampleTimeOpt = None,
     discretisation: DiscretisationOpt = None,
     delay: DelayOpt = None,
+    scheduler: SchedulerOpt = None,
+    workers: WorkersOpt = None,
     json_out: JsonOpt = False,
     quiet: QuietOpt = False,
 ) -> None:
@@ -271,7 +277,9 @@ def choose(
     constraints the files are still written and the exit status is 3.  With --nonlinear
     each kind is tuned as `ehsd tune --nonlinear` does (the nonlinear settling time at the
     step, the constraints there and at 1e-2 of it, small-signal margins of 30° and 6 dB
-    unless given) and ranked by its settling time on the physical drive.
+    unless given) and ranked by its settling time on the physical drive.  With --scheduler
+    ADDR or --workers N (or [compute]) each kind is tuned as a task on a Dask cluster, with
+    the same ranking and numbers as in process (not with --nonlinear).
     """
     requests.check_samples("--samples", samples or 0, tuning=robust)
     target = check_output_directory(output, force=force, what="the choice")
@@ -298,7 +306,12 @@ def choose(
     if digital is not None and nonlinear:
         raise ConfigError("--sample-time and --nonlinear cannot be combined")
     if nonlinear:
-        for given, flag in ((samples, "--samples"), (robust or None, "--robust")):
+        for given, flag in (
+            (samples, "--samples"),
+            (robust or None, "--robust"),
+            (scheduler, "--scheduler"),
+            (workers, "--workers"),
+        ):
             if given is not None:
                 raise ConfigError(f"--nonlinear and {flag} cannot be combined")
         if objective is not None and goal != "settling_time":
@@ -313,35 +326,39 @@ def choose(
         return
     extra: dict[str, Any] = {"robust_samples": samples} if samples is not None else {}
     extra.update(cost_settings(cfg))  # load_step, noise_bandwidth
-    with stage_bar(not quiet and sys.stderr.isatty(), "choose") as bar:
+    spec = cluster_spec(cfg, scheduler, workers)
+    start = "choose" if spec is None else f"choose on {spec.describe()}"
+    with stage_bar(not quiet and sys.stderr.isatty(), start) as bar:
 
         def stage(kind: str, done: int, total: int) -> None:
             if bar is not None:
                 bar(f"tuning {kind}", done, total + 1)
 
-        result = ehsd.choose(
-            cfg.drive,
-            kinds=chosen,
-            objective=goal,
-            constraints=constraints,
-            criterion=weights if goal == "criterion" else None,
-            tolerances=scatter,
-            robust_tune=robust,
-            T_in=t_in,
-            ramp_rate=1.0 if cfg.ramp is None else cfg.ramp,
-            seed=chosen_seed,
-            step=cfg.step,
-            band=cfg.band,
-            reversal_tol=cfg.reversal_tol,
-            progress=stage,
-            rated=(
-                (float(cfg.physical.I_max), float(cfg.physical.Q_max))
-                if cfg.physical is not None
-                else None
-            ),
-            sampling=digital,
-            **extra,
-        )
+        with runner(spec, quiet=quiet) as place:
+            result = ehsd.choose(
+                cfg.drive,
+                kinds=chosen,
+                objective=goal,
+                constraints=constraints,
+                criterion=weights if goal == "criterion" else None,
+                tolerances=scatter,
+                robust_tune=robust,
+                T_in=t_in,
+                ramp_rate=1.0 if cfg.ramp is None else cfg.ramp,
+                seed=chosen_seed,
+                step=cfg.step,
+                band=cfg.band,
+                reversal_tol=cfg.reversal_tol,
+                progress=stage,
+                rated=(
+                    (float(cfg.physical.I_max), float(cfg.physical.Q_max))
+                    if cfg.physical is not None
+                    else None
+                ),
+                sampling=digital,
+                runner=place,
+                **extra,
+            )
         if bar is not None:
             bar("writing", len(chosen), len(chosen) + 1)
         path = write_choice(result, target, force=True, mass_assumed=cfg.mass_assumed)

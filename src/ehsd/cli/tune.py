@@ -24,11 +24,15 @@ from ehsd.cli.options import (
     QuietOpt,
     ReversalOpt,
     SampleTimeOpt,
+    SchedulerOpt,
     SeedOpt,
+    WorkersOpt,
+    cluster_spec,
     configure,
     with_limits,
 )
 from ehsd.cli.output import console, print_json, progress_bar, spinner
+from ehsd.compute.cluster import runner
 from ehsd.compute.metrics import DEFAULT_OBJECTIVE, LIMITS, OBJECTIVE_LABELS, in_view
 from ehsd.config import requests
 from ehsd.config.sections import cost_settings, criterion, tune_settings
@@ -50,6 +54,7 @@ _EXAMPLES = """Examples:
   ehsd tune --link lead-lag --range k=1:20 --range T_1=0:0.2 --range T_2=1ms:20ms
   ehsd tune drive.toml --robust 256 --quantile 0.95   # over the [tolerances] drives
   ehsd tune drive.toml --robust 256 --fraction 0.99   # constraints on 99 % of them
+  ehsd tune drive.toml --robust 4096 --quantile 0.95 --workers 4   # on 4 local workers
   ehsd tune --min-phase-margin 60 --min-gain-margin "10 dB"
   ehsd tune drive.toml --objective criterion --max-overshoot 5 --max-reversals 2
   ehsd tune --pareto -o front --force      # settling time against allowed overshoot
@@ -512,6 +517,8 @@ def tune(
     sample_time: SampleTimeOpt = None,
     discretisation: DiscretisationOpt = None,
     delay: DelayOpt = None,
+    scheduler: SchedulerOpt = None,
+    workers: WorkersOpt = None,
     json_out: JsonOpt = False,
     quiet: QuietOpt = False,
 ) -> None:
@@ -532,9 +539,16 @@ def tune(
     physical sections) the objective is the nonlinear settling time at the configured step
     and the constraints hold on the nonlinear response there and at a small step.  With
     --sample-time (or [link] sample_time) the link is tuned as a digital controller: every
-    candidate's figures are those of the sampled-data loop (a series kind).
+    candidate's figures are those of the sampled-data loop (a series kind).  With --robust,
+    --scheduler ADDR or --workers N (or [compute]) score the large populations on a Dask
+    cluster, with the same result as in process; without --robust the flags are refused
+    and [compute] is not used (a nominal population is too small to pay for a cluster).
     """
     requests.check_samples("--robust", robust or 0, tuning=True)
+    if robust is None:
+        for given, flag in ((scheduler, "--scheduler"), (workers, "--workers")):
+            if given is not None:
+                raise ConfigError(f"{flag} applies only with --robust N")
     if nonlinear:
         for given, flag in (
             (pareto or None, "--pareto"),
@@ -611,7 +625,12 @@ def tune(
         _tune_nonlinear(cfg, kind, constraints, bounds, fixed, chosen_seed, quiet, json_out)
         return
     extra: dict[str, Any] = {"robust_samples": robust} if robust is not None else {}
-    with spinner(not quiet and sys.stderr.isatty(), "tuning…"):
+    spec = cluster_spec(cfg, scheduler, workers) if robust is not None else None
+    where = "" if spec is None else f" on {spec.describe()}"
+    with (
+        runner(spec, quiet=quiet) as place,
+        spinner(not quiet and sys.stderr.isatty(), f"tuning{where}…"),
+    ):
         result = ehsd.tune(
             cfg.drive,
             kind,
@@ -628,6 +647,7 @@ def tune(
             robust_quantile=quantile,
             robust_fraction=fraction,
             sampling=digital,
+            runner=place,
             **extra,
         )
     if json_out:

@@ -10,6 +10,7 @@ it reacts to the steady speed, which costs a following error on a ramp).
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from collections.abc import Callable
@@ -36,11 +37,12 @@ from ehsd.design.criterion import Criterion, references
 from ehsd.design.robust import Tolerances, sample_drives
 from ehsd.design.tuning import TuneResult, tune
 from ehsd.errors import ParameterError
-from ehsd.model.links import LINK_TYPES, Link, NoLink
+from ehsd.model.links import LINK_TYPES, DriveScale, Link, NoLink
 from ehsd.model.parameters import DriveParameters
 from ehsd.model.records import FloatArray
 
 if TYPE_CHECKING:
+    from ehsd.compute.cluster import Runner
     from ehsd.design.sampling import Sampling
 
 __all__ = ["KINDS", "Candidate", "Choice", "choose"]
@@ -426,6 +428,7 @@ def choose(
     rated: tuple[float, float] | None = None,
     sampling: Sampling | None = None,
     progress: Callable[[str, int, int], None] | None = None,
+    runner: Runner | None = None,
 ) -> Choice:
     """Tune each kind of correction under the same objective and constraints, then rank.
 
@@ -463,7 +466,13 @@ def choose(
         left out (their sampled form is not modelled), the uncorrected drive stays
         continuous.
     progress
-        Called as ``progress(kind, done, total)`` before each kind.
+        Called as ``progress(kind, done, total)`` before each kind (on a cluster: at the
+        start, then as each kind finishes, naming the first kind still running).
+    runner
+        Where the kinds are tuned (:func:`ehsd.compute.cluster.runner`; default: in this
+        process).  On a cluster each kind is one task on a worker: every kind is tuned
+        as in process (the same seed, the same steps), so the ranking and every number
+        are the same, bit for bit (only the seconds differ).
 
     A hydromechanical kind (:attr:`ehsd.Link.hydromechanical`) on a drive without a mass
     (``drive.m = 0``) is left out, with the reason in :attr:`Choice.skipped`.
@@ -494,7 +503,6 @@ def choose(
         else None
     )
     scale = drive_scale(drive)
-    rows: list[Candidate] = []
     skipped = {
         k: "the drive's moving mass drive.m is not given"
         for k in kinds
@@ -510,83 +518,48 @@ def choose(
             }
         )
     kinds = tuple(k for k in kinds if k not in skipped)
-    for i, kind in enumerate(kinds):
-        if progress is not None:
-            progress(kind, i, len(kinds))
-        result: TuneResult | None
-        worst = violation = math.nan
-        if kind == "none":
-            link: Link = NoLink()
-            q = base
-            result = None
-            m = margins(drive, link)
-            pm, gm = float(m.phase_margin_deg), float(m.gain_margin_db)
-            value = float(_objective(q, objective, crit, pm, refs))
-            figures: dict[str, Any] = {"phase_margin_deg": pm, "gain_margin_db": gm}
-            figures.update(link_figures(link, ()))
-            feasible = bool(cons.violation(q, figures) == 0)
-            if drives is not None:
-                worst, violation = _over_drives(
-                    drives, link, objective, cons, crit, refs, opts, sampling
-                )
-                if robust_tune:
-                    # judged as the tuned kinds are: its worst case over every drive
-                    value, feasible = worst, violation == 0.0
-        else:
-            bounds, fixed = search_space(drive, kind, realisable=True, scale=scale)
-            if T_in is not None and "T_in" in fixed:
-                fixed["T_in"] = float(T_in)
-            result = tune(
-                drive,
-                kind,
-                objective=objective,
-                constraints=cons,
-                criterion=crit,
-                bounds=bounds,
-                fixed=fixed,
-                seed=seed,
-                robust=tolerances if robust_tune else None,
-                robust_samples=robust_samples,
-                sampling=sampling,
-                **opts,
-            )
-            link, q, value, feasible = result.link, result.quality, result.value, result.feasible
-            m = margins(drive, link)
-            pm, gm = float(m.phase_margin_deg), float(m.gain_margin_db)
-            if drives is not None:
-                worst, violation = _over_drives(
-                    drives, link, objective, cons, crit, refs, opts, sampling
-                )
-        cost = correction_costs(
-            drive,
-            link,
-            step=step,
-            band=band,
-            load_step=load_step,
-            noise_bandwidth=noise_bandwidth,
-        ).record()
-        saturates = (
-            bool(cost["valve_peak_current"] > rated[0] or cost["valve_peak_flow"] > rated[1])
-            if rated is not None and bool(q.stable)
-            else None
-        )
-        rows.append(
-            Candidate(
-                kind=kind,
-                link=link,
-                quality=q,
-                feasible=feasible,
-                value=value,
-                following_error=float(following_error(drive, link, rate=ramp_rate)),
-                gain_margin_db=gm,
-                phase_margin_deg=pm,
-                robust_worst=worst,
-                robust_violation=violation,
-                idealised=link.idealised(),
-                tuning=result,
-                costs=cost,
-                saturates=saturates,
-            )
+    setting = _Setting(
+        drive=drive,
+        objective=objective,
+        cons=cons,
+        crit=crit,
+        tolerances=tolerances,
+        robust_samples=robust_samples,
+        robust_tune=robust_tune,
+        T_in=T_in,
+        ramp_rate=ramp_rate,
+        seed=seed,
+        opts=opts,
+        load_step=load_step,
+        noise_bandwidth=noise_bandwidth,
+        rated=rated,
+        sampling=sampling,
+        base=base,
+        refs=refs,
+        drives=drives,
+        scale=scale,
+    )
+    rows: list[Candidate] = []
+    if runner is None or runner.in_process:
+        for i, kind in enumerate(kinds):
+            if progress is not None:
+                progress(kind, i, len(kinds))
+            rows.append(_candidate(setting, kind))
+    else:
+        # one task a kind: the kinds' tunings are independent, and each is as it would
+        # be in process (the same seed, the same steps), so the ranking is the same
+        finished: set[int] = set()
+
+        def done(i: int) -> None:
+            finished.add(i)
+            if progress is not None:
+                running = next((k for j, k in enumerate(kinds) if j not in finished), kinds[-1])
+                progress(running, len(finished), len(kinds))
+
+        if progress is not None and kinds:
+            progress(kinds[0], 0, len(kinds))
+        rows = list(
+            runner.map(functools.partial(_candidate, setting), kinds, done=done, name="ehsd-choose")
         )
     ranking = sorted(
         rows, key=lambda c: (not c.feasible, c.value if math.isfinite(c.value) else math.inf)
@@ -608,6 +581,126 @@ def choose(
         skipped=skipped,
         rated=rated,
         sampling=sampling,
+    )
+
+
+@dataclass(frozen=True, eq=False)
+class _Setting:
+    """What every kind of a choice is tuned and judged under: a record that pickles, so
+    that a kind can be tuned on a cluster's worker (:func:`_candidate`)."""
+
+    drive: DriveParameters
+    objective: str
+    cons: Constraints
+    crit: Criterion | None
+    tolerances: Tolerances | None
+    robust_samples: int
+    robust_tune: bool
+    T_in: float | None
+    ramp_rate: float
+    seed: int
+    opts: dict[str, Any]
+    load_step: float
+    noise_bandwidth: float
+    rated: tuple[float, float] | None
+    sampling: Sampling | None
+    base: StepQuality
+    refs: tuple[float, float]
+    drives: DriveParameters | None
+    scale: DriveScale
+
+
+def _candidate(setting: _Setting, kind: str) -> Candidate:
+    """One kind tuned and judged (a row of the ranking): a function of ``setting`` and
+    ``kind`` alone, in process or on a worker."""
+    drive, objective, cons, crit = setting.drive, setting.objective, setting.cons, setting.crit
+    tolerances, robust_samples, robust_tune = (
+        setting.tolerances,
+        setting.robust_samples,
+        setting.robust_tune,
+    )
+    T_in, ramp_rate, seed, opts = setting.T_in, setting.ramp_rate, setting.seed, setting.opts
+    step, band = opts["step"], opts["band"]
+    load_step, noise_bandwidth, rated = setting.load_step, setting.noise_bandwidth, setting.rated
+    sampling, base, refs, drives, scale = (
+        setting.sampling,
+        setting.base,
+        setting.refs,
+        setting.drives,
+        setting.scale,
+    )
+    result: TuneResult | None
+    worst = violation = math.nan
+    if kind == "none":
+        link: Link = NoLink()
+        q = base
+        result = None
+        m = margins(drive, link)
+        pm, gm = float(m.phase_margin_deg), float(m.gain_margin_db)
+        value = float(_objective(q, objective, crit, pm, refs))
+        figures: dict[str, Any] = {"phase_margin_deg": pm, "gain_margin_db": gm}
+        figures.update(link_figures(link, ()))
+        feasible = bool(cons.violation(q, figures) == 0)
+        if drives is not None:
+            worst, violation = _over_drives(
+                drives, link, objective, cons, crit, refs, opts, sampling
+            )
+            if robust_tune:
+                # judged as the tuned kinds are: its worst case over every drive
+                value, feasible = worst, violation == 0.0
+    else:
+        bounds, fixed = search_space(drive, kind, realisable=True, scale=scale)
+        if T_in is not None and "T_in" in fixed:
+            fixed["T_in"] = float(T_in)
+        result = tune(
+            drive,
+            kind,
+            objective=objective,
+            constraints=cons,
+            criterion=crit,
+            bounds=bounds,
+            fixed=fixed,
+            seed=seed,
+            robust=tolerances if robust_tune else None,
+            robust_samples=robust_samples,
+            sampling=sampling,
+            **opts,
+        )
+        link, q, value, feasible = result.link, result.quality, result.value, result.feasible
+        m = margins(drive, link)
+        pm, gm = float(m.phase_margin_deg), float(m.gain_margin_db)
+        if drives is not None:
+            worst, violation = _over_drives(
+                drives, link, objective, cons, crit, refs, opts, sampling
+            )
+    cost = correction_costs(
+        drive,
+        link,
+        step=step,
+        band=band,
+        load_step=load_step,
+        noise_bandwidth=noise_bandwidth,
+    ).record()
+    saturates = (
+        bool(cost["valve_peak_current"] > rated[0] or cost["valve_peak_flow"] > rated[1])
+        if rated is not None and bool(q.stable)
+        else None
+    )
+    return Candidate(
+        kind=kind,
+        link=link,
+        quality=q,
+        feasible=feasible,
+        value=value,
+        following_error=float(following_error(drive, link, rate=ramp_rate)),
+        gain_margin_db=gm,
+        phase_margin_deg=pm,
+        robust_worst=worst,
+        robust_violation=violation,
+        idealised=link.idealised(),
+        tuning=result,
+        costs=cost,
+        saturates=saturates,
     )
 
 

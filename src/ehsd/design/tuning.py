@@ -39,11 +39,13 @@ from ehsd.model.parameters import DriveParameters
 from ehsd.model.records import FloatArray
 
 if TYPE_CHECKING:
+    from ehsd.compute.cluster import Runner
     from ehsd.design.sampling import Sampling
 
 __all__ = [
     "OBJECTIVES",
     "PARETO_LEVELS",
+    "SPLIT_DESIGNS",
     "Constraints",
     "ParetoFront",
     "TuneResult",
@@ -172,6 +174,7 @@ def tune(
     robust_quantile: float = 1.0,
     robust_fraction: float = 1.0,
     sampling: Sampling | None = None,
+    runner: Runner | None = None,
 ) -> TuneResult:
     """Best link parameters under hard constraints (global search, then local polish).
 
@@ -214,6 +217,13 @@ def tune(
         Tune the link as a digital controller (:class:`ehsd.design.sampling.Sampling`):
         every candidate's step figures are those of the sampled-data loop.  A series kind
         only; the margins stay those of the continuous link.
+    runner
+        Where the large evaluations run (:func:`ehsd.compute.cluster.runner`; default:
+        in this process).  On a cluster, a population scored on at least
+        :data:`SPLIT_DESIGNS` designs × drives is split into chunks of its designs, run
+        on the workers and put back in order: a design's figures do not depend on the
+        other designs of its batch, so the search takes the same steps and the result is
+        the same, bit for bit, as in process (only :attr:`TuneResult.seconds` differs).
 
     Examples
     --------
@@ -248,6 +258,7 @@ def tune(
         robust_fraction=robust_fraction,
         seed=seed,
         sampling=sampling,
+        runner=runner,
     )
     worst_case = robust_quantile == 1.0 and robust_fraction == 1.0
     if robust is not None and worst_case and robust_samples > _SCENARIOS:
@@ -442,6 +453,97 @@ def _margin_figures(
     return out
 
 
+#: Designs × drives from which a population's evaluation is split into chunks of its
+#: designs on a cluster (:class:`ehsd.compute.cluster.Runner`); smaller ones are scored
+#: in process, where a round trip to the workers would cost more than it saves.  Either
+#: way the figures are the same: the threshold decides where, never what.
+SPLIT_DESIGNS = 4096
+
+#: Designs × drives a chunk of a split evaluation scores at least (a task's overhead on
+#: a worker is a few milliseconds, ~100 designs' step figures).
+_CHUNK_DESIGNS = 1024
+
+
+def _make_link(link_type: str, names: tuple[str, ...], fixed: dict[str, float], x: Any) -> Link:
+    """The link at parameters ``x`` (n_params,) or a population (n_params, S)."""
+    if x.ndim == 1:
+        return make_link(link_type, **{n: float(v) for n, v in zip(names, x, strict=True)}, **fixed)
+    return make_link(link_type, **{n: x[i][:, None] for i, n in enumerate(names)}, **fixed)
+
+
+@dataclass(frozen=True, eq=False)
+class _Scoring:
+    """What scores a population on a set of drives (:meth:`evaluate`): a record that
+    pickles, so that a chunk of a population can be scored on a cluster's worker
+    (:func:`_score_chunk`) exactly as in process."""
+
+    link_type: str
+    names: tuple[str, ...]
+    fixed: dict[str, float]
+    drives: DriveParameters
+    objective: str
+    cons: Constraints
+    step_cons: Constraints
+    criterion: Criterion | None
+    references: tuple[float, float]
+    opts: dict[str, Any]
+    search_opts: dict[str, Any]
+    sampling: Sampling | None
+    need_pm: bool
+    need_gm: bool
+
+    def quality(self, drives: DriveParameters, link: Link, *, search: bool) -> StepQuality:
+        """The step figures of the candidates: of the sampled-data loop for a digital
+        link, else exact continuous ones (``search``: with the span cut-off)."""
+        if self.sampling is not None:
+            return self.sampling.quality(drives, link, **self.opts)
+        return step_quality(drives, link, **(self.search_opts if search else self.opts))
+
+    def evaluate(
+        self, x: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, StepQuality, np.ndarray | None, np.ndarray | None]:
+        """Objective and violation (S, m) of a population x (n_params, S), the figures,
+        and the margins where they were computed.  Row s depends on design s alone (and
+        the drives), not on the other designs of the batch."""
+        S = x.shape[1]
+        link = _make_link(self.link_type, self.names, self.fixed, x)
+        q = self.quality(self.drives, link, search=True)
+        pm = gm = None
+        if self.need_pm or self.need_gm:
+            shape = tuple(np.shape(q.stable))
+            # the margins cost ~20 designs' step figures: only for designs that pass the rest
+            ok = np.asarray(q.stable & q.settled).ravel()
+            ok &= np.asarray(self.step_cons.violation(q)).ravel() == 0
+            pm = np.full(ok.size, np.nan)
+            gm = np.full(ok.size, np.nan)
+            idx = np.flatnonzero(ok)
+            if idx.size:
+                mg = margins(
+                    self.drives.take(idx, shape),
+                    link.take(idx, shape),
+                    points=_TUNE_MARGIN_POINTS,
+                )
+                pm[idx] = np.asarray(mg.phase_margin_deg).ravel()
+                gm[idx] = np.asarray(mg.gain_margin_db).ravel()
+            pm, gm = pm.reshape(shape), gm.reshape(shape)
+        if self.criterion is not None:
+            ts_ref, itae_ref = self.references
+            value = self.criterion.evaluate(q, pm if pm is not None else np.nan, ts_ref, itae_ref)
+        else:
+            value = np.asarray(q.metric(self.objective), dtype=float)
+        value = np.nan_to_num(value, nan=_PENALTY).reshape(S, -1)
+        viol = self.cons.violation(q, _margin_figures(pm, gm, link, q, self.cons)).reshape(S, -1)
+        return value, viol, q, pm, gm
+
+
+def _score_chunk(task: tuple[_Scoring, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """Objective and violation (n, m) of a chunk x (n_params, n) of a population: a task
+    of a split evaluation (:meth:`_Problem.values`), on a worker or in process."""
+    scoring, x = task
+    value, viol, *_ = scoring.evaluate(x)
+    return value, viol
+
+
 class _Problem:
     """One tuning problem: the objective and constraints of a population, scored in one
     batched call, and the search over the box."""
@@ -462,8 +564,10 @@ class _Problem:
         seed: int,
         robust_fraction: float = 1.0,
         sampling: Sampling | None = None,
+        runner: Runner | None = None,
     ) -> None:
         bounds, fixed = space  # complete and checked (search_space)
+        self.runner = runner
         self.drive = drive
         self.link_type = link_type
         self.objective = objective
@@ -506,12 +610,29 @@ class _Problem:
                 f"{link_class(link_type).entry!r}: its digital form is not modelled)",
             )
 
+    @property
+    def scoring(self) -> _Scoring:
+        """The scoring of a population on the drives in use (:meth:`use`)."""
+        return _Scoring(
+            link_type=self.link_type,
+            names=tuple(self.names),
+            fixed=self.fixed,
+            drives=self.drives,
+            objective=self.objective,
+            cons=self.cons,
+            step_cons=self.step_cons,
+            criterion=self.criterion,
+            references=self.references,
+            opts=self.opts,
+            search_opts=self.search_opts,
+            sampling=self.sampling,
+            need_pm=self.need_pm,
+            need_gm=self.need_gm,
+        )
+
     def quality(self, drives: DriveParameters, link: Link, *, search: bool) -> StepQuality:
-        """The step figures of the candidates: of the sampled-data loop for a digital
-        link, else exact continuous ones (``search``: with the span cut-off)."""
-        if self.sampling is not None:
-            return self.sampling.quality(drives, link, **self.opts)
-        return step_quality(drives, link, **(self.search_opts if search else self.opts))
+        """The step figures of the candidates (:meth:`_Scoring.quality`)."""
+        return self.scoring.quality(drives, link, search=search)
 
     def use(self, indices: np.ndarray | None) -> None:
         """Score on the Monte Carlo drives at ``indices`` only (None: on all of them)."""
@@ -539,7 +660,7 @@ class _Problem:
             if best_f >= _PENALTY:
                 break  # nothing feasible found on a subset: let the full search decide
             self.use(None)
-            value, viol, *_ = self.evaluate(best[:, None])
+            value, viol = self.values(best[:, None])
             val, v = value[0], viol[0]
             bad = np.flatnonzero(v > 0)
             if bad.size == 0 and float(val.max()) <= best_f * (1 + 1e-12):
@@ -563,58 +684,46 @@ class _Problem:
 
     def link(self, x: np.ndarray) -> Link:
         """The link at parameters ``x`` (n_params,) or a population (n_params, S)."""
-        if x.ndim == 1:
-            return make_link(
-                self.link_type,
-                **{n: float(v) for n, v in zip(self.names, x, strict=True)},
-                **self.fixed,
-            )
-        return make_link(
-            self.link_type, **{n: x[i][:, None] for i, n in enumerate(self.names)}, **self.fixed
-        )
+        return _make_link(self.link_type, tuple(self.names), self.fixed, x)
 
     def evaluate(
         self, x: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, StepQuality, np.ndarray | None, np.ndarray | None]:
         """Objective and violation (S, m) of a population x (n_params, S), the figures,
-        and the margins where they were computed."""
-        S = x.shape[1]
-        link = self.link(x)
-        q = self.quality(self.drives, link, search=True)
-        self.count += S * self.m
-        pm = gm = None
-        if self.need_pm or self.need_gm:
-            shape = tuple(np.shape(q.stable))
-            # the margins cost ~20 designs' step figures: only for designs that pass the rest
-            ok = np.asarray(q.stable & q.settled).ravel()
-            ok &= np.asarray(self.step_cons.violation(q)).ravel() == 0
-            pm = np.full(ok.size, np.nan)
-            gm = np.full(ok.size, np.nan)
-            idx = np.flatnonzero(ok)
-            if idx.size:
-                mg = margins(
-                    self.drives.take(idx, shape),
-                    link.take(idx, shape),
-                    points=_TUNE_MARGIN_POINTS,
-                )
-                pm[idx] = np.asarray(mg.phase_margin_deg).ravel()
-                gm[idx] = np.asarray(mg.gain_margin_db).ravel()
-            pm, gm = pm.reshape(shape), gm.reshape(shape)
-        if self.criterion is not None:
-            ts_ref, itae_ref = self.references
-            value = self.criterion.evaluate(q, pm if pm is not None else np.nan, ts_ref, itae_ref)
-        else:
-            value = np.asarray(q.metric(self.objective), dtype=float)
-        value = np.nan_to_num(value, nan=_PENALTY).reshape(S, -1)
-        viol = self.cons.violation(q, _margin_figures(pm, gm, link, q, self.cons)).reshape(S, -1)
-        return value, viol, q, pm, gm
+        and the margins where they were computed (in process: :meth:`values` is what the
+        search scores with)."""
+        self.count += x.shape[1] * self.m
+        return self.scoring.evaluate(x)
+
+    def values(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Objective and violation (S, m) of a population x (n_params, S), as
+        :meth:`evaluate` gives them; on a cluster, a population of at least
+        :data:`SPLIT_DESIGNS` designs × drives is scored in chunks of its designs on the
+        workers, put back in the population's order (the same numbers: row s depends
+        on design s alone)."""
+        S, m = x.shape[1], self.m
+        r = self.runner
+        if r is None or r.in_process or S < 2 or S * m < SPLIT_DESIGNS:
+            value, viol, *_ = self.evaluate(x)
+            return value, viol
+        self.count += S * m
+        scoring = self.scoring
+        # a few chunks per slot (the generation waits for its slowest chunk), each large
+        # enough to pay for its round trip
+        per = max(math.ceil(S / (2 * r.slots)), math.ceil(_CHUNK_DESIGNS / m))
+        tasks = [(scoring, x[:, i : i + per]) for i in range(0, S, per)]
+        parts = list(r.map(_score_chunk, tasks, name="ehsd-tune"))
+        return (
+            np.concatenate([p[0] for p in parts], axis=0),
+            np.concatenate([p[1] for p in parts], axis=0),
+        )
 
     def score(self, x: np.ndarray) -> np.ndarray:
         """Penalised objective of a population x (n_params, S): the quantile over the
         Monte Carlo drives where the constraints hold on the required fraction of them,
         else penalty + violation."""
         x = np.atleast_2d(x)
-        value, viol, *_ = self.evaluate(x)
+        value, viol = self.values(x)
         return self._penalised(value, viol)
 
     def _penalised(self, value: np.ndarray, viol: np.ndarray) -> np.ndarray:
@@ -656,7 +765,7 @@ class _Problem:
         def trials(x: np.ndarray, parent: np.ndarray | None) -> np.ndarray:
             nonlocal screen
             if parent is None:  # the first population: every drive, and the first screen
-                value, viol, *_ = self.evaluate(full(x))
+                value, viol = self.values(full(x))
                 f = self._penalised(value, viol)
                 j = int(np.argmin(f))
                 screen = self._worst(value[j], viol[j])
@@ -743,7 +852,7 @@ class _Problem:
 
     def _screen(self, best: np.ndarray) -> np.ndarray:
         """The first screen of a polish from ``best``: the drives where it does worst."""
-        value, viol, *_ = self.evaluate(best[:, None])
+        value, viol = self.values(best[:, None])
         return self._worst(value[0], viol[0])
 
     def _screened(
@@ -764,7 +873,7 @@ class _Problem:
         sure = rival < _PENALTY
         hope = np.flatnonzero(((f <= rival) if ties else (f < rival)) | ~sure)
         if hope.size:
-            value, viol, *_ = self.evaluate(x[:, hope])
+            value, viol = self.values(x[:, hope])
             f[hope] = self._penalised(value, viol)
             lost = (f[hope] > rival[hope]) if ties else (f[hope] >= rival[hope])
             missed = [
