@@ -16,14 +16,18 @@ from ehsd.cli.options import (
     KOpt,
     QuietOpt,
     ReversalOpt,
+    SchedulerOpt,
     SeedOpt,
     StepOpt,
     TinOpt,
     TOpt,
+    WorkersOpt,
+    cluster_spec,
     configure,
     with_limits,
 )
 from ehsd.cli.output import console, note, print_json, progress_bar
+from ehsd.compute.cluster import runner
 from ehsd.compute.metrics import LIMITS, METRIC
 from ehsd.config import requests
 from ehsd.config.sections import tune_settings
@@ -52,6 +56,8 @@ _EXAMPLES = """Examples:
   ehsd check-robust drive.toml --max-overshoot 2 --json
   ehsd check-robust drive.toml --samples 2000 --min-phase-margin 60 --min-gain-margin 6
   ehsd check-robust drive.toml --plot robust.png --quiet
+  ehsd check-robust drive.toml --samples 10000000 --workers 2     # a local Dask cluster
+  ehsd check-robust drive.toml --samples 10000000 --scheduler tcp://10.0.0.5:8786
 """
 
 
@@ -115,6 +121,8 @@ def check_robust(
             "--plot", metavar="FILE", help="Write histograms of the figures as .png or .svg."
         ),
     ] = None,
+    scheduler: SchedulerOpt = None,
+    workers: WorkersOpt = None,
     quiet: QuietOpt = False,
 ) -> None:
     """Robustness of the configured design to the tolerances of the drive's parameters.
@@ -124,7 +132,9 @@ def check_robust(
     the percentiles of every figure over the stable drives, the stable fraction and the
     fraction of drives violating each constraint (the constraint flags; defaults from
     [tune], else no overshoot, no reversal and no margin; the margins cost about 20 times
-    the step figures).  Memory stays bounded for any N.
+    the step figures).  Memory stays bounded for any N.  With --scheduler or --workers
+    (or [compute]) the drives are drawn, simulated and reduced on a Dask cluster, with
+    the same result bit for bit.
     """
     from ehsd.report.plots import FIGURE_FORMATS
 
@@ -136,7 +146,13 @@ def check_robust(
     settings = tune_settings(cfg)
     cons = requests.constraints(settings, dict(limits or {}))
     chosen_seed = seed if seed is not None else settings.get("seed", 0)
-    with progress_bar(not quiet and sys.stderr.isatty(), "drives") as progress:
+    spec = cluster_spec(cfg, scheduler, workers)
+    if spec is not None:
+        note(f"running on {spec.describe()}", quiet)
+    with (
+        runner(spec, quiet=quiet) as where,
+        progress_bar(not quiet and sys.stderr.isatty(), "drives") as progress,
+    ):
         check = ehsd.check_robust(
             cfg.drive,
             cfg.link,
@@ -148,6 +164,7 @@ def check_robust(
             band=cfg.band,
             reversal_tol=cfg.reversal_tol,
             progress=progress,
+            runner=where,
         )
     if plot is not None:
         from ehsd.report.plots import robust_histograms_figure, save_figure

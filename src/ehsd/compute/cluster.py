@@ -53,7 +53,7 @@ _INSTALL = "pip install 'ehsd[distributed]'"
 CHUNK_BYTES = 256 * 2**20
 
 #: Seconds a client waits for a scheduler to answer before it gives up.
-CONNECT_TIMEOUT = 20.0
+CONNECT_TIMEOUT = 10.0
 
 
 @dataclass(frozen=True)
@@ -292,7 +292,7 @@ def runner(spec: ClusterSpec | None, *, quiet: bool = True) -> Iterator[Runner]:
                 n_workers=spec.workers,
                 threads_per_worker=1,
                 processes=True,
-                dashboard_address=None,
+                dashboard_address=":0",  # no fixed port: any free one (8787 may be taken)
                 silence_logs=logging.ERROR if quiet else logging.WARNING,
                 # one thread a worker: its kernels must not start threads of their own
                 env={"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"},
