@@ -121,7 +121,7 @@ def test_order_statistics_are_those_of_the_sorted_values(
     with runner(dask_cluster) as where:
         client = where.client  # type: ignore[attr-defined]
         chunks = _chunks_of(client, values, min(4, values.size))
-        got = rc.order_statistics(client, chunks, "x", ranks)
+        got = rc.order_statistics(client, chunks, {"x": ranks})["x"]
     assert sorted(got) == ranks
     for r in ranks:
         assert got[r] == ordered[r] and np.signbit(got[r]) == np.signbit(ordered[r]), r

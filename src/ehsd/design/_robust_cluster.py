@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import math
 import os
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -158,35 +158,36 @@ def percentiles_of_sorted(
 
 
 def order_statistics(
-    client: Any, chunks: Sequence[Any], name: str, ranks: Sequence[int]
-) -> dict[int, float]:
-    """The values of figure ``name`` at 0-based ``ranks`` in the sorted union of the
-    chunks' values (radix selection; see the module's text)."""
-    # per rank: bits fixed so far, their value, and the rank among the keys under them
-    state = {r: (0, 0, r) for r in set(ranks)}
-    found: dict[int, float] = {}
+    client: Any, chunks: Sequence[Any], wanted: Mapping[str, Sequence[int]]
+) -> dict[str, dict[int, float]]:
+    """Per figure, its values at the 0-based ranks ``wanted[figure]`` in the sorted union
+    of the chunks' values (radix selection, every figure in the same passes; see the
+    module's text)."""
+    # per (figure, rank): bits fixed so far, their value, the rank among the keys under them
+    state = {(n, r): (0, 0, r) for n, ranks in wanted.items() for r in set(ranks)}
+    found: dict[str, dict[int, float]] = {n: {} for n in wanted}
     while state:
-        groups = sorted({(name, b, p) for b, p, _ in state.values()})
+        groups = sorted({(n, b, p) for (n, _), (b, p, _) in state.items()})
+        place = {g: i for i, g in enumerate(groups)}
         totals = [np.zeros(1 << min(DIGIT, 64 - g[1]), dtype=np.int64) for g in groups]
         for part in _collect(client, [client.submit(_digit_counts, c, groups) for c in chunks]):
             for total, counts in zip(totals, part, strict=True):
                 total += counts
-        gather: dict[tuple[str, int, int], list[int]] = {}
-        for rank, (bits, prefix, r) in list(state.items()):
-            total = totals[groups.index((name, bits, prefix))]
+        gather: dict[tuple[str, int, int], list[tuple[str, int]]] = {}
+        for (name, rank), (bits, prefix, r) in list(state.items()):
+            total = totals[place[(name, bits, prefix)]]
             width = total.size.bit_length() - 1
             cumulative = np.cumsum(total)
             digit = int(np.searchsorted(cumulative, r, side="right"))
             r -= int(cumulative[digit - 1]) if digit else 0
             bits, prefix = bits + width, (prefix << width) | digit
             if bits == 64:  # every key under it is the same value
-                found[rank] = _value(prefix)
-                del state[rank]
-            elif int(total[digit]) <= GATHER:
-                gather.setdefault((name, bits, prefix), []).append(rank)
-                state[rank] = (bits, prefix, r)
-            else:
-                state[rank] = (bits, prefix, r)
+                found[name][rank] = _value(prefix)
+                del state[(name, rank)]
+                continue
+            state[(name, rank)] = (bits, prefix, r)
+            if int(total[digit]) <= GATHER:
+                gather.setdefault((name, bits, prefix), []).append((name, rank))
         if gather:
             keys = list(gather)
             pieces: list[list[np.ndarray]] = [[] for _ in keys]
@@ -195,8 +196,8 @@ def order_statistics(
                     piece.append(got)
             for key, piece in zip(keys, pieces, strict=True):
                 ordered = np.sort(np.concatenate(piece))
-                for rank in gather[key]:
-                    found[rank] = _value(int(ordered[state.pop(rank)[2]]))
+                for name, rank in gather[key]:
+                    found[name][rank] = _value(int(ordered[state.pop((name, rank))[2]]))
     return found
 
 
@@ -274,14 +275,14 @@ def reduce_on_cluster(
             n: (hist_counts[n], np.histogram(np.empty(0), bins=bins, range=ranges[n])[1])
             for n in present
         }
-        pct: dict[str, list[float]] = {}
-        for name in job.names:
-            if not count[name]:
-                pct[name] = [math.nan] * len(levels)
-                continue
-            n = count[name]
-            values = order_statistics(client, chunks, name, percentile_ranks(n, levels))
-            pct[name] = percentiles_of_sorted(n, levels, _lookup(values))
+        wanted = {n: percentile_ranks(count[n], levels) for n in present}
+        values = order_statistics(client, chunks, wanted)
+        pct = {
+            n: percentiles_of_sorted(count[n], levels, _lookup(values[n]))
+            if count[n]
+            else [math.nan] * len(levels)
+            for n in job.names
+        }
         return stable, violating, pct, hist
     finally:
         client.cancel(chunks, force=True)
