@@ -300,4 +300,14 @@ def runner(spec: ClusterSpec | None, *, quiet: bool = True) -> Iterator[Runner]:
             stack.callback(cluster.close)
             client = Client(cluster)
             stack.callback(client.close)
+        # every worker loads the kernels now, side by side (from numba's cache; a worker
+        # with none compiles them, as `ehsd warmup` does), not in its first chunk
+        client.run(_load_kernels)
         yield DaskRunner(client)
+
+
+def _load_kernels() -> None:
+    """Load (or compile) the compiled kernels in this process (run on each worker)."""
+    from ehsd.compute._jit import compile_all
+
+    compile_all()
