@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 
 from ehsd.compute.cluster import Runner
-from ehsd.design.robust import _chunk_figures, _ChunkFigures, _Job
+from ehsd.design.robust import _chunk_figures, _ChunkFigures, _histogram_range, _Job
 
 __all__ = [
     "order_statistics",
@@ -248,7 +248,7 @@ def reduce_on_cluster(
     ]
     try:
         stable = 0
-        violating = dict.fromkeys(job.constraints.limits(), 0)
+        violating = dict.fromkeys(job.counts, 0)
         count = dict.fromkeys(job.names, 0)
         least = dict.fromkeys(job.names, math.inf)
         greatest = dict.fromkeys(job.names, -math.inf)
@@ -266,7 +266,7 @@ def reduce_on_cluster(
             if progress is not None:
                 progress(done, job.samples)
         present = [n for n in job.names if count[n]]
-        ranges = {n: (least[n], greatest[n]) for n in present}
+        ranges = {n: _histogram_range(least[n], greatest[n], bins) for n in present}
         hist_counts = {n: np.zeros(bins, dtype=np.int64) for n in present}
         for part in _collect(client, [client.submit(_histograms, c, ranges, bins) for c in chunks]):
             for n, c in part.items():
