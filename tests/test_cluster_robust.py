@@ -308,3 +308,94 @@ def test_threads_do_not_share_a_runner_by_accident(dask_cluster: ClusterSpec) ->
             t.join()
     for s in (1, 2):
         _same(want[s], got[s])
+
+
+# ------------------------------------------------------------ flags and settings
+
+
+def _cli(
+    args: list[str], *, prelude: str = "", everything: bool = False
+) -> subprocess.CompletedProcess[str]:
+    """``ehsd ARGS`` in a fresh interpreter; its last stderr line names the modules of
+    dask and distributed it loaded (the first 3, or ``everything``)."""
+    shown = "" if everything else "[:3]"
+    code = (
+        "import sys\n" + prelude + "\nfrom ehsd.cli import main\n"
+        "status = main(sys.argv[1:])\n"
+        "loaded = sorted(m for m in sys.modules if m.split('.')[0] in ('dask', 'distributed'))\n"
+        f"print('DASK:' + ','.join(loaded{shown}), file=sys.stderr)\n"
+        "sys.exit(status)\n"
+    )
+    return subprocess.run(
+        [sys.executable, "-c", code, *args], capture_output=True, text=True, timeout=300
+    )
+
+
+def test_in_process_the_check_imports_no_dask(tmp_path: Path) -> None:
+    """No module of dask.distributed, and of dask only those pint imports by itself when
+    dask is installed (its support of dask arrays), none of ehsd's doing."""
+    cfg = tmp_path / "drive.toml"
+    cfg.write_text(_CONFIG)
+    done = _cli(["check-robust", str(cfg), "--samples", "300", "--json"], everything=True)
+    assert done.returncode == 0, done.stderr
+    loaded = set(done.stderr.strip().splitlines()[-1].removeprefix("DASK:").split(","))
+    by_pint = _cli(["--version"], prelude="import pint", everything=True)
+    pints = set(by_pint.stderr.strip().splitlines()[-1].removeprefix("DASK:").split(","))
+    assert not {m for m in loaded if m.startswith("distributed")}, loaded
+    assert loaded <= pints, sorted(loaded - pints)
+    assert json.loads(done.stdout)["samples"] == 300
+
+
+def test_the_compute_section_runs_the_check_on_a_cluster(
+    tmp_path: Path, dask_cluster: ClusterSpec
+) -> None:
+    """``[compute] scheduler`` does what ``--scheduler`` does: the same JSON as in process."""
+    cfg = tmp_path / "drive.toml"
+    cfg.write_text(_CONFIG + f'\n[compute]\nscheduler = "{dask_cluster.scheduler}"\n')
+    plain = tmp_path / "plain.toml"
+    plain.write_text(_CONFIG)
+    there = _cli(["check-robust", str(cfg), "--samples", "9000", "--json"], everything=True)
+    here = _cli(["check-robust", str(plain), "--samples", "9000", "--json"])
+    assert there.returncode == 0 and here.returncode == 0, there.stderr + here.stderr
+    assert "running on scheduler tcp://" in there.stderr
+    assert "distributed" in there.stderr.strip().splitlines()[-1]
+    assert json.loads(there.stdout) == json.loads(here.stdout)
+
+
+@pytest.mark.parametrize(
+    ("extra", "flags", "needle"),
+    [
+        ("[compute]\nworkers = 0\n", [], "compute.workers = 0: expected a whole number"),
+        ('[compute]\nworkers = "two"\n', [], "compute.workers = 'two'"),
+        ('[compute]\nscheduler = ""\n', [], "compute.scheduler = '': expected a scheduler"),
+        ("[compute]\nthreads = 2\n", [], "compute.threads"),
+        ('[compute]\nworkers = 2\nscheduler = "tcp://a:1"\n', [], "give one"),
+        ("", ["--workers", "2", "--scheduler", "tcp://a:1"], "cannot be combined"),
+        ("", ["--workers", "0"], "--workers"),
+    ],
+)
+def test_bad_cluster_settings_are_one_line_and_status_2(
+    tmp_path: Path, extra: str, flags: list[str], needle: str
+) -> None:
+    cfg = tmp_path / "drive.toml"
+    cfg.write_text(_CONFIG + "\n" + extra)
+    done = _cli(["check-robust", str(cfg), "--samples", "100", *flags])
+    assert done.returncode == 2, done.stderr
+    lines = [x for x in done.stderr.strip().splitlines() if not x.startswith("DASK:")]
+    assert len(lines) == 1 and needle in lines[0], done.stderr
+    assert "Traceback" not in done.stderr
+
+
+def test_without_dask_the_flag_says_how_to_install_it(tmp_path: Path) -> None:
+    cfg = tmp_path / "drive.toml"
+    cfg.write_text(_CONFIG)
+    done = _cli(
+        ["check-robust", str(cfg), "--workers", "2"],
+        prelude="sys.modules['distributed'] = None  # as if it were not installed",
+    )
+    assert done.returncode == 2, done.stderr
+    lines = [x for x in done.stderr.strip().splitlines() if not x.startswith("DASK:")]
+    assert lines == [
+        "ehsd: error: --workers runs on a Dask cluster, and dask.distributed is not "
+        "installed (pip install 'ehsd[distributed]')"
+    ]
