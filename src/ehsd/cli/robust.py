@@ -29,9 +29,15 @@ from ehsd.cli.options import (
 from ehsd.cli.output import console, note, print_json, progress_bar
 from ehsd.compute.cluster import runner
 from ehsd.compute.metrics import LIMITS, METRIC
+from ehsd.compute.reversal import tolerance_text
 from ehsd.config import requests
+from ehsd.config.document import Config
+from ehsd.config.sections import tolerances as read_tolerances
 from ehsd.config.sections import tune_settings
-from ehsd.design.robust import PERCENTILES
+from ehsd.config.units import to_si
+from ehsd.design.robust import NONLINEAR_FIGURES, PERCENTILES
+from ehsd.errors import ConfigError, ParameterError, UnitError
+from ehsd.model.physical import PhysicalDrive
 from ehsd.report.files import check_output_path
 from ehsd.report.text import fmt, link_label
 
@@ -43,7 +49,8 @@ RequiredConfigArg = Annotated[
     typer.Argument(
         metavar="CONFIG",
         help="TOML configuration file with the drive's [tolerances] (required: the paper "
-        "gives none), e.g. T_c = '±20 %'.",
+        "gives none), e.g. T_c = '±20 %'; with --nonlinear its physical sections and their "
+        "tolerances, e.g. m = '±10 %'.",
         show_default=False,
     ),
 ]
@@ -58,6 +65,9 @@ _EXAMPLES = """Examples:
   ehsd check-robust drive.toml --plot robust.png --quiet
   ehsd check-robust drive.toml --samples 10000000 --workers 2     # a local Dask cluster
   ehsd check-robust drive.toml --samples 10000000 --scheduler tcp://10.0.0.5:8786
+  ehsd check-robust examples/paper-physical-tolerances.toml --nonlinear --samples 2000
+  ehsd check-robust examples/paper-physical-tolerances.toml --nonlinear --samples 100000 \\
+      --workers 2 --plot robust.png
 """
 
 
@@ -98,6 +108,85 @@ def _print(
     out.print(f"violating: {'; '.join(parts)} (unstable drives count as violating)")
 
 
+def _print_nonlinear(
+    cfg: Config,
+    check: ehsd.RobustCheck,
+    tolerances: ehsd.Tolerances,
+    constraints: ehsd.Constraints,
+    *,
+    limit_current: bool,
+) -> None:
+    from rich import box
+    from rich.table import Table
+
+    physical = cfg.physical
+    assert physical is not None
+    out = console()
+    out.print(f"link: {link_label(cfg.link)}; drive: {cfg.source} (physical, nonlinear model)")
+    limit = f"±{fmt(float(physical.I_max))} A" if limit_current else "lifted"
+    out.print(
+        f"input: step ΔU = {fmt(cfg.step)} V (Δy = {fmt(cfg.step / float(physical.k_fb))} m); "
+        f"band ±{fmt(100 * cfg.band)} %; current limit {limit}"
+    )
+    scatter = ", ".join(f"{n} ±{fmt(100 * w, 4)} %" for n, w in tolerances.relative.items())
+    out.print(f"tolerances ({tolerances.distribution}): {scatter}; {check.samples} drives")
+    table = Table(
+        title="Percentiles over the settled drives", title_justify="left", box=box.SIMPLE_HEAD
+    )
+    table.add_column("figure")
+    table.add_column("unit")
+    for level in PERCENTILES:
+        table.add_column(f"p{level:g}", justify="right")
+    for name, values in check.percentiles.items():
+        shown = NONLINEAR_FIGURES[name]
+        table.add_row(
+            shown.heading(cfg.band), shown.unit, *(fmt(shown.scale * v, 4) for v in values)
+        )
+    out.print(table)
+    events = check.events
+    out.print(
+        f"settled: {fmt(100 * check.stable_fraction, 4)} % of the drives; a chamber "
+        f"cavitated on {fmt(100 * events['cavitation'], 4)} %, the integration failed on "
+        f"{fmt(100 * events['failed'], 4)} %"
+    )
+    v = check.violations
+    parts = []
+    for key, value in constraints.limits().items():
+        metric = LIMITS[key]
+        assert metric.limit is not None
+        if key == "max_reversals":  # the rule as the nonlinear figures measure it
+            text = f"no reversal (back travel > {tolerance_text(cfg.reversal_tol)})"
+        else:
+            text = f"{metric.label} {metric.limit.broken} {metric.limit.text(value)}"
+        parts.append(f"{text}: {fmt(100 * v[key], 4)} %")
+    out.print(f"violating: {'; '.join(parts)} (unsettled drives count as violating)")
+
+
+def _span(t_end: str | None) -> float | None:
+    """``--t-end`` in seconds (> 0), or None."""
+    if t_end is None:
+        return None
+    try:
+        span = to_si("--t-end", t_end, "s")
+    except UnitError as exc:
+        raise ConfigError(str(exc)) from None
+    if not span > 0:
+        raise ConfigError(str(ParameterError("--t-end", t_end, "a time > 0, e.g. '20 s'")))
+    return span
+
+
+def _physical_tolerances(cfg: Config) -> ehsd.Tolerances:
+    """The [tolerances] of the physical drive, or an error saying --nonlinear needs them."""
+    found = read_tolerances(cfg, physical=True)
+    if found is None:
+        raise ConfigError(
+            "check-robust --nonlinear needs the scatter of the physical drive's parameters "
+            f"from a [tolerances] section ({cfg.source} has none; add e.g. [tolerances] "
+            "m = '±10 %', see examples/paper-physical-tolerances.toml)"
+        )
+    return found
+
+
 @command("check-robust", epilog=_EXAMPLES)
 @with_limits
 def check_robust(
@@ -114,6 +203,31 @@ def check_robust(
     step: StepOpt = None,
     band: BandOpt = None,
     reversal_tol: ReversalOpt = None,
+    nonlinear: Annotated[
+        bool,
+        typer.Option(
+            "--nonlinear",
+            help="Check the design on the physical drive (current limit, spool stop, "
+            "orifices, chambers, friction), its [tolerances] naming the physical parameters "
+            "(m, beta_e, Q_N, b, ...); needs the physical sections in CONFIG.",
+        ),
+    ] = False,
+    no_current_limit: Annotated[
+        bool,
+        typer.Option(
+            "--no-current-limit",
+            help="With --nonlinear: lift the current limit I_max (the linear study's block).",
+        ),
+    ] = False,
+    t_end: Annotated[
+        str | None,
+        typer.Option(
+            "--t-end",
+            metavar="TIME",
+            help="With --nonlinear: the simulated span [s], e.g. '20 s' (default: each "
+            "drive's slew at Q_max/A and its loop's settling).",
+        ),
+    ] = None,
     json_out: JsonOpt = False,
     plot: Annotated[
         str | None,
@@ -135,14 +249,34 @@ def check_robust(
     the step figures).  Memory stays bounded for any N.  With --scheduler or --workers
     (or [compute]) the drives are drawn, simulated and reduced on a Dask cluster, with
     the same result bit for bit.
+
+    With --nonlinear the design is checked on the physical drive of CONFIG (its physical
+    sections, as simulate --nonlinear): N physical drives within the [tolerances] of
+    its parameters (m, beta_e, Q_N, b, F_c, ...), each simulated
+    (ehsd.compute.nonlinear.nonlinear_step, about a millisecond a drive); the
+    percentiles of the settling and rise time, overshoot, back travel, peak current and
+    command, time beyond I_max, peak flow and piston speed and the chamber pressures
+    over the settled drives; the fractions that do not settle, cavitate or fail; and
+    those violating the overshoot and "no reversal" (the back travel within the
+    reversal tolerance) as tune --nonlinear applies them.
     """
     from ehsd.report.plots import FIGURE_FORMATS
 
     requests.check_samples("--samples", samples)
+    if not nonlinear:
+        for given, flag in ((no_current_limit or None, "--no-current-limit"), (t_end, "--t-end")):
+            if given is not None:
+                raise ConfigError(f"{flag} applies only with --nonlinear")
     if plot is not None:
         check_output_path(plot, what="--plot", suffixes=FIGURE_FORMATS)
+    span = _span(t_end)
     cfg = configure(config, k=k, T=T, T_in=T_in, step=step, band=band, reversal_tol=reversal_tol)
-    tolerances = requests.need_tolerances(cfg, "check-robust")
+    drive: ehsd.DriveParameters | PhysicalDrive = cfg.drive
+    if nonlinear:
+        drive = requests.need_physical(cfg, "check-robust --nonlinear")
+        tolerances = _physical_tolerances(cfg)
+    else:
+        tolerances = requests.need_tolerances(cfg, "check-robust")
     settings = tune_settings(cfg)
     cons = requests.constraints(settings, dict(limits or {}))
     chosen_seed = seed if seed is not None else settings.get("seed", 0)
@@ -154,7 +288,7 @@ def check_robust(
         progress_bar(not quiet and sys.stderr.isatty(), "drives") as progress,
     ):
         check = ehsd.check_robust(
-            cfg.drive,
+            drive,
             cfg.link,
             tolerances,
             samples=samples,
@@ -165,16 +299,22 @@ def check_robust(
             reversal_tol=cfg.reversal_tol,
             progress=progress,
             runner=where,
+            limit_current=not no_current_limit,
+            load=cfg.load if nonlinear else None,
+            t_end=span,
         )
     if plot is not None:
         from ehsd.report.plots import robust_histograms_figure, save_figure
 
+        what = "physical drives" if nonlinear else "drives"
         figure = robust_histograms_figure(
-            check, title=f"{link_label(cfg.link)}, drives within tolerance"
+            check, title=f"{link_label(cfg.link)}, {what} within tolerance"
         )
         written = save_figure(figure, plot, what="--plot")
         note(f"wrote {written}", quiet)
     if json_out:
         print_json({**check.to_dict(), "constraints": cons.to_dict()})
+    elif not quiet and nonlinear:
+        _print_nonlinear(cfg, check, tolerances, cons, limit_current=not no_current_limit)
     elif not quiet:
         _print(cfg, check, tolerances, cons)

@@ -20,9 +20,10 @@ from ehsd.config.units import to_si
 from ehsd.design.criterion import Criterion
 from ehsd.design.robust import Tolerances
 from ehsd.design.study import StudySettings
-from ehsd.errors import ParameterError, UnitError
+from ehsd.errors import ParameterError, UnitError, show
 from ehsd.model.links import LINK_TYPES
 from ehsd.model.parameters import DRIVE_UNITS
+from ehsd.model.physical import PhysicalDrive
 
 __all__ = [
     "compute_settings",
@@ -177,7 +178,7 @@ def tolerance_value(key: str, value: object) -> float:
     return width
 
 
-def tolerances(config: Config) -> Tolerances | None:
+def tolerances(config: Config, *, physical: bool = False) -> Tolerances | None:
     """The ``[tolerances]`` section of a configuration, or None without one.
 
     Keys are drive parameters with their relative scatter, and an optional
@@ -189,16 +190,29 @@ def tolerances(config: Config) -> Tolerances | None:
         k_eb = 0.1
         distribution = "normal"  # or "uniform" (the default); normal: width = 3 σ
 
+    or, for the physical drive (``check-robust --nonlinear``), the names of its
+    parameters (:class:`~ehsd.model.physical.PhysicalDrive`)::
+
+        [tolerances]
+        m = "±10 %"
+        beta_e = "±20 %"
+        Q_N = "±10 %"
+        b = "±50 %"
+
     Parameters
     ----------
     config
         A loaded configuration; its ``raw["tolerances"]`` table is read.
+    physical
+        The scatter of the physical drive's parameters (False: the linear drive's).
+        ``k_eb``, ``k_fb``, ``T_cw`` and ``m`` are parameters of both.
 
     Raises
     ------
     ConfigError
         One line naming the dotted key, the value as written and what is expected; an
-        unknown key with a suggestion; an empty section.
+        unknown key with a suggestion; a parameter of the other model, saying which
+        check scatters it; an empty section.
 
     Examples
     --------
@@ -211,12 +225,37 @@ def tolerances(config: Config) -> Tolerances | None:
     ...
     ehsd.errors.ConfigError: my.toml: tolerances.T_c = '±200 %': expected a relative \
 tolerance in [0, 1), e.g. '±20 %' or 0.2
+    >>> tolerances(config_from_dict({"tolerances": {"m": "±10 %", "beta_e": "±20 %"}}, "my.toml"))
+    Traceback (most recent call last):
+    ...
+    ehsd.errors.ConfigError: my.toml: tolerances.beta_e = '±20 %': a parameter of the \
+physical drive, which the linear model does not have; check-robust --nonlinear scatters it
+    >>> tolerances(config_from_dict({"tolerances": {"m": "±10 %"}}), physical=True)
+    Tolerances(relative={'m': 0.1}, distribution='uniform')
     """
     reader = Reader(config.source)
     table = reader.section(config.raw, "tolerances")
     if table is None:
         return None
-    reader.check_keys(table, "tolerances", (*DRIVE_UNITS, "distribution"))
+    own = PhysicalDrive.UNITS if physical else DRIVE_UNITS
+    other = DRIVE_UNITS if physical else PhysicalDrive.UNITS
+    reader.check_keys(
+        table, "tolerances", (*own, *(n for n in other if n not in own), "distribution")
+    )
+    for name, raw in table.items():
+        if name in own or name == "distribution":
+            continue
+        if physical:
+            why = (
+                "a parameter of the linear model, which --nonlinear derives from the physical "
+                "drive; scatter the physical drive's parameters instead (e.g. m, beta_e, Q_N, b)"
+            )
+        else:
+            why = (
+                "a parameter of the physical drive, which the linear model does not have; "
+                "check-robust --nonlinear scatters it"
+            )
+        raise reader.error(f"tolerances.{name} = {show(raw)}: {why}")
     distribution = table.get("distribution", "uniform")
     if distribution not in ("uniform", "normal"):
         raise reader.invalid("tolerances.distribution", distribution, "'uniform' or 'normal'")
@@ -229,9 +268,10 @@ tolerance in [0, 1), e.g. '±20 %' or 0.2
         except ParameterError as exc:
             raise reader.error(str(exc)) from None
     if not relative:
+        example = "m = '±10 %'" if physical else "T_c = '±20 %'"
         raise reader.error(
             "tolerances: no parameter given; expected drive parameters with their scatter, "
-            "e.g. T_c = '±20 %'"
+            f"e.g. {example}"
         )
     try:
         return Tolerances(relative=relative, distribution=str(distribution))

@@ -1036,14 +1036,34 @@ _HISTOGRAM_PANELS: dict[str, str] = {
 }
 
 
+def _histogram_panels(check: RobustCheck) -> list[tuple[str, str, float, str]]:
+    """The panels of :func:`robust_histograms_figure`: (figure, axis label, shown value
+    per SI value, shown unit) — the ``histogram`` view for the linear model, the figures
+    of :data:`ehsd.design.robust.NONLINEAR_FIGURES` (in µm, L/min, mm/s, MPa) for the
+    nonlinear one."""
+    if check.model != "nonlinear":
+        return [
+            (name, label, 1.0, METRIC[name].display_unit)
+            for name, label in _HISTOGRAM_PANELS.items()
+        ]
+    from ehsd.design.robust import NONLINEAR_FIGURES
+
+    return [
+        (name, f"{f.label} ${f.symbol}$ [{f.unit or '-'}]", f.scale, f.unit)
+        for name, f in NONLINEAR_FIGURES.items()
+    ]
+
+
 def robust_histograms_figure(check: RobustCheck, *, title: str | None = None) -> Figure:
     """Histograms of the figures of a design over Monte Carlo drives (one panel each).
 
-    Draws the figures of the ``histogram`` view (:data:`ehsd.compute.metrics.METRIC`)
-    from :attr:`RobustCheck.histograms` (the stable drives), with the median and its
-    unit as a dashed line; a figure with every drive in one bin (0 on all of them) is one
-    visible bar with its value written out, a figure that is undefined on every drive an
-    empty panel saying so.
+    Draws the figures of the ``histogram`` view (:data:`ehsd.compute.metrics.METRIC`),
+    or on the physical drive those of :data:`ehsd.design.robust.NONLINEAR_FIGURES` in
+    their shown units (µm, L/min, mm/s, MPa), from :attr:`RobustCheck.histograms` (the
+    drives that count: stable, or settled), with the median and its unit as a dashed
+    line; a figure with every drive in one bin (0 on all of them) is one visible bar
+    with its value written out, a figure that is undefined on every drive an empty panel
+    saying so.
 
     Parameters
     ----------
@@ -1063,7 +1083,7 @@ def robust_histograms_figure(check: RobustCheck, *, title: str | None = None) ->
     """
     from ehsd.design.robust import PERCENTILES
 
-    panels = list(_HISTOGRAM_PANELS.items())
+    panels = _histogram_panels(check)
     cols = 3 if len(panels) <= 6 else 4
     rows = max(1, math.ceil(len(panels) / cols))
     fig = _new_figure(3.4 * cols, 3.0 * rows + 0.6)
@@ -1071,7 +1091,7 @@ def robust_histograms_figure(check: RobustCheck, *, title: str | None = None) ->
     for spare in grid[len(panels) :]:
         spare.remove()
     median = PERCENTILES.index(50.0)
-    for ax, (name, label) in zip(grid, panels, strict=False):
+    for ax, (name, label, scale, shown) in zip(grid, panels, strict=False):
         ax.set_xlabel(label)
         ax.set_ylabel("drives")
         ax.grid(True, linewidth=0.4, alpha=0.5)
@@ -1087,8 +1107,9 @@ def robust_histograms_figure(check: RobustCheck, *, title: str | None = None) ->
             )
             continue
         counts, edges = (np.asarray(v, dtype=float) for v in check.histograms[name])
-        unit = unit_suffix(METRIC[name].display_unit)
-        mid = check.percentiles.get(name, [math.nan] * len(PERCENTILES))[median]
+        edges = scale * edges
+        unit = unit_suffix(shown)
+        mid = scale * check.percentiles.get(name, [math.nan] * len(PERCENTILES))[median]
         filled = np.flatnonzero(counts)
         if filled.size == 1:
             # every drive in one bin (a figure that is 0 on all drives): a bar a reader
@@ -1118,7 +1139,8 @@ def robust_histograms_figure(check: RobustCheck, *, title: str | None = None) ->
             ax.legend(loc="upper right", fontsize="small")
     stable = 100.0 * check.stable_fraction
     heading = title if title is not None else "Figures over the drives within tolerance"
-    fig.suptitle(f"{heading}\n{check.samples} drives, {stable:.4g} % stable")
+    counted = "settled" if check.model == "nonlinear" else "stable"
+    fig.suptitle(f"{heading}\n{check.samples} drives, {stable:.4g} % {counted}")
     return fig
 
 
