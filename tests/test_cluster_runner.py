@@ -1,0 +1,157 @@
+"""The cluster runner itself: results in the order of the chunks whatever order they
+finish in, at most a window of chunks in flight, a chunk's error raised as itself with
+the rest cancelled, a consumer that stops early leaving nothing running, a killed worker
+changing nothing, and the chunk sizes."""
+
+from __future__ import annotations
+
+import os
+import signal
+import time
+
+import pytest
+
+from ehsd.compute.cluster import (
+    CHUNK_BYTES,
+    ClusterSpec,
+    InProcess,
+    Runner,
+    chunk_size,
+    runner,
+)
+from ehsd.errors import ConfigError, ParameterError
+
+
+def _slow_square(x: int) -> int:
+    """Later items finish first (the order of completion is the reverse of the items')."""
+    time.sleep(0.02 * ((7 - x) % 8))
+    return x * x
+
+
+def _fails_at_three(x: int) -> int:
+    if x == 3:
+        raise ParameterError("x", x, "not 3")
+    time.sleep(0.2)
+    return x
+
+
+def _sleepy(x: int) -> int:
+    time.sleep(0.3)
+    return x
+
+
+def test_results_come_in_the_order_of_the_items(dask_cluster: ClusterSpec) -> None:
+    finished: list[int] = []
+    with runner(dask_cluster) as where:
+        got = list(where.map(_slow_square, range(24), done=finished.append))
+    assert got == [x * x for x in range(24)]
+    assert sorted(finished) == list(range(24))
+    assert finished != sorted(finished)  # they did finish out of order
+
+
+def test_in_process_is_the_same_generator() -> None:
+    finished: list[int] = []
+    assert list(InProcess().map(_slow_square, range(5), done=finished.append)) == [
+        0,
+        1,
+        4,
+        9,
+        16,
+    ]
+    assert finished == [0, 1, 2, 3, 4]
+
+
+def test_at_most_a_window_of_chunks_is_in_flight(dask_cluster: ClusterSpec) -> None:
+    """The client pulls the items as it submits them: a generator of 10⁶ items is not
+    read ahead beyond the window."""
+    taken: list[int] = []
+
+    def items() -> object:
+        for i in range(10**6):
+            taken.append(i)
+            yield i
+
+    with runner(dask_cluster) as where:
+        results = where.map(_slow_square, items())  # type: ignore[arg-type]
+        first = [next(results) for _ in range(3)]
+        assert first == [0, 1, 4]
+        assert len(taken) <= where.window + 3
+        results.close()  # type: ignore[attr-defined]
+
+
+def test_a_chunks_error_is_raised_as_itself_and_the_rest_cancelled(
+    dask_cluster: ClusterSpec,
+) -> None:
+    with runner(dask_cluster) as where:
+        client = where.client  # type: ignore[attr-defined]
+        with pytest.raises(ParameterError, match="x = 3: expected not 3"):
+            list(where.map(_fails_at_three, range(40), name="failing"))
+        _wait_until_no_tasks(client, "failing")
+
+
+def test_a_consumer_that_stops_early_leaves_nothing_running(dask_cluster: ClusterSpec) -> None:
+    with runner(dask_cluster) as where:
+        client = where.client  # type: ignore[attr-defined]
+        results = where.map(_sleepy, range(100), name="stopped")
+        assert next(results) == 0
+        results.close()  # type: ignore[attr-defined]
+        _wait_until_no_tasks(client, "stopped")
+
+
+def _wait_until_no_tasks(client: object, prefix: str) -> None:
+    def count(dask_scheduler: object) -> int:
+        tasks = dask_scheduler.tasks  # type: ignore[attr-defined]
+        return sum(1 for key in tasks if str(key).startswith(prefix))
+
+    deadline = time.monotonic() + 20
+    while client.run_on_scheduler(count) and time.monotonic() < deadline:  # type: ignore[attr-defined]
+        time.sleep(0.1)
+    assert client.run_on_scheduler(count) == 0  # type: ignore[attr-defined]
+
+
+def test_a_killed_worker_changes_nothing() -> None:
+    """One of two workers killed while the chunks run: the scheduler runs its chunks on
+    the other (and on the one the nanny starts in its place); the results are the same."""
+    killed: list[int] = []
+    with runner(ClusterSpec(workers=2)) as where:
+        client = where.client  # type: ignore[attr-defined]
+        pids = sorted(client.run(os.getpid).values())
+
+        def kill_once(i: int) -> None:
+            if not killed:
+                os.kill(pids[0], signal.SIGKILL)
+                killed.append(pids[0])
+
+        got = list(where.map(_sleepy, range(12), done=kill_once))
+    assert killed
+    assert got == list(range(12))
+
+
+def test_chunk_sizes() -> None:
+    here = InProcess()
+    assert chunk_size(10**7, 2048, here, block=8192, base=8192) == 8192
+
+    class Cluster(Runner):
+        in_process = False
+        slots = 8
+        chunk_bytes = CHUNK_BYTES
+
+    there = Cluster()
+    # by memory: 256 MB / 2 kB = 131072 designs, a whole number of blocks
+    assert chunk_size(10**9, 2048, there, block=8192) == 131072
+    # by balance: every slot gets about 4 chunks
+    assert chunk_size(10**6, 2048, there, block=8192) == 24576
+    # never below one block, and a whole number of them
+    assert chunk_size(10, 2048, there, block=8192) == 8192
+    for total in (1, 8191, 8193, 10**5, 3 * 10**6 + 7):
+        size = chunk_size(total, 300.0, there, block=1000)
+        assert size % 1000 == 0 and size >= 1000
+
+
+def test_a_spec_needs_a_scheduler_or_workers() -> None:
+    with pytest.raises(ConfigError, match="scheduler address or a number of workers"):
+        ClusterSpec()
+    with pytest.raises(ConfigError, match="--workers = 0"):
+        ClusterSpec(workers=0)
+    assert ClusterSpec(workers=1).describe() == "1 local worker"
+    assert ClusterSpec(scheduler="tcp://a:1").describe() == "scheduler tcp://a:1"
