@@ -1118,12 +1118,13 @@ def robust_histograms_figure(check: RobustCheck, *, title: str | None = None) ->
             value = mid if math.isfinite(mid) else centre
             width = (edges[-1] - edges[0]) / 12
             ax.bar([value], [counts[filled[0]]], width=width, color="C0", alpha=0.6)
-            ax.set_xlim(value - 6 * width, value + 6 * width)
+            # the bar at a quarter of the panel, its value right of it, inside the axes
+            ax.set_xlim(value - 3 * width, value + 9 * width)
             ax.text(
-                0.56,
+                0.97,
                 0.9,
                 f"all {int(counts[filled[0]])} drives: {short(value)}{unit}",
-                ha="left",
+                ha="right",
                 va="top",
                 transform=ax.transAxes,
                 fontsize="small",
@@ -1132,6 +1133,10 @@ def robust_histograms_figure(check: RobustCheck, *, title: str | None = None) ->
             continue
         ax.stairs(counts, edges, fill=True, color="C0", alpha=0.6)
         ax.stairs(counts, edges, color="C0", linewidth=1.0)
+        # small values (an overshoot of 1e-4 %) as a mantissa and a power of ten, so the
+        # tick labels do not run into each other
+        ax.ticklabel_format(axis="x", style="sci", scilimits=(-3, 4))
+        ax.set_ylim(0.0, 1.3 * float(counts.max()))  # room above the bars for the legend
         if math.isfinite(mid):
             ax.axvline(
                 mid, color="C3", linestyle="--", linewidth=1.0, label=f"median {short(mid)}{unit}"
