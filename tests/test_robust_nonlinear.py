@@ -46,7 +46,7 @@ from ehsd.report import plots
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "paper-physical-tolerances.toml"
 PHYSICAL = physical_preset("paper")
-#: The link ``tune --nonlinear`` finds on the nominal drive (the example's).
+#: The link ``tune --nonlinear`` finds on the nominal drive, rounded (the example's is not).
 LINK = ehsd.RealPD(k=6.95, T=0.0674)
 #: Wide tolerances: some drives overshoot, some travel back beyond 1 µm.
 WIDE = Tolerances({"m": 0.3, "beta_e": 0.4, "Q_N": 0.3, "b": 0.9})
