@@ -86,12 +86,12 @@ if __name__ == "__main__":
 def nonlinear_case() -> tuple[Any, tuple[Any, ...], dict[str, Any]]:
     """The nonlinear check: the example's physical drive and tolerances, its link."""
     import ehsd
-    from ehsd.config import requests
     from ehsd.config.document import load_config
+    from ehsd.config.sections import tolerances
 
     cfg = load_config(str(EXAMPLES / "paper-physical-tolerances.toml"))
-    tol = requests.need_tolerances(cfg, "bench_distributed")
-    assert cfg.physical is not None
+    tol = tolerances(cfg, physical=True)
+    assert cfg.physical is not None and tol is not None
     return ehsd.check_robust, (cfg.physical, cfg.link, tol), {"step": cfg.step}
 
 
@@ -114,8 +114,8 @@ def run(kind: str, mode: str, samples: int) -> dict[str, Any]:
     return out
 
 
-def _mb(n: float) -> str:
-    return f"{n / 2**20:.0f} MB"
+def _mb(n: float, sign: bool = False) -> str:
+    return f"{n / 2**20:+.0f} MB" if sign else f"{n / 2**20:.0f} MB"
 
 
 def main() -> None:
@@ -147,11 +147,11 @@ def main() -> None:
             print(f"check-robust, {kind}, {samples:.0e} samples:")
             print(
                 f"  in process : {here['seconds']:8.1f} s, client peak {_mb(here['client_peak'])}"
-                f" (+{_mb(here['client_added'])} during the check)"
+                f" ({_mb(here['client_added'], True)} during the check)"
             )
             print(
                 f"  2 workers  : {there['seconds']:8.1f} s, client peak "
-                f"{_mb(there['client_peak'])} (+{_mb(there['client_added'])}), workers' peaks "
+                f"{_mb(there['client_peak'])} ({_mb(there['client_added'], True)}), workers' peaks "
                 + ", ".join(_mb(w) for w in there["worker_peaks"])
             )
             print(

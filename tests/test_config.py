@@ -266,9 +266,9 @@ UNKNOWN = [
     ("[qualty]\n", "qualty: unknown section; did you mean 'quality'?"),
     ("[studdy]\n", "studdy: unknown section; did you mean 'study'?"),
     (
-        "[output]\n",
-        "output: unknown section; expected one of drive, link, input, quality, study, "
-        "criterion, tolerances, tune, costs",
+        "[report]\n",
+        "report: unknown section; expected one of drive, link, input, quality, study, "
+        "criterion, tolerances, tune, costs, compute",
     ),
     ("k_eb = 1\n", "k_eb: unknown top-level key; put it under [drive]"),
     (

@@ -296,7 +296,13 @@ EXAMPLES = sorted(EXAMPLES_DIR.glob("*.toml"))
 def test_the_examples_the_readme_uses_are_shipped() -> None:
     readme = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
     names = [p.name for p in EXAMPLES]
-    assert names == ["drive.toml", "feed-drive.toml", "paper-physical.toml", "paper.toml"]
+    assert names == [
+        "drive.toml",
+        "feed-drive.toml",
+        "paper-physical-tolerances.toml",
+        "paper-physical.toml",
+        "paper.toml",
+    ]
     for name in names:
         assert f"examples/{name}" in readme
 
