@@ -2,8 +2,8 @@
 
 The issue's case: the robustness of a design at 10⁷ Monte Carlo drives on the linear
 model, and 10⁵ on the nonlinear (physical) drive.  Each run is a fresh subprocess (the
-client), so its peak memory is its own: ``ru_maxrss`` of the client, and of each worker
-(read on the workers with ``Client.run`` before the cluster closes).  The time is the
+client), so its peak memory is its own: the high-water mark ``VmHWM`` of the client, and
+of each worker (read on the workers with ``Client.run`` before the cluster closes).  The time is the
 check's call alone, after a warm-up check of a few hundred drives in the same process
 (the kernels loaded from numba's cache, the workers started).  Both runs must give the
 same result bit for bit (the JSON form, the percentiles and the histograms are
@@ -47,6 +47,12 @@ def rss():
     with open("/proc/self/statm") as f:
         return int(f.read().split()[1]) * resource.getpagesize()
 
+def peak():
+    # the high-water mark of this process's own memory (ru_maxrss would start from the
+    # RSS of the process that started it: a worker's from its nanny's, the client's)
+    with open("/proc/self/status") as f:
+        return int(next(x for x in f if x.startswith("VmHWM:")).split()[1]) * 1024
+
 def case():
     if kind == "linear":
         tol = ehsd.Tolerances({"T_c": 0.2, "zeta_c": 0.3, "k_Qi": 0.1})
@@ -70,13 +76,12 @@ if __name__ == "__main__":
         t0 = time.perf_counter()
         result = check(*args, samples=samples, seed=1, runner=where, **kwargs)
         seconds = time.perf_counter() - t0
-        peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+        top = peak()
         workers = []
         if not where.in_process:
-            workers = sorted(where.client.run(
-                lambda: resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024).values())
+            workers = sorted(where.client.run(peak).values())
     print(json.dumps({
-        "seconds": seconds, "client_peak": peak, "client_added": peak - before,
+        "seconds": seconds, "client_peak": top, "client_added": top - before,
         "worker_peaks": workers, "digest": digest(result),
         "stable_fraction": result.stable_fraction,
     }))

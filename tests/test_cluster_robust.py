@@ -77,6 +77,32 @@ def test_the_cluster_gives_the_in_process_check(
     assert here.percentiles["settling_time"][0] < here.percentiles["settling_time"][-1]
 
 
+@pytest.mark.parametrize("size", [5000, 3 * 8192])
+def test_chunks_that_are_not_the_blocks_of_the_draw(
+    dask_cluster: ClusterSpec, size: int, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Chunks of 5000 drives (cut across the draw's blocks) or of three blocks: the same
+    check as in process, whose chunks are single blocks."""
+    from ehsd.design import robust
+
+    tol = Tolerances({"T_c": 0.3, "zeta_c": 0.5}, "normal")
+    here = check_robust(DRIVE, LINK, tol, samples=30_001, seed=2)
+    monkeypatch.setattr(robust, "chunk_size", lambda *args, **kwargs: size)
+    seen: list[tuple[int, int]] = []
+    with runner(dask_cluster) as where:
+        there = check_robust(
+            DRIVE,
+            LINK,
+            tol,
+            samples=30_001,
+            seed=2,
+            runner=where,
+            progress=lambda done, total: seen.append((done, total)),
+        )
+    assert len(seen) == -(-30_001 // size)
+    _same(here, there)
+
+
 def test_an_unstable_share_and_a_figure_with_no_values(dask_cluster: ClusterSpec) -> None:
     """A design that is unstable on part of the box: the counts of the stable drives and
     the figures of only those, on the cluster as in process."""
@@ -190,17 +216,28 @@ k_Qi = "±10 %"
 """
 
 _CLIENT = r"""
-import json, resource, sys, time
+import contextlib, io, json, resource, sys
 from ehsd.cli import main
 def rss():
     with open("/proc/self/statm") as f:
         return int(f.read().split()[1]) * resource.getpagesize()
-sys.argv = ["ehsd", "check-robust", sys.argv[1], "--samples", sys.argv[2], "--scheduler",
-            sys.argv[3], "--json", "--quiet"]
-import ehsd.cli.robust, ehsd.design._robust_cluster, distributed  # what the run will import
+def hwm():
+    # the peak of this process's own memory (ru_maxrss would start from the RSS of
+    # the process that started it, kept across the exec: pytest's, GB at the end of a run)
+    with open("/proc/self/status") as f:
+        line = next(x for x in f if x.startswith("VmHWM:"))
+    return int(line.split()[1]) * 1024
+config, samples, scheduler = sys.argv[1:4]
+def check(n):
+    return main(["check-robust", config, "--samples", n, "--scheduler", scheduler, "--json",
+                 "--quiet"])
+# a first check of a few drives: what a client loads once (modules, the connection's
+# machinery, the kernels the configuration's checks call) is not the check's memory
+with contextlib.redirect_stdout(io.StringIO()):
+    assert check("100") == 0
 before = rss()
-code = main()
-peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+code = check(samples)
+peak = hwm()
 print(json.dumps({"before": before, "peak": peak, "code": code}), file=sys.stderr)
 """
 
@@ -209,9 +246,9 @@ def test_the_client_memory_is_bounded_on_a_large_check(
     tmp_path: Path, dask_cluster: ClusterSpec
 ) -> None:
     """3·10⁵ drives on 2 workers: their figures (9 a drive, 22 MB) stay on the workers.
-    The client (this test's subprocess, connected to the session's scheduler) adds no
-    more than on a check of one chunk, within 4 MB: what it adds (about 17 MB here:
-    the connection, its threads) does not grow with the samples."""
+    The client (this test's subprocess, connected to the session's scheduler, measured
+    from after a first check of 100 drives) adds no more than on a check of one chunk,
+    within 4 MB, and less than 16 MB in all."""
     cfg = tmp_path / "drive.toml"
     cfg.write_text(_CONFIG)
     assert dask_cluster.scheduler is not None
@@ -231,12 +268,14 @@ def test_the_client_memory_is_bounded_on_a_large_check(
     figures = 300_000 * 9 * 8
     growth = added[300_000] - added[8192]
     assert growth < 4 * 2**20 < figures / 5, f"the client grew by {growth / 2**20:.1f} MiB"
-    assert added[300_000] < 40 * 2**20, f"client added {added[300_000] / 2**20:.1f} MiB"
+    assert added[300_000] < 16 * 2**20, f"client added {added[300_000] / 2**20:.1f} MiB"
 
 
 def test_ctrl_c_cancels_and_writes_nothing(tmp_path: Path) -> None:
-    """SIGINT to ``check-robust --workers 2 --plot``: exit 130 with one line, no plot
-    (nor a temporary file of it), and no worker process left running."""
+    """SIGINT to the process group of ``check-robust --workers 2 --plot`` (what Ctrl-C
+    on a terminal does: the workers get it too): exit 130 with the one line, no
+    traceback or log of the workers, no plot (nor a temporary file of it), and no worker
+    process left running."""
     cfg = tmp_path / "drive.toml"
     cfg.write_text(_CONFIG)
     plot = tmp_path / "robust.png"
@@ -258,14 +297,14 @@ def test_ctrl_c_cancels_and_writes_nothing(tmp_path: Path) -> None:
             children = _descendants(proc.pid)
         assert len(children) >= 2, "the local cluster did not start"
         time.sleep(4.0)  # the chunks are running
-        proc.send_signal(signal.SIGINT)
+        os.killpg(proc.pid, signal.SIGINT)  # as a terminal's Ctrl-C: the whole group
         _, err = proc.communicate(timeout=60)
     finally:
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
     assert proc.returncode == 130, err
-    assert err.strip().splitlines()[-1] == "ehsd: interrupted", err
-    assert "Traceback" not in err
+    lines = [x for x in err.strip().splitlines() if x != "ehsd: running on 2 local workers"]
+    assert lines == ["ehsd: interrupted"], err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["drive.toml"]
     time.sleep(1.0)
     alive = [pid for pid in children if _alive(pid)]

@@ -155,3 +155,89 @@ def test_a_spec_needs_a_scheduler_or_workers() -> None:
         ClusterSpec(workers=0)
     assert ClusterSpec(workers=1).describe() == "1 local worker"
     assert ClusterSpec(scheduler="tcp://a:1").describe() == "scheduler tcp://a:1"
+
+
+# ------------------------------------------------------------ what answers at the address
+
+
+@pytest.fixture
+def short_timeout(monkeypatch: pytest.MonkeyPatch) -> float:
+    from ehsd.compute import cluster
+
+    monkeypatch.setattr(cluster, "CONNECT_TIMEOUT", 2.0)
+    return 2.0
+
+
+def _free_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+@pytest.mark.parametrize("server", ["http", "junk"])
+def test_something_else_at_the_address_is_one_line_in_bounded_time(
+    short_timeout: float, server: str
+) -> None:
+    """A web server (accepts, never speaks Dask: the handshake would wait forever) or a
+    server that answers garbage (distributed reads a length of 3 EiB from it): one
+    ConfigError line within the timeout and the handshake's few seconds."""
+    import subprocess
+    import sys
+
+    port = _free_port()
+    code = {
+        "http": f"import http.server as h; h.test(h.SimpleHTTPRequestHandler, port={port}, "
+        "bind='127.0.0.1')",
+        "junk": "import socket\n"
+        f"s = socket.socket(); s.bind(('127.0.0.1', {port})); s.listen()\n"
+        "while True:\n"
+        "    c, _ = s.accept(); c.sendall(b'HTTP/1.1 400 Bad Request\\r\\n\\r\\n' * 64)\n",
+    }[server]
+    proc = subprocess.Popen(
+        [sys.executable, "-c", code], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+    )
+    try:
+        time.sleep(1.0)
+        start = time.monotonic()
+        with (
+            pytest.raises(ConfigError) as info,
+            runner(ClusterSpec(scheduler=f"tcp://127.0.0.1:{port}")),
+        ):
+            pass
+        took = time.monotonic() - start
+    finally:
+        proc.kill()
+        proc.wait()
+    message = str(info.value)
+    assert "\n" not in message
+    assert message.startswith(f"--scheduler = 'tcp://127.0.0.1:{port}': no Dask scheduler")
+    assert took < short_timeout + 5.0 + 3.0
+
+
+def test_a_scheduler_without_workers_is_one_line(short_timeout: float) -> None:
+    import logging
+
+    from distributed import LocalCluster
+
+    empty = LocalCluster(
+        n_workers=0, processes=False, dashboard_address=":0", silence_logs=logging.ERROR
+    )
+    try:
+        with (
+            pytest.raises(ConfigError, match="the scheduler has no workers"),
+            runner(
+                ClusterSpec(
+                    scheduler=empty.scheduler_address, source="drive.toml: compute.scheduler"
+                )
+            ),
+        ):
+            pass
+    finally:
+        empty.close()
+
+
+def test_the_error_names_where_the_cluster_was_asked_for() -> None:
+    with pytest.raises(ConfigError, match=r"^drive.toml: compute.workers = 0: expected"):
+        ClusterSpec(workers=0, source="drive.toml: compute.workers")

@@ -163,7 +163,12 @@ def test_the_parts_and_the_whole_sweep_are_the_same_figures(
         )
         gathered = ehsd.sweep(drive, "real-pd", AXES, {"T_in": 0.0}, runner=r)
     assert [(p.start, p.stop) for p in parts] == [(i, min(i + 6, 35)) for i in range(0, 35, 6)]
-    assert sorted(done) == [(min(6 * i, 35), 35) for i in range(1, 7)]
+    # designs done so far, a tick a chunk as the chunks finish (in any order: the short
+    # last chunk may finish before another)
+    counts = [n for n, _ in done]
+    assert {t for _, t in done} == {35} and counts == sorted(counts) and counts[-1] == 35
+    steps = np.diff([0, *counts])
+    assert sorted(steps) == sorted(min(i + 6, 35) - i for i in range(0, 35, 6))
     for mine, theirs in zip(local, parts, strict=True):
         for name in ("stable", "settling_time", "overshoot_percent", "codes"):
             a, b = getattr(mine, name), getattr(theirs, name)

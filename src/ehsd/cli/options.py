@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING, Annotated, Any, TypeVar
 
 import typer
 
+from ehsd.compute.cluster import MAX_WORKERS
 from ehsd.compute.metrics import LIMITS, OBJECTIVES
 from ehsd.config.document import Config, load_config, override
 from ehsd.errors import ConfigError
@@ -140,6 +141,7 @@ WorkersOpt = Annotated[
         "--workers",
         metavar="N",
         min=1,
+        max=MAX_WORKERS,
         help="Run on a local Dask cluster of N worker processes (default: [compute] workers; "
         "needs ehsd[distributed]).  Without --scheduler or --workers: in this process.",
         show_default=False,
@@ -215,14 +217,15 @@ def cluster_spec(config: Config, scheduler: str | None, workers: int | None) -> 
     settings = compute_settings(config)
     if scheduler is None and workers is None:
         scheduler, workers = settings.get("scheduler"), settings.get("workers")
-        flag = "[compute] scheduler" if scheduler is not None else "[compute] workers"
+        key = "scheduler" if scheduler is not None else "workers"
+        source = f"{config.source}: compute.{key}"
     else:
-        flag = "--scheduler" if scheduler is not None else "--workers"
+        source = "--scheduler" if scheduler is not None else "--workers"
     if scheduler is None and workers is None:
         return None
     if scheduler is not None and (not scheduler.strip() or any(c.isspace() for c in scheduler)):
         raise ConfigError(
-            f"{flag} = {scheduler!r}: expected a scheduler address, e.g. tcp://10.0.0.5:8786"
+            f"{source} = {scheduler!r}: expected a scheduler address, e.g. tcp://10.0.0.5:8786"
         )
-    need_dask(flag)
-    return ClusterSpec(scheduler=scheduler, workers=workers)
+    need_dask(source)
+    return ClusterSpec(scheduler=scheduler, workers=workers, source=source)

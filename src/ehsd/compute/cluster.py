@@ -26,8 +26,10 @@ import contextlib
 import logging
 import math
 import os
+import signal
+import threading
 from collections.abc import Callable, Iterable, Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, TypeVar
 
 from ehsd.errors import ConfigError
@@ -52,8 +54,14 @@ _INSTALL = "pip install 'ehsd[distributed]'"
 #: known (the chunk sizes of :func:`chunk_size`).
 CHUNK_BYTES = 256 * 2**20
 
-#: Seconds a client waits for a scheduler to answer before it gives up.
+#: Seconds a client waits for a scheduler to answer (and then for a first worker) before
+#: it gives up.
 CONNECT_TIMEOUT = 10.0
+
+#: Worker processes of a local cluster at most (``--workers``, ``[compute] workers``).
+MAX_WORKERS = 1024
+#: What a number of workers must be, as the error lines say it.
+WORKERS_EXPECTED = f"a whole number of worker processes from 1 to {MAX_WORKERS}"
 
 
 @dataclass(frozen=True)
@@ -72,25 +80,32 @@ class ClusterSpec:
 
     scheduler: str | None = None
     workers: int | None = None
+    #: Where the request was written (``--scheduler``, ``compute.workers``, ...), for the
+    #: error lines; by default the flag.
+    source: str | None = field(default=None, compare=False)
 
     def __post_init__(self) -> None:
         if self.scheduler is None and self.workers is None:
             raise ConfigError("a cluster needs a scheduler address or a number of workers")
         if self.workers is not None and (
-            isinstance(self.workers, bool) or not isinstance(self.workers, int) or self.workers < 1
+            isinstance(self.workers, bool)
+            or not isinstance(self.workers, int)
+            or not 1 <= self.workers <= MAX_WORKERS
         ):
-            raise ConfigError(f"--workers = {self.workers!r}: expected a whole number >= 1")
+            raise ConfigError(f"{self.flag} = {self.workers!r}: expected {WORKERS_EXPECTED}")
         if self.scheduler is not None and (
             not isinstance(self.scheduler, str) or not self.scheduler.strip()
         ):
             raise ConfigError(
-                f"--scheduler = {self.scheduler!r}: expected a scheduler address, "
+                f"{self.flag} = {self.scheduler!r}: expected a scheduler address, "
                 "e.g. tcp://10.0.0.5:8786"
             )
 
     @property
     def flag(self) -> str:
         """The flag (or setting) that asked for the cluster, as error lines name it."""
+        if self.source is not None:
+            return self.source
         return "--scheduler" if self.scheduler is not None else "--workers"
 
     def describe(self) -> str:
@@ -273,41 +288,126 @@ def runner(spec: ClusterSpec | None, *, quiet: bool = True) -> Iterator[Runner]:
         yield InProcess()
         return
     need_dask(spec.flag)
-    from distributed import Client, LocalCluster
-
     with contextlib.ExitStack() as stack:
-        if spec.scheduler is not None:
-            try:
-                client = Client(spec.scheduler, timeout=CONNECT_TIMEOUT)
-            except (OSError, TimeoutError, ValueError) as exc:
-                reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-                raise ConfigError(
-                    f"--scheduler = {spec.scheduler!r}: no Dask scheduler answered there "
-                    f"({reason}); expected the address a running scheduler prints, "
-                    "e.g. tcp://10.0.0.5:8786"
-                ) from None
-            stack.callback(client.close)
-        else:
-            cluster = LocalCluster(
-                n_workers=spec.workers,
-                threads_per_worker=1,
-                processes=True,
-                dashboard_address=":0",  # no fixed port: any free one (8787 may be taken)
-                silence_logs=logging.ERROR if quiet else logging.WARNING,
-                # one thread a worker: its kernels must not start threads of their own
-                env={"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"},
-            )
-            stack.callback(cluster.close)
-            client = Client(cluster)
-            stack.callback(client.close)
-        # every worker loads the kernels now, side by side (from numba's cache; a worker
-        # with none compiles them, as `ehsd warmup` does), not in its first chunk
-        client.run(_load_kernels)
-        yield DaskRunner(client)
+        try:
+            if spec.scheduler is not None:
+                client = _connect(spec)
+                stack.callback(client.close)
+            else:
+                cluster = _local_cluster(spec, quiet)
+                stack.callback(cluster.close)
+                from distributed import Client
+
+                client = Client(cluster)
+                stack.callback(client.close)
+            _check_workers(client, spec)
+            yield DaskRunner(client)
+        except BaseException:
+            # an interrupt or an error ends the run: the cluster's closing words (cancelled
+            # tasks, closed connections) are not the user's business
+            logging.getLogger("distributed").setLevel(logging.CRITICAL)
+            raise
 
 
-def _load_kernels() -> None:
-    """Load (or compile) the compiled kernels in this process (run on each worker)."""
+def _connect(spec: ClusterSpec) -> Any:
+    """A client of the scheduler at ``spec.scheduler``, within :data:`CONNECT_TIMEOUT`
+    (plus a few seconds for the handshake) whatever answers there."""
+    from distributed import Client
+
+    box: dict[str, Any] = {}
+
+    def connect() -> None:
+        try:
+            box["client"] = Client(spec.scheduler, timeout=CONNECT_TIMEOUT)
+        except BaseException as exc:  # reported on the caller's thread
+            box["error"] = exc
+
+    # a thread of its own: something that accepts the connection and never answers
+    # (a web server, the scheduler's dashboard port) would hold the handshake forever
+    thread = threading.Thread(target=connect, name="ehsd-connect", daemon=True)
+    thread.start()
+    thread.join(CONNECT_TIMEOUT + 5.0)
+    expected = "expected the address a running scheduler prints, e.g. tcp://10.0.0.5:8786"
+    if thread.is_alive():
+        raise ConfigError(
+            f"{spec.flag} = {spec.scheduler!r}: no Dask scheduler answered there within "
+            f"{CONNECT_TIMEOUT + 5.0:g} s; {expected}"
+        )
+    if "error" in box:
+        exc = box["error"]
+        reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise ConfigError(
+            f"{spec.flag} = {spec.scheduler!r}: no Dask scheduler answered there "
+            f"({type(exc).__name__}: {reason}); {expected}"
+        )
+    return box["client"]
+
+
+def _local_cluster(spec: ClusterSpec, quiet: bool) -> Any:
+    """A local cluster of ``spec.workers`` processes, one thread each.
+
+    The worker processes are started with SIGINT ignored (they inherit it): a Ctrl-C on
+    the terminal reaches the whole process group, and it is the client's to handle (it
+    cancels the chunks and shuts the workers down); a worker would only print a
+    traceback.  (A Ctrl-C in the second or two while they start is lost: press it again.)
+    """
+    from distributed import LocalCluster
+
+    main = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
+    try:
+        return LocalCluster(
+            n_workers=spec.workers,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=":0",  # no fixed port: any free one (8787 may be taken)
+            # the workers' warnings (tasks cancelled on Ctrl-C, ...) are not the user's
+            # business; their errors are, unless quiet
+            silence_logs=logging.CRITICAL if quiet else logging.ERROR,
+            # one thread a worker: its kernels must not start threads of their own
+            env={"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"},
+        )
+    finally:
+        if main:
+            signal.signal(signal.SIGINT, previous)
+
+
+def _check_workers(client: Any, spec: ClusterSpec) -> None:
+    """Wait for a first worker, and have every worker load the kernels now, side by
+    side (from numba's cache; a worker with none compiles them, as ``ehsd warmup``
+    does), not in its first chunk; a worker that cannot import ehsd, or has another
+    version of it, is one line."""
+    import ehsd
+
+    where = f"{spec.flag} = {spec.scheduler!r}" if spec.scheduler else spec.flag
+    try:
+        client.wait_for_workers(1, timeout=CONNECT_TIMEOUT)
+    except TimeoutError:
+        raise ConfigError(
+            f"{where}: the scheduler has no workers (none joined within "
+            f"{CONNECT_TIMEOUT:g} s); start some, e.g. dask worker {spec.scheduler}"
+        ) from None
+    try:
+        versions = client.run(_load_kernels)
+    except Exception as exc:  # a worker without ehsd: the error is its import's
+        reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise ConfigError(
+            f"{where}: a worker cannot run ehsd ({type(exc).__name__}: {reason}); install "
+            f"ehsd {ehsd.__version__} with its [distributed] extra where the workers run"
+        ) from None
+    other = sorted({v for v in versions.values() if v != ehsd.__version__})
+    if other:
+        raise ConfigError(
+            f"{where}: workers run ehsd {', '.join(other)}, this client {ehsd.__version__}; "
+            "install the same version on both"
+        )
+
+
+def _load_kernels() -> str:
+    """Load (or compile) the compiled kernels in this process (run on each worker); the
+    version of ehsd it runs."""
+    import ehsd
     from ehsd.compute._jit import compile_all
 
     compile_all()
+    return ehsd.__version__

@@ -629,6 +629,8 @@ def compute_settings(config: Config) -> dict[str, Any]:
     >>> compute_settings(config_from_dict({"compute": {"workers": 2}}))
     {'workers': 2}
     """
+    from ehsd.compute.cluster import MAX_WORKERS, WORKERS_EXPECTED
+
     reader = Reader(config.source)
     table = reader.section(config.raw, "compute")
     if table is None:
@@ -644,8 +646,8 @@ def compute_settings(config: Config) -> dict[str, Any]:
         out["scheduler"] = address
     if "workers" in table:
         n = table["workers"]
-        if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= 4096:
-            raise reader.invalid("compute.workers", n, "a whole number of worker processes >= 1")
+        if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= MAX_WORKERS:
+            raise reader.invalid("compute.workers", n, WORKERS_EXPECTED)
         out["workers"] = n
     if len(out) == 2:
         raise reader.error(
