@@ -241,3 +241,17 @@ def test_a_scheduler_without_workers_is_one_line(short_timeout: float) -> None:
 def test_the_error_names_where_the_cluster_was_asked_for() -> None:
     with pytest.raises(ConfigError, match=r"^drive.toml: compute.workers = 0: expected"):
         ClusterSpec(workers=0, source="drive.toml: compute.workers")
+
+
+def test_workers_of_another_version_are_one_line(
+    dask_cluster: ClusterSpec, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The client's version against the workers' (each reads its own installation)."""
+    from ehsd.compute import cluster
+
+    monkeypatch.setattr(cluster, "_version", lambda: "9.9.9")
+    with (
+        pytest.raises(ConfigError, match=r"workers run ehsd \S+, this client 9\.9\.9"),
+        runner(dask_cluster),
+    ):
+        pass

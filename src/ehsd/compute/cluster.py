@@ -377,8 +377,7 @@ def _check_workers(client: Any, spec: ClusterSpec) -> None:
     side (from numba's cache; a worker with none compiles them, as ``ehsd warmup``
     does), not in its first chunk; a worker that cannot import ehsd, or has another
     version of it, is one line."""
-    import ehsd
-
+    mine = _version()
     where = f"{spec.flag} = {spec.scheduler!r}" if spec.scheduler else spec.flag
     try:
         client.wait_for_workers(1, timeout=CONNECT_TIMEOUT)
@@ -393,12 +392,12 @@ def _check_workers(client: Any, spec: ClusterSpec) -> None:
         reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         raise ConfigError(
             f"{where}: a worker cannot run ehsd ({type(exc).__name__}: {reason}); install "
-            f"ehsd {ehsd.__version__} with its [distributed] extra where the workers run"
+            f"ehsd {mine} with its [distributed] extra where the workers run"
         ) from None
-    other = sorted({v for v in versions.values() if v != ehsd.__version__})
+    other = sorted({v for v in versions.values() if v != mine})
     if other:
         raise ConfigError(
-            f"{where}: workers run ehsd {', '.join(other)}, this client {ehsd.__version__}; "
+            f"{where}: workers run ehsd {', '.join(other)}, this client {mine}; "
             "install the same version on both"
         )
 
@@ -406,8 +405,18 @@ def _check_workers(client: Any, spec: ClusterSpec) -> None:
 def _load_kernels() -> str:
     """Load (or compile) the compiled kernels in this process (run on each worker); the
     version of ehsd it runs."""
-    import ehsd
     from ehsd.compute._jit import compile_all
 
     compile_all()
-    return ehsd.__version__
+    return _version()
+
+
+def _version() -> str:
+    """The installed version of ehsd (its package's metadata; ``unknown`` when it runs
+    from a source tree that is not installed)."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("ehsd")
+    except PackageNotFoundError:
+        return "unknown"
