@@ -334,3 +334,40 @@ def test_no_scheduler_at_the_address_is_one_line_and_status_2(
     assert time.perf_counter() - began < 15
     assert_usage_error(status, out, err, "--scheduler = 'tcp://127.0.0.1:1'", "no Dask scheduler")
     assert sorted(p.name for p in files.iterdir()) == []
+
+
+def test_a_worker_killed_mid_sweep_changes_nothing() -> None:
+    """One of two workers killed once the first chunk is done: the chunks it ran or held
+    are run again, and every part (codes, figures) is the in-process one."""
+    import signal
+
+    drive = ehsd.preset("paper")
+    axes = {"k": np.linspace(1.0, 6.0, 40), "T": np.linspace(0.0, 0.1, 40)}
+    here = list(sweep_parts(drive, "real-pd", axes, {"T_in": 0.0}, reduce=GridPart.of, chunk=100))
+    killed: list[int] = []
+    with runner(ClusterSpec(workers=2)) as r:
+        pids = sorted(r.client.run(os.getpid).values())  # type: ignore[attr-defined]
+
+        def kill_once(done: int, total: int) -> None:
+            if not killed:
+                os.kill(pids[0], signal.SIGKILL)
+                killed.append(pids[0])
+
+        there = list(
+            sweep_parts(
+                drive,
+                "real-pd",
+                axes,
+                {"T_in": 0.0},
+                reduce=GridPart.of,
+                runner=r,
+                chunk=100,
+                progress=kill_once,
+            )
+        )
+    assert killed and len(there) == len(here) == 16
+    for mine, theirs in zip(here, there, strict=True):
+        assert (mine.start, mine.stop) == (theirs.start, theirs.stop)
+        for name in ("stable", "settling_time", "overshoot_percent", "codes"):
+            a, b = getattr(mine, name), getattr(theirs, name)
+            assert a.dtype == b.dtype and np.array_equal(a, b, equal_nan=a.dtype.kind == "f")
