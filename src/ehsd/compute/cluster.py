@@ -186,9 +186,12 @@ class DaskRunner(Runner):
 
     def __init__(self, client: Any) -> None:
         self.client = client
-        info = client.scheduler_info(n_workers=-1)
+        self.slots = max(1, sum(int(n) for n in client.nthreads().values()))
+        try:  # every worker's (a distributed without the n_workers keyword gives them all)
+            info = client.scheduler_info(n_workers=-1)
+        except TypeError:
+            info = client.scheduler_info()
         workers = info.get("workers", {}).values()
-        self.slots = max(1, sum(int(w.get("nthreads", 1)) for w in workers))
         self.window = 4 * self.slots
         per_thread = [
             int(w["memory_limit"]) // max(1, int(w.get("nthreads", 1)))
