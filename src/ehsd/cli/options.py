@@ -31,6 +31,7 @@ __all__ = [
     "ForceOpt",
     "JsonOpt",
     "KOpt",
+    "NoCurrentLimitOpt",
     "ObjectiveOpt",
     "QuietOpt",
     "ReversalOpt",
@@ -43,6 +44,8 @@ __all__ = [
     "WorkersOpt",
     "cluster_spec",
     "configure",
+    "only_with_nonlinear",
+    "time_flag",
     "with_limits",
 ]
 
@@ -148,6 +151,14 @@ WorkersOpt = Annotated[
     ),
 ]
 
+NoCurrentLimitOpt = Annotated[
+    bool,
+    typer.Option(
+        "--no-current-limit",
+        help="With --nonlinear: lift the current limit I_max (the linear study's block).",
+    ),
+]
+
 #: The metavar of a limit's flag, by the unit of its figure ("" for a count).
 _METAVARS = {"%": "PERCENT", "deg": "DEG", "dB": "DB", "": "N"}
 
@@ -229,3 +240,28 @@ def cluster_spec(config: Config, scheduler: str | None, workers: int | None) -> 
         )
     need_dask(source)
     return ClusterSpec(scheduler=scheduler, workers=workers, source=source)
+
+
+def time_flag(flag: str, value: str | None) -> float | None:
+    """A time flag in seconds (> 0), or None if not given."""
+    if value is None:
+        return None
+    from ehsd.config.units import to_si
+    from ehsd.errors import ParameterError, UnitError
+
+    try:
+        t = to_si(flag, value, "s")
+    except UnitError as exc:
+        raise ConfigError(str(exc)) from None
+    if not t > 0:
+        raise ConfigError(str(ParameterError(flag, value, "a time > 0, e.g. '5 s'")))
+    return t
+
+
+def only_with_nonlinear(nonlinear: bool, no_current_limit: bool, t_end: str | None) -> None:
+    """The one-line error for ``--no-current-limit`` or ``--t-end`` without ``--nonlinear``."""
+    if nonlinear:
+        return
+    for given, flag in ((no_current_limit or None, "--no-current-limit"), (t_end, "--t-end")):
+        if given is not None:
+            raise ConfigError(f"{flag} applies only with --nonlinear")

@@ -14,6 +14,7 @@ from ehsd.cli.options import (
     BandOpt,
     JsonOpt,
     KOpt,
+    NoCurrentLimitOpt,
     QuietOpt,
     ReversalOpt,
     SchedulerOpt,
@@ -24,6 +25,8 @@ from ehsd.cli.options import (
     WorkersOpt,
     cluster_spec,
     configure,
+    only_with_nonlinear,
+    time_flag,
     with_limits,
 )
 from ehsd.cli.output import console, note, print_json, progress_bar
@@ -34,9 +37,8 @@ from ehsd.config import requests
 from ehsd.config.document import Config
 from ehsd.config.sections import tolerances as read_tolerances
 from ehsd.config.sections import tune_settings
-from ehsd.config.units import to_si
 from ehsd.design.robust import NONLINEAR_FIGURES, PERCENTILES
-from ehsd.errors import ConfigError, ParameterError, UnitError
+from ehsd.errors import ConfigError
 from ehsd.model.physical import PhysicalDrive
 from ehsd.report.files import check_output_path
 from ehsd.report.text import fmt, link_label
@@ -77,24 +79,13 @@ def _print(
     tolerances: ehsd.Tolerances,
     constraints: ehsd.Constraints,
 ) -> None:
-    from rich import box
-    from rich.table import Table
-
     out = console()
     out.print(f"link: {link_label(cfg.link)}; drive: {cfg.source}")
-    scatter = ", ".join(f"{n} ±{fmt(100 * w, 4)} %" for n, w in tolerances.relative.items())
-    out.print(f"tolerances ({tolerances.distribution}): {scatter}; {check.samples} drives")
-    table = Table(
-        title="Percentiles over the stable drives", title_justify="left", box=box.SIMPLE_HEAD
-    )
-    table.add_column("figure")
-    table.add_column("unit")
-    for level in PERCENTILES:
-        table.add_column(f"p{level:g}", justify="right")
-    for name, values in check.percentiles.items():
-        m = METRIC[name]
-        table.add_row(m.heading(cfg.band), m.display_unit, *(fmt(v, 4) for v in values))
-    out.print(table)
+    rows = [
+        (METRIC[n].heading(cfg.band), METRIC[n].display_unit, values)
+        for n, values in check.percentiles.items()
+    ]
+    _print_percentiles(check, tolerances, "stable", rows)
     v = check.violations
     out.print(f"stable: {fmt(100 * check.stable_fraction, 4)} % of the drives")
     parts = []
@@ -108,6 +99,32 @@ def _print(
     out.print(f"violating: {'; '.join(parts)} (unstable drives count as violating)")
 
 
+def _print_percentiles(
+    check: ehsd.RobustCheck,
+    tolerances: ehsd.Tolerances,
+    over: str,
+    rows: list[tuple[str, str, list[float]]],
+) -> None:
+    """The tolerances' line and the table of percentiles (heading, unit, values) over the
+    ``over`` drives."""
+    from rich import box
+    from rich.table import Table
+
+    out = console()
+    scatter = ", ".join(f"{n} ±{fmt(100 * w, 4)} %" for n, w in tolerances.relative.items())
+    out.print(f"tolerances ({tolerances.distribution}): {scatter}; {check.samples} drives")
+    table = Table(
+        title=f"Percentiles over the {over} drives", title_justify="left", box=box.SIMPLE_HEAD
+    )
+    table.add_column("figure")
+    table.add_column("unit")
+    for level in PERCENTILES:
+        table.add_column(f"p{level:g}", justify="right")
+    for heading, unit, values in rows:
+        table.add_row(heading, unit, *(fmt(v, 4) for v in values))
+    out.print(table)
+
+
 def _print_nonlinear(
     cfg: Config,
     check: ehsd.RobustCheck,
@@ -116,8 +133,6 @@ def _print_nonlinear(
     *,
     limit_current: bool,
 ) -> None:
-    from rich import box
-    from rich.table import Table
 
     physical = cfg.physical
     assert physical is not None
@@ -128,21 +143,11 @@ def _print_nonlinear(
         f"input: step ΔU = {fmt(cfg.step)} V (Δy = {fmt(cfg.step / float(physical.k_fb))} m); "
         f"band ±{fmt(100 * cfg.band)} %; current limit {limit}"
     )
-    scatter = ", ".join(f"{n} ±{fmt(100 * w, 4)} %" for n, w in tolerances.relative.items())
-    out.print(f"tolerances ({tolerances.distribution}): {scatter}; {check.samples} drives")
-    table = Table(
-        title="Percentiles over the settled drives", title_justify="left", box=box.SIMPLE_HEAD
-    )
-    table.add_column("figure")
-    table.add_column("unit")
-    for level in PERCENTILES:
-        table.add_column(f"p{level:g}", justify="right")
+    rows = []
     for name, values in check.percentiles.items():
         shown = NONLINEAR_FIGURES[name]
-        table.add_row(
-            shown.heading(cfg.band), shown.unit, *(fmt(shown.scale * v, 4) for v in values)
-        )
-    out.print(table)
+        rows.append((shown.heading(cfg.band), shown.unit, [shown.scale * v for v in values]))
+    _print_percentiles(check, tolerances, "settled", rows)
     events = check.events
     out.print(
         f"settled: {fmt(100 * check.stable_fraction, 4)} % of the drives; a chamber "
@@ -160,19 +165,6 @@ def _print_nonlinear(
             text = f"{metric.label} {metric.limit.broken} {metric.limit.text(value)}"
         parts.append(f"{text}: {fmt(100 * v[key], 4)} %")
     out.print(f"violating: {'; '.join(parts)} (unsettled drives count as violating)")
-
-
-def _span(t_end: str | None) -> float | None:
-    """``--t-end`` in seconds (> 0), or None."""
-    if t_end is None:
-        return None
-    try:
-        span = to_si("--t-end", t_end, "s")
-    except UnitError as exc:
-        raise ConfigError(str(exc)) from None
-    if not span > 0:
-        raise ConfigError(str(ParameterError("--t-end", t_end, "a time > 0, e.g. '20 s'")))
-    return span
 
 
 def _physical_tolerances(cfg: Config) -> ehsd.Tolerances:
@@ -212,13 +204,7 @@ def check_robust(
             "(m, beta_e, Q_N, b, ...); needs the physical sections in CONFIG.",
         ),
     ] = False,
-    no_current_limit: Annotated[
-        bool,
-        typer.Option(
-            "--no-current-limit",
-            help="With --nonlinear: lift the current limit I_max (the linear study's block).",
-        ),
-    ] = False,
+    no_current_limit: NoCurrentLimitOpt = False,
     t_end: Annotated[
         str | None,
         typer.Option(
@@ -263,13 +249,10 @@ def check_robust(
     from ehsd.report.plots import FIGURE_FORMATS
 
     requests.check_samples("--samples", samples)
-    if not nonlinear:
-        for given, flag in ((no_current_limit or None, "--no-current-limit"), (t_end, "--t-end")):
-            if given is not None:
-                raise ConfigError(f"{flag} applies only with --nonlinear")
+    only_with_nonlinear(nonlinear, no_current_limit, t_end)
     if plot is not None:
         check_output_path(plot, what="--plot", suffixes=FIGURE_FORMATS)
-    span = _span(t_end)
+    span = time_flag("--t-end", t_end)
     cfg = configure(config, k=k, T=T, T_in=T_in, step=step, band=band, reversal_tol=reversal_tol)
     drive: ehsd.DriveParameters | PhysicalDrive = cfg.drive
     if nonlinear:

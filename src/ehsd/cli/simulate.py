@@ -20,6 +20,7 @@ from ehsd.cli.options import (
     DiscretisationOpt,
     JsonOpt,
     KOpt,
+    NoCurrentLimitOpt,
     QuietOpt,
     ReversalOpt,
     SampleTimeOpt,
@@ -27,6 +28,8 @@ from ehsd.cli.options import (
     TinOpt,
     TOpt,
     configure,
+    only_with_nonlinear,
+    time_flag,
 )
 from ehsd.cli.output import console, note, print_json
 from ehsd.compute.metrics import METRIC, in_view
@@ -34,8 +37,7 @@ from ehsd.compute.quality import MAX_INTERVALS
 from ehsd.compute.reversal import Relative, ReversalTol, tolerance_text
 from ehsd.config import requests
 from ehsd.config.document import Config
-from ehsd.config.units import to_si
-from ehsd.errors import ConfigError, ParameterError, UnitError
+from ehsd.errors import ConfigError, ParameterError
 from ehsd.report.files import atomic_write, check_output_path
 from ehsd.report.text import fmt, link_label
 
@@ -389,19 +391,6 @@ def _load_text(load: Mapping[str, Any] | None) -> str:
     )
 
 
-def _time_flag(flag: str, value: str | None) -> float | None:
-    """A time flag in seconds (> 0), or None if not given."""
-    if value is None:
-        return None
-    try:
-        t = to_si(flag, value, "s")
-    except UnitError as exc:
-        raise ConfigError(str(exc)) from None
-    if not t > 0:
-        raise ConfigError(str(ParameterError(flag, value, "a time > 0, e.g. '5 s'")))
-    return t
-
-
 def _physical_config(path: str | None, cfg: Config) -> Config:
     """The configuration with a physical drive: without CONFIG the physical preset (the
     paper's drive described physically, as ``ehsd derive``), else CONFIG's own."""
@@ -525,7 +514,7 @@ def _simulate_nonlinear(
     output: str | None,
 ) -> None:
     cfg = _physical_config(path, cfg)
-    span = _time_flag("--t-end", t_end)
+    span = time_flag("--t-end", t_end)
     limit_current = not no_current_limit
     figures, response = _run_nonlinear(
         cfg,
@@ -594,13 +583,7 @@ def simulate(
             "CONFIG: the physical preset paper).",
         ),
     ] = False,
-    no_current_limit: Annotated[
-        bool,
-        typer.Option(
-            "--no-current-limit",
-            help="With --nonlinear: lift the current limit I_max (the linear study's block).",
-        ),
-    ] = False,
+    no_current_limit: NoCurrentLimitOpt = False,
     t_end: Annotated[
         str | None,
         typer.Option(
@@ -649,11 +632,8 @@ def simulate(
     """
     from ehsd.report.plots import FIGURE_FORMATS
 
-    if not nonlinear:
-        for given, flag in ((no_current_limit or None, "--no-current-limit"), (t_end, "--t-end")):
-            if given is not None:
-                raise ConfigError(f"{flag} applies only with --nonlinear")
-    elif ramp is not None:
+    only_with_nonlinear(nonlinear, no_current_limit, t_end)
+    if nonlinear and ramp is not None:
         raise ConfigError("--ramp applies only without --nonlinear (a linear figure)")
     if plot is not None:
         check_output_path(plot, what="--plot", suffixes=FIGURE_FORMATS)
