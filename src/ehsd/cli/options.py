@@ -234,12 +234,9 @@ def cluster_spec(config: Config, scheduler: str | None, workers: int | None) -> 
         source = "--scheduler" if scheduler is not None else "--workers"
     if scheduler is None and workers is None:
         return None
-    if scheduler is not None and (not scheduler.strip() or any(c.isspace() for c in scheduler)):
-        raise ConfigError(
-            f"{source} = {scheduler!r}: expected a scheduler address, e.g. tcp://10.0.0.5:8786"
-        )
+    spec = ClusterSpec(scheduler=scheduler, workers=workers, source=source)  # checks them
     need_dask(source)
-    return ClusterSpec(scheduler=scheduler, workers=workers, source=source)
+    return spec
 
 
 def time_flag(flag: str, value: str | None) -> float | None:

@@ -94,7 +94,9 @@ class ClusterSpec:
         ):
             raise ConfigError(f"{self.flag} = {self.workers!r}: expected {WORKERS_EXPECTED}")
         if self.scheduler is not None and (
-            not isinstance(self.scheduler, str) or not self.scheduler.strip()
+            not isinstance(self.scheduler, str)
+            or not self.scheduler.strip()
+            or any(c.isspace() for c in self.scheduler)
         ):
             raise ConfigError(
                 f"{self.flag} = {self.scheduler!r}: expected a scheduler address, "
