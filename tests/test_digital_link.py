@@ -145,6 +145,9 @@ def test_the_study_has_the_sampling_section(tmp_path: Path) -> None:
     path = write_study(r, tmp_path / "study")
     html = (path / "report.html").read_text(encoding="utf-8")
     assert 'id="sampling"' in html and "The digital link: its sample time" in html
+    # both limits: within 5 % of the settling time, and stable at all (issue 22)
+    assert "the largest stable sample time" in html
+    assert summary["stable_limit"] > summary["threshold"] > 0
     assert "what it costs" in html and "static stiffness [N/µm]" in html
     assert (path / "data" / "sampling_T_s.csv").is_file()
     assert (path / "figures" / "sampling_T_s.png").is_file()
