@@ -111,7 +111,10 @@ def _print(config: ehsd.Config, record: Mapping[str, Any]) -> None:
 
         s = record["sampling"]
         built = Sampling(s["sample_time"], s["discretisation"], s["delay"]).describe()
-        out.print(f"the link as built: {built} (the poles below: the continuous loop's)")
+        out.print(
+            f"the link as built: {built} (the figures and the poles in z: the sampled "
+            "loop's; the poles in s: the continuous loop's)"
+        )
     out.print(
         f"drive: {config.source}; D_EHSD = {fmt(drive['D_EHSD'])} 1/s, "
         f"k_yu = {fmt(drive['k_yu'])} m/V, T_min = {fmt(drive['T_min'])} s"
@@ -120,7 +123,12 @@ def _print(config: ehsd.Config, record: Mapping[str, Any]) -> None:
         f"input: step ΔU = {fmt(config.step)} V; band ±{fmt(100 * config.band)} %, "
         f"reversal tolerance {tolerance_text(config.reversal_tol)}"
     )
-    if not record["stable"]:
+    if not record["stable"] and "sampled_poles" in record:
+        from ehsd.cli.digital import unstable_text
+
+        for line in unstable_text(config, record):
+            out.print(line)
+    elif not record["stable"]:
         unstable = sum(1 for re_, _ in record["poles"] if re_ >= 0)
         out.print(
             f"unstable: {unstable} closed-loop pole(s) in the right half-plane; "
@@ -156,15 +164,21 @@ def _print(config: ehsd.Config, record: Mapping[str, Any]) -> None:
                 f"({fmt(max(re_all), 4)} 1/s) for the internal grid "
                 f"(over {MAX_INTERVALS} sample intervals)"
             )
+    if "sampled_poles" in record:
+        from ehsd.cli.digital import print_sampled_poles
+
+        print_sampled_poles(out, record)
+    continuous = all(re_ < 0 for re_, _ in record["poles"]) if "sampling" in record else None
     poles = Table(title="Closed-loop poles", title_justify="left")
     headers = ["#", "re [1/s]", "im [rad/s]", "ωn [rad/s]", "ζ"]
-    for header in headers if record["stable"] else [*headers, ""]:
+    marked = not (record["stable"] if continuous is None else continuous)
+    for header in [*headers, ""] if marked else headers:
         poles.add_column(header, justify="right")
     for i, ((re_, im), wn, zeta) in enumerate(
         zip(record["poles"], record["natural_frequency"], record["damping"], strict=True), 1
     ):
         cells = [str(i), fmt(re_), fmt(im), fmt(wn), fmt(zeta, 4)]
-        if not record["stable"]:
+        if marked:
             cells.append("unstable" if re_ >= 0 else "")
         poles.add_row(*cells)
     out.print(poles)
@@ -628,7 +642,8 @@ def simulate(
     With --sample-time (or [link] sample_time) the link is a digital controller: the
     error sampled every T_s, the link's law discretised (--discretisation), its output
     held, optionally one sample of computation delay (--delay); the figures are those of
-    the exactly simulated sampled-data loop, the poles the continuous loop's.
+    the exactly simulated sampled-data loop, its verdict and poles in z those of its
+    transition matrix (followed by the continuous loop's poles in s).
     """
     from ehsd.report.plots import FIGURE_FORMATS
 
@@ -666,7 +681,10 @@ def simulate(
     )
     record = _record(cfg, quality, ehsd.poles(cfg.drive, cfg.link))
     if digital is not None:
+        from ehsd.cli.digital import sampled_record
+
         record["sampling"] = digital.to_dict()
+        record.update(sampled_record(cfg, digital))
     if plot is not None:
         from ehsd.report.plots import save_figure, step_figure
 

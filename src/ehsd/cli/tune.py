@@ -245,9 +245,11 @@ def _print(
         for n in at_end
         if result.bounds[n][0] == 0.0 and 2 * float(getattr(link, n)) < result.bounds[n][1]
     ]
-    if physical:
+    # at 0 because every value > 0 leaves the sampled loop unstable: the discretisation's limit
+    limited = _discretisation_limits(cfg, result, physical)
+    if at_zero := [n for n in physical if n not in limited]:
         out.print(
-            f"at its physical limit: {', '.join(f'{n} = 0' for n in physical)} "
+            f"at its physical limit: {', '.join(f'{n} = 0' for n in at_zero)} "
             "(it cannot be negative: the optimum asks for none of it)"
         )
     if widen := [n for n in at_end if n not in physical]:
@@ -265,6 +267,22 @@ def _print(
     out.print(
         f"search: {result.evaluations} designs scored in {fmt(result.seconds, 3)} s (seed {seed})"
     )
+
+
+def _discretisation_limits(
+    cfg: ehsd.Config, result: ehsd.TuneResult, names: list[str]
+) -> list[str]:
+    """Those of ``names`` (at 0, the bottom of their range) that no value > 0 can take on the
+    sampled loop, each said in a line (:func:`ehsd.cli.digital.discretisation_limited`)."""
+    if result.sampling is None or not names:
+        return []
+    from ehsd.cli.digital import discretisation_limited, discretisation_text
+
+    link, sampling = result.link, result.sampling
+    limited = discretisation_limited(cfg.drive, link, sampling, names, result.bounds)
+    if limited:
+        console().print(discretisation_text(link, sampling, limited, result.bounds))
+    return limited
 
 
 def _print_nonlinear(cfg: ehsd.Config, result: NonlinearTuneResult, seed: int) -> None:
