@@ -43,6 +43,7 @@ from ehsd.model.links import LINK_TYPES, Link, NoLink, RealPD, make_link
 from ehsd.model.parameters import DRIVE_UNITS, DriveParameters
 from ehsd.model.physical import PHYSICAL_KEYS, PHYSICAL_SECTIONS, PhysicalDrive, derive
 from ehsd.model.transfer import poles
+from ehsd.serve.quantities import display_units
 
 __all__ = ["MAX_BODY", "MAX_MAP", "RequestError", "Session"]
 
@@ -64,18 +65,27 @@ MARGIN_POINTS = 400
 class RequestError(EhsdError, ValueError):
     """A request that cannot be computed as sent (HTTP 4xx), with one line saying why."""
 
-    def __init__(self, message: str, status: int = 400) -> None:
+    def __init__(self, message: str, status: int = 400, *, key: str | None = None) -> None:
         super().__init__(message)
         self.status = status
+        #: The field of the request the error is about (``link.k``), for the page to mark.
+        self.key = key
 
 
 def _number(key: str, value: object, *, low: float = -math.inf, high: float = math.inf) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise RequestError(f"{key} = {value!r}: expected a number")
+        raise RequestError(f"{key} = {value!r}: expected a number", key=key)
     v = float(value)
     if not math.isfinite(v) or not (low <= v <= high):
-        raise RequestError(f"{key} = {value!r}: expected a finite number in [{low:g}, {high:g}]")
+        raise RequestError(
+            f"{key} = {value!r}: expected a finite number in [{low:g}, {high:g}]", key=key
+        )
     return v
+
+
+def _field(group: str, exc: ParameterError) -> str:
+    """The request's key of a record's error (``k`` of the link: ``link.k``)."""
+    return exc.key if exc.key.startswith(f"{group}.") else f"{group}.{exc.key}"
 
 
 def _table(key: str, value: object) -> Mapping[str, Any]:
@@ -142,7 +152,7 @@ class Session:
                 physical = physical.replace(**phys_changes) if phys_changes else physical
                 derived = derive(physical).drive
             except ParameterError as exc:
-                raise RequestError(f"physical.{exc}") from None
+                raise RequestError(f"physical.{exc}", key=_field("physical", exc)) from None
         else:
             derived = cfg.drive
         changes = {}
@@ -153,7 +163,7 @@ class Session:
         try:
             drive = derived.replace(**changes) if changes else derived
         except ParameterError as exc:
-            raise RequestError(f"drive.{exc}") from None
+            raise RequestError(f"drive.{exc}", key=_field("drive", exc)) from None
         link = cfg.link
         if "link" in b:
             link_in = dict(_table("link", b.get("link")))
@@ -165,10 +175,10 @@ class Session:
                 link = make_link(kind, **params)
                 link.drive_for(drive)  # a correction that needs what the drive lacks
             except ParameterError as exc:
-                raise RequestError(str(exc)) from None
+                raise RequestError(str(exc), key=_field("link", exc)) from None
         step = _number("step", b.get("step", cfg.step), low=-1e4, high=1e4)
         if step == 0:
-            raise RequestError("step = 0: expected a voltage != 0")
+            raise RequestError("step = 0: expected a voltage != 0", key="step")
         band = _number("band", b.get("band", cfg.band), low=1e-4, high=0.5)
         tol_default = cfg.reversal_tol if isinstance(cfg.reversal_tol, float) else 1e-6
         reversal = _number("reversal_tol", b.get("reversal_tol", tol_default), low=1e-9, high=1.0)
@@ -184,7 +194,7 @@ class Session:
         try:
             constraints = Constraints.from_limits(limits)
         except ParameterError as exc:
-            raise RequestError(f"constraints.{exc}") from None
+            raise RequestError(f"constraints.{exc}", key=_field("constraints", exc)) from None
         nonlinear = b.get("nonlinear", False)
         if not isinstance(nonlinear, bool):
             raise RequestError(f"nonlinear = {nonlinear!r}: expected true or false")
@@ -263,6 +273,7 @@ class Session:
             "reversal_tol": cfg.reversal_tol if isinstance(cfg.reversal_tol, float) else 1e-6,
             "constraints": Constraints().to_dict(),
             "physical": cfg.physical is not None,
+            "units": display_units(cfg),
             "physical_parameters": None
             if cfg.physical is None
             else {

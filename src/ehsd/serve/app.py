@@ -26,8 +26,9 @@ from starlette.responses import FileResponse, JSONResponse, Response
 from starlette.routing import Route
 
 from ehsd.config.document import Config
-from ehsd.errors import EhsdError
+from ehsd.errors import EhsdError, ParameterError
 from ehsd.serve.api import MAX_BODY, RequestError, Session
+from ehsd.serve.quantities import quantity
 
 __all__ = ["CSP", "create_app", "plotly_js"]
 
@@ -69,8 +70,12 @@ def _json(data: Any, status: int = 200) -> JSONResponse:
     return JSONResponse(clean(data), status_code=status, headers=_HEADERS)
 
 
-def _error(message: str, status: int = 400) -> JSONResponse:
-    return _json({"error": " ".join(str(message).split())}, status)
+def _error(message: str, status: int = 400, key: str | None = None) -> JSONResponse:
+    """``{"error": "one line"}``, with ``"key"``: the field it is about, when known."""
+    body = {"error": " ".join(str(message).split())}
+    if key is not None:
+        body["key"] = key
+    return _json(body, status)
 
 
 def create_app(config: Config | None = None) -> Starlette:
@@ -115,7 +120,9 @@ def create_app(config: Config | None = None) -> Starlette:
 
                 return _json(await run_in_threadpool(run))
             except RequestError as exc:
-                return _error(str(exc), exc.status)
+                return _error(str(exc), exc.status, exc.key)
+            except ParameterError as exc:
+                return _error(str(exc), 400, exc.key)
             except EhsdError as exc:
                 return _error(str(exc), 400)
 
@@ -161,6 +168,11 @@ def create_app(config: Config | None = None) -> Starlette:
         Route(
             "/api/export", endpoint(lambda b: session.export(session.parse(b))), methods=["POST"]
         ),
+        Route(
+            "/api/quantity",
+            endpoint(lambda b: quantity(_only(b, _QUANTITY_KEYS))),
+            methods=["POST"],
+        ),
     ]
     app = Starlette(routes=routes)
 
@@ -177,6 +189,7 @@ def create_app(config: Config | None = None) -> Starlette:
 
 _STATIC_FILES = ("app.js", "app.css")
 _MAP_KEYS = ("drive", "physical", "step", "band", "reversal_tol", "T_in", "map_k", "map_T")
+_QUANTITY_KEYS = ("key", "value", "kind")
 _CHOOSE_KEYS = ("drive", "physical", "step", "band", "reversal_tol", "constraints", "kinds")
 
 

@@ -68,12 +68,78 @@
     s.classList.toggle("error", !!isError);
   }
 
+  /* ---------- fields with an error, and what is stale ---------- */
+  // the input of a request's key: link.k (or k) -> param-k-value, drive.T_c ->
+  // drive-T_c-value, physical.p_s -> physical-p_s-value, step, band, constraints.<name>
+  var SIMPLE_FIELDS = { step: "input-step", band: "input-band", reversal_tol: "input-reversal" };
+  function fieldOf(key) {
+    if (!key) return null;
+    if (SIMPLE_FIELDS[key]) return $(SIMPLE_FIELDS[key]);
+    var dot = key.indexOf(".");
+    var group = dot < 0 ? "link" : key.slice(0, dot), name = dot < 0 ? key : key.slice(dot + 1);
+    var id = { link: "param-" + name + "-value", drive: "drive-" + name + "-value",
+      physical: "physical-" + name + "-value", constraints: "cons-" + name }[group];
+    return id ? $(id) : null;
+  }
+  var designFailed = false;
+  function markField(key, message, source) {
+    var input = fieldOf(key);
+    if (!input) return false;
+    unmark(input);
+    input.setAttribute("aria-invalid", "true");
+    input.classList.add("invalid");
+    var note = el("div", { "class": "field-error", id: input.id + "-error", role: "alert" }, message);
+    note.setAttribute("data-source", source || "field");
+    input.setAttribute("aria-describedby", note.id);
+    var slider = input.closest(".slider"), cell = input.closest(".num");
+    if (slider) slider.appendChild(note);
+    else if (cell) cell.parentNode.insertBefore(note, cell.nextSibling);
+    else input.parentNode.appendChild(note);
+    var box = input.closest("details");
+    if (box) box.open = true;
+    refreshStale();
+    return true;
+  }
+  function unmark(input) {
+    var note = $(input.id + "-error");
+    if (note) note.remove();
+    input.removeAttribute("aria-invalid");
+    input.removeAttribute("aria-describedby");
+    input.classList.remove("invalid");
+  }
+  function clearMarks(source) {
+    var notes = document.querySelectorAll(".field-error");
+    for (var i = 0; i < notes.length; i++) {
+      if (source && notes[i].getAttribute("data-source") !== source) continue;
+      var input = $(notes[i].id.replace(/-error$/, ""));
+      if (input) unmark(input); else notes[i].remove();
+    }
+    refreshStale();
+  }
+  // the plots and figures show the last design computed: grey while an input has an error
+  function refreshStale() {
+    var bad = designFailed || document.querySelector(".field-error") !== null;
+    $("views").classList.toggle("stale", bad);
+    $("stale-note").classList.toggle("hidden", !bad);
+    $("stale-note").textContent = bad ? "not of the inputs shown: an input has an error (marked); the plots and figures are of the last design computed" : "";
+  }
+
   /* ---------- slider + number control ---------- */
+  // the unit a value is shown in and its size in SI (the server's choice: the unit the
+  // configuration wrote, else an engineering one; link parameters: SI)
+  function shownUnit(prefix, name, meta) {
+    var u = S.setup && S.setup.units && S.setup.units[prefix] && S.setup.units[prefix][name];
+    if (u && num(u.factor) > 0) return { unit: u.unit, factor: num(u.factor) };
+    return { unit: meta.unit || "", factor: 1 };
+  }
+  var PLAIN = /^\s*[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?\s*$/;
   function Control(prefix, name, meta, value, range, onChange) {
     this.name = name;
+    this.prefix = prefix;
     this.id = prefix + "-" + name;
     this.onChange = onChange;
     this.lo = range[0]; this.hi = range[1]; this.log = range[2];
+    this.shown = shownUnit(prefix, name, meta);
     var wrap = el("div", { "class": "slider" });
     var lab = el("label", { "class": "lab", "for": this.id + "-value" });
     lab.appendChild(el("b", null, name));
@@ -82,9 +148,11 @@
     lab.appendChild(this.fixedMark);
     var line = el("div", { "class": "line" });
     this.range = el("input", { type: "range", id: this.id, min: "0", max: String(SLIDER_STEPS), step: "1", "aria-label": name });
-    this.box = el("input", { type: "number", id: this.id + "-value", step: "any" });
-    var unit = el("span", { "class": "unit" }, prettyUnit(meta.unit));
-    unit.title = meta.unit || "";
+    // text, not number: a value may be typed with its unit ("21 MPa", "40 L/min")
+    this.box = el("input", { type: "text", id: this.id + "-value", inputmode: "decimal", spellcheck: "false", autocomplete: "off" });
+    var unit = el("span", { "class": "unit", id: this.id + "-unit" }, prettyUnit(this.shown.unit));
+    unit.title = this.shown.unit || "";
+    this.box.title = "a number in " + (this.shown.unit ? prettyUnit(this.shown.unit) : "the unit shown") + ", or a value with its unit";
     line.appendChild(this.range); line.appendChild(this.box); line.appendChild(unit);
     wrap.appendChild(lab); wrap.appendChild(line);
     this.node = wrap;
@@ -92,21 +160,46 @@
     this.range.addEventListener("input", function () {
       var v = self.fromPos(Number(self.range.value));
       self.value = v;
-      self.box.value = sig(v, 4);
+      self.box.value = sig(v / self.shown.factor, 4);
       self.onChange(self.name, v);
     });
-    var typed = function () {
-      var v = Number(self.box.value);
-      if (self.box.value === "" || !isFinite(v)) return;
+    var accept = function (v) {
       self.value = v;
       self.widen(v);
       self.range.value = String(self.toPos(v));
       self.onChange(self.name, v);
     };
+    // a plain number is in the unit shown; a value with a unit is read by the server
+    // (ehsd's own parser, as in a configuration file)
+    var typed = function (ev) {
+      var text = self.box.value;
+      if (self.box.classList.contains("invalid")) { unmark(self.box); refreshStale(); }
+      if (text === "" || text === null) return;
+      if (PLAIN.test(text)) {
+        var v = Number(text) * self.shown.factor;
+        if (isFinite(v)) accept(v);
+        return;
+      }
+      if (ev.type !== "change") return;   // still typing the unit
+      var body = { key: self.key(), value: text };
+      if (self.prefix === "param") body.kind = S.kind;
+      post("/api/quantity", body).then(function (res) {
+        if (self.box.value !== text) return;   // typed on meanwhile
+        var si = num(res.value);
+        self.box.value = sig(si / self.shown.factor, 6);
+        accept(si);
+      }).catch(function (e) {
+        markField(self.key(), e.message, "field");
+        status(e.message, true);
+      });
+    };
     this.box.addEventListener("input", typed);
     this.box.addEventListener("change", typed);
     this.set(value);
   }
+  Control.prototype.key = function () {
+    return (this.prefix === "param" ? "link" : this.prefix) + "." + this.name;
+  };
   Control.prototype.fromPos = function (p) {
     var f = p / SLIDER_STEPS;
     var v = this.log ? Math.exp(Math.log(this.lo) + f * (Math.log(this.hi) - Math.log(this.lo)))
@@ -136,7 +229,7 @@
     this.value = v;
     this.widen(v);
     this.range.value = String(this.toPos(v));
-    this.box.value = sig(v, 6);
+    this.box.value = sig(v / this.shown.factor, 6);
   };
 
   function paramRange(kindInfo, name, meta) {
@@ -360,7 +453,7 @@
         if (r.status === 409 && data && data.error === "superseded") return { superseded: true };
         if (!r.ok) {
           var msg = data && data.error ? data.error : ("HTTP " + r.status + (text ? ": " + text.slice(0, 200) : ""));
-          var err = new Error(msg); err.server = true; throw err;
+          var err = new Error(msg); err.server = true; err.key = data && data.key; throw err;
         }
         if (data === null) { var e2 = new Error("the server's answer is no JSON"); e2.server = true; throw e2; }
         return data;
@@ -387,6 +480,8 @@
       if (seq !== designSeq || res.superseded) return;
       designCtl = null;
       S.last = res;
+      designFailed = false;
+      clearMarks("design");
       render(res);
       var wall = Math.round(performance.now() - t0);
       statusBase = "design: " + (res.figures && res.figures.character ? res.figures.character : "") +
@@ -396,6 +491,10 @@
     }).catch(function (e) {
       if (isAbort(e) || seq !== designSeq) return;
       designCtl = null;
+      designFailed = true;
+      clearMarks("design");
+      if (e.server) markField(e.key, e.message, "design");
+      refreshStale();
       status("design: " + e.message, true);
     });
   }
@@ -418,12 +517,14 @@
     { name: "overshoot_percent", label: "overshoot", get: function (r) { return r.figures.overshoot_percent; }, fmt: function (v) { return v === null ? "—" : sig(v, 3) + " %"; }, checks: ["max_overshoot"] },
     { name: "max_back_travel", label: "back travel", get: function (r) { return r.figures.max_back_travel; }, fmt: function (v) { return v === null ? "—" : Math.abs(v) >= 1e-3 ? sig(v * 1e3, 4) + " mm" : sig(v * 1e6, 4) + " µm"; }, checks: ["max_back_travel"] },
     { name: "velocity_reversals", label: "velocity reversals", get: function (r) { return r.figures.velocity_reversals; }, fmt: function (v) { return v === null ? "—" : String(v); }, checks: ["max_reversals"] },
-    { name: "phase_margin_deg", label: "phase margin", get: function (r) { return r.margins && r.margins.phase_margin_deg; }, fmt: function (v) { return v === null ? "∞" : sig(v, 3) + "°"; }, checks: ["min_phase_margin"] },
-    { name: "gain_margin_db", label: "gain margin", get: function (r) { return r.margins && r.margins.gain_margin_db; }, fmt: function (v) { return v === null ? "∞" : (isFinite(v) ? sig(v, 3) + " dB" : sig(v, 3)); }, checks: ["min_gain_margin"] },
+    { name: "phase_margin_deg", label: "phase margin", get: function (r) { return r.margins && r.margins.phase_margin_deg; }, fmt: function (v) { return v === null ? "no crossover" : sig(v, 3) + "°"; }, checks: ["min_phase_margin"], margin: true },
+    { name: "gain_margin_db", label: "gain margin", get: function (r) { return r.margins && r.margins.gain_margin_db; }, fmt: function (v) { return v === null ? "no crossover" : sig(v, 3) + " dB"; }, checks: ["min_gain_margin"], margin: true },
+    // the margins' reading, as ehsd study's table gives it: "closed loop stable  no"
+    { name: "closed_loop_stable", label: "closed loop stable", get: function (r) { return r.margins ? r.margins.stable : undefined; }, fmt: function (v, r) { return v === null ? "—" : v ? "yes" : "no (" + rightHalf(r) + ")"; }, checks: [], raw: true },
     { name: "ramp_following_error", label: "ramp error", get: function (r) { return r.ramp_following_error; }, fmt: function (v) { return v === null ? "—" : (isFinite(v) ? sig(v * 1e3, 4) + " mm" : "∞"); }, checks: ["max_ramp_error", "max_ramp_following_error"] },
-    { name: "noise_gain", label: "noise gain", get: function (r) { return r.costs && r.costs.noise_gain; }, fmt: function (v) { return v === null ? "∞" : sig(v, 3); }, checks: ["max_noise_gain"] },
-    { name: "static_stiffness", label: "stiffness", get: function (r) { return r.costs && r.costs.static_stiffness; }, fmt: function (v) { return v === null || !isFinite(v) ? "∞" : sig(v, 3) + " N/m"; }, checks: ["min_stiffness", "min_static_stiffness"] },
-    { name: "valve_peak_current", label: "peak valve current", get: function (r) { return r.costs && r.costs.valve_peak_current; }, fmt: function (v) { return v === null ? "—" : (!isFinite(v) ? "∞" : Math.abs(v) >= 1 ? sig(v, 4) + " A" : sig(v * 1e3, 4) + " mA"); }, checks: ["max_valve_current", "max_valve_peak_current"] }
+    { name: "noise_gain", label: "noise gain", get: function (r) { return r.costs && r.costs.noise_gain; }, fmt: function (v) { return v === null ? "∞" : sig(v, 3); }, cost: true, checks: ["max_noise_gain"] },
+    { name: "static_stiffness", label: "stiffness", get: function (r) { return r.costs && r.costs.static_stiffness; }, fmt: function (v) { return v === null || !isFinite(v) ? "∞" : sig(v, 3) + " N/m"; }, cost: true, checks: ["min_stiffness", "min_static_stiffness"] },
+    { name: "valve_peak_current", label: "peak valve current", get: function (r) { return r.costs && r.costs.valve_peak_current; }, fmt: function (v) { return v === null ? "—" : (!isFinite(v) ? "∞" : Math.abs(v) >= 1 ? sig(v, 4) + " A" : sig(v * 1e3, 4) + " mA"); }, cost: true, checks: ["max_valve_current", "max_valve_peak_current"] }
   ];
 
   function renderFigures(res) {
@@ -433,10 +534,16 @@
     var used = {};
     ROWS.forEach(function (row) {
       var raw = row.get(res);
-      var v = raw === undefined ? null : num(raw);
+      var v = raw === undefined ? null : (row.raw ? raw : num(raw));
       var tr = el("tr", { "data-name": row.name });
       tr.appendChild(el("td", null, row.label));
-      var td = el("td", { "class": "r" }, row.fmt(v));
+      // no costs of an unstable design: not defined ("—"), not infinite
+      var undefinedCost = row.cost && !(res.costs && Object.prototype.hasOwnProperty.call(res.costs, row.name));
+      var td = el("td", { "class": "r" }, undefinedCost ? "—" : row.fmt(v, res));
+      if (row.margin && res.margins && res.margins.stable === false) {
+        td.classList.add("moot");
+        td.title = "a margin of an unstable closed loop: not a distance to instability";
+      }
       if (row.name === "settling_time") td.id = "fig-settling_time";
       tr.appendChild(td);
       var key = null;
@@ -487,6 +594,10 @@
     if (res.feasible !== undefined) parts.push(res.feasible ? "meets the constraints" : "violates a constraint");
     verdict.textContent = parts.join(" · ");
     verdict.className = "verdict " + (res.feasible === false || f.stable === false ? "bad" : "ok");
+  }
+  function rightHalf(res) {
+    var n = (res.poles || []).filter(function (p) { return num(p[0]) >= 0; }).length;
+    return n + " RHP " + (n === 1 ? "pole" : "poles");
   }
   function markCell(ok, key) {
     if (ok === undefined || ok === null) return el("td", null, "");
