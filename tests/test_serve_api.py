@@ -282,3 +282,86 @@ def test_a_physical_drive_is_its_physical_values() -> None:
     with running() as url:
         status, _, answer = request(url, "/api/design", {"physical": {"m": 1.0}})
         assert status == 400 and "no physical drive" in answer["error"]
+
+
+def _listening(port: int) -> list[str]:
+    """The local addresses of the TCP sockets listening on ``port`` (Linux: /proc/net)."""
+    found = []
+    for table, family in (("/proc/net/tcp", socket.AF_INET), ("/proc/net/tcp6", socket.AF_INET6)):
+        path = Path(table)
+        if not path.exists():
+            continue
+        for line in path.read_text().splitlines()[1:]:
+            local, state = line.split()[1], line.split()[3]
+            address, hex_port = local.split(":")
+            if state != "0A" or int(hex_port, 16) != port:  # 0A: LISTEN
+                continue
+            raw = bytes.fromhex(address)
+            # the kernel writes each 32-bit word in host order (little-endian here)
+            raw = b"".join(raw[i : i + 4][::-1] for i in range(0, len(raw), 4))
+            found.append(socket.inet_ntop(family, raw))
+    return found
+
+
+@pytest.mark.skipif(not Path("/proc/net/tcp").exists(), reason="reads the sockets of /proc/net")
+def test_a_plain_serve_listens_on_this_machine_only_without_a_warning() -> None:
+    port = free_port()
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "ehsd", "serve", "--port", str(port)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        line = proc.stdout.readline() if proc.stdout else ""
+        assert line.startswith(f"ehsd serve: http://127.0.0.1:{port}/"), line
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and not _listening(port):
+            time.sleep(0.1)
+        # bound to the loopback address only: no other interface, no IPv6 wildcard
+        assert _listening(port) == ["127.0.0.1"]
+        assert request(f"http://127.0.0.1:{port}", "/api/setup")[0] == 200
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=20)
+    finally:
+        proc.kill()
+    assert "warning" not in err.lower() and "Traceback" not in err, err
+    assert err.strip() == "ehsd: interrupted"
+
+
+def test_quantities_are_shown_in_the_files_units_and_read_with_units() -> None:
+    root = Path(__file__).resolve().parents[1]
+    cfg = load_config(root / "examples" / "paper-physical.toml")
+    with running(cfg) as url:
+        _, _, setup = request(url, "/api/setup")
+        shown = setup["units"]["physical"]
+        # the file's units (p_s = "16 MPa", V_dA = "0.2 L"), else an engineering one
+        assert shown["p_s"] == {"unit": "MPa", "factor": 1e6}
+        assert shown["V_dA"] == {"unit": "L", "factor": 1e-3}
+        assert shown["p_atm"]["unit"] == "MPa"
+        assert shown["Q_N"]["unit"] == "L/min"
+        assert shown["Q_N"]["factor"] == pytest.approx(1e-3 / 60, rel=1e-14)
+        for key, text, si in (
+            ("physical.p_s", "21 MPa", 21e6),
+            ("physical.p_s", "210 bar", 21e6),
+            ("physical.Q_N", "40 L/min", 40e-3 / 60),
+            ("physical.V_dA", "200 cm^3", 2e-4),
+        ):
+            status, _, answer = request(url, "/api/quantity", {"key": key, "value": text})
+            assert status == 200 and answer["value"] == pytest.approx(si, rel=1e-14), answer
+        status, _, answer = request(url, "/api/quantity", {"key": "physical.p_s", "value": "2 kg"})
+        assert status == 400 and answer["key"] == "physical.p_s"
+        assert answer["error"].startswith("physical.p_s = '2 kg': expected a quantity in Pa")
+        body = {"key": "link.T", "kind": "real-pd", "value": "40 ms"}
+        assert request(url, "/api/quantity", body)[2]["value"] == pytest.approx(0.04)
+
+
+def test_an_error_names_the_field_it_is_about(base: str) -> None:
+    for body, key in (
+        ({"link": {"type": "real-pd", "k": -3, "T": 0.04}}, "link.k"),
+        ({"drive": {"T_c": -1.0}}, "drive.T_c"),
+        ({"step": 0}, "step"),
+        ({"band": 2.0}, "band"),
+    ):
+        status, _, answer = request(base, "/api/design", body)
+        assert status == 400 and answer["key"] == key, answer

@@ -75,7 +75,8 @@ def display_units(config: Config) -> dict[str, dict[str, dict[str, Any]]]:
     ({'unit': 'MPa', 'factor': 1000000.0}, {'unit': 'cm^3', 'factor': 1e-06})
     """
     raw = config.raw
-    drive_raw = raw.get("drive") if isinstance(raw.get("drive"), Mapping) else {}
+    table = raw.get("drive")
+    drive_raw: Mapping[str, Any] = table if isinstance(table, Mapping) else {}
     out: dict[str, dict[str, dict[str, Any]]] = {
         "drive": {
             name: _shown(f"drive.{name}", spec.unit, drive_raw.get(name))
