@@ -42,7 +42,7 @@ from ehsd.compute.reversal import (
     check_reversal_tol,
 )
 from ehsd.config import physical as _physical
-from ehsd.config.units import describe_unit, to_si
+from ehsd.config.units import bare_number_hint, describe_unit, to_si
 from ehsd.errors import ConfigError, ParameterError, UnitError
 from ehsd.model.links import LINK_TYPES, Link, make_link
 from ehsd.model.parameters import DRIVE_UNITS, PRESETS, DriveParameters, preset
@@ -53,7 +53,7 @@ from ehsd.model.physical import (
     derive,
     physical_preset,
 )
-from ehsd.model.records import BatchRecord, as_field
+from ehsd.model.records import BatchRecord, Parameter, as_field
 
 if TYPE_CHECKING:
     from ehsd.compute.nonlinear import LoadForce
@@ -138,6 +138,17 @@ SAMPLING_KEYS = ("sample_time", "discretisation", "delay")
 _REQUIRED_DRIVE = tuple(
     f.name for f in dataclasses.fields(DriveParameters) if f.default is dataclasses.MISSING
 )
+
+
+def out_of_range_hint(
+    exc: ParameterError, written: object, specs: Mapping[str, Parameter] | None
+) -> str:
+    """The hint :func:`~ehsd.config.units.bare_number_hint` for ``exc``, the error of the
+    parameter of ``specs`` its key names (``"link.T"``: ``T``), written as ``written``."""
+    spec = None if specs is None else specs.get(exc.key.split(".")[-1])
+    if spec is None:
+        return ""
+    return bare_number_hint(written, spec.unit, spec.low, spec.high)
 
 
 def _in_range(record: type[BatchRecord], si: Mapping[str, float]) -> None:
@@ -347,11 +358,17 @@ class Reader:
             raise self.error(str(exc)) from None
 
     def rethrow(
-        self, exc: ParameterError, where: Mapping[str, tuple[str, object]], prefix: str = ""
+        self,
+        exc: ParameterError,
+        where: Mapping[str, tuple[str, object]],
+        prefix: str = "",
+        specs: Mapping[str, Parameter] | None = None,
     ) -> ConfigError:
-        """``exc`` from a record, re-keyed to the dotted key and the value as written."""
+        """``exc`` from a record, re-keyed to the dotted key and the value as written (a
+        bare number out of the range of its parameter in ``specs``: with the hint that it
+        is SI, :func:`ehsd.config.units.bare_number_hint`)."""
         key, value = where.get(exc.key, (prefix + exc.key, exc.value))
-        return self.invalid(key, value, exc.expected)
+        return self.invalid(key, value, exc.expected + out_of_range_hint(exc, value, specs))
 
     def section(self, data: Mapping[str, Any], name: str) -> dict[str, Any] | None:
         value = data.get(name)
@@ -419,7 +436,7 @@ class Reader:
                 _in_range(DriveParameters, si)
                 return base.replace(**si)
             except ParameterError as exc:
-                raise self.rethrow(exc, where, "drive.") from None
+                raise self.rethrow(exc, where, "drive.", DriveParameters.PARAMETERS) from None
         for name, unit in DRIVE_UNITS.items():
             if name not in table and name in _REQUIRED_DRIVE:
                 raise self.error(
@@ -430,7 +447,7 @@ class Reader:
             _in_range(DriveParameters, si)
             return DriveParameters(**si)
         except ParameterError as exc:
-            raise self.rethrow(exc, where, "drive.") from None
+            raise self.rethrow(exc, where, "drive.", DriveParameters.PARAMETERS) from None
 
     def physical(self, data: Mapping[str, Any]) -> tuple[PhysicalDrive, Derivation] | None:
         """The physical drive and its derivation, or None if the file has no physical
@@ -518,7 +535,8 @@ class Reader:
                 raise self.error(
                     f"link.{name}: missing; expected {describe_unit(units[name])} for {kind}"
                 ) from None
-            raise self.rethrow(exc, {f"link.{n}": (f"link.{n}", table[n]) for n in si}) from None
+            written = {f"link.{n}": (f"link.{n}", table[n]) for n in si}
+            raise self.rethrow(exc, written, specs=LINK_TYPES[kind].PARAMETERS) from None
 
     def sampling(self, data: Mapping[str, Any]) -> Sampling | None:
         """The digital realisation of ``[link]`` (``sample_time``, ``discretisation``,
@@ -827,7 +845,8 @@ def override(config: Config, **changes: object) -> Config:
         return dataclasses.replace(config, link=link, **option_si)  # type: ignore[arg-type]
     except ParameterError as exc:
         flag, value = flags.get(exc.key, (exc.key, exc.value))
-        raise ConfigError(str(ParameterError(flag, value, exc.expected))) from None
+        hint = out_of_range_hint(exc, value, type(link).PARAMETERS if link_si else None)
+        raise ConfigError(str(ParameterError(flag, value, exc.expected + hint))) from None
 
 
 def _flag_quantity(flag: str, value: object, unit: str) -> float:

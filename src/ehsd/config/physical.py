@@ -57,7 +57,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from ehsd.config.units import describe_unit
+from ehsd.config.units import bare_number_hint, describe_unit
 from ehsd.errors import ParameterError
 from ehsd.model.physical import (
     PHYSICAL_KEYS,
@@ -472,7 +472,11 @@ def _rethrow(
         key, value = where[name]
     else:
         key, value = PHYSICAL_KEYS.get(name, exc.key), exc.value
-    return reader.invalid(key, value, exc.expected)
+    hint = ""
+    spec = PhysicalDrive.PARAMETERS.get(name)
+    if spec is not None and key == PHYSICAL_KEYS.get(name):  # as written, not computed
+        hint = bare_number_hint(value, spec.unit, spec.low, spec.high)
+    return reader.invalid(key, value, exc.expected + hint)
 
 
 # --------------------------------------------------------------------------- the load

@@ -22,7 +22,7 @@ from typing import Any
 
 from ehsd.errors import UnitError
 
-__all__ = ["describe_unit", "to_si"]
+__all__ = ["bare_number_hint", "describe_unit", "to_si"]
 
 #: A number at the start of a quantity string; the rest of the string is the unit.
 _NUMBER = re.compile(
@@ -68,6 +68,28 @@ _DIMENSION_NAMES: tuple[tuple[str, str], ...] = (
     ("C", "a charge"),
     ("K", "a temperature"),
 )
+
+#: The units a bare number out of range was likely meant in, by SI unit, most likely first
+#: (:func:`bare_number_hint`): a datasheet's units.
+_MEANT: dict[str, tuple[str, ...]] = {
+    "Pa": ("MPa", "bar", "kPa", "GPa"),
+    "m^2": ("cm^2", "mm^2"),
+    "m^3": ("L", "cm^3"),
+    "m": ("mm", "cm"),
+    "s": ("ms", "us"),
+    "m^3/s": ("L/min",),
+    "m^3/(s*Pa)": ("L/(min*bar)",),
+    "m^3/(s*A)": ("L/(min*A)", "cm^3/(s*mA)"),
+    "A": ("mA",),
+    "A/V": ("mA/V",),
+    "V/m": ("V/mm",),
+    "N": ("kN",),
+    "N/m": ("N/um", "N/mm"),
+    "m/s": ("mm/s",),
+    "kg": ("t", "g"),
+    "Hz": ("kHz",),
+}
+
 
 _LOCK = threading.Lock()
 _REGISTRY: Any = None
@@ -235,3 +257,46 @@ def to_si(key: str, value: object, unit: str) -> float:
             ctx.prec = 60
             result = float(decimal.Decimal(number) * scale)
     return _finite(key, value, result)
+
+
+def _bare(value: object) -> float | None:
+    """The number a bare value (a number, or a string that is only a number) gives, else
+    None."""
+    if isinstance(value, bool):
+        return None
+    if isinstance(value, numbers.Real):
+        return float(value)
+    if isinstance(value, str):
+        match = _NUMBER.fullmatch(value.strip())
+        if match is not None:
+            return float(match.group(1))
+    return None
+
+
+def bare_number_hint(value: object, unit: str, low: float, high: float) -> str:
+    """What to add to the message of a value refused as out of its range ``[low, high]``
+    (SI unit ``unit``) when it was written as a bare number: that a bare number is SI, and
+    the form with the unit it was likely meant in (the first of a datasheet's units that
+    brings it into range).  ``""`` for a value with a unit, a dimensionless parameter or a
+    value within the range (refused for another reason).
+
+    Examples
+    --------
+    >>> bare_number_hint(21, "Pa", 1e4, 1e9)
+    ' (a bare number is SI, in Pa; with a unit: "21 MPa" or "21 bar")'
+    >>> bare_number_hint("21 MPa", "Pa", 1e4, 1e9), bare_number_hint(0.5, "", 1.0, 2.0)
+    ('', '')
+    """
+    x = _bare(value)
+    if x is None or not unit or not (math.isfinite(x) and x > 0) or low <= x <= high:
+        return ""
+    written = value.strip() if isinstance(value, str) else f"{x:g}"
+    fits: list[str] = []
+    for meant in _MEANT.get(unit, ()):
+        si = to_si("", f"{written} {meant}", unit)
+        if low <= si <= high:
+            fits.append(f'"{written} {meant}"')
+        if len(fits) == 2:
+            break
+    tail = f"; with a unit: {' or '.join(fits)}" if fits else ""
+    return f" (a bare number is SI, in {unit}{tail})"
