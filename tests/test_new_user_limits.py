@@ -9,12 +9,48 @@ paper's Fig. 2 (electronic block, winding, amplifier, cylinder, gauge), bisected
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
+from typing import Any
 
+import numpy as np
 import pytest
 from conftest import run, write_files
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+
+#: The outside press drive of issue 22 (690 kg, piston area 10 cm², 21 MPa, a 40 L/min
+#: valve at 70 bar with its 90° phase at 100 Hz, 40 mm stroke), the rest assumed: a
+#: 10 mA valve driven at 1 mA/V, a gauge of 250 V/m (the paper's 27 V: 0.108 m).
+PRESS = """
+[supply]
+p_s = "21 MPa"
+p_t = "0 MPa"
+[fluid]
+beta_e = "1.4 GPa"
+[valve]
+Q_N = "40 L/min"
+dp_N = "70 bar"
+I_N = "10 mA"
+I_max = "10 mA"
+f_90 = "100 Hz"
+zeta_v = 0.7
+T_cw = "2 ms"
+[cylinder]
+A_A = "10 cm^2"
+A_B = "10 cm^2"
+stroke = "40 mm"
+V_dA = "0.05 L"
+V_dB = "0.05 L"
+C_ip = "0.005 L/(min*bar)"
+[load]
+m = "690 kg"
+b = "2000 N*s/m"
+[gauge]
+k_fb = "250 V/m"
+[amplifier]
+k_eb = "1 mA/V"
+"""
 
 
 def one_error_line(status: int, err: str) -> str:
@@ -69,3 +105,130 @@ def test_no_hint_where_the_value_has_a_unit_or_none_is_meant(
     write_files(tmp_path, monkeypatch, {"c.toml": toml})
     status, _, err = run(capsys, "simulate", "c.toml")
     assert "bare number" not in one_error_line(status, err)
+
+
+# --------------------------------------------------------------------------- item 2
+
+
+def characteristic(d: dict[str, float], k: float, T: float, T_in: float) -> np.ndarray:
+    """The closed loop's characteristic polynomial of the paper's Fig. 2, written here:
+    (T_in s + 1)·s·(T_cw s + 1)(T_2a² s² + T_1a s + 1)(T_c² s² + 2ζ_c T_c s + 1)/D_EHSD
+    + (T s + k), D_EHSD = k_eb k_Qi k_fb / F."""
+    D = d["k_eb"] * d["k_Qi"] * d["k_fb"] / d["F"]
+    plant = np.array([1.0, 0.0])
+    for factor in (
+        [T_in, 1.0],
+        [d["T_cw"], 1.0],
+        [d["T_2a"] ** 2, d["T_1a"], 1.0],
+        [d["T_c"] ** 2, 2 * d["zeta_c"] * d["T_c"], 1.0],
+    ):
+        plant = np.polymul(plant, factor)
+    return np.polyadd(plant / D, [T, k])
+
+
+def largest_stable_k(d: dict[str, float], T: float = 0.0, T_in: float = 0.0) -> float:
+    """The first k at which a root of :func:`characteristic` crosses into the right
+    half-plane, scanned on a log grid and bisected on numpy's roots."""
+
+    def stable(k: float) -> bool:
+        return bool(np.all(np.roots(characteristic(d, k, T, T_in)).real < 0))
+
+    grid = np.geomspace(1e-6, 1e6, 3000)
+    assert stable(grid[0])
+    first = next(i for i, k in enumerate(grid) if not stable(k))
+    lo, hi = grid[first - 1], grid[first]
+    while hi - lo > 1e-10 * hi:
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if stable(mid) else (lo, mid)
+    return float(hi)
+
+
+def rule_of_thumb_k(d: dict[str, float]) -> float:
+    """k < 2 ζ_h ω_h / D_EHSD, with ζ_h ω_h = ζ_c/T_c."""
+    return 2 * d["zeta_c"] / d["T_c"] / (d["k_eb"] * d["k_Qi"] * d["k_fb"] / d["F"])
+
+
+def paper() -> dict[str, float]:
+    from conftest import PAPER
+
+    return dict(PAPER)
+
+
+def drive_of(path: str) -> dict[str, float]:
+    from ehsd.config.document import load_config
+
+    return {k: float(v) for k, v in load_config(path).drive.as_dict().items()}
+
+
+@pytest.mark.parametrize(
+    ("flags", "T", "T_in"),
+    [((), 0.04, 0.0), (("--k", "1", "--T", "0"), 0.0, 0.0), (("--T-in", "1 ms"), 0.04, 1e-3)],
+)
+def test_simulate_shows_the_largest_stable_k_beside_the_rule_of_thumb(
+    capsys: pytest.CaptureFixture[str], flags: tuple[str, ...], T: float, T_in: float
+) -> None:
+    expected = largest_stable_k(paper(), T, T_in)
+    rule = rule_of_thumb_k(paper())
+    status, out, err = run(capsys, "simulate", *flags, "--json")
+    assert (status, err) == (0, "")
+    d = json.loads(out)
+    assert d["largest_stable_k"] == pytest.approx(expected, rel=1e-6)
+    assert d["rule_of_thumb_k"] == pytest.approx(rule, rel=1e-12)
+    assert d["rule_of_thumb"] == pytest.approx(2 * 0.25 / 2.62e-3, rel=1e-12)
+    status, out, err = run(capsys, "simulate", *flags)
+    assert (status, err) == (0, "")
+    line = next(x for x in out.splitlines() if x.startswith("stability limit:"))
+    assert f"stable for k < {expected:.4g} " in line
+    assert f"2·ζ_h·ω_h = {2 * 0.25 / 2.62e-3:.4g} 1/s: k < {rule:.4g}" in line
+
+
+def test_derive_shows_the_press_limit_beside_its_rule_of_thumb(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    write_files(tmp_path, monkeypatch, {"press.toml": PRESS + '[link]\ntype = "none"\n'})
+    d = drive_of("press.toml")
+    expected, rule = largest_stable_k(d), rule_of_thumb_k(d)
+    assert expected != pytest.approx(rule, rel=0.05)  # the rule of thumb is not the limit
+    status, out, err = run(capsys, "derive", "press.toml", "--json")
+    assert (status, err) == (0, "")
+    record = json.loads(out)
+    assert record["largest_stable_k"] == pytest.approx(expected, rel=1e-6)
+    assert record["rule_of_thumb_k"] == pytest.approx(rule, rel=1e-9)
+    # derive's own rule of thumb (Merritt's zeta_h omega_h) is the same bound in K_v
+    assert record["rule_of_thumb"] == pytest.approx(rule * record["D_EHSD"], rel=1e-9)
+    assert record["largest_stable_k_of"]["proportional"] is True
+    status, out, err = run(capsys, "derive", "press.toml")
+    assert (status, err) == (0, "")
+    line = next(x for x in out.splitlines() if x.startswith("stability limit:"))
+    assert f"stable for k < {expected:.4g} (a proportional link" in line
+    assert line.endswith(f"k < {rule:.4g}")
+
+
+@pytest.fixture(scope="module")
+def paper_tune() -> tuple[str, dict[str, Any]]:
+    """``ehsd tune`` on the paper's drive, as text and as JSON (tuning takes seconds)."""
+    import contextlib
+    import io
+
+    from ehsd.cli import main
+
+    texts = []
+    for extra in ([], ["--json"]):
+        buffer = io.StringIO()
+        with contextlib.redirect_stdout(buffer):
+            assert main(["tune", *extra]) == 0
+        texts.append(buffer.getvalue())
+    return texts[0], json.loads(texts[1])
+
+
+def test_tune_shows_the_tuned_links_largest_stable_k(
+    paper_tune: tuple[str, dict[str, Any]],
+) -> None:
+    text, record = paper_tune
+    link = record["link"]
+    expected = largest_stable_k(paper(), link["T"], link["T_in"])
+    assert record["largest_stable_k"] == pytest.approx(expected, rel=1e-6)
+    assert record["rule_of_thumb_k"] == pytest.approx(rule_of_thumb_k(paper()), rel=1e-12)
+    line = next(x for x in text.splitlines() if x.startswith("stability limit:"))
+    assert f"stable for k < {expected:.4g} " in line
+    assert f"k < {rule_of_thumb_k(paper()):.4g}" in line

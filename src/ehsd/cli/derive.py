@@ -12,6 +12,7 @@ import typer
 
 from ehsd import __version__
 from ehsd.cli.app import command
+from ehsd.cli.limits import gain_limit_line, gain_limit_record
 from ehsd.cli.options import JsonOpt, QuietOpt
 from ehsd.cli.output import note, print_json
 from ehsd.config.document import Config, load_config
@@ -65,6 +66,7 @@ def _record(config: Config, derivation: Derivation) -> dict[str, Any]:
     record: dict[str, Any] = {"source": config.source}
     record.update(derivation.as_dict())
     rule = 2.0 * derivation.zeta_h * derivation.omega_h
+    record.update(gain_limit_record(derivation.drive, config.link))
     record.update(
         D_EHSD=float(derivation.drive.D_EHSD),
         rule_of_thumb=rule,
@@ -135,6 +137,7 @@ def _text(config: Config, derivation: Derivation, keys: dict[str, tuple[str, ...
         "linearisation gives k_Qi/kappa, T_c and zeta_c over sqrt(kappa) (symmetric cylinder)",
         f"D_EHSD = k_eb·k_Qi·k_fb/F = {fmt(D)} 1/s; rule of thumb 2·zeta_h·omega_h = "
         f"{fmt(rule)} 1/s: {verdict}",
+        gain_limit_line(derivation.drive, config.link),
         f"largest flow Q_max = {fmt(Q_max * 60e3, 5)} L/min ({fmt(Q_max)} m^3/s) at I_max = "
         f"{fmt(f['I_max'])} A; velocity limit Q_max/A_A = {fmt(Q_max / f['A_A'] * 1e3, 5)} mm/s",
         f"fold error {derivation.fold_error:.2g} (the folded third-order block against the "

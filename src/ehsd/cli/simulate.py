@@ -13,6 +13,7 @@ import typer
 
 import ehsd
 from ehsd.cli.app import command
+from ehsd.cli.limits import gain_limit_line, gain_limit_record
 from ehsd.cli.options import (
     BandOpt,
     ConfigArg,
@@ -92,6 +93,7 @@ def _record(
         T_min=float(config.drive.T_min),
     )
     record["drive"] = drive
+    record.update(gain_limit_record(config.drive, config.link))
     record["step"] = config.step
     if config.ramp is not None:
         record["ramp"] = config.ramp
@@ -120,6 +122,7 @@ def _print(config: ehsd.Config, record: Mapping[str, Any]) -> None:
         f"input: step ΔU = {fmt(config.step)} V; band ±{fmt(100 * config.band)} %, "
         f"reversal tolerance {tolerance_text(config.reversal_tol)}"
     )
+    out.print(gain_limit_line(config.drive, config.link))
     if not record["stable"]:
         unstable = sum(1 for re_, _ in record["poles"] if re_ >= 0)
         out.print(

@@ -13,6 +13,7 @@ import typer
 
 import ehsd
 from ehsd.cli.app import command
+from ehsd.cli.limits import gain_limit_line, gain_limit_record
 from ehsd.cli.messages import EXIT_INFEASIBLE, fail
 from ehsd.cli.options import (
     ConfigArg,
@@ -234,6 +235,7 @@ def _print(
         f"{fmt(mg['gain_crossover'], 4)} rad/s, gain {fmt(mg['gain_margin_db'], 4)} dB at "
         f"{fmt(mg['phase_crossover'], 4)} rad/s"
     )
+    out.print(gain_limit_line(cfg.drive, link))
     state = "met" if result.feasible else "NOT met"
     out.print(f"constraints ({state}): {constraints_text(result)}")
     active = result.active
@@ -657,6 +659,7 @@ def tune(
         print_json(
             {
                 **result.to_dict(),
+                **gain_limit_record(cfg.drive, result.link),
                 "costs": None
                 if costs is None
                 else {

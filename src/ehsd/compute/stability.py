@@ -22,7 +22,7 @@ from ehsd.model.parameters import DriveParameters
 from ehsd.model.records import FloatArray
 from ehsd.model.transfer import closed_loop_polynomials
 
-__all__ = ["StabilityLimit", "stability_limit"]
+__all__ = ["GainLimit", "StabilityLimit", "gain_limit", "stability_limit"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -176,3 +176,101 @@ def stability_limit(
         return out
 
     return StabilityLimit(parameter, r(limit), r(lower), r(upper), float(start), float(stop))
+
+
+#: The range searched for the largest stable gain of :func:`gain_limit` (the range of a
+#: link's ``k``).
+GAIN_RANGE = (1e-6, 1e6)
+
+
+@dataclass(frozen=True)
+class GainLimit:
+    """The largest stable gain of a link on one drive, and the rule of thumb beside it
+    (:func:`gain_limit`).
+
+    Attributes
+    ----------
+    parameter
+        The gain that grows: ``"k"`` (``"k_p"`` of a PID); for a link without a gain (the
+        uncorrected drive) the ``k`` of a proportional link ``W_c = k``.
+    link
+        The link whose gain grows (the others held), as :meth:`Link.describe` gives it.
+    largest
+        The first loss of stability as the gain grows [-]: stable below it (Routh–Hurwitz
+        on the closed loop with the valve and the coil); ``inf`` if stable up to
+        ``GAIN_RANGE[1]``, ``nan`` if unstable already at ``GAIN_RANGE[0]``.
+    rule_K_v
+        The rule of thumb's bound on the velocity constant, ``K_v < 2·ζ_h·ω_h`` [1/s]
+        (``2·zeta_c/T_c``: the same product as Merritt's ``ζ_h·ω_h``; the valve and the
+        coil neglected).
+    rule
+        The bound it gives on the gain, ``2·ζ_h·ω_h/D_EHSD`` [-] (a proportional loop
+        has ``K_v = k·D_EHSD``).
+    proportional
+        The link has no gain of its own: the limit is the proportional link's.
+    """
+
+    parameter: str
+    link: dict[str, object]
+    largest: float
+    rule_K_v: float
+    rule: float
+    proportional: bool = False
+
+    def record(self) -> dict[str, Any]:
+        """The figures under plain names for JSON (``None`` for inf and nan; see
+        ``largest_stable_k_bound`` for which)."""
+        finite = bool(np.isfinite(self.largest))
+        bound = "found" if finite else ("none" if np.isinf(self.largest) else "unstable")
+        return {
+            "largest_stable_k": self.largest if finite else None,
+            "largest_stable_k_bound": bound,
+            "largest_stable_k_of": {
+                "parameter": self.parameter,
+                "link": self.link,
+                "proportional": self.proportional,
+            },
+            "rule_of_thumb_k": self.rule,
+            "rule_of_thumb": self.rule_K_v,
+        }
+
+
+def gain_limit(drive: DriveParameters, link: Link) -> GainLimit:
+    """The largest gain of ``link`` at which the loop on ``drive`` is stable, the others
+    held, and the rule of thumb ``K_v < 2·ζ_h·ω_h`` beside it.
+
+    The limit is exact for the linear model: the first loss of stability of the
+    closed-loop characteristic polynomial (valve, coil, cylinder, link) as the gain grows,
+    bisected on the Routh–Hurwitz verdict (:func:`stability_limit`).
+
+    Examples
+    --------
+    >>> from ehsd import preset, RealPD
+    >>> lim = gain_limit(preset("paper"), RealPD(k=6, T=0.04))
+    >>> round(lim.largest, 2), round(lim.rule, 2)
+    (33.6, 17.86)
+    """
+    if drive.shape != () or link.shape != ():
+        raise ParameterError("drive", "a batch", "a single drive and link")
+    rule_K_v = 2.0 * float(drive.zeta_c) / float(drive.T_c)
+    units = type(link).UNITS
+    kind = link.kind
+    params = {name: float(getattr(link, name)) for name in units}
+    gain = next((name for name in ("k", "k_p") if name in units), None)
+    proportional = gain is None
+    if gain is None:  # no gain of its own: the proportional link W_c = k
+        kind, gain = "real-pd", "k"
+        params = {"k": 1.0, "T": 0.0, "T_in": 0.0}
+    fixed: dict[str, ArrayLike] = {name: v for name, v in params.items() if name != gain}
+    lo, hi = GAIN_RANGE
+    found = stability_limit(drive, kind, gain, fixed, start=lo, stop=hi, rtol=1e-9)
+    described = dict(make_link(kind, **{**fixed, gain: 1.0}).describe())
+    described.pop(gain, None)
+    return GainLimit(
+        parameter=gain,
+        link=described,
+        largest=float(found.limit),
+        rule_K_v=rule_K_v,
+        rule=rule_K_v / float(drive.D_EHSD),
+        proportional=proportional,
+    )

@@ -11,12 +11,15 @@ from __future__ import annotations
 import html
 import math
 import re
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from ehsd.model.links import Link
 from ehsd.model.records import Parameter
+
+if TYPE_CHECKING:
+    from ehsd.compute.stability import GainLimit
 
 __all__ = [
     "cap",
@@ -268,3 +271,44 @@ def parameter_label(spec: Parameter) -> str:
     'inertia $T_{in}$ [s]'
     """
     return f"{spec.label} ${spec.latex}$ [{spec.unit or '-'}]"
+
+
+def gain_limit_text(limit: GainLimit) -> str:
+    """The largest stable gain beside the rule of thumb, one line.
+
+    Examples
+    --------
+    >>> from ehsd import preset, RealPD
+    >>> from ehsd.compute.stability import gain_limit
+    >>> print(gain_limit_text(gain_limit(preset("paper"), RealPD(k=6, T=0))))
+    stability limit: stable for k < 27.18 (T = 0 s, T_in = 0 s held; exact: Routh–Hurwitz \
+with the valve and the coil); rule of thumb K_v = k·D_EHSD < 2·ζ_h·ω_h = 190.8 1/s: k < 17.86
+    """
+    from ehsd.model.links import LINK_TYPES
+
+    name = limit.parameter
+    kind = str(limit.link["type"])
+    units = LINK_TYPES[kind].UNITS
+    held = [
+        f"{n} = {short(float(v))}{unit_suffix(units.get(n, ''))}"  # type: ignore[arg-type]
+        for n, v in limit.link.items()
+        if n != "type"
+    ]
+    if limit.proportional:
+        inner = "a proportional link W_c = k, the uncorrected drive at k = 1; "
+    else:
+        inner = f"{', '.join(held)} held; " if held else ""
+    if math.isnan(limit.largest):
+        head = f"unstable already at {name} = {short(1e-6)}"
+    elif math.isinf(limit.largest):
+        head = f"stable for every {name} up to {short(1e6)}"
+    else:
+        head = f"stable for {name} < {short(limit.largest)}"
+    rule = (
+        f"rule of thumb K_v = k·D_EHSD < 2·ζ_h·ω_h = {short(limit.rule_K_v)} 1/s: "
+        f"k < {short(limit.rule)}"
+    )
+    return (
+        f"stability limit: {head} ({inner}exact: Routh–Hurwitz with the valve and the coil); "
+        + rule
+    )
