@@ -483,10 +483,18 @@ def test_the_verdict_of_a_step_within_the_limits(paper: Any) -> None:
         nonlinear__peak_current=0.25,
         nonlinear__settling_time=1.03 * ts,
     )
-    assert verdict(record) == (
-        "the current stays within ±I_max = 1 A (peak 0.25 A); the linear settling time "
+    tail = (
+        "; the linear settling time "
         f"holds: {fmt(ts, 3)} s linear, {fmt(1.03 * ts, 3)} s nonlinear (+3 %)"
     )
+    assert verdict({**record, "impulse_clipped": False}) == (
+        "the current stays within ±I_max = 1 A (peak 0.25 A)" + tail
+    )
+    # the paper's link is an ideal PD (T_in = 0): the limit clipped its impulse
+    assert verdict(record).startswith(
+        "the current limit clips the ideal derivative's impulse at the step to nothing"
+    )
+    assert verdict(record).endswith(tail)
 
 
 def test_the_verdict_names_a_failed_run_cavitation_a_reversal_and_an_unstable_model(

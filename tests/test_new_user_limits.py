@@ -232,3 +232,105 @@ def test_tune_shows_the_tuned_links_largest_stable_k(
     line = next(x for x in text.splitlines() if x.startswith("stability limit:"))
     assert f"stable for k < {expected:.4g} " in line
     assert f"k < {rule_of_thumb_k(paper()):.4g}" in line
+
+
+# --------------------------------------------------------------------------- item 3
+
+
+def test_the_verdict_says_the_current_limit_clipped_the_ideal_derivatives_impulse(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    """The paper's ideal PD (T_in = 0) at 2.7 mV: the command stays far below I_max but
+    for the derivative's impulse, which the current limit clips to nothing."""
+    physical = str(EXAMPLES / "paper-physical.toml")
+    status, out, err = run(
+        capsys, "simulate", physical, "--nonlinear", "--step", "2.7 mV", "--json"
+    )
+    assert (status, err) == (0, "")
+    d = json.loads(out)
+    assert d["nonlinear"]["saturated_time"] == 0  # what the old verdict went by
+    # the linear model's jump of the winding's current at t = 0: k_eb·T·ΔU/T_cw
+    assert d["derivative_jump"] == pytest.approx(1.754 * 0.04 * 2.7e-3 / 0.01, rel=1e-9)
+    assert d["impulse_clipped"] is True
+    assert "clips the ideal derivative's impulse at the step to nothing" in d["verdict"]
+    assert "current stays within" not in d["verdict"]
+    assert "T_in > 0 spreads the impulse" in d["verdict"]
+
+
+@pytest.mark.parametrize(
+    "flags", [("--T-in", "0.117 ms"), ("--no-current-limit",)], ids=["real-pd", "no-limit"]
+)
+def test_no_clipped_impulse_with_an_inertia_or_without_the_limit(
+    capsys: pytest.CaptureFixture[str], flags: tuple[str, ...]
+) -> None:
+    physical = str(EXAMPLES / "paper-physical.toml")
+    args = ("simulate", physical, "--nonlinear", "--step", "2.7 mV", *flags, "--json")
+    status, out, err = run(capsys, *args)
+    assert (status, err) == (0, "")
+    d = json.loads(out)
+    assert d["impulse_clipped"] is False
+    assert "impulse" not in d["verdict"]
+
+
+# --------------------------------------------------------------------------- item 1
+
+
+def test_tune_marks_the_valve_figures_a_real_valve_cannot_give(
+    paper_tune: tuple[str, dict[str, Any]],
+) -> None:
+    """No physical sections: held against a typical servo valve's 1 A and k_Qi·1 A."""
+    text, record = paper_tune
+    costs = record["costs"]
+    i_typ, q_typ = 1.0, 5.16e-4 * 1.0
+    for side in ("tuned", "uncorrected"):
+        valve = costs["valve"][side]
+        assert (valve["I_max"], valve["limits_from"]) == (1.0, "typical")
+        assert valve["Q_max"] == pytest.approx(q_typ, rel=1e-12)
+        assert valve["current_exceeds"] is (costs[side]["valve_peak_current"] > i_typ)
+        assert valve["flow_exceeds"] is (costs[side]["valve_peak_flow"] > q_typ)
+    assert costs["tuned"]["valve_peak_current"] > 100 * i_typ  # the issue's 228 A
+    lines = text.splitlines()
+    row = next(x for x in lines if x.strip().startswith("peak valve current"))
+    assert row.count("(> I_max)") == 2
+    row = next(x for x in lines if x.strip().startswith("peak valve flow"))
+    assert row.count("(> Q_max)") == 2
+    note = next(x for x in lines if x.startswith("note: the linear model asks the valve"))
+    assert "I_max = 1 A" in note and "typical" in note and "--nonlinear" in note
+
+
+def test_tune_holds_the_valve_figures_against_the_configured_valve() -> None:
+    """With physical sections the configured I_max and Q_max (the valve's record)."""
+    from ehsd.cli.limits import valve_excess, valve_note
+    from ehsd.config.document import load_config
+
+    cfg = load_config(EXAMPLES / "paper-physical.toml")
+    assert cfg.physical is not None
+    q_max = float(cfg.physical.Q_max)
+    below = {"valve_peak_current": 0.5, "valve_peak_flow": 0.5 * q_max}
+    above = {"valve_peak_current": 228.0, "valve_peak_flow": 2 * q_max}
+    ok = valve_excess(cfg, below)
+    assert (ok["I_max"], ok["limits_from"]) == (1.0, "configured")
+    assert not ok["current_exceeds"] and not ok["flow_exceeds"]
+    assert valve_note(cfg, ok, below) is None
+    over = valve_excess(cfg, above)
+    assert over["current_exceeds"] and over["flow_exceeds"]
+    note = valve_note(cfg, over, above)
+    assert note is not None and "228 A" in note and "--nonlinear gives" in note
+
+
+def test_simulate_warns_of_a_travel_beyond_the_stroke(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The press: 27 V on 250 V/m is 0.108 m on a 40 mm stroke."""
+    write_files(tmp_path, monkeypatch, {"press.toml": PRESS + '[link]\ntype = "none"\n'})
+    status, out, err = run(capsys, "simulate", "press.toml", "--json")
+    assert status == 0 and json.loads(out)["steady_state"] == pytest.approx(27 / 250)
+    assert err.startswith("ehsd: warning: the travel Δy = ΔU/k_fb = 0.108 m does not fit ")
+    assert "stroke 0.04 m" in err and err.count("\n") == 1
+    status, out, err = run(capsys, "simulate", "press.toml", "--step", "5 V")
+    assert (status, err) == (0, "")  # 20 mm fits
+
+
+def test_no_travel_warning_without_a_stroke(capsys: pytest.CaptureFixture[str]) -> None:
+    status, _, err = run(capsys, "simulate", "--step", "1000 V")  # 9.3 m, no stroke known
+    assert (status, err) == (0, "")

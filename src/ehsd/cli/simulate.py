@@ -13,7 +13,7 @@ import typer
 
 import ehsd
 from ehsd.cli.app import command
-from ehsd.cli.limits import gain_limit_line, gain_limit_record
+from ehsd.cli.limits import gain_limit_line, gain_limit_record, travel_warning
 from ehsd.cli.options import (
     BandOpt,
     ConfigArg,
@@ -215,12 +215,23 @@ def nonlinear_record(
         "Q_max": q_max,
         "velocity_limit": q_max / float(physical.A_A),
         "F_L": float(physical.F_L),
+        **_impulse(config, physical, limit_current),
         "load": None if load is None else {"times": load.times, "forces": load.forces},
         "linear": linear,
         "nonlinear": nonlinear,
     }
     record["verdict"] = verdict(record)
     return record
+
+
+def _impulse(config: Config, physical: Any, limit_current: bool) -> dict[str, Any]:
+    """The ideal derivative's impulse at the step: ``derivative_jump``, the jump of the
+    winding's current the linear model has at t = 0 [A] (0 without an ideal derivative:
+    a link with an inertia has none), and ``impulse_clipped``, whether the current limit
+    left nothing of it."""
+    E = float(np.asarray(config.link.realise().E).ravel()[0])
+    jump = float(physical.k_eb) * E * config.step / float(physical.T_cw)
+    return {"derivative_jump": jump, "impulse_clipped": bool(limit_current and E != 0)}
 
 
 def _change(before: float, after: float) -> str:
@@ -236,7 +247,9 @@ def verdict(record: Mapping[str, Any]) -> str:
 
     ``record`` is :func:`nonlinear_record`'s.  The sentence names the saturation of the
     current (and the rate limit ``Q_max/A`` when the step is slewed at it), the settling
-    time linear against nonlinear, an overshoot larger by more than a percentage point
+    time linear against nonlinear, the ideal derivative's impulse clipped by a current
+    limit it otherwise stays within (a link without inertia, ``impulse_clipped``), an
+    overshoot larger by more than a percentage point
     than the linear one (an integral action wound up in the saturation), "no reversal"
     holding on one model only, and a chamber that cavitates.
     """
@@ -268,6 +281,14 @@ def verdict(record: Mapping[str, Any]) -> str:
         else:
             head += f" (the block asks for up to {fmt(asked, 3)} A, I_max = {fmt(i_max, 3)} A)"
         clauses.append(head)
+    elif record["limit_current"] and record.get("impulse_clipped"):
+        clauses.append(
+            f"the current limit clips the ideal derivative's impulse at the step to nothing "
+            f"(an impulse of current no valve gives; the linear model's jump of the winding's "
+            f"current to {fmt(abs(record['derivative_jump']), 3)} A at t = 0 is lost), the rest "
+            f"stays within ±I_max = {fmt(i_max, 3)} A (peak {fmt(nl['peak_current'], 3)} A): "
+            "a real PD's T_in > 0 spreads the impulse (--T-in)"
+        )
     elif record["limit_current"]:
         clauses.append(
             f"the current stays within ±I_max = {fmt(i_max, 3)} A "
@@ -369,6 +390,9 @@ def _print_nonlinear(config: Config, record: Mapping[str, Any]) -> None:
     limits.add_row("peak current", fmt(nl["peak_current"]), "A")
     limits.add_row("peak current asked by the block", fmt(nl["peak_command"]), "A")
     limits.add_row("time the command is beyond I_max", fmt(nl["saturated_time"]), "s")
+    if record["derivative_jump"] != 0:
+        fate = "clipped to nothing" if record["impulse_clipped"] else "a jump of the current"
+        limits.add_row("the ideal derivative's impulse at the step", fate, "")
     limits.add_row("peak flow", fmt(60e3 * nl["peak_flow"]), "L/min")
     limits.add_row("peak velocity", fmt(1e3 * nl["peak_velocity"]), "mm/s")
     limits.add_row("velocity limit Q_max/A_A", fmt(1e3 * record["velocity_limit"]), "mm/s")
@@ -700,4 +724,6 @@ def simulate(
         )
         written = save_figure(figure, plot, what="--plot")
         note(f"wrote {written}", quiet)
+    if (warning := travel_warning(cfg, record)) is not None:
+        note(warning, quiet)
     _emit(output, quiet, json_out, lambda: print_json(record) if json_out else _print(cfg, record))

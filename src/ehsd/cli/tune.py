@@ -13,7 +13,7 @@ import typer
 
 import ehsd
 from ehsd.cli.app import command
-from ehsd.cli.limits import gain_limit_line, gain_limit_record
+from ehsd.cli.limits import gain_limit_line, gain_limit_record, valve_excess, valve_note
 from ehsd.cli.messages import EXIT_INFEASIBLE, fail
 from ehsd.cli.options import (
     ConfigArg,
@@ -215,6 +215,11 @@ def _print(
         from ehsd.compute.costs import COST_UNITS
 
         tuned_c, base_c = costs
+        excess = [valve_excess(cfg, c) for c in (tuned_c, base_c)]
+        marks = {
+            "valve_peak_current": ("current_exceeds", "I_max"),
+            "valve_peak_flow": ("flow_exceeds", "Q_max"),
+        }
         cost = Table(title="What it costs", title_justify="left", box=box.SIMPLE_HEAD)
         for head, justify in (("figure", "left"), ("tuned", "right"), ("uncorrected", "right")):
             cost.add_column(head, justify=justify)  # type: ignore[arg-type]
@@ -222,13 +227,16 @@ def _print(
         for m in in_view("rank", "cost"):  # the costs the ranking shows, in its order
             unit, factor = COST_UNITS[m.name]
             name = m.name
-            cost.add_row(
-                m.label,
-                table_number(tuned_c[name] * factor, 3),
-                table_number(base_c[name] * factor, 3),
-                unit or "-",
-            )
+            cells = []
+            for c, over in zip((tuned_c, base_c), excess, strict=True):
+                cell = table_number(c[name] * factor, 3)
+                if name in marks and over[marks[name][0]]:
+                    cell += f" (> {marks[name][1]})"
+                cells.append(cell)
+            cost.add_row(m.label, *cells, unit or "-")
         out.print(cost)
+        if (line := valve_note(cfg, excess[0], tuned_c)) is not None:
+            out.print(line)
     mg = result.margins
     out.print(
         f"margins: phase {fmt(mg['phase_margin_deg'], 4)}° at "
@@ -665,6 +673,10 @@ def tune(
                 else {
                     "tuned": {k: plain_value(v) for k, v in costs[0].items()},
                     "uncorrected": {k: plain_value(v) for k, v in costs[1].items()},
+                    "valve": {
+                        "tuned": valve_excess(cfg, costs[0]),
+                        "uncorrected": valve_excess(cfg, costs[1]),
+                    },
                 },
             }
         )

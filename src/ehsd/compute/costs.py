@@ -60,6 +60,7 @@ __all__ = [
     "LOAD_STEP",
     "NOISE_BANDWIDTH",
     "SAMPLES",
+    "TYPICAL_I_MAX",
     "Costs",
     "LoopIO",
     "correction_costs",
@@ -78,6 +79,11 @@ NOISE_BANDWIDTH = 1000.0
 SAMPLES = 20001
 #: Frequencies over the noise band (trapezoidal rule on a uniform grid).
 NOISE_POINTS = 4001
+
+#: The largest current of a typical servo valve [A] (rated currents run from a few mA to
+#: about 1 A; the paper's ``k_Qi`` is per ampere): what a linear drive without physical
+#: sections is held against, with the flow ``k_Qi·TYPICAL_I_MAX`` it gives.
+TYPICAL_I_MAX = 1.0
 
 #: Each figure of :class:`Costs` with its display unit and the factor from SI to it.
 COST_UNITS: dict[str, tuple[str, float]] = {
