@@ -255,6 +255,9 @@ def test_the_verdict_says_the_current_limit_clipped_the_ideal_derivatives_impuls
     assert "clips the ideal derivative's impulse at the step to nothing" in d["verdict"]
     assert "current stays within" not in d["verdict"]
     assert "T_in > 0 spreads the impulse" in d["verdict"]
+    # the linear model's stability limit beside it (item 2)
+    expected = largest_stable_k(drive_of(physical), 0.04, 0.0)
+    assert d["largest_stable_k"] == pytest.approx(expected, rel=1e-6)
 
 
 @pytest.mark.parametrize(

@@ -216,6 +216,7 @@ def nonlinear_record(
         "velocity_limit": q_max / float(physical.A_A),
         "F_L": float(physical.F_L),
         **_impulse(config, physical, limit_current),
+        **gain_limit_record(config.drive, config.link),
         "load": None if load is None else {"times": load.times, "forces": load.forces},
         "linear": linear,
         "nonlinear": nonlinear,
@@ -360,6 +361,7 @@ def _print_nonlinear(config: Config, record: Mapping[str, Any]) -> None:
         f"; current limit {limit}"
     )
     out.print(f"load: F_L = {fmt(record['F_L'])} N{_load_text(record['load'])}")
+    out.print(gain_limit_line(drive, config.link) + " (of the linear model)")
 
     figures = Table(title="Step response, linear and nonlinear", title_justify="left")
     figures.add_column("figure")

@@ -334,6 +334,7 @@ def _print_nonlinear(cfg: ehsd.Config, result: NonlinearTuneResult, seed: int) -
         f"small-signal margins: phase {fmt(mg['phase_margin_deg'], 4)}°, "
         f"gain {fmt(mg['gain_margin_db'], 4)} dB"
     )
+    out.print(gain_limit_line(cfg.drive, link) + " (of the linear model)")
     state = "met" if result.feasible else "NOT met"
     out.print(f"constraints ({state}) at both steps: {result.constraints.describe()}")
     out.print(
@@ -718,7 +719,7 @@ def _tune_nonlinear(
             reversal_tol=cfg.reversal_tol,
         )
     if json_out:
-        print_json(result.to_dict())
+        print_json({**result.to_dict(), **gain_limit_record(cfg.drive, result.link)})
     elif not quiet or not result.feasible:
         _print_nonlinear(cfg, result, seed)
     if not result.feasible:
