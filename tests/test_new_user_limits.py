@@ -69,6 +69,7 @@ def one_error_line(status: int, err: str) -> str:
         ('[physical]\npreset = "paper"\n[supply]\np_s = "21"\n', "supply.p_s = '21'", '"21 MPa"'),
         ('[drive]\npreset = "paper"\nF = 91.5\n', "drive.F = 91.5", '"91.5 cm^2"'),
         ('[link]\ntype = "real-pd"\nk = 6\nT = 400\n', "link.T = 400", '"400 ms"'),
+        ('[physical]\npreset = "paper"\n[valve]\nf_90 = 1e6\n', "valve.f_90 = 1000000.0", "in Hz"),
     ],
 )
 def test_a_bare_number_out_of_range_is_said_to_be_si_with_the_form_with_a_unit(

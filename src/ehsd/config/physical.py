@@ -474,7 +474,11 @@ def _rethrow(
         key, value = PHYSICAL_KEYS.get(name, exc.key), exc.value
     hint = ""
     spec = PhysicalDrive.PARAMETERS.get(name)
-    if spec is not None and key == PHYSICAL_KEYS.get(name):  # as written, not computed
+    alternative = ALTERNATIVES.get(key)
+    as_written = key == PHYSICAL_KEYS.get(name) or (  # not computed from other keys
+        alternative is not None and spec is not None and alternative.unit == spec.unit
+    )
+    if spec is not None and as_written:
         hint = bare_number_hint(value, spec.unit, spec.low, spec.high)
     return reader.invalid(key, value, exc.expected + hint)
 
