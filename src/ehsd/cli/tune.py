@@ -13,6 +13,7 @@ import typer
 
 import ehsd
 from ehsd.cli.app import command
+from ehsd.cli.limits import gain_limit_line, gain_limit_record, valve_excess, valve_note
 from ehsd.cli.messages import EXIT_INFEASIBLE, fail
 from ehsd.cli.options import (
     ConfigArg,
@@ -214,6 +215,11 @@ def _print(
         from ehsd.compute.costs import COST_UNITS
 
         tuned_c, base_c = costs
+        excess = [valve_excess(cfg, c) for c in (tuned_c, base_c)]
+        marks = {
+            "valve_peak_current": ("current_exceeds", "I_max"),
+            "valve_peak_flow": ("flow_exceeds", "Q_max"),
+        }
         cost = Table(title="What it costs", title_justify="left", box=box.SIMPLE_HEAD)
         for head, justify in (("figure", "left"), ("tuned", "right"), ("uncorrected", "right")):
             cost.add_column(head, justify=justify)  # type: ignore[arg-type]
@@ -221,19 +227,23 @@ def _print(
         for m in in_view("rank", "cost"):  # the costs the ranking shows, in its order
             unit, factor = COST_UNITS[m.name]
             name = m.name
-            cost.add_row(
-                m.label,
-                table_number(tuned_c[name] * factor, 3),
-                table_number(base_c[name] * factor, 3),
-                unit or "-",
-            )
+            cells = []
+            for c, over in zip((tuned_c, base_c), excess, strict=True):
+                cell = table_number(c[name] * factor, 3)
+                if name in marks and over[marks[name][0]]:
+                    cell += f" (> {marks[name][1]})"
+                cells.append(cell)
+            cost.add_row(m.label, *cells, unit or "-")
         out.print(cost)
+        if (line := valve_note(cfg, excess[0], tuned_c)) is not None:
+            out.print(line)
     mg = result.margins
     out.print(
         f"margins: phase {fmt(mg['phase_margin_deg'], 4)}° at "
         f"{fmt(mg['gain_crossover'], 4)} rad/s, gain {fmt(mg['gain_margin_db'], 4)} dB at "
         f"{fmt(mg['phase_crossover'], 4)} rad/s"
     )
+    out.print(gain_limit_line(cfg.drive, link))
     state = "met" if result.feasible else "NOT met"
     out.print(f"constraints ({state}): {constraints_text(result)}")
     active = result.active
@@ -342,6 +352,7 @@ def _print_nonlinear(cfg: ehsd.Config, result: NonlinearTuneResult, seed: int) -
         f"small-signal margins: phase {fmt(mg['phase_margin_deg'], 4)}°, "
         f"gain {fmt(mg['gain_margin_db'], 4)} dB"
     )
+    out.print(gain_limit_line(cfg.drive, link) + " (of the linear model)")
     state = "met" if result.feasible else "NOT met"
     out.print(f"constraints ({state}) at both steps: {result.constraints.describe()}")
     out.print(
@@ -675,11 +686,16 @@ def tune(
         print_json(
             {
                 **result.to_dict(),
+                **gain_limit_record(cfg.drive, result.link),
                 "costs": None
                 if costs is None
                 else {
                     "tuned": {k: plain_value(v) for k, v in costs[0].items()},
                     "uncorrected": {k: plain_value(v) for k, v in costs[1].items()},
+                    "valve": {
+                        "tuned": valve_excess(cfg, costs[0]),
+                        "uncorrected": valve_excess(cfg, costs[1]),
+                    },
                 },
             }
         )
@@ -721,7 +737,7 @@ def _tune_nonlinear(
             reversal_tol=cfg.reversal_tol,
         )
     if json_out:
-        print_json(result.to_dict())
+        print_json({**result.to_dict(), **gain_limit_record(cfg.drive, result.link)})
     elif not quiet or not result.feasible:
         _print_nonlinear(cfg, result, seed)
     if not result.feasible:

@@ -57,7 +57,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from ehsd.config.units import describe_unit
+from ehsd.config.units import bare_number_hint, describe_unit
 from ehsd.errors import ParameterError
 from ehsd.model.physical import (
     PHYSICAL_KEYS,
@@ -472,7 +472,15 @@ def _rethrow(
         key, value = where[name]
     else:
         key, value = PHYSICAL_KEYS.get(name, exc.key), exc.value
-    return reader.invalid(key, value, exc.expected)
+    hint = ""
+    spec = PhysicalDrive.PARAMETERS.get(name)
+    alternative = ALTERNATIVES.get(key)
+    as_written = key == PHYSICAL_KEYS.get(name) or (  # not computed from other keys
+        alternative is not None and spec is not None and alternative.unit == spec.unit
+    )
+    if spec is not None and as_written:
+        hint = bare_number_hint(value, spec.unit, spec.low, spec.high)
+    return reader.invalid(key, value, exc.expected + hint)
 
 
 # --------------------------------------------------------------------------- the load
