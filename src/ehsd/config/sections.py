@@ -18,6 +18,7 @@ from ehsd.config.document import Config, Reader, did_you_mean
 from ehsd.config.limits import check_study_size
 from ehsd.config.units import to_si
 from ehsd.design.criterion import Criterion
+from ehsd.design.ranges import study_ranges
 from ehsd.design.robust import Tolerances
 from ehsd.design.study import StudySettings
 from ehsd.errors import ParameterError, UnitError, show
@@ -61,7 +62,9 @@ _STUDY_KEYS: dict[str, tuple[str, str]] = {
 def study_settings(config: Config) -> StudySettings:
     """The ``[study]`` section of a configuration as validated :class:`StudySettings`.
 
-    Every key is optional (the paper's families and ranges by default)::
+    Every key is optional; the ranges not given follow from the drive
+    (:func:`ehsd.design.ranges.study_ranges`: the paper's for the paper's drive, else
+    from its stability limit and time constants; a value given is kept as given)::
 
         [study]
         k_family = [1, 2, 3, 4, 5, 6]           # Fig. 5, at T = 0
@@ -94,9 +97,7 @@ def study_settings(config: Config) -> StudySettings:
     ((1.0, 3.0), (0.0, 0.2, 50))
     """
     reader = Reader(config.source)
-    table = reader.section(config.raw, "study")
-    if table is None:
-        return StudySettings()
+    table = reader.section(config.raw, "study") or {}
     reader.check_keys(table, "study", _STUDY_KEYS)
     values: dict[str, Any] = {}
     for name, raw in table.items():
@@ -123,6 +124,7 @@ def study_settings(config: Config) -> StudySettings:
             values[name] = raw
         else:
             values[name] = reader.quantity(key, raw, unit)
+    values.update(_drive_ranges(config, values))
     try:
         settings = StudySettings(**values)
     except ParameterError as exc:
@@ -132,6 +134,35 @@ def study_settings(config: Config) -> StudySettings:
     map_points = settings.map_k[2] * settings.map_T[2]
     check_study_size(map_points, curves, settings.samples, f"{config.source}: [study]")
     return settings
+
+
+#: The keys of ``[study]`` whose default follows from the drive.
+_RANGE_KEYS = ("k_family", "T_family", "t_in_range", "sample_range", "map_k", "map_T")
+
+
+def _drive_ranges(config: Config, given: Mapping[str, Any]) -> dict[str, Any]:
+    """The ranges ``[study]`` does not give, from the drive (:func:`study_ranges`), and
+    the report's sentence on them."""
+    missing = [n for n in _RANGE_KEYS if n not in given]
+    if not missing or config.drive.shape != ():
+        return {"ranges": "Ranges: as given in [study]."} if not missing else {}
+    r = study_ranges(config.drive)
+    points = StudySettings.map_k[2], StudySettings.map_T[2]
+    rule: dict[str, Any] = {
+        "k_family": r.k_family,
+        "T_family": r.T_family,
+        "t_in_range": r.t_in_range,
+        "sample_range": r.sample_range,
+        "map_k": (*r.map_k, points[0]),
+        "map_T": (*r.map_T, points[1]),
+    }
+    out = {n: rule[n] for n in missing}
+    if "T_family_k" not in given and not hasattr(config.link, "k"):
+        out["T_family_k"] = r.T_family_k
+    set_here = [n for n in _RANGE_KEYS if n in given]
+    kept = f" [study] sets {', '.join(set_here)}." if set_here else ""
+    out["ranges"] = r.sentence() + kept
+    return out
 
 
 # --------------------------------------------------------------------------- [tolerances]

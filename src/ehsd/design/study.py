@@ -112,6 +112,9 @@ class StudySettings:
         Relative precision of the stability limits.
     samples
         Samples of each drawn transient.
+    ranges
+        How the ranges were chosen, a sentence for the report
+        (:meth:`ehsd.design.ranges.StudyRanges.sentence`); empty: not said.
     """
 
     k_family: tuple[float, ...] = (1.0, 2.0, 3.0, 4.0, 5.0, 6.0)
@@ -126,10 +129,17 @@ class StudySettings:
     map_T: tuple[float, float, int] = (0.0, 0.6, 200)
     limit_rtol: float = 1e-4
     samples: int = 1201
+    ranges: str = ""
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
         set_(self, "k_family", _floats("study.k_family", self.k_family))
+        if 0.0 in self.k_family:  # W_c = 0: no loop gain, a drive that never moves
+            raise ParameterError(
+                "study.k_family",
+                list(self.k_family),
+                "values > 0 (the family is at T = 0: k = 0 leaves the loop without gain)",
+            )
         set_(self, "T_family", _floats("study.T_family", self.T_family))
         if self.T_family_k is not None:
             k = _floats("study.T_family_k", [self.T_family_k])[0]
@@ -427,7 +437,10 @@ def _family(
 ) -> Family:
     vals = np.asarray(values, dtype=float)
     params: dict[str, Any] = {parameter: vals, **fixed}
-    link = RealPD(**params)
+    try:
+        link = RealPD(**params)
+    except ParameterError as exc:  # a member no real PD link can have: say which key
+        raise ParameterError(f"study.{parameter}_family", list(values), exc.expected) from None
     q = step_quality(drive, link, step=step, band=band, reversal_tol=reversal_tol)
     stable = np.asarray(q.stable)
     pt = poles(drive, link).poles
@@ -453,6 +466,13 @@ def _inertia(
     t_min = float(drive.T_min)
     lo, hi = settings.t_in_range
     t_in = np.geomspace(lo * t_min, hi * t_min, settings.t_in_points)
+    low, high = RealPD.PARAMETERS["T_in"].low, RealPD.PARAMETERS["T_in"].high
+    if not (low <= t_in[0] and t_in[-1] <= high):
+        raise ParameterError(
+            "study.t_in_range",
+            [lo, hi],
+            f"multiples of T_min = {t_min:.4g} s that give T_in from {low:g} to {high:g} s",
+        )
     k, T = float(link.k), float(link.T)
     opts: dict[str, Any] = {"step": step, "band": band, "reversal_tol": reversal_tol}
     q = step_quality(drive, RealPD(k=k, T=T, T_in=t_in), **opts)

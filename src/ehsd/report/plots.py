@@ -164,7 +164,8 @@ def _colours(n: int, colormap: str | None) -> list[Any]:
     from matplotlib import colormaps
 
     cmap = colormaps[colormap]
-    return [cmap(x) for x in np.linspace(0.0, 0.85, n)] if n > 1 else [cmap(0.0)]
+    # n = 0: a family none of whose members is drawn (all unstable)
+    return [cmap(x) for x in np.linspace(0.0, 0.85, n)] if n > 1 else [cmap(0.0)] * n
 
 
 def step_figure(

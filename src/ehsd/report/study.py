@@ -901,7 +901,8 @@ def _page(
         "study.html.j2",
         title=f"ehsd study: {name}",
         lead=f"{cap(name)}; step ΔU = {plain_number(r.step)} V; settling band "
-        f"±{plain_number(100 * r.band)} %.",
+        f"±{plain_number(100 * r.band)} %."
+        + (f" {r.settings.ranges}" if r.settings.ranges else ""),
         sections=contents,
         numbers=numbers,
         summary=[

@@ -37,6 +37,7 @@ from ehsd.config.document import Config
 from ehsd.design.bounds import drive_scale, search_space
 from ehsd.design.choice import choose
 from ehsd.design.constraints import Constraints, link_figures
+from ehsd.design.ranges import StudyRanges, study_ranges
 from ehsd.design.tuning import tune
 from ehsd.errors import EhsdError, ParameterError
 from ehsd.model.links import LINK_TYPES, Link, NoLink, RealPD, make_link
@@ -50,9 +51,11 @@ __all__ = ["MAX_BODY", "MAX_MAP", "RequestError", "Session"]
 MAX_BODY = 64 * 1024
 #: The largest (k, T) map a request may ask for [points].
 MAX_MAP = 100 * 100
-#: The map's default axes: (start, stop, points) of k and T.
-MAP_K = (0.5, 8.0, 60)
-MAP_T = (0.0, 0.3, 60)
+#: Points of each of the map's default axes (their ends: the drive's study ranges,
+#: :func:`ehsd.design.ranges.study_ranges`, as the sliders of k and T).
+MAP_POINTS = 60
+#: The kinds whose k and T sliders span the study's map.
+_PD_KINDS = ("ideal-pd", "real-pd")
 #: Samples of the drawn responses.
 SAMPLES = 801
 #: The Bode diagram's frequencies [rad/s] and the margins' search grid (the crossovers are
@@ -110,6 +113,20 @@ class Session:
     _lock: threading.Lock = field(default_factory=threading.Lock)
     _generations: OrderedDict[str, int] = field(default_factory=OrderedDict)
     _generation_lock: threading.Lock = field(default_factory=threading.Lock)
+    _ranges: OrderedDict[str, StudyRanges] = field(default_factory=OrderedDict)
+
+    def ranges(self, drive: DriveParameters) -> StudyRanges:
+        """The study's ranges of ``drive`` (:func:`study_ranges`), cached per drive."""
+        key = json.dumps(drive.as_dict(), sort_keys=True)
+        with self._lock:
+            found = self._ranges.get(key)
+        if found is None:
+            found = study_ranges(drive)
+            with self._lock:
+                self._ranges[key] = found
+                while len(self._ranges) > 8:
+                    self._ranges.popitem(last=False)
+        return found
 
     # ------------------------------------------------------------------ parsing
 
@@ -234,6 +251,9 @@ class Session:
                 bounds, fixed = search_space(cfg.drive, kind, realisable=True, scale=scale)
             except EhsdError:
                 bounds, fixed = {}, {}
+            if kind in _PD_KINDS:  # the sliders span the study's map of this drive
+                r = self.ranges(cfg.drive)
+                bounds = {**bounds, "k": r.map_k, "T": r.map_T}
             values = {n: (lo + hi) / 2 for n, (lo, hi) in bounds.items()} | dict(fixed)
             if kind == cfg.link.kind:
                 values.update({k: float(v) for k, v in cfg.link.parameters().items()})  # type: ignore[arg-type]
@@ -391,8 +411,9 @@ class Session:
         t0 = time.perf_counter()
         T_in = _number("T_in", body.get("T_in", 0.0), low=0.0, high=1.0)
         axes = []
-        for key, default in (("map_k", MAP_K), ("map_T", MAP_T)):
-            raw = body.get(key, list(default))
+        r = self.ranges(d.drive)
+        for key, ends in (("map_k", r.map_k), ("map_T", r.map_T)):
+            raw = body.get(key, [*ends, MAP_POINTS])
             if not isinstance(raw, list) or len(raw) != 3:
                 raise RequestError(f"{key} = {raw!r}: expected [start, stop, points]")
             start = _number(f"{key}[0]", raw[0], low=0.0, high=1e3)
