@@ -9,10 +9,12 @@ A whole directory is built aside, in ``DIR.tmp-XXXX`` beside it, and swapped in 
 end.  Every directory ehsd builds holds the marker file :data:`MARKER`: a directory with
 it is ehsd's own earlier output and is replaced without ``--force``; a non-empty
 directory without it is someone else's and is refused.  While a run builds its staged
-directory it holds a lock on the marker, so the staged directory of a run that was
-killed (the lock died with it) is removed at the next run into the same DIR, and that of
-a run still going is left alone.  Whether a place can be written is tried
-(:func:`check_writable`) before any computation.
+directory it holds a lock on the marker, and a file beside it (``.ehsd-building``,
+removed when the directory is put in place) names the run's process, so the staged
+directory of a run that was killed (the lock died with it, or the process it names is
+gone: a forked child may hold an inherited lock a while longer) is removed at the next
+run into the same DIR, and that of a run still going is left alone.  Whether a place
+can be written is tried (:func:`check_writable`) before any computation.
 
 The core never writes files; this module belongs to the layers around it.
 """
@@ -24,6 +26,7 @@ import ctypes
 import errno
 import fcntl
 import os
+import re
 import shutil
 import sys
 import tempfile
@@ -53,6 +56,9 @@ _MARKER_TEXT = (
     "This directory was written by ehsd as a whole; the next run of the same command "
     "replaces it without --force.\n"
 )
+#: The file of a staged directory that names the run building it (pid, start time).
+_OWNER_FILE = ".ehsd-building"
+_OWNER = re.compile(r"^built by process (\d+) \(start (\S+)\)$", re.MULTILINE)
 #: A staged directory without a marker (killed before writing it) is stale after this [s].
 _UNMARKED_STALE = 600.0
 
@@ -414,14 +420,51 @@ def _abandoned(staged: Path) -> bool:
     try:
         fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except OSError:
-        return False  # a run holds it
+        # locked: by the run, or by a child it forked that outlives it (the lock is
+        # inherited); the run's own process decides
+        try:
+            text = (staged / _OWNER_FILE).read_text(encoding="utf-8", errors="replace")
+        except OSError:
+            return False
+        owner = _OWNER.search(text)
+        return owner is not None and not _running(int(owner[1]), owner[2])
     finally:
         os.close(fd)
     return True
 
 
+def _start(pid: int) -> str:
+    """When process ``pid`` started (clock ticks after boot, Linux), ``"-"`` where unknown;
+    with the pid, it tells the process from a later one given the same pid."""
+    try:
+        with open(f"/proc/{pid}/stat", "rb") as f:
+            fields = f.read().rsplit(b")", 1)[1].split()
+    except (OSError, IndexError):
+        return "-"
+    return fields[19].decode() if len(fields) > 19 else "-"
+
+
+def _running(pid: int, start: str) -> bool:
+    """Process ``pid`` exists (not a zombie) and is the one that started at ``start``."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:
+        return True  # someone else's process: it exists
+    try:
+        with open(f"/proc/{pid}/stat", "rb") as f:
+            if f.read().rsplit(b")", 1)[1].split()[0] == b"Z":
+                return False
+    except (OSError, IndexError):
+        pass
+    return start == "-" or _start(pid) in ("-", start)
+
+
 def swap_in(new: Path, target: Path) -> None:
     """Put the complete directory ``new`` at ``target``; an old ``target`` is removed."""
+    with contextlib.suppress(FileNotFoundError):
+        os.unlink(new / _OWNER_FILE)  # the staging's, not the output's
     if not target.exists():
         os.rename(new, target)
         return
@@ -462,6 +505,10 @@ def staging(target: Path) -> Iterator[Path]:
         lock = os.open(tmp / MARKER, os.O_WRONLY | os.O_CREAT, 0o666 & ~mask)
         fcntl.flock(lock, fcntl.LOCK_EX)
         _write_all(lock, _MARKER_TEXT.encode("utf-8"))
+        pid = os.getpid()
+        (tmp / _OWNER_FILE).write_text(
+            f"built by process {pid} (start {_start(pid)})\n", encoding="utf-8"
+        )
         yield tmp
     finally:
         if lock is not None:

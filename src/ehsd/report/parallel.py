@@ -21,6 +21,7 @@ figures at a load of 3.5 on 2 cores, against 1.7 s faster at a load of 1.3).
 
 from __future__ import annotations
 
+import ctypes
 import multiprocessing
 import os
 import signal
@@ -56,8 +57,22 @@ def spare_core() -> bool:
     return n >= 2 and load < n
 
 
-def _serve(work: Callable[[], Any], conn: Any, other: Any) -> None:
+def _die_with(parent: int) -> None:
+    """End this process when ``parent`` dies (Linux ``PR_SET_PDEATHSIG``), even by
+    SIGKILL: a helper would draw on for nothing, holding what it inherited (the lock on
+    a staged directory's marker)."""
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(1, signal.SIGKILL, 0, 0, 0)  # PR_SET_PDEATHSIG = 1
+    except (OSError, AttributeError):
+        return
+    if os.getppid() != parent:  # it died before we asked
+        os._exit(1)
+
+
+def _serve(work: Callable[[], Any], conn: Any, other: Any, parent: int) -> None:
     """The helper's life: ``work()``, its result sent back."""
+    _die_with(parent)
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the caller handles Ctrl-C and ends us
     signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
     other.close()
@@ -95,7 +110,9 @@ class Helper:
     def __init__(self, work: Callable[[], Any]) -> None:
         context = multiprocessing.get_context("fork")
         self._conn, child = context.Pipe(duplex=False)
-        self._process = context.Process(target=_serve, args=(work, child, self._conn), daemon=True)
+        self._process = context.Process(
+            target=_serve, args=(work, child, self._conn, os.getpid()), daemon=True
+        )
         # Ctrl-C held back while forking: the helper ignores it from its first instant,
         # this process gets it once the helper is started
         held = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
