@@ -302,6 +302,7 @@ def test_the_examples_the_readme_uses_are_shipped() -> None:
         "paper-physical-tolerances.toml",
         "paper-physical.toml",
         "paper.toml",
+        "press.toml",
     ]
     for name in names:
         assert f"examples/{name}" in readme
