@@ -251,7 +251,7 @@ class Session:
                 bounds, fixed = search_space(cfg.drive, kind, realisable=True, scale=scale)
             except EhsdError:
                 bounds, fixed = {}, {}
-            if kind in _PD_KINDS:  # the sliders span the study's map of this drive
+            if kind in _PD_KINDS and bounds:  # the sliders span the study's map of the drive
                 r = self.ranges(cfg.drive)
                 bounds = {**bounds, "k": r.map_k, "T": r.map_T}
             values = {n: (lo + hi) / 2 for n, (lo, hi) in bounds.items()} | dict(fixed)
@@ -411,9 +411,11 @@ class Session:
         t0 = time.perf_counter()
         T_in = _number("T_in", body.get("T_in", 0.0), low=0.0, high=1.0)
         axes = []
-        r = self.ranges(d.drive)
-        for key, ends in (("map_k", r.map_k), ("map_T", r.map_T)):
-            raw = body.get(key, [*ends, MAP_POINTS])
+        for key in ("map_k", "map_T"):
+            raw = body.get(key)
+            if raw is None:  # the study's range of this drive, as the sliders
+                r = self.ranges(d.drive)
+                raw = [*(r.map_k if key == "map_k" else r.map_T), MAP_POINTS]
             if not isinstance(raw, list) or len(raw) != 3:
                 raise RequestError(f"{key} = {raw!r}: expected [start, stop, points]")
             start = _number(f"{key}[0]", raw[0], low=0.0, high=1e3)
