@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -129,7 +129,7 @@ class StudySettings:
     map_T: tuple[float, float, int] = (0.0, 0.6, 200)
     limit_rtol: float = 1e-4
     samples: int = 1201
-    ranges: str = ""
+    ranges: str = field(default="", compare=False)  # a note: not what is computed
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
