@@ -22,8 +22,12 @@ logarithmic grid (:data:`GRID_POINTS` points from :math:`10^{-3}\omega_{low}` to
 smallest and largest corner frequencies of the blocks and the crossings of the loop's
 low- and high-frequency asymptotes with 0 dB) and then refined by vectorised bisection
 in :math:`\ln\omega` to a relative width below :data:`RTOL`, finished by one step of
-linear interpolation.  Two crossings closer together than one grid step (a magnitude
-curve that just touches 0 dB) can be missed.
+linear interpolation.  Around every lightly damped pair of roots (natural frequency
+:math:`\omega_n`, damping :math:`\zeta`) the grid has extra points
+:math:`\omega_n e^{\zeta u}`, :math:`|u| \le 12`: the peak of a resonance that rises above
+0 dB in a band narrower than the grid's step is not stepped over.  Two crossings closer
+together than one step of these grids (a magnitude curve that just touches 0 dB) can be
+missed.
 
 Conventions follow python-control's ``stability_margins`` where it defines them:
 
@@ -35,7 +39,8 @@ Conventions follow python-control's ``stability_margins`` where it defines them:
     :math:`180° + \angle L(j\omega_{gc})` [deg] at a gain crossover :math:`\omega_{gc}`
     (:math:`|L| = 1`), with the continuous phase described above (python-control wraps
     the same number into [−180°, 180°)); ``+inf`` if there is none.  Of several
-    crossovers the one with the smallest :math:`|PM|` is reported.
+    crossovers the one with the smallest :math:`|PM|` wrapped into [−180°, 180°) is
+    reported (the continuous value of it).
 ``bandwidth``
     The first frequency where :math:`|W(j\omega)|/|W(0)|` falls to :math:`1/\sqrt2`
     (−3.01 dB) [rad/s].
@@ -276,6 +281,28 @@ class _Loop:
         out: FloatArray = np.where(self.type > 0, 1.0, np.where(self.type == 0, L0 / (1 + L0), 0.0))
         return out
 
+    def resonances(self) -> tuple[FloatArray, FloatArray]:
+        r"""Natural frequencies [rad/s] and damping ratios of every pair of complex roots
+        of the loop (the amplifier's, the cylinder's, the link's zeros and poles), shape
+        ``(N, k)``, NaN where a column has no such pair.
+
+        Near a pair with damping :math:`\zeta` the magnitude and the phase change over a
+        width :math:`\sim\zeta` in :math:`\ln\omega`: narrower than the grid's step for a
+        lightly damped one.
+        """
+        T_2a = np.where(self.T_1a < 2.0 * self.T_2a, self.T_2a, np.nan)  # complex roots
+        T_c = np.where(self.zeta_c < 1.0, self.T_c, np.nan)
+        drive_w = np.stack([1.0 / T_2a, 1.0 / T_c], axis=1)
+        drive_z = np.stack([self.T_1a / (2.0 * T_2a), self.zeta_c + 0.0 * T_c], axis=1)
+        rho = np.concatenate([self.num.rho, self.den.rho], axis=1)
+        pair = (np.abs(rho.imag) > 0) & (rho.imag > 0)  # one of each conjugate pair
+        with np.errstate(divide="ignore", invalid="ignore"):
+            root_w = np.where(pair, 1.0 / np.abs(rho), np.nan)
+            root_z = np.where(pair, np.abs(rho.real) / np.abs(rho), np.nan)
+        w_n: FloatArray = np.concatenate([drive_w, root_w], axis=1)
+        zeta: FloatArray = np.concatenate([drive_z, root_z], axis=1)
+        return w_n, zeta
+
     def corners(self) -> FloatArray:
         """Corner frequencies of every block and the 0-dB crossings of the asymptotes.
 
@@ -458,17 +485,48 @@ def _grid(lo: FloatArray, hi: FloatArray, points: int) -> FloatArray:
     return w
 
 
+#: Offsets, in damping ratios, of the points added around each lightly damped pair
+#: of roots: :math:`\omega_n e^{\zeta u}` for these :math:`u`.
+_LOCAL = np.linspace(-12.0, 12.0, 193)
+
+
+def _local_grid(loop: _Loop, rows: IntArray, lo: FloatArray, hi: FloatArray) -> FloatArray:
+    r"""The points :math:`\omega_n e^{\zeta u}` (:data:`_LOCAL`) around each pair of
+    complex roots with :math:`\zeta < 1` of the designs ``rows``, within ``[lo, hi]``
+    (``lo`` where a pair is absent), shape ``(len(rows), k·len(_LOCAL))``.
+
+    Without them the magnitude's peak at a lightly damped resonance, which rises above
+    0 dB in a band narrower than the dense grid's step, is stepped over: its two gain
+    crossovers (and the phase's fast turn there) are missed.
+    """
+    w_n, zeta = (a[rows] for a in loop.resonances())
+    zeta = np.minimum(zeta, 1.0)
+    with np.errstate(invalid="ignore"):
+        w = w_n[:, :, None] * np.exp(zeta[:, :, None] * _LOCAL[None, None, :])
+    w = w.reshape(len(rows), -1)
+    inside = np.isfinite(w) & (w >= lo[:, None]) & (w <= hi[:, None])
+    out: FloatArray = np.where(inside, w, lo[:, None])
+    return out
+
+
 def _select(
-    design: IntArray, margin: FloatArray, root: FloatArray, n: int, missing: float
+    design: IntArray,
+    margin: FloatArray,
+    root: FloatArray,
+    n: int,
+    missing: float,
+    distance: FloatArray | None = None,
 ) -> tuple[FloatArray, FloatArray]:
-    """Per design, the margin smallest in magnitude and its crossover (lowest ω on ties).
+    """Per design, the margin with the smallest ``distance`` (by default its magnitude)
+    and its crossover (lowest ω on ties).
 
     Designs without a crossover get ``missing`` and NaN.
     """
     value = np.full(n, missing)
     where = np.full(n, np.nan)
     if design.size:
-        order = np.lexsort((root, np.abs(margin), design))
+        key = np.abs(margin) if distance is None else distance
+        order = np.lexsort((root, key, design))
         uniq, start = np.unique(design[order], return_index=True)
         value[uniq] = margin[order[start]]
         where[uniq] = root[order[start]]
@@ -552,7 +610,8 @@ def margins(
 
     Of several crossovers, the one nearest to instability in the absolute sense is
     reported, as python-control's ``stability_margins`` does: the smallest
-    :math:`|GM_{dB}|` and the smallest :math:`|PM|`.
+    :math:`|GM_{dB}|` and the smallest :math:`|PM|` modulo 360° (wrapped into
+    [−180°, 180°)).
 
     Parameters
     ----------
@@ -588,7 +647,13 @@ def margins(
     phase_brackets: list[tuple[IntArray, FloatArray, FloatArray, FloatArray]] = []
     for start in range(0, n, _CHUNK):
         rows = np.arange(start, min(start + _CHUNK, n))
-        w = _grid(lo[rows], hi[rows], points)
+        w = np.sort(
+            np.concatenate(
+                [_grid(lo[rows], hi[rows], points), _local_grid(loop, rows, lo[rows], hi[rows])],
+                axis=1,
+            ),
+            axis=1,
+        )
         log_mag, phase = loop.log_mag_phase(w, rows)
         ok = np.isfinite(log_mag) & np.isfinite(phase)
         pair = ok[:, :-1] & ok[:, 1:]
@@ -605,7 +670,10 @@ def margins(
     design, w_lo, w_hi = (np.concatenate(parts) for parts in zip(*gain_brackets, strict=True))
     root = _refine(lambda x, r: loop.log_mag_phase(x, r)[0], design, w_lo, w_hi)
     pm_all = 180.0 + np.degrees(loop.log_mag_phase(root, design)[1])
-    pm, wgc = _select(design, pm_all, root, n, math.inf)
+    # the nearest to instability: the least angle to −180° modulo 360°, as python-control
+    # wraps it (a continuous PM of −271.8° is 88.2° from −1, nearer than one of 97.7°)
+    wrapped = np.abs(np.remainder(pm_all + 180.0, 360.0) - 180.0)
+    pm, wgc = _select(design, pm_all, root, n, math.inf, wrapped)
     design, w_lo, w_hi, level = (
         np.concatenate(parts) for parts in zip(*phase_brackets, strict=True)
     )
