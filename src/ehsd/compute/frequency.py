@@ -293,9 +293,9 @@ class _Loop:
         T_2a = np.where(self.T_1a < 2.0 * self.T_2a, self.T_2a, np.nan)  # complex roots
         T_c = np.where(self.zeta_c < 1.0, self.T_c, np.nan)
         drive_w = np.stack([1.0 / T_2a, 1.0 / T_c], axis=1)
-        drive_z = np.stack([self.T_1a / (2.0 * T_2a), self.zeta_c + 0.0 * T_c], axis=1)
+        drive_z = np.stack([self.T_1a / (2.0 * T_2a), np.where(T_c > 0, self.zeta_c, np.nan)], 1)
         rho = np.concatenate([self.num.rho, self.den.rho], axis=1)
-        pair = (np.abs(rho.imag) > 0) & (rho.imag > 0)  # one of each conjugate pair
+        pair = rho.imag > 0  # one of each conjugate pair
         with np.errstate(divide="ignore", invalid="ignore"):
             root_w = np.where(pair, 1.0 / np.abs(rho), np.nan)
             root_z = np.where(pair, np.abs(rho.real) / np.abs(rho), np.nan)
