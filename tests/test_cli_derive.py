@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import json
 import math
+import tomllib
 from pathlib import Path
 
 import pytest
@@ -148,21 +149,41 @@ def test_toml_loads_to_the_same_drive(
 
 
 def test_toml_keeps_every_digit_and_si_units(capsys: pytest.CaptureFixture[str]) -> None:
+    """Each derived value round-trips exactly: the number written is the float's shortest
+    repr, and it reads back to the very float ``--json`` gives (not one library version's
+    last digit: a derivation through numpy/scipy may differ there from wheel to wheel)."""
     _, out, _ = run(capsys, "derive", "--toml")
-    body = out[out.index("[drive]\n") :].splitlines()
-    assert body == [
-        "[drive]",
-        'k_eb = "1.754 A/V"',
-        'T_cw = "0.01 s"',
-        'k_Qi = "0.0005159999999999988 m^3/(s*A)"',
-        'T_2a = "0.00127 s"',
-        'T_1a = "0.00117 s"',
-        'F = "0.00915 m^2"',
-        'T_c = "0.0026199999999999986 s"',
-        "zeta_c = 0.24999999999999994",
-        'k_fb = "108.0 V/m"',
-        f'm = "{physical_preset("paper").m!r} kg"',
-    ]
+    derived = json.loads(run(capsys, "derive", "--json")[1])["drive"]
+    section = tomllib.loads(out)["drive"]
+    units = {  # the paper's section 4, in SI
+        "k_eb": "A/V",
+        "T_cw": "s",
+        "k_Qi": "m^3/(s*A)",
+        "T_2a": "s",
+        "T_1a": "s",
+        "F": "m^2",
+        "T_c": "s",
+        "zeta_c": "",
+        "k_fb": "V/m",
+        "m": "kg",
+    }
+    assert list(section) == list(units)
+    lines = out[out.index("[drive]\n") :].splitlines()[1:]
+    raw = dict(line.split(" = ", 1) for line in lines)  # each value as written
+    for name, unit in units.items():
+        number, _, got_unit = raw[name].strip('"').partition(" ")
+        assert got_unit == unit, name
+        value = section_value(section[name])
+        assert value == derived[name], name  # every digit kept: it reads back exactly
+        assert repr(value) == number, name  # and no more digits than the float has
+    for name, value in PAPER.items():
+        assert math.isclose(section_value(section[name]), value, rel_tol=1e-12), name
+    assert section_value(section["m"]) == physical_preset("paper").m
+
+
+def section_value(written: str | float) -> float:
+    """The SI number of a ``[drive]`` value as ``--toml`` writes it (``"0.01 s"`` or 0.25)."""
+    return float(written.partition(" ")[0]) if isinstance(written, str) else float(written)
 
 
 def test_the_same_drive_simulates_the_same_from_its_toml(

@@ -395,11 +395,12 @@ BAD = [
         "drive.preset and supply.p_s: the drive is derived from the physical sections; remove one",
     ),
     (with_preset() + "[drive]\nT_cv = 1\n", "drive.T_cv: unknown key; did you mean 'T_cw'?"),
-    # a derived value outside the linear model's range
+    # a derived value outside the linear model's range, to 4 digits: T_c² = m·V_t/(4β_e·A²·κ)
+    # is proportional to m, and the preset's m gives the paper's T_c = 2.62 ms
     (
         with_preset(load='m = "1 g"'),
-        "the derived drive.T_c = 3.154039102047968e-06: expected a value from 1e-05 to 100 s "
-        "(it comes from physical.preset, load.m)",
+        f"the derived drive.T_c = {2.62e-3 * math.sqrt(1e-3 / physical_preset('paper').m):.4g}: "
+        "expected a value from 1e-05 to 100 s (it comes from physical.preset, load.m)",
     ),
 ]
 
@@ -452,6 +453,25 @@ def test_a_drive_that_cannot_be_linearised_is_one_line(monkeypatch: pytest.Monke
     assert str(info.value) == (
         "c.toml: the physical drive cannot be linearised at its operating point (Singular "
         "matrix); check that its leakages, friction and volumes are in proportion"
+    )
+
+
+def test_a_derived_value_is_shown_outside_the_range_it_misses(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """A derived value is shown to 4 digits, unless 4 would round it into the range that
+    refused it (9.99996e-06 s is not "1e-05" against "from 1e-05")."""
+    import ehsd.config.document as document
+    from ehsd.errors import ParameterError
+
+    def below(p: object) -> None:
+        raise ParameterError("T_c", 9.99996e-06, "a value from 1e-05 to 100 s")
+
+    monkeypatch.setattr(document, "derive", below)
+    with pytest.raises(ConfigError) as info:
+        config_from_dict({"physical": {"preset": "paper"}}, "c.toml")
+    assert str(info.value).startswith(
+        "c.toml: the derived drive.T_c = 9.99996e-06: expected a value from 1e-05 to 100 s"
     )
 
 

@@ -454,7 +454,11 @@ class Reader:
             inputs = _derived_inputs().get(name, ())
             sources = ", ".join(dict.fromkeys(given.get(n, PHYSICAL_KEYS[n]) for n in inputs))
             expected = f"{exc.expected} (it comes from {sources})" if sources else exc.expected
-            raise self.invalid(f"the derived drive.{name}", exc.value, expected) from None
+            value = exc.value
+            if isinstance(value, float):  # computed: shown to the digits that matter
+                spec = DriveParameters.PARAMETERS.get(name)
+                value = _physical.rounded(value, (spec.low, spec.high) if spec else None)
+            raise self.invalid(f"the derived drive.{name}", value, expected) from None
         except (np.linalg.LinAlgError, ArithmeticError) as exc:  # no operating point found
             raise self.error(
                 f"the physical drive cannot be linearised at its operating point ({exc}); "

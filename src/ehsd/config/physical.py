@@ -87,6 +87,7 @@ __all__ = [
     "present",
     "read_load",
     "read_physical",
+    "rounded",
     "update_readme",
 ]
 
@@ -244,9 +245,28 @@ def _frequency(reader: Reader, key: str, value: object) -> float:
     return reader.quantity(key, value, "Hz")
 
 
-def _rounded(x: float) -> float:
-    """A value computed from what the user wrote, as a message shows it (4 digits)."""
-    return float(f"{x:.4g}")
+def rounded(x: float, outside: tuple[float, float] | None = None) -> float:
+    """A value computed from what the user wrote, as a message shows it: 4 significant
+    digits (its last digits depend on the order of the arithmetic, and of the libraries'
+    versions), more only where 4 would put a value refused for its range inside it.
+
+    Parameters
+    ----------
+    x
+        The computed value.
+    outside
+        The range ``(low, high)`` that refused ``x``; the value shown stays outside it.
+
+    Examples
+    --------
+    >>> rounded(3.154039102047968e-06), rounded(9.99996e-06, outside=(1e-05, 100.0))
+    (3.154e-06, 9.99996e-06)
+    """
+    for digits in range(4, 18):
+        shown = float(f"{x:.{digits}g}")
+        if outside is None or not outside[0] <= shown <= outside[1]:
+            return shown
+    return x
 
 
 def _conflict(reader: Reader, a: str, b: str, why: str) -> Exception:
@@ -327,7 +347,7 @@ def read_physical(reader: Reader, data: Mapping[str, Any]) -> PhysicalInput | No
         L = _positive(reader, "valve.L", valve["L"], "H")
         R = _positive(reader, "valve.R", valve["R"], "ohm")
         si["T_cw"] = L / R
-        where["T_cw"] = ("valve.L/valve.R", _rounded(L / R))
+        where["T_cw"] = ("valve.L/valve.R", rounded(L / R))
         given["T_cw"] = "valve.L"
     _areas(reader, cylinder, si, where, given)
     if preset_name is not None:
@@ -457,8 +477,8 @@ def _areas(
     annulus = math.pi * (bore**2 - rod**2) / 4.0
     piston = annulus if double else math.pi * bore**2 / 4.0
     si["A_A"], si["A_B"] = piston, annulus
-    where["A_B"] = ("π·(cylinder.bore² - cylinder.rod²)/4", _rounded(annulus))
-    where["A_A"] = where["A_B"] if double else ("π·cylinder.bore²/4", _rounded(piston))
+    where["A_B"] = ("π·(cylinder.bore² - cylinder.rod²)/4", rounded(annulus))
+    where["A_A"] = where["A_B"] if double else ("π·cylinder.bore²/4", rounded(piston))
     given["A_A"] = given["A_B"] = "cylinder.bore"
 
 
