@@ -290,15 +290,17 @@ def test_ctrl_c_cancels_and_writes_nothing(tmp_path: Path) -> None:
         start_new_session=True,
     )
     try:
-        deadline = time.monotonic() + 120
+        # the cluster has started once the client no longer ignores SIGINT (it does while
+        # its workers start, which takes long on a loaded machine: a Ctrl-C then is lost)
+        deadline = time.monotonic() + 300
         children: set[int] = set()
-        while time.monotonic() < deadline and len(children) < 2:
+        while time.monotonic() < deadline and (len(children) < 2 or _ignores_sigint(proc.pid)):
             time.sleep(0.5)
             children = _descendants(proc.pid)
-        assert len(children) >= 2, "the local cluster did not start"
+        assert len(children) >= 2 and not _ignores_sigint(proc.pid), "the cluster did not start"
         time.sleep(4.0)  # the chunks are running
         os.killpg(proc.pid, signal.SIGINT)  # as a terminal's Ctrl-C: the whole group
-        _, err = proc.communicate(timeout=60)
+        _, err = proc.communicate(timeout=300)
     finally:
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
@@ -309,6 +311,13 @@ def test_ctrl_c_cancels_and_writes_nothing(tmp_path: Path) -> None:
     time.sleep(1.0)
     alive = [pid for pid in children if _alive(pid)]
     assert not alive, f"worker processes left: {alive}"
+
+
+def _ignores_sigint(pid: int) -> bool:
+    """The process ``pid`` ignores SIGINT (its ``SigIgn`` mask in /proc)."""
+    with open(f"/proc/{pid}/status") as status:
+        mask = next(line for line in status if line.startswith("SigIgn:")).split()[1]
+    return bool(int(mask, 16) & (1 << (signal.SIGINT - 1)))
 
 
 def _descendants(pid: int) -> set[int]:

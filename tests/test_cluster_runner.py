@@ -8,6 +8,7 @@ from __future__ import annotations
 import os
 import signal
 import time
+from pathlib import Path
 
 import pytest
 
@@ -125,6 +126,68 @@ def test_a_killed_worker_changes_nothing() -> None:
         got = list(where.map(_sleepy, range(12), done=kill_once))
     assert killed
     assert got == list(range(12))
+
+
+# A worker that logs an error (with its traceback) once its run is shutting down, as a
+# heartbeat does that reaches a scheduler already gone when the machine is loaded; and one
+# error while the run goes on, which the user does see (quiet=False).  The thread is not a
+# daemon: the worker process waits for it; it writes the marker once it has logged.
+_LATE_LOG = """
+import logging, pathlib, sys, threading, time
+from ehsd.compute.cluster import ClusterSpec, runner
+
+marker, how = pathlib.Path(sys.argv[1]), sys.argv[2]
+
+def plant(dask_worker):
+    from distributed.core import Status
+
+    def late():
+        while dask_worker.status in (Status.init, Status.running):
+            time.sleep(0.01)
+        try:
+            raise TimeoutError("Timed out during handshake while connecting")
+        except OSError:
+            log = logging.getLogger("distributed.worker")
+            log.exception("Failed to communicate with scheduler during heartbeat.")
+        marker.write_text("logged")
+
+    threading.Thread(target=late, name="late-heartbeat").start()
+    logging.getLogger("distributed.worker").error("an error while the run goes on")
+    return True
+
+try:
+    with runner(ClusterSpec(workers=1), quiet=False) as where:
+        where.client.run(plant)
+        if how == "interrupt":
+            raise KeyboardInterrupt
+except KeyboardInterrupt:
+    print("interrupted", file=sys.stderr)
+"""
+
+
+@pytest.mark.parametrize("how", ["interrupt", "end"])
+def test_a_worker_says_nothing_once_the_run_shuts_down(tmp_path: Path, how: str) -> None:
+    """Whatever a local worker logs once the run ends (interrupted, or done) does not
+    reach stderr, even at ERROR with a traceback, as the heartbeat failure does (issue:
+    on a loaded machine a worker's "Failed to communicate with scheduler during
+    heartbeat ... TimeoutError" came after ``ehsd: interrupted``); an error while the
+    run goes on does (not quiet)."""
+    import subprocess
+    import sys
+
+    marker = tmp_path / "logged"
+    done = subprocess.run(
+        [sys.executable, "-c", _LATE_LOG, str(marker), how],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert done.returncode == 0, done.stderr
+    assert marker.read_text() == "logged"  # the late error was logged, in the worker
+    assert "an error while the run goes on" in done.stderr
+    assert "heartbeat" not in done.stderr and "Traceback" not in done.stderr, done.stderr
+    if how == "interrupt":
+        assert done.stderr.splitlines()[-1] == "interrupted", done.stderr
 
 
 def test_chunk_sizes() -> None:

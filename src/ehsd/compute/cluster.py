@@ -305,6 +305,7 @@ def runner(spec: ClusterSpec | None, *, quiet: bool = True) -> Iterator[Runner]:
 
                 client = Client(cluster)
                 stack.callback(client.close)
+                stack.callback(_silence_workers, cluster)  # first, as the run ends
             _check_workers(client, spec)
             yield DaskRunner(client)
         except BaseException:
@@ -355,6 +356,9 @@ def _local_cluster(spec: ClusterSpec, quiet: bool) -> Any:
     the terminal reaches the whole process group, and it is the client's to handle (it
     cancels the chunks and shuts the workers down); a worker would only print a
     traceback.  (A Ctrl-C in the second or two while they start is lost: press it again.)
+    Once started (this module is their preload, :func:`dask_setup`), a SIGINT silences a
+    worker instead: whatever it logs while the cluster shuts down (a heartbeat to a
+    scheduler already gone, on a loaded machine) is not the user's business.
     """
     from distributed import LocalCluster
 
@@ -371,10 +375,46 @@ def _local_cluster(spec: ClusterSpec, quiet: bool) -> Any:
             silence_logs=logging.CRITICAL if quiet else logging.ERROR,
             # one thread a worker: its kernels must not start threads of their own
             env={"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"},
+            preload=[__name__],  # dask_setup, dask_teardown: silent as they shut down
         )
     finally:
         if main:
             signal.signal(signal.SIGINT, previous)
+
+
+def _silence_workers(cluster: Any) -> None:
+    """Tell each worker process of the local ``cluster`` that the run ends: a SIGINT,
+    which a started worker takes as "silence" (:func:`dask_setup`) and one still
+    starting ignores.  A signal, not a message: a worker busy in a kernel that holds the
+    GIL reads no message before it next logs, but runs the handler first."""
+    for worker in list(getattr(cluster, "workers", {}).values()):
+        pid = getattr(worker, "pid", None)
+        if pid:
+            with contextlib.suppress(OSError):  # it has just exited
+                os.kill(pid, signal.SIGINT)
+
+
+def dask_setup(worker: Any) -> None:
+    """distributed's preload hook, run in each local worker process as it starts: from
+    now on a SIGINT (a Ctrl-C on the terminal, or :func:`_silence_workers`) silences
+    the process rather than being ignored."""
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, _silence)
+
+
+def dask_teardown(worker: Any) -> None:
+    """distributed's preload hook, run as a local worker closes: it closes silently."""
+    _silence()
+
+
+def _silence(*_: object) -> None:
+    """Nothing more from this (worker) process on stderr: no logging at all, and its
+    file descriptor 2 on the null device (a traceback printed without logging too)."""
+    logging.disable(logging.CRITICAL)
+    with contextlib.suppress(OSError):
+        null = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(null, 2)
+        os.close(null)
 
 
 def _check_workers(client: Any, spec: ClusterSpec) -> None:
