@@ -20,6 +20,7 @@ DRIVE = ehsd.preset("paper")
 TUNABLE = [k for k, cls in ehsd.LINK_TYPES.items() if cls.PARAMETERS]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", TUNABLE)
 def test_tune_agrees_for_every_kind(
     kind: str,
@@ -36,6 +37,7 @@ def test_tune_agrees_for_every_kind(
     assert cli["feasible"] is api.feasible is True
 
 
+@pytest.mark.slow
 def test_tune_agrees_when_the_configured_link_is_another_kind(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -48,6 +50,7 @@ def test_tune_agrees_when_the_configured_link_is_another_kind(
     assert cli["link"]["T_in"] == 0.0 and cli["idealised"] is True
 
 
+@pytest.mark.slow
 def test_tune_agrees_with_relaxed_constraints_and_another_objective(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -60,6 +63,7 @@ def test_tune_agrees_with_relaxed_constraints_and_another_objective(
     assert cli["constraints"]["max_reversals"] == 1 and cli["objective"] == "itae"
 
 
+@pytest.mark.slow
 def test_choose_agrees_for_every_kind(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:

@@ -12,6 +12,7 @@ of the samples at the extremum), and may fall short of it only by rounding.
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from scipy.linalg import expm
 
 import ehsd
@@ -115,6 +116,7 @@ def random_designs(rng: np.random.Generator, n: int):
     )
 
 
+@pytest.mark.slow
 def test_back_travel_and_reverse_speed_match_a_dense_brute_force() -> None:
     rng = np.random.default_rng(9)
     checked = 0
@@ -161,6 +163,7 @@ def test_no_figure_depends_on_the_tolerances_but_the_counts_they_define() -> Non
         np.testing.assert_array_equal(q.t_end, ref.t_end)
 
 
+@pytest.mark.slow
 def test_a_late_tiny_overshoot_is_not_cut_off() -> None:
     """The span reaches every event above 1e-10·|y_ss|: the overshoot equals the dense
     reference's wherever it is, however late."""

@@ -5,11 +5,14 @@ from __future__ import annotations
 
 import math
 
+import pytest
+
 import ehsd
 
 DRIVE = ehsd.preset("paper")
 
 
+@pytest.mark.slow
 def test_ranking_and_recommendation() -> None:
     kinds = ("none", "ideal-pd", "acceleration-fb", "velocity-fb")
     choice = ehsd.choose(DRIVE, kinds=kinds, ramp_rate=10.0)
@@ -42,6 +45,7 @@ def test_ranking_and_recommendation() -> None:
     assert math.isnan(best.robust_violation)
 
 
+@pytest.mark.slow
 def test_robust_choice_and_criterion() -> None:
     """Tuned over the drives (robust_tune), the chosen design meets the constraints on
     every one of them; its worst case is the largest objective over them."""
@@ -66,6 +70,7 @@ def test_robust_choice_and_criterion() -> None:
     assert j.to_dict()["criterion"]["formula"] == crit.formula()
 
 
+@pytest.mark.slow
 def test_robust_choice_judges_the_baseline_over_the_drives_too() -> None:
     """With wide tolerances the uncorrected drive violates "no reversal" on some drives:
     tuned robustly, the kinds are all judged on every drive, the baseline too."""

@@ -81,6 +81,7 @@ def assert_error_line(status: int, err: str, *parts: str) -> None:
 # --------------------------------------------------------------------------- simulate
 
 
+@pytest.mark.slow
 def test_simulate_json_defaults_in_a_subprocess(tmp_path: Path) -> None:
     proc = subprocess_run(tmp_path, "simulate", "--json")
     assert proc.returncode == 0, proc.stderr
@@ -140,6 +141,7 @@ def test_unstable_design_is_a_result(capsys: pytest.CaptureFixture[str], files: 
     assert "re [1/s]" in out
 
 
+@pytest.mark.slow
 def test_unstable_design_in_a_subprocess(files: Path) -> None:
     proc = subprocess_run(files, "simulate", "unstable.toml", "--json")
     assert proc.returncode == 0, proc.stderr
@@ -304,6 +306,7 @@ def test_errors_are_one_line(
     assert not (files / "step.jpg").exists()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "args",
     [
@@ -405,6 +408,7 @@ def test_json_ready() -> None:
 # --------------------------------------------------------------------------- study, sweep --plot
 
 
+@pytest.mark.slow
 def test_sweep_plot_draws_the_map(capsys: pytest.CaptureFixture[str], files: Path) -> None:
     status, out, err = run(capsys, "sweep", "--k", "1:6:8", "--T", "0:0.2:8", "--plot", "map.svg")
     assert status == 0 and "wrote map.svg" in err

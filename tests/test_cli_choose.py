@@ -36,6 +36,7 @@ def files(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
     return write_files(tmp_path, monkeypatch, FILES)
 
 
+@pytest.mark.slow
 def test_tune_margin_constraints(capsys: pytest.CaptureFixture[str], files: Path) -> None:
     d = run_json(capsys, "tune", "--min-phase-margin", "85°")
     assert d["feasible"] is True
@@ -51,6 +52,7 @@ def test_tune_margin_constraints(capsys: pytest.CaptureFixture[str], files: Path
     assert "margins: phase" in out
 
 
+@pytest.mark.slow
 def test_tune_criterion_from_config(capsys: pytest.CaptureFixture[str], files: Path) -> None:
     d = run_json(capsys, "tune", "crit.toml")
     assert d["objective"] == "criterion"
@@ -64,6 +66,7 @@ def test_tune_criterion_from_config(capsys: pytest.CaptureFixture[str], files: P
     assert "complex quality criterion" in out and "criterion: J = " in out
 
 
+@pytest.mark.slow
 def test_tune_pareto_writes_the_front(capsys: pytest.CaptureFixture[str], files: Path) -> None:
     d = run_json(capsys, "tune", "--pareto", "--levels", "0,1,2%", "-o", "front")
     assert [p["max_overshoot"] for p in d["points"]] == [0.0, 1.0, 2.0]
@@ -135,6 +138,7 @@ def choice_dir(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict[str
     return where / "out", json.loads(buffer.getvalue())
 
 
+@pytest.mark.slow
 def test_choose_json_and_files(choice_dir: tuple[Path, dict[str, Any]]) -> None:
     out_dir, d = choice_dir
     kinds = [r["kind"] for r in d["ranking"]]
@@ -176,6 +180,7 @@ def test_choose_json_and_files(choice_dir: tuple[Path, dict[str, Any]]) -> None:
     assert json.loads((out_dir / "choice.json").read_text())["ranking"] == d["ranking"]
 
 
+@pytest.mark.slow
 def test_choose_plain_output(capsys: pytest.CaptureFixture[str], files: Path) -> None:
     status, out, err = run(capsys, "choose", "--kinds", "none,ideal-pd", "-o", "c")
     assert status == 0, err
@@ -230,6 +235,7 @@ def test_check_robust_margin_constraints(capsys: pytest.CaptureFixture[str], fil
     assert_usage_error(status, out, err, "--min-gain-margin = '6 deg'")
 
 
+@pytest.mark.slow
 def test_choose_infeasible_exit_3(capsys: pytest.CaptureFixture[str], files: Path) -> None:
     """The uncorrected drive has a phase margin of 82.4°: asking for 85° of it alone, the
     ranking is written, the message names the constraints, the exit status is 3."""
@@ -244,6 +250,7 @@ def test_choose_infeasible_exit_3(capsys: pytest.CaptureFixture[str], files: Pat
     assert (files / "c" / "report.html").is_file()
 
 
+@pytest.mark.slow
 def test_review_fixes_on_the_command_line(capsys: pytest.CaptureFixture[str], files: Path) -> None:
     # a negative inertia names the flag, not the k bounds
     status, out, err = run(capsys, "tune", "--T-in", "-1 ms")
@@ -288,6 +295,7 @@ def test_an_unwritable_output_parent_is_a_clean_error(
     assert_usage_error(status, out, err, "-o c: cannot write in '.' (Permission denied)")
 
 
+@pytest.mark.slow
 def test_choose_table_fits_a_narrow_terminal(
     capsys: pytest.CaptureFixture[str], files: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
@@ -315,6 +323,7 @@ def test_choose_table_fits_a_narrow_terminal(
     assert "parameters" in out and not re.search(r"^\d lead-lag: ", out, re.M)
 
 
+@pytest.mark.slow
 def test_choose_ramp_from_the_flag_the_config_or_the_old_name(
     capsys: pytest.CaptureFixture[str], files: Path
 ) -> None:

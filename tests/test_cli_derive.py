@@ -285,6 +285,7 @@ def test_bad_physical_input_is_one_line_in_every_command(
 # --------------------------------------------------------------------------- the examples
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("path", PHYSICAL_EXAMPLES, ids=lambda p: p.name)
 def test_each_physical_example_derives_simulates_and_tunes(
     path: Path, capsys: pytest.CaptureFixture[str]

@@ -401,6 +401,7 @@ def _keep_figures(monkeypatch: pytest.MonkeyPatch) -> list[Any]:
     return drawn
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("args", "columns"),
     [
@@ -437,6 +438,7 @@ def test_the_plot_is_written_and_reads_cleanly(
     assert (r"$\pm I_{max}$" in current) is limited
 
 
+@pytest.mark.slow
 def test_the_plot_marks_the_load_change(
     capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch, tmp_path: Path
 ) -> None:

@@ -80,6 +80,7 @@ def test_relaxed_constraints_give_a_faster_design(
     assert e["constraints"]["max_reversals"] == 5
 
 
+@pytest.mark.slow
 def test_tune_plain_output(capsys: pytest.CaptureFixture[str], files: Path) -> None:
     status, out, err = run(capsys, "tune", "--k-range", "1:10", "--T-range", "0:100ms")
     assert status == 0, err
@@ -108,6 +109,7 @@ def test_infeasible_bounds_exit_3(capsys: pytest.CaptureFixture[str], files: Pat
     assert err.count("\n") == 1
 
 
+@pytest.mark.slow
 def test_robust_tune(capsys: pytest.CaptureFixture[str], files: Path) -> None:
     d = run_json(capsys, "tune", "tol.toml", "--robust", "32")
     assert d["feasible"] is True
@@ -127,6 +129,7 @@ def test_robust_tune(capsys: pytest.CaptureFixture[str], files: Path) -> None:
     assert_usage_error(status, out, err, "--robust", "[tolerances]")
 
 
+@pytest.mark.slow
 def test_check_robust_json_and_plot(capsys: pytest.CaptureFixture[str], files: Path) -> None:
     d = run_json(capsys, "check-robust", "tol.toml", "--samples", "2000")
     assert d["samples"] == 2000
@@ -212,6 +215,7 @@ def test_help_has_examples(capsys: pytest.CaptureFixture[str]) -> None:
         assert "Examples:" in out and f"ehsd {command}" in out
 
 
+@pytest.mark.slow
 def test_every_link_type_has_default_bounds(
     capsys: pytest.CaptureFixture[str], files: Path
 ) -> None:

@@ -29,6 +29,9 @@ from ehsd.compute.cluster import ClusterSpec, runner
 from ehsd.design import _robust_cluster as rc
 from ehsd.design.robust import PERCENTILES, Tolerances, _ChunkFigures, check_robust
 
+# slow: each test starts or uses a local Dask cluster of worker processes
+pytestmark = pytest.mark.slow
+
 DRIVE = ehsd.preset("paper")
 LINK = ehsd.RealPD(k=6.0, T=0.04)
 

@@ -22,6 +22,9 @@ from ehsd.compute.cluster import (
 )
 from ehsd.errors import ConfigError, ParameterError
 
+# slow: most tests start or use a local Dask cluster of worker processes
+pytestmark = pytest.mark.slow
+
 
 def _slow_square(x: int) -> int:
     """Later items finish first (the order of completion is the reverse of the items')."""

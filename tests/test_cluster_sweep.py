@@ -33,6 +33,9 @@ from ehsd.design.study import StudySettings, run_study
 from ehsd.design.sweep import GridPart, sweep_parts
 from ehsd.report.data import metrics_csv
 
+# slow: each test starts or uses a local Dask cluster of worker processes
+pytestmark = pytest.mark.slow
+
 SRC = Path(ehsd.__file__).resolve().parent.parent
 
 #: 35 designs: chunks of 4 on the cluster (9 of them, the last of 3).

@@ -24,6 +24,9 @@ from ehsd.design.choice import choose
 from ehsd.design.robust import Tolerances
 from ehsd.design.tuning import TuneResult, tune
 
+# slow: each test starts or uses a local Dask cluster of worker processes
+pytestmark = pytest.mark.slow
+
 pytest.importorskip("distributed")
 
 T = TypeVar("T")

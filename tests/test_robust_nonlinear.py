@@ -44,6 +44,9 @@ from ehsd.errors import ParameterError
 from ehsd.model.physical import physical_preset
 from ehsd.report import plots
 
+# slow: Monte Carlo checks of the nonlinear physical drive
+pytestmark = pytest.mark.slow
+
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "paper-physical-tolerances.toml"
 PHYSICAL = physical_preset("paper")
 #: The link ``tune --nonlinear`` finds on the nominal drive, rounded (the example's is not).

@@ -16,6 +16,9 @@ from conftest_serve import running
 import ehsd
 from ehsd.config.document import load_config
 
+# slow: a server and a headless chromium for each test
+pytestmark = pytest.mark.slow
+
 CHROMIUM = Path("/usr/bin/chromium")
 ARTIFACTS = Path(__file__).resolve().parents[1] / "test-artifacts"
 DRIVE = ehsd.preset("paper")

@@ -34,6 +34,9 @@ import ehsd
 from ehsd.cli import app as cli_app
 from ehsd.compute import _jit
 
+# slow: each test starts python processes, some compile or load the kernels
+pytestmark = pytest.mark.slow
+
 SRC = Path(__file__).resolve().parents[1] / "src"
 
 #: What ``--help`` and ``--version`` must not import, and what ``simulate --json`` must not.

@@ -23,7 +23,10 @@ from ehsd.report import study as _report
 
 SRC = Path(__file__).resolve().parents[1] / "src"
 
-pytestmark = pytest.mark.skipif(_parallel.cores() < 2, reason="helpers need 2 cores (Linux)")
+pytestmark = [
+    pytest.mark.slow,  # slow: whole studies, with helper processes
+    pytest.mark.skipif(_parallel.cores() < 2, reason="helpers need 2 cores (Linux)"),
+]
 
 SMALL = """[study]
 k_family = [1, 3, 6]

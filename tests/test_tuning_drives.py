@@ -32,6 +32,9 @@ from conftest import meets
 
 import ehsd
 
+# slow: tuning against dense grid searches on several drives
+pytestmark = pytest.mark.slow
+
 #: Seeds of the drawn drives (each its own test id).
 SEEDS = (0, 1, 2, 3)
 #: Each physical parameter is the paper's times a factor uniform in [1 - SPREAD, 1 + SPREAD].
