@@ -21,6 +21,7 @@ from ehsd.compute.costs import correction_costs, high_frequency_gain
 DRIVE = ehsd.preset("paper")
 
 
+@pytest.mark.slow
 def test_the_noise_gain_constrains_the_tuner(capsys: pytest.CaptureFixture[str]) -> None:
     status, out, _ = run(capsys, "tune", "--T-in", "0.117 ms", "--max-noise-gain", "50", "--json")
     assert status == 0
@@ -37,6 +38,7 @@ def test_the_noise_gain_constrains_the_tuner(capsys: pytest.CaptureFixture[str])
     assert status == 2 and "max_noise_gain" in err.replace("-", "_") and err.count("\n") == 1
 
 
+@pytest.mark.slow
 def test_choose_shows_and_writes_what_each_kind_costs(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -69,6 +71,7 @@ def test_choose_shows_and_writes_what_each_kind_costs(
     assert "N/µm against a load force" in text and "decides" in text
 
 
+@pytest.mark.slow
 def test_the_deciding_cost_is_the_runner_ups_worst_ratio() -> None:
     # real PD first, the transient leak 1 % slower with 0.58 of its stiffness (0.0635 s
     # against 0.0644 s; 28.5 against 16.5 N/µm): the stiffness decides, not the speed
@@ -84,6 +87,7 @@ def test_the_deciding_cost_is_the_runner_ups_worst_ratio() -> None:
     assert "decides" not in same.recommendation()
 
 
+@pytest.mark.slow
 def test_an_integrator_holds_any_force_and_the_sentence_says_so() -> None:
     from ehsd.design.constraints import Constraints
 
@@ -99,6 +103,7 @@ def test_an_integrator_holds_any_force_and_the_sentence_says_so() -> None:
     assert "any constant" in text and "nan" not in text and "inf" not in text
 
 
+@pytest.mark.slow
 def test_a_drive_without_mass_leaves_the_hydraulic_kinds_out() -> None:
     light = DRIVE.replace(m=0.0)
     c = ehsd.choose(light, kinds=("none", "real-pd", "bypass-leakage"))
@@ -113,6 +118,7 @@ def test_high_frequency_gain_of_the_tuned_lead_lag() -> None:
     assert float(high_frequency_gain(link)) == pytest.approx(5.726 * 0.01102 / 0.004637)
 
 
+@pytest.mark.slow
 def test_tune_says_what_the_tuned_design_costs(capsys: pytest.CaptureFixture[str]) -> None:
     status, out, _ = run(capsys, "tune", "--T-in", "0.117 ms", "--json")
     assert status == 0
@@ -128,6 +134,7 @@ def test_tune_says_what_the_tuned_design_costs(capsys: pytest.CaptureFixture[str
     assert status == 0 and "What it costs" in out and "static stiffness" in out
 
 
+@pytest.mark.slow
 def test_the_costs_section_sets_the_load_step_and_the_noise_band(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -150,6 +157,7 @@ def test_the_costs_section_sets_the_load_step_and_the_noise_band(
     assert status == 2 and "costs.load: unknown key" in err
 
 
+@pytest.mark.slow
 def test_the_noise_gain_constrains_the_nonlinear_tuner_too() -> None:
     from ehsd.compute.costs import noise_gain
     from ehsd.design.constraints import Constraints

@@ -82,6 +82,7 @@ def test_simulate_reports_the_sampled_loops_figures(capsys: pytest.CaptureFixtur
     assert status == 2 and "--delay needs a sample time" in err
 
 
+@pytest.mark.slow
 def test_tune_tunes_the_digital_link(capsys: pytest.CaptureFixture[str]) -> None:
     status, out, _ = run(
         capsys, "tune", "--T-in", "0.117 ms", "--sample-time", "0.3 ms", "--delay", "--json"
@@ -102,6 +103,7 @@ def test_tune_tunes_the_digital_link(capsys: pytest.CaptureFixture[str]) -> None
     )
 
 
+@pytest.mark.slow
 def test_choose_ranks_only_the_series_kinds_as_digital(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -124,6 +126,7 @@ def test_choose_ranks_only_the_series_kinds_as_digital(
     assert "as a digital: T_s = 0.1 ms" in record["recommendation"]
 
 
+@pytest.mark.slow
 def test_the_study_has_the_sampling_section(tmp_path: Path) -> None:
     small = StudySettings(map_k=(1.0, 6.0, 8), map_T=(0.0, 0.2, 8), t_in_points=5, sample_points=7)
     r = ehsd.run_study(DRIVE, ehsd.RealPD(k=6, T=0.04), settings=small)

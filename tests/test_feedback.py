@@ -133,6 +133,7 @@ def test_frequency_domain_sees_the_additional_feedback(link: ehsd.Link) -> None:
     )
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("config", "symbol"),
     [

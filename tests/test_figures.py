@@ -111,6 +111,7 @@ def study_sets() -> dict[str, dict[str, Any]]:
     return {name: study_figures(_small_study(link)) for name, link in _study_cases()}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", [name for name, _ in _study_cases()])
 def test_study_figures_are_clean(study_sets: dict[str, dict[str, Any]], case: str) -> None:
     for name, fig in study_sets[case].items():
@@ -156,6 +157,7 @@ def choice() -> Any:
     return ehsd.choose(DRIVE, kinds=("none", "real-pd", "ideal-pd", "pid", "lead-lag"))
 
 
+@pytest.mark.slow
 def test_choice_figure_is_clean_and_merges_equal_curves(choice: Any) -> None:
     fig = plots.choice_figure(choice)
     assert layout_problems(fig) == []
@@ -168,6 +170,7 @@ def test_choice_figure_is_clean_and_merges_equal_curves(choice: Any) -> None:
     assert len(fig.axes[0].get_lines()) < len(choice.ranking) + 3
 
 
+@pytest.mark.slow
 def test_pareto_figure_is_clean() -> None:
     front = ehsd.pareto(DRIVE, levels=(0.0, 0.5, 1.0, 2.0, 5.0, 10.0, 20.0), cloud=128)
     fig = plots.pareto_figure(front)

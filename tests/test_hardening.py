@@ -159,6 +159,7 @@ def designs(draw: st.DrawFn) -> tuple[ehsd.DriveParameters, ehsd.Link]:
     return drive, cls(**{n: draw(_values(p)) for n, p in cls.PARAMETERS.items()})
 
 
+@pytest.mark.slow
 @settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(designs())
 def test_whatever_passes_the_ranges_computes_without_warnings(
@@ -405,6 +406,7 @@ def _peak_mb(*args: str, cwd: Path) -> tuple[int, float, str]:
     return int(status), int(kb) / 1024, done.stderr
 
 
+@pytest.mark.slow
 def test_the_largest_sweep_allowed_with_a_table_stays_under_a_gigabyte(tmp_path: Path) -> None:
     # 600 x 600 = 360000 designs written as CSV: just under the limit of a table (375000)
     status, peak, err = _peak_mb(

@@ -77,6 +77,7 @@ def test_config_and_errors(
     assert err == "ehsd: error: bad.toml: link.T = '-1 ms': expected a number >= 0\n"
 
 
+@pytest.mark.slow
 def test_simulate_tf_and_study_take_it(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -97,6 +98,7 @@ def test_simulate_tf_and_study_take_it(
     assert summary["link"] == {"type": "lag", "k": 2.0, "T": 0.02}
 
 
+@pytest.mark.slow
 def test_tune_and_choose_take_it(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:

@@ -33,6 +33,7 @@ def test_the_constraints_hold_on_the_recomputed_nonlinear_responses():
     assert r.linear_speedup > 3.0
 
 
+@pytest.mark.slow
 def test_a_step_the_drive_follows_linearly_lets_the_link_buy_its_speed_up():
     """At 5 mV the uncorrected command (k_eb ΔU = 8.8 mA) is far from I_max: the tuned
     link's physical speed-up is a real one (> 2), not the rate limit's 1."""
@@ -49,6 +50,7 @@ def test_a_reverse_speed_limit_is_refused():
         tune_nonlinear(PAPER, constraints=Constraints(max_reverse_speed=1e-3))
 
 
+@pytest.mark.slow
 def test_cli_tune_nonlinear(capsys, tmp_path):
     status, out, err = run(
         capsys, "tune", "examples/paper-physical.toml", "--nonlinear", "--json", "--quiet"
@@ -73,6 +75,7 @@ def test_cli_tune_nonlinear_refuses_pareto(capsys):
     assert status == 2 and "--nonlinear and --pareto cannot be combined" in err
 
 
+@pytest.mark.slow
 def test_margins_are_required_by_default_and_hold_at_the_optimum():
     """Friction can damp a loop at the edge of stability: --nonlinear requires 30° and
     6 dB of the small-signal loop unless told otherwise; the margins are recomputed."""
@@ -87,6 +90,7 @@ def test_margins_are_required_by_default_and_hold_at_the_optimum():
     assert r.feasible
 
 
+@pytest.mark.slow
 def test_choose_nonlinear_ranks_on_the_physical_drive(capsys, tmp_path):
     """Every kind rides the rate limit at 27 V: the ranking is flat and says so; the
     ranking's settling times are the nonlinear responses of the tuned links."""

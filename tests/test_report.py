@@ -89,6 +89,7 @@ def leftovers(parent: Path) -> list[str]:
 # --------------------------------------------------------------------------- the numbers
 
 
+@pytest.mark.slow
 def test_summary_reproduces_the_paper(paper: dict[str, Any]) -> None:
     s = paper["summary"]
     for key in (
@@ -245,6 +246,7 @@ def test_report_is_self_contained(paper: dict[str, Any]) -> None:
     assert "a<sub>0</sub>" in page and "T + 1/D_EHSD" in page  # eq. (4), numbers and symbols
 
 
+@pytest.mark.slow
 def test_browser_renders_the_report(paper: dict[str, Any], tmp_path: Path) -> None:
     if not CHROMIUM.exists():
         pytest.fail(
@@ -294,6 +296,7 @@ def test_browser_renders_the_report(paper: dict[str, Any], tmp_path: Path) -> No
 # --------------------------------------------------------------------------- reproducible
 
 
+@pytest.mark.slow
 def test_rerun_gives_identical_summary(
     paper: dict[str, Any], tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -311,6 +314,7 @@ def test_rerun_gives_identical_summary(
 # --------------------------------------------------------------------------- the directory
 
 
+@pytest.mark.slow
 def test_non_empty_directory_needs_force(small: Path, capsys: pytest.CaptureFixture[str]) -> None:
     target = small / "out"
     target.mkdir()
@@ -337,6 +341,7 @@ def test_non_empty_directory_needs_force(small: Path, capsys: pytest.CaptureFixt
     assert summary["map"]["k"] == [1.0, 6.0, 12]
 
 
+@pytest.mark.slow
 def test_empty_or_missing_directory_needs_no_force(
     small: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -375,6 +380,7 @@ def _content(target: Path) -> dict[str, bytes]:
     return {str(p.relative_to(target)): p.read_bytes() for p in target.rglob("*") if p.is_file()}
 
 
+@pytest.mark.slow
 def test_failure_midway_leaves_the_old_directory(
     small: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
 ) -> None:
@@ -398,6 +404,7 @@ def test_failure_midway_leaves_the_old_directory(
     assert leftovers(small) == []
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("exchange", ["fails", "unsupported"])
 def test_swap_failure_or_fallback(
     small: Path,
@@ -474,6 +481,7 @@ def test_conclusions_follow_the_numbers() -> None:
     assert "does not overshoot" in first and "forbids" not in first
 
 
+@pytest.mark.slow
 def test_unstable_design_is_reported_not_failed(tmp_path: Path) -> None:
     r = _small_result(ehsd.RealPD(k=6, T=0.3))
     assert not bool(r.corrected.stable)

@@ -76,6 +76,7 @@ def test_violating_fractions_are_those_of_the_drives() -> None:
     assert 0 < check.violations["max_overshoot"] < 1
 
 
+@pytest.mark.slow
 def test_check_of_a_hundred_thousand_samples_in_bounded_memory() -> None:
     link = ehsd.RealPD(k=6.0, T=0.04)
     check_robust(DRIVE, link, TOL, samples=100)  # compile outside the measurement

@@ -351,6 +351,7 @@ LIMIT_DESIGNS = ehsd.RealPD(
 )
 
 
+@pytest.mark.slow
 @pytest.mark.reference
 def test_limit_direct_paper_design() -> None:
     """At T_s = 10 ns the figures are today's to 1e-6: the difference is first order in

@@ -5,10 +5,12 @@ from __future__ import annotations
 import tracemalloc
 
 import numpy as np
+import pytest
 
 import ehsd
 
 
+@pytest.mark.slow
 def test_hundred_thousand_designs_in_bounded_memory() -> None:
     n = 100_000
     rng = np.random.default_rng(7)

@@ -142,6 +142,7 @@ def test_the_map_is_the_librarys_and_cached(base: str) -> None:
     assert again["cached"] is True and again["character"] == codes
 
 
+@pytest.mark.slow
 def test_tune_is_ehsd_tune(base: str) -> None:
     body = {"link": {"type": "real-pd", "k": 2.0, "T": 0.01, "T_in": 1.17e-4}}
     status, _, answer = request(base, "/api/tune", body)
@@ -218,6 +219,7 @@ def test_requests_race_without_failing(base: str) -> None:
     assert results == [200] * 8
 
 
+@pytest.mark.slow
 def test_the_command_serves_warns_and_stops_cleanly_on_ctrl_c() -> None:
     port = free_port()
     proc = subprocess.Popen(

@@ -86,6 +86,7 @@ def test_evolution_is_scipys(kind: str, d: int, seed: int, maxiter: int, start: 
     assert np.array_equal(population, expected.population)
 
 
+@pytest.mark.slow
 def test_screened_worst_case_is_the_same_search(monkeypatch: pytest.MonkeyPatch) -> None:
     drive = preset("paper")
     tolerances = Tolerances({"T_c": 0.2, "zeta_c": 0.3})

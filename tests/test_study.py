@@ -25,6 +25,7 @@ def study() -> ehsd.design.study.StudyResult:
     return run_study(DRIVE, LINK)
 
 
+@pytest.mark.slow
 def test_speedup_is_the_papers_seven_times(study: ehsd.design.study.StudyResult) -> None:
     """Section 4: k = 6, T = 0.04 s makes the drive about 7 times faster."""
     assert 6.5 <= study.speedup <= 8.5

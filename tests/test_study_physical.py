@@ -118,6 +118,7 @@ def _agrees(cell: str, value: float, digits: int) -> bool:
     return abs(shown - value) <= 0.5 * unit * (1 + 1e-9)
 
 
+@pytest.mark.slow
 def test_the_section_appears_for_the_physical_drive(physical: dict[str, Any]) -> None:
     page = physical["page"]
     assert '<a href="#physical">10. The physical drive: where the linear study holds</a>' in page
@@ -134,6 +135,7 @@ def test_the_section_appears_for_the_physical_drive(physical: dict[str, Any]) ->
         assert (physical["dir"] / "data" / f"{name}.csv").is_file()
 
 
+@pytest.mark.slow
 def test_no_section_without_a_physical_drive(linear: dict[str, Any]) -> None:
     page = linear["page"]
     assert 'id="physical"' not in page and "physical drive" not in page
@@ -280,6 +282,7 @@ def study(request: pytest.FixtureRequest) -> Any:
     )
 
 
+@pytest.mark.slow
 def test_the_new_figures_are_clean(study: Any) -> None:
     figures = _report.study_figures(study)
     assert list(figures) == list(_report.figure_names(study))

@@ -25,6 +25,7 @@ print(os.environ.get("OMP_WAIT_POLICY"), numba.threading_layer())
 """
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("given", "expected"), [(None, "PASSIVE"), ("active", "active")])
 def test_the_threads_sleep_unless_the_user_chose(given: str | None, expected: str) -> None:
     env = {k: v for k, v in os.environ.items() if k != "OMP_WAIT_POLICY"}

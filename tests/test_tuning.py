@@ -37,6 +37,7 @@ def _grid_best(
     return float(np.min(np.where(ok, q.settling_time, np.inf)))
 
 
+@pytest.mark.slow
 def test_tuned_design_beats_a_dense_grid(tuned: ehsd.design.tuning.TuneResult) -> None:
     assert tuned.feasible
     assert float(tuned.quality.overshoot_percent) == 0
@@ -79,6 +80,7 @@ def test_allowing_overshoot_buys_speed(tuned: ehsd.design.tuning.TuneResult) -> 
     assert float(loose.quality.settling_time) < float(tuned.quality.settling_time)
 
 
+@pytest.mark.slow
 def test_the_reversal_limit_binds_once_overshoot_is_allowed() -> None:
     """With 10 % of overshoot allowed and no velocity reversal, the reversal limit binds:
     the optimum overshoots less than the reversal tolerance (0.1 % of y_ss) and no point of
@@ -114,6 +116,7 @@ def test_bad_arguments(kwargs: dict[str, str], key: str) -> None:
     assert info.value.key == key
 
 
+@pytest.mark.slow
 def test_robust_tuning_meets_the_constraints_on_every_sample() -> None:
     """With T_c ±20 %, zeta_c ±30 %, k_Qi ±10 % (uniform): the robust design meets the
     constraints on all its Monte Carlo drives, the nominal optimum does not."""
@@ -186,6 +189,7 @@ def test_criterion_rejects_bad_weights(kwargs: dict[str, float], key: str) -> No
     assert info.value.key == key
 
 
+@pytest.mark.slow
 def test_criterion_tuning_beats_a_grid_of_the_criterion() -> None:
     """With overshoot and reversals allowed, the criterion optimum is no worse than any
     point of a 120×120 grid scored by the same criterion (margins included)."""
@@ -227,6 +231,7 @@ def test_criterion_needs_its_objective() -> None:
 # ---------------------------------------------------------------- margin constraints
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("cons", "field", "limit"),
     [
@@ -272,6 +277,7 @@ def test_margin_constraints_need_margins() -> None:
 # ---------------------------------------------------------------- boundary optima
 
 
+@pytest.mark.slow
 def test_pid_finds_that_integral_action_forces_an_overshoot() -> None:
     """The cylinder integrates: with k_i > 0 the loop is of type 2 and its step response
     must overshoot, so under "no overshoot" the optimum lies on the face k_i = 0 (which
@@ -297,6 +303,7 @@ def front() -> ehsd.ParetoFront:
     return ehsd.pareto(DRIVE, levels=(0.0, 0.5, 1.0, 2.0, 5.0), seed=3, cloud=2048)
 
 
+@pytest.mark.slow
 def test_pareto_front_is_monotone_and_within_its_levels(
     front: ehsd.ParetoFront, tuned: ehsd.design.tuning.TuneResult
 ) -> None:
@@ -331,6 +338,7 @@ def test_pareto_rejects_bad_levels() -> None:
         assert info.value.key == "levels"
 
 
+@pytest.mark.slow
 def test_active_set_worst_case_equals_the_full_search() -> None:
     """Robust tuning optimises the worst case over growing active sets of drives, checks
     the optimum on every drive and polishes it there; it is as good as the search that
@@ -349,6 +357,7 @@ def test_active_set_worst_case_equals_the_full_search() -> None:
     assert bool(np.all(meets(q)))
 
 
+@pytest.mark.slow
 def test_active_constraints_are_the_binding_ones(tuned: ehsd.design.tuning.TuneResult) -> None:
     """Active = a small improving move violates it.  At the paper optimum no overshoot
     binds; inside a box that holds the gain below the monotonic limit only the bounds
@@ -362,6 +371,7 @@ def test_active_constraints_are_the_binding_ones(tuned: ehsd.design.tuning.TuneR
     assert pm.active["min_phase_margin"] is True
 
 
+@pytest.mark.slow
 def test_pareto_front_never_rises_on_a_lead_lag_drive() -> None:
     """A lightly damped drive with a lead-lag link: each level starts from the last
     level's optimum (its relaxed constraints admit it), so allowing more overshoot never
@@ -377,6 +387,7 @@ def test_pareto_front_never_rises_on_a_lead_lag_drive() -> None:
     assert np.all(f.overshoot <= f.levels + 1e-9)
 
 
+@pytest.mark.slow
 def test_constraints_on_a_chosen_fraction_of_the_drives() -> None:
     """robust_fraction = 0.9: the constraints hold on at least 90 % of the drives (not
     necessarily all), and the design may be faster than the one for every drive."""
