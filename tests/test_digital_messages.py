@@ -147,6 +147,7 @@ def test_simulate_says_up_to_which_sample_time_the_loop_is_stable(
 # ------------------------------------------------------------------ tune: T = 0 by Tustin
 
 
+@pytest.mark.slow
 def test_tune_says_the_ideal_pds_T_is_held_at_0_by_the_discretisation(
     capsys: pytest.CaptureFixture[str],
 ) -> None:

@@ -305,6 +305,7 @@ def _listening(port: int) -> list[str]:
     return found
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not Path("/proc/net/tcp").exists(), reason="reads the sockets of /proc/net")
 def test_a_plain_serve_listens_on_this_machine_only_without_a_warning() -> None:
     port = free_port()

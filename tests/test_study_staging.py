@@ -67,6 +67,7 @@ def _alive(pid: int) -> bool:
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="fork helpers and /proc")
+@pytest.mark.slow
 def test_a_study_killed_mid_report_leaves_staging_the_next_run_removes(
     tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
 ) -> None:
