@@ -221,3 +221,30 @@ def dask_cluster() -> Any:
         yield ClusterSpec(scheduler=cluster.scheduler_address)
     finally:
         cluster.close()
+
+
+def ct_blocks(drive: ehsd.DriveParameters, link: ehsd.Link) -> dict[str, Any]:
+    """The blocks of Fig. 2/3 as python-control transfer functions, written from the
+    paper's structural scheme (not from ehsd's realisation): ``W_c`` (the link), ``W_cw``
+    (the control winding), ``W_amp`` (the amplifier, with ``k_Qi``), ``W_cyl`` (the
+    cylinder, with ``1/F``), and the gains ``k_eb``, ``k_fb`` as floats."""
+    import control as ct
+
+    d = {k: float(v) for k, v in drive.as_dict().items()}
+    num, den = link.polynomials()
+    s = ct.tf("s")
+    return {
+        "W_c": ct.tf(np.ravel(num).astype(float).tolist(), np.ravel(den).astype(float).tolist()),
+        "W_cw": 1 / (d["T_cw"] * s + 1),
+        "W_amp": d["k_Qi"] / (d["T_2a"] ** 2 * s**2 + d["T_1a"] * s + 1),
+        "W_cyl": 1 / (d["F"] * s * (d["T_c"] ** 2 * s**2 + 2 * d["zeta_c"] * d["T_c"] * s + 1)),
+        "k_eb": d["k_eb"],
+        "k_fb": d["k_fb"],
+    }
+
+
+def ct_forward_path(drive: ehsd.DriveParameters, link: ehsd.Link) -> Any:
+    """The forward path ``G = k_eb·W_c·W_cw·W_amp·W_cyl`` of Fig. 3 (:func:`ct_blocks`);
+    the loop is ``L = G·k_fb`` and the closed loop ``feedback(G, k_fb)``."""
+    b = ct_blocks(drive, link)
+    return b["k_eb"] * b["W_c"] * b["W_cw"] * b["W_amp"] * b["W_cyl"]

@@ -16,7 +16,7 @@ import control as ct
 import numpy as np
 import pytest
 import scipy.linalg as sl
-from conftest import PAPER
+from conftest import PAPER, ct_forward_path
 from scipy.optimize import minimize_scalar
 
 import ehsd
@@ -48,16 +48,7 @@ class _Exact:
 
     def __init__(self, drive: ehsd.DriveParameters, link: ehsd.Link) -> None:
         d = {k: float(v) for k, v in drive.as_dict().items()}
-        num, den = link.polynomials()
-        s = ct.tf("s")
-        G = (
-            d["k_eb"]
-            * ct.tf(np.ravel(num).tolist(), np.ravel(den).tolist())
-            / (d["T_cw"] * s + 1)
-            * d["k_Qi"]
-            / (d["T_2a"] ** 2 * s**2 + d["T_1a"] * s + 1)
-            / (d["F"] * s * (d["T_c"] ** 2 * s**2 + 2 * d["zeta_c"] * d["T_c"] * s + 1))
-        )
+        G = ct_forward_path(drive, link)
         closed = ct.ss(ct.feedback(G, d["k_fb"]))
         A, B, C = (np.asarray(m, dtype=float) for m in (closed.A, closed.B, closed.C))
         n = A.shape[0]

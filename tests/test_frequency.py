@@ -28,7 +28,7 @@ import math
 import control as ct
 import numpy as np
 import pytest
-from conftest import PAPER, random_drive, rel_err
+from conftest import PAPER, ct_forward_path, random_drive, rel_err
 
 import ehsd
 from ehsd import PID, LeadLag, NoLink, RealPD
@@ -63,18 +63,7 @@ def _ct_loop(drive: ehsd.DriveParameters, link: ehsd.Link) -> tuple[ct.TransferF
 
     ``L = G·k_fb`` and ``W = feedback(G, k_fb)``.
     """
-    d = {k: float(v) for k, v in drive.as_dict().items()}
-    num, den = link.polynomials()
-    s = ct.tf("s")
-    G = (
-        d["k_eb"]
-        * ct.tf(np.asarray(num, float).tolist(), np.asarray(den, float).tolist())
-        / (d["T_cw"] * s + 1)
-        * d["k_Qi"]
-        / (d["T_2a"] ** 2 * s**2 + d["T_1a"] * s + 1)
-        / (d["F"] * s * (d["T_c"] ** 2 * s**2 + 2 * d["zeta_c"] * d["T_c"] * s + 1))
-    )
-    return G, d["k_fb"]
+    return ct_forward_path(drive, link), float(drive.k_fb)
 
 
 def _ct_margins(L: ct.TransferFunction) -> tuple[float, float, float, float]:

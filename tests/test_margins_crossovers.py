@@ -20,7 +20,7 @@ import math
 import control as ct
 import numpy as np
 import pytest
-from conftest import PAPER
+from conftest import PAPER, ct_blocks
 
 import ehsd
 from ehsd.model.links import LINK_TYPES
@@ -61,15 +61,11 @@ def _ct_loop(drive: ehsd.DriveParameters, link: ehsd.Link) -> ct.TransferFunctio
     cylinder's flow, ``L = W_cyl·(k_eb·k_Qi·k_fb·W_c·W_cw·W_amp/k_Qi + W_f)``.
     """
     d0 = link.drive_for(drive)  # a hydromechanical correction changes the drive's blocks
-    d = {k: float(v) for k, v in d0.as_dict().items()}
-    s = ct.tf("s")
-    num, den = link.polynomials()
-    W_c = ct.tf(np.ravel(num).astype(float).tolist(), np.ravel(den).astype(float).tolist())
+    b = ct_blocks(d0, link)
+    W_c, W_cw, W_amp, W_cyl = b["W_c"], b["W_cw"], b["W_amp"], b["W_cyl"]
+    d = {"k_eb": b["k_eb"], "k_fb": b["k_fb"]}
     n_f, d_f = link.feedback_polynomials(d0)
     W_f = ct.tf(np.ravel(n_f).astype(float).tolist(), np.ravel(d_f).astype(float).tolist())
-    W_cw = 1 / (d["T_cw"] * s + 1)
-    W_amp = d["k_Qi"] / (d["T_2a"] ** 2 * s**2 + d["T_1a"] * s + 1)
-    W_cyl = 1 / (d["F"] * s * (d["T_c"] ** 2 * s**2 + 2 * d["zeta_c"] * d["T_c"] * s + 1))
     if link.point == "input":
         return d["k_eb"] * W_c * W_cw * W_amp * W_cyl * (d["k_fb"] + W_f)
     if link.point == "current":
