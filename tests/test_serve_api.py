@@ -177,7 +177,10 @@ def test_the_page_is_served_whole_with_a_strict_policy(base: str) -> None:
     status, headers, page = request(base, "/")
     assert status == 200 and isinstance(page, str)
     csp = headers["content-security-policy"]
-    assert "script-src 'self'" in csp and "unsafe" not in csp
+    directives = dict(d.strip().split(" ", 1) for d in csp.split(";"))
+    assert directives["script-src"] == "'self'" and directives["default-src"] == "'self'"
+    # the one relaxation: inline styles, which plotly.js injects at run time (app.CSP)
+    assert [d for d, v in directives.items() if "unsafe" in v] == ["style-src"]
     assert headers["x-content-type-options"] == "nosniff"
     # no inline script or style, nothing from outside
     assert not re.search(r"<script(?![^>]*\bsrc=)[^>]*>", page)

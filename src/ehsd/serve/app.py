@@ -34,9 +34,13 @@ __all__ = ["CSP", "create_app", "plotly_js"]
 
 STATIC = Path(__file__).resolve().parent / "static"
 
-#: The page's Content-Security-Policy: its own scripts and styles only.
+#: The page's Content-Security-Policy: its own scripts only, nothing fetched from elsewhere.
+#: Styles may be inline because plotly.js injects its stylesheet at run time (plotly 7.3's
+#: bundle does, 7.2's did not; plotly.js issues #2355 and #7543): a strict ``style-src
+#: 'self'`` blocks it and breaks the plot's modebar, and the browser test fails on it.
 CSP = (
-    "default-src 'self'; script-src 'self'; style-src 'self'; img-src 'self' data:; "
+    "default-src 'self'; script-src 'self'; style-src 'self' 'unsafe-inline'; "
+    "img-src 'self' data:; "
     "connect-src 'self'; object-src 'none'; base-uri 'none'; frame-ancestors 'none'; "
     "form-action 'none'"
 )
