@@ -164,3 +164,180 @@ def test_the_public_face_loads_no_outer_library() -> None:
         [sys.executable, "-c", code], capture_output=True, text=True, check=True
     ).stdout
     assert out.strip() == ""
+
+
+# --- no private name across modules, no import cycle at any level --------------------------
+
+
+def _dotted(path: Path, root: Path, top: str) -> str:
+    """The module name of ``path`` (a package is named by its ``__init__.py``)."""
+    parts = path.relative_to(root).with_suffix("").parts
+    if parts[-1] == "__init__":
+        parts = parts[:-1]
+    return ".".join((top, *parts))
+
+
+def _imported(path: Path, name: str, is_package: bool) -> list[tuple[int, str, str | None]]:
+    """``(line, module, attribute)`` for every import of ``path`` (those inside functions
+    and ``TYPE_CHECKING`` blocks too): ``attribute`` is the name of ``from module import
+    attribute``, ``None`` for ``import module``."""
+    package = name if is_package else name.rpartition(".")[0]
+    out: list[tuple[int, str, str | None]] = []
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        if isinstance(node, ast.Import):
+            out += [(node.lineno, alias.name, None) for alias in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package.split(".")[: len(package.split(".")) - node.level + 1]
+                module = ".".join([*base, *([node.module] if node.module else [])])
+            else:
+                module = node.module or ""
+            out += [(node.lineno, module, alias.name) for alias in node.names]
+    return out
+
+
+def _graph(root: Path, top: str) -> tuple[dict[str, set[str]], list[str]]:
+    """The import graph of the package at ``root`` (module → the modules it imports:
+    ``from a import b`` points at ``a.b`` when that is a module, else at ``a``) and every
+    import of a private name of another module: an attribute ``_x`` of another module, or
+    a private module (``a._m``) from outside the package that holds it."""
+    paths = {_dotted(p, root, top): p for p in sorted(root.rglob("*.py"))}
+    graph: dict[str, set[str]] = {name: set() for name in paths}
+    private: list[str] = []
+    for name, path in paths.items():
+        for line, module, attribute in _imported(path, name, path.name == "__init__.py"):
+            if module.split(".")[0] != top:
+                continue
+            target = f"{module}.{attribute}" if f"{module}.{attribute}" in paths else module
+            if target in paths and target != name:
+                graph[name].add(target)
+            where = f"{path.relative_to(root)}:{line}"
+            if attribute and attribute.startswith("_") and not attribute.startswith("__"):
+                if target == module:
+                    private.append(f"{where} imports {attribute} of {module}")
+            parts = target.split(".")
+            for i, part in enumerate(parts):
+                if part.startswith("_") and not part.startswith("__"):
+                    holder = ".".join(parts[:i])
+                    if not (name == holder or name.startswith(holder + ".")):
+                        private.append(f"{where} imports the private module {target}")
+                    break
+    return graph, private
+
+
+def _cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """The strongly connected components of more than one module (Tarjan, iterative)."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    on_stack: set[str] = set()
+    found: list[list[str]] = []
+    for start in graph:
+        if start in index:
+            continue
+        work = [(start, iter(sorted(graph[start])))]
+        index[start] = low[start] = len(index)
+        stack.append(start)
+        on_stack.add(start)
+        while work:
+            node, edges = work[-1]
+            for nxt in edges:
+                if nxt not in index:
+                    index[nxt] = low[nxt] = len(index)
+                    stack.append(nxt)
+                    on_stack.add(nxt)
+                    work.append((nxt, iter(sorted(graph[nxt]))))
+                    break
+                if nxt in on_stack:
+                    low[node] = min(low[node], index[nxt])
+            else:
+                work.pop()
+                if work:
+                    low[work[-1][0]] = min(low[work[-1][0]], low[node])
+                if low[node] == index[node]:
+                    component = []
+                    while True:
+                        member = stack.pop()
+                        on_stack.discard(member)
+                        component.append(member)
+                        if member == node:
+                            break
+                    if len(component) > 1:
+                        found.append(sorted(component))
+    return found
+
+
+def test_no_module_imports_a_private_name_of_another() -> None:
+    _, private = _graph(SRC, "ehsd")
+    assert not private, "\n".join(private)
+
+
+def test_no_import_cycle_at_any_level() -> None:
+    """Also inside a package, and through imports made lazily inside functions."""
+    graph, _ = _graph(SRC, "ehsd")
+    cycles = _cycles(graph)
+    assert not cycles, "\n".join(" ↔ ".join(c) for c in cycles)
+
+
+def test_the_checkers_see_a_cycle_and_a_private_import(tmp_path: Path) -> None:
+    """A package whose ``__init__`` imports a module that imports the package back, two
+    modules that import each other lazily, a private helper and a private module taken
+    from outside: each is found; a private module of one's own package is not."""
+    root = tmp_path / "pkg"
+    (root / "sub").mkdir(parents=True)
+    files = {
+        "__init__.py": "from pkg.a import f\n",
+        "a.py": "from pkg import VERSION\ndef f():\n    from pkg.b import _g\n",
+        "b.py": "def _g():\n    import pkg.a\n",
+        "c.py": "from pkg.sub._impl import h\nfrom pkg.sub import _impl\n",
+        "sub/__init__.py": "",
+        "sub/_impl.py": "def h(): ...\n",
+        "sub/user.py": "from pkg.sub._impl import h\nfrom pkg.sub import _impl\n",
+    }
+    for rel, text in files.items():
+        (root / rel).write_text(text, encoding="utf-8")
+    graph, private = _graph(root, "pkg")
+    assert _cycles(graph) == [["pkg", "pkg.a", "pkg.b"]]
+    assert private == [
+        "a.py:3 imports _g of pkg.b",
+        "c.py:1 imports the private module pkg.sub._impl",
+        "c.py:2 imports the private module pkg.sub._impl",
+    ]
+
+
+# --- the house's sizes --------------------------------------------------------------------
+
+#: A module a reader can hold, a function a reader can follow (the house style).
+MAX_MODULE_LINES = 900
+MAX_FUNCTION_LINES = 150
+
+
+def _too_long(path: Path, label: str) -> list[str]:
+    """The module itself when over :data:`MAX_MODULE_LINES`, and every function (methods
+    and nested ones included, decorators not counted) over :data:`MAX_FUNCTION_LINES`."""
+    text = path.read_text(encoding="utf-8")
+    out = []
+    lines = len(text.splitlines())
+    if lines > MAX_MODULE_LINES:
+        out.append(f"{label}: {lines} lines")
+    for node in ast.walk(ast.parse(text)):
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+            length = (node.end_lineno or node.lineno) - node.lineno + 1
+            if length > MAX_FUNCTION_LINES:
+                out.append(f"{label}:{node.lineno} {node.name}: {length} lines")
+    return out
+
+
+def test_no_module_or_function_is_too_long() -> None:
+    long = [x for p in sorted(SRC.rglob("*.py")) for x in _too_long(p, str(p.relative_to(SRC)))]
+    assert not long, "\n".join(long)
+
+
+def test_the_size_check_sees_a_long_function(tmp_path: Path) -> None:
+    """A function of exactly the limit passes, one line more is named with its line."""
+    body = [f"    x{i} = {i}" for i in range(MAX_FUNCTION_LINES)]
+    fits = ["def fits():", *body[:-1]]  # MAX_FUNCTION_LINES lines
+    module = tmp_path / "long.py"
+    module.write_text("\n".join([*fits, "", "def f():", *body, ""]), encoding="utf-8")
+    start = len(fits) + 2
+    assert _too_long(module, "long.py") == [f"long.py:{start} f: {MAX_FUNCTION_LINES + 1} lines"]
