@@ -22,13 +22,12 @@ from __future__ import annotations
 
 import copy
 import dataclasses
-import difflib
 import functools
 import os
 import re
 import stat
 import tomllib
-from collections.abc import Iterable, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -42,7 +41,8 @@ from ehsd.compute.reversal import (
     check_reversal_tol,
 )
 from ehsd.config import physical as _physical
-from ehsd.config.units import bare_number_hint, describe_unit, to_si
+from ehsd.config.reader import Reader, did_you_mean, out_of_range_hint
+from ehsd.config.units import describe_unit, to_si
 from ehsd.errors import ConfigError, ParameterError, UnitError
 from ehsd.model.links import LINK_TYPES, Link, make_link
 from ehsd.model.parameters import DRIVE_UNITS, PRESETS, DriveParameters, preset
@@ -53,7 +53,7 @@ from ehsd.model.physical import (
     derive,
     physical_preset,
 )
-from ehsd.model.records import BatchRecord, Parameter, as_field
+from ehsd.model.records import BatchRecord, as_field
 
 if TYPE_CHECKING:
     from ehsd.compute.nonlinear import LoadForce
@@ -62,7 +62,6 @@ if TYPE_CHECKING:
 __all__ = [
     "MAX_CONFIG_BYTES",
     "Config",
-    "Reader",
     "config_from_dict",
     "did_you_mean",
     "load_config",
@@ -138,17 +137,6 @@ SAMPLING_KEYS = ("sample_time", "discretisation", "delay")
 _REQUIRED_DRIVE = tuple(
     f.name for f in dataclasses.fields(DriveParameters) if f.default is dataclasses.MISSING
 )
-
-
-def out_of_range_hint(
-    exc: ParameterError, written: object, specs: Mapping[str, Parameter] | None
-) -> str:
-    """The hint :func:`~ehsd.config.units.bare_number_hint` for ``exc``, the error of the
-    parameter of ``specs`` its key names (``"link.T"``: ``T``), written as ``written``."""
-    spec = None if specs is None else specs.get(exc.key.split(".")[-1])
-    if spec is None:
-        return ""
-    return bare_number_hint(written, spec.unit, spec.low, spec.high)
 
 
 def _in_range(record: type[BatchRecord], si: Mapping[str, float]) -> None:
@@ -283,54 +271,6 @@ class Config:
         return not (isinstance(table, Mapping) and "m" in table)
 
 
-# --------------------------------------------------------------------------- messages
-
-
-def _typo_distance(a: str, b: str) -> int:
-    """Edits (insert, delete, substitute, swap neighbours) that turn ``a`` into ``b``."""
-    prev2: list[int] = []
-    prev = list(range(len(b) + 1))
-    for i, ca in enumerate(a, 1):
-        row = [i]
-        for j, cb in enumerate(b, 1):
-            cost = min(prev[j] + 1, row[j - 1] + 1, prev[j - 1] + (ca != cb))
-            if i > 1 and j > 1 and ca == b[j - 2] and a[i - 2] == cb:
-                cost = min(cost, prev2[j - 2] + 1)
-            row.append(cost)
-        prev2, prev = prev, row
-    return prev[-1]
-
-
-def _suggest(word: str, choices: Iterable[str]) -> list[str]:
-    """The likely intended spellings of ``word`` among ``choices`` (case-insensitive).
-
-    A choice spelled the same but for case; else the one or two choices that have
-    ``word`` as a part (``"pd"`` -> ``ideal-pd``, ``real-pd``); else the one closest by
-    typing edits (ties: same length first) among difflib's close matches.
-    """
-    by_lower = {c.lower(): c for c in choices}
-    low = word.lower()
-    if low in by_lower:
-        return [by_lower[low]]
-    parts = [c for c in by_lower if low in re.split(r"[-_.\s]", c)]
-    if 0 < len(parts) <= 2:
-        return [by_lower[c] for c in parts]
-    close = difflib.get_close_matches(low, list(by_lower), n=3, cutoff=0.6)
-    if close:
-        best = min(close, key=lambda c: (_typo_distance(low, c), abs(len(c) - len(low))))
-        return [by_lower[best]]
-    return []
-
-
-def did_you_mean(word: str, choices: Iterable[str], *, fallback: bool = True) -> str:
-    """``"; did you mean 'x'?"``, else ``"; expected one of a, b"`` (or ``""``)."""
-    options = list(choices)
-    found = _suggest(word, options)
-    if found:
-        return "; did you mean " + " or ".join(f"'{c}'" for c in found) + "?"
-    return "; expected one of " + ", ".join(options) if fallback else ""
-
-
 @functools.cache
 def _derived_inputs() -> dict[str, tuple[str, ...]]:
     """The physical fields each linear parameter is derived from (the same for every
@@ -339,55 +279,8 @@ def _derived_inputs() -> dict[str, tuple[str, ...]]:
     return {row.name: row.inputs for row in derivation.parameters}
 
 
-class Reader:
-    """Reads one document, raising ConfigError lines prefixed by its source."""
-
-    def __init__(self, source: str) -> None:
-        self.source = source
-
-    def error(self, message: str) -> ConfigError:
-        return ConfigError(f"{self.source}: {message}")
-
-    def invalid(self, key: str, value: object, expected: str) -> ConfigError:
-        return self.error(str(ParameterError(key, value, expected)))
-
-    def quantity(self, key: str, value: object, unit: str) -> float:
-        try:
-            return to_si(key, value, unit)
-        except UnitError as exc:
-            raise self.error(str(exc)) from None
-
-    def rethrow(
-        self,
-        exc: ParameterError,
-        where: Mapping[str, tuple[str, object]],
-        prefix: str = "",
-        specs: Mapping[str, Parameter] | None = None,
-    ) -> ConfigError:
-        """``exc`` from a record, re-keyed to the dotted key and the value as written (a
-        bare number out of the range of its parameter in ``specs``: with the hint that it
-        is SI, :func:`ehsd.config.units.bare_number_hint`)."""
-        key, value = where.get(exc.key, (prefix + exc.key, exc.value))
-        return self.invalid(key, value, exc.expected + out_of_range_hint(exc, value, specs))
-
-    def section(self, data: Mapping[str, Any], name: str) -> dict[str, Any] | None:
-        value = data.get(name)
-        if value is None:
-            return None
-        if not isinstance(value, Mapping):
-            raise self.invalid(name, value, f"a table [{name}]")
-        return dict(value)
-
-    def check_keys(
-        self, table: Mapping[str, Any], section: str, allowed: Iterable[str], what: str = ""
-    ) -> None:
-        options = list(allowed)
-        for key in table:
-            if key not in options:
-                hint = did_you_mean(str(key), options)
-                raise self.error(f"{section}.{key}: unknown key{what}{hint}")
-
-    # ---------------------------------------------------------------- sections
+class DocumentReader(Reader):
+    """Reads the sections of one document into records (:func:`config_from_dict`)."""
 
     def top_level(self, data: Mapping[str, Any]) -> None:
         homes: dict[str, str] = {k: "drive" for k in ("preset", *DRIVE_UNITS)}
@@ -631,7 +524,7 @@ def config_from_dict(data: Mapping[str, Any], source: str = "<dict>") -> Config:
     ...
     ehsd.errors.ConfigError: my.toml: drive.T_cv: unknown key; did you mean 'T_cw'?
     """
-    reader = Reader(source)
+    reader = DocumentReader(source)
     if not isinstance(data, Mapping):
         raise reader.error(f"expected a table of sections, got {type(data).__name__}")
     reader.top_level(data)

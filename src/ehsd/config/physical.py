@@ -57,6 +57,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from ehsd.config.reader import Reader, did_you_mean
 from ehsd.config.units import bare_number_hint, describe_unit
 from ehsd.errors import ParameterError
 from ehsd.model.physical import (
@@ -68,9 +69,8 @@ from ehsd.model.physical import (
 )
 from ehsd.model.records import Parameter
 
-if TYPE_CHECKING:  # the reader lives in document.py, which imports this module
+if TYPE_CHECKING:
     from ehsd.compute.nonlinear import LoadForce
-    from ehsd.config.document import Reader
 
 __all__ = [
     "ALTERNATIVES",
@@ -421,8 +421,6 @@ def field_keys(data: Mapping[str, Any], source: str = "<dict>") -> dict[str, tup
     >>> keys["f_v"], keys["zeta_v"]
     (('valve.f_90',), ('valve.zeta_v',))
     """
-    from ehsd.config.document import Reader
-
     found = read_physical(Reader(source), data)
     given = {} if found is None else found.given
     out: dict[str, tuple[str, ...]] = {}
@@ -446,8 +444,6 @@ def _preset(reader: Reader, table: Mapping[str, Any]) -> str | None:
         return None
     name = table["preset"]
     if not isinstance(name, str) or name not in PHYSICAL_PRESETS:
-        from ehsd.config.document import did_you_mean
-
         expected = "one of " + ", ".join(sorted(PHYSICAL_PRESETS))
         if isinstance(name, str):
             expected += did_you_mean(name, PHYSICAL_PRESETS, fallback=False)
@@ -541,7 +537,7 @@ def read_load(reader: Reader, data: Mapping[str, Any]) -> LoadForce | None:
 
     Examples
     --------
-    >>> from ehsd.config.document import Reader
+    >>> from ehsd.config.reader import Reader
     >>> read_load(Reader("f.toml"), {"load": {"step": "2 kN", "step_time": "0.5 s"}})
     LoadForce(times=(0.5, 0.5), forces=(0.0, 2000.0))
     >>> read_load(Reader("f.toml"), {"load": {"table": [["0 s", 0], ["1 s", "2 kN"]]}})

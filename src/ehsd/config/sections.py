@@ -14,8 +14,9 @@ from collections.abc import Mapping
 from typing import Any
 
 from ehsd.compute.metrics import LIMITS, OBJECTIVES, Metric
-from ehsd.config.document import Config, Reader, did_you_mean
+from ehsd.config.document import Config
 from ehsd.config.limits import check_study_size
+from ehsd.config.reader import Reader, did_you_mean
 from ehsd.config.units import to_si
 from ehsd.design.criterion import Criterion
 from ehsd.design.ranges import study_ranges
