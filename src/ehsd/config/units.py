@@ -22,7 +22,7 @@ from typing import Any
 
 from ehsd.errors import UnitError
 
-__all__ = ["bare_number_hint", "describe_unit", "to_si"]
+__all__ = ["bare_number_hint", "describe_unit", "to_si", "written_unit"]
 
 #: A number at the start of a quantity string; the rest of the string is the unit.
 _NUMBER = re.compile(
@@ -257,6 +257,21 @@ def to_si(key: str, value: object, unit: str) -> float:
             ctx.prec = 60
             result = float(decimal.Decimal(number) * scale)
     return _finite(key, value, result)
+
+
+def written_unit(value: object) -> str | None:
+    """The unit of a quantity as a configuration file wrote it, or None (a bare number).
+
+    Examples
+    --------
+    >>> written_unit("16 MPa"), written_unit("0.5"), written_unit(3.0)
+    ('MPa', None, None)
+    """
+    if not isinstance(value, str):
+        return None
+    match = _NUMBER.match(value)
+    unit = value[match.end() :].strip() if match else ""
+    return unit or None
 
 
 def _bare(value: object) -> float | None:

@@ -14,7 +14,7 @@ from collections.abc import Mapping
 from typing import Any
 
 from ehsd.config.document import Config
-from ehsd.config.units import _NUMBER, to_si
+from ehsd.config.units import to_si, written_unit
 from ehsd.errors import ParameterError
 from ehsd.model.links import LINK_TYPES
 from ehsd.model.parameters import DriveParameters
@@ -43,18 +43,9 @@ class QuantityError(ParameterError):
     """A typed quantity that cannot be read (the key, the text and what is expected)."""
 
 
-def _written_unit(value: object) -> str | None:
-    """The unit of a quantity as a configuration file wrote it (``"16 MPa"`` -> MPa)."""
-    if not isinstance(value, str):
-        return None
-    match = _NUMBER.match(value)
-    unit = value[match.end() :].strip() if match else ""
-    return unit or None
-
-
 def _shown(key: str, si: str, written: object) -> dict[str, Any]:
     """The unit a value in ``si`` is shown in, and its size in ``si`` (1 MPa = 1e6 Pa)."""
-    for unit in (_written_unit(written), ENGINEERING.get(si)):
+    for unit in (written_unit(written), ENGINEERING.get(si)):
         if unit is None or _RADIANS.search(unit):
             continue
         try:
