@@ -24,7 +24,7 @@ import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from types import MappingProxyType
-from typing import Any, ClassVar, Self, TypeVar
+from typing import Any, ClassVar, Self, TypedDict, TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -35,6 +35,7 @@ __all__ = [
     "BatchRecord",
     "FloatArray",
     "Parameter",
+    "ParameterOptions",
     "as_field",
     "batch_shape",
     "declared_parameters",
@@ -215,6 +216,19 @@ class Parameter:
 
 
 _NO_DEFAULT: Any = dataclasses.MISSING
+
+
+class ParameterOptions(TypedDict, total=False):
+    """The keywords of :func:`parameter`, for a declaration several records share
+    (``parameter(**SERIES_GAIN)``)."""
+
+    unit: str
+    label: str
+    latex: str
+    positive: bool
+    low: float
+    high: float
+    default: Any
 
 
 def parameter(

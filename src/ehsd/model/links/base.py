@@ -42,16 +42,19 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ehsd.errors import ParameterError
-from ehsd.model.records import BatchRecord, FloatArray, batch_shape
+from ehsd.model.records import BatchRecord, FloatArray, ParameterOptions, batch_shape
 
 __all__ = [
     "LINK_TYPES",
+    "SERIES_GAIN",
     "DriveScale",
     "Entry",
     "FeedbackBlock",
     "Link",
     "LinkRealisation",
     "Point",
+    "TuningBounds",
+    "first_order",
     "link_class",
     "make_link",
     "unregister",
@@ -69,6 +72,22 @@ Point = Literal["input", "current", "flow"]
 
 #: Coefficient lists of a polynomial, highest power first (numbers, arrays or symbols).
 Coefficients = Sequence[Any]
+
+#: What :meth:`Link.tuning` returns: ``{name: (lo, hi)}`` of the tuned parameters (SI)
+#: and ``{name: value}`` of the held ones.
+TuningBounds = tuple[dict[str, tuple[float, float]], dict[str, float]]
+
+#: The proportional series gain ``k`` of the corrections that add a feedback or a
+#: hydraulic device (:func:`ehsd.model.records.parameter` keywords).
+SERIES_GAIN: ParameterOptions = {
+    "unit": "",
+    "label": "series gain",
+    "latex": "k",
+    "positive": True,
+    "low": 1e-6,
+    "high": 1e6,
+    "default": 1.0,
+}
 
 
 class LinkRealisation(NamedTuple):
@@ -141,6 +160,19 @@ _REGISTRY: dict[str, type[Link]] = {}
 #: Link classes by their config name, in the order they were defined (read-only view of
 #: the registry; defining a subclass of :class:`Link` with a ``kind`` adds it).
 LINK_TYPES: Mapping[str, type[Link]] = MappingProxyType(_REGISTRY)
+
+
+def first_order(
+    n: int, tau: FloatArray, b: FloatArray | float, c: FloatArray | float
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """The blocks of one first-order state for a flat batch of ``n`` designs:
+    :math:`z' = -z/\tau + b\\,u`, output :math:`c\\,z` (``A``, ``B``, ``C`` of
+    :func:`zero_blocks` with one state)."""
+    A, B, C = zero_blocks(n, 1)
+    A[:, 0, 0] = -1.0 / tau
+    B[:, 0] = b
+    C[:, 0] = c
+    return A, B, C
 
 
 def unregister(kind: str) -> None:
@@ -367,9 +399,7 @@ class Link(BatchRecord):
     # ------------------------------------------------------------------ tuning
 
     @classmethod
-    def tuning(
-        cls, scale: DriveScale, *, realisable: bool = False
-    ) -> tuple[dict[str, tuple[float, float]], dict[str, float]]:
+    def tuning(cls, scale: DriveScale, *, realisable: bool = False) -> TuningBounds:
         """Default search bounds and held parameters of the kind for a drive.
 
         Parameters

@@ -11,7 +11,16 @@ from typing import Any
 
 import numpy as np
 
-from ehsd.model.links.base import Coefficients, DriveScale, FeedbackBlock, Link, zero_blocks
+from ehsd.model.links.base import (
+    SERIES_GAIN,
+    Coefficients,
+    DriveScale,
+    FeedbackBlock,
+    Link,
+    TuningBounds,
+    first_order,
+    zero_blocks,
+)
 from ehsd.model.links.lags import negligible_time
 from ehsd.model.records import FloatArray, parameter
 
@@ -66,9 +75,7 @@ class AccelerationFeedback(_FeedbackLink):
         low=1e-6,
         high=100.0,
     )
-    k: float | FloatArray = parameter(
-        unit="", label="series gain", latex="k", positive=True, low=1e-6, high=1e6, default=1.0
-    )
+    k: float | FloatArray = parameter(**SERIES_GAIN)
 
     @staticmethod
     def feedback(p: Any, d: Any) -> tuple[Coefficients, Coefficients] | None:
@@ -94,16 +101,11 @@ class AccelerationFeedback(_FeedbackLink):
     def feedback_block(self, drive: dict[str, FloatArray] | None = None) -> FeedbackBlock:
         p = self.flat()
         n = p["k_a"].size
-        A, B, C = zero_blocks(n, 1)
-        A[:, 0, 0] = -1.0 / p["T_a"]
-        B[:, 0] = p["k_a"] / p["T_a"]
-        C[:, 0] = 1.0
+        A, B, C = first_order(n, p["T_a"], p["k_a"] / p["T_a"], 1.0)
         return FeedbackBlock("acceleration", A, B, C, np.zeros(n), self.point)
 
     @classmethod
-    def tuning(
-        cls, scale: DriveScale, *, realisable: bool = False
-    ) -> tuple[dict[str, tuple[float, float]], dict[str, float]]:
+    def tuning(cls, scale: DriveScale, *, realisable: bool = False) -> TuningBounds:
         bounds = {
             "k": (0.1, 2 * scale.k_max),
             "k_a": (0.0, scale.k_fb * scale.T_max**2),
@@ -171,9 +173,7 @@ class VelocityFeedback(_FeedbackLink):
         high=100.0,
         default=0.0,
     )
-    k: float | FloatArray = parameter(
-        unit="", label="series gain", latex="k", positive=True, low=1e-6, high=1e6, default=1.0
-    )
+    k: float | FloatArray = parameter(**SERIES_GAIN)
 
     @staticmethod
     def feedback(p: Any, d: Any) -> tuple[Coefficients, Coefficients] | None:
@@ -204,14 +204,9 @@ class VelocityFeedback(_FeedbackLink):
         if np.all(p["T_v"] == 0):
             return FeedbackBlock("velocity", *zero_blocks(n, 0), p["k_v"].copy())
         self.one_structure()
-        A, B, C = zero_blocks(n, 1)
-        A[:, 0, 0] = -1.0 / p["T_v"]
-        B[:, 0] = p["k_v"] / p["T_v"]
-        C[:, 0] = 1.0
+        A, B, C = first_order(n, p["T_v"], p["k_v"] / p["T_v"], 1.0)
         return FeedbackBlock("velocity", A, B, C, np.zeros(n))
 
     @classmethod
-    def tuning(
-        cls, scale: DriveScale, *, realisable: bool = False
-    ) -> tuple[dict[str, tuple[float, float]], dict[str, float]]:
+    def tuning(cls, scale: DriveScale, *, realisable: bool = False) -> TuningBounds:
         return {"k": (0.1, 2 * scale.k_max), "k_v": (0.0, scale.k_fb * scale.T_max)}, {"T_v": 0.0}

@@ -26,11 +26,20 @@ of corrections).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
-from ehsd.model.links.base import Coefficients, DriveScale, FeedbackBlock, Link, zero_blocks
+from ehsd.model.links.base import (
+    SERIES_GAIN,
+    Coefficients,
+    DriveScale,
+    FeedbackBlock,
+    Link,
+    TuningBounds,
+    first_order,
+    zero_blocks,
+)
 from ehsd.model.records import FloatArray, parameter
 
 __all__ = [
@@ -68,6 +77,26 @@ class _Hydraulic(Link):
     @staticmethod
     def series(p: Any) -> tuple[Coefficients, Coefficients]:
         return [p.k], [1.0]
+
+
+class _PressureDerivative(_Hydraulic):
+    r"""A device whose law is the load pressure's derivative through a first-order lag,
+    :math:`g\,\tau s/(\tau s + 1)\,p_L`, at :attr:`point`: with :math:`p_L = (m/F)s^2y`,
+    :math:`N_f/D_f = g\tau(m/F)s^3/(\tau s + 1)`."""
+
+    entry = "feedback"
+    hydromechanical = True
+    #: The names of its gain ``g`` and its time constant ``tau``.
+    law: ClassVar[tuple[str, str]]
+
+    @classmethod
+    def feedback(cls, p: Any, d: Any) -> tuple[Coefficients, Coefficients] | None:
+        gain, time = cls.law
+        g, tau = getattr(p, gain), getattr(p, time)
+        return [g * tau * d.m / d.F, 0.0, 0.0, 0.0], [tau, 1.0]
+
+    def feedback_block(self, drive: dict[str, FloatArray] | None = None) -> FeedbackBlock:
+        return _pressure_high_pass(self.flat(), *self.law, self.point)
 
 
 def _hydraulics(scale: DriveScale) -> tuple[float, float, float]:
@@ -109,9 +138,7 @@ class BypassLeakage(_Hydraulic):
     C_b: float | FloatArray = parameter(
         unit="m^3/(s*Pa)", label="bypass leakage coefficient", latex="C_{b}", low=1e-16, high=1e-6
     )
-    k: float | FloatArray = parameter(
-        unit="", label="series gain", latex="k", positive=True, low=1e-6, high=1e6, default=1.0
-    )
+    k: float | FloatArray = parameter(**SERIES_GAIN)
 
     @staticmethod
     def drive_change(d: Any, p: Any) -> dict[str, Any]:
@@ -121,15 +148,13 @@ class BypassLeakage(_Hydraulic):
         return np.asarray(self.C_b / drive.hydraulics()[0])
 
     @classmethod
-    def tuning(
-        cls, scale: DriveScale, *, realisable: bool = False
-    ) -> tuple[dict[str, tuple[float, float]], dict[str, float]]:
+    def tuning(cls, scale: DriveScale, *, realisable: bool = False) -> TuningBounds:
         K_ce, _, _ = _hydraulics(scale)
         return {"k": _k_bounds(scale), "C_b": (0.0, 10.0 * K_ce)}, {}
 
 
 @dataclass(frozen=True, eq=False)
-class DynamicLeakage(_Hydraulic):
+class DynamicLeakage(_PressureDerivative):
     r"""A leak that acts only in transients (the device the paper recommends among the
     hydraulic ones): the flow :math:`Q_d = K_d\,T_d s/(T_d s + 1)\,p_L` passes between
     the cavities while :math:`p_L` changes and stops in the steady state.
@@ -151,9 +176,8 @@ class DynamicLeakage(_Hydraulic):
     kind = "dynamic-leakage"
     title = "dynamic leakage"
     formula = "Q_d = K_d·T_d·s/(T_d·s + 1)·p_L, W_c = k"
-    entry = "feedback"
     point = "flow"
-    hydromechanical = True
+    law = ("K_d", "T_d")
     K_d: float | FloatArray = parameter(
         unit="m^3/(s*Pa)",
         label="dynamic leakage coefficient",
@@ -169,24 +193,13 @@ class DynamicLeakage(_Hydraulic):
         low=1e-6,
         high=100.0,
     )
-    k: float | FloatArray = parameter(
-        unit="", label="series gain", latex="k", positive=True, low=1e-6, high=1e6, default=1.0
-    )
-
-    @staticmethod
-    def feedback(p: Any, d: Any) -> tuple[Coefficients, Coefficients] | None:
-        return [p.K_d * p.T_d * d.m / d.F, 0.0, 0.0, 0.0], [p.T_d, 1.0]
-
-    def feedback_block(self, drive: dict[str, FloatArray] | None = None) -> FeedbackBlock:
-        return _pressure_high_pass(self.flat(), "K_d", "T_d", "flow")
+    k: float | FloatArray = parameter(**SERIES_GAIN)
 
     def effect(self, drive: Any) -> FloatArray:
         return np.asarray(self.K_d / drive.hydraulics()[0])
 
     @classmethod
-    def tuning(
-        cls, scale: DriveScale, *, realisable: bool = False
-    ) -> tuple[dict[str, tuple[float, float]], dict[str, float]]:
+    def tuning(cls, scale: DriveScale, *, realisable: bool = False) -> TuningBounds:
         K_ce, _, _ = _hydraulics(scale)
         return {"k": _k_bounds(scale), "K_d": (0.0, 20.0 * K_ce), "T_d": (scale.T_min, 0.1)}, {}
 
@@ -226,9 +239,7 @@ class ElasticSupport(_Hydraulic):
         low=1e2,
         high=1e12,
     )
-    k: float | FloatArray = parameter(
-        unit="", label="series gain", latex="k", positive=True, low=1e-6, high=1e6, default=1.0
-    )
+    k: float | FloatArray = parameter(**SERIES_GAIN)
 
     @staticmethod
     def drive_change(d: Any, p: Any) -> dict[str, Any]:
@@ -252,9 +263,7 @@ class ElasticSupport(_Hydraulic):
         return np.asarray(drive.F**2 / self.k_s / drive.hydraulics()[1])
 
     @classmethod
-    def tuning(
-        cls, scale: DriveScale, *, realisable: bool = False
-    ) -> tuple[dict[str, tuple[float, float]], dict[str, float]]:
+    def tuning(cls, scale: DriveScale, *, realisable: bool = False) -> TuningBounds:
         drive = scale.drive
         stiff = float(drive.m / drive.T_c**2)  # a support that doubles T_c²
         return {"k": _k_bounds(scale), "k_s": (0.05 * stiff, 100.0 * stiff)}, {}
@@ -297,9 +306,7 @@ class SpoolDamper(_Hydraulic):
         high=10.0,
         default=0.1,
     )
-    k: float | FloatArray = parameter(
-        unit="", label="series gain", latex="k", positive=True, low=1e-6, high=1e6, default=1.0
-    )
+    k: float | FloatArray = parameter(**SERIES_GAIN)
 
     @staticmethod
     def drive_change(d: Any, p: Any) -> dict[str, Any]:
@@ -311,14 +318,12 @@ class SpoolDamper(_Hydraulic):
         return np.asarray(self.zeta_d + self.mu_d)
 
     @classmethod
-    def tuning(
-        cls, scale: DriveScale, *, realisable: bool = False
-    ) -> tuple[dict[str, tuple[float, float]], dict[str, float]]:
+    def tuning(cls, scale: DriveScale, *, realisable: bool = False) -> TuningBounds:
         return {"k": _k_bounds(scale), "zeta_d": (0.0, 3.0)}, {"mu_d": 0.1}
 
 
 @dataclass(frozen=True, eq=False)
-class PressureFeedback(_Hydraulic):
+class PressureFeedback(_PressureDerivative):
     r"""Feedback of the derivative of the load pressure into the electronic block's input,
     :math:`u_f = k_p\,T_p s/(T_p s + 1)\,p_L` (a pressure transducer and a real
     differentiating link): it damps the hydraulic resonance and vanishes in the steady
@@ -339,8 +344,7 @@ class PressureFeedback(_Hydraulic):
     kind = "pressure-feedback"
     title = "pressure-derivative feedback"
     formula = "u_f = k_p·T_p·s/(T_p·s + 1)·p_L, W_c = k"
-    entry = "feedback"
-    hydromechanical = True
+    law = ("k_p", "T_p")
     k_p: float | FloatArray = parameter(
         unit="V/Pa", label="pressure feedback gain", latex="k_{p}", low=1e-12, high=1e-2
     )
@@ -352,25 +356,14 @@ class PressureFeedback(_Hydraulic):
         low=1e-6,
         high=100.0,
     )
-    k: float | FloatArray = parameter(
-        unit="", label="series gain", latex="k", positive=True, low=1e-6, high=1e6, default=1.0
-    )
-
-    @staticmethod
-    def feedback(p: Any, d: Any) -> tuple[Coefficients, Coefficients] | None:
-        return [p.k_p * p.T_p * d.m / d.F, 0.0, 0.0, 0.0], [p.T_p, 1.0]
-
-    def feedback_block(self, drive: dict[str, FloatArray] | None = None) -> FeedbackBlock:
-        return _pressure_high_pass(self.flat(), "k_p", "T_p", "input")
+    k: float | FloatArray = parameter(**SERIES_GAIN)
 
     def effect(self, drive: Any) -> FloatArray:
         # the flow k·k_eb·k_Qi·k_p·p_L it commands, over the cylinder's own leak K_ce·p_L
         return np.asarray(self.k * drive.k_eb * drive.k_Qi * self.k_p / drive.hydraulics()[0])
 
     @classmethod
-    def tuning(
-        cls, scale: DriveScale, *, realisable: bool = False
-    ) -> tuple[dict[str, tuple[float, float]], dict[str, float]]:
+    def tuning(cls, scale: DriveScale, *, realisable: bool = False) -> TuningBounds:
         K_ce, _, _ = _hydraulics(scale)
         drive = scale.drive
         # the gain whose flow k_eb·k_Qi·k_p·p_L matches 20 K_ce·p_L
@@ -385,8 +378,5 @@ def _pressure_high_pass(
     n = max(p[gain].size, p[time].size)
     g = np.broadcast_to(p[gain], (n,))
     tau = np.broadcast_to(p[time], (n,))
-    A, B, C = zero_blocks(n, 1)
-    A[:, 0, 0] = -1.0 / tau
-    B[:, 0] = 1.0 / tau
-    C[:, 0] = -g
+    A, B, C = first_order(n, tau, 1.0 / tau, -g)
     return FeedbackBlock("pressure", A, B, C, g.copy(), point)

@@ -7,7 +7,15 @@ from typing import Any
 
 import numpy as np
 
-from ehsd.model.links.base import Coefficients, DriveScale, Link, LinkRealisation, zero_blocks
+from ehsd.model.links.base import (
+    Coefficients,
+    DriveScale,
+    Link,
+    LinkRealisation,
+    TuningBounds,
+    first_order,
+    zero_blocks,
+)
 from ehsd.model.records import FloatArray, parameter
 
 __all__ = ["NEGLIGIBLE", "Lag", "LeadLag", "negligible_time"]
@@ -75,10 +83,7 @@ class LeadLag(Link):
     def realise(self) -> LinkRealisation:
         p = self.flat()
         n = p["k"].size
-        A, B, C = zero_blocks(n, 1)
-        A[:, 0, 0] = -1.0 / p["T_2"]
-        B[:, 0] = 1.0 / p["T_2"]
-        C[:, 0] = p["k"] * (1.0 - p["T_1"] / p["T_2"])
+        A, B, C = first_order(n, p["T_2"], 1.0 / p["T_2"], p["k"] * (1.0 - p["T_1"] / p["T_2"]))
         return LinkRealisation(A, B, C, p["k"] * p["T_1"] / p["T_2"], np.zeros(n))
 
     def tuned_remark(self, drive: Any) -> str | None:
@@ -91,9 +96,7 @@ class LeadLag(Link):
         return None
 
     @classmethod
-    def tuning(
-        cls, scale: DriveScale, *, realisable: bool = False
-    ) -> tuple[dict[str, tuple[float, float]], dict[str, float]]:
+    def tuning(cls, scale: DriveScale, *, realisable: bool = False) -> TuningBounds:
         # the lag no shorter than condition (3)'s inertia: a lead-lag is a real device
         bounds = {
             "k": (1e-3, scale.k_max),
@@ -146,10 +149,7 @@ class Lag(Link):
         if np.all(p["T"] == 0):
             return LinkRealisation(*zero_blocks(n, 0), p["k"].copy(), np.zeros(n))
         self.one_structure()
-        A, B, C = zero_blocks(n, 1)
-        A[:, 0, 0] = -1.0 / p["T"]
-        B[:, 0] = 1.0 / p["T"]
-        C[:, 0] = p["k"]
+        A, B, C = first_order(n, p["T"], 1.0 / p["T"], p["k"])
         return LinkRealisation(A, B, C, np.zeros(n), np.zeros(n))
 
     def tuned_remark(self, drive: Any) -> str | None:
@@ -158,7 +158,5 @@ class Lag(Link):
         return None
 
     @classmethod
-    def tuning(
-        cls, scale: DriveScale, *, realisable: bool = False
-    ) -> tuple[dict[str, tuple[float, float]], dict[str, float]]:
+    def tuning(cls, scale: DriveScale, *, realisable: bool = False) -> TuningBounds:
         return {"k": (1e-3, scale.k_max), "T": (0.0, scale.T_max)}, {}

@@ -7,7 +7,15 @@ from typing import Any
 
 import numpy as np
 
-from ehsd.model.links.base import Coefficients, DriveScale, Link, LinkRealisation, zero_blocks
+from ehsd.model.links.base import (
+    Coefficients,
+    DriveScale,
+    Link,
+    LinkRealisation,
+    TuningBounds,
+    first_order,
+    zero_blocks,
+)
 from ehsd.model.records import FloatArray, parameter
 
 __all__ = ["IdealPD", "RealPD"]
@@ -59,9 +67,7 @@ class IdealPD(Link):
         return {"k": float(self.k), "T": float(self.T), "T_in": 0.0}
 
     @classmethod
-    def tuning(
-        cls, scale: DriveScale, *, realisable: bool = False
-    ) -> tuple[dict[str, tuple[float, float]], dict[str, float]]:
+    def tuning(cls, scale: DriveScale, *, realisable: bool = False) -> TuningBounds:
         return _pd_bounds(scale), {}
 
 
@@ -112,10 +118,7 @@ class RealPD(Link):
         if np.all(p["T_in"] == 0):
             return LinkRealisation(*zero_blocks(n, 0), p["k"], p["T"])
         self.one_structure()
-        A, B, C = zero_blocks(n, 1)
-        A[:, 0, 0] = -1.0 / p["T_in"]
-        B[:, 0] = 1.0 / p["T_in"]
-        C[:, 0] = p["k"] - p["T"] / p["T_in"]
+        A, B, C = first_order(n, p["T_in"], 1.0 / p["T_in"], p["k"] - p["T"] / p["T_in"])
         return LinkRealisation(A, B, C, p["T"] / p["T_in"], np.zeros(n))
 
     def idealised(self) -> bool:
@@ -125,8 +128,6 @@ class RealPD(Link):
         return {"k": float(self.k), "T": float(self.T), "T_in": float(self.T_in)}
 
     @classmethod
-    def tuning(
-        cls, scale: DriveScale, *, realisable: bool = False
-    ) -> tuple[dict[str, tuple[float, float]], dict[str, float]]:
+    def tuning(cls, scale: DriveScale, *, realisable: bool = False) -> TuningBounds:
         # realisable: the inertia of condition (3), an order of magnitude below T_min
         return _pd_bounds(scale), {"T_in": scale.T_min / 10 if realisable else 0.0}

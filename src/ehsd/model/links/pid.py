@@ -7,7 +7,14 @@ from typing import Any
 
 import numpy as np
 
-from ehsd.model.links.base import Coefficients, DriveScale, Link, LinkRealisation, zero_blocks
+from ehsd.model.links.base import (
+    Coefficients,
+    DriveScale,
+    Link,
+    LinkRealisation,
+    TuningBounds,
+    zero_blocks,
+)
 from ehsd.model.links.lags import negligible_time
 from ehsd.model.records import FloatArray, parameter
 
@@ -122,9 +129,7 @@ class PID(Link):
         return " ".join(parts) or None
 
     @classmethod
-    def tuning(
-        cls, scale: DriveScale, *, realisable: bool = False
-    ) -> tuple[dict[str, tuple[float, float]], dict[str, float]]:
+    def tuning(cls, scale: DriveScale, *, realisable: bool = False) -> TuningBounds:
         # a realisable derivative: its filter at condition (3)'s inertia T_min/10
         bounds = {
             "k_p": (0.0, scale.k_max),
