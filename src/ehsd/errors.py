@@ -9,6 +9,9 @@ expected, in one line; a value is shown cut to about :data:`MAX_SHOWN` character
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+from typing import TypeVar
+
 __all__ = [
     "MAX_SHOWN",
     "ConfigError",
@@ -16,8 +19,11 @@ __all__ = [
     "OutputError",
     "ParameterError",
     "UnitError",
+    "look_up",
     "show",
 ]
+
+_V = TypeVar("_V")
 
 #: Longest value an error line shows, in characters; longer ones are cut in the middle.
 MAX_SHOWN = 60
@@ -70,6 +76,25 @@ class ConfigError(EhsdError, ValueError):
 
 class OutputError(EhsdError, OSError):
     """A result cannot be written where it was asked to go (missing directory, bad type)."""
+
+
+def look_up(table: Mapping[str, _V], name: str, key: str, *, in_order: bool = False) -> _V:
+    """``table[name]``, or a :class:`ParameterError` that names ``key``, ``name`` and the
+    names of ``table`` (sorted, or in the table's order with ``in_order``).
+
+    Examples
+    --------
+    >>> look_up({"paper": 1}, "paper", "preset")
+    1
+    >>> look_up({"paper": 1, "b": 2}, "papr", "preset")
+    Traceback (most recent call last):
+    ehsd.errors.ParameterError: preset = 'papr': expected one of b, paper
+    """
+    try:
+        return table[name]
+    except KeyError:
+        names = table if in_order else sorted(table)
+        raise ParameterError(key, name, f"one of {', '.join(names)}") from None
 
 
 def show(value: object, limit: int = MAX_SHOWN) -> str:

@@ -46,6 +46,8 @@ __all__ = [
 
 T = TypeVar("T")
 R = TypeVar("R")
+#: What a runner calls with a chunk's index when the chunk has finished (or None).
+Done = Callable[[int], None] | None
 
 #: What a flag that needs dask says when dask is not installed.
 _INSTALL = "pip install 'ehsd[distributed]'"
@@ -142,12 +144,7 @@ class Runner:
     in_process: bool = True
 
     def map(
-        self,
-        fn: Callable[[T], R],
-        items: Iterable[T],
-        *,
-        done: Callable[[int], None] | None = None,
-        name: str = "ehsd",
+        self, fn: Callable[[T], R], items: Iterable[T], *, done: Done = None, name: str = "ehsd"
     ) -> Iterator[R]:
         """``fn(item)`` for each item, in the order of ``items``.
 
@@ -161,12 +158,7 @@ class InProcess(Runner):
     """The chunks one after the other in this process (no dask)."""
 
     def map(
-        self,
-        fn: Callable[[T], R],
-        items: Iterable[T],
-        *,
-        done: Callable[[int], None] | None = None,
-        name: str = "ehsd",
+        self, fn: Callable[[T], R], items: Iterable[T], *, done: Done = None, name: str = "ehsd"
     ) -> Iterator[R]:
         for i, item in enumerate(items):
             result = fn(item)
@@ -206,12 +198,7 @@ class DaskRunner(Runner):
             self.chunk_bytes = min(CHUNK_BYTES, max(16 * 2**20, min(per_thread) // 4))
 
     def map(
-        self,
-        fn: Callable[[T], R],
-        items: Iterable[T],
-        *,
-        done: Callable[[int], None] | None = None,
-        name: str = "ehsd",
+        self, fn: Callable[[T], R], items: Iterable[T], *, done: Done = None, name: str = "ehsd"
     ) -> Iterator[R]:
         from distributed import as_completed
 

@@ -341,6 +341,16 @@ def _omega(omega: ArrayLike, *, positive: bool) -> FloatArray:
     return w
 
 
+def _loop_at(
+    drive: DriveParameters, link: Link, omega: ArrayLike
+) -> tuple[_Loop, FloatArray, IntArray]:
+    """The loop of the designs, the frequencies ``omega`` (ω = 0 allowed) and the rows of
+    the batch, for a frequency response."""
+    w = _omega(omega, positive=False)
+    loop = _Loop(drive, link)
+    return loop, w, np.arange(loop.size)
+
+
 def _on_batch(loop: _Loop, w: FloatArray) -> FloatArray:
     out: FloatArray = np.broadcast_to(w, (loop.size, *w.shape))
     return out
@@ -375,9 +385,7 @@ def open_loop_response(drive: DriveParameters, link: Link, omega: ArrayLike) -> 
     >>> np.abs(L).round(4).tolist()
     [10.6823, 1.0637]
     """
-    w = _omega(omega, positive=False)
-    loop = _Loop(drive, link)
-    rows = np.arange(loop.size)
+    loop, w, rows = _loop_at(drive, link, omega)
     with np.errstate(divide="ignore", invalid="ignore"):
         forward, back = loop.terms(_on_batch(loop, w), rows)
         L: ComplexArray = forward / back
@@ -409,9 +417,7 @@ def closed_loop_response(drive: DriveParameters, link: Link, omega: ArrayLike) -
     >>> (np.abs(W) * 108).round(4).tolist()   # |W|/k_yu
     [1.0, 0.901]
     """
-    w = _omega(omega, positive=False)
-    loop = _Loop(drive, link)
-    rows = np.arange(loop.size)
+    loop, w, rows = _loop_at(drive, link, omega)
     with np.errstate(divide="ignore", invalid="ignore"):
         forward, back = loop.terms(_on_batch(loop, w), rows)
         share = loop.share(_on_batch(loop, w), rows)

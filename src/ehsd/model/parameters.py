@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ehsd.errors import ParameterError
+from ehsd.errors import ParameterError, look_up
 from ehsd.model.records import BatchRecord, FloatArray, parameter
 
 __all__ = ["DRIVE_UNITS", "PRESETS", "DriveParameters", "preset"]
@@ -249,7 +249,4 @@ def preset(name: str) -> DriveParameters:
     ParameterError
         If no preset has that name.
     """
-    try:
-        return PRESETS[name]
-    except KeyError:
-        raise ParameterError("preset", name, f"one of {', '.join(sorted(PRESETS))}") from None
+    return look_up(PRESETS, name, "preset")

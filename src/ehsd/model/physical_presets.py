@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from ehsd.errors import ParameterError
+from ehsd.errors import look_up
 from ehsd.model.physical_drive import PhysicalDrive
 
 __all__ = ["PHYSICAL_PRESETS", "physical_preset"]
@@ -80,8 +80,4 @@ def physical_preset(name: str) -> PhysicalDrive:
     ParameterError
         If no physical preset has that name.
     """
-    try:
-        return PHYSICAL_PRESETS[name]
-    except KeyError:
-        expected = f"one of {', '.join(sorted(PHYSICAL_PRESETS))}"
-        raise ParameterError("physical preset", name, expected) from None
+    return look_up(PHYSICAL_PRESETS, name, "physical preset")

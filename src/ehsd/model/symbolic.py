@@ -195,12 +195,7 @@ class SymbolicTF:
             "^{{{}}}",
             r"\left({}\right)",
         )
-        if num == "1":
-            num = "k_{yu}"
-        elif sum(c != 0 for c in self.numerator) > 1:
-            num = rf"k_{{yu}} \left({num}\right)"
-        else:
-            num = rf"k_{{yu}} {num}"
+        num = self._with_gain(num, "k_{yu}", " ", r"\left({}\right)")
         n = len(self.denominator) - 1
         den = _poly_text([f"a_{{{n - i}}}" for i in range(n + 1)], "s", " ", "^{{{}}}", "({})")
         lines = [rf"W(s) = \frac{{\Delta y(s)}}{{\Delta U(s)}} = \frac{{{num}}}{{{den}}}"]
@@ -241,14 +236,17 @@ class SymbolicTF:
         blocks.extend(_DEFINITIONS_TEXT)
         return "\n".join(line.rstrip() for line in "\n\n".join(blocks).splitlines())
 
+    def _with_gain(self, num: str, gain: str, times: str, group: str) -> str:
+        """The numerator's text ``num`` times the gain (in ``group`` if it has several
+        terms), or the gain alone where the numerator is 1."""
+        if num == "1":
+            return gain
+        terms = sum(c != 0 for c in self.numerator)
+        return gain + times + (group.format(num) if terms > 1 else num)
+
     def _text_fraction(self) -> tuple[str, str]:
         num = _poly_text([sympy.sstr(c) for c in self.numerator], "s", "*", "**{}", "({})")
-        if num == "1":
-            num = "k_yu"
-        elif sum(c != 0 for c in self.numerator) > 1:
-            num = f"k_yu*({num})"
-        else:
-            num = f"k_yu*{num}"
+        num = self._with_gain(num, "k_yu", "*", "({})")
         n = len(self.denominator) - 1
         den = _poly_text([f"a{n - i}" for i in range(n + 1)], "s", "*", "**{}", "({})")
         return num, den

@@ -41,7 +41,7 @@ from typing import Any, ClassVar, Literal, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ehsd.errors import ParameterError
+from ehsd.errors import ParameterError, look_up
 from ehsd.model.records import BatchRecord, FloatArray, ParameterOptions, batch_shape
 
 __all__ = [
@@ -427,10 +427,7 @@ def link_class(kind: str) -> type[Link]:
     ParameterError
         If no kind has that name.
     """
-    try:
-        return _REGISTRY[kind]
-    except KeyError:
-        raise ParameterError("link.type", kind, f"one of {', '.join(_REGISTRY)}") from None
+    return look_up(_REGISTRY, kind, "link.type", in_order=True)
 
 
 def make_link(kind: str, **parameters: ArrayLike) -> Link:
