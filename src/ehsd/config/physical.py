@@ -58,6 +58,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from ehsd.config.reader import Reader, did_you_mean
+from ehsd.config.reference import replace_between, update_files
 from ehsd.config.units import bare_number_hint, describe_unit
 from ehsd.errors import ParameterError
 from ehsd.model.physical import (
@@ -664,11 +665,8 @@ def markdown_physical() -> str:
 def update_readme(path: str | Path) -> bool:
     """Rewrite the table between :data:`BEGIN` and :data:`END` in ``path``; True if it
     changed."""
-    from ehsd.config.reference import replace_between
-
     return replace_between(path, BEGIN, END, markdown_physical())
 
 
 if __name__ == "__main__":  # pragma: no cover - a maintainer's tool
-    for name in sys.argv[1:] or ["README.md"]:
-        print(f"{name}: {'updated' if update_readme(name) else 'up to date'}")
+    update_files(update_readme, sys.argv[1:])

@@ -87,7 +87,7 @@ def study_settings(config: Config) -> StudySettings:
     Raises
     ------
     ConfigError
-        One line naming the dotted key, the value as written and what is expected.
+        One line naming the ``study.*`` key, the value as written and what is expected.
 
     Examples
     --------
@@ -242,7 +242,7 @@ def tolerances(config: Config, *, physical: bool = False) -> Tolerances | None:
     Raises
     ------
     ConfigError
-        One line naming the dotted key, the value as written and what is expected; an
+        One line naming the ``tolerances.*`` key, the value as written and what is expected; an
         unknown key with a suggestion; a parameter of the other model, saying which
         check scatters it; an empty section.
 
@@ -463,7 +463,7 @@ def tune_settings(config: Config) -> dict[str, Any]:
     Raises
     ------
     ConfigError
-        One line naming the dotted key, the value as written and what is expected.
+        One line naming the ``tune.*`` key, the value as written and what is expected.
 
     Examples
     --------
@@ -558,7 +558,7 @@ def criterion(config: Config) -> Criterion | None:
     Raises
     ------
     ConfigError
-        One line naming the dotted key, the value as written and what is expected.
+        One line naming the ``criterion.*`` key, the value as written and what is expected.
 
     Examples
     --------
@@ -609,7 +609,7 @@ def cost_settings(config: Config) -> dict[str, float]:
     Raises
     ------
     ConfigError
-        One line naming the dotted key, the value as written and what is expected.
+        One line naming the ``costs.*`` key, the value as written and what is expected.
 
     Examples
     --------
@@ -653,7 +653,7 @@ def compute_settings(config: Config) -> dict[str, Any]:
     Raises
     ------
     ConfigError
-        One line naming the dotted key, the value and what is expected.
+        One line naming the ``compute.*`` key, the value and what is expected.
 
     Examples
     --------
