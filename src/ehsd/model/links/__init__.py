@@ -15,13 +15,12 @@ from ehsd.model.links.base import (
     LINK_TYPES,
     DriveScale,
     Entry,
-    FeedbackBlock,
     Link,
-    LinkRealisation,
     link_class,
     make_link,
     unregister,
 )
+from ehsd.model.links.blocks import FeedbackBlock, LinkRealisation
 
 # isort: off
 # the order of these imports is the order of the registry (of tables and of the choice)
@@ -71,5 +70,5 @@ __all__ = [
 
 _ORDER = ("none", "pd", "lags", "pid", "feedback", "hydraulic")
 for _info in pkgutil.iter_modules(__path__):
-    if _info.name not in (*_ORDER, "base"):
+    if _info.name not in (*_ORDER, "base", "blocks"):
         importlib.import_module(f"{__name__}.{_info.name}")

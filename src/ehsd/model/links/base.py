@@ -36,12 +36,13 @@ import dataclasses
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from types import MappingProxyType, SimpleNamespace
-from typing import Any, ClassVar, Literal, NamedTuple
+from typing import Any, ClassVar, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from ehsd.errors import ParameterError, look_up
+from ehsd.model.links.blocks import FeedbackBlock, LinkRealisation, zero_blocks
 from ehsd.model.records import BatchRecord, FloatArray, ParameterOptions, batch_shape
 
 __all__ = [
@@ -49,16 +50,12 @@ __all__ = [
     "SERIES_GAIN",
     "DriveScale",
     "Entry",
-    "FeedbackBlock",
     "Link",
-    "LinkRealisation",
     "Point",
     "TuningBounds",
-    "first_order",
     "link_class",
     "make_link",
     "unregister",
-    "zero_blocks",
 ]
 
 #: Where a kind of correction enters the structural scheme.
@@ -88,36 +85,6 @@ SERIES_GAIN: ParameterOptions = {
     "high": 1e6,
     "default": 1.0,
 }
-
-
-class LinkRealisation(NamedTuple):
-    """State-space realisation of a flat batch of links with one structure.
-
-    Shapes: ``A`` (N, m, m), ``B`` (N, m), ``C`` (N, m), ``D`` (N,), ``E`` (N,).
-    """
-
-    A: FloatArray
-    B: FloatArray
-    C: FloatArray
-    D: FloatArray
-    E: FloatArray
-
-
-class FeedbackBlock(NamedTuple):
-    """Additional feedback from a measured signal of the drive into the loop:
-    ``z' = A z + B s``, ``u_f = C z + D s`` with ``s`` the named signal (``"velocity"``
-    [m/s], ``"acceleration"`` [m/s²] or ``"pressure"``, the load pressure p_L [Pa]),
-    joining the loop at ``point`` (:data:`Point`).
-
-    Shapes: ``A`` (N, m, m), ``B`` (N, m), ``C`` (N, m), ``D`` (N,).
-    """
-
-    signal: str
-    A: FloatArray
-    B: FloatArray
-    C: FloatArray
-    D: FloatArray
-    point: str = "input"
 
 
 @dataclass(frozen=True)
@@ -150,29 +117,11 @@ class DriveScale:
     drive: Any = None
 
 
-def zero_blocks(n: int, m: int) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """Zero ``A`` (n, m, m), ``B`` (n, m), ``C`` (n, m) of a realisation, to fill in."""
-    return np.zeros((n, m, m)), np.zeros((n, m)), np.zeros((n, m))
-
-
 _REGISTRY: dict[str, type[Link]] = {}
 
 #: Link classes by their config name, in the order they were defined (read-only view of
 #: the registry; defining a subclass of :class:`Link` with a ``kind`` adds it).
 LINK_TYPES: Mapping[str, type[Link]] = MappingProxyType(_REGISTRY)
-
-
-def first_order(
-    n: int, tau: FloatArray, b: FloatArray | float, c: FloatArray | float
-) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """The blocks of one first-order state for a flat batch of ``n`` designs:
-    :math:`z' = -z/\tau + b\\,u`, output :math:`c\\,z` (``A``, ``B``, ``C`` of
-    :func:`zero_blocks` with one state)."""
-    A, B, C = zero_blocks(n, 1)
-    A[:, 0, 0] = -1.0 / tau
-    B[:, 0] = b
-    C[:, 0] = c
-    return A, B, C
 
 
 def unregister(kind: str) -> None:

@@ -11,16 +11,8 @@ from typing import Any
 
 import numpy as np
 
-from ehsd.model.links.base import (
-    SERIES_GAIN,
-    Coefficients,
-    DriveScale,
-    FeedbackBlock,
-    Link,
-    TuningBounds,
-    first_order,
-    zero_blocks,
-)
+from ehsd.model.links.base import SERIES_GAIN, Coefficients, DriveScale, Link, TuningBounds
+from ehsd.model.links.blocks import FeedbackBlock, first_order, zero_blocks
 from ehsd.model.links.lags import negligible_time
 from ehsd.model.records import FloatArray, parameter
 

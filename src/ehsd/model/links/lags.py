@@ -7,15 +7,8 @@ from typing import Any
 
 import numpy as np
 
-from ehsd.model.links.base import (
-    Coefficients,
-    DriveScale,
-    Link,
-    LinkRealisation,
-    TuningBounds,
-    first_order,
-    zero_blocks,
-)
+from ehsd.model.links.base import Coefficients, DriveScale, Link, TuningBounds
+from ehsd.model.links.blocks import LinkRealisation, first_order, zero_blocks
 from ehsd.model.records import FloatArray, parameter
 
 __all__ = ["NEGLIGIBLE", "Lag", "LeadLag", "negligible_time"]

@@ -7,14 +7,8 @@ from typing import Any
 
 import numpy as np
 
-from ehsd.model.links.base import (
-    Coefficients,
-    DriveScale,
-    Link,
-    LinkRealisation,
-    TuningBounds,
-    zero_blocks,
-)
+from ehsd.model.links.base import Coefficients, DriveScale, Link, TuningBounds
+from ehsd.model.links.blocks import LinkRealisation, zero_blocks
 from ehsd.model.links.lags import negligible_time
 from ehsd.model.records import FloatArray, parameter
 
