@@ -36,26 +36,26 @@ import dataclasses
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from types import MappingProxyType, SimpleNamespace
-from typing import Any, ClassVar, Literal, NamedTuple
+from typing import Any, ClassVar, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ehsd.errors import ParameterError
-from ehsd.model.records import BatchRecord, FloatArray, batch_shape
+from ehsd.errors import ParameterError, look_up
+from ehsd.model.links.blocks import FeedbackBlock, LinkRealisation, zero_blocks
+from ehsd.model.records import BatchRecord, FloatArray, ParameterOptions, batch_shape
 
 __all__ = [
     "LINK_TYPES",
+    "SERIES_GAIN",
     "DriveScale",
     "Entry",
-    "FeedbackBlock",
     "Link",
-    "LinkRealisation",
     "Point",
+    "TuningBounds",
     "link_class",
     "make_link",
     "unregister",
-    "zero_blocks",
 ]
 
 #: Where a kind of correction enters the structural scheme.
@@ -70,35 +70,21 @@ Point = Literal["input", "current", "flow"]
 #: Coefficient lists of a polynomial, highest power first (numbers, arrays or symbols).
 Coefficients = Sequence[Any]
 
+#: What :meth:`Link.tuning` returns: ``{name: (lo, hi)}`` of the tuned parameters (SI)
+#: and ``{name: value}`` of the held ones.
+TuningBounds = tuple[dict[str, tuple[float, float]], dict[str, float]]
 
-class LinkRealisation(NamedTuple):
-    """State-space realisation of a flat batch of links with one structure.
-
-    Shapes: ``A`` (N, m, m), ``B`` (N, m), ``C`` (N, m), ``D`` (N,), ``E`` (N,).
-    """
-
-    A: FloatArray
-    B: FloatArray
-    C: FloatArray
-    D: FloatArray
-    E: FloatArray
-
-
-class FeedbackBlock(NamedTuple):
-    """Additional feedback from a measured signal of the drive into the loop:
-    ``z' = A z + B s``, ``u_f = C z + D s`` with ``s`` the named signal (``"velocity"``
-    [m/s], ``"acceleration"`` [m/s²] or ``"pressure"``, the load pressure p_L [Pa]),
-    joining the loop at ``point`` (:data:`Point`).
-
-    Shapes: ``A`` (N, m, m), ``B`` (N, m), ``C`` (N, m), ``D`` (N,).
-    """
-
-    signal: str
-    A: FloatArray
-    B: FloatArray
-    C: FloatArray
-    D: FloatArray
-    point: str = "input"
+#: The proportional series gain ``k`` of the corrections that add a feedback or a
+#: hydraulic device (:func:`ehsd.model.records.parameter` keywords).
+SERIES_GAIN: ParameterOptions = {
+    "unit": "",
+    "label": "series gain",
+    "latex": "k",
+    "positive": True,
+    "low": 1e-6,
+    "high": 1e6,
+    "default": 1.0,
+}
 
 
 @dataclass(frozen=True)
@@ -129,11 +115,6 @@ class DriveScale:
     D_EHSD: float
     k_fb: float
     drive: Any = None
-
-
-def zero_blocks(n: int, m: int) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """Zero ``A`` (n, m, m), ``B`` (n, m), ``C`` (n, m) of a realisation, to fill in."""
-    return np.zeros((n, m, m)), np.zeros((n, m)), np.zeros((n, m))
 
 
 _REGISTRY: dict[str, type[Link]] = {}
@@ -367,9 +348,7 @@ class Link(BatchRecord):
     # ------------------------------------------------------------------ tuning
 
     @classmethod
-    def tuning(
-        cls, scale: DriveScale, *, realisable: bool = False
-    ) -> tuple[dict[str, tuple[float, float]], dict[str, float]]:
+    def tuning(cls, scale: DriveScale, *, realisable: bool = False) -> TuningBounds:
         """Default search bounds and held parameters of the kind for a drive.
 
         Parameters
@@ -397,10 +376,7 @@ def link_class(kind: str) -> type[Link]:
     ParameterError
         If no kind has that name.
     """
-    try:
-        return _REGISTRY[kind]
-    except KeyError:
-        raise ParameterError("link.type", kind, f"one of {', '.join(_REGISTRY)}") from None
+    return look_up(_REGISTRY, kind, "link.type", in_order=True)
 
 
 def make_link(kind: str, **parameters: ArrayLike) -> Link:
