@@ -31,7 +31,7 @@ from ehsd.compute.quality import step_quality
 from ehsd.config.document import Config, config_from_dict, load_config
 from ehsd.errors import ConfigError, ParameterError
 from ehsd.model.physical import physical_preset
-from ehsd.report import plots
+from ehsd.report import figures as plots
 from ehsd.report.text import fmt
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"

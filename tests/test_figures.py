@@ -19,7 +19,7 @@ import pytest
 
 import ehsd
 from ehsd.model.links import RealPD
-from ehsd.report import plots
+from ehsd.report import figures as plots
 from ehsd.report.study import study_figures
 
 DRIVE = ehsd.preset("paper")

@@ -27,8 +27,8 @@ import ehsd
 from ehsd.cli import main
 from ehsd.compute.metrics import METRIC
 from ehsd.report import files as _io
-from ehsd.report import plots as _figures
 from ehsd.report import study as _report
+from ehsd.report.figures import rendering as _figures
 
 REPO = Path(__file__).resolve().parents[1]
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"

@@ -42,7 +42,7 @@ from ehsd.design.robust import (
 )
 from ehsd.errors import ParameterError
 from ehsd.model.physical import physical_preset
-from ehsd.report import plots
+from ehsd.report import figures as plots
 
 # slow: Monte Carlo checks of the nonlinear physical drive
 pytestmark = pytest.mark.slow

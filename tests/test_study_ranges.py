@@ -20,7 +20,7 @@ from conftest import run, write_files
 import ehsd
 from ehsd.config.document import config_from_dict
 from ehsd.config.sections import study_settings
-from ehsd.report.plots import transient_figure
+from ehsd.report.figures import transient_figure
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 PRESS = EXAMPLES / "press.toml"

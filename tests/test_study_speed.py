@@ -18,8 +18,8 @@ import pytest
 
 import ehsd
 from ehsd.report import parallel as _parallel
-from ehsd.report import plots as _figures
 from ehsd.report import study as _report
+from ehsd.report.figures import rendering as _figures
 
 SRC = Path(__file__).resolve().parents[1] / "src"
 

@@ -17,7 +17,7 @@ from ehsd.compute.quality import METRICS
 from ehsd.design import sweep as design_sweep
 from ehsd.design.sweep import GridFigures, sweep_chunks
 from ehsd.report.data import metrics_csv
-from ehsd.report.plots import map_figure, render_figure
+from ehsd.report.figures import map_figure, render_figure
 
 AXES = {"k": np.linspace(1.0, 6.0, 7), "T": np.linspace(0.0, 0.2, 5)}  # 35 designs
 

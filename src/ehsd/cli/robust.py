@@ -246,7 +246,7 @@ def check_robust(
     those violating the overshoot and "no reversal" (the back travel within the
     reversal tolerance) as tune --nonlinear applies them.
     """
-    from ehsd.report.plots import FIGURE_FORMATS
+    from ehsd.report.figures import FIGURE_FORMATS
 
     requests.check_samples("--samples", samples)
     only_with_nonlinear(nonlinear, no_current_limit, t_end)
@@ -287,7 +287,7 @@ def check_robust(
             t_end=span,
         )
     if plot is not None:
-        from ehsd.report.plots import robust_histograms_figure, save_figure
+        from ehsd.report.figures import robust_histograms_figure, save_figure
 
         what = "physical drives" if nonlinear else "drives"
         figure = robust_histograms_figure(

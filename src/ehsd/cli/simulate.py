@@ -518,7 +518,7 @@ def _nonlinear_plot(
     path: str,
     quiet: bool,
 ) -> None:
-    from ehsd.report.plots import nonlinear_figure, save_figure
+    from ehsd.report.figures import nonlinear_figure, save_figure
 
     assert cfg.physical is not None
     linear = ehsd.step_response(cfg.drive, cfg.link, step=cfg.step, t=response.t)
@@ -677,7 +677,7 @@ def simulate(
     the exactly simulated sampled-data loop, its verdict and poles in z those of its
     transition matrix (followed by the continuous loop's poles in s).
     """
-    from ehsd.report.plots import FIGURE_FORMATS
+    from ehsd.report.figures import FIGURE_FORMATS
 
     only_with_nonlinear(nonlinear, no_current_limit, t_end)
     if nonlinear and ramp is not None:
@@ -718,7 +718,7 @@ def simulate(
         record["sampling"] = digital.to_dict()
         record.update(sampled_record(cfg, digital))
     if plot is not None:
-        from ehsd.report.plots import save_figure, step_figure
+        from ehsd.report.figures import save_figure, step_figure
 
         response = ehsd.step_response(cfg.drive, cfg.link, step=cfg.step)
         if digital is not None:

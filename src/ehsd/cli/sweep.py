@@ -38,7 +38,7 @@ from ehsd.report.files import atomic_writer, check_output_path
 from ehsd.report.text import fmt, unit_suffix
 
 if TYPE_CHECKING:
-    from ehsd.report.plots import MapQuality
+    from ehsd.report.figures import MapQuality
 
 __all__ = ["MAX_TABLE_ROWS", "sweep"]
 
@@ -152,7 +152,7 @@ def _map(
     plot: str,
 ) -> Any:
     """The map figure of a 2-D sweep, written to ``plot``."""
-    from ehsd.report.plots import map_figure, save_figure
+    from ehsd.report.figures import map_figure, save_figure
 
     (x_name, x), (y_name, y) = axes.items()
     units = cfg.link.UNITS
@@ -235,7 +235,7 @@ def sweep(
     With --scheduler or --workers the grid's chunks are computed on a Dask cluster, and
     each one's CSV rows and map figures made there; the output is the same, byte for byte.
     """
-    from ehsd.report.plots import FIGURE_FORMATS
+    from ehsd.report.figures import FIGURE_FORMATS
 
     if json_out and csv_path is not None:
         raise ConfigError("--json and --csv cannot be used together")

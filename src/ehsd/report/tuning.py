@@ -10,6 +10,7 @@ it was.  The data files come from :mod:`ehsd.report.data`, the page from
 from __future__ import annotations
 
 import os
+from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -20,6 +21,8 @@ from ehsd.report.html import Table, data_uri, render
 from ehsd.report.text import pretty_unit, table_number, unit_suffix
 
 if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
     from ehsd.design.choice import Choice
     from ehsd.design.tuning import ParetoFront
 
@@ -182,6 +185,23 @@ def choice_html(choice: Choice, png: bytes, *, mass_assumed: bool | None = None)
     )
 
 
+def _write_figure_directory(
+    directory: str | os.PathLike[str],
+    *,
+    force: bool,
+    what: str,
+    draw: Callable[[], Figure],
+    files: Callable[[dict[str, bytes]], dict[str, bytes | str]],
+) -> Path:
+    """Check ``directory``, draw its figure as PNG and SVG and write it with the other
+    ``files`` (made from the figure's bytes) as the directory, at once."""
+    from ehsd.report.figures.rendering import render_formats
+
+    target = check_output_directory(directory, force=force, what=what)
+    blobs = render_formats(draw(), ("png", "svg"))
+    return write_directory(target, files(blobs), what=what)
+
+
 def write_choice(
     choice: Choice,
     directory: str | os.PathLike[str] = CHOICE_DIRECTORY,
@@ -199,38 +219,42 @@ def write_choice(
     OutputError
         If the directory cannot be used or written (the old one is then left as it was).
     """
-    from ehsd.report.plots import choice_figure, render_formats
+    from ehsd.report.figures.design import choice_figure
 
-    target = check_output_directory(directory, force=force, what="the choice")
-    blobs = render_formats(choice_figure(choice), ("png", "svg"))
-    files: dict[str, bytes | str] = {
-        "transients.png": blobs["png"],
-        "transients.svg": blobs["svg"],
-        **choice_csv(choice),
-        "choice.json": json_text(choice.to_dict()),
-        "report.html": choice_html(choice, blobs["png"], mass_assumed=mass_assumed),
-    }
-    return write_directory(target, files, what="the choice")
+    def files(blobs: dict[str, bytes]) -> dict[str, bytes | str]:
+        return {
+            "transients.png": blobs["png"],
+            "transients.svg": blobs["svg"],
+            **choice_csv(choice),
+            "choice.json": json_text(choice.to_dict()),
+            "report.html": choice_html(choice, blobs["png"], mass_assumed=mass_assumed),
+        }
+
+    return _write_figure_directory(
+        directory, force=force, what="the choice", draw=lambda: choice_figure(choice), files=files
+    )
 
 
 def write_pareto(
     front: ParetoFront, directory: str | os.PathLike[str] = PARETO_DIRECTORY, *, force: bool = False
 ) -> Path:
-    """Write ``pareto.{png,svg,csv,json}`` and ``cloud.csv`` as the directory, at once.
+    """Write ``pareto.{png,svg,csv,json}`` and ``cloud.csv`` as the directory, at once
+    (an unusable or unwritable directory: :class:`~ehsd.errors.OutputError`, the old one
+    left as it was)."""
+    from ehsd.report.figures.design import pareto_figure
 
-    Raises
-    ------
-    OutputError
-        If the directory cannot be used or written (the old one is then left as it was).
-    """
-    from ehsd.report.plots import pareto_figure, render_formats
+    def files(blobs: dict[str, bytes]) -> dict[str, bytes | str]:
+        return {
+            "pareto.png": blobs["png"],
+            "pareto.svg": blobs["svg"],
+            **pareto_csv(front),
+            "pareto.json": json_text(front.to_dict()),
+        }
 
-    target = check_output_directory(directory, force=force, what="the Pareto front")
-    blobs = render_formats(pareto_figure(front), ("png", "svg"))
-    files: dict[str, bytes | str] = {
-        "pareto.png": blobs["png"],
-        "pareto.svg": blobs["svg"],
-        **pareto_csv(front),
-        "pareto.json": json_text(front.to_dict()),
-    }
-    return write_directory(target, files, what="the Pareto front")
+    return _write_figure_directory(
+        directory,
+        force=force,
+        what="the Pareto front",
+        draw=lambda: pareto_figure(front),
+        files=files,
+    )

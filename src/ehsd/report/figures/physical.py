@@ -1,7 +1,7 @@
 r"""Figures of the physical drive: where the linear study holds (matplotlib).
 
-Two figures of :class:`~ehsd.design.saturation.AmplitudeStudy`, drawn like those of
-:mod:`ehsd.report.plots` (Agg canvas, no ``pyplot``, every axis with its quantity and
+Two figures of :class:`~ehsd.design.saturation.AmplitudeStudy`, drawn like the others of
+:mod:`ehsd.report.figures` (Agg canvas, no ``pyplot``, every axis with its quantity and
 unit):
 
 * :func:`amplitude_figure`: settling time and overshoot against the step's height ΔU (log
@@ -14,7 +14,7 @@ unit):
   log time axis, where the linear model's tens of milliseconds and the rate-limited
   seconds are both readable.
 
-An outer layer, like :mod:`ehsd.report.plots`: the core never imports it.
+An outer layer, like :mod:`ehsd.report.figures`: the core never imports it.
 
 Examples
 --------
@@ -39,7 +39,8 @@ import numpy as np
 
 from ehsd.errors import ParameterError
 from ehsd.report.conclusions import volts
-from ehsd.report.plots import _draw_band, _new_figure
+from ehsd.report.figures.rendering import new_figure
+from ehsd.report.figures.responses import draw_band
 from ehsd.report.text import sig
 
 if TYPE_CHECKING:
@@ -81,6 +82,12 @@ def _mark_step(
     axes[0].plot([], [], color=colour, linestyle=linestyle, linewidth=1.3, label=label)
 
 
+def _check_labels(labels: Sequence[str]) -> None:
+    """Refuse legend names other than two: the uncorrected drive's and the link's."""
+    if len(labels) != 2:
+        raise ParameterError("labels", f"{len(labels)} names", "two: uncorrected and link")
+
+
 def amplitude_figure(
     study: AmplitudeStudy,
     *,
@@ -107,11 +114,10 @@ def amplitude_figure(
     ParameterError
         If ``labels`` does not name two drives.
     """
-    if len(labels) != 2:
-        raise ParameterError("labels", f"{len(labels)} names", "two: uncorrected and link")
+    _check_labels(labels)
     du = np.abs(np.asarray(study.steps, dtype=float))
     tol = study.tolerance
-    fig = _new_figure(7.0, 7.6)
+    fig = new_figure(7.0, 7.6)
     top, bottom = fig.subplots(2, 1, sharex=True, height_ratios=(3, 2))
     runs: tuple[tuple[dict[str, float], NonlinearFigures], ...] = (
         (study.linear_baseline, study.baseline),
@@ -207,7 +213,7 @@ def amplitude_responses_figure(
     study
         The amplitude study (:func:`ehsd.design.saturation.amplitude_study`).
     labels
-        Names of the uncorrected drive and of the link in the legend.
+        The legend's two names: the uncorrected drive's, then the link's.
     steady_state
         The commanded displacement :math:`y_{ss}` [m], with the settling band around it.
     band
@@ -222,10 +228,9 @@ def amplitude_responses_figure(
     Raises
     ------
     ParameterError
-        If ``labels`` does not name two drives.
+        If ``labels`` holds another number of names than two.
     """
-    if len(labels) != 2:
-        raise ParameterError("labels", f"{len(labels)} names", "two: uncorrected and link")
+    _check_labels(labels)
     t = np.asarray(study.t, dtype=float)
     y = np.asarray(study.y, dtype=float)
     lin_t = [t, t]
@@ -261,7 +266,7 @@ def amplitude_responses_figure(
             1.0,
         ),
     )
-    fig = _new_figure(7.0, 8.0)
+    fig = new_figure(7.0, 8.0)
     full, logt = fig.subplots(2, 1)
     for i, (label, tt, yy, colour, ls, lw, alpha) in enumerate(curves):
         shown = f"{label}: t_s = {sig(ts[i])} s" if math.isfinite(ts[i]) else label
@@ -273,7 +278,7 @@ def amplitude_responses_figure(
                 ax.axvline(ts[i], color=colour, linestyle=":", linewidth=1.0)
     full.plot([], [], color="0.3", linestyle=":", linewidth=1.0, label="settling (dotted)")
     for ax in (full, logt):
-        _draw_band(ax, [steady_state], band)
+        draw_band(ax, [steady_state], band)
         ax.set_ylabel(r"displacement $\Delta y$ [m]")
         ax.grid(True, which="major", linewidth=0.4, alpha=0.5)
     full.set_xlim(0.0, float(t[-1]))
