@@ -587,26 +587,9 @@ def report_html(
     return page_html(result, pngs, timings=timings, files=files, equation=equation_section(result))
 
 
-def page_html(
-    result: StudyResult,
-    pngs: Mapping[str, bytes],
-    *,
-    timings: Mapping[str, float] | None,
-    files: Sequence[str],
-    equation: SimpleNamespace,
-) -> str:
-    """:func:`report_html` with the section of eq. (4) made already
-    (:func:`equation_section`: the caller makes it while helpers draw).
-
-    Parameters
-    ----------
-    result, pngs, timings, files
-        As for :func:`report_html`.
-    equation
-        The section of eq. (4), from :func:`equation_section`.
-    """
-    r = result
-    c = conclusions(r)
+def _captions(r: StudyResult, physical: SimpleNamespace | None) -> dict[str, str]:
+    """Each figure's caption on the page, by name (the physical drive's with its section,
+    :func:`_physical`)."""
     name = design_name(r.link)
     kf, Tf = r.k_family, r.T_family
     T_k = plain_number(Tf.fixed["k"])
@@ -630,9 +613,7 @@ def page_html(
         "phase margins, crossover frequencies and closed-loop bandwidth.",
         "poles": "Closed-loop poles of the uncorrected and the corrected drive.",
     }
-    physical = None
-    if r.amplitude is not None:
-        physical = _physical(r, r.amplitude)
+    if physical is not None:
         captions["amplitude_sweep"] = (
             f"Settling time (log scale) and overshoot against the step ΔU from "
             f"{physical.smallest} to the configured {physical.configured}: the linear model "
@@ -646,6 +627,34 @@ def page_html(
             "(dashed) and the physical drive (solid), uncorrected and with "
             f"{name}, over the whole span and on a log time axis; dotted, the settling times."
         )
+    return captions
+
+
+def page_html(
+    result: StudyResult,
+    pngs: Mapping[str, bytes],
+    *,
+    timings: Mapping[str, float] | None,
+    files: Sequence[str],
+    equation: SimpleNamespace,
+) -> str:
+    """:func:`report_html` with the section of eq. (4) made already
+    (:func:`equation_section`: the caller makes it while helpers draw).
+
+    Parameters
+    ----------
+    result, pngs, timings, files
+        As for :func:`report_html`.
+    equation
+        The section of eq. (4), from :func:`equation_section`.
+    """
+    r = result
+    c = conclusions(r)
+    name = design_name(r.link)
+    kf, Tf = r.k_family, r.T_family
+    T_k = plain_number(Tf.fixed["k"])
+    physical = _physical(r, r.amplitude) if r.amplitude is not None else None
+    captions = _captions(r, physical)
     figures = {
         key: SimpleNamespace(
             name=key, uri=data_uri(pngs[key]), caption=captions[key], number=number
