@@ -195,7 +195,7 @@ def test_robust_histograms_are_clean() -> None:
 
 def test_the_check_sees_a_cut_marker_and_overlapping_text() -> None:
     """The check itself: a marker on the axes' edge and two texts on one spot fail."""
-    fig = plots._new_figure(4.0, 3.0)
+    fig = plots.new_figure(4.0, 3.0)
     ax = fig.subplots()
     ax.plot([0.0, 1.0], [0.0, 1.0])
     ax.plot([0.0], [0.5], "D", markersize=12, clip_on=False)
@@ -215,6 +215,6 @@ def test_map_cells_meet_the_boundary() -> None:
     codes = np.array([[0.0, 2.0, 3.0, 3.0], [0.0, 2.0, 2.0, 3.0]])
     stable = codes < 3
     limit = (x, np.array([0.18, 0.28]))  # T* in the lower half of rows 2 and 3
-    out = plots._fill_to_boundary(codes, x, y, stable, limit)
+    out = plots.fill_to_boundary(codes, x, y, stable, limit)
     assert out[0].tolist() == [0.0, 2.0, 2.0, 3.0]  # row 2 (from 0.15) reaches T* = 0.18
     assert out[1].tolist() == [0.0, 2.0, 2.0, 2.0]  # row 3 (from 0.25) reaches T* = 0.28

@@ -72,7 +72,3 @@ __all__ = [
     "step_figure",
     "transient_figure",
 ]
-
-# The names the figure checks of the tests knew these two by, before they were public.
-_new_figure = new_figure
-_fill_to_boundary = fill_to_boundary
