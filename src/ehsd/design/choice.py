@@ -474,6 +474,8 @@ def choose(
         as in process (the same seed, the same steps), so the ranking and every number
         are the same, bit for bit (only the seconds differ).
 
+    Notes
+    -----
     A hydromechanical kind (:attr:`ehsd.Link.hydromechanical`) on a drive without a mass
     (``drive.m = 0``) is left out, with the reason in :attr:`Choice.skipped`.
 
