@@ -17,7 +17,10 @@ each marker becomes:
 ``figures``
     the table of figures, one table per kind of figure, from :data:`ehsd.METRIC`;
 ``limits``
-    the constraints the tuner takes, from the figures' limits.
+    the constraints the tuner takes, from the figures' limits;
+``layers``
+    what each package may import, as ``tests/test_layers.py`` enforces it (its ``ALLOWED``
+    and ``OUTER_LIBRARIES``, read from the test's source).
 
 The benchmarks page is different: its numbers are measured, so
 ``python benchmarks/run_all.py --docs docs/benchmarks.md`` writes them into the page's
@@ -27,11 +30,13 @@ README's.
 
 from __future__ import annotations
 
+import ast
 import dataclasses
 import inspect
 import math
 import re
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 __all__ = ["PARTS", "on_page_markdown", "render"]
@@ -186,6 +191,30 @@ def _sections() -> str:
     return "\n".join(out)
 
 
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _layers() -> str:
+    tree = ast.parse((ROOT / "tests" / "test_layers.py").read_text(encoding="utf-8"))
+    found: dict[str, Any] = {}
+    for node in tree.body:
+        target = node.target if isinstance(node, ast.AnnAssign) else None
+        if isinstance(node, ast.Assign) and len(node.targets) == 1:
+            target = node.targets[0]
+        if isinstance(target, ast.Name) and node.value is not None:  # type: ignore[union-attr]
+            if target.id in ("ALLOWED", "OUTER_LIBRARIES", "CORE"):
+                found[target.id] = ast.literal_eval(node.value)  # type: ignore[union-attr]
+    rows = ["| package | layer | may import from ehsd |", "| --- | --- | --- |"]
+    for package, allowed in found["ALLOWED"].items():
+        layer = "core" if package in found["CORE"] else "outer"
+        names = ", ".join(f"`{a}`" for a in sorted(allowed) if a != "__init__")
+        if "__init__" in allowed:
+            names += ", the public face `ehsd`"
+        rows.append(f"| `ehsd.{package}` | {layer} | {names or 'nothing'} |")
+    libraries = ", ".join(f"`{x}`" for x in sorted(found["OUTER_LIBRARIES"]))
+    return "\n".join(rows) + f"\n\nThe core never imports the outer layers' libraries: {libraries}.\n"
+
+
 #: What each marker becomes.
 PARTS: dict[str, Callable[[], str]] = {
     "parameters": _parameters,
@@ -193,6 +222,7 @@ PARTS: dict[str, Callable[[], str]] = {
     "sections": _sections,
     "figures": _figures,
     "limits": _limits,
+    "layers": _layers,
 }
 
 
