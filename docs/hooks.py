@@ -139,7 +139,7 @@ def _value(value: Any) -> str:
 
 def _fields(cls: type, skip: tuple[str, ...] = ()) -> str:
     rows = ["| key | type | default |", "| --- | --- | --- |"]
-    for field in dataclasses.fields(cls):  # type: ignore[arg-type]
+    for field in dataclasses.fields(cls):
         if field.name in skip or not field.init:
             continue
         if field.default is not dataclasses.MISSING:
@@ -197,13 +197,16 @@ ROOT = Path(__file__).resolve().parents[1]
 def _layers() -> str:
     tree = ast.parse((ROOT / "tests" / "test_layers.py").read_text(encoding="utf-8"))
     found: dict[str, Any] = {}
+    target: ast.expr
     for node in tree.body:
-        target = node.target if isinstance(node, ast.AnnAssign) else None
-        if isinstance(node, ast.Assign) and len(node.targets) == 1:
-            target = node.targets[0]
-        if isinstance(target, ast.Name) and node.value is not None:  # type: ignore[union-attr]
-            if target.id in ("ALLOWED", "OUTER_LIBRARIES", "CORE"):
-                found[target.id] = ast.literal_eval(node.value)  # type: ignore[union-attr]
+        if isinstance(node, ast.AnnAssign) and node.value is not None:
+            target, value = node.target, node.value
+        elif isinstance(node, ast.Assign) and len(node.targets) == 1:
+            target, value = node.targets[0], node.value
+        else:
+            continue
+        if isinstance(target, ast.Name) and target.id in ("ALLOWED", "OUTER_LIBRARIES", "CORE"):
+            found[target.id] = ast.literal_eval(value)
     rows = ["| package | layer | may import from ehsd |", "| --- | --- | --- |"]
     for package, allowed in found["ALLOWED"].items():
         layer = "core" if package in found["CORE"] else "outer"
@@ -212,7 +215,8 @@ def _layers() -> str:
             names += ", the public face `ehsd`"
         rows.append(f"| `ehsd.{package}` | {layer} | {names or 'nothing'} |")
     libraries = ", ".join(f"`{x}`" for x in sorted(found["OUTER_LIBRARIES"]))
-    return "\n".join(rows) + f"\n\nThe core never imports the outer layers' libraries: {libraries}.\n"
+    rows.append(f"\nThe core never imports the outer layers' libraries: {libraries}.")
+    return "\n".join(rows) + "\n"
 
 
 #: What each marker becomes.

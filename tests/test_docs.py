@@ -1,10 +1,36 @@
-"""Every public callable documents each of its parameters (a habit from python-control's
-``test_docstrings``), and every module of the public face declares ``__all__``."""
+"""The documentation cannot go stale: every public callable documents each of its parameters
+(a habit from python-control's ``test_docstrings``), every module of the public face declares
+``__all__``, every command and Python example of the README and of ``docs/`` runs as shown,
+the site's generated tables are the records' own, and the site builds.
+
+Which blocks run, in README.md and docs/**/*.md:
+
+* a ``python`` block runs as it is, in a fresh namespace, in a temporary directory;
+* a ``console`` block is a terminal session: each ``$ COMMAND`` runs in order in one
+  temporary directory (with a copy of ``examples/``); the lines after it are its output,
+  and when they start with ``ehsd: error:`` the command must fail with exit status 2 and
+  print that line exactly, else it must succeed;
+* an ``sh`` block runs its ``ehsd ...`` lines (its other lines — pip, pytest, the
+  benchmarks, dask's daemons — set up or test the project and are not run here).
+
+An HTML comment on the line before a block marks it: ``<!-- test: slow -->`` (it takes
+more than a few seconds: the test gets the ``slow`` marker) or ``<!-- test: skip REASON
+-->`` (it cannot run in a test: a server that runs until Ctrl-C, a cluster at another
+address); the reason is shown in the test's report.
+"""
 
 from __future__ import annotations
 
+import dataclasses
+import importlib.util
 import inspect
+import os
 import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -79,13 +105,194 @@ def test_every_module_declares_all() -> None:
         assert hasattr(module, "__all__"), f"{info.name} has no __all__"
 
 
-def test_readme_table_of_figures_is_generated_from_the_records() -> None:
-    """The README's table of figures is the table of figures (``python -m
-    ehsd.report.definitions README.md`` writes it), not a second definition."""
-    from pathlib import Path
+# --------------------------------------------------------------------------- the docs' blocks
 
-    from ehsd.report.definitions import BEGIN, END, markdown_table
+ROOT = Path(__file__).resolve().parents[1]
+PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").rglob("*.md"))]
+_FENCE = re.compile(r"^```(\w*)\s*$")
+_MARK = re.compile(r"^<!-- test: (slow|skip)\b\s*(.*?)\s*-->$")
+RUN = ("python", "console", "sh")
 
-    text = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
-    block = text[text.index(BEGIN) + len(BEGIN) : text.index(END)]
-    assert block == "\n" + markdown_table()
+
+@dataclasses.dataclass(frozen=True)
+class Block:
+    """A fenced block of a page: where it is, its language, its text and its mark."""
+
+    page: Path
+    line: int
+    language: str
+    text: str
+    mark: str = ""
+    reason: str = ""
+
+    @property
+    def id(self) -> str:
+        return f"{self.page.relative_to(ROOT)}:{self.line}"
+
+
+def blocks(page: Path) -> list[Block]:
+    """The fenced blocks of ``page`` (a fence's language; the mark of the line before)."""
+    lines = page.read_text(encoding="utf-8").splitlines()
+    out: list[Block] = []
+    i = 0
+    while i < len(lines):
+        opened = _FENCE.match(lines[i].strip())
+        if not opened:
+            i += 1
+            continue
+        indent = len(lines[i]) - len(lines[i].lstrip())
+        j = i + 1
+        while j < len(lines) and lines[j].strip() != "```":
+            j += 1
+        body = "\n".join(line[indent:] for line in lines[i + 1 : j])
+        before = lines[i - 1].strip() if i > 0 else ""
+        mark = _MARK.match(before)
+        out.append(
+            Block(page, i + 1, opened.group(1), body, *(mark.groups() if mark else ("", "")))
+        )
+        i = j + 1
+    return out
+
+
+def _params() -> list[Any]:
+    out = []
+    for page in PAGES:
+        for block in blocks(page):
+            if block.language not in RUN or not _commands(block):
+                continue
+            marks: list[Any] = []
+            if block.mark == "slow":
+                marks.append(pytest.mark.slow)
+            elif block.mark == "skip":
+                marks.append(pytest.mark.skip(reason=block.reason or "marked skip"))
+            out.append(pytest.param(block, id=block.id, marks=marks))
+    return out
+
+
+def _commands(block: Block) -> list[tuple[str, list[str]]]:
+    """The commands a block runs, each with the output the page shows after it."""
+    if block.language == "python":
+        return [(block.text, [])]
+    lines = block.text.splitlines()
+    if block.language == "sh":
+        return [(line, []) for line in lines if line.startswith("ehsd ")]
+    out: list[tuple[str, list[str]]] = []
+    for line in lines:
+        if line.startswith("$ "):
+            out.append((line[2:], []))
+        elif out:
+            out[-1][1].append(line)
+    return out
+
+
+def _workdir(tmp_path: Path) -> Path:
+    shutil.copytree(ROOT / "examples", tmp_path / "examples")
+    return tmp_path
+
+
+@pytest.mark.parametrize("block", _params())
+def test_the_docs_examples_run_as_shown(
+    block: Block, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Every command and Python example of the README and the site runs; an error it shows
+    is the error it gives."""
+    where = _workdir(tmp_path)
+    if block.language == "python":
+        monkeypatch.chdir(where)
+        exec(compile(block.text, block.id, "exec"), {"__name__": "__docs__"})
+        return
+    env = dict(os.environ)
+    env["PATH"] = os.pathsep.join([str(Path(sys.executable).parent), env.get("PATH", "")])
+    env.setdefault("PYTHONPATH", str(ROOT / "src"))
+    for command, shown in _commands(block):
+        done = subprocess.run(
+            ["bash", "-c", command], cwd=where, env=env, capture_output=True, text=True
+        )
+        errors = [line for line in shown if line.startswith("ehsd: error:")]
+        said = f"{block.id}: $ {command}\n{done.stdout[-2000:]}{done.stderr[-2000:]}"
+        if errors:
+            assert done.returncode == 2, said
+            assert errors[0] in done.stderr.splitlines(), said
+        else:
+            assert done.returncode == 0, said
+
+
+def test_the_blocks_are_found() -> None:
+    """The parser sees the pages' blocks (a broken fence would hide them silently)."""
+    found = [b for page in PAGES for b in blocks(page) if b.language in RUN]
+    assert len(found) > 40
+    assert any(b.mark == "slow" for b in found)
+    assert {b.page.name for b in found if b.language == "python"} >= {"README.md", "python.md"}
+
+
+# --------------------------------------------------------------------------- generated parts
+
+
+def _hooks() -> Any:
+    spec = importlib.util.spec_from_file_location("docs_hooks", ROOT / "docs" / "hooks.py")
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_the_generated_tables_are_the_records_own() -> None:
+    """The site's tables of parameters, physical keys and figures are written at build time
+    from the records (``docs/hooks.py``), never stored in a page: a page holds the marker,
+    the hook puts the records' table there."""
+    from ehsd.config.physical import markdown_physical
+    from ehsd.config.reference import markdown_parameters
+    from ehsd.report.definitions import markdown_table
+
+    hooks = _hooks()
+    config = (ROOT / "docs" / "reference" / "config.md").read_text(encoding="utf-8")
+    figures = (ROOT / "docs" / "reference" / "figures.md").read_text(encoding="utf-8")
+    for marker in ("parameters", "physical", "sections"):
+        assert f"<!-- ehsd:{marker} -->" in config
+    assert "<!-- ehsd:figures -->" in figures
+    rendered = hooks.render(config)
+    assert markdown_parameters() in rendered
+    assert markdown_physical() in rendered
+    assert markdown_table() in hooks.render(figures)
+    for page in PAGES:  # no page keeps a copy of a generated table
+        text = page.read_text(encoding="utf-8")
+        assert "| `drive.k_eb` |" not in text, page
+        assert "| `supply.p_s` |" not in text, page
+        assert "| `settling_time` | settling time |" not in text, page
+
+
+def test_every_key_of_the_optional_sections_is_listed() -> None:
+    import ehsd
+
+    text = _hooks().render("<!-- ehsd:sections -->")
+    for cls in (ehsd.StudySettings, ehsd.Criterion):
+        for field in dataclasses.fields(cls):
+            if field.name != "ranges":
+                assert f"| `{field.name}` |" in text, field.name
+    for key in ("max_overshoot", "max_reversals", "load_step", "noise_bandwidth", "scheduler"):
+        assert key in text
+
+
+def test_an_unknown_marker_fails_the_build() -> None:
+    with pytest.raises(KeyError):
+        _hooks().render("<!-- ehsd:nothing -->")
+
+
+@pytest.mark.slow
+def test_the_site_builds_strict(tmp_path: Path) -> None:
+    """``mkdocs build --strict``: every link, every page of the navigation, every
+    docstring of the API reference; no network."""
+    pytest.importorskip("mkdocs")
+    env = dict(os.environ, NO_MKDOCS_2_WARNING="1")
+    env.setdefault("PYTHONPATH", str(ROOT / "src"))
+    done = subprocess.run(
+        [sys.executable, "-m", "mkdocs", "build", "--strict", "-q", "-d", str(tmp_path / "site")],
+        cwd=ROOT,
+        env=env,
+        capture_output=True,
+        text=True,
+    )
+    assert done.returncode == 0, done.stdout + done.stderr
+    api = (tmp_path / "site" / "reference" / "api" / "index.html").read_text(encoding="utf-8")
+    for name in ("step_quality", "tune", "choose", "RealPD", "DriveParameters"):
+        assert f'id="ehsd.{name}"' in api, name

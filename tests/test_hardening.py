@@ -51,14 +51,6 @@ def test_every_parameter_declares_a_physical_range() -> None:
             assert spec.low >= low and spec.high <= 1e12, f"{record.__name__}.{name}"
 
 
-def test_the_readme_table_of_parameters_is_generated_from_the_declarations() -> None:
-    from ehsd.config.reference import BEGIN, END, markdown_parameters
-
-    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
-    table = readme[readme.index(BEGIN) + len(BEGIN) : readme.index(END)]
-    assert table == "\n" + markdown_parameters(), "run python -m ehsd.config.reference README.md"
-
-
 def test_the_paper_drive_and_the_tuning_defaults_lie_inside_the_ranges() -> None:
     paper = ehsd.preset("paper")
     for name, spec in ehsd.DriveParameters.PARAMETERS.items():

@@ -22,7 +22,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from ehsd.config.document import Config, config_from_dict, load_config
-from ehsd.config.physical import ALTERNATIVES, BEGIN, END, field_keys, markdown_physical
+from ehsd.config.physical import ALTERNATIVES, field_keys, markdown_physical
 from ehsd.errors import ConfigError
 from ehsd.model.physical import (
     PHYSICAL_KEYS,
@@ -420,15 +420,7 @@ def test_an_empty_drive_section_beside_the_physical_ones_is_nothing_to_refuse() 
     assert c.physical is not None
 
 
-# --------------------------------------------------------------------------- the README
-
-
-def test_readme_table_of_physical_keys_is_generated() -> None:
-    """The README's table of the physical keys is written from the declarations
-    (``python -m ehsd.config.physical README.md``), not a second definition."""
-    text = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
-    block = text[text.index(BEGIN) + len(BEGIN) : text.index(END)]
-    assert block == "\n" + markdown_physical(), "run python -m ehsd.config.physical README.md"
+# --------------------------------------------------------------------------- the table
 
 
 def test_the_table_names_every_field_and_alternative() -> None:
