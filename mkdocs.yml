@@ -15,7 +15,6 @@ hooks:
   - docs/hooks.py
 exclude_docs: |
   hooks.py
-  doctest.py
 nav:
   - Home: index.md
   - Getting started: getting-started.md
