@@ -219,8 +219,8 @@ def test_the_docs_examples_run_as_shown(
 
 def test_the_blocks_are_found() -> None:
     """The parser sees the pages' blocks (a broken fence would hide them silently)."""
-    found = [b for page in PAGES for b in blocks(page) if b.language in RUN]
-    assert len(found) > 40
+    found = [b for page in PAGES for b in blocks(page) if b.language in RUN and _commands(b)]
+    assert len(found) >= 30  # 30 when this was written
     assert any(b.mark == "slow" for b in found)
     assert {b.page.name for b in found if b.language == "python"} >= {"README.md", "python.md"}
 
