@@ -20,7 +20,10 @@ each marker becomes:
     the constraints the tuner takes, from the figures' limits;
 ``layers``
     what each package may import, as ``tests/test_layers.py`` enforces it (its ``ALLOWED``
-    and ``OUTER_LIBRARIES``, read from the test's source).
+    and ``OUTER_LIBRARIES``, read from the test's source);
+``modules``
+    every module of the package with the first sentence of its docstring (read from the
+    sources, nothing imported), so the layout follows the code when modules move.
 
 The benchmarks page is different: its numbers are measured, so
 ``python benchmarks/run_all.py --docs docs/benchmarks.md`` writes them into the page's
@@ -219,6 +222,32 @@ def _layers() -> str:
     return "\n".join(rows) + "\n"
 
 
+def _summary(path: Path) -> str:
+    doc = ast.get_docstring(ast.parse(path.read_text(encoding="utf-8"))) or ""
+    text = " ".join(doc.split("\n\n")[0].split())
+    end = r"(?<=[a-z0-9)\]`'])(?<!\beq)(?<!Fig)(?<!e\.g)(?<!i\.e)\.\s"
+    sentence = re.split(end, text, maxsplit=1)[0].rstrip(".")
+    return _cell(re.sub(r":[a-z]+:`~?", "`", sentence).replace("``", "`"))
+
+
+def _modules() -> str:
+    src = ROOT / "src" / "ehsd"
+    out: list[str] = []
+    for package in sorted(p for p in src.iterdir() if (p / "__init__.py").exists()):
+        out.append(f"### `ehsd.{package.name}`\n")
+        out.append(f"{_summary(package / '__init__.py')}.\n")
+        out.append("| module | what it holds |\n| --- | --- |")
+        for path in sorted(package.rglob("*.py")):
+            if path.name == "__init__.py" and path.parent == package:
+                continue
+            parts = path.relative_to(src).with_suffix("").parts
+            if parts[-1] == "__init__":
+                parts = parts[:-1]
+            out.append(f"| `ehsd.{'.'.join(parts)}` | {_summary(path)} |")
+        out.append("")
+    return "\n".join(out)
+
+
 #: What each marker becomes.
 PARTS: dict[str, Callable[[], str]] = {
     "parameters": _parameters,
@@ -227,6 +256,7 @@ PARTS: dict[str, Callable[[], str]] = {
     "figures": _figures,
     "limits": _limits,
     "layers": _layers,
+    "modules": _modules,
 }
 
 

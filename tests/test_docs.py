@@ -296,3 +296,18 @@ def test_the_site_builds_strict(tmp_path: Path) -> None:
     api = (tmp_path / "site" / "reference" / "api" / "index.html").read_text(encoding="utf-8")
     for name in ("step_quality", "tune", "choose", "RealPD", "DriveParameters"):
         assert f'id="ehsd.{name}"' in api, name
+
+
+def test_the_layout_lists_every_module_and_the_enforced_layers() -> None:
+    """The architecture page's module list and layers are read from the sources and from
+    ``tests/test_layers.py``: a module that moves moves there too."""
+    hooks = _hooks()
+    modules = hooks.render("<!-- ehsd:modules -->")
+    src = ROOT / "src" / "ehsd"
+    for path in src.glob("*/**/*.py"):
+        parts = path.relative_to(src).with_suffix("").parts
+        name = ".".join(("ehsd", *(parts[:-1] if parts[-1] == "__init__" else parts)))
+        if name.count(".") > 1 or parts[-1] != "__init__":
+            assert f"`{name}`" in modules, name
+    layers = hooks.render("<!-- ehsd:layers -->")
+    assert "| `ehsd.model` | core | `errors` |" in layers
