@@ -3,6 +3,11 @@ site_description: Model, simulate, analyse and tune an electrohydraulic servo dr
 docs_dir: docs
 site_dir: site
 strict: true
+validation:            # a broken link or anchor fails the strict build
+  omitted_files: warn
+  absolute_links: warn
+  unrecognized_links: warn
+  anchors: warn
 theme:
   name: material
   features:
