@@ -14,9 +14,11 @@ Which blocks run, in README.md and docs/**/*.md:
   benchmarks, dask's daemons — set up or test the project and are not run here).
 
 An HTML comment on the line before a block marks it: ``<!-- test: slow -->`` (it takes
-more than a few seconds: the test gets the ``slow`` marker) or ``<!-- test: skip REASON
--->`` (it cannot run in a test: a server that runs until Ctrl-C, a cluster at another
-address); the reason is shown in the test's report.
+more than a few seconds: the test gets the ``slow`` marker), ``<!-- test: output -->`` (the
+output shown is the whole output: it must be printed word for word, however a terminal
+wraps it — stdout, or stderr for a command that prints only notes; ``slow, output``
+both), or ``<!-- test: skip REASON -->`` (it cannot run in a test: a server that runs
+until Ctrl-C, a cluster at another address); the reason is shown in the test's report.
 """
 
 from __future__ import annotations
@@ -110,7 +112,7 @@ def test_every_module_declares_all() -> None:
 ROOT = Path(__file__).resolve().parents[1]
 PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").rglob("*.md"))]
 _FENCE = re.compile(r"^```(\w*)\s*$")
-_MARK = re.compile(r"^<!-- test: (slow|skip)\b\s*(.*?)\s*-->$")
+_MARK = re.compile(r"^<!-- test: (.*?)\s*-->$")
 RUN = ("python", "console", "sh")
 
 
@@ -122,7 +124,7 @@ class Block:
     line: int
     language: str
     text: str
-    mark: str = ""
+    marks: frozenset[str] = frozenset()
     reason: str = ""
 
     @property
@@ -147,9 +149,13 @@ def blocks(page: Path) -> list[Block]:
         body = "\n".join(line[indent:] for line in lines[i + 1 : j])
         before = lines[i - 1].strip() if i > 0 else ""
         mark = _MARK.match(before)
-        out.append(
-            Block(page, i + 1, opened.group(1), body, *(mark.groups() if mark else ("", "")))
-        )
+        words = mark.group(1) if mark else ""
+        if words.startswith("skip"):
+            marks, reason = frozenset({"skip"}), words.removeprefix("skip").strip()
+        else:
+            marks, reason = frozenset(w.strip() for w in words.split(",") if w.strip()), ""
+        assert marks <= {"slow", "skip", "output"}, f"{page}:{i}: unknown mark {words!r}"
+        out.append(Block(page, i + 1, opened.group(1), body, marks, reason))
         i = j + 1
     return out
 
@@ -161,9 +167,9 @@ def _params() -> list[Any]:
             if block.language not in RUN or not _commands(block):
                 continue
             marks: list[Any] = []
-            if block.mark == "slow":
+            if "slow" in block.marks:
                 marks.append(pytest.mark.slow)
-            elif block.mark == "skip":
+            if "skip" in block.marks:
                 marks.append(pytest.mark.skip(reason=block.reason or "marked skip"))
             out.append(pytest.param(block, id=block.id, marks=marks))
     return out
@@ -215,13 +221,17 @@ def test_the_docs_examples_run_as_shown(
             assert errors[0] in done.stderr.splitlines(), said
         else:
             assert done.returncode == 0, said
+            if "output" in block.marks and shown:  # the words, as a terminal wraps them
+                printed = done.stdout if done.stdout.strip() else done.stderr
+                assert printed.split() == "\n".join(shown).split(), said
 
 
 def test_the_blocks_are_found() -> None:
     """The parser sees the pages' blocks (a broken fence would hide them silently)."""
     found = [b for page in PAGES for b in blocks(page) if b.language in RUN and _commands(b)]
     assert len(found) >= 30  # 30 when this was written
-    assert any(b.mark == "slow" for b in found)
+    assert any("slow" in b.marks for b in found)
+    assert any("output" in b.marks for b in found)
     assert {b.page.name for b in found if b.language == "python"} >= {"README.md", "python.md"}
 
 
