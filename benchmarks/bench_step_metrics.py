@@ -32,6 +32,7 @@ import os
 import platform
 import sys
 import time
+from pathlib import Path
 from typing import Any
 
 import control as ct
@@ -40,6 +41,10 @@ import numpy as np
 
 import ehsd
 from ehsd.model.scheme import closed_loop
+
+# the tests' independent reference of the reversal count (tests/reference_helpers.py)
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from reference_helpers import reference_reversals
 
 STEP = 27.0  # V, section 4 of the paper
 
@@ -54,30 +59,6 @@ def _user_built_system(p: dict[str, float], k: float, T: float) -> ct.TransferFu
     cylinder = ct.tf([1.0], [F * T_c**2, F * 2 * zeta_c * T_c, F, 0.0])
     forward = p["k_eb"] * link * winding * amplifier * cylinder
     return ct.feedback(forward, p["k_fb"])
-
-
-def _reversals(y: np.ndarray, tol: float) -> int:
-    """ehsd's documented reversal count (hysteresis ``tol``) applied to samples of y/y_ss."""
-    direction, extreme, lo, hi, count = 0, y[0], y[0], y[0], 0
-    for v in y[1:]:
-        if direction == 0:
-            lo, hi = min(lo, v), max(hi, v)
-            if v - lo > tol:
-                direction, extreme = 1, v
-            elif hi - v > tol:
-                direction, extreme = -1, v
-        elif direction > 0:
-            if v >= extreme:
-                extreme = v
-            elif extreme - v > tol:
-                count, direction, extreme = count + 1, -1, v
-        elif v <= extreme:
-            extreme = v
-        elif v - extreme > tol:
-            count, direction, extreme = count + 1, 1, v
-    if (direction > 0 and extreme - 1 > tol) or (direction < 0 and 1 - extreme > tol):
-        count += 1
-    return count
 
 
 def measure(grid: int = 100, sample: int = 200, seed: int = 0, repeat: int = 7) -> dict[str, Any]:
@@ -127,7 +108,7 @@ def measure(grid: int = 100, sample: int = 200, seed: int = 0, repeat: int = 7) 
         infos.append(info)
         grids.append(float(resp.time[1] - resp.time[0]))
         y = np.asarray(resp.outputs) / info["SteadyStateValue"]
-        pc_reversals.append(_reversals(y, q.reversal_tol / abs(y_final)))  # 1 µm of y_ss
+        pc_reversals.append(reference_reversals(y, q.reversal_tol / abs(y_final)))  # 1 µm of y_ss
     params = drive.as_dict()
     for k, T in designs:
         t0 = time.perf_counter()

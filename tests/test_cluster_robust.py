@@ -23,6 +23,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from reference_helpers import same_robust_check
 
 import ehsd
 from ehsd.compute.cluster import ClusterSpec, runner
@@ -34,18 +35,6 @@ pytestmark = pytest.mark.slow
 
 DRIVE = ehsd.preset("paper")
 LINK = ehsd.RealPD(k=6.0, T=0.04)
-
-
-def _same(a: ehsd.RobustCheck, b: ehsd.RobustCheck) -> None:
-    """Equal bit for bit: the JSON form, every percentile, every histogram."""
-    assert a.to_dict() == b.to_dict()
-    assert a.percentiles.keys() == b.percentiles.keys()
-    for name, values in a.percentiles.items():
-        assert np.array_equal(values, b.percentiles[name], equal_nan=True), name
-    assert a.histograms.keys() == b.histograms.keys()
-    for name, (counts, edges) in a.histograms.items():
-        assert np.array_equal(counts, b.histograms[name][0]), name
-        assert np.array_equal(edges, b.histograms[name][1]), name
 
 
 @pytest.mark.parametrize(
@@ -73,7 +62,7 @@ def test_the_cluster_gives_the_in_process_check(
             runner=where,
             progress=lambda done, total: seen.append((done, total)),
         )
-    _same(here, there)
+    same_robust_check(here, there)
     assert seen[-1] == (samples, samples)
     assert len(seen) == -(-samples // 8192)  # a call per chunk, as they finish
     # not a vacuous comparison: the figures scatter and some drives violate
@@ -103,7 +92,7 @@ def test_chunks_that_are_not_the_blocks_of_the_draw(
             progress=lambda done, total: seen.append((done, total)),
         )
     assert len(seen) == -(-30_001 // size)
-    _same(here, there)
+    same_robust_check(here, there)
 
 
 def test_an_unstable_share_and_a_figure_with_no_values(dask_cluster: ClusterSpec) -> None:
@@ -114,7 +103,7 @@ def test_an_unstable_share_and_a_figure_with_no_values(dask_cluster: ClusterSpec
     here = check_robust(DRIVE, link, tol, samples=9000, seed=1)
     assert 0 < here.stable_fraction < 1
     with runner(dask_cluster) as where:
-        _same(here, check_robust(DRIVE, link, tol, samples=9000, seed=1, runner=where))
+        same_robust_check(here, check_robust(DRIVE, link, tol, samples=9000, seed=1, runner=where))
 
 
 # ------------------------------------------------------------ the selection itself
@@ -208,7 +197,7 @@ def test_a_worker_killed_mid_run_changes_nothing() -> None:
         # the nanny started a new worker in place of the killed one
         after = set(client.run(os.getpid).values())
     assert killed and killed[0] not in after
-    _same(here, there)
+    same_robust_check(here, there)
 
 
 _CONFIG = """
@@ -358,7 +347,7 @@ def test_threads_do_not_share_a_runner_by_accident(dask_cluster: ClusterSpec) ->
         for t in threads:
             t.join()
     for s in (1, 2):
-        _same(want[s], got[s])
+        same_robust_check(want[s], got[s])
 
 
 # ------------------------------------------------------------ flags and settings

@@ -33,6 +33,7 @@ import numpy as np
 import pytest
 import scipy.linalg
 from conftest import PAPER, STEP_U, STEP_Y, frequency_response, random_drive, rel_err
+from reference_helpers import reference_reversals
 
 import ehsd
 from ehsd import PID, IdealPD, LeadLag, NoLink, RealPD
@@ -427,32 +428,6 @@ def test_following_error_other_links() -> None:
 # ---------------------------------------------------------------- velocity reversals
 
 
-def _brute_reversals(y: np.ndarray, tol: float) -> int:
-    """The documented count (module ehsd.compute.quality): turning points with hysteresis tol on
-    the samples of y/y_ss, the limit 1 closing the count."""
-    direction, extreme, lo, hi, count = 0, y[0], y[0], y[0], 0
-    for v in y[1:]:
-        if direction == 0:
-            lo, hi = min(lo, v), max(hi, v)
-            if v - lo > tol:
-                direction, extreme = 1, v
-            elif hi - v > tol:
-                direction, extreme = -1, v
-        elif direction > 0:
-            if v >= extreme:
-                extreme = v
-            elif extreme - v > tol:
-                count, direction, extreme = count + 1, -1, v
-        else:
-            if v <= extreme:
-                extreme = v
-            elif v - extreme > tol:
-                count, direction, extreme = count + 1, 1, v
-    if (direction > 0 and extreme - 1 > tol) or (direction < 0 and 1 - extreme > tol):
-        count += 1
-    return count
-
-
 @pytest.mark.parametrize(
     ("k", "T"), [(6, 0.04), (6, 0.05), (6, 0.1), (1, 0.04), (6, 0.03), (3, 0.0), (4, 0.0), (1, 0)]
 )
@@ -463,7 +438,7 @@ def test_velocity_reversals_brute_force(k: float, T: float) -> None:
     t = np.linspace(0, float(q.t_end), 400_001)
     y = ehsd.step_response(DRIVE, link, t=t).y / float(q.steady_state)
     tol = q.record()["reversal_tol"] / abs(float(q.steady_state))  # 1 µm in units of y_ss
-    assert int(q.velocity_reversals) == _brute_reversals(y, tol)
+    assert int(q.velocity_reversals) == reference_reversals(y, tol)
     # the largest sample lies below the exact maximum, by O((omega dt)^2); the samples
     # themselves carry the rounding of 4e5 chained steps (~1e-12 of y_ss, seen 7e-13 at
     # k = 6, T = 0.03 s, where scipy's expm at ehsd's peak time gives ehsd's value)

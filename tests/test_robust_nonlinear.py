@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 import pytest
 from conftest import assert_usage_error, run, run_json
+from reference_helpers import same_robust_check
 from test_figures import layout_problems
 
 import ehsd
@@ -85,18 +86,6 @@ def _check(case: str, samples: int, **more: Any) -> RobustCheck:
         **c["options"],
         **more,
     )
-
-
-def _same(a: RobustCheck, b: RobustCheck) -> None:
-    """Equal bit for bit: the JSON form, every percentile, every histogram."""
-    assert a.to_dict() == b.to_dict()
-    assert a.percentiles.keys() == b.percentiles.keys()
-    for name, values in a.percentiles.items():
-        assert np.array_equal(values, b.percentiles[name], equal_nan=True), name
-    assert a.histograms.keys() == b.histograms.keys()
-    for name, (counts, edges) in a.histograms.items():
-        assert np.array_equal(counts, b.histograms[name][0]), name
-        assert np.array_equal(edges, b.histograms[name][1]), name
 
 
 # --------------------------------------------------------------------------- the figures
@@ -163,7 +152,7 @@ def test_the_check_does_not_depend_on_the_chunks(
     whole = _check(case, 150)
     monkeypatch.setattr(robust, "_CHUNK", 7)
     chunked = _check(case, 150)
-    _same(chunked, whole)
+    same_robust_check(chunked, whole)
 
 
 def test_the_cluster_gives_the_in_process_check(dask_cluster: ClusterSpec) -> None:
@@ -172,7 +161,7 @@ def test_the_cluster_gives_the_in_process_check(dask_cluster: ClusterSpec) -> No
         assert not where.in_process
         there = {case: _check(case, 600, runner=where) for case in CASES}
     for case in CASES:
-        _same(here[case], there[case])
+        same_robust_check(here[case], there[case])
 
 
 def test_a_static_friction_drawn_below_the_coulomb_friction_is_that() -> None:

@@ -27,6 +27,7 @@ import pytest
 import scipy.signal
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
+from reference_helpers import reference_reversals
 
 import ehsd
 from ehsd.compute.sampled import (
@@ -406,30 +407,6 @@ def test_every_method_converges(method: str, bound: float) -> None:
 # ------------------------------------------------------------------ between the samples
 
 
-def _reversals(y: np.ndarray, tol: float) -> int:
-    """The documented reversal count (hysteresis ``tol``) on samples of y/y_ss."""
-    direction, extreme, lo, hi, count = 0, y[0], y[0], y[0], 0
-    for v in y[1:]:
-        if direction == 0:
-            lo, hi = min(lo, v), max(hi, v)
-            if v - lo > tol:
-                direction, extreme = 1, v
-            elif hi - v > tol:
-                direction, extreme = -1, v
-        elif direction > 0:
-            if v >= extreme:
-                extreme = v
-            elif extreme - v > tol:
-                count, direction, extreme = count + 1, -1, v
-        elif v <= extreme:
-            extreme = v
-        elif v - extreme > tol:
-            count, direction, extreme = count + 1, 1, v
-    if (direction > 0 and extreme - 1 > tol) or (direction < 0 and 1 - extreme > tol):
-        count += 1
-    return count
-
-
 @pytest.mark.reference
 @pytest.mark.parametrize(
     ("ts", "method", "delay"),
@@ -469,7 +446,7 @@ def test_figures_against_a_dense_exact_grid(ts: float, method: str, delay: bool)
     back = (np.maximum.accumulate(y) - y).max()
     assert float(q.max_back_travel) >= back - 1e-12
     assert float(q.max_back_travel) - back < slope * yss
-    assert int(q.velocity_reversals) == _reversals(y / yss, float(q.reversal_tol) / yss)
+    assert int(q.velocity_reversals) == reference_reversals(y / yss, float(q.reversal_tol) / yss)
 
 
 # ------------------------------------------------------------------ the sampling study
