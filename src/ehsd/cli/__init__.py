@@ -2,7 +2,8 @@
 
 A thin layer over the public API: a command parses its flags, asks :mod:`ehsd.config`
 for the request, the library for the result, and prints it (:mod:`ehsd.cli.output`);
-errors become one line and an exit status (:mod:`ehsd.cli.messages`).
+errors become one line and an exit status (:mod:`ehsd.cli.messages`), Ctrl-C the one
+line of :mod:`ehsd.cli.interrupt`.
 
 The entry point :func:`main` (the ``ehsd`` script) imports nothing but the standard
 library before it takes over Ctrl-C, so that an interrupt at any moment, while the
@@ -17,18 +18,9 @@ import sys
 from collections.abc import Sequence
 from types import FrameType
 
+from ehsd.cli.interrupt import EXIT_INTERRUPTED, Interrupted
+
 __all__ = ["EXIT_INTERRUPTED", "Interrupted", "main"]
-
-#: Exit status after Ctrl-C (128 + SIGINT, as a shell reports it).
-EXIT_INTERRUPTED = 130
-
-
-class Interrupted(BaseException):
-    """Ctrl-C during a command: it ends with one line and :data:`EXIT_INTERRUPTED`.
-
-    A :class:`BaseException` like :class:`KeyboardInterrupt`, so no ``except Exception``
-    swallows it, but not a KeyboardInterrupt, which typer would end without a word.
-    """
 
 
 def _interrupt(signum: int, frame: FrameType | None) -> None:

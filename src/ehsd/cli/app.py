@@ -26,7 +26,7 @@ import typer
 from typer.core import TyperGroup
 
 from ehsd import __version__
-from ehsd.cli import Interrupted
+from ehsd.cli.interrupt import Interrupted
 from ehsd.errors import ConfigError
 
 __all__ = ["COMMANDS", "COMPILE_NOTE", "CommandEntry", "app", "command"]
@@ -115,7 +115,7 @@ def command(name: str, *, notice: bool = True, **settings: Any) -> Callable[[F],
 
     ``settings`` go to :meth:`typer.Typer.command` (``epilog``, ...).  The command runs
     with the note of :data:`COMPILE_NOTE` (unless ``notice`` is false or it runs with
-    ``--quiet``), and a Ctrl-C inside it becomes :class:`~ehsd.cli.Interrupted`, which
+    ``--quiet``), and a Ctrl-C inside it becomes :class:`~ehsd.cli.interrupt.Interrupted`, which
     the entry point reports in one line.
     """
     entry = COMMANDS[name]
