@@ -18,29 +18,51 @@ import typer
 from ehsd.compute.cluster import MAX_WORKERS
 from ehsd.compute.metrics import LIMITS, OBJECTIVES
 from ehsd.config.document import Config, load_config, override
+from ehsd.config.requests import RANGE_HELP
 from ehsd.errors import ConfigError
+from ehsd.model.links import LINK_TYPES
 
 if TYPE_CHECKING:
     from ehsd.compute.cluster import ClusterSpec
 
 __all__ = [
     "BandOpt",
+    "ChoiceOutputOpt",
+    "ChooseRampOpt",
+    "ChooseSamplesOpt",
     "ConfigArg",
     "DelayOpt",
     "DiscretisationOpt",
     "ForceOpt",
+    "FractionOpt",
+    "HeldTinOpt",
     "JsonOpt",
     "KOpt",
+    "KRangeOpt",
+    "KindsOpt",
+    "LevelsOpt",
     "NoCurrentLimitOpt",
+    "NonlinearChooseOpt",
+    "NonlinearTuneOpt",
     "ObjectiveOpt",
+    "ParetoOpt",
+    "ParetoOutputOpt",
+    "QuantileOpt",
     "QuietOpt",
+    "RampRateOpt",
+    "RangesOpt",
+    "RealisableTinOpt",
     "ReversalOpt",
+    "RobustChooseOpt",
+    "RobustTuneOpt",
     "SampleTimeOpt",
     "SchedulerOpt",
     "SeedOpt",
     "StepOpt",
     "TOpt",
+    "TRangeOpt",
     "TinOpt",
+    "TuneLinkOpt",
     "WorkersOpt",
     "cluster_spec",
     "configure",
@@ -156,6 +178,152 @@ NoCurrentLimitOpt = Annotated[
     typer.Option(
         "--no-current-limit",
         help="With --nonlinear: lift the current limit I_max (the linear study's block).",
+    ),
+]
+
+# ------------------------------------------------------------- ehsd tune and ehsd choose
+
+TuneLinkOpt = Annotated[
+    str | None,
+    typer.Option(
+        "--link",
+        metavar="TYPE",
+        help="Link type to tune (default: [tune] link, else the configured link's type).",
+    ),
+]
+HeldTinOpt = Annotated[
+    str | None,
+    typer.Option(
+        "--T-in",
+        metavar="T_IN",
+        help="Inertia T_in of the real PD link [s], held fixed (default: the configured).",
+    ),
+]
+RealisableTinOpt = Annotated[
+    str | None,
+    typer.Option(
+        "--T-in",
+        metavar="T_IN",
+        help="Inertia of the real PD link [s] (default T_min/10, condition (3)).",
+    ),
+]
+KRangeOpt = Annotated[
+    str | None, typer.Option("--k-range", metavar="LO:HI", help="Search range of k [-].")
+]
+TRangeOpt = Annotated[
+    str | None,
+    typer.Option("--T-range", metavar="LO:HI", help=f"Search range of T [s]: {RANGE_HELP}."),
+]
+RangesOpt = Annotated[
+    list[str] | None,
+    typer.Option(
+        "--range",
+        metavar="NAME=LO:HI",
+        help="Search range of any link parameter, in its unit (repeatable).",
+    ),
+]
+RobustTuneOpt = Annotated[
+    int | None,
+    typer.Option(
+        "--robust",
+        metavar="N",
+        min=1,
+        help="Tune over N Monte Carlo drives of the config's [tolerances].",
+    ),
+]
+QuantileOpt = Annotated[
+    float,
+    typer.Option(
+        "--quantile",
+        metavar="Q",
+        help="With --robust: quantile of the objective minimised (1: worst case).",
+    ),
+]
+FractionOpt = Annotated[
+    float,
+    typer.Option(
+        "--fraction",
+        metavar="F",
+        help="With --robust: fraction of the drives on which the constraints must hold "
+        "(1: every one).",
+    ),
+]
+ParetoOpt = Annotated[
+    bool,
+    typer.Option(
+        "--pareto", help="The front of settling time against allowed overshoot, written to DIR."
+    ),
+]
+LevelsOpt = Annotated[
+    str | None,
+    typer.Option(
+        "--levels",
+        metavar="P,P,…",
+        help="With --pareto: allowed overshoot of each point [%] "
+        "(default 0,0.5,1,2,3,5,7.5,10,15,20).",
+    ),
+]
+ParetoOutputOpt = Annotated[
+    str | None,
+    typer.Option(
+        "--output",
+        "-o",
+        metavar="DIR",
+        help="With --pareto: directory of pareto.png/.svg/.csv/.json "
+        "(default ehsd-pareto), created or replaced as a whole.",
+    ),
+]
+NonlinearTuneOpt = Annotated[
+    bool,
+    typer.Option(
+        "--nonlinear",
+        help="Tune on the physical drive's nonlinear response (needs physical sections): "
+        "its settling time at the step, the constraints at the step and at 1e-2 of it.",
+    ),
+]
+KindsOpt = Annotated[
+    str | None,
+    typer.Option(
+        "--kinds", metavar="K,K,…", help=f"Kinds compared (default all: {','.join(LINK_TYPES)})."
+    ),
+]
+ChooseSamplesOpt = Annotated[
+    int | None,
+    typer.Option(
+        "--samples",
+        metavar="N",
+        min=1,
+        help="Monte Carlo drives of the robust columns (needs [tolerances]; default 256).",
+    ),
+]
+RobustChooseOpt = Annotated[
+    bool, typer.Option("--robust", help="Tune each kind over the drives (worst case; slower).")
+]
+ChooseRampOpt = Annotated[
+    str | None,
+    typer.Option(
+        "--ramp",
+        metavar="RATE",
+        help="Ramp of the following-error column [V/s] (default: [input] ramp, else 1).",
+    ),
+]
+#: The name of ``--ramp`` before it was ``--ramp``: still taken, no longer listed.
+RampRateOpt = Annotated[str | None, typer.Option("--ramp-rate", metavar="RATE", hidden=True)]
+ChoiceOutputOpt = Annotated[
+    str,
+    typer.Option(
+        "--output",
+        "-o",
+        metavar="DIR",
+        help="Directory of report.html, the figure and the data, created or replaced as a whole.",
+    ),
+]
+NonlinearChooseOpt = Annotated[
+    bool,
+    typer.Option(
+        "--nonlinear",
+        help="Tune and rank on the physical drive's nonlinear response (needs physical "
+        "sections); writes DIR/choice.json and DIR/ranking.csv.",
     ),
 ]
 
