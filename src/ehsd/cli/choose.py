@@ -11,39 +11,15 @@ from __future__ import annotations
 import sys
 from collections.abc import Mapping
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import typer
 
 import ehsd
+from ehsd.cli import options as opt
 from ehsd.cli.app import command
 from ehsd.cli.choose_output import print_choice, print_nonlinear_choice, write_nonlinear_choice
 from ehsd.cli.messages import EXIT_INFEASIBLE, fail
-from ehsd.cli.options import (
-    ChoiceOutputOpt,
-    ChooseRampOpt,
-    ChooseSamplesOpt,
-    ConfigArg,
-    DelayOpt,
-    DiscretisationOpt,
-    ForceOpt,
-    JsonOpt,
-    KindsOpt,
-    NonlinearChooseOpt,
-    ObjectiveOpt,
-    QuietOpt,
-    RampRateOpt,
-    RealisableTinOpt,
-    ReversalOpt,
-    RobustChooseOpt,
-    SampleTimeOpt,
-    SchedulerOpt,
-    SeedOpt,
-    WorkersOpt,
-    cluster_spec,
-    configure,
-    with_limits,
-)
 from ehsd.cli.output import note, print_json, stage_bar
 from ehsd.compute.cluster import runner
 from ehsd.config import requests
@@ -72,29 +48,28 @@ _EXAMPLES = """Examples:
 
 
 @command("choose", epilog=_EXAMPLES)
-@with_limits
+@opt.with_limits
+@opt.with_sampling
+@opt.with_cluster
 def choose(
-    config: ConfigArg = None,
-    kinds: KindsOpt = None,
-    objective: ObjectiveOpt = None,
+    config: opt.ConfigArg = None,
+    kinds: opt.KindsOpt = None,
+    objective: opt.ObjectiveOpt = None,
     limits: Mapping[str, str | None] | None = None,
-    reversal_tol: ReversalOpt = None,
-    T_in: RealisableTinOpt = None,
-    samples: ChooseSamplesOpt = None,
-    robust: RobustChooseOpt = False,
-    ramp: ChooseRampOpt = None,
-    ramp_rate: RampRateOpt = None,
-    seed: SeedOpt = None,
-    output: ChoiceOutputOpt = CHOICE_DIRECTORY,
-    force: ForceOpt = False,
-    nonlinear: NonlinearChooseOpt = False,
-    sample_time: SampleTimeOpt = None,
-    discretisation: DiscretisationOpt = None,
-    delay: DelayOpt = None,
-    scheduler: SchedulerOpt = None,
-    workers: WorkersOpt = None,
-    json_out: JsonOpt = False,
-    quiet: QuietOpt = False,
+    reversal_tol: opt.ReversalOpt = None,
+    T_in: opt.RealisableTinOpt = None,
+    samples: opt.ChooseSamplesOpt = None,
+    robust: opt.RobustChooseOpt = False,
+    ramp: opt.ChooseRampOpt = None,
+    ramp_rate: opt.RampRateOpt = None,
+    seed: opt.SeedOpt = None,
+    output: opt.ChoiceOutputOpt = CHOICE_DIRECTORY,
+    force: opt.ForceOpt = False,
+    nonlinear: opt.NonlinearChooseOpt = False,
+    sampling: Mapping[str, Any] | None = None,
+    cluster: Mapping[str, Any] | None = None,
+    json_out: opt.JsonOpt = False,
+    quiet: opt.QuietOpt = False,
 ) -> None:
     """Choose the correcting link: tune every kind of correction, then rank them.
 
@@ -119,7 +94,7 @@ def choose(
     target = check_output_directory(output, force=force, what="the choice")
     if ramp_rate is not None and ramp is not None:  # --ramp-rate: the name before --ramp
         raise ConfigError("--ramp-rate is the old name of --ramp; give only --ramp")
-    cfg = configure(
+    cfg = opt.configure(
         config, reversal_tol=reversal_tol, ramp=ramp if ramp_rate is None else ramp_rate
     )
     if ramp_rate is not None:
@@ -133,18 +108,15 @@ def choose(
         robust=robust,
         seed=seed,
         nonlinear=nonlinear,
-        sample_time=sample_time,
-        discretisation=discretisation,
-        delay=delay,
-        scheduler=scheduler,
-        workers=workers,
+        **(sampling or {}),
+        **(cluster or {}),
     )
     request = choose_request(cfg, flags)
     if nonlinear:
         found, path = run_nonlinear_choice(cfg, request, target, quiet)
         _show_nonlinear(cfg, found, path, quiet, json_out)
         return
-    spec = cluster_spec(cfg, scheduler, workers)
+    spec = opt.cluster_spec(cfg, flags.scheduler, flags.workers)
     result, path = run_choice(cfg, request, spec, target, quiet)
     if json_out:
         print_json({**result.to_dict(), "directory": str(path)})

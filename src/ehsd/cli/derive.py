@@ -13,7 +13,7 @@ import typer
 from ehsd import __version__
 from ehsd.cli.app import command
 from ehsd.cli.limits import gain_limit_line, gain_limit_record
-from ehsd.cli.options import JsonOpt, QuietOpt
+from ehsd.cli.options import JsonOpt, OutputFileOpt, QuietOpt
 from ehsd.cli.output import note, print_json
 from ehsd.config.document import Config, load_config
 from ehsd.config.physical import field_keys
@@ -161,12 +161,7 @@ def derive_command(
     toml_out: Annotated[
         bool, typer.Option("--toml", help="Print the derived [drive] section as TOML.")
     ] = False,
-    output: Annotated[
-        str | None,
-        typer.Option(
-            "--output", "-o", metavar="FILE", help="Write the output to FILE instead of stdout."
-        ),
-    ] = None,
+    output: OutputFileOpt = None,
     quiet: QuietOpt = False,
 ) -> None:
     """Derive the paper's nine linear parameters from the physical drive.

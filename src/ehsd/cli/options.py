@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import functools
 import inspect
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from typing import TYPE_CHECKING, Annotated, Any, TypeVar
 
 import typer
@@ -45,6 +45,7 @@ __all__ = [
     "NonlinearChooseOpt",
     "NonlinearTuneOpt",
     "ObjectiveOpt",
+    "OutputFileOpt",
     "ParetoOpt",
     "ParetoOutputOpt",
     "QuantileOpt",
@@ -68,7 +69,9 @@ __all__ = [
     "configure",
     "only_with_nonlinear",
     "time_flag",
+    "with_cluster",
     "with_limits",
+    "with_sampling",
 ]
 
 ConfigArg = Annotated[
@@ -178,6 +181,13 @@ NoCurrentLimitOpt = Annotated[
     typer.Option(
         "--no-current-limit",
         help="With --nonlinear: lift the current limit I_max (the linear study's block).",
+    ),
+]
+
+OutputFileOpt = Annotated[
+    str | None,
+    typer.Option(
+        "--output", "-o", metavar="FILE", help="Write the output to FILE instead of stdout."
     ),
 ]
 
@@ -341,6 +351,64 @@ def configure(path: str | None, **flags: str | None) -> Config:
     return override(config, **flags)
 
 
+def _in_place_of(command: F, name: str, options: Mapping[str, tuple[Any, Any]]) -> F:
+    """``command`` with the ``options`` (``{parameter: (annotated type, default)}``) in
+    place of its parameter ``name``, which receives ``{parameter: value}``.
+
+    The options keep the place of ``name`` among the command's options (``--help`` lists
+    them there).
+    """
+    signature = inspect.signature(command, eval_str=True)  # typer reads the Annotated options
+    added = [
+        inspect.Parameter(
+            key, inspect.Parameter.POSITIONAL_OR_KEYWORD, default=default, annotation=annotation
+        )
+        for key, (annotation, default) in options.items()
+    ]
+    parameters: list[inspect.Parameter] = []
+    for p in signature.parameters.values():
+        parameters.extend(added if p.name == name else [p])
+
+    @functools.wraps(command)
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        group = {key: kwargs.pop(key, default) for key, (_, default) in options.items()}
+        return command(*args, **{name: group}, **kwargs)
+
+    wrapper.__signature__ = signature.replace(parameters=parameters)  # type: ignore[attr-defined]
+    annotations = {k: v for k, v in command.__annotations__.items() if k != name}
+    annotations.update({p.name: p.annotation for p in added})
+    wrapper.__annotations__ = annotations
+    return wrapper  # type: ignore[return-value]
+
+
+#: One option per limit of the table of figures: its name, metavar and help from the
+#: :class:`~ehsd.compute.metrics.Limit` record, no default.
+_LIMIT_OPTIONS: dict[str, tuple[Any, Any]] = {
+    key: (
+        Annotated[
+            str | None,
+            typer.Option(
+                metric.limit.flag, metavar=_METAVARS.get(metric.unit, "X"), help=metric.limit.help
+            ),
+        ],
+        None,
+    )
+    for key, metric in LIMITS.items()
+    if metric.limit is not None
+}
+#: The digital realisation of the link.
+_SAMPLING_OPTIONS: dict[str, tuple[Any, Any]] = {
+    "sample_time": (SampleTimeOpt, None),
+    "discretisation": (DiscretisationOpt, None),
+    "delay": (DelayOpt, None),
+}
+#: Where the large populations are scored.
+_CLUSTER_OPTIONS: dict[str, tuple[Any, Any]] = {
+    "scheduler": (SchedulerOpt, None),
+    "workers": (WorkersOpt, None),
+}
+
+
 def with_limits(command: F) -> F:
     """Give ``command`` one option per limit of the table of figures, in place of its
     parameter ``limits``, which receives ``{key: text or None}``.
@@ -349,34 +417,20 @@ def with_limits(command: F) -> F:
     lists them there); their names, metavars and help come from the
     :class:`~ehsd.compute.metrics.Limit` records.
     """
-    signature = inspect.signature(command, eval_str=True)  # typer reads the Annotated options
-    added = []
-    for key, metric in LIMITS.items():
-        limit = metric.limit
-        assert limit is not None
-        option = typer.Option(limit.flag, metavar=_METAVARS.get(metric.unit, "X"), help=limit.help)
-        added.append(
-            inspect.Parameter(
-                key,
-                inspect.Parameter.POSITIONAL_OR_KEYWORD,
-                default=None,
-                annotation=Annotated[str | None, option],
-            )
-        )
-    parameters: list[inspect.Parameter] = []
-    for p in signature.parameters.values():
-        parameters.extend(added if p.name == "limits" else [p])
+    return _in_place_of(command, "limits", _LIMIT_OPTIONS)
 
-    @functools.wraps(command)
-    def wrapper(*args: Any, **kwargs: Any) -> Any:
-        limits = {key: kwargs.pop(key, None) for key in LIMITS}
-        return command(*args, limits=limits, **kwargs)
 
-    wrapper.__signature__ = signature.replace(parameters=parameters)  # type: ignore[attr-defined]
-    annotations = {k: v for k, v in command.__annotations__.items() if k != "limits"}
-    annotations.update({p.name: p.annotation for p in added})
-    wrapper.__annotations__ = annotations
-    return wrapper  # type: ignore[return-value]
+def with_sampling(command: F) -> F:
+    """Give ``command`` the options ``--sample-time``, ``--discretisation`` and
+    ``--delay/--no-delay`` in place of its parameter ``sampling``, which receives
+    ``{"sample_time": ..., "discretisation": ..., "delay": ...}`` as written."""
+    return _in_place_of(command, "sampling", _SAMPLING_OPTIONS)
+
+
+def with_cluster(command: F) -> F:
+    """Give ``command`` the options ``--scheduler`` and ``--workers`` in place of its
+    parameter ``cluster``, which receives ``{"scheduler": ..., "workers": ...}``."""
+    return _in_place_of(command, "cluster", _CLUSTER_OPTIONS)
 
 
 def cluster_spec(config: Config, scheduler: str | None, workers: int | None) -> ClusterSpec | None:

@@ -4,31 +4,13 @@ from __future__ import annotations
 
 import sys
 from collections.abc import Mapping
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 
 import ehsd
+from ehsd.cli import options as opt
 from ehsd.cli.app import command
-from ehsd.cli.options import (
-    BandOpt,
-    JsonOpt,
-    KOpt,
-    NoCurrentLimitOpt,
-    QuietOpt,
-    ReversalOpt,
-    SchedulerOpt,
-    SeedOpt,
-    StepOpt,
-    TinOpt,
-    TOpt,
-    WorkersOpt,
-    cluster_spec,
-    configure,
-    only_with_nonlinear,
-    time_flag,
-    with_limits,
-)
 from ehsd.cli.output import console, note, print_json, progress_bar
 from ehsd.compute.cluster import runner
 from ehsd.compute.metrics import LIMITS, METRIC
@@ -56,6 +38,17 @@ RequiredConfigArg = Annotated[
         show_default=False,
     ),
 ]
+
+_NONLINEAR_HELP = (
+    "Check the design on the physical drive (current limit, spool stop, orifices, chambers, "
+    "friction), its [tolerances] naming the physical parameters (m, beta_e, Q_N, b, ...); "
+    "needs the physical sections in CONFIG."
+)
+_T_END_HELP = (
+    "With --nonlinear: the simulated span [s], e.g. '20 s' (default: each drive's slew at "
+    "Q_max/A and its loop's settling)."
+)
+_PLOT_HELP = "Write histograms of the figures as .png or .svg."
 
 _EXAMPLES = """Examples:
 
@@ -180,50 +173,29 @@ def _physical_tolerances(cfg: Config) -> ehsd.Tolerances:
 
 
 @command("check-robust", epilog=_EXAMPLES)
-@with_limits
+@opt.with_limits
+@opt.with_cluster
 def check_robust(
     config: RequiredConfigArg,
     samples: Annotated[
         int,
         typer.Option("--samples", metavar="N", min=1, help="Monte Carlo drives."),
     ] = 10_000,
-    k: KOpt = None,
-    T: TOpt = None,
-    T_in: TinOpt = None,
-    seed: SeedOpt = None,
+    k: opt.KOpt = None,
+    T: opt.TOpt = None,
+    T_in: opt.TinOpt = None,
+    seed: opt.SeedOpt = None,
     limits: Mapping[str, str | None] | None = None,
-    step: StepOpt = None,
-    band: BandOpt = None,
-    reversal_tol: ReversalOpt = None,
-    nonlinear: Annotated[
-        bool,
-        typer.Option(
-            "--nonlinear",
-            help="Check the design on the physical drive (current limit, spool stop, "
-            "orifices, chambers, friction), its [tolerances] naming the physical parameters "
-            "(m, beta_e, Q_N, b, ...); needs the physical sections in CONFIG.",
-        ),
-    ] = False,
-    no_current_limit: NoCurrentLimitOpt = False,
-    t_end: Annotated[
-        str | None,
-        typer.Option(
-            "--t-end",
-            metavar="TIME",
-            help="With --nonlinear: the simulated span [s], e.g. '20 s' (default: each "
-            "drive's slew at Q_max/A and its loop's settling).",
-        ),
-    ] = None,
-    json_out: JsonOpt = False,
-    plot: Annotated[
-        str | None,
-        typer.Option(
-            "--plot", metavar="FILE", help="Write histograms of the figures as .png or .svg."
-        ),
-    ] = None,
-    scheduler: SchedulerOpt = None,
-    workers: WorkersOpt = None,
-    quiet: QuietOpt = False,
+    step: opt.StepOpt = None,
+    band: opt.BandOpt = None,
+    reversal_tol: opt.ReversalOpt = None,
+    nonlinear: Annotated[bool, typer.Option("--nonlinear", help=_NONLINEAR_HELP)] = False,
+    no_current_limit: opt.NoCurrentLimitOpt = False,
+    t_end: Annotated[str | None, typer.Option("--t-end", metavar="TIME", help=_T_END_HELP)] = None,
+    json_out: opt.JsonOpt = False,
+    plot: Annotated[str | None, typer.Option("--plot", metavar="FILE", help=_PLOT_HELP)] = None,
+    cluster: Mapping[str, Any] | None = None,
+    quiet: opt.QuietOpt = False,
 ) -> None:
     """Robustness of the configured design to the tolerances of the drive's parameters.
 
@@ -249,11 +221,13 @@ def check_robust(
     from ehsd.report.plots import FIGURE_FORMATS
 
     requests.check_samples("--samples", samples)
-    only_with_nonlinear(nonlinear, no_current_limit, t_end)
+    opt.only_with_nonlinear(nonlinear, no_current_limit, t_end)
     if plot is not None:
         check_output_path(plot, what="--plot", suffixes=FIGURE_FORMATS)
-    span = time_flag("--t-end", t_end)
-    cfg = configure(config, k=k, T=T, T_in=T_in, step=step, band=band, reversal_tol=reversal_tol)
+    span = opt.time_flag("--t-end", t_end)
+    cfg = opt.configure(
+        config, k=k, T=T, T_in=T_in, step=step, band=band, reversal_tol=reversal_tol
+    )
     drive: ehsd.DriveParameters | PhysicalDrive = cfg.drive
     if nonlinear:
         drive = requests.need_physical(cfg, "check-robust --nonlinear")
@@ -263,7 +237,7 @@ def check_robust(
     settings = tune_settings(cfg)
     cons = requests.constraints(settings, dict(limits or {}))
     chosen_seed = seed if seed is not None else settings.get("seed", 0)
-    spec = cluster_spec(cfg, scheduler, workers)
+    spec = opt.cluster_spec(cfg, **(cluster or {}))
     if spec is not None:
         note(f"running on {spec.describe()}", quiet)
     with (

@@ -12,26 +12,9 @@ import numpy as np
 import typer
 
 import ehsd
+from ehsd.cli import options as opt
 from ehsd.cli.app import command
 from ehsd.cli.limits import gain_limit_line, gain_limit_record, travel_warning
-from ehsd.cli.options import (
-    BandOpt,
-    ConfigArg,
-    DelayOpt,
-    DiscretisationOpt,
-    JsonOpt,
-    KOpt,
-    NoCurrentLimitOpt,
-    QuietOpt,
-    ReversalOpt,
-    SampleTimeOpt,
-    StepOpt,
-    TinOpt,
-    TOpt,
-    configure,
-    only_with_nonlinear,
-    time_flag,
-)
 from ehsd.cli.output import console, note, print_json
 from ehsd.compute.metrics import METRIC, in_view
 from ehsd.compute.quality import MAX_INTERVALS
@@ -46,6 +29,19 @@ if TYPE_CHECKING:
     from ehsd.compute.nonlinear import NonlinearFigures, NonlinearResponse
 
 __all__ = ["nonlinear_record", "simulate", "verdict"]
+
+_RAMP_HELP = "Ramp rate [V/s]: also report the following error."
+_NONLINEAR_HELP = (
+    "Simulate the physical drive (current limit, spool stop, orifices, chambers, friction) "
+    "beside the linear model; needs physical sections in CONFIG (without CONFIG: the "
+    "physical preset paper)."
+)
+_T_END_HELP = (
+    "With --nonlinear: the simulated span [s], e.g. '5 s' (default: the slew at Q_max/A and "
+    "the loop's settling, after the last load change; 4 times that if the response has "
+    "not settled)."
+)
+_PLOT_HELP = "Write the step response as .png or .svg."
 
 _EXAMPLES = """Examples:
 
@@ -560,7 +556,7 @@ def _simulate_nonlinear(
     output: str | None,
 ) -> None:
     cfg = _physical_config(path, cfg)
-    span = time_flag("--t-end", t_end)
+    span = opt.time_flag("--t-end", t_end)
     limit_current = not no_current_limit
     figures, response = _run_nonlinear(
         cfg,
@@ -606,55 +602,24 @@ def _emit(output: str | None, quiet: bool, json_out: bool, write: Any) -> None:
 
 
 @command("simulate", epilog=_EXAMPLES)
+@opt.with_sampling
 def simulate(
-    config: ConfigArg = None,
-    k: KOpt = None,
-    T: TOpt = None,
-    T_in: TinOpt = None,
-    step: StepOpt = None,
-    band: BandOpt = None,
-    reversal_tol: ReversalOpt = None,
-    ramp: Annotated[
-        str | None,
-        typer.Option(
-            "--ramp", metavar="RATE", help="Ramp rate [V/s]: also report the following error."
-        ),
-    ] = None,
-    nonlinear: Annotated[
-        bool,
-        typer.Option(
-            "--nonlinear",
-            help="Simulate the physical drive (current limit, spool stop, orifices, chambers, "
-            "friction) beside the linear model; needs physical sections in CONFIG (without "
-            "CONFIG: the physical preset paper).",
-        ),
-    ] = False,
-    no_current_limit: NoCurrentLimitOpt = False,
-    t_end: Annotated[
-        str | None,
-        typer.Option(
-            "--t-end",
-            metavar="TIME",
-            help="With --nonlinear: the simulated span [s], e.g. '5 s' (default: the slew "
-            "at Q_max/A and the loop's settling, after the last load change; 4 times "
-            "that if the response has not settled).",
-        ),
-    ] = None,
-    json_out: JsonOpt = False,
-    plot: Annotated[
-        str | None,
-        typer.Option("--plot", metavar="FILE", help="Write the step response as .png or .svg."),
-    ] = None,
-    output: Annotated[
-        str | None,
-        typer.Option(
-            "--output", "-o", metavar="FILE", help="Write the output to FILE instead of stdout."
-        ),
-    ] = None,
-    sample_time: SampleTimeOpt = None,
-    discretisation: DiscretisationOpt = None,
-    delay: DelayOpt = None,
-    quiet: QuietOpt = False,
+    config: opt.ConfigArg = None,
+    k: opt.KOpt = None,
+    T: opt.TOpt = None,
+    T_in: opt.TinOpt = None,
+    step: opt.StepOpt = None,
+    band: opt.BandOpt = None,
+    reversal_tol: opt.ReversalOpt = None,
+    ramp: Annotated[str | None, typer.Option("--ramp", metavar="RATE", help=_RAMP_HELP)] = None,
+    nonlinear: Annotated[bool, typer.Option("--nonlinear", help=_NONLINEAR_HELP)] = False,
+    no_current_limit: opt.NoCurrentLimitOpt = False,
+    t_end: Annotated[str | None, typer.Option("--t-end", metavar="TIME", help=_T_END_HELP)] = None,
+    json_out: opt.JsonOpt = False,
+    plot: Annotated[str | None, typer.Option("--plot", metavar="FILE", help=_PLOT_HELP)] = None,
+    output: opt.OutputFileOpt = None,
+    sampling: Mapping[str, Any] | None = None,
+    quiet: opt.QuietOpt = False,
 ) -> None:
     """Simulate the step response of one design and report its transient quality.
 
@@ -679,17 +644,17 @@ def simulate(
     """
     from ehsd.report.plots import FIGURE_FORMATS
 
-    only_with_nonlinear(nonlinear, no_current_limit, t_end)
+    opt.only_with_nonlinear(nonlinear, no_current_limit, t_end)
     if nonlinear and ramp is not None:
         raise ConfigError("--ramp applies only without --nonlinear (a linear figure)")
     if plot is not None:
         check_output_path(plot, what="--plot", suffixes=FIGURE_FORMATS)
     if output is not None:
         check_output_path(output, what="--output")
-    cfg = configure(
+    cfg = opt.configure(
         config, k=k, T=T, T_in=T_in, step=step, ramp=ramp, band=band, reversal_tol=reversal_tol
     )
-    digital = requests.sampling(cfg, sample_time, discretisation, delay)
+    digital = requests.sampling(cfg, **(sampling or {}))
     if digital is not None and nonlinear:
         raise ConfigError("--sample-time and --nonlinear cannot be combined")
     if nonlinear:

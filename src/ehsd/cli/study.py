@@ -6,25 +6,14 @@ from __future__ import annotations
 import contextlib
 import sys
 import time
+from collections.abc import Mapping
 from typing import Annotated, Any
 
 import typer
 
 import ehsd
+from ehsd.cli import options as opt
 from ehsd.cli.app import command
-from ehsd.cli.options import (
-    BandOpt,
-    ConfigArg,
-    KOpt,
-    ReversalOpt,
-    SchedulerOpt,
-    StepOpt,
-    TinOpt,
-    TOpt,
-    WorkersOpt,
-    cluster_spec,
-    configure,
-)
 from ehsd.cli.output import paragraph, stage_bar
 from ehsd.compute.cluster import runner
 from ehsd.config.sections import study_settings
@@ -44,8 +33,9 @@ _EXAMPLES = """Examples:
 
 
 @command("study", epilog=_EXAMPLES)
+@opt.with_cluster
 def study(
-    config: ConfigArg = None,
+    config: opt.ConfigArg = None,
     output: Annotated[
         str,
         typer.Option(
@@ -55,23 +45,20 @@ def study(
             help="Directory of the report, created or replaced as a whole.",
         ),
     ] = report.DEFAULT_DIRECTORY,
-    force: Annotated[
-        bool, typer.Option("--force", help="Replace DIR even if it is not empty.")
-    ] = False,
-    k: KOpt = None,
-    T: TOpt = None,
-    T_in: TinOpt = None,
-    step: StepOpt = None,
-    band: BandOpt = None,
-    reversal_tol: ReversalOpt = None,
+    force: opt.ForceOpt = False,
+    k: opt.KOpt = None,
+    T: opt.TOpt = None,
+    T_in: opt.TinOpt = None,
+    step: opt.StepOpt = None,
+    band: opt.BandOpt = None,
+    reversal_tol: opt.ReversalOpt = None,
     json_out: Annotated[
         bool, typer.Option("--json", help="Print summary.json on stdout instead of the paragraph.")
     ] = False,
     quiet: Annotated[
         bool, typer.Option("--quiet", "-q", help="No progress, no paragraph.")
     ] = False,
-    scheduler: SchedulerOpt = None,
-    workers: WorkersOpt = None,
+    cluster: Mapping[str, Any] | None = None,
 ) -> None:
     """The whole study of the correcting link, as the paper does it, and its report.
 
@@ -86,9 +73,11 @@ def study(
     figures); the rest of the study runs in this process.
     """
     target = report.check_study_directory(output, force=force)
-    cfg = configure(config, k=k, T=T, T_in=T_in, step=step, band=band, reversal_tol=reversal_tol)
+    cfg = opt.configure(
+        config, k=k, T=T, T_in=T_in, step=step, band=band, reversal_tol=reversal_tol
+    )
     settings = study_settings(cfg)
-    cluster = cluster_spec(cfg, scheduler, workers)
+    spec = opt.cluster_spec(cfg, **(cluster or {}))
     timings: dict[str, float] = {}
     with stage_bar(not quiet and sys.stderr.isatty(), "study") as bar:
         current: list[Any] = [None, time.perf_counter()]
@@ -104,7 +93,7 @@ def study(
         # the cluster only for the study, closed before the report forks its helpers;
         # without one no runner at all: the map as one batch, and no import of dask
         with contextlib.ExitStack() as stack:
-            on = None if cluster is None else stack.enter_context(runner(cluster, quiet=quiet))
+            on = None if spec is None else stack.enter_context(runner(spec, quiet=quiet))
             result = ehsd.run_study(
                 cfg.drive,
                 cfg.link,

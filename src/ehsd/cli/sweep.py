@@ -6,6 +6,7 @@ import contextlib
 import functools
 import math
 import sys
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any
@@ -14,19 +15,8 @@ import numpy as np
 import typer
 
 import ehsd
+from ehsd.cli import options as opt
 from ehsd.cli.app import command
-from ehsd.cli.options import (
-    BandOpt,
-    ConfigArg,
-    JsonOpt,
-    QuietOpt,
-    ReversalOpt,
-    SchedulerOpt,
-    StepOpt,
-    WorkersOpt,
-    cluster_spec,
-    configure,
-)
 from ehsd.cli.output import console, note, paragraph, print_json, progress_bar
 from ehsd.compute.cluster import runner
 from ehsd.compute.metrics import in_view
@@ -190,8 +180,9 @@ def _map(
 
 
 @command("sweep", epilog=_EXAMPLES)
+@opt.with_cluster
 def sweep(
-    config: ConfigArg = None,
+    config: opt.ConfigArg = None,
     k: Annotated[
         str | None,
         typer.Option("--k", metavar="SPEC", help=f"Values of k [-]: {requests.SPEC_HELP}."),
@@ -202,10 +193,10 @@ def sweep(
     T_in: Annotated[
         str | None, typer.Option("--T-in", metavar="SPEC", help="Values of T_in [s], as for --k.")
     ] = None,
-    step: StepOpt = None,
-    band: BandOpt = None,
-    reversal_tol: ReversalOpt = None,
-    json_out: JsonOpt = False,
+    step: opt.StepOpt = None,
+    band: opt.BandOpt = None,
+    reversal_tol: opt.ReversalOpt = None,
+    json_out: opt.JsonOpt = False,
     csv_path: Annotated[
         str | None,
         typer.Option("--csv", metavar="FILE", help="Write one row per grid point to FILE."),
@@ -219,9 +210,8 @@ def sweep(
             "as .png or .svg.",
         ),
     ] = None,
-    quiet: QuietOpt = False,
-    scheduler: SchedulerOpt = None,
-    workers: WorkersOpt = None,
+    quiet: opt.QuietOpt = False,
+    cluster: Mapping[str, Any] | None = None,
 ) -> None:
     """Step quality over the grid of all combinations of link parameter values.
 
@@ -256,8 +246,8 @@ def sweep(
                 "give exactly two of --k, --T, --T-in"
             )
         check_output_path(plot, what="--plot", suffixes=FIGURE_FORMATS)
-    cfg = configure(config, step=step, band=band, reversal_tol=reversal_tol)
-    cluster = cluster_spec(cfg, scheduler, workers)
+    cfg = opt.configure(config, step=step, band=band, reversal_tol=reversal_tol)
+    on_cluster = opt.cluster_spec(cfg, **(cluster or {}))
     axes = {name: requests.axis_values(cfg, name, flag, spec) for name, flag, spec in specs}
     # only --json holds the whole table; --csv writes it a chunk at a time
     requests.check_sweep_size(axes, [f for _, f, _ in specs], rows=json_out)
@@ -277,10 +267,10 @@ def sweep(
     }
     if json_out:  # the whole grid in one document
         with (
-            runner(cluster, quiet=quiet) as run,
+            runner(on_cluster, quiet=quiet) as run,
             progress_bar(not quiet and sys.stderr.isatty()) as progress,
         ):
-            on = None if cluster is None else run  # in process: one batch, as without a cluster
+            on = None if on_cluster is None else run  # in process: one batch, as without a cluster
             result = ehsd.sweep(
                 cfg.drive, cfg.link.kind, axes, **settings, progress=progress, runner=on
             )
@@ -297,7 +287,7 @@ def sweep(
     reduce = functools.partial(_reduce, csv_path is not None, figures is not None, table)
     with contextlib.ExitStack() as stack:
         # the cluster first: the output's temporary file is removed before it shuts down
-        run = stack.enter_context(runner(cluster, quiet=quiet))
+        run = stack.enter_context(runner(on_cluster, quiet=quiet))
         write = None
         if csv_path is not None:
             write = stack.enter_context(atomic_writer(csv_path, what="--csv"))

@@ -12,43 +12,15 @@ from __future__ import annotations
 import sys
 from collections.abc import Mapping
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import typer
 
 import ehsd
+from ehsd.cli import options as opt
 from ehsd.cli.app import command
 from ehsd.cli.limits import gain_limit_record
 from ehsd.cli.messages import EXIT_INFEASIBLE, fail
-from ehsd.cli.options import (
-    ConfigArg,
-    DelayOpt,
-    DiscretisationOpt,
-    ForceOpt,
-    FractionOpt,
-    HeldTinOpt,
-    JsonOpt,
-    KRangeOpt,
-    LevelsOpt,
-    NonlinearTuneOpt,
-    ObjectiveOpt,
-    ParetoOpt,
-    ParetoOutputOpt,
-    QuantileOpt,
-    QuietOpt,
-    RangesOpt,
-    ReversalOpt,
-    RobustTuneOpt,
-    SampleTimeOpt,
-    SchedulerOpt,
-    SeedOpt,
-    TRangeOpt,
-    TuneLinkOpt,
-    WorkersOpt,
-    cluster_spec,
-    configure,
-    with_limits,
-)
 from ehsd.cli.output import print_json, progress_bar, spinner
 from ehsd.cli.tune_output import (
     infeasible_text,
@@ -85,33 +57,32 @@ _EXAMPLES = """Examples:
 
 
 @command("tune", epilog=_EXAMPLES)
-@with_limits
+@opt.with_limits
+@opt.with_sampling
+@opt.with_cluster
 def tune(
-    config: ConfigArg = None,
-    link: TuneLinkOpt = None,
-    objective: ObjectiveOpt = None,
+    config: opt.ConfigArg = None,
+    link: opt.TuneLinkOpt = None,
+    objective: opt.ObjectiveOpt = None,
     limits: Mapping[str, str | None] | None = None,
-    reversal_tol: ReversalOpt = None,
-    T_in: HeldTinOpt = None,
-    k_range: KRangeOpt = None,
-    T_range: TRangeOpt = None,
-    ranges: RangesOpt = None,
-    seed: SeedOpt = None,
-    robust: RobustTuneOpt = None,
-    quantile: QuantileOpt = 1.0,
-    fraction: FractionOpt = 1.0,
-    pareto: ParetoOpt = False,
-    levels: LevelsOpt = None,
-    output: ParetoOutputOpt = None,
-    force: ForceOpt = False,
-    nonlinear: NonlinearTuneOpt = False,
-    sample_time: SampleTimeOpt = None,
-    discretisation: DiscretisationOpt = None,
-    delay: DelayOpt = None,
-    scheduler: SchedulerOpt = None,
-    workers: WorkersOpt = None,
-    json_out: JsonOpt = False,
-    quiet: QuietOpt = False,
+    reversal_tol: opt.ReversalOpt = None,
+    T_in: opt.HeldTinOpt = None,
+    k_range: opt.KRangeOpt = None,
+    T_range: opt.TRangeOpt = None,
+    ranges: opt.RangesOpt = None,
+    seed: opt.SeedOpt = None,
+    robust: opt.RobustTuneOpt = None,
+    quantile: opt.QuantileOpt = 1.0,
+    fraction: opt.FractionOpt = 1.0,
+    pareto: opt.ParetoOpt = False,
+    levels: opt.LevelsOpt = None,
+    output: opt.ParetoOutputOpt = None,
+    force: opt.ForceOpt = False,
+    nonlinear: opt.NonlinearTuneOpt = False,
+    sampling: Mapping[str, Any] | None = None,
+    cluster: Mapping[str, Any] | None = None,
+    json_out: opt.JsonOpt = False,
+    quiet: opt.QuietOpt = False,
 ) -> None:
     """Tune the correcting link: the fastest design that meets the constraints.
 
@@ -152,22 +123,19 @@ def tune(
         output=output,
         force=force,
         nonlinear=nonlinear,
-        sample_time=sample_time,
-        discretisation=discretisation,
-        delay=delay,
-        scheduler=scheduler,
-        workers=workers,
+        **(sampling or {}),
+        **(cluster or {}),
     )
     check_tune_flags(flags)
     target = _pareto_directory(output, force) if pareto else None
-    cfg = configure(config, reversal_tol=reversal_tol)
+    cfg = opt.configure(config, reversal_tol=reversal_tol)
     request = tune_request(cfg, flags)
     if target is not None:
         _show_pareto(cfg, request, run_pareto(cfg, request, quiet), target, quiet, json_out)
     elif nonlinear:
         _show_nonlinear(cfg, request, run_nonlinear(cfg, request, quiet), quiet, json_out)
     else:
-        spec = cluster_spec(cfg, scheduler, workers) if robust is not None else None
+        spec = opt.cluster_spec(cfg, flags.scheduler, flags.workers) if robust is not None else None
         result = run_tuning(cfg, request, spec, quiet)
         _show(cfg, request, result, quiet, json_out)
 

@@ -33,6 +33,7 @@ if TYPE_CHECKING:
 __all__ = [
     "ChooseFlags",
     "ChooseRequest",
+    "SearchFlags",
     "TuneFlags",
     "TuneRequest",
     "check_tune_flags",
@@ -50,17 +51,29 @@ def _step_arguments(config: Config) -> dict[str, Any]:
 
 
 @dataclass(frozen=True)
-class TuneFlags:
-    """The flags of ``ehsd tune`` as written on the command line (``None``: not given)."""
+class SearchFlags:
+    """The flags ``ehsd tune`` and ``ehsd choose`` share, as written (``None``: not given)."""
 
-    link: str | None = None
     objective: str | None = None
     limits: Mapping[str, str | None] = field(default_factory=dict)
     T_in: str | None = None
+    seed: int | None = None
+    nonlinear: bool = False
+    sample_time: str | None = None
+    discretisation: str | None = None
+    delay: bool | None = None
+    scheduler: str | None = None
+    workers: int | None = None
+
+
+@dataclass(frozen=True)
+class TuneFlags(SearchFlags):
+    """The flags of ``ehsd tune`` as written on the command line (``None``: not given)."""
+
+    link: str | None = None
     k_range: str | None = None
     T_range: str | None = None
     ranges: Sequence[str] = ()
-    seed: int | None = None
     robust: int | None = None
     quantile: float = 1.0
     fraction: float = 1.0
@@ -68,12 +81,6 @@ class TuneFlags:
     levels: str | None = None
     output: str | None = None
     force: bool = False
-    nonlinear: bool = False
-    sample_time: str | None = None
-    discretisation: str | None = None
-    delay: bool | None = None
-    scheduler: str | None = None
-    workers: int | None = None
 
 
 @dataclass(frozen=True)
@@ -239,22 +246,12 @@ def tune_request(config: Config, flags: TuneFlags) -> TuneRequest:
 
 
 @dataclass(frozen=True)
-class ChooseFlags:
+class ChooseFlags(SearchFlags):
     """The flags of ``ehsd choose`` as written on the command line (``None``: not given)."""
 
     kinds: str | None = None
-    objective: str | None = None
-    limits: Mapping[str, str | None] = field(default_factory=dict)
-    T_in: str | None = None
     samples: int | None = None
     robust: bool = False
-    seed: int | None = None
-    nonlinear: bool = False
-    sample_time: str | None = None
-    discretisation: str | None = None
-    delay: bool | None = None
-    scheduler: str | None = None
-    workers: int | None = None
 
 
 @dataclass(frozen=True)
