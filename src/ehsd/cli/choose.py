@@ -9,7 +9,7 @@ request of the library's call; one function runs the choice and writes its files
 from __future__ import annotations
 
 import sys
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -114,25 +114,38 @@ def choose(
     request = choose_request(cfg, flags)
     if nonlinear:
         found, path = run_nonlinear_choice(cfg, request, target, quiet)
-        _show_nonlinear(cfg, found, path, quiet, json_out)
+        where = "on the physical drive"
+        _show(found, path, quiet, json_out, lambda: print_nonlinear_choice(cfg, found, path), where)
         return
     spec = opt.cluster_spec(cfg, flags.scheduler, flags.workers)
     result, path = run_choice(cfg, request, spec, target, quiet)
+    _show(
+        result, path, quiet, json_out, lambda: print_choice(cfg, result, path), "within its bounds"
+    )
+
+
+def _show(
+    result: ehsd.Choice | NonlinearChoice,
+    path: Path,
+    quiet: bool,
+    json_out: bool,
+    tables: Callable[[], None],
+    where: str,
+) -> None:
+    """Print the choice written to ``path`` (JSON, or its ``tables``) and end with exit
+    status 3 if no kind meets the constraints (``where``: within its bounds, on the
+    physical drive)."""
     if json_out:
         print_json({**result.to_dict(), "directory": str(path)})
     elif not quiet or not result.best.feasible:
-        print_choice(cfg, result, path)
+        tables()
     if not result.best.feasible:
-        _infeasible_exit(
-            f"no kind of correction meets {request.constraints.describe()} within its bounds; "
-            f"the ranking is in {path} (relax the constraints)"
+        fail(
+            f"no kind of correction meets {result.constraints.describe()} {where}; "
+            f"the ranking is in {path} (relax the constraints)",
+            EXIT_INFEASIBLE,
         )
-
-
-def _infeasible_exit(message: str) -> None:
-    """End the command with the one-line ``message`` and :data:`EXIT_INFEASIBLE`."""
-    fail(message, EXIT_INFEASIBLE)
-    raise typer.Exit(EXIT_INFEASIBLE)
+        raise typer.Exit(EXIT_INFEASIBLE)
 
 
 def run_choice(
@@ -180,19 +193,3 @@ def run_nonlinear_choice(
         result = choose_nonlinear(physical, progress=stage, **request.common_arguments())
         path = write_nonlinear_choice(result, target)
     return result, path
-
-
-def _show_nonlinear(
-    cfg: ehsd.Config, result: NonlinearChoice, path: Path, quiet: bool, json_out: bool
-) -> None:
-    """Print the choice on the physical drive and end with exit status 3 if no kind meets
-    the constraints."""
-    if json_out:
-        print_json({**result.to_dict(), "directory": str(path)})
-    elif not quiet or not result.best.feasible:
-        print_nonlinear_choice(cfg, result, path)
-    if not result.best.feasible:
-        _infeasible_exit(
-            f"no kind of correction meets {result.constraints.describe()} on the physical "
-            f"drive; the ranking is in {path} (relax the constraints)"
-        )

@@ -70,6 +70,7 @@ __all__ = [
     "only_with_nonlinear",
     "time_flag",
     "with_cluster",
+    "with_design",
     "with_limits",
     "with_sampling",
 ]
@@ -402,6 +403,15 @@ _SAMPLING_OPTIONS: dict[str, tuple[Any, Any]] = {
     "discretisation": (DiscretisationOpt, None),
     "delay": (DelayOpt, None),
 }
+#: The design and its step, over the configured ones.
+_DESIGN_OPTIONS: dict[str, tuple[Any, Any]] = {
+    "k": (KOpt, None),
+    "T": (TOpt, None),
+    "T_in": (TinOpt, None),
+    "step": (StepOpt, None),
+    "band": (BandOpt, None),
+    "reversal_tol": (ReversalOpt, None),
+}
 #: Where the large populations are scored.
 _CLUSTER_OPTIONS: dict[str, tuple[Any, Any]] = {
     "scheduler": (SchedulerOpt, None),
@@ -425,6 +435,13 @@ def with_sampling(command: F) -> F:
     ``--delay/--no-delay`` in place of its parameter ``sampling``, which receives
     ``{"sample_time": ..., "discretisation": ..., "delay": ...}`` as written."""
     return _in_place_of(command, "sampling", _SAMPLING_OPTIONS)
+
+
+def with_design(command: F) -> F:
+    """Give ``command`` the options ``--k``, ``--T``, ``--T-in``, ``--step``, ``--band`` and
+    ``--reversal-tol`` in place of its parameter ``design``, which receives them as
+    written, by the names :func:`configure` takes."""
+    return _in_place_of(command, "design", _DESIGN_OPTIONS)
 
 
 def with_cluster(command: F) -> F:

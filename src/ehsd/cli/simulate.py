@@ -602,15 +602,11 @@ def _emit(output: str | None, quiet: bool, json_out: bool, write: Any) -> None:
 
 
 @command("simulate", epilog=_EXAMPLES)
+@opt.with_design
 @opt.with_sampling
 def simulate(
     config: opt.ConfigArg = None,
-    k: opt.KOpt = None,
-    T: opt.TOpt = None,
-    T_in: opt.TinOpt = None,
-    step: opt.StepOpt = None,
-    band: opt.BandOpt = None,
-    reversal_tol: opt.ReversalOpt = None,
+    design: Mapping[str, str | None] | None = None,
     ramp: Annotated[str | None, typer.Option("--ramp", metavar="RATE", help=_RAMP_HELP)] = None,
     nonlinear: Annotated[bool, typer.Option("--nonlinear", help=_NONLINEAR_HELP)] = False,
     no_current_limit: opt.NoCurrentLimitOpt = False,
@@ -651,9 +647,13 @@ def simulate(
         check_output_path(plot, what="--plot", suffixes=FIGURE_FORMATS)
     if output is not None:
         check_output_path(output, what="--output")
-    cfg = opt.configure(
-        config, k=k, T=T, T_in=T_in, step=step, ramp=ramp, band=band, reversal_tol=reversal_tol
-    )
+    given = dict(design or {})  # checked in this order: the first wrong flag is reported
+    given = {
+        **{name: given.pop(name, None) for name in ("k", "T", "T_in", "step")},
+        "ramp": ramp,
+        **given,
+    }
+    cfg = opt.configure(config, **given)
     digital = requests.sampling(cfg, **(sampling or {}))
     if digital is not None and nonlinear:
         raise ConfigError("--sample-time and --nonlinear cannot be combined")
@@ -663,7 +663,7 @@ def simulate(
             cfg,
             t_end=t_end,
             no_current_limit=no_current_limit,
-            step_flag=step,
+            step_flag=given["step"],
             plot=plot,
             json_out=json_out,
             quiet=quiet,

@@ -33,6 +33,7 @@ _EXAMPLES = """Examples:
 
 
 @command("study", epilog=_EXAMPLES)
+@opt.with_design
 @opt.with_cluster
 def study(
     config: opt.ConfigArg = None,
@@ -46,12 +47,7 @@ def study(
         ),
     ] = report.DEFAULT_DIRECTORY,
     force: opt.ForceOpt = False,
-    k: opt.KOpt = None,
-    T: opt.TOpt = None,
-    T_in: opt.TinOpt = None,
-    step: opt.StepOpt = None,
-    band: opt.BandOpt = None,
-    reversal_tol: opt.ReversalOpt = None,
+    design: Mapping[str, str | None] | None = None,
     json_out: Annotated[
         bool, typer.Option("--json", help="Print summary.json on stdout instead of the paragraph.")
     ] = False,
@@ -73,9 +69,7 @@ def study(
     figures); the rest of the study runs in this process.
     """
     target = report.check_study_directory(output, force=force)
-    cfg = opt.configure(
-        config, k=k, T=T, T_in=T_in, step=step, band=band, reversal_tol=reversal_tol
-    )
+    cfg = opt.configure(config, **(design or {}))
     settings = study_settings(cfg)
     spec = opt.cluster_spec(cfg, **(cluster or {}))
     timings: dict[str, float] = {}

@@ -34,6 +34,7 @@ __all__ = [
     "ChooseFlags",
     "ChooseRequest",
     "SearchFlags",
+    "SearchRequest",
     "TuneFlags",
     "TuneRequest",
     "check_tune_flags",
@@ -84,39 +85,48 @@ class TuneFlags(SearchFlags):
 
 
 @dataclass(frozen=True)
-class TuneRequest:
-    """One tuning as the library takes it: the kind, what to minimise under which
-    constraints, where to search, and the drive's population for a robust tuning."""
+class SearchRequest:
+    """What a tuning and a choice both take: what to minimise under which constraints, the
+    seed, the step, and the drives and digital realisation where asked for."""
 
-    kind: str
     objective: str
     constraints: Constraints
     criterion: Criterion | None
-    bounds: dict[str, tuple[float, float]]
-    fixed: dict[str, float]
     seed: int
     step: dict[str, Any]
     tolerances: Tolerances | None
     robust_samples: int | None
+    sampling: Sampling | None
+
+    def shared_arguments(self) -> dict[str, Any]:
+        """The keyword arguments of every call: constraints, seed, step, band and reversal
+        tolerance."""
+        return {"constraints": self.constraints, "seed": self.seed, **self.step}
+
+    def robust_arguments(self) -> dict[str, Any]:
+        """``robust_samples`` when given (else the library's default)."""
+        return {} if self.robust_samples is None else {"robust_samples": self.robust_samples}
+
+
+@dataclass(frozen=True)
+class TuneRequest(SearchRequest):
+    """One tuning as the library takes it: besides the :class:`SearchRequest`, the kind,
+    where to search, and the quantile and fraction of a robust tuning."""
+
+    kind: str
+    bounds: dict[str, tuple[float, float]]
+    fixed: dict[str, float]
     quantile: float
     fraction: float
-    sampling: Sampling | None
     levels: tuple[float, ...] | None
 
     def common_arguments(self) -> dict[str, Any]:
         """The keyword arguments every tuning call takes: constraints, bounds, held
         parameters, seed, step, band and reversal tolerance."""
-        return {
-            "constraints": self.constraints,
-            "bounds": self.bounds,
-            "fixed": self.fixed,
-            "seed": self.seed,
-            **self.step,
-        }
+        return {"bounds": self.bounds, "fixed": self.fixed, **self.shared_arguments()}
 
     def tune_arguments(self) -> dict[str, Any]:
         """The keyword arguments of :func:`ehsd.tune` (all but the drive, kind and runner)."""
-        extra = {} if self.robust_samples is None else {"robust_samples": self.robust_samples}
         return {
             "objective": self.objective,
             **self.common_arguments(),
@@ -125,7 +135,7 @@ class TuneRequest:
             "robust_quantile": self.quantile,
             "robust_fraction": self.fraction,
             "sampling": self.sampling,
-            **extra,
+            **self.robust_arguments(),
         }
 
 
@@ -255,40 +265,25 @@ class ChooseFlags(SearchFlags):
 
 
 @dataclass(frozen=True)
-class ChooseRequest:
-    """One choice as the library takes it: the kinds, what each is tuned to under which
-    constraints, and the drives of the robust columns."""
+class ChooseRequest(SearchRequest):
+    """One choice as the library takes it: besides the :class:`SearchRequest`, the kinds,
+    the real PD's inertia, the ramp of the following error and what the costs are of."""
 
     kinds: tuple[str, ...]
-    objective: str
-    constraints: Constraints
-    criterion: Criterion | None
     T_in: float | None
-    seed: int
-    step: dict[str, Any]
-    tolerances: Tolerances | None
     robust_tune: bool
-    robust_samples: int | None
     ramp_rate: float
     rated: tuple[float, float] | None
     costs: dict[str, float]
-    sampling: Sampling | None
 
     def common_arguments(self) -> dict[str, Any]:
         """The keyword arguments of both choices: the kinds, constraints, the real PD's
         inertia, seed, step, band and reversal tolerance."""
-        return {
-            "kinds": self.kinds,
-            "constraints": self.constraints,
-            "T_in": self.T_in,
-            "seed": self.seed,
-            **self.step,
-        }
+        return {"kinds": self.kinds, "T_in": self.T_in, **self.shared_arguments()}
 
     def choose_arguments(self) -> dict[str, Any]:
         """The keyword arguments of :func:`ehsd.choose` (all but the drive, the progress
         and the runner)."""
-        extra = {} if self.robust_samples is None else {"robust_samples": self.robust_samples}
         return {
             **self.common_arguments(),
             "objective": self.objective,
@@ -298,7 +293,7 @@ class ChooseRequest:
             "ramp_rate": self.ramp_rate,
             "rated": self.rated,
             "sampling": self.sampling,
-            **extra,
+            **self.robust_arguments(),
             **self.costs,
         }
 
