@@ -98,6 +98,23 @@ def paragraph(text: str) -> None:
 
 
 @contextlib.contextmanager
+def _bar(first: Any, last: Any, label: str) -> Iterator[tuple[Any, Any]]:
+    """A transient rich bar on stderr between the columns ``first`` and ``last`` (with the
+    bar and the count), and its one task, which shows ``label``."""
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress
+
+    with Progress(
+        first,
+        BarColumn(),
+        MofNCompleteColumn(),
+        last,
+        console=console(stderr=True),
+        transient=True,
+    ) as bar:
+        yield bar, bar.add_task(label, total=None)
+
+
+@contextlib.contextmanager
 def progress_bar(
     enabled: bool, label: str = "sweep"
 ) -> Iterator[Callable[[int, int], None] | None]:
@@ -105,17 +122,9 @@ def progress_bar(
     if not enabled:
         yield None
         return
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeRemainingColumn
+    from rich.progress import TimeRemainingColumn
 
-    with Progress(
-        label,
-        BarColumn(),
-        MofNCompleteColumn(),
-        TimeRemainingColumn(),
-        console=console(stderr=True),
-        transient=True,
-    ) as bar:
-        task = bar.add_task(label, total=None)
+    with _bar(label, TimeRemainingColumn(), label) as (bar, task):
 
         def update(done: int, total: int) -> None:
             bar.update(task, completed=done, total=total)
@@ -132,17 +141,9 @@ def stage_bar(
     if not enabled:
         yield None
         return
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+    from rich.progress import TextColumn, TimeElapsedColumn
 
-    with Progress(
-        TextColumn("{task.description:<28}"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TimeElapsedColumn(),
-        console=console(stderr=True),
-        transient=True,
-    ) as bar:
-        task = bar.add_task(label, total=None)
+    with _bar(TextColumn("{task.description:<28}"), TimeElapsedColumn(), label) as (bar, task):
 
         def update(stage: str, done: float, total: int) -> None:
             bar.update(task, description=stage, completed=done, total=total)

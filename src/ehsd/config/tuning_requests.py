@@ -43,9 +43,28 @@ __all__ = [
 ]
 
 
-def _step_arguments(config: Config) -> dict[str, Any]:
-    """The step, band and reversal tolerance of the configuration, as keyword arguments."""
-    return {"step": config.step, "band": config.band, "reversal_tol": config.reversal_tol}
+def _search_fields(
+    config: Config, goal: str, constraints: Constraints, weights: Criterion | None, seed: int
+) -> dict[str, Any]:
+    """The fields of a :class:`SearchRequest` a tuning and a choice fill alike: the
+    objective, constraints, criterion (for that objective only), seed and the configured
+    step, band and reversal tolerance."""
+    return {
+        "objective": goal,
+        "constraints": constraints,
+        "criterion": weights if goal == "criterion" else None,
+        "seed": seed,
+        "step": {"step": config.step, "band": config.band, "reversal_tol": config.reversal_tol},
+    }
+
+
+def _sampling(config: Config, flags: SearchFlags, refused: str | None) -> Sampling | None:
+    """The digital realisation the flags (or ``[link]``) ask for; ``refused``: the flag it
+    cannot be combined with, when given."""
+    digital = requests.sampling(config, flags.sample_time, flags.discretisation, flags.delay)
+    if digital is not None and refused is not None:
+        raise ConfigError(f"--sample-time and {refused} cannot be combined")
+    return digital
 
 
 # --------------------------------------------------------------------------- ehsd tune
@@ -227,22 +246,16 @@ def tune_request(config: Config, flags: TuneFlags) -> TuneRequest:
     population = _robust_population(config, flags)
     flag_bounds = requests.range_flags(kind, flags.k_range, flags.T_range, flags.ranges)
     bounds, fixed = requests.search(config, settings, kind, flags.T_in, flag_bounds)
-    digital = requests.sampling(config, flags.sample_time, flags.discretisation, flags.delay)
-    if digital is not None and (flags.nonlinear or flags.pareto):
-        other = "--nonlinear" if flags.nonlinear else "--pareto"
-        raise ConfigError(f"--sample-time and {other} cannot be combined")
+    refused = "--nonlinear" if flags.nonlinear else "--pareto" if flags.pareto else None
+    digital = _sampling(config, flags, refused)
     levels = None
     if flags.pareto and flags.levels is not None:
         levels = requests.levels(flags.levels)
     return TuneRequest(
+        **_search_fields(config, goal, constraints, weights, seed),
         kind=kind,
-        objective=goal,
-        constraints=constraints,
-        criterion=weights if goal == "criterion" else None,
         bounds=bounds,
         fixed=fixed,
-        seed=seed,
-        step=_step_arguments(config),
         tolerances=population,
         robust_samples=flags.robust,
         quantile=flags.quantile,
@@ -337,9 +350,7 @@ def choose_request(config: Config, flags: ChooseFlags) -> ChooseRequest:
     if scatter is None and (flags.samples is not None or flags.robust):
         requests.need_tolerances(config, "--robust" if flags.robust else "--samples")
     seed = flags.seed if flags.seed is not None else settings.get("seed", 0)
-    digital = requests.sampling(config, flags.sample_time, flags.discretisation, flags.delay)
-    if digital is not None and flags.nonlinear:
-        raise ConfigError("--sample-time and --nonlinear cannot be combined")
+    digital = _sampling(config, flags, "--nonlinear" if flags.nonlinear else None)
     if flags.nonlinear:
         _check_choose_nonlinear(flags, goal)
         from ehsd.compute.nonlinear import NONLINEAR_KINDS
@@ -348,13 +359,9 @@ def choose_request(config: Config, flags: ChooseFlags) -> ChooseRequest:
             chosen = NONLINEAR_KINDS
     physical = config.physical
     return ChooseRequest(
+        **_search_fields(config, goal, constraints, weights, seed),
         kinds=chosen,
-        objective=goal,
-        constraints=constraints,
-        criterion=weights if goal == "criterion" else None,
         T_in=t_in,
-        seed=seed,
-        step=_step_arguments(config),
         tolerances=scatter,
         robust_tune=flags.robust,
         robust_samples=flags.samples,
