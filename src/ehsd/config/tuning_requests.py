@@ -328,13 +328,14 @@ def _check_choose_nonlinear(flags: ChooseFlags, goal: str) -> None:
 
 
 def choose_request(config: Config, flags: ChooseFlags) -> ChooseRequest:
-    """The choice ``flags`` ask for on ``config``: each flag over its ``[tune]`` key over
-    the library's default.
+    """The choice ``flags`` ask for on ``config``, with the defaults of its ``[tune]``
+    section (then the library's) for the flags not given; on the physical drive
+    (``--nonlinear``) the kinds its model has unless ``--kinds`` names them.
 
     Raises
     ------
     ConfigError
-        Naming the flag (or the file's key) and the value as written.
+        One line: the flag or key at fault, its value as written and what it should be.
     """
     from ehsd.design.choice import KINDS  # with the tuner behind it: only when choosing
 
