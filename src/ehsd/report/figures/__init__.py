@@ -60,6 +60,7 @@ __all__ = [
     "choice_figure",
     "inertia_figure",
     "map_figure",
+    "fill_to_boundary",
     "new_figure",
     "nonlinear_figure",
     "pareto_figure",
