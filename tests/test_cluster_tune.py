@@ -19,7 +19,7 @@ from conftest import assert_usage_error, run, run_json, write_files
 
 from ehsd import preset
 from ehsd.compute.cluster import ClusterSpec, Runner, runner
-from ehsd.design import tuning
+from ehsd.design import problem as tuning
 from ehsd.design.choice import choose
 from ehsd.design.robust import Tolerances
 from ehsd.design.tuning import TuneResult, tune

@@ -18,9 +18,11 @@ from scipy.optimize import differential_evolution
 from scipy.stats import qmc
 
 from ehsd import preset
-from ehsd.design import tuning
+from ehsd.design import problem as tuning
+from ehsd.design.evolution import evolve as _evolution
+from ehsd.design.evolution import sobol as _sobol
 from ehsd.design.robust import Tolerances
-from ehsd.design.tuning import _evolution, _sobol, tune
+from ehsd.design.tuning import tune
 
 
 @pytest.mark.parametrize("d", [1, 2, 3, 5, 9])
@@ -92,7 +94,7 @@ def test_screened_worst_case_is_the_same_search(monkeypatch: pytest.MonkeyPatch)
     tolerances = Tolerances({"T_c": 0.2, "zeta_c": 0.3})
     opts = {"robust": tolerances, "robust_samples": 24, "popsize": 6, "maxiter": 12}
     screened = tune(drive, "real-pd", **opts)  # type: ignore[arg-type]
-    monkeypatch.setattr(tuning._Problem, "_screening", property(lambda self: False))
+    monkeypatch.setattr(tuning.TuningProblem, "_screening", property(lambda self: False))
     plain = tune(drive, "real-pd", **opts)  # type: ignore[arg-type]
     assert screened.link.describe() == plain.link.describe()
     assert screened.value == plain.value

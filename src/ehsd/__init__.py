@@ -60,18 +60,12 @@ if TYPE_CHECKING:  # the names for type checkers; at run time :func:`__getattr__
     from ehsd.design.choice import KINDS, Candidate, Choice, choose
     from ehsd.design.constraints import Constraints
     from ehsd.design.criterion import Criterion
+    from ehsd.design.pareto import PARETO_LEVELS, ParetoFront, pareto
     from ehsd.design.robust import PERCENTILES, RobustCheck, Tolerances, check_robust, sample_drives
     from ehsd.design.sampling import SamplingStudy, sampling_study
     from ehsd.design.study import StudyResult, StudySettings, run_study
     from ehsd.design.sweep import SweepResult, sweep
-    from ehsd.design.tuning import (
-        PARETO_LEVELS,
-        ParetoFront,
-        TuneResult,
-        default_bounds,
-        pareto,
-        tune,
-    )
+    from ehsd.design.tuning import TuneResult, default_bounds, tune
     from ehsd.errors import ConfigError, EhsdError, OutputError, ParameterError, UnitError
     from ehsd.model.links import (
         LINK_TYPES,
@@ -248,6 +242,7 @@ _EXPORTS: dict[str, tuple[str, ...]] = {
     "ehsd.design.choice": ("KINDS", "Candidate", "Choice", "choose"),
     "ehsd.design.constraints": ("Constraints",),
     "ehsd.design.criterion": ("Criterion",),
+    "ehsd.design.pareto": ("PARETO_LEVELS", "ParetoFront", "pareto"),
     "ehsd.design.robust": (
         "PERCENTILES",
         "RobustCheck",
@@ -258,14 +253,7 @@ _EXPORTS: dict[str, tuple[str, ...]] = {
     "ehsd.design.sampling": ("SamplingStudy", "sampling_study"),
     "ehsd.design.study": ("StudyResult", "StudySettings", "run_study"),
     "ehsd.design.sweep": ("SweepResult", "sweep"),
-    "ehsd.design.tuning": (
-        "PARETO_LEVELS",
-        "ParetoFront",
-        "TuneResult",
-        "default_bounds",
-        "pareto",
-        "tune",
-    ),
+    "ehsd.design.tuning": ("TuneResult", "default_bounds", "tune"),
     "ehsd.errors": ("ConfigError", "EhsdError", "OutputError", "ParameterError", "UnitError"),
     "ehsd.model.links": (
         "LINK_TYPES",

@@ -9,19 +9,31 @@ gains a limit is a constraint of the tuner, the robustness check and the choice.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, fields, replace
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from ehsd.compute.metrics import LIMITS
-from ehsd.compute.quality import StepQuality
+from ehsd.compute.quality import Relative, ReversalTol, StepQuality
 from ehsd.errors import ParameterError
 from ehsd.model.records import FloatArray
 
-__all__ = ["LINK_FIGURES", "Constraints", "Figures", "link_figures"]
+if TYPE_CHECKING:
+    from ehsd.compute.nonlinear import NonlinearFigures
+
+__all__ = [
+    "LINK_FIGURES",
+    "PENALTY",
+    "Constraints",
+    "Figures",
+    "link_figures",
+    "nonlinear_shortfall",
+    "penalised",
+]
 
 #: Figures that are not of the step response (the margins), by metric name, per design.
 Figures = Mapping[str, ArrayLike | None]
@@ -191,3 +203,43 @@ class Constraints:
             assert metric.limit is not None
             parts.append(f"{metric.label} {metric.limit.sign} {metric.limit.text(value)}")
         return ", ".join(parts)
+
+
+#: Penalty the tuners add to an infeasible design's score (objectives are in seconds or
+#: m·s², far below it): see :func:`penalised`.
+PENALTY = 1e6
+
+
+def penalised(value: np.ndarray, viol: np.ndarray) -> np.ndarray:
+    """The tuners' score of designs: the objective ``value`` where the constraints hold
+    (``viol == 0``), else :data:`PENALTY` plus the violation (itself capped at
+    :data:`PENALTY`), so that any feasible design beats every infeasible one and the less
+    infeasible of two beats the other."""
+    out: np.ndarray = np.where(viol == 0, value, PENALTY + np.minimum(viol, PENALTY))
+    return out
+
+
+def nonlinear_shortfall(
+    f: NonlinearFigures, cons: Constraints, tol: ReversalTol, travel: float
+) -> np.ndarray:
+    """Violation of the step constraints per design on the nonlinear figures ``f``, in %
+    of the travel [m] (``inf``: not settled, or the integration failed).
+
+    The one definition of how the limits apply to the nonlinear response (the overshoot;
+    "no reversal" as back travel beyond ``tol``; the back travel), shared by the
+    nonlinear tuner and the nonlinear robustness check.  A limit on the reverse speed is
+    not measured there.
+    """
+    over = np.asarray(f.overshoot, dtype=float)
+    back = np.asarray(f.back_travel, dtype=float)
+    v = np.maximum(0.0, over - cons.max_overshoot)
+    limit = math.inf
+    if cons.max_reversals == 0:
+        limit = tol.of(travel) if isinstance(tol, Relative) else float(tol)
+    if cons.max_back_travel is not None:
+        limit = min(limit, cons.max_back_travel)
+    if math.isfinite(limit):
+        v = v + 100.0 * np.maximum(0.0, back - limit) / travel
+    settled = np.isfinite(np.asarray(f.settling_time)) & ~np.asarray(f.failed)
+    out: np.ndarray = np.where(settled, v, np.inf)
+    return out

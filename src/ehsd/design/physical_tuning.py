@@ -25,11 +25,11 @@ import numpy as np
 from ehsd.compute.costs import noise_gain
 from ehsd.compute.frequency import margins
 from ehsd.compute.nonlinear import NONLINEAR_KINDS, NonlinearFigures, nonlinear_step
-from ehsd.compute.quality import REVERSAL_TOL, Relative, ReversalTol
+from ehsd.compute.quality import REVERSAL_TOL, ReversalTol
 from ehsd.compute.stability import hurwitz_stable
 from ehsd.design.bounds import search_space
-from ehsd.design.constraints import Constraints
-from ehsd.design.tuning import _evolution
+from ehsd.design.constraints import PENALTY, Constraints, nonlinear_shortfall, penalised
+from ehsd.design.evolution import evolve
 from ehsd.errors import ParameterError
 from ehsd.model.links import Link, NoLink, link_class, make_link
 from ehsd.model.physical import PhysicalDrive, derive
@@ -53,7 +53,6 @@ DEFAULT_GAIN_MARGIN = 6.0
 STEP_BUDGET = 20
 #: Weight of the small step's settling time in the objective (a tie-break only).
 TIE_BREAK = 1e-3
-_PENALTY = 1e6
 
 
 @dataclass(frozen=True, eq=False)
@@ -130,25 +129,6 @@ class NonlinearTuneResult:
             "evaluations": self.evaluations,
             "seconds": self.seconds,
         }
-
-
-def _shortfall(
-    f: NonlinearFigures, cons: Constraints, tol: ReversalTol, travel: float
-) -> np.ndarray:
-    """Violation of the step constraints per design, in % of the travel (inf: not settled)."""
-    over = np.asarray(f.overshoot, dtype=float)
-    back = np.asarray(f.back_travel, dtype=float)
-    v = np.maximum(0.0, over - cons.max_overshoot)
-    limit = math.inf
-    if cons.max_reversals == 0:
-        limit = tol.of(travel) if isinstance(tol, Relative) else float(tol)
-    if cons.max_back_travel is not None:
-        limit = min(limit, cons.max_back_travel)
-    if math.isfinite(limit):
-        v = v + 100.0 * np.maximum(0.0, back - limit) / travel
-    settled = np.isfinite(np.asarray(f.settling_time)) & ~np.asarray(f.failed)
-    out: np.ndarray = np.where(settled, v, np.inf)
-    return out
 
 
 def tune_nonlinear(
@@ -251,8 +231,8 @@ def tune_nonlinear(
         f, _ = nonlinear_step(physical, link, step, band=band, t_end=span, max_steps=budget)
         g, _ = nonlinear_step(physical, link, small, band=band, t_end=span_small, max_steps=budget)
         count[0] += 2 * x.shape[1]
-        viol = _shortfall(f, cons, reversal_tol, travel)
-        viol = viol + _shortfall(g, cons, reversal_tol, travel_small)
+        viol = nonlinear_shortfall(f, cons, reversal_tol, travel)
+        viol = viol + nonlinear_shortfall(g, cons, reversal_tol, travel_small)
         # the small-signal loop must be stable: friction may hide an unstable linear loop
         # in these responses, but not in the next one with another load or wear
         stable = np.broadcast_to(hurwitz_stable(drive, link), viol.shape)
@@ -275,17 +255,16 @@ def tune_nonlinear(
         ts = np.asarray(f.settling_time, dtype=float) + TIE_BREAK * np.asarray(
             g.settling_time, dtype=float
         )
-        value = np.nan_to_num(ts, nan=_PENALTY)
+        value = np.nan_to_num(ts, nan=PENALTY)
         return value, viol, f, g
 
     def score(x: np.ndarray) -> np.ndarray:
         x = np.atleast_2d(x)
         value, viol, _, _ = evaluate(x)
-        out: np.ndarray = np.where(viol == 0, value, _PENALTY + np.minimum(viol, _PENALTY))
-        return out
+        return penalised(value, viol)
 
     # scipy's differential evolution, as ehsd.tune runs it (at a looser tolerance)
-    best, _ = _evolution(
+    best, _ = evolve(
         lambda x, parent: score(x), lo, hi, seed=seed, popsize=popsize, maxiter=maxiter, tol=1e-6
     )
     best_f = float(score(best[:, None])[0])
@@ -317,13 +296,13 @@ def tune_nonlinear(
         baseline=base,
         baseline_small=base_small,
         baseline_feasible=bool(
-            _shortfall(base, cons, reversal_tol, travel)
-            + _shortfall(base_small, cons, reversal_tol, travel_small)
+            nonlinear_shortfall(base, cons, reversal_tol, travel)
+            + nonlinear_shortfall(base_small, cons, reversal_tol, travel_small)
             == 0
         ),
         speedup=ts_base / ts if ts > 0 else math.nan,
         linear_speedup=float(q_base.settling_time) / float(q_lin.settling_time),
-        feasible=best_f < _PENALTY,
+        feasible=best_f < PENALTY,
         constraints=cons,
         margins=margins(drive, link).record(),
         bounds={n: (float(a), float(b)) for n, a, b in zip(names, lo, hi, strict=True)},

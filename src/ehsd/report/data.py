@@ -22,9 +22,9 @@ from ehsd.report.text import plain_number
 
 if TYPE_CHECKING:
     from ehsd.design.choice import Choice
+    from ehsd.design.pareto import ParetoFront
     from ehsd.design.saturation import AmplitudeStudy
     from ehsd.design.study import StudyResult
-    from ehsd.design.tuning import ParetoFront
 
 __all__ = [
     "AMPLITUDE_COLUMNS",

@@ -46,10 +46,10 @@ if TYPE_CHECKING:
     from ehsd.compute.nonlinear import NonlinearResponse
     from ehsd.compute.quality import StepQuality
     from ehsd.design.choice import Choice
+    from ehsd.design.pareto import ParetoFront
     from ehsd.design.robust import RobustCheck
     from ehsd.design.sampling import SamplingStudy
     from ehsd.design.study import FrequencyStudy, InertiaStudy
-    from ehsd.design.tuning import ParetoFront
 
 __all__ = [
     "CHARACTER_COLOURS",

@@ -21,7 +21,7 @@ from ehsd.report.text import pretty_unit, table_number, unit_suffix
 
 if TYPE_CHECKING:
     from ehsd.design.choice import Choice
-    from ehsd.design.tuning import ParetoFront
+    from ehsd.design.pareto import ParetoFront
 
 __all__ = [
     "CHOICE_DIRECTORY",
