@@ -26,8 +26,9 @@ from hypothesis import strategies as st
 
 import ehsd
 from ehsd.compute.cluster import ClusterSpec, runner
-from ehsd.design import _robust_cluster as rc
-from ehsd.design.robust import PERCENTILES, Tolerances, _ChunkFigures, check_robust
+from ehsd.design import robust_cluster as rc
+from ehsd.design.robust import PERCENTILES, Tolerances, check_robust
+from ehsd.design.robust_chunks import ChunkFigures as _ChunkFigures
 
 # slow: each test starts or uses a local Dask cluster of worker processes
 pytestmark = pytest.mark.slow

@@ -14,7 +14,7 @@ draws as :func:`sample_drives`), the figures of the stable ones wait on disk, an
 percentiles are taken one figure at a time, so a check adds about 16 bytes a sample of
 memory (one figure's values and numpy's sort of them) whatever the number of figures.
 On a Dask cluster (``runner=``) the chunks are drawn, simulated and reduced on the
-workers and the client holds only counts (:mod:`ehsd.design._robust_cluster`); the
+workers and the client holds only counts (:mod:`ehsd.design.robust_cluster`); the
 result is the same bit for bit.
 """
 
@@ -35,7 +35,8 @@ from ehsd.compute.cluster import Runner, chunk_size
 from ehsd.compute.frequency import margins
 from ehsd.compute.metrics import LIMITS, in_view
 from ehsd.compute.quality import REVERSAL_TOL, ReversalTol, StepQuality, plain_value, step_quality
-from ehsd.design.constraints import Constraints, link_figures
+from ehsd.design.constraints import Constraints, link_figures, nonlinear_shortfall
+from ehsd.design.robust_chunks import ChunkFigures, histogram_range
 from ehsd.errors import ParameterError
 from ehsd.model.links import Link
 from ehsd.model.parameters import DRIVE_UNITS, DriveParameters
@@ -496,7 +497,7 @@ def check_robust(
         chunk = min(_CHUNK, _NONLINEAR_CHUNK) if nonlinear else _CHUNK
         stable_count, counted, pct, hist = _reduce_here(job, chunk, bins, progress)
     else:
-        from ehsd.design._robust_cluster import reduce_on_cluster
+        from ehsd.design.robust_cluster import reduce_on_cluster
 
         grain = _NONLINEAR_GRAIN if nonlinear else BLOCK
         size = chunk_size(samples, _SAMPLE_BYTES + 8 * len(names), runner, block=grain)
@@ -569,23 +570,16 @@ class _Job:
 
     @property
     def counts(self) -> tuple[str, ...]:
-        """The keys of :attr:`_ChunkFigures.violating`: the constraints, then the events."""
+        """The keys of :attr:`ChunkFigures.violating`: the constraints, then the events."""
         return (*self.constraints.limits(), *self.events)
 
-
-@dataclass(frozen=True, eq=False)
-class _ChunkFigures:
-    """One chunk's share of a check: its counts (the drives that count, the violations of
-    each constraint and the events: :attr:`_Job.counts`), and each figure's finite values
-    over the drives that count, in the order of the drives."""
-
-    size: int
-    stable: int
-    violating: dict[str, int]
-    values: dict[str, np.ndarray]
+    def figures(self, start: int, stop: int) -> ChunkFigures:
+        """The figures of drives ``start`` to ``stop - 1`` of the draw (a chunk of the
+        check, in process or on a worker: :class:`ehsd.design.robust_chunks.ChunkedCheck`)."""
+        return _chunk_figures(self, start, stop)
 
 
-def _chunk_figures(job: _Job, start: int, stop: int) -> _ChunkFigures:
+def _chunk_figures(job: _Job, start: int, stop: int) -> ChunkFigures:
     """The figures of drives ``start`` to ``stop - 1`` of ``job``'s draw."""
     shape = (stop - start,)
     if isinstance(job.drive, PhysicalDrive):
@@ -616,10 +610,10 @@ def _chunk_figures(job: _Job, start: int, stop: int) -> _ChunkFigures:
             # a figure that could not be computed (nan) counts as violating
             bad = ~st | ~(np.broadcast_to(short, shape) <= 0)
             violating[key] = int(np.count_nonzero(bad))
-    return _ChunkFigures(stop - start, stable, violating, values)
+    return ChunkFigures(stop - start, stable, violating, values)
 
 
-def _nonlinear_chunk(job: _Job, part: PhysicalDrive, shape: tuple[int, ...]) -> _ChunkFigures:
+def _nonlinear_chunk(job: _Job, part: PhysicalDrive, shape: tuple[int, ...]) -> ChunkFigures:
     """The nonlinear figures of a chunk of physical drives (``part``, of ``shape``)."""
     from ehsd.compute.nonlinear import nonlinear_step
 
@@ -648,7 +642,7 @@ def _nonlinear_chunk(job: _Job, part: PhysicalDrive, shape: tuple[int, ...]) -> 
             violating[key] = int(np.count_nonzero(~settled | ~(short <= 0)))
     violating["cavitation"] = int(np.count_nonzero(f.cavitation))
     violating["failed"] = int(np.count_nonzero(f.failed))
-    return _ChunkFigures(shape[0], int(np.count_nonzero(settled)), violating, values)
+    return ChunkFigures(shape[0], int(np.count_nonzero(settled)), violating, values)
 
 
 def _figures_at(
@@ -671,7 +665,7 @@ _UNBOUNDED = sys.float_info.max
 
 def _alone(cons: Constraints, key: str) -> Constraints:
     """The constraints with ``key``'s limit alone, for the nonlinear tuner's shortfall
-    (:func:`ehsd.design.physical_tuning._shortfall`, which sums the limits it measures:
+    (:func:`ehsd.design.constraints.nonlinear_shortfall`, which sums the limits it measures:
     the one definition of how they apply to the nonlinear figures)."""
     if key == "max_overshoot":  # max_reversals = 1: no reversal limit
         return Constraints(max_overshoot=cons.max_overshoot, max_reversals=1)
@@ -686,15 +680,15 @@ def _alone_shortfall(
     f: NonlinearFigures, cons: Constraints, tol: ReversalTol, travel: np.ndarray
 ) -> np.ndarray:
     """The nonlinear tuner's shortfall of each drive, at each drive's own travel."""
-    from ehsd.design.physical_tuning import _shortfall
-
     lengths = np.unique(travel)
     if lengths.size == 1:
-        return _shortfall(f, cons, tol, float(lengths[0]))
+        return nonlinear_shortfall(f, cons, tol, float(lengths[0]))
     out = np.empty(travel.shape)
     for length in lengths:  # a scattered gauge: every travel apart
         index = np.flatnonzero(travel == length)
-        out[index] = _shortfall(_figures_at(f, travel.shape, index), cons, tol, float(length))
+        out[index] = nonlinear_shortfall(
+            _figures_at(f, travel.shape, index), cons, tol, float(length)
+        )
     return out
 
 
@@ -709,7 +703,7 @@ def _reduce_here(
         files = {n: stack.enter_context(tempfile.TemporaryFile()) for n in job.names}
         for start in range(0, job.samples, chunk):
             stop = min(start + chunk, job.samples)
-            part = _chunk_figures(job, start, stop)
+            part = job.figures(start, stop)
             stable_count += part.stable
             for key, count in part.violating.items():
                 violating[key] += count
@@ -725,27 +719,12 @@ def _reduce_here(
             if v.size:
                 pct[name] = [float(x) for x in np.percentile(v, PERCENTILES)]
                 hist[name] = np.histogram(
-                    v, bins=bins, range=_histogram_range(float(v.min()), float(v.max()), bins)
+                    v, bins=bins, range=histogram_range(float(v.min()), float(v.max()), bins)
                 )
             else:
                 pct[name] = [math.nan] * len(PERCENTILES)
             del v
     return stable_count, violating, pct, hist
-
-
-def _histogram_range(least: float, greatest: float, bins: int) -> tuple[float, float]:
-    """The range of a figure's histogram: its least and greatest value, or, when they are
-    too close for ``bins`` bins of float64 width (values a few ulps apart, as a peak
-    current held at its limit), the least alone (one bin around it, as
-    :func:`numpy.histogram` makes for equal values).
-
-    >>> _histogram_range(1.0, 2.0, 40), _histogram_range(1.0, 1.0 + 2**-52, 40)
-    ((1.0, 2.0), (1.0, 1.0))
-    """
-    edges = np.linspace(least, greatest, bins + 1)
-    if np.any(edges[:-1] >= edges[1:]):
-        return least, least
-    return least, greatest
 
 
 def _read_all(file: IO[bytes]) -> np.ndarray:

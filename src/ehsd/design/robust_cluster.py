@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 
 from ehsd.compute.cluster import Runner
-from ehsd.design.robust import _chunk_figures, _ChunkFigures, _histogram_range, _Job
+from ehsd.design.robust_chunks import ChunkedCheck, ChunkFigures, histogram_range
 
 __all__ = [
     "order_statistics",
@@ -74,7 +74,7 @@ def _under(keys: np.ndarray, bits: int, prefix: int) -> np.ndarray:
 # ----------------------------------------------------------------- on the workers
 
 
-def _summary(chunk: _ChunkFigures) -> tuple[int, int, dict[str, int], dict[str, Any]]:
+def _summary(chunk: ChunkFigures) -> tuple[int, int, dict[str, int], dict[str, Any]]:
     spans = {
         n: (int(v.size), float(v.min()), float(v.max())) if v.size else (0, 0.0, 0.0)
         for n, v in chunk.values.items()
@@ -83,7 +83,7 @@ def _summary(chunk: _ChunkFigures) -> tuple[int, int, dict[str, int], dict[str, 
 
 
 def _histograms(
-    chunk: _ChunkFigures, ranges: dict[str, tuple[float, float]], bins: int
+    chunk: ChunkFigures, ranges: dict[str, tuple[float, float]], bins: int
 ) -> dict[str, np.ndarray]:
     return {
         n: np.histogram(chunk.values[n], bins=bins, range=r)[0].astype(np.int64)
@@ -91,7 +91,7 @@ def _histograms(
     }
 
 
-def _digit_counts(chunk: _ChunkFigures, groups: Sequence[tuple[str, int, int]]) -> list[np.ndarray]:
+def _digit_counts(chunk: ChunkFigures, groups: Sequence[tuple[str, int, int]]) -> list[np.ndarray]:
     """Per (figure, bits, prefix): the counts of the next digit of the keys under it."""
     out = []
     for name, bits, prefix in groups:
@@ -102,7 +102,7 @@ def _digit_counts(chunk: _ChunkFigures, groups: Sequence[tuple[str, int, int]]) 
     return out
 
 
-def _matching(chunk: _ChunkFigures, groups: Sequence[tuple[str, int, int]]) -> list[np.ndarray]:
+def _matching(chunk: ChunkFigures, groups: Sequence[tuple[str, int, int]]) -> list[np.ndarray]:
     """Per (figure, bits, prefix): the chunk's keys under it."""
     return [_under(_keys(chunk.values[n]), bits, prefix) for n, bits, prefix in groups]
 
@@ -225,7 +225,7 @@ def _collect(client: Any, futures: list[Any]) -> Any:
 
 def reduce_on_cluster(
     runner: Runner,
-    job: _Job,
+    job: ChunkedCheck,
     size: int,
     bins: int,
     levels: Sequence[float],
@@ -237,8 +237,7 @@ def reduce_on_cluster(
     token = os.urandom(4).hex()
     chunks = [
         client.submit(
-            _chunk_figures,
-            job,
+            job.figures,
             start,
             min(start + size, job.samples),
             key=f"ehsd-check-robust-{token}-{i}",
@@ -266,7 +265,7 @@ def reduce_on_cluster(
             if progress is not None:
                 progress(done, job.samples)
         present = [n for n in job.names if count[n]]
-        ranges = {n: _histogram_range(least[n], greatest[n], bins) for n in present}
+        ranges = {n: histogram_range(least[n], greatest[n], bins) for n in present}
         hist_counts = {n: np.zeros(bins, dtype=np.int64) for n in present}
         for part in _collect(client, [client.submit(_histograms, c, ranges, bins) for c in chunks]):
             for n, c in part.items():
