@@ -38,7 +38,13 @@ from ehsd.model.records import FloatArray
 if TYPE_CHECKING:
     from ehsd.compute.nonlinear import NonlinearFigures
 
-__all__ = ["AMPLITUDE_TOLERANCE", "AmplitudeStudy", "amplitude_study", "linear_range"]
+__all__ = [
+    "AMPLITUDE_TOLERANCE",
+    "AmplitudeStudy",
+    "amplitude_study",
+    "linear_range",
+    "step_volts",
+]
 
 #: How far the physical drive's figures may be from the linear ones for "the linear study
 #: holds" [-].
@@ -134,23 +140,23 @@ class AmplitudeStudy:
         else:
             kick = (
                 "the link keeps the current within I_max only up to "
-                f"ΔU = {_volts(self.range_corrected)}"
+                f"ΔU = {step_volts(self.range_corrected)}"
             )
         holds = (
             f"the linear figures hold within {100 * self.tolerance:g} % up to "
-            f"ΔU = {_volts(self.holds_corrected)}"
+            f"ΔU = {step_volts(self.holds_corrected)}"
             if self.holds_corrected > 0
             else f"the linear figures do not hold within {100 * self.tolerance:g} % at any step"
         )
         if self.holds_corrected >= self.configured:
             return (
                 f"On the physical drive the {lin:.2f}× of the linear study holds at the "
-                f"configured {_volts(self.configured)} step ({holds}; {kick})."
+                f"configured {step_volts(self.configured)} step ({holds}; {kick})."
             )
         return (
             f"On the physical drive {kick} and {holds}: at the configured "
-            f"{_volts(self.configured)} step the drive settles in {ts_b:.3g} s without the link "
-            f"and {ts_c:.3g} s with it, {self.physical_speedup:.2f}× instead of the linear "
+            f"{step_volts(self.configured)} step the drive settles in {ts_b:.3g} s without the "
+            f"link and {ts_c:.3g} s with it, {self.physical_speedup:.2f}× instead of the linear "
             f"{lin:.2f}×."
         )
 
@@ -189,8 +195,12 @@ class AmplitudeStudy:
         }
 
 
-def _volts(u: float) -> str:
-    """A voltage with an SI prefix: ``1.3 mV``, ``27 V``."""
+def step_volts(u: float) -> str:
+    """A voltage (a step's height) with an SI prefix: ``1.3 mV``, ``27 V``.
+
+    >>> step_volts(1.3e-3), step_volts(27.0)
+    ('1.3 mV', '27 V')
+    """
     if u == 0 or not math.isfinite(u):
         return f"{u:g} V"
     for scale, prefix in ((1.0, ""), (1e-3, "m"), (1e-6, "µ"), (1e-9, "n")):

@@ -537,9 +537,9 @@ def _frequency_sentences(r: StudyResult) -> list[str]:
 def volts(u: float) -> str:
     """A step height with an SI prefix, as the amplitude study's sentence writes it:
     ``1.3 mV``, ``27 V`` (one definition: :mod:`ehsd.design.saturation`'s)."""
-    from ehsd.design.saturation import _volts
+    from ehsd.design.saturation import step_volts
 
-    return _volts(u)
+    return step_volts(u)
 
 
 def _share(u: float, of: float) -> str:
