@@ -21,7 +21,7 @@ from ehsd.errors import ParameterError
 from ehsd.model.links import DriveScale, link_class
 from ehsd.model.parameters import DriveParameters
 
-__all__ = ["Bounds", "default_bounds", "drive_scale", "search_space"]
+__all__ = ["Bounds", "choice_space", "default_bounds", "drive_scale", "search_space"]
 
 #: Search bounds by parameter name, ``(lo, hi)`` in SI units.
 Bounds = dict[str, tuple[float, float]]
@@ -194,3 +194,21 @@ def search_space(
             except ParameterError as exc:
                 raise ParameterError(f"bounds.{name}", list(ends), exc.expected) from None
     return out_b, out_f
+
+
+def choice_space(
+    drive: DriveParameters, link_type: str, scale: DriveScale, T_in: float | None
+) -> tuple[Bounds, dict[str, float]]:
+    """The search space of a kind in a choice of the corrections: the realisable
+    defaults (:func:`search_space`), with the real PD link's inertia ``T_in`` [s] where
+    one is given (else its default T_min/10).
+
+    >>> from ehsd import preset
+    >>> d = preset("paper")
+    >>> choice_space(d, "real-pd", drive_scale(d), 1e-4)[1]
+    {'T_in': 0.0001}
+    """
+    bounds, fixed = search_space(drive, link_type, realisable=True, scale=scale)
+    if T_in is not None and "T_in" in fixed:
+        fixed["T_in"] = float(T_in)
+    return bounds, fixed

@@ -31,7 +31,7 @@ from ehsd.compute.quality import (
     step_quality,
 )
 from ehsd.compute.simulation import step_response
-from ehsd.design.bounds import drive_scale, search_space
+from ehsd.design.bounds import choice_space, drive_scale
 from ehsd.design.constraints import Constraints, link_figures
 from ehsd.design.criterion import Criterion, references
 from ehsd.design.robust import Tolerances, sample_drives
@@ -503,20 +503,7 @@ def choose(
         else None
     )
     scale = drive_scale(drive)
-    skipped = {
-        k: "the drive's moving mass drive.m is not given"
-        for k in kinds
-        if LINK_TYPES[k].hydromechanical and float(np.min(drive.m)) <= 0
-    }
-    if sampling is not None:
-        skipped.update(
-            {
-                k: f"a digital link is a series link; the sampled {LINK_TYPES[k].entry} "
-                "kinds are not modelled"
-                for k in kinds
-                if LINK_TYPES[k].entry != "series" and k not in skipped
-            }
-        )
+    skipped = _skipped(kinds, drive, sampling)
     kinds = tuple(k for k in kinds if k not in skipped)
     setting = _Setting(
         drive=drive,
@@ -539,28 +526,7 @@ def choose(
         drives=drives,
         scale=scale,
     )
-    rows: list[Candidate] = []
-    if runner is None or runner.in_process:
-        for i, kind in enumerate(kinds):
-            if progress is not None:
-                progress(kind, i, len(kinds))
-            rows.append(_candidate(setting, kind))
-    else:
-        # one task a kind: the kinds' tunings are independent, and each is as it would
-        # be in process (the same seed, the same steps), so the ranking is the same
-        finished: set[int] = set()
-
-        def done(i: int) -> None:
-            finished.add(i)
-            if progress is not None:
-                running = next((k for j, k in enumerate(kinds) if j not in finished), kinds[-1])
-                progress(running, len(finished), len(kinds))
-
-        if progress is not None and kinds:
-            progress(kinds[0], 0, len(kinds))
-        rows = list(
-            runner.map(functools.partial(_candidate, setting), kinds, done=done, name="ehsd-choose")
-        )
+    rows = _candidates(setting, kinds, progress, runner)
     ranking = sorted(
         rows, key=lambda c: (not c.feasible, c.value if math.isfinite(c.value) else math.inf)
     )
@@ -581,6 +547,60 @@ def choose(
         skipped=skipped,
         rated=rated,
         sampling=sampling,
+    )
+
+
+def _skipped(
+    kinds: tuple[str, ...], drive: DriveParameters, sampling: Sampling | None
+) -> dict[str, str]:
+    """The kinds a choice leaves out, with the reason: a hydromechanical kind on a drive
+    without a mass, and under ``sampling`` a kind that is no series link."""
+    skipped = {
+        k: "the drive's moving mass drive.m is not given"
+        for k in kinds
+        if LINK_TYPES[k].hydromechanical and float(np.min(drive.m)) <= 0
+    }
+    if sampling is not None:
+        skipped.update(
+            {
+                k: f"a digital link is a series link; the sampled {LINK_TYPES[k].entry} "
+                "kinds are not modelled"
+                for k in kinds
+                if LINK_TYPES[k].entry != "series" and k not in skipped
+            }
+        )
+    return skipped
+
+
+def _candidates(
+    setting: _Setting,
+    kinds: tuple[str, ...],
+    progress: Callable[[str, int, int], None] | None,
+    runner: Runner | None,
+) -> list[Candidate]:
+    """Each kind tuned and judged (:func:`_candidate`), in process or one task a kind on
+    ``runner``'s cluster, in the order of ``kinds``."""
+    rows: list[Candidate] = []
+    if runner is None or runner.in_process:
+        for i, kind in enumerate(kinds):
+            if progress is not None:
+                progress(kind, i, len(kinds))
+            rows.append(_candidate(setting, kind))
+        return rows
+    # one task a kind: the kinds' tunings are independent, and each is as it would be in
+    # process (the same seed, the same steps), so the ranking is the same
+    finished: set[int] = set()
+
+    def done(i: int) -> None:
+        finished.add(i)
+        if progress is not None:
+            running = next((k for j, k in enumerate(kinds) if j not in finished), kinds[-1])
+            progress(running, len(finished), len(kinds))
+
+    if progress is not None and kinds:
+        progress(kinds[0], 0, len(kinds))
+    return list(
+        runner.map(functools.partial(_candidate, setting), kinds, done=done, name="ehsd-choose")
     )
 
 
@@ -649,9 +669,7 @@ def _candidate(setting: _Setting, kind: str) -> Candidate:
                 # judged as the tuned kinds are: its worst case over every drive
                 value, feasible = worst, violation == 0.0
     else:
-        bounds, fixed = search_space(drive, kind, realisable=True, scale=scale)
-        if T_in is not None and "T_in" in fixed:
-            fixed["T_in"] = float(T_in)
+        bounds, fixed = choice_space(drive, kind, scale, T_in)
         result = tune(
             drive,
             kind,

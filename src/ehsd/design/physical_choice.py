@@ -19,7 +19,7 @@ from typing import Any
 from ehsd.compute.frequency import margins
 from ehsd.compute.nonlinear import NONLINEAR, NONLINEAR_KINDS, NonlinearFigures
 from ehsd.compute.quality import REVERSAL_TOL, ReversalTol, plain_value, step_quality
-from ehsd.design.bounds import drive_scale, search_space
+from ehsd.design.bounds import choice_space, drive_scale
 from ehsd.design.constraints import Constraints
 from ehsd.design.physical_tuning import NonlinearTuneResult, tune_nonlinear
 from ehsd.errors import ParameterError
@@ -199,9 +199,7 @@ def choose_nonlinear(
             progress(kind, i, len(kinds))
         if kind == "none":
             continue
-        bounds, fixed = search_space(drive, kind, realisable=True, scale=scale)
-        if T_in is not None and "T_in" in fixed:
-            fixed["T_in"] = float(T_in)
+        bounds, fixed = choice_space(drive, kind, scale, T_in)
         r = tune_nonlinear(
             physical,
             kind,

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -32,6 +33,7 @@ from ehsd.design.constraints import PENALTY, Constraints, nonlinear_shortfall, p
 from ehsd.design.evolution import evolve
 from ehsd.errors import ParameterError
 from ehsd.model.links import Link, NoLink, link_class, make_link
+from ehsd.model.parameters import DriveParameters
 from ehsd.model.physical import PhysicalDrive, derive
 
 __all__ = [
@@ -177,7 +179,71 @@ def tune_nonlinear(
         constraint the nonlinear figures do not measure.
     """
     t0 = time.perf_counter()
-    cons = constraints or Constraints()
+    cons = _nonlinear_constraints(constraints or Constraints(), link_type)
+    drive = derive(physical).drive
+    box, held = search_space(drive, link_type, bounds=bounds, fixed=fixed)
+    names = list(box)
+    lo = np.array([box[n][0] for n in names])
+    hi = np.array([box[n][1] for n in names])
+    small = SMALL_STEP * step if small_step is None else float(small_step)
+    base, _ = nonlinear_step(physical, NoLink(), step, band=band)
+    base_small, _ = nonlinear_step(physical, NoLink(), small, band=band)
+    problem = _NonlinearProblem(
+        physical,
+        drive,
+        link_type,
+        names,
+        held,
+        cons,
+        step,
+        small,
+        band,
+        reversal_tol,
+        base,
+        base_small,
+    )
+    # scipy's differential evolution, as ehsd.tune runs it (at a looser tolerance)
+    best, _ = evolve(
+        lambda x, parent: problem.score(x),
+        lo,
+        hi,
+        seed=seed,
+        popsize=popsize,
+        maxiter=maxiter,
+        tol=1e-6,
+    )
+    best, best_f = _polish(problem.score, best, lo, hi, seed)
+    link = problem.link(best)
+    figs, _ = nonlinear_step(physical, link, step, band=band)
+    small_figs, _ = nonlinear_step(physical, link, small, band=band)
+    from ehsd.compute.quality import step_quality
+
+    q_lin = step_quality(drive, link, step=step, band=band, reversal_tol=reversal_tol)
+    q_base = step_quality(drive, NoLink(), step=step, band=band, reversal_tol=reversal_tol)
+    ts = float(figs.settling_time)
+    return NonlinearTuneResult(
+        link=link,
+        figures=figs,
+        small=small_figs,
+        baseline=base,
+        baseline_small=base_small,
+        baseline_feasible=bool(problem.shortfall(base, base_small) == 0),
+        speedup=float(base.settling_time) / ts if ts > 0 else math.nan,
+        linear_speedup=float(q_base.settling_time) / float(q_lin.settling_time),
+        feasible=best_f < PENALTY,
+        constraints=cons,
+        margins=margins(drive, link).record(),
+        bounds={n: (float(a), float(b)) for n, a, b in zip(names, lo, hi, strict=True)},
+        step=float(step),
+        small_step=small,
+        evaluations=problem.count,
+        seconds=time.perf_counter() - t0,
+    )
+
+
+def _nonlinear_constraints(cons: Constraints, link_type: str) -> Constraints:
+    """The constraints of :func:`tune_nonlinear` (the default margins added), once the
+    constraints and the kind are checked."""
     # friction damps what the small-signal loop does not: without margins the search finds
     # loops at the edge of stability whose responses look clean
     if cons.min_phase_margin is None:
@@ -195,44 +261,81 @@ def tune_nonlinear(
         raise ParameterError(
             "link.type", link_type, f"a kind of the nonlinear model ({', '.join(NONLINEAR_KINDS)})"
         )
-    drive = derive(physical).drive
-    box, held = search_space(drive, link_type, bounds=bounds, fixed=fixed)
-    names = list(box)
-    lo = np.array([box[n][0] for n in names])
-    hi = np.array([box[n][1] for n in names])
-    small = SMALL_STEP * step if small_step is None else float(small_step)
-    travel = abs(step) / float(drive.k_fb)
-    travel_small = abs(small) / float(drive.k_fb)
-    base, _ = nonlinear_step(physical, NoLink(), step, band=band)
-    # a design that needs far more integration steps than the uncorrected drive has a
-    # link mode far faster than the drive (a time constant near 0): it is not scored
-    budget = STEP_BUDGET * max(int(base.steps), 1000)
-    # a candidate slower than 3× the uncorrected drive cannot win: stop it there
-    ts_base = float(base.settling_time)
-    span = 3.0 * ts_base if math.isfinite(ts_base) else None
-    base_small, _ = nonlinear_step(physical, NoLink(), small, band=band)
-    ts_small = float(base_small.settling_time)
-    span_small = 3.0 * ts_small if math.isfinite(ts_small) else None
-    need_pm = cons.min_phase_margin is not None
-    need_gm = cons.min_gain_margin is not None
-    count = [0]
+    return cons
 
-    def link_of(x: np.ndarray) -> Link:
+
+class _NonlinearProblem:
+    """The score of a population (n_params, S) on the physical drive: the nonlinear
+    settling time (the small step's breaking ties), penalised by the violation of the
+    constraints at both steps, of the small-signal loop's stability and margins."""
+
+    def __init__(
+        self,
+        physical: PhysicalDrive,
+        drive: DriveParameters,
+        link_type: str,
+        names: list[str],
+        held: dict[str, float],
+        cons: Constraints,
+        step: float,
+        small: float,
+        band: float,
+        reversal_tol: ReversalTol,
+        base: NonlinearFigures,
+        base_small: NonlinearFigures,
+    ) -> None:
+        self.physical, self.drive, self.link_type = physical, drive, link_type
+        self.names, self.held, self.cons = names, held, cons
+        self.step, self.small, self.band, self.reversal_tol = step, small, band, reversal_tol
+        self.travel = abs(step) / float(drive.k_fb)
+        self.travel_small = abs(small) / float(drive.k_fb)
+        # a design that needs far more integration steps than the uncorrected drive has a
+        # link mode far faster than the drive (a time constant near 0): it is not scored
+        self.budget = STEP_BUDGET * max(int(base.steps), 1000)
+        # a candidate slower than 3× the uncorrected drive cannot win: stop it there
+        ts_base = float(base.settling_time)
+        self.span = 3.0 * ts_base if math.isfinite(ts_base) else None
+        ts_small = float(base_small.settling_time)
+        self.span_small = 3.0 * ts_small if math.isfinite(ts_small) else None
+        self.count = 0
+
+    def link(self, x: np.ndarray) -> Link:
+        """The link at parameters ``x`` (n_params,) or a population (n_params, S)."""
+        names, held = self.names, self.held
         if x.ndim == 1:
             return make_link(
-                link_type, **{n: float(v) for n, v in zip(names, x, strict=True)}, **held
+                self.link_type, **{n: float(v) for n, v in zip(names, x, strict=True)}, **held
             )
-        return make_link(link_type, **{n: x[i] for i, n in enumerate(names)}, **held)
+        return make_link(self.link_type, **{n: x[i] for i, n in enumerate(names)}, **held)
+
+    def shortfall(self, f: NonlinearFigures, g: NonlinearFigures) -> np.ndarray:
+        """The step constraints' violation on the figures ``f`` at the configured step and
+        ``g`` at the small one."""
+        cons, tol = self.cons, self.reversal_tol
+        viol = nonlinear_shortfall(f, cons, tol, self.travel)
+        out: np.ndarray = viol + nonlinear_shortfall(g, cons, tol, self.travel_small)
+        return out
 
     def evaluate(
-        x: np.ndarray,
+        self, x: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, NonlinearFigures, NonlinearFigures]:
-        link = link_of(x)
-        f, _ = nonlinear_step(physical, link, step, band=band, t_end=span, max_steps=budget)
-        g, _ = nonlinear_step(physical, link, small, band=band, t_end=span_small, max_steps=budget)
-        count[0] += 2 * x.shape[1]
-        viol = nonlinear_shortfall(f, cons, reversal_tol, travel)
-        viol = viol + nonlinear_shortfall(g, cons, reversal_tol, travel_small)
+        """Objective and violation (S,) of a population x (n_params, S), and its figures
+        at both steps."""
+        cons, drive = self.cons, self.drive
+        link = self.link(x)
+        f, _ = nonlinear_step(
+            self.physical, link, self.step, band=self.band, t_end=self.span, max_steps=self.budget
+        )
+        g, _ = nonlinear_step(
+            self.physical,
+            link,
+            self.small,
+            band=self.band,
+            t_end=self.span_small,
+            max_steps=self.budget,
+        )
+        self.count += 2 * x.shape[1]
+        viol = self.shortfall(f, g)
         # the small-signal loop must be stable: friction may hide an unstable linear loop
         # in these responses, but not in the next one with another load or wear
         stable = np.broadcast_to(hurwitz_stable(drive, link), viol.shape)
@@ -240,16 +343,8 @@ def tune_nonlinear(
         if cons.max_noise_gain is not None:  # the link's own figure: as for the linear tuner
             gain = np.broadcast_to(noise_gain(link), viol.shape)
             viol = viol + np.maximum(0.0, gain - cons.max_noise_gain)
-        if need_pm or need_gm:
-            ok = np.flatnonzero(viol == 0)
-            if ok.size:
-                mg = margins(drive, link.take(ok, (x.shape[1],)))
-                if need_pm:
-                    pm = np.asarray(mg.phase_margin_deg, dtype=float)
-                    viol[ok] += np.nan_to_num(np.maximum(0.0, cons.min_phase_margin - pm), nan=1e3)
-                if need_gm:
-                    gm = np.asarray(mg.gain_margin_db, dtype=float)
-                    viol[ok] += np.nan_to_num(np.maximum(0.0, cons.min_gain_margin - gm), nan=1e3)
+        if cons.min_phase_margin is not None or cons.min_gain_margin is not None:
+            self._add_margins(viol, link, x.shape[1])
         # on a rate-limited step the settling time is nearly flat in the link's
         # parameters: ties are broken by the small step's settling time
         ts = np.asarray(f.settling_time, dtype=float) + TIE_BREAK * np.asarray(
@@ -258,19 +353,39 @@ def tune_nonlinear(
         value = np.nan_to_num(ts, nan=PENALTY)
         return value, viol, f, g
 
-    def score(x: np.ndarray) -> np.ndarray:
+    def _add_margins(self, viol: np.ndarray, link: Link, size: int) -> None:
+        """Add the margins' shortfall to ``viol`` where the rest holds (in place)."""
+        cons = self.cons
+        ok = np.flatnonzero(viol == 0)
+        if not ok.size:
+            return
+        mg = margins(self.drive, link.take(ok, (size,)))
+        if cons.min_phase_margin is not None:
+            pm = np.asarray(mg.phase_margin_deg, dtype=float)
+            viol[ok] += np.nan_to_num(np.maximum(0.0, cons.min_phase_margin - pm), nan=1e3)
+        if cons.min_gain_margin is not None:
+            gm = np.asarray(mg.gain_margin_db, dtype=float)
+            viol[ok] += np.nan_to_num(np.maximum(0.0, cons.min_gain_margin - gm), nan=1e3)
+
+    def score(self, x: np.ndarray) -> np.ndarray:
+        """The penalised objective of a population x (n_params, S)."""
         x = np.atleast_2d(x)
-        value, viol, _, _ = evaluate(x)
+        value, viol, _, _ = self.evaluate(x)
         return penalised(value, viol)
 
-    # scipy's differential evolution, as ehsd.tune runs it (at a looser tolerance)
-    best, _ = evolve(
-        lambda x, parent: score(x), lo, hi, seed=seed, popsize=popsize, maxiter=maxiter, tol=1e-6
-    )
+
+def _polish(
+    score: Callable[[np.ndarray], np.ndarray],
+    best: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    seed: int,
+) -> tuple[np.ndarray, float]:
+    """Batched pattern search on the box from ``best``, improving moves only."""
     best_f = float(score(best[:, None])[0])
     rng = np.random.default_rng(seed)
     width = (hi - lo) * 0.02
-    for _ in range(20):  # batched pattern search, improving moves only
+    for _ in range(20):
         cloud = best[:, None] + width[:, None] * rng.uniform(-1.0, 1.0, (best.size, 24))
         cloud = np.clip(cloud, lo[:, None], hi[:, None])
         f = score(cloud)
@@ -281,33 +396,4 @@ def tune_nonlinear(
             width = width * 0.5
         if np.all(width < 1e-7 * np.maximum(hi - lo, 1e-12)):
             break
-    link = link_of(best)
-    figs, _ = nonlinear_step(physical, link, step, band=band)
-    small_figs, _ = nonlinear_step(physical, link, small, band=band)
-    from ehsd.compute.quality import step_quality
-
-    q_lin = step_quality(drive, link, step=step, band=band, reversal_tol=reversal_tol)
-    q_base = step_quality(drive, NoLink(), step=step, band=band, reversal_tol=reversal_tol)
-    ts = float(figs.settling_time)
-    return NonlinearTuneResult(
-        link=link,
-        figures=figs,
-        small=small_figs,
-        baseline=base,
-        baseline_small=base_small,
-        baseline_feasible=bool(
-            nonlinear_shortfall(base, cons, reversal_tol, travel)
-            + nonlinear_shortfall(base_small, cons, reversal_tol, travel_small)
-            == 0
-        ),
-        speedup=ts_base / ts if ts > 0 else math.nan,
-        linear_speedup=float(q_base.settling_time) / float(q_lin.settling_time),
-        feasible=best_f < PENALTY,
-        constraints=cons,
-        margins=margins(drive, link).record(),
-        bounds={n: (float(a), float(b)) for n, a, b in zip(names, lo, hi, strict=True)},
-        step=float(step),
-        small_step=small,
-        evaluations=count[0],
-        seconds=time.perf_counter() - t0,
-    )
+    return best, best_f

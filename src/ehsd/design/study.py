@@ -610,47 +610,10 @@ def run_study(
     digital = _sampling(drive, link, s, sampling, step, band, reversal_tol)
 
     tick(5)
-    k_axis = np.linspace(*s.map_k[:2], s.map_k[2])
-    T_axis = np.linspace(*s.map_T[:2], s.map_T[2])
-    if runner is None:
-        grid = RealPD(k=k_axis[:, None], T=T_axis[None, :], T_in=t_in_link)
-        mq = step_quality(drive, grid, **opts)
-    else:  # the same grid as a sweep, its chunks on the runner
-        axes = {"k": k_axis, "T": T_axis}
-        mq = sweep(drive, "real-pd", axes, {"T_in": t_in_link}, **opts, runner=runner).quality
-    boundary = stability_limit(
-        drive,
-        "real-pd",
-        "T",
-        {"k": k_axis, "T_in": t_in_link},
-        start=s.map_T[0],
-        stop=s.map_T[1],
-        rtol=s.limit_rtol,
-    )
-    # machining forbids overshoot outright: a "monotonic" design whose overshoot stays
-    # below the reversal tolerance is not a candidate
-    mono = np.asarray(mq.character == "monotonic") & (np.asarray(mq.overshoot_percent) == 0)
-    fastest = None
-    if np.any(mono):
-        ts = np.where(mono, mq.settling_time, np.inf)
-        i, j = np.unravel_index(int(np.argmin(ts)), ts.shape)
-        fastest = {"k": float(k_axis[i]), "T": float(T_axis[j]), "settling_time": float(ts[i, j])}
-    smap = StabilityMap(k_axis, T_axis, mq, boundary, fastest)
+    smap = _stability_map(drive, s, t_in_link, opts, runner)
 
     tick(6)
-    both = [NoLink(), link]
-    marg = _stack_margins([margins(drive, lk) for lk in both])
-    bw = np.array([float(bandwidth(drive, lk)) for lk in both])
-    omega, mag0, ph0 = bode_data(drive, NoLink())
-    _, mag1, ph1 = bode_data(drive, link, omega)
-    pts = [poles(drive, lk).poles for lk in both]
-    width = max(p.size for p in pts)
-    pole_rows = np.full((2, width), np.nan + 0j)
-    for row, p in enumerate(pts):
-        pole_rows[row, : p.size] = p
-    freq = FrequencyStudy(
-        marg, bw, np.asarray(omega), np.stack([mag0, mag1]), np.stack([ph0, ph1]), pole_rows
-    )
+    freq = _frequency_study(drive, link)
     amplitude = None
     if physical is not None:
         tick(7)
@@ -677,6 +640,61 @@ def run_study(
         amplitude,
         digital,
         costs,
+    )
+
+
+def _stability_map(
+    drive: DriveParameters,
+    s: StudySettings,
+    t_in_link: float,
+    opts: dict[str, Any],
+    runner: Runner | None,
+) -> StabilityMap:
+    """The real PD link's map of ``s``'s grid (k, T) at the inertia ``t_in_link``: its
+    figures (a sweep on ``runner`` when given), the stability boundary and the fastest
+    monotonic design."""
+    k_axis = np.linspace(*s.map_k[:2], s.map_k[2])
+    T_axis = np.linspace(*s.map_T[:2], s.map_T[2])
+    if runner is None:
+        grid = RealPD(k=k_axis[:, None], T=T_axis[None, :], T_in=t_in_link)
+        mq = step_quality(drive, grid, **opts)
+    else:  # the same grid as a sweep, its chunks on the runner
+        axes = {"k": k_axis, "T": T_axis}
+        mq = sweep(drive, "real-pd", axes, {"T_in": t_in_link}, **opts, runner=runner).quality
+    boundary = stability_limit(
+        drive,
+        "real-pd",
+        "T",
+        {"k": k_axis, "T_in": t_in_link},
+        start=s.map_T[0],
+        stop=s.map_T[1],
+        rtol=s.limit_rtol,
+    )
+    # machining forbids overshoot outright: a "monotonic" design whose overshoot stays
+    # below the reversal tolerance is not a candidate
+    mono = np.asarray(mq.character == "monotonic") & (np.asarray(mq.overshoot_percent) == 0)
+    fastest = None
+    if np.any(mono):
+        ts = np.where(mono, mq.settling_time, np.inf)
+        i, j = np.unravel_index(int(np.argmin(ts)), ts.shape)
+        fastest = {"k": float(k_axis[i]), "T": float(T_axis[j]), "settling_time": float(ts[i, j])}
+    return StabilityMap(k_axis, T_axis, mq, boundary, fastest)
+
+
+def _frequency_study(drive: DriveParameters, link: Link) -> FrequencyStudy:
+    """Margins, bandwidth, Bode data and poles of the uncorrected and the corrected drive."""
+    both = [NoLink(), link]
+    marg = _stack_margins([margins(drive, lk) for lk in both])
+    bw = np.array([float(bandwidth(drive, lk)) for lk in both])
+    omega, mag0, ph0 = bode_data(drive, NoLink())
+    _, mag1, ph1 = bode_data(drive, link, omega)
+    pts = [poles(drive, lk).poles for lk in both]
+    width = max(p.size for p in pts)
+    pole_rows = np.full((2, width), np.nan + 0j)
+    for row, p in enumerate(pts):
+        pole_rows[row, : p.size] = p
+    return FrequencyStudy(
+        marg, bw, np.asarray(omega), np.stack([mag0, mag1]), np.stack([ph0, ph1]), pole_rows
     )
 
 
