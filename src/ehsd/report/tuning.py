@@ -24,7 +24,7 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
     from ehsd.design.choice import Choice
-    from ehsd.design.tuning import ParetoFront
+    from ehsd.design.pareto import ParetoFront
 
 __all__ = [
     "CHOICE_DIRECTORY",

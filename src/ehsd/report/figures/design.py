@@ -21,7 +21,7 @@ if TYPE_CHECKING:
 
     from ehsd.design.choice import Choice
     from ehsd.design.robust import RobustCheck
-    from ehsd.design.tuning import ParetoFront
+    from ehsd.design.pareto import ParetoFront
 
 __all__ = ["choice_figure", "pareto_figure", "robust_histograms_figure"]
 
