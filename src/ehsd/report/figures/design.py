@@ -20,8 +20,8 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
     from ehsd.design.choice import Choice
-    from ehsd.design.robust import RobustCheck
     from ehsd.design.pareto import ParetoFront
+    from ehsd.design.robust import RobustCheck
 
 __all__ = ["choice_figure", "pareto_figure", "robust_histograms_figure"]
 
