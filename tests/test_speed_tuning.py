@@ -1,10 +1,10 @@
 """The tuner's own differential evolution and its screened worst case are the same search.
 
-:func:`ehsd.design.tuning._evolution` reproduces scipy's ``differential_evolution``
+:func:`ehsd.design.evolution.evolve` reproduces scipy's ``differential_evolution``
 (``best1bin``, deferred, vectorised, a scrambled Sobol' start) so that tuning does not
 import scipy; these tests hold it to scipy's points bit for bit.  The worst-case robust
 search scores a trial on every drive only where a few drives' lower bound lets it win
-(:meth:`ehsd.design.tuning._Problem._screened`): the tests hold it to the unscreened
+(:meth:`ehsd.design.problem.TuningProblem._screened`): the tests hold it to the unscreened
 search's result.
 """
 
