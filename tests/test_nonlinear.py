@@ -23,14 +23,9 @@ from ehsd.compute.nonlinear import LoadForce, nonlinear_step, reference_rhs
 from ehsd.compute.quality import step_quality
 from ehsd.compute.simulation import step_response
 from ehsd.model.links import PID, AccelerationFeedback, LeadLag, NoLink, RealPD, VelocityFeedback
-from ehsd.model.physical import (
-    _valve_flows,
-    derive,
-    linear_cylinder,
-    operating_point,
-    physical_preset,
-)
+from ehsd.model.physical import derive, linear_cylinder, operating_point, physical_preset
 from ehsd.model.scheme import closed_loop
+from ehsd.model.valve_cylinder import _valve_flows
 
 PAPER = physical_preset("paper")
 #: A drive that is not the paper's: asymmetric cylinder off its symmetric point, valve and
