@@ -7,17 +7,17 @@ caller's batched objective, a command that tunes does not import scipy (half a s
 and the objective is told each trial's rival (its parent's score), so that a worst-case
 robust search scores on every drive only the trial points that can replace their parent.
 
-Kept over calling scipy (``benchmarks/bench_evolution.py``, 2026-12-25, a 2-core AMD EPYC
-VM shared with other jobs, load average 13-14, Python 3.11.7, scipy 1.17.1): on the
-paper's drive with tune's defaults (popsize 24, maxiter 60, the default objective and
+Kept over calling scipy (``benchmarks/bench_evolution.py``, 2026-12-25 07:00 UTC, a
+2-core AMD EPYC VM, load average 1.2-1.4, Python 3.11.7, scipy 1.17.1): on the paper's
+drive with tune's defaults (popsize 24, maxiter 60, the default objective and
 constraints), three seeds × two runs each, both reach the same point bit for bit, and
 the time of scipy's ``differential_evolution(..., vectorized=True)`` over this one's,
-both scoring through the same batched evaluation, is 1.075 (min) / 1.58 (median) for the
-real PD, 1.29 / 0.80 for a lead-lag, 1.085 / 1.04 for a PID; the bookkeeping alone (a
-free objective) 1.64 / 1.16, 1.30 / 1.21, 1.17 / 1.26; and ``import scipy.optimize``
-costs 7.4 s in a fresh interpreter on that loaded machine.  The evaluation dominates
-and the machine's noise is larger than the difference: scipy does not win, and ours
-saves its import and its bookkeeping, and tells the objective each trial's rival.
+both scoring through the same batched evaluation, is 1.04 (min) / 1.01 (median) for the
+real PD, 1.15 / 1.12 for a lead-lag, 1.01 / 0.94 for a PID (no feasible PID there: both
+end on the same penalty); the bookkeeping alone (a free objective) 1.29 / 1.28,
+1.23 / 1.25, 1.24 / 1.27; and ``import scipy.optimize`` costs 0.63 s in a fresh
+interpreter.  The evaluation dominates: scipy does not win, and ours saves its import
+and a fifth of the bookkeeping, and tells the objective each trial's rival.
 """
 
 from __future__ import annotations
