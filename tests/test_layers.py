@@ -59,23 +59,32 @@ def _package(path: Path) -> str:
     return ".".join(("ehsd", *path.relative_to(SRC).with_suffix("").parts[:-1]))
 
 
-def _imports(path: Path, package: str) -> list[tuple[int, str]]:
-    """Every module named by an import statement, absolute (relative ones resolved)."""
-    tree = ast.parse(path.read_text(encoding="utf-8"))
-    out: list[tuple[int, str]] = []
-    for node in ast.walk(tree):
+def _statements(path: Path, package: str) -> list[tuple[int, str, str | None]]:
+    """``(line, module, attribute)`` for every import of ``path`` (those inside functions
+    and ``TYPE_CHECKING`` blocks too), relative ones resolved against ``package``:
+    ``attribute`` is the name of ``from module import attribute``, ``None`` for ``import
+    module``."""
+    out: list[tuple[int, str, str | None]] = []
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
         if isinstance(node, ast.Import):
-            out += [(node.lineno, alias.name) for alias in node.names]
+            out += [(node.lineno, alias.name, None) for alias in node.names]
         elif isinstance(node, ast.ImportFrom):
             if node.level:
                 base = package.split(".")[: len(package.split(".")) - node.level + 1]
                 module = ".".join([*base, *([node.module] if node.module else [])])
             else:
                 module = node.module or ""
-            if module == "ehsd":
-                out += [(node.lineno, f"ehsd.{alias.name}") for alias in node.names]
-            else:
-                out.append((node.lineno, module))
+            out += [(node.lineno, module, alias.name) for alias in node.names]
+    return out
+
+
+def _imports(path: Path, package: str) -> list[tuple[int, str]]:
+    """Every module named by an import statement, absolute (relative ones resolved)."""
+    out: list[tuple[int, str]] = []
+    for line, module, attribute in _statements(path, package):
+        entry = (line, f"ehsd.{attribute}" if module == "ehsd" and attribute else module)
+        if entry not in out[-1:]:
+            out.append(entry)
     return out
 
 
@@ -179,22 +188,8 @@ def _dotted(path: Path, root: Path, top: str) -> str:
 
 
 def _imported(path: Path, name: str, is_package: bool) -> list[tuple[int, str, str | None]]:
-    """``(line, module, attribute)`` for every import of ``path`` (those inside functions
-    and ``TYPE_CHECKING`` blocks too): ``attribute`` is the name of ``from module import
-    attribute``, ``None`` for ``import module``."""
-    package = name if is_package else name.rpartition(".")[0]
-    out: list[tuple[int, str, str | None]] = []
-    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
-        if isinstance(node, ast.Import):
-            out += [(node.lineno, alias.name, None) for alias in node.names]
-        elif isinstance(node, ast.ImportFrom):
-            if node.level:
-                base = package.split(".")[: len(package.split(".")) - node.level + 1]
-                module = ".".join([*base, *([node.module] if node.module else [])])
-            else:
-                module = node.module or ""
-            out += [(node.lineno, module, alias.name) for alias in node.names]
-    return out
+    """:func:`_statements` of the module ``name`` (a package's own name is its package)."""
+    return _statements(path, name if is_package else name.rpartition(".")[0])
 
 
 def _graph(root: Path, top: str) -> tuple[dict[str, set[str]], list[str]]:
