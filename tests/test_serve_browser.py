@@ -325,9 +325,13 @@ def test_a_bad_value_is_marked_at_its_field_and_the_old_design_greyed() -> None:
         assert invalid != valid
         # the plots and figures still show k = 6: greyed, and said so
         assert page.locator("#stale-note").is_visible()
+        # the grey fades in over 0.2 s (a CSS transition): wait for where it ends, not a frame of it
         for panel in (".step-panel", ".figures-panel", ".tabs-panel"):
-            opacity = page.eval_on_selector(panel, "e => Number(getComputedStyle(e).opacity)")
-            assert opacity < 0.6, panel
+            page.wait_for_function(
+                "s => Number(getComputedStyle(document.querySelector(s)).opacity) < 0.6",
+                arg=panel,
+                timeout=5_000,
+            )
         # a valid value again: the mark and the grey go, the figures are of k = 4
         _type(page, "#param-k-value", "4")
         q4 = ehsd.step_quality(DRIVE, ehsd.RealPD(k=4.0, T=0.04))
@@ -335,8 +339,10 @@ def test_a_bad_value_is_marked_at_its_field_and_the_old_design_greyed() -> None:
         page.wait_for_selector("#stale-note", state="hidden", timeout=30_000)
         assert page.get_attribute("#param-k-value", "aria-invalid") is None
         assert page.locator("#param-k-value-error").count() == 0
-        opacity = page.eval_on_selector(".step-panel", "e => Number(getComputedStyle(e).opacity)")
-        assert opacity == 1
+        page.wait_for_function(
+            "() => Number(getComputedStyle(document.querySelector('.step-panel')).opacity) === 1",
+            timeout=5_000,
+        )
     assert errors == []
 
 
