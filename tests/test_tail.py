@@ -16,7 +16,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import ehsd
-from ehsd.compute import kernels
+from ehsd.compute.kernels import tail as kernels
 from ehsd.model.scheme import closed_loop
 
 DRIVE = ehsd.preset("paper")

@@ -20,8 +20,7 @@ from typing import Any
 import numba
 import numpy as np
 
-from ehsd.compute import kernels as K
-from ehsd.compute.kernels import step_metrics, step_metrics_serial
+from ehsd.compute.kernels import slots, step_metrics, step_metrics_serial
 from ehsd.compute.metrics import METRIC
 from ehsd.compute.reversal import (
     REVERSAL_TOL,
@@ -261,8 +260,8 @@ def quality_from_slots(
     Parameters
     ----------
     f, iv
-        The float (N, :data:`ehsd.compute.kernels.N_FLOAT`) and integer
-        (N, :data:`ehsd.compute.kernels.N_INT`) slots of
+        The float (N, :data:`ehsd.compute.kernels.slots.N_FLOAT`) and integer
+        (N, :data:`ehsd.compute.kernels.slots.N_INT`) slots of
         :func:`ehsd.compute.kernels.step_metrics` (or of the sampled-data kernel, which
         fills the same ones), N the batch's size.
     shape
@@ -278,19 +277,20 @@ def quality_from_slots(
         only, an unstable one NaN figures and ``velocity_reversals`` = -1.
     """
     tol_abs, _ = check_reversal_tol(reversal_tol)
-    stable = iv[:, K.I_STABLE] == 1
-    yss = f[:, K.F_YSS]
-    mx, mn = f[:, K.F_MAX], f[:, K.F_MIN]
+    stable = iv[:, slots.I_STABLE] == 1
+    yss = f[:, slots.F_YSS]
+    mx, mn = f[:, slots.F_MAX], f[:, slots.F_MIN]
     attained = mx >= 1.0
-    resolved = stable & (iv[:, K.I_INTERVALS] > 0)  # stable designs without figures ran no interval
+    # stable designs without figures ran no interval
+    resolved = stable & (iv[:, slots.I_INTERVALS] > 0)
     on_stable, on_resolved = _where(stable), _where(resolved)
     peak = on_resolved(_where(attained)(mx, 1.0) * yss, np.nan)
-    peak_time = on_resolved(_where(attained)(f[:, K.F_MAX_T], np.inf), np.nan)
-    rev = on_resolved(iv[:, K.I_REVERSALS], -1)
+    peak_time = on_resolved(_where(attained)(f[:, slots.F_MAX_T], np.inf), np.nan)
+    rev = on_resolved(iv[:, slots.I_REVERSALS], -1)
     travel = np.abs(yss)
-    back = on_resolved(f[:, K.F_BACK] * travel, np.nan)
-    reverse = on_resolved(f[:, K.F_REVERSE] * travel, np.nan)
-    char = on_stable(on_resolved(np.minimum(iv[:, K.I_REVERSALS], 2), 4), 3)
+    back = on_resolved(f[:, slots.F_BACK] * travel, np.nan)
+    reverse = on_resolved(f[:, slots.F_REVERSE] * travel, np.nan)
+    char = on_stable(on_resolved(np.minimum(iv[:, slots.I_REVERSALS], 2), 4), 3)
 
     def r(a: np.ndarray) -> np.ndarray:
         return a.reshape(shape)
@@ -298,8 +298,8 @@ def quality_from_slots(
     return StepQuality(
         stable=r(stable),
         steady_state=r(yss),
-        rise_time=r(f[:, K.F_RISE]),
-        settling_time=r(f[:, K.F_SETTLING]),
+        rise_time=r(f[:, slots.F_RISE]),
+        settling_time=r(f[:, slots.F_SETTLING]),
         overshoot_percent=r(on_stable(100.0 * np.maximum(0.0, mx - 1.0), np.nan)),
         undershoot_percent=r(on_stable(100.0 * np.maximum(0.0, -mn) + 0.0, np.nan)),
         peak=r(peak),
@@ -307,11 +307,11 @@ def quality_from_slots(
         velocity_reversals=r(rev),
         max_back_travel=r(back),
         max_reverse_speed=r(reverse),
-        itae=r(f[:, K.F_ITAE]),
-        ise=r(f[:, K.F_ISE]),
-        settled=r(iv[:, K.I_SETTLED] == 1),
-        t_end=r(f[:, K.F_T_END]),
-        intervals=r(iv[:, K.I_INTERVALS]),
+        itae=r(f[:, slots.F_ITAE]),
+        ise=r(f[:, slots.F_ISE]),
+        settled=r(iv[:, slots.I_SETTLED] == 1),
+        t_end=r(f[:, slots.F_T_END]),
+        intervals=r(iv[:, slots.I_INTERVALS]),
         band=float(band),
         reversal_tol=reversal_tol if isinstance(reversal_tol, Relative) else tol_abs,
         step=float(step),
@@ -381,10 +381,20 @@ def step_quality(
     size = math.prod(shape)
     whole = len(groups) == 1 and 0 < size <= CHUNK  # one kernel call fills all, in order
     if not whole:
-        f = np.full((size, K.N_FLOAT), np.nan)
-        iv = np.zeros((size, K.N_INT), dtype=np.int64)
+        f = np.full((size, slots.N_FLOAT), np.nan)
+        iv = np.zeros((size, slots.N_INT), dtype=np.int64)
     tf = 0.0 if t_final is None else float(t_final)
     ni = 0 if intervals is None else int(intervals) * refine
+    settings = (
+        float(band),
+        tol_abs,
+        tol_rel,
+        DECAY_SPAN,
+        RHO_H / refine,
+        MIN_INTERVALS * refine,
+        MAX_INTERVALS * refine,
+        math.inf if max_span is None else float(max_span),
+    )
     done = 0
     for idx, d, lk in groups:
         _, den, err = loop_polynomials(d, lk)
@@ -400,10 +410,10 @@ def step_quality(
                 sub = np.arange(sl.start, sl.stop)
                 ss = closed_loop(d.take(sub, gshape), lk.take(sub, gshape))
                 c_den, c_err, c_k_yu = den[sl], err[sl], k_yu[sl]
-            of = np.empty((n, K.N_FLOAT))
-            oi = np.empty((n, K.N_INT), dtype=np.int64)
+            of = np.empty((n, slots.N_FLOAT))
+            oi = np.empty((n, slots.N_INT), dtype=np.int64)
             kernel = step_metrics_serial if n < SERIAL_BELOW else step_metrics
-            kernel(
+            designs = (
                 ss.A,
                 ss.B * step,
                 ss.row("y"),
@@ -413,18 +423,9 @@ def step_quality(
                 c_k_yu * step,
                 np.full(n, tf),
                 np.full(n, ni, dtype=np.int64),
-                float(band),
-                tol_abs,
-                tol_rel,
-                DECAY_SPAN,
-                RHO_H / refine,
-                MIN_INTERVALS * refine,
-                MAX_INTERVALS * refine,
-                math.inf if max_span is None else float(max_span),
-                1 if kernel is step_metrics_serial else numba.get_num_threads(),
-                of,
-                oi,
             )
+            threads = 1 if kernel is step_metrics_serial else numba.get_num_threads()
+            kernel(designs, settings, threads, of, oi)
             if whole:
                 f, iv = of, oi
             else:

@@ -65,17 +65,15 @@ the command by :math:`T_s/2` on average, so the difference is :math:`O(T_s)`.
 
 from __future__ import annotations
 
-import contextlib
-from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import NamedTuple
 
-import numba
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ehsd.compute import kernels as K
 from ehsd.compute._sampled_kernel import expm_many, sampled_metrics, sampled_response
+from ehsd.compute.kernels import slots
+from ehsd.compute.pool import threads
 from ehsd.compute.quality import (
     DECAY_SPAN,
     MIN_INTERVALS,
@@ -246,25 +244,11 @@ def _discretise_realisation(real: LinkRealisation, ts: FloatArray, method: str) 
     return DiscreteLink(A2, B2, C2, Dd + g)
 
 
-@contextlib.contextmanager
-def _threads(designs: int) -> Iterator[int]:
-    """Run the compiled calls inside on at most one thread per design: waking a second
-    thread for a single design costs more than the design (measured 1.3 ms on one
-    thread, 12 ms on two of a loaded 2-core machine)."""
-    old = numba.get_num_threads()
-    use = max(1, min(old, designs))
-    numba.set_num_threads(use)
-    try:
-        yield use
-    finally:
-        numba.set_num_threads(old)
-
-
 def _expm(A: FloatArray) -> FloatArray:
     """The matrix exponential of each matrix of a batch (N, n, n)."""
     out = np.empty_like(A)
     if A.shape[0]:
-        with _threads(A.shape[0]):
+        with threads(A.shape[0]):
             expm_many(np.ascontiguousarray(A), out)
     return out
 
@@ -542,8 +526,8 @@ def sampled_step_quality(
     method = check_discretisation(method)
     shape, d, lk, ts = _flat_designs(drive, link, sample_time)
     size = ts.size
-    f = np.full((size, K.N_FLOAT), np.nan)
-    iv = np.zeros((size, K.N_INT), dtype=np.int64)
+    f = np.full((size, slots.N_FLOAT), np.nan)
+    iv = np.zeros((size, slots.N_INT), dtype=np.int64)
     _, groups = structure_groups(d, lk)
     for idx, dg, lg in groups:
         for start in range(0, idx.size, CHUNK):
@@ -553,6 +537,25 @@ def sampled_step_quality(
             loop = _loop(dd, ll, ts[sub], method, bool(delay))
             _run(loop, float(step), float(band), tol_abs, tol_rel, f, iv, sub)
     return quality_from_slots(f, iv, shape, float(band), reversal_tol, float(step))
+
+
+def _kernel_loop(loop: SampledLoop) -> tuple[FloatArray, ...]:
+    """The arrays of ``loop`` as the kernels take them, contiguous: the plant's A, B and
+    rows of y and v, the link's A, B, C, D and the gauge
+    (:data:`ehsd.compute._sampled_kernel.LOOP_ARRAYS`)."""
+    P, dl = loop.plant, loop.link
+    c = np.ascontiguousarray
+    return (
+        c(P.A),
+        c(P.B),
+        c(P.row("y")),
+        c(P.row("v")),
+        c(dl.A),
+        c(dl.B),
+        c(dl.C),
+        c(dl.D),
+        c(loop.k_fb),
+    )
 
 
 def _run(
@@ -588,20 +591,12 @@ def _run(
         xp[s], xl[s], yss[s] = _fixed_point(sub, step)
     rho = np.abs(np.linalg.eigvals(P.A)).max(axis=1) if N else np.zeros(0)
     rho = np.where(rho > 0.0, rho, 1.0 / loop.sample_time)  # (a plant of integrators only)
-    of = np.empty((N, K.N_FLOAT))
-    oi = np.empty((N, K.N_INT), dtype=np.int64)
+    of = np.empty((N, slots.N_FLOAT))
+    oi = np.empty((N, slots.N_INT), dtype=np.int64)
     c = np.ascontiguousarray
-    with _threads(N) as threads:
+    with threads(N) as used:
         sampled_metrics(
-            c(P.A),
-            c(P.B),
-            c(P.row("y")),
-            c(P.row("v")),
-            c(dl.A),
-            c(dl.B),
-            c(dl.C),
-            c(dl.D),
-            c(loop.k_fb),
+            _kernel_loop(loop),
             c(-xp),
             c(-xl),
             c(yss),
@@ -609,14 +604,8 @@ def _run(
             c(rho),
             c(loop.spectral_radius),
             c(stable),
-            band,
-            tol_abs,
-            tol_rel,
-            DECAY_SPAN,
-            RHO_H,
-            MIN_INTERVALS,
-            MAX_SAMPLED_INTERVALS,
-            threads,
+            (band, tol_abs, tol_rel, DECAY_SPAN, RHO_H, MIN_INTERVALS, MAX_SAMPLED_INTERVALS),
+            used,
             of,
             oi,
         )
@@ -704,21 +693,12 @@ def sampled_step_response(
     c = np.ascontiguousarray
     for idx, dg, lg in groups:
         loop = _loop(dg.flat((idx.size,)), lg, ts[idx], method, bool(delay))
-        P, dl = loop.plant, loop.link
         oy = np.empty((idx.size, tt.size))
         ov = np.empty_like(oy)
         ow = np.empty_like(oy)
-        with _threads(idx.size):
+        with threads(idx.size):
             sampled_response(
-                c(P.A),
-                c(P.B),
-                c(P.row("y")),
-                c(P.row("v")),
-                c(dl.A),
-                c(dl.B),
-                c(dl.C),
-                c(dl.D),
-                c(loop.k_fb),
+                _kernel_loop(loop),
                 np.full(idx.size, float(step)),
                 c(loop.sample_time),
                 c(tt),

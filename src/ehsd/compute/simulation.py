@@ -16,6 +16,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ehsd.compute.kernels import grid_response, poly_decay_rate, poly_hurwitz, poly_rho_bound
+from ehsd.compute.pool import threads
 from ehsd.errors import ParameterError
 from ehsd.model.links import Link
 from ehsd.model.parameters import DriveParameters
@@ -122,14 +123,12 @@ def _simulate(
     A, B = ss.A, ss.B
     y = np.empty((N, t.size))
     v = np.empty((N, t.size))
-    from ehsd.compute.sampled import _threads  # (sampled imports this module)
-
     for start in range(0, N, CHUNK):
         sl = slice(start, min(start + CHUNK, N))
         n = sl.stop - sl.start
         out = np.empty((n, 2, t.size))
         uu = np.ascontiguousarray(np.broadcast_to(u[sl] if u.shape[0] > 1 else u, (n, t.size)))
-        with _threads(n):  # one design runs in the calling thread
+        with threads(n):  # one design runs in the calling thread
             grid_response(
                 np.ascontiguousarray(A[sl]),
                 np.ascontiguousarray(B[sl]),
@@ -245,7 +244,7 @@ def ramp_response(
     Parameters
     ----------
     drive, link
-        The designs (broadcast together).
+        The designs, broadcast together as for :func:`forced_response`.
     rate
         Rate of the control voltage [V/s].
     t

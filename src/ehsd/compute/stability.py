@@ -16,6 +16,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ehsd.compute.kernels import hurwitz_many
+from ehsd.compute.pool import threads
 from ehsd.errors import ParameterError
 from ehsd.model.links import Link, make_link
 from ehsd.model.parameters import DriveParameters
@@ -80,12 +81,10 @@ def _stable(drive: DriveParameters, kind: str, params: dict[str, Any]) -> np.nda
 def hurwitz_stable(drive: DriveParameters, link: Link) -> np.ndarray:
     """Routh–Hurwitz stability of the closed loop of each design of a batch (the
     broadcast shape of ``drive`` and ``link``)."""
-    from ehsd.compute.sampled import _threads  # (sampled imports the step figures)
-
     _, den = closed_loop_polynomials(drive, link)
     flat = np.ascontiguousarray(den.reshape(-1, den.shape[-1]))
     out = np.empty(flat.shape[0], dtype=np.bool_)
-    with _threads(1 if flat.shape[0] < HURWITZ_SERIAL_BELOW else flat.shape[0]):
+    with threads(1 if flat.shape[0] < HURWITZ_SERIAL_BELOW else flat.shape[0]):
         hurwitz_many(flat, out)
     return out.reshape(den.shape[:-1])
 
