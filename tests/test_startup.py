@@ -349,7 +349,7 @@ def test_warmup_compiles_every_kernel_the_commands_call(tmp_path: Path) -> None:
     and no command needs a signature it did not compile."""
     code = """
         import contextlib, io, json
-        from ehsd.compute import _jit
+        from ehsd.compute import warmup as _jit
         from ehsd.cli import main
         _jit.compile_all()
         before = _jit.compiled_signatures()

@@ -31,12 +31,13 @@ def warmup(json_out: JsonOpt = False, quiet: QuietOpt = False) -> None:
     kernels compile in every run.  Kernels already in the cache load in a moment.
     """
     from ehsd.compute import _jit
+    from ehsd.compute.warmup import compile_all
 
     compiled: list[bool] = []
     start = time.perf_counter()
     with stage_bar(not quiet and sys.stderr.isatty(), "warmup") as bar:
         with _jit.on_compile(lambda: compiled.append(True)):
-            stages = _jit.compile_all(bar)
+            stages = compile_all(bar)
     seconds = time.perf_counter() - start
     where = _jit.CACHE_DIR
     if json_out:

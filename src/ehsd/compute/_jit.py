@@ -1,12 +1,12 @@
-"""Where the compiled kernels are cached, the compile hook, and the warm-up.
+"""Where the compiled kernels are cached, and the compile hook every kernel is made by.
 
-The kernels of :mod:`ehsd.compute.kernels` are compiled by numba on their first call and
+The kernels of :mod:`ehsd.compute` are compiled by numba on their first call and
 cached on disk (``cache=True``), so the compile (about a minute) is paid once per
 installation.  numba caches next to the source (``__pycache__``) when it can write there;
 an installation that cannot (a read-only site-packages) would fall back to numba's own
 user-wide directory, and with no writable home either, ``import`` would fail with
 ``RuntimeError: cannot cache function ...: no locator available``.  This module, imported
-by :mod:`ehsd.compute.kernels` before it defines a kernel, chooses the directory once
+by every kernel module before it defines a kernel, chooses the directory once
 (:func:`cache_directory`):
 
 1. ``NUMBA_CACHE_DIR`` when the user has set it (left as it is);
@@ -18,8 +18,9 @@ by :mod:`ehsd.compute.kernels` before it defines a kernel, chooses the directory
 For 3 and 4 it sets ``NUMBA_CACHE_DIR`` (numba reads it then for every cached function of
 the process).  Nothing here imports numba before a kernel is defined, so that
 ``import ehsd`` and the command line's ``--help`` stay fast; :func:`on_compile` lets the
-command line say that a first run compiles, and :func:`compile_all` compiles everything
-up front (``ehsd warmup``).
+command line say that a first run compiles, and :func:`dispatchers` lists the kernels
+made so far.  This module imports no kernel: compiling them all up front (``ehsd
+warmup``) is :func:`ehsd.compute.warmup.compile_all`.
 """
 
 from __future__ import annotations
@@ -29,17 +30,16 @@ import os
 import stat
 import sys
 import tempfile
-import time
 from collections.abc import Callable, Iterable, Iterator, Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 __all__ = [
     "CACHE_DIR",
     "CACHE_SOURCE",
+    "LINEAR_KERNELS",
     "OMP_WAIT_POLICY",
     "cache_directory",
-    "compile_all",
     "compiled_signatures",
     "dispatchers",
     "njit",
@@ -203,15 +203,36 @@ def _listen() -> None:
     _listening = True
 
 
-def njit(*args: Any, **options: Any) -> Any:
-    """:func:`numba.njit`, with ``cache=True`` dropped when no directory is writable
-    (:data:`CACHE_DIR` is None): the kernel then compiles in every process, but runs."""
+#: The package of the linear kernels, whose functions :func:`dispatchers` lists by their
+#: own names.
+LINEAR_KERNELS = "ehsd.compute.kernels"
+
+#: Every function :func:`njit` made, by (module, name).
+_kernels: dict[tuple[str, str], Any] = {}
+
+
+#: A kernel's Python function.
+Kernel = TypeVar("Kernel", bound=Callable[..., Any])
+
+
+def njit(**options: Any) -> Callable[[Kernel], Any]:
+    """:func:`numba.njit` with ``options``, with ``cache=True`` dropped when no directory
+    is writable (:data:`CACHE_DIR` is None): the kernel then compiles in every process,
+    but runs.  Every kernel made is listed by :func:`dispatchers`."""
     import numba
 
     _listen()
     if CACHE_DIR is None:
         options["cache"] = False
-    return numba.njit(*args, **options)
+    made = numba.njit(**options)
+
+    def decorate(function: Kernel) -> Any:
+        """The dispatcher of ``function`` (a numba ``CPUDispatcher``), listed."""
+        dispatcher = made(function)
+        _kernels[(function.__module__, function.__name__)] = dispatcher
+        return dispatcher
+
+    return decorate
 
 
 @contextlib.contextmanager
@@ -242,101 +263,24 @@ def on_compile(callback: Callable[[], None]) -> Iterator[None]:
 
 
 def dispatchers() -> dict[str, Any]:
-    """The compiled functions of :mod:`ehsd.compute.kernels`, by name, and those of the
-    nonlinear drive's :mod:`ehsd.compute._nonlinear_kernel` and of the digital link's
-    :mod:`ehsd.compute._sampled_kernel`, by ``_nonlinear_kernel.name`` and
-    ``_sampled_kernel.name`` (their private helpers share names with the linear kernels'
-    own; the helpers the sampled kernel imports from :mod:`ehsd.compute.kernels` are
-    listed once, under their own name)."""
-    from numba.core.registry import CPUDispatcher
+    """The compiled functions of ehsd (every function :func:`njit` made, of the modules
+    imported so far: :func:`ehsd.compute.warmup.compile_all` imports them all), by name.
 
-    from ehsd.compute import _nonlinear_kernel, _sampled_kernel, kernels
-
-    found = {n: f for n, f in vars(kernels).items() if isinstance(f, CPUDispatcher)}
-    for module in (_nonlinear_kernel, _sampled_kernel):
-        prefix = module.__name__.rpartition(".")[2]
-        found.update(
-            (f"{prefix}.{n}", f)
-            for n, f in vars(module).items()
-            if isinstance(f, CPUDispatcher) and f.py_func.__module__ == module.__name__
-        )
+    A function of the linear kernels (a module of the package
+    :mod:`ehsd.compute.kernels`) is listed by its own name (``step_metrics``; their
+    names are unique across the package); one of any other module by the module's last
+    name and its own (``_nonlinear_kernel.integrate``, ``_sampled_kernel.sampled_metrics``),
+    whose private helpers may share names with the linear kernels'.
+    """
+    found: dict[str, Any] = {}
+    for (module, name), function in _kernels.items():
+        if module.startswith(LINEAR_KERNELS + "."):
+            found[name] = function
+        else:
+            found[f"{module.rpartition('.')[2]}.{name}"] = function
     return found
 
 
 def compiled_signatures() -> dict[str, frozenset[str]]:
     """The signatures each kernel is compiled (or loaded from the cache) for, by name."""
     return {n: frozenset(map(str, f.signatures)) for n, f in dispatchers().items()}
-
-
-def compile_all(progress: Callable[[str, int, int], None] | None = None) -> dict[str, float]:
-    """Compile every kernel for the argument types the library calls it with.
-
-    Runs each computation of :mod:`ehsd.compute` that calls a kernel on a small problem
-    (the paper's drive with a real PD link and a lead-lag, a single design and a batch;
-    a small nonlinear step of the physical preset ``paper``; the digital real PD link's
-    figures and response), so that the compiled code
-    lands in the cache (:data:`CACHE_DIR`) and a later run only loads it.  Kernels
-    already in the cache load in a moment.
-
-    Parameters
-    ----------
-    progress : callable, optional
-        Called as ``progress(stage, done, total)`` before each stage.
-
-    Returns
-    -------
-    dict
-        The wall time of each stage [s].
-    """
-    import numpy as np
-
-    from ehsd.compute.frequency import margins
-    from ehsd.compute.nonlinear import nonlinear_step
-    from ehsd.compute.quality import following_error, step_quality
-    from ehsd.compute.sampled import sampled_step_quality, sampled_step_response
-    from ehsd.compute.simulation import step_response
-    from ehsd.compute.stability import stability_limit
-    from ehsd.model.links import LeadLag, RealPD
-    from ehsd.model.parameters import preset
-    from ehsd.model.physical import physical_preset
-
-    drive = preset("paper")
-    # a batch large enough for the parallel kernels (smaller ones run serially)
-    batch = RealPD(k=np.linspace(2.0, 6.0, 16), T=np.linspace(0.0, 0.04, 16))
-    stages: dict[str, Callable[[], object]] = {
-        "step figures": lambda: (
-            step_quality(drive, RealPD(k=6.0, T=0.04)),
-            step_quality(drive, batch),
-            step_quality(drive, LeadLag(k=2.0, T_1=0.05, T_2=0.005)),
-        ),
-        "step response": lambda: step_response(drive, RealPD(k=6.0, T=0.04)),
-        "stability limit": lambda: stability_limit(drive, "real-pd", "T", {"k": 6.0}),
-        "margins": lambda: margins(drive, batch),
-        "ramp error": lambda: following_error(drive, batch, rate=1.0),
-        # one signature serves every link, span, load and sampling (simulate --nonlinear)
-        "nonlinear step": lambda: [
-            nonlinear_step(
-                physical_preset("paper"), RealPD(k=6.0, T=0.04), 0.27, samples=3, method=method
-            )
-            for method in ("rosenbrock", "dopri5")
-        ],
-        "digital link": lambda: (
-            sampled_step_quality(drive, RealPD(k=6.0, T=0.04, T_in=1.17e-4), sample_time=1e-4),
-            sampled_step_response(
-                drive,
-                RealPD(k=6.0, T=0.04, T_in=1.17e-4),
-                np.linspace(0.0, 1e-3, 3),
-                sample_time=1e-4,
-            ),
-        ),
-    }
-    timings: dict[str, float] = {}
-    for done, (stage, run) in enumerate(stages.items()):
-        if progress is not None:
-            progress(stage, done, len(stages))
-        start = time.perf_counter()
-        run()
-        timings[stage] = time.perf_counter() - start
-    if progress is not None:
-        progress("done", len(stages), len(stages))
-    return timings

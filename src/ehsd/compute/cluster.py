@@ -450,7 +450,7 @@ def _check_workers(client: Any, spec: ClusterSpec) -> None:
 def _load_kernels() -> str:
     """Load (or compile) the compiled kernels in this process (run on each worker); the
     version of ehsd it runs."""
-    from ehsd.compute._jit import compile_all
+    from ehsd.compute.warmup import compile_all
 
     compile_all()
     return _version()
