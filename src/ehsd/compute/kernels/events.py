@@ -187,7 +187,7 @@ def interval_tail(fig: Figures, e1: float, v1: float, band: float) -> Figures:
     return (t10, t90, ts, pending, mx, mx_t, mn, top, back, vlow, next_)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _velocity_series(work: IntervalWork, d: Array, J: int) -> int:
     """The velocity's series on the interval from the state ``d`` at its start (the
     midpoint's state in ``work.d_mid``, the series in ``work.coef_v``, its derivative in
@@ -208,7 +208,7 @@ def _set_piece(pieces: Array, j: int, ta: float, tb: float, ea: float, eb: float
     pieces[3, j] = eb
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _cut_at_turns(ends, vsign, turn, dip, Jw, tha, va, Je, J, work):  # type: ignore[no-untyped-def]
     """Cut the interval [σ = −1, 1] into pieces at the turns of the piston (a sign change
     of the velocity; with ``dip``, two of them, one on each side of the velocity's
@@ -240,7 +240,7 @@ def _cut_at_turns(ends, vsign, turn, dip, Jw, tha, va, Je, J, work):  # type: ig
     return npieces
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _piece_events(
     k: float,
     h: float,

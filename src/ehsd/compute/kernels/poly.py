@@ -33,9 +33,9 @@ __all__ = [
 
 @njit(cache=True)
 def normalised(p: Array) -> tuple[Array, float]:
-    """The polynomial ``p`` normalised: strip leading zeros, make the leading coefficient
-    positive and scale the roots by
-    ω0 = (|p_n / p_0|)^(1/n).  Returns (coefficients, ω0); ω0 = 0 flags a zero root."""
+    """The polynomial ``p`` normalised: leading zeros stripped, the leading coefficient made
+    positive, the roots scaled by ω0 = (|p_n / p_0|)^(1/n).  Returns (coefficients, ω0);
+    ω0 = 0 flags a zero root."""
     start = 0
     while start < p.size - 1 and p[start] == 0.0:
         start += 1

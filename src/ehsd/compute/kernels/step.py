@@ -265,7 +265,7 @@ def _prepare_series(ws, n, h, yss):  # type: ignore[no-untyped-def]
     return J
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _itae_at_zeros(ws, n, nz, Je, kt, h, yss, itae, Fprev, have_r12):  # type: ignore[no-untyped-def]
     """The ITAE's lobes closed at the ``nz`` zeros of the error in the interval from
     ``kt·h``: ``F(t) = C(tA⁻¹ − A⁻²)d(t)`` at each, |F − F_prev| added.  Returns
