@@ -283,6 +283,8 @@ def _run_sampled(grid, Ms, PTin, PTend, PV, work):  # type: ignore[no-untyped-de
     # sub-interval's ends) and of the ITAE; the state at the sub-interval's start and end
     ry, rv, ra, w0, w1, S, Sn = PV[0], PV[1], PV[2], PV[3], PV[4], PV[5], PV[6]
     z = S[:na]
+    coef_e = work.coef_e  # the record's arrays bound once, not looked up per interval
+    zeros = work.pieces[4]
     e0 = -1.0
     v0 = 0.0
     a0 = 0.0
@@ -329,7 +331,7 @@ def _run_sampled(grid, Ms, PTin, PTend, PV, work):  # type: ignore[no-untyped-de
         # ∫ t·e over the sub-interval, a lobe closed at each zero of the error
         done = 0.0  # ∫ t·e from the sub-interval's start to its last zero so far
         for iz in range(nz):
-            upto = h * t_integral(work.coef_e, Je, tk, h, work.pieces[4, iz])
+            upto = h * t_integral(coef_e, Je, tk, h, zeros[iz])
             lobe += upto - done
             itae += abs(lobe)
             lobe = 0.0

@@ -188,14 +188,16 @@ def interval_tail(fig: Figures, e1: float, v1: float, band: float) -> Figures:
 
 
 @njit(cache=True, inline="always")
-def _velocity_series(work: IntervalWork, d: Array, J: int) -> int:
+def _velocity_series(
+    phi_half: Array, rows_v: Array, d_mid: Array, coef_v: Array, coef_dv: Array, d: Array, J: int
+) -> int:
     """The velocity's series on the interval from the state ``d`` at its start (the
-    midpoint's state in ``work.d_mid``, the series in ``work.coef_v``, its derivative in
-    ``work.coef_dv``); returns the series' degree."""
-    matvec(work.phi_half, d, work.d_mid)
-    Jw: int = coefficients(work.rows_v, work.d_mid, J, work.coef_v)
+    midpoint's state in ``d_mid``, the series in ``coef_v``, its derivative in
+    ``coef_dv``; the arrays of :class:`IntervalWork`); returns the series' degree."""
+    matvec(phi_half, d, d_mid)
+    Jw: int = coefficients(rows_v, d_mid, J, coef_v)
     for j in range(Jw):
-        work.coef_dv[j] = (j + 1) * work.coef_v[j + 1]
+        coef_dv[j] = (j + 1) * coef_v[j + 1]
     return Jw
 
 
@@ -209,19 +211,16 @@ def _set_piece(pieces: Array, j: int, ta: float, tb: float, ea: float, eb: float
 
 
 @njit(cache=True, inline="always")
-def _cut_at_turns(ends, vsign, turn, dip, Jw, tha, va, Je, J, work):  # type: ignore[no-untyped-def]
+def _cut_at_turns(ends, vsign, turn, dip, Jw, tha, va, Je, J, rows_v, d_mid, ce, cw, pieces):  # type: ignore[no-untyped-def]
     """Cut the interval [σ = −1, 1] into pieces at the turns of the piston (a sign change
     of the velocity; with ``dip``, two of them, one on each side of the velocity's
-    extremum at σ = ``tha``, where it is ``va``): their ends and errors in
-    ``work.pieces``.  Returns the number of pieces (1 to 3)."""
+    extremum at σ = ``tha``, where it is ``va``): their ends and errors in ``pieces``
+    (the arrays of :class:`IntervalWork`).  Returns the number of pieces (1 to 3)."""
     e0, e1, v0, v1, _a0, _a1 = ends
-    ce = work.coef_e
-    cw = work.coef_v
-    pieces = work.pieces
     npieces = 1
     _set_piece(pieces, 0, -1.0, 1.0, e0, e1)
     if turn:
-        Jw = coefficients(work.rows_v, work.d_mid, J, cw)
+        Jw = coefficients(rows_v, d_mid, J, cw)
         the = root(cw, Jw, 0.0, -1.0, 1.0, v0 if v0 != 0.0 else vsign, v1)
         ee, _g = horner(ce, Je, the)
         npieces = 2
@@ -248,16 +247,17 @@ def _piece_events(
     rtol: float,
     npieces: int,
     Je: int,
-    work: IntervalWork,
+    ce: Array,
+    pieces: Array,
+    zz: Array,
     fig: Figures,
 ) -> tuple[int, Figures]:
     """The events of each piece of the interval (see :func:`_cut_at_turns`): the 10 % and
-    90 % crossings, the zeros of the error (into ``work.pieces[4]``), the band's exits
-    and entries, and between two pieces an extremum of the displacement.  Returns
-    ``(nz, fig)``, nz the number of zeros."""
+    90 % crossings, the zeros of the error (into ``pieces[4]``), the band's exits and
+    entries, and between two pieces an extremum of the displacement (``ce`` the error's
+    series, ``zz`` the reversal count's state).  Returns ``(nz, fig)``, nz the number of
+    zeros."""
     t10, t90, ts, pending, mx, mx_t, mn, top, back, vlow, next_ = fig
-    ce = work.coef_e
-    pieces = work.pieces
     nz = 0
     for pc in range(npieces):
         ta = pieces[0, pc]
@@ -289,7 +289,7 @@ def _piece_events(
                 top = eb
             else:
                 back = max(back, top - eb)
-            zigzag(yv, rtol, work.zigzag)
+            zigzag(yv, rtol, zz)
     return nz, (t10, t90, ts, pending, mx, mx_t, mn, top, back, vlow, next_)
 
 
@@ -315,6 +315,8 @@ def interval_events(k, h, band, rtol, ends, vsign, flags, d, J, work, fig):  # t
     """
     _e0, _e1, _v0, _v1, a0, a1 = ends
     turn, dip, low, crossing = flags
+    # the record's arrays bound once: a look-up per use in the hot loop costs (measured)
+    phi_half, rows_e, rows_v, d_mid, coef_e, coef_v, coef_dv, pieces, zz = work
     vlow = fig[9]
     Jw = 0
     tha = 0.0
@@ -322,31 +324,33 @@ def interval_events(k, h, band, rtol, ends, vsign, flags, d, J, work, fig):  # t
     have_mid = False
     if dip:
         # the velocity at its own extremum σa decides (the series of v, then of v')
-        Jw = _velocity_series(work, d, J)
+        Jw = _velocity_series(phi_half, rows_v, d_mid, coef_v, coef_dv, d, J)
         have_mid = True
-        tha = root(work.coef_dv, max(Jw - 1, 0), 0.0, -1.0, 1.0, a0, a1)
-        va, _g = horner(work.coef_v, Jw, tha)
+        tha = root(coef_dv, max(Jw - 1, 0), 0.0, -1.0, 1.0, a0, a1)
+        va, _g = horner(coef_v, Jw, tha)
         dip = va * vsign < 0.0
     if low:
         # its exact value (found above when the velocity dips from the step's direction)
         if have_mid:
             vlow = min(vlow, va)
         else:
-            Jw = _velocity_series(work, d, J)
+            Jw = _velocity_series(phi_half, rows_v, d_mid, coef_v, coef_dv, d, J)
             have_mid = True
             if Jw >= 1:
-                thm = root(work.coef_dv, Jw - 1, 0.0, -1.0, 1.0, a0, a1)
-                vm, _g = horner(work.coef_v, Jw, thm)
+                thm = root(coef_dv, Jw - 1, 0.0, -1.0, 1.0, a0, a1)
+                vm, _g = horner(coef_v, Jw, thm)
                 vlow = min(vlow, vm)
     t10, t90, ts, pending, mx, mx_t, mn, top, back, _vlow, next_ = fig
     fig = (t10, t90, ts, pending, mx, mx_t, mn, top, back, vlow, next_)
     if not (turn or dip or crossing):
         return 0, 0, fig
     if not have_mid:
-        matvec(work.phi_half, d, work.d_mid)
-    Je = coefficients(work.rows_e, work.d_mid, J, work.coef_e)
-    npieces = _cut_at_turns(ends, vsign, turn, dip, Jw, tha, va, Je, J, work)
-    nz, fig = _piece_events(k, h, band, rtol, npieces, Je, work, fig)
+        matvec(phi_half, d, d_mid)
+    Je = coefficients(rows_e, d_mid, J, coef_e)
+    npieces = _cut_at_turns(
+        ends, vsign, turn, dip, Jw, tha, va, Je, J, rows_v, d_mid, coef_e, coef_v, pieces
+    )
+    nz, fig = _piece_events(k, h, band, rtol, npieces, Je, coef_e, pieces, zz, fig)
     return nz, Je, fig
 
 

@@ -266,32 +266,6 @@ def _prepare_series(ws, n, h, yss):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True, inline="always")
-def _itae_at_zeros(ws, n, nz, Je, kt, h, yss, itae, Fprev, have_r12):  # type: ignore[no-untyped-def]
-    """The ITAE's lobes closed at the ``nz`` zeros of the error in the interval from
-    ``kt·h``: ``F(t) = C(tA⁻¹ − A⁻²)d(t)`` at each, |F − F_prev| added.  Returns
-    ``(itae, Fprev, have_r12)``."""
-    work = ws.interval
-    d = ws.d[:n]
-    r1 = ws.itae_rows[0]
-    r2 = ws.itae_rows[1]
-    for iz in range(nz):
-        if not have_r12:
-            # rows C A^-1 and C A^-2 of the ITAE antiderivative, once
-            _itae_rows(ws, n)
-            have_r12 = True
-            Fprev = dot(r2, ws.x_ss)  # F(0) = -C A^-2 d0 with d0 = -x_ss
-        tk = kt * h
-        Fz = (
-            tk * dot(r1, d)
-            - dot(r2, d)
-            + yss * h * t_integral(work.coef_e, Je, tk, h, work.pieces[4, iz])
-        )
-        itae += abs(Fz - Fprev)
-        Fprev = Fz
-    return itae, Fprev, have_r12
-
-
-@njit(cache=True)
 def _jump(ws, n, grid, mode, nz, kt, e_ext, env, Fprev, itae, fig):  # type: ignore[no-untyped-def]
     """Where only the slow pair is left (Φ_P d = q d), step over whole periods of it
     (:func:`~.tail.tail_jump`) and land the state ``ws.d_next`` there.  A whole period of
@@ -362,6 +336,13 @@ def _run(ws, n, grid, mode):  # type: ignore[no-untyped-def]
     npad = ws.step_t.shape[0]
     PT, d8, dn8, ry8, rv8, ra8 = ws.step_t, ws.d, ws.d_next, ws.row_e, ws.row_v, ws.row_a
     d = d8[:n]
+    # the arrays of the ITAE's lobes bound once: a look-up in the records per interval
+    # (or a helper taking them) costs a third of the stepping loop's time (measured)
+    r1 = ws.itae_rows[0]
+    r2 = ws.itae_rows[1]
+    x_ss = ws.x_ss
+    coef_e = work.coef_e
+    zeros = work.pieces[4]
     e0 = -1.0
     v0 = 0.0
     a0 = 0.0
@@ -407,8 +388,17 @@ def _run(ws, n, grid, mode):  # type: ignore[no-untyped-def]
             if fig[EXTREMA] > extrema_before:
                 e_ext = work.pieces[3, fig[EXTREMA] - extrema_before - 1]
         fig = interval_tail(fig, e1, v1, band)
-        if nz > 0:
-            itae, Fprev, have_r12 = _itae_at_zeros(ws, n, nz, Je, kt, h, yss, itae, Fprev, have_r12)
+        for iz in range(nz):
+            # a lobe of the ITAE closed at each zero: F(t) = C(tA⁻¹ − A⁻²)d(t), |ΔF| added
+            if not have_r12:
+                # rows C A^-1 and C A^-2 of the ITAE antiderivative, once
+                _itae_rows(ws, n)
+                have_r12 = True
+                Fprev = dot(r2, x_ss)  # F(0) = -C A^-2 d0 with d0 = -x_ss
+            tk = kt * h
+            Fz = tk * dot(r1, d) - dot(r2, d) + yss * h * t_integral(coef_e, Je, tk, h, zeros[iz])
+            itae += abs(Fz - Fprev)
+            Fprev = Fz
         t_b = (kt + 1.0) * h
         if mode.real and k % REAL_CHECK == 0 and t_b >= mode.t_pure and e1 != 0.0:
             if e1 * v1 < 0.0 and mode_alone(
