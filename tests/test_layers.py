@@ -263,43 +263,13 @@ def _cycles(graph: dict[str, set[str]]) -> list[list[str]]:
     return found
 
 
-#: What is still to untangle: the linear and the nonlinear kernels of ``ehsd.compute``
-#: (issue 23; their split is measured slower so far and waits on its branch), held
-#: exactly — a new case fails these tests, and so does a case fixed but still listed.
-_KERNEL_HELPERS = (
-    "NP balance candidates dot expm_ws figures_at_rest interval_events interval_tail matmul"
-    " matvec norm1 rows_table step8 stepn store_events t_integral taylor_order"
-)
-STILL_PRIVATE = frozenset(
-    {
-        "cli/app.py imports the private module ehsd.compute._jit",
-        "cli/warmup.py imports the private module ehsd.compute._jit",
-        "compute/simulation.py imports _threads of ehsd.compute.sampled",
-        "compute/stability.py imports _threads of ehsd.compute.sampled",
-        *(
-            f"compute/_sampled_kernel.py imports _{name} of ehsd.compute.kernels"
-            for name in _KERNEL_HELPERS.split()
-        ),
-    }
-)
-STILL_CYCLIC = frozenset(
-    {
-        " ↔ ".join(
-            f"ehsd.compute.{m}"
-            for m in (
-                "_jit _nonlinear_kernel _sampled_kernel frequency kernels nonlinear quality"
-                " sampled simulation stability"
-            ).split()
-        )
-    }
-)
+#: What is still to untangle: the nonlinear kernels of ``ehsd.compute`` (issue 23; their
+#: split is measured slower so far and waits on its branch), held exactly — a new case
+#: fails this test, and so does a case fixed but still listed.
 STILL_LONG = frozenset(
     {
         "compute/_nonlinear_kernel.py",
         "compute/_nonlinear_kernel.py _jacobian",
-        "compute/_sampled_kernel.py _one_sampled",
-        "compute/kernels.py",
-        "compute/kernels.py _one_design",
         "compute/nonlinear.py nonlinear_step",
     }
 )
@@ -319,13 +289,13 @@ def _held(found: list[str], still: frozenset[str]) -> None:
 
 def test_no_module_imports_a_private_name_of_another() -> None:
     _, private = _graph(SRC, "ehsd")
-    _held(private, STILL_PRIVATE)
+    assert private == []
 
 
 def test_no_import_cycle_at_any_level() -> None:
     """Also inside a package, and through imports made lazily inside functions."""
     graph, _ = _graph(SRC, "ehsd")
-    _held([" ↔ ".join(c) for c in _cycles(graph)], STILL_CYCLIC)
+    assert [" ↔ ".join(c) for c in _cycles(graph)] == []
 
 
 def test_the_list_of_what_is_still_to_untangle_is_held_exactly() -> None:

@@ -32,7 +32,7 @@ from conftest import run
 
 import ehsd
 from ehsd.cli import app as cli_app
-from ehsd.compute import _jit
+from ehsd.compute import jit
 
 # slow: each test starts python processes, some compile or load the kernels
 pytestmark = pytest.mark.slow
@@ -180,7 +180,7 @@ def test_the_cache_falls_back_in_order() -> None:
 
     def choose(environ: dict[str, str], writable: Any) -> tuple[str | None, str]:
         temporary = [Path("/tmp/ehsd-0/numba"), Path("/tmp/ehsd-numba-x")]
-        return _jit.cache_directory(
+        return jit.cache_directory(
             environ, package=package, writable=writable, temporary=lambda: temporary
         )
 
@@ -218,11 +218,11 @@ def _read_only_run(tmp_path: Path, read_only: list[str], env: dict[str, str]) ->
     import json
     import numba
     import ehsd.compute.kernels as K
-    from ehsd.compute import _jit
+    from ehsd.compute import jit
     print(json.dumps({
-        "dir": _jit.CACHE_DIR, "source": _jit.CACHE_SOURCE,
+        "dir": jit.CACHE_DIR, "source": jit.CACHE_SOURCE,
         "numba": numba.config.CACHE_DIR, "env": os.environ.get("NUMBA_CACHE_DIR"),
-        "cached": K.poly_hurwitz._cache.cache_path if _jit.CACHE_DIR else None,
+        "cached": K.poly_hurwitz._cache.cache_path if jit.CACHE_DIR else None,
         "stable": bool(K.poly_hurwitz(__import__("numpy").array([1.0, 3.0, 2.0]))),
     }))
     """
@@ -244,7 +244,7 @@ def no_user_cache_dir(monkeypatch: pytest.MonkeyPatch) -> None:
 
 @pytest.mark.usefixtures("no_user_cache_dir")
 def test_a_read_only_package_caches_in_the_users_cache(tmp_path: Path) -> None:
-    package = str(Path(_jit.__file__).parent)
+    package = str(Path(jit.__file__).parent)
     got = _read_only_run(tmp_path, [package], {})
     user = str(tmp_path / "home" / ".cache" / "ehsd" / "numba")
     assert got["source"] == "user"
@@ -257,7 +257,7 @@ def test_a_read_only_package_caches_in_the_users_cache(tmp_path: Path) -> None:
 def test_without_a_writable_home_the_cache_is_temporary(tmp_path: Path) -> None:
     """The issue's failure: read-only package and home made numba raise 'no locator
     available' at import."""
-    package = str(Path(_jit.__file__).parent)
+    package = str(Path(jit.__file__).parent)
     got = _read_only_run(tmp_path, [package, str(tmp_path / "home")], {})
     assert got["source"] == "temporary"
     assert str(got["dir"]).startswith(str(tmp_path / "tmp"))
@@ -267,7 +267,7 @@ def test_without_a_writable_home_the_cache_is_temporary(tmp_path: Path) -> None:
 
 @pytest.mark.usefixtures("no_user_cache_dir")
 def test_with_nothing_writable_the_kernels_run_uncached(tmp_path: Path) -> None:
-    package = str(Path(_jit.__file__).parent)
+    package = str(Path(jit.__file__).parent)
     got = _read_only_run(tmp_path, [package, str(tmp_path), "/"], {})
     assert (got["source"], got["dir"], got["env"]) == ("none", None, None)
     assert got["stable"] is True
@@ -275,7 +275,7 @@ def test_with_nothing_writable_the_kernels_run_uncached(tmp_path: Path) -> None:
 
 def test_a_cache_dir_of_the_user_is_kept(tmp_path: Path) -> None:
     mine = str(tmp_path / "mine")
-    package = str(Path(_jit.__file__).parent)
+    package = str(Path(jit.__file__).parent)
     got = _read_only_run(tmp_path, [package], {"NUMBA_CACHE_DIR": mine})
     assert (got["source"], got["dir"], got["env"]) == ("NUMBA_CACHE_DIR", mine, mine)
 
@@ -284,8 +284,8 @@ def test_a_shared_temporary_directory_of_someone_else_is_not_used(tmp_path: Path
     shared = tmp_path / "shared"
     shared.mkdir(mode=0o777)
     shared.chmod(0o777)  # writable by all: anyone could plant machine code in it
-    assert not _jit._private(shared)
-    assert _jit._private(tmp_path / "mine")
+    assert not jit._private(shared)
+    assert jit._private(tmp_path / "mine")
 
 
 # ---------------------------------------------------------------- compiling, and saying so
@@ -295,7 +295,7 @@ def _fresh_kernel() -> object:
     """A tiny kernel of an ehsd module that is not compiled yet (nor cached)."""
     scope: dict[str, object] = {"__name__": "ehsd.compute.probe"}
     exec("def probe(x):\n    return x + 1.0\n", scope)
-    return _jit.njit(cache=False)(scope["probe"])
+    return jit.njit(cache=False)(scope["probe"])
 
 
 @pytest.mark.parametrize(
@@ -334,14 +334,14 @@ def _kernels_called_from_python() -> set[str]:
 
     names: set[str] = set()
     for path in Path(ehsd.__file__).parent.rglob("*.py"):
-        if path.name in ("kernels.py", "_jit.py"):
+        if path.name == "jit.py" or path.parent.name == "kernels":
             continue
         for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
             if isinstance(node, ast.ImportFrom) and node.module == "ehsd.compute.kernels":
                 names |= {a.name for a in node.names}
             elif isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name):
                 names.add(node.attr)
-    return names & set(_jit.dispatchers()) & set(kernels.__all__)
+    return names & set(jit.dispatchers()) & set(kernels.__all__)
 
 
 def test_warmup_compiles_every_kernel_the_commands_call(tmp_path: Path) -> None:
@@ -349,12 +349,12 @@ def test_warmup_compiles_every_kernel_the_commands_call(tmp_path: Path) -> None:
     and no command needs a signature it did not compile."""
     code = """
         import contextlib, io, json
-        from ehsd.compute import warmup as _jit
+        from ehsd.compute import jit, warmup
         from ehsd.cli import main
-        _jit.compile_all()
-        before = _jit.compiled_signatures()
+        warmup.compile_all()
+        before = jit.compiled_signatures()
         called = set(json.loads({called!r}))
-        uncompiled = sorted(n for n, d in _jit.dispatchers().items()
+        uncompiled = sorted(n for n, d in jit.dispatchers().items()
                             if (n in called or n in ("_nonlinear_kernel.integrate",
                                                      "_nonlinear_kernel.integrate_rosenbrock"))
                             and not d.signatures)
@@ -366,7 +366,7 @@ def test_warmup_compiles_every_kernel_the_commands_call(tmp_path: Path) -> None:
         for args in runs:
             with contextlib.redirect_stdout(io.StringIO()):
                 assert main(args) == 0, args
-        after = _jit.compiled_signatures()
+        after = jit.compiled_signatures()
         new = {n: sorted(after[n] - before[n]) for n in after if after[n] - before[n]}
         print(json.dumps({"uncompiled": uncompiled, "new": new}))
     """
@@ -383,7 +383,7 @@ def test_warmup_reports_the_cache(capsys: pytest.CaptureFixture[str]) -> None:
     status, out, err = run(capsys, "warmup", "--json")
     assert status == 0, err
     d = json.loads(out)
-    assert d["cache_dir"] == _jit.CACHE_DIR and d["cache_source"] == _jit.CACHE_SOURCE
+    assert d["cache_dir"] == jit.CACHE_DIR and d["cache_source"] == jit.CACHE_SOURCE
     assert set(d["stages"]) == {
         "step figures",
         "step response",

@@ -18,7 +18,7 @@ PROBE = """
 import os
 import numpy as np
 import ehsd
-from ehsd.compute import _jit
+from ehsd.compute import jit
 ehsd.step_quality(ehsd.preset("paper"), ehsd.RealPD(k=np.linspace(2, 6, 40), T=0.04))  # parallel
 import numba
 print(os.environ.get("OMP_WAIT_POLICY"), numba.threading_layer())

@@ -96,18 +96,18 @@ F = TypeVar("F", bound=Callable[..., Any])
 
 def _compile_note(quiet: bool) -> Any:
     """Say so on stderr (a terminal, unless quiet) when the block starts compiling."""
-    from ehsd.compute import _jit
+    from ehsd.compute import jit
 
     def say() -> None:
-        if _jit.CACHE_DIR:
-            line = f"{COMPILE_NOTE}; cached in {_jit.CACHE_DIR}"
+        if jit.CACHE_DIR:
+            line = f"{COMPILE_NOTE}; cached in {jit.CACHE_DIR}"
         else:
             line = f"{COMPILE_NOTE}; nowhere is writable to cache them: set NUMBA_CACHE_DIR"
         sys.stderr.write(f"ehsd: {line}…\n")
         sys.stderr.flush()
 
     enabled = not quiet and sys.stderr.isatty()
-    return _jit.on_compile(say if enabled else lambda: None)
+    return jit.on_compile(say if enabled else lambda: None)
 
 
 def command(name: str, *, notice: bool = True, **settings: Any) -> Callable[[F], F]:

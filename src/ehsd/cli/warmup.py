@@ -30,16 +30,16 @@ def warmup(json_out: JsonOpt = False, quiet: QuietOpt = False) -> None:
     ($XDG_CACHE_HOME), else a private temporary directory; with none writable the
     kernels compile in every run.  Kernels already in the cache load in a moment.
     """
-    from ehsd.compute import _jit
+    from ehsd.compute import jit
     from ehsd.compute.warmup import compile_all
 
     compiled: list[bool] = []
     start = time.perf_counter()
     with stage_bar(not quiet and sys.stderr.isatty(), "warmup") as bar:
-        with _jit.on_compile(lambda: compiled.append(True)):
+        with jit.on_compile(lambda: compiled.append(True)):
             stages = compile_all(bar)
     seconds = time.perf_counter() - start
-    where = _jit.CACHE_DIR
+    where = jit.CACHE_DIR
     if json_out:
         print_json(
             {
@@ -47,14 +47,14 @@ def warmup(json_out: JsonOpt = False, quiet: QuietOpt = False) -> None:
                 "seconds": seconds,
                 "stages": stages,
                 "cache_dir": where,
-                "cache_source": _jit.CACHE_SOURCE,
-                "kernels": sorted(_jit.dispatchers()),
+                "cache_source": jit.CACHE_SOURCE,
+                "kernels": sorted(jit.dispatchers()),
             }
         )
     elif not quiet:
         done = "compiled" if compiled else "loaded from the cache"
         cache = (
-            f"cached in {where} ({_jit.CACHE_SOURCE})"
+            f"cached in {where} ({jit.CACHE_SOURCE})"
             if where
             else "not cached: no writable directory (set NUMBA_CACHE_DIR)"
         )

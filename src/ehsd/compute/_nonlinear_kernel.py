@@ -17,7 +17,7 @@ import math
 import numpy as np
 from numba import prange
 
-from ehsd.compute._jit import njit
+from ehsd.compute.jit import njit
 
 __all__ = ["CAVITATION_BAND", "N_F", "N_P", "integrate", "integrate_rosenbrock", "orifice", "rhs"]
 

@@ -24,7 +24,7 @@ import math
 import numpy as np
 from numba import prange
 
-from ehsd.compute._jit import njit  # numba's njit, cached where the installation can write
+from ehsd.compute.jit import njit  # numba's njit, cached where the installation can write
 from ehsd.compute.kernels import events
 from ehsd.compute.kernels.events import TAIL, advance, candidates, interval_events, interval_tail
 from ehsd.compute.kernels.linalg import (

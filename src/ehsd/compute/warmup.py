@@ -1,9 +1,9 @@
 """Compile every kernel up front (``ehsd warmup``), and list what is compiled.
 
-The kernels compile on their first call (:mod:`ehsd.compute._jit`); :func:`compile_all`
+The kernels compile on their first call (:mod:`ehsd.compute.jit`); :func:`compile_all`
 makes those calls on small problems, so that the compiled code lands in the cache and a
 later run only loads it.  It imports every kernel module on the way (through the
-computations that call them), which :mod:`ehsd.compute._jit`, imported by the kernels,
+computations that call them), which :mod:`ehsd.compute.jit`, imported by the kernels,
 must not.
 """
 
@@ -12,7 +12,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 
-from ehsd.compute._jit import compiled_signatures, dispatchers
+from ehsd.compute.jit import compiled_signatures, dispatchers
 
 __all__ = ["compile_all", "compiled_signatures", "dispatchers"]
 

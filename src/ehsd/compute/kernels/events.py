@@ -23,7 +23,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from ehsd.compute._jit import njit  # numba's njit, cached where the installation can write
+from ehsd.compute.jit import njit  # numba's njit, cached where the installation can write
 from ehsd.compute.kernels.linalg import Array, matvec
 from ehsd.compute.kernels.series import coefficients, horner, root
 from ehsd.compute.kernels.slots import (

@@ -16,7 +16,7 @@ import numpy as np
 from numba import prange
 from numpy.typing import NDArray
 
-from ehsd.compute._jit import njit  # numba's njit, cached where the installation can write
+from ehsd.compute.jit import njit  # numba's njit, cached where the installation can write
 from ehsd.compute.kernels.linalg import Array
 
 __all__ = [

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from numba import prange
 
-from ehsd.compute._jit import njit  # numba's njit, cached where the installation can write
+from ehsd.compute.jit import njit  # numba's njit, cached where the installation can write
 from ehsd.compute.kernels.linalg import Array, balance, dot, expm
 
 __all__ = ["grid_response"]

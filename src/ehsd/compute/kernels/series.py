@@ -11,7 +11,7 @@ interval are the figures' events.
 
 from __future__ import annotations
 
-from ehsd.compute._jit import njit  # numba's njit, cached where the installation can write
+from ehsd.compute.jit import njit  # numba's njit, cached where the installation can write
 from ehsd.compute.kernels.linalg import Array
 
 __all__ = [

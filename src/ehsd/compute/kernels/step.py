@@ -16,7 +16,7 @@ import numpy as np
 from numba import prange
 from numpy.typing import NDArray
 
-from ehsd.compute._jit import njit  # numba's njit, cached where the installation can write
+from ehsd.compute.jit import njit  # numba's njit, cached where the installation can write
 from ehsd.compute.kernels.events import (
     EXTREMA,
     TAIL,
@@ -323,7 +323,12 @@ def _jump(ws, n, grid, mode, nz, kt, e_ext, env, Fprev, itae, fig):  # type: ign
     return m, t_stop, Fprev, itae, env, fig, kt, (e1, v1, a1)
 
 
-@njit(cache=True)
+# without numba's reference counting (``_nrt=False``): the loop allocates nothing, the
+# work records' arrays are owned by the caller, and counting the references of each array
+# read from a record cost 6 % of the batched step time (in one process, 20 calls of each
+# interleaved on the 100 × 100 grid, min over min: 1.063 and 1.068 with it, 0.983–1.027
+# without; the kernels before the split passed the arrays loose)
+@njit(cache=True, _nrt=False)
 def _run(ws, n, grid, mode):  # type: ignore[no-untyped-def]
     """The stepping loop of one design from rest (``ws`` prepared by
     :func:`_prepare_series`): the events of every interval, the ITAE's lobes, the tail

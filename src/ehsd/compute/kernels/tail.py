@@ -16,7 +16,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ehsd.compute._jit import njit  # numba's njit, cached where the installation can write
+from ehsd.compute.jit import njit  # numba's njit, cached where the installation can write
 from ehsd.compute.kernels.events import TAIL, Figures
 from ehsd.compute.kernels.linalg import Array, expm_into, matvec
 from ehsd.compute.kernels.poly import normalised
