@@ -482,3 +482,75 @@ def test_sigint_ends_a_long_sweep_with_one_line(tmp_path: Path) -> None:
     finally:
         proc.kill()
     assert (proc.returncode, out, err) == (130, "", "ehsd: interrupted\n")
+
+
+_CALLEE = "from numba import njit\n\n\n@njit(cache=True)\ndef g():\n    return {value}\n"
+_CALLER = (
+    "from numba import njit\nfrom stalepkg.callee import g\n\n\n"
+    "@njit(cache=True)\ndef f():\n    return g() + 10\n"
+)
+_RUN = """
+    import sys
+    from pathlib import Path
+    sys.path.insert(0, {top!r})
+    if {clear!r}:
+        from ehsd.compute.jit import clear_stale
+        clear_stale(Path({root!r}), Path({root!r}) / "__pycache__", in_tree=True)
+    from stalepkg.caller import f
+    print(f())
+"""
+
+
+def test_a_callee_edited_in_another_file_is_not_served_from_a_stale_cache(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """numba keeps f's cached code, which has g's inside, when only g's file changes: the
+    edit is not seen (the first assertion shows numba's behaviour); after
+    :func:`clear_stale` it is, and a second check with nothing changed keeps the cache."""
+    monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
+    root = tmp_path / "stalepkg"
+    root.mkdir()
+    (root / "__init__.py").write_text("", encoding="utf-8")
+    (root / "caller.py").write_text(_CALLER, encoding="utf-8")
+    callee = root / "callee.py"
+    callee.write_text(_CALLEE.format(value=1), encoding="utf-8")
+
+    def run(clear: bool) -> str:
+        code = _RUN.format(top=str(tmp_path), root=str(root), clear=clear)
+        proc = python(code, env={"NUMBA_CACHE_DIR": ""})
+        assert proc.returncode == 0, proc.stderr
+        return proc.stdout.strip()
+
+    assert run(clear=True) == "11"
+    callee.write_text(_CALLEE.format(value=2), encoding="utf-8")
+    # numba alone: f's cache, with the old g in it (should numba ever see the edit itself,
+    # this fails, and clear_stale is no longer needed)
+    assert run(clear=False) == "11"
+    assert run(clear=True) == "12"
+    cached = sorted(p.name for p in (root / "__pycache__").glob("*.nb*"))
+    assert any(name.startswith("caller.f-") for name in cached)
+    assert not jit.clear_stale(root, root / "__pycache__", in_tree=True)  # unchanged: kept
+    assert sorted(p.name for p in (root / "__pycache__").glob("*.nb*")) == cached
+
+
+def test_the_stale_check_in_a_cache_directory_of_its_own(tmp_path: Path) -> None:
+    """Out of tree, numba's folders are named after the source's folder: only the files of
+    the changed package's modules go, another project's stay."""
+    root = tmp_path / "src" / "compute"
+    root.mkdir(parents=True)
+    (root / "step.py").write_text("x = 1\n", encoding="utf-8")
+    cache = tmp_path / "cache"
+    ours, theirs = cache / "compute_0123abcd", cache / "elsewhere_4567"
+    for folder in (ours, theirs):
+        folder.mkdir(parents=True)
+        for name in ("step.f-3.py311.nbi", "step.f-3.py311.1.nbc", "other.g-1.py311.nbi"):
+            (folder / name).write_bytes(b"")
+    assert jit.clear_stale(root, cache, in_tree=False)
+    assert sorted(p.name for p in ours.iterdir()) == ["other.g-1.py311.nbi"]
+    assert len(list(theirs.iterdir())) == 3
+    stamp = (cache / jit.STAMP).read_text(encoding="ascii").strip()
+    assert stamp == jit.sources_digest(root)
+    assert not jit.clear_stale(root, cache, in_tree=False)
+    (root / "step.py").write_text("x = 2\n", encoding="utf-8")
+    assert jit.sources_digest(root) != stamp
+    assert jit.clear_stale(root, cache, in_tree=False)

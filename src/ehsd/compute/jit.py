@@ -21,11 +21,16 @@ the process).  Nothing here imports numba before a kernel is defined, so that
 command line say that a first run compiles, and :func:`dispatchers` lists the kernels
 made so far.  This module imports no kernel: compiling them all up front (``ehsd
 warmup``) is :func:`ehsd.compute.warmup.compile_all`.
+
+numba invalidates a kernel's cache only when the kernel's own file changes, but a kernel
+carries the code of the kernels it calls from other files; :func:`clear_stale` removes
+every cached kernel of :mod:`ehsd.compute` when any of its modules has changed.
 """
 
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import os
 import stat
 import sys
@@ -39,11 +44,14 @@ __all__ = [
     "CACHE_SOURCE",
     "LINEAR_KERNELS",
     "OMP_WAIT_POLICY",
+    "STAMP",
     "cache_directory",
+    "clear_stale",
     "compiled_signatures",
     "dispatchers",
     "njit",
     "on_compile",
+    "sources_digest",
 ]
 
 #: The directory of the package's own cache (numba's in-tree default).
@@ -158,6 +166,62 @@ def cache_directory(
 OMP_WAIT_POLICY = "PASSIVE"
 
 
+#: The file in the cache directory that holds :func:`sources_digest` of the sources the
+#: cached kernels were compiled from.
+STAMP = "ehsd-kernel-sources.sha256"
+
+#: The package whose modules the kernels are compiled from (``ehsd.compute``).
+_SOURCES = Path(__file__).resolve().parent
+
+
+def sources_digest(root: Path) -> str:
+    """The SHA-256 of every Python module under ``root``: their paths and contents."""
+    digest = hashlib.sha256()
+    for path in sorted(root.rglob("*.py")):
+        digest.update(path.relative_to(root).as_posix().encode() + b"\0")
+        digest.update(path.read_bytes() + b"\0")
+    return digest.hexdigest()
+
+
+def clear_stale(root: Path, directory: Path, *, in_tree: bool) -> bool:
+    """Delete the cached kernels of the modules under ``root`` when any of those modules
+    has changed since they were cached; returns whether it did.
+
+    numba keys a kernel's cache on its own file's time stamp and size only, yet a kernel
+    carries the compiled code of the kernels it calls, and inlines others, from other
+    files: after an edit of ``linalg.py`` the cached step kernel would still run the old
+    algebra.  The digest of all the modules (:func:`sources_digest`) is kept in
+    ``directory`` (:data:`STAMP`); when it differs (or is missing) every cache file of
+    those modules is removed, so they compile afresh.  ``in_tree``: numba caches next
+    to each source (``__pycache__``), else in ``directory`` under folders named after
+    the source's folder (numba's ``<folder>_<hash>``).  Files that cannot be removed or
+    written are left: the check runs again next time.
+    """
+    stamp = directory / STAMP
+    now = sources_digest(root)
+    with contextlib.suppress(OSError):
+        if stamp.read_text(encoding="ascii").strip() == now:
+            return False
+    for source in root.rglob("*.py"):
+        if in_tree:
+            places = [source.parent / "__pycache__"]
+        else:
+            places = list(directory.glob(f"{source.parent.name}_*"))
+        for place in places:
+            for cached in (
+                *place.glob(f"{source.stem}.*.nbi"),
+                *place.glob(f"{source.stem}.*.nbc"),
+            ):
+                with contextlib.suppress(OSError):
+                    cached.unlink()
+    with contextlib.suppress(OSError):
+        directory.mkdir(parents=True, exist_ok=True)
+        partial = directory / f"{STAMP}.{os.getpid()}.tmp"
+        partial.write_text(now + "\n", encoding="ascii")
+        os.replace(partial, stamp)
+    return True
+
+
 def _configure() -> tuple[str | None, str]:
     os.environ.setdefault("OMP_WAIT_POLICY", OMP_WAIT_POLICY)
     directory, source = cache_directory(os.environ)
@@ -167,6 +231,8 @@ def _configure() -> tuple[str | None, str]:
         config: Any = sys.modules.get("numba.core.config")
         if config is not None:  # numba was imported first and has read the environment
             config.CACHE_DIR = directory
+    if directory is not None:
+        clear_stale(_SOURCES, Path(directory), in_tree=source == "package")
     return directory, source
 
 
