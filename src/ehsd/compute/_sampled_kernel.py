@@ -53,8 +53,9 @@ LOOP_ARRAYS = ("Ap", "Bp", "cy", "cv", "Ad", "Bd", "Cd", "Dd", "kfb")
 
 @njit(parallel=True, cache=True)
 def expm_many(A, out):  # type: ignore[no-untyped-def]
-    """out[i] = e^{A[i]} (kernels.py's Padé [7/7] with scaling and squaring), in parallel:
-    scipy's batched expm loops over the batch in Python (14 µs a 7×7 matrix)."""
+    """out[i] = e^{A[i]} (the Padé [7/7] with scaling and squaring of
+    :func:`~ehsd.compute.kernels.linalg.expm_into`), in parallel: scipy's batched expm
+    loops over the batch in Python (14 µs a 7×7 matrix)."""
     n = A.shape[1]
     for i in prange(A.shape[0]):
         expm_into(A[i], np.empty((5, n, n)), out[i])
