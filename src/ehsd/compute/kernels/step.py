@@ -72,6 +72,16 @@ __all__ = ["Grid", "StepWork", "interval_work", "step_metrics", "step_metrics_se
 
 Array = NDArray[np.float64]
 
+#: numba's option for a kernel compiled without its reference counting (NRT), for those
+#: that read the work records (:class:`StepWork`) and allocate nothing: numba counts a
+#: reference for every array read from a record, which cost the batched step figures 6 %
+#: (the 100 × 100 grid, 20 calls interleaved with the kernels before the split, which
+#: passed the arrays loose, in one process: min over min 1.063–1.068, the median of the
+#: pairs 1.03–1.06; without the counting 0.99–1.01 and 0.97–0.98, where the same tree
+#: against itself gives 1.00–1.01).  Its callees are compiled the same way, so one that
+#: allocated would fail to compile rather than leak; the arrays are the caller's.
+_UNCOUNTED = {"_nrt": False}
+
 
 class Grid(NamedTuple):
     """The grid of one design's stepping loop, and the scalars its events need."""
@@ -188,7 +198,7 @@ def _step_work(n):  # type: ignore[no-untyped-def]
     )
 
 
-@njit(cache=True)
+@njit(cache=True, **_UNCOUNTED)
 def _steady_state(A0, b0, cy0, cv0, ws):  # type: ignore[no-untyped-def]
     """Balance the design into ``ws`` and solve its steady state ``ws.x_ss``; returns
     y_ss (NaN when A is singular)."""
@@ -211,7 +221,7 @@ def _steady_state(A0, b0, cy0, cv0, ws):  # type: ignore[no-untyped-def]
     return dot(ws.rows[0], ws.x_ss)
 
 
-@njit(cache=True)
+@njit(cache=True, **_UNCOUNTED)
 def _itae_rows(ws, n):  # type: ignore[no-untyped-def]
     """ws.itae_rows = (c_y A⁻¹, c_y A⁻²), by two solves with Aᵀ."""
     for r in range(n):
@@ -228,7 +238,7 @@ def _itae_rows(ws, n):  # type: ignore[no-untyped-def]
         ws.itae_rows[1, r] = ws.rhs[r, 0]
 
 
-@njit(cache=True)
+@njit(cache=True, **_UNCOUNTED)
 def _prepare_series(ws, n, h, yss):  # type: ignore[no-untyped-def]
     """The propagators over h/2 and h, the Taylor rows of the error and the velocity and
     the padded copies of the stepping loop (pad entries exactly zero), from rest;
@@ -323,12 +333,7 @@ def _jump(ws, n, grid, mode, nz, kt, e_ext, env, Fprev, itae, fig):  # type: ign
     return m, t_stop, Fprev, itae, env, fig, kt, (e1, v1, a1)
 
 
-# without numba's reference counting (``_nrt=False``): the loop allocates nothing, the
-# work records' arrays are owned by the caller, and counting the references of each array
-# read from a record cost 6 % of the batched step time (in one process, 20 calls of each
-# interleaved on the 100 × 100 grid, min over min: 1.063 and 1.068 with it, 0.983–1.027
-# without; the kernels before the split passed the arrays loose)
-@njit(cache=True, _nrt=False)
+@njit(cache=True, **_UNCOUNTED)
 def _run(ws, n, grid, mode):  # type: ignore[no-untyped-def]
     """The stepping loop of one design from rest (``ws`` prepared by
     :func:`_prepare_series`): the events of every interval, the ITAE's lobes, the tail
