@@ -15,7 +15,6 @@ functions too), so a lazy import that breaks the order is caught as well.
 from __future__ import annotations
 
 import ast
-import re
 import subprocess
 import sys
 from pathlib import Path
@@ -263,30 +262,6 @@ def _cycles(graph: dict[str, set[str]]) -> list[list[str]]:
     return found
 
 
-#: What is still to untangle: the nonlinear kernels of ``ehsd.compute`` (issue 23; their
-#: split is measured slower so far and waits on its branch), held exactly — a new case
-#: fails this test, and so does a case fixed but still listed.
-STILL_LONG = frozenset(
-    {
-        "compute/_nonlinear_kernel.py",
-        "compute/_nonlinear_kernel.py _jacobian",
-        "compute/nonlinear.py nonlinear_step",
-    }
-)
-
-
-def _held(found: list[str], still: frozenset[str]) -> None:
-    """``found`` is exactly ``still``, once line numbers and line counts are left out."""
-
-    def key(case: str) -> str:
-        return re.sub(r":\d+|: \d+ lines$", "", case)
-
-    new = sorted(case for case in found if key(case) not in still)
-    fixed = sorted(still - {key(case) for case in found})
-    assert not new, "new:\n" + "\n".join(new)
-    assert not fixed, "fixed, to strike from the list:\n" + "\n".join(fixed)
-
-
 def test_no_module_imports_a_private_name_of_another() -> None:
     _, private = _graph(SRC, "ehsd")
     assert private == []
@@ -296,18 +271,6 @@ def test_no_import_cycle_at_any_level() -> None:
     """Also inside a package, and through imports made lazily inside functions."""
     graph, _ = _graph(SRC, "ehsd")
     assert [" ↔ ".join(c) for c in _cycles(graph)] == []
-
-
-def test_the_list_of_what_is_still_to_untangle_is_held_exactly() -> None:
-    """A case not on the list fails, and so does one on the list that is gone."""
-    _held(["a.py:3 imports _x of b"], frozenset({"a.py imports _x of b"}))
-    with pytest.raises(AssertionError, match="new:"):
-        _held(
-            ["a.py:3 imports _x of b", "c.py:1 imports _y of d"],
-            frozenset({"a.py imports _x of b"}),
-        )
-    with pytest.raises(AssertionError, match="fixed, to strike"):
-        _held([], frozenset({"a.py imports _x of b"}))
 
 
 def test_the_checkers_see_a_cycle_and_a_private_import(tmp_path: Path) -> None:
@@ -361,7 +324,7 @@ def _too_long(path: Path, label: str) -> list[str]:
 
 def test_no_module_or_function_is_too_long() -> None:
     long = [x for p in sorted(SRC.rglob("*.py")) for x in _too_long(p, str(p.relative_to(SRC)))]
-    _held(long, STILL_LONG)
+    assert long == []
 
 
 def test_the_size_check_sees_a_long_function(tmp_path: Path) -> None:

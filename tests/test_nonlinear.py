@@ -219,7 +219,7 @@ def test_spool_stays_within_its_stop_and_a_load_step_has_the_static_deflection()
 def test_land_law_is_the_root_law_above_the_laminar_band_and_c1_at_its_edge():
     """Compiled and numpy land laws agree; at ±dp_lam the cubic has the root's value
     sqrt(dp_lam) and slope 1/(2 sqrt(dp_lam)); it is odd and increasing."""
-    from ehsd.compute._nonlinear_kernel import orifice as compiled
+    from ehsd.compute._nonlinear_model import orifice as compiled
     from ehsd.model.physical import orifice, orifice_slope
 
     lam = 5e4

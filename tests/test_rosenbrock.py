@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 import test_nonlinear as tn
 
-from ehsd.compute import _nonlinear_kernel as kern
+from ehsd.compute import _nonlinear_model as kern
 from ehsd.compute.nonlinear import _prepare, nonlinear_step, reference_rhs
 from ehsd.errors import ParameterError
 from ehsd.model.links import NoLink, RealPD
@@ -120,7 +120,7 @@ def test_analytic_jacobian_equals_central_differences(drive, link):
         if not 1e-6 * x_max < abs(z[m + 1]) < (1 - 1e-6) * x_max:
             continue
         J = np.zeros((n, n))
-        kern._jacobian(
+        kern.jacobian(
             z.copy(),
             prep.P[0],
             prep.LA[0],

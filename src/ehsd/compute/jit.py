@@ -45,6 +45,7 @@ __all__ = [
     "LINEAR_KERNELS",
     "OMP_WAIT_POLICY",
     "STAMP",
+    "UNCOUNTED",
     "cache_directory",
     "clear_stale",
     "compiled_signatures",
@@ -279,6 +280,20 @@ _kernels: dict[tuple[str, str], Any] = {}
 
 #: A kernel's Python function.
 Kernel = TypeVar("Kernel", bound=Callable[..., Any])
+
+#: numba's option for a kernel compiled without its reference counting (NRT): the
+#: stepping loops, which read their work arrays from records or take them as arguments
+#: and allocate nothing.  numba counts a reference (an atomic operation) for every array
+#: read from a record, every view and every array handed to a callee, in every step.
+#: Measured in one process, calls interleaved with the tree before (20 rounds, 1 thread):
+#: the batched step figures of the 100 × 100 grid lost 6 % to it once split into records
+#: (min over min 1.063–1.068; 0.99–1.01 without, where the tree against itself gives
+#: 1.00–1.01), the nonlinear step of 1,000 designs ran 1.19× (Rodas4) and 1.46×
+#: (Dormand–Prince) faster without it than the kernels before, which counted.  A kernel's
+#: callees are compiled the same way, so one that allocated would fail to compile rather
+#: than leak; the arrays are the caller's.  (``_nrt`` is numba's own option, used by its
+#: tests, though not among its documented ones.)
+UNCOUNTED: dict[str, Any] = {"_nrt": False}
 
 
 def njit(**options: Any) -> Callable[[Kernel], Any]:

@@ -51,7 +51,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ehsd.compute import _nonlinear_figures as fig_slots
 from ehsd.compute import _nonlinear_kernel as kern
+from ehsd.compute import _nonlinear_model as model
 from ehsd.errors import ParameterError
 from ehsd.model.links import LINK_TYPES, Link
 from ehsd.model.physical import PhysicalDrive, operating_point
@@ -245,40 +247,25 @@ class _Prepared:
     t_end: FloatArray
 
 
+#: The parameter slots that the flat drive's values fill as they are, ``slot:value``.
+_AS_IS = (
+    "PS:p_s PT:p_t PATM:p_atm BETA:beta_e DPLAM:dp_lam KC:K_c IN:I_N IMAX:I_max XMAX:x_max"
+    " TCW:T_cw AA:A_A AB:A_B L:stroke VDA:V_dA VDB:V_dB CIP:C_ip CEP:C_ep KSTOP:k_stop M:m"
+    " B:b FC:F_c VS:v_s VREG:v_reg FL:F_L KFB:k_fb KEB:k_eb"
+)
+
+
 def _params(p: dict[str, FloatArray]) -> FloatArray:
     """The kernel's parameter rows from a flat physical drive."""
     n = p["p_s"].size
-    P = np.zeros((n, kern.N_P))
-    P[:, kern.P_PS] = p["p_s"]
-    P[:, kern.P_PT] = p["p_t"]
-    P[:, kern.P_PATM] = p["p_atm"]
-    P[:, kern.P_BETA] = p["beta_e"]
-    P[:, kern.P_KV] = p["Q_N"] / np.sqrt(p["dp_N"] / 2.0)
-    P[:, kern.P_DPLAM] = p["dp_lam"]
-    P[:, kern.P_KC] = p["K_c"]
-    P[:, kern.P_IN] = p["I_N"]
-    P[:, kern.P_IMAX] = p["I_max"]
-    P[:, kern.P_XMAX] = p["x_max"]
-    P[:, kern.P_T2A] = 1.0 / (2 * math.pi * p["f_v"])
-    P[:, kern.P_T1A] = 2.0 * p["zeta_v"] * P[:, kern.P_T2A]
-    P[:, kern.P_TCW] = p["T_cw"]
-    P[:, kern.P_AA] = p["A_A"]
-    P[:, kern.P_AB] = p["A_B"]
-    P[:, kern.P_L] = p["stroke"]
-    P[:, kern.P_VDA] = p["V_dA"]
-    P[:, kern.P_VDB] = p["V_dB"]
-    P[:, kern.P_CIP] = p["C_ip"]
-    P[:, kern.P_CEP] = p["C_ep"]
-    P[:, kern.P_KSTOP] = p["k_stop"]
-    P[:, kern.P_M] = p["m"]
-    P[:, kern.P_B] = p["b"]
-    P[:, kern.P_FC] = p["F_c"]
-    P[:, kern.P_FS] = np.maximum(p["F_s"], p["F_c"])
-    P[:, kern.P_VS] = p["v_s"]
-    P[:, kern.P_VREG] = p["v_reg"]
-    P[:, kern.P_FL] = p["F_L"]
-    P[:, kern.P_KFB] = p["k_fb"]
-    P[:, kern.P_KEB] = p["k_eb"]
+    P = np.zeros((n, model.N_P))
+    for item in _AS_IS.split():
+        slot, name = item.split(":")
+        P[:, getattr(model, f"P_{slot}")] = p[name]
+    P[:, model.P_KV] = p["Q_N"] / np.sqrt(p["dp_N"] / 2.0)
+    P[:, model.P_T2A] = 1.0 / (2 * math.pi * p["f_v"])
+    P[:, model.P_T1A] = 2.0 * p["zeta_v"] * P[:, model.P_T2A]
+    P[:, model.P_FS] = np.maximum(p["F_s"], p["F_c"])
     return P
 
 
@@ -348,11 +335,11 @@ def _prepare(
         if abs(u0[j]) > 0:
             sol = np.linalg.lstsq(M, rhs, rcond=None)[0]
             xl0[j], e0[j] = sol[:m], sol[m]
-    P[:, kern.P_E0] = e0
-    P[:, kern.P_Y0] = y0
-    P[:, kern.P_DU] = step
-    P[:, kern.P_LIMIT] = 1.0 if limit_current else 0.0
-    P[:, kern.P_E] = LE
+    P[:, model.P_E0] = e0
+    P[:, model.P_Y0] = y0
+    P[:, model.P_DU] = step
+    P[:, model.P_LIMIT] = 1.0 if limit_current else 0.0
+    P[:, model.P_E] = LE
     nz = m + 7 + mf
     z0 = np.zeros((n, nz))
     z0[:, :m] = xl0
@@ -478,7 +465,7 @@ def nonlinear_step(
     lt = np.asarray(load.times, float)
     lf = np.asarray(load.forces, float)
     codes = np.broadcast_to(flat_link.structure(), (n,))
-    figs = np.full((n, kern.N_F), np.nan)
+    figs = np.full((n, fig_slots.N_F), np.nan)
     te_all = np.zeros(n)
     y0_all = np.zeros(n)
     yss_all = np.zeros(n)
@@ -497,83 +484,110 @@ def nonlinear_step(
             rtol=rtol,
             y_start=y_start,
         )
-        k = idx.size
-        nz = prep.z0.shape[1]
-        if samples > 0:
-            span = float(np.max(prep.t_end))
-            te = np.full(k, span)
-            out_t = np.linspace(0.0, span, samples)
-            out_z = np.zeros((k, samples, nz))
-        else:
-            te = prep.t_end
-            out_t = np.zeros(0)
-            out_z = np.zeros((1, 0, nz))
-        f = np.full((k, kern.N_F), np.nan)
-        solver(
-            prep.P,
-            prep.LA,
-            prep.LB,
-            prep.LC,
-            prep.LD,
-            prep.FA,
-            prep.FB,
-            prep.FC,
-            prep.FD,
-            prep.fsig,
-            prep.z0,
-            prep.scale,
-            prep.y_ss,
-            float(band),
-            te,
-            float(rtol),
-            lt,
-            lf,
-            out_t,
-            out_z,
-            f,
-            int(max_steps),
-        )
+        f, te, out_t, out_z = _integrate(solver, prep, band, rtol, lt, lf, samples, max_steps)
         figs[idx] = f
         te_all[idx] = te
-        y0_all[idx] = prep.P[:, kern.P_Y0]
+        y0_all[idx] = prep.P[:, model.P_Y0]
         yss_all[idx] = prep.y_ss
         if samples > 0:
             out_states = (out_t, out_z)
             names = state_names(prep.LA.shape[1], prep.FA.shape[1])
-
-    def col(j: int) -> FloatArray:
-        return figs[:, j].reshape(shape)
-
-    t90, t10 = col(kern.F_T90), col(kern.F_T10)
-    # below the integrator's resolution (10 rtol of the travel) an excursion is not one
-    travel = np.abs(yss_all - y0_all).reshape(shape)
-    over = col(kern.F_OVER)
-    over = np.where(over <= 1e3 * rtol, 0.0, over)
-    back = col(kern.F_BACK)
-    back = np.where(back <= 10.0 * rtol * travel, 0.0, back)
-    figures = NonlinearFigures(
-        settling_time=col(kern.F_TS),
-        overshoot=over,
-        back_travel=back,
-        rise_time=np.where((t90 >= 0) & (t10 >= 0), t90 - t10, np.nan),
-        peak_current=col(kern.F_IPEAK),
-        peak_command=col(kern.F_ICMD),
-        command_change=col(kern.F_DCMD),
-        saturated_time=col(kern.F_TSAT),
-        peak_flow=col(kern.F_QPEAK),
-        peak_velocity=col(kern.F_VPEAK),
-        p_min=col(kern.F_PMIN),
-        p_max=col(kern.F_PMAX),
-        cavitation=col(kern.F_CAV) > 0,
-        final_error=col(kern.F_YEND) - yss_all.reshape(shape),
-        steps=col(kern.F_STEPS).astype(np.int64),
-        failed=col(kern.F_FAIL) > 0,
-        t_end=te_all.reshape(shape),
-    )
+    figures = _figures(figs, shape, rtol, te_all, y0_all, yss_all)
     response = None
     if out_states is not None:
         response = NonlinearResponse(out_states[0], out_states[1], names, y0_all, yss_all)
     return figures, response
+
+
+def _integrate(
+    solver: Callable[..., None],
+    prep: _Prepared,
+    band: float,
+    rtol: float,
+    lt: FloatArray,
+    lf: FloatArray,
+    samples: int,
+    max_steps: int,
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """Run the kernel on one structure's prepared batch: its figures' rows, spans, and
+    the sample times and samples (none without ``samples``)."""
+    k, nz = prep.z0.shape
+    if samples > 0:
+        span = float(np.max(prep.t_end))
+        te = np.full(k, span)
+        out_t = np.linspace(0.0, span, samples)
+        out_z = np.zeros((k, samples, nz))
+    else:
+        te = prep.t_end
+        out_t = np.zeros(0)
+        out_z = np.zeros((1, 0, nz))
+    f = np.full((k, fig_slots.N_F), np.nan)
+    solver(
+        prep.P,
+        prep.LA,
+        prep.LB,
+        prep.LC,
+        prep.LD,
+        prep.FA,
+        prep.FB,
+        prep.FC,
+        prep.FD,
+        prep.fsig,
+        prep.z0,
+        prep.scale,
+        prep.y_ss,
+        float(band),
+        te,
+        float(rtol),
+        lt,
+        lf,
+        out_t,
+        out_z,
+        f,
+        int(max_steps),
+    )
+    return f, te, out_t, out_z
+
+
+def _figures(
+    figs: FloatArray,
+    shape: tuple[int, ...],
+    rtol: float,
+    te_all: FloatArray,
+    y0_all: FloatArray,
+    yss_all: FloatArray,
+) -> NonlinearFigures:
+    """The kernel's figure rows of the batch as :class:`NonlinearFigures` of ``shape``."""
+
+    def col(j: int) -> FloatArray:
+        return figs[:, j].reshape(shape)
+
+    t90, t10 = col(fig_slots.F_T90), col(fig_slots.F_T10)
+    # below the integrator's resolution (10 rtol of the travel) an excursion is not one
+    travel = np.abs(yss_all - y0_all).reshape(shape)
+    over = col(fig_slots.F_OVER)
+    over = np.where(over <= 1e3 * rtol, 0.0, over)
+    back = col(fig_slots.F_BACK)
+    back = np.where(back <= 10.0 * rtol * travel, 0.0, back)
+    return NonlinearFigures(
+        settling_time=col(fig_slots.F_TS),
+        overshoot=over,
+        back_travel=back,
+        rise_time=np.where((t90 >= 0) & (t10 >= 0), t90 - t10, np.nan),
+        peak_current=col(fig_slots.F_IPEAK),
+        peak_command=col(fig_slots.F_ICMD),
+        command_change=col(fig_slots.F_DCMD),
+        saturated_time=col(fig_slots.F_TSAT),
+        peak_flow=col(fig_slots.F_QPEAK),
+        peak_velocity=col(fig_slots.F_VPEAK),
+        p_min=col(fig_slots.F_PMIN),
+        p_max=col(fig_slots.F_PMAX),
+        cavitation=col(fig_slots.F_CAV) > 0,
+        final_error=col(fig_slots.F_YEND) - yss_all.reshape(shape),
+        steps=col(fig_slots.F_STEPS).astype(np.int64),
+        failed=col(fig_slots.F_FAIL) > 0,
+        t_end=te_all.reshape(shape),
+    )
 
 
 def reference_rhs(
@@ -618,7 +632,7 @@ def reference_rhs(
 
     def f(t: float, z: FloatArray) -> FloatArray:
         dz = np.zeros(z.size)
-        kern.rhs(float(t), np.ascontiguousarray(z, dtype=float), *args, lt, lf, False, dz, aux)
+        model.rhs(float(t), np.ascontiguousarray(z, dtype=float), *args, lt, lf, False, dz, aux)
         return dz
 
     return f, prep.z0[0].copy(), float(prep.y_ss[0])

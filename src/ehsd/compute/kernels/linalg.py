@@ -1,4 +1,4 @@
-"""Small dense algebra of the kernels: products, an LU solve, the 1-norm, the matrix
+"""Small dense algebra of the kernels: products, LU solves, the 1-norm, the matrix
 exponential, balancing, and the padded step of the stepping loops.
 
 Every function works in place on arrays the caller owns (no allocation in the loops),
@@ -22,6 +22,8 @@ __all__ = [
     "dot",
     "expm",
     "expm_into",
+    "lu_apply",
+    "lu_factor",
     "lu_solve",
     "matmul",
     "matvec",
@@ -76,6 +78,23 @@ def dot(a: Array, b: Array) -> float:
     return s
 
 
+@njit(cache=True, inline="always")
+def _pivot(M: Array, c: int) -> tuple[int, float]:
+    """The partial pivot of column ``c``: the first row at or below ``c`` with the largest
+    ``|M[r, c]|``, and that magnitude; the row is swapped into row ``c`` of ``M``."""
+    n = M.shape[0]
+    piv = c
+    best = abs(M[c, c])
+    for r in range(c + 1, n):
+        if abs(M[r, c]) > best:
+            best = abs(M[r, c])
+            piv = r
+    if piv != c:
+        for j in range(n):
+            M[c, j], M[piv, j] = M[piv, j], M[c, j]
+    return piv, best
+
+
 @njit(cache=True)
 def lu_solve(M: Array, R: Array) -> bool:
     """Solve ``M X = R`` in place (R is overwritten by X, M by its factors); partial
@@ -83,17 +102,10 @@ def lu_solve(M: Array, R: Array) -> bool:
     n = M.shape[0]
     m = R.shape[1]
     for c in range(n):
-        piv = c
-        best = abs(M[c, c])
-        for r in range(c + 1, n):
-            if abs(M[r, c]) > best:
-                best = abs(M[r, c])
-                piv = r
+        piv, best = _pivot(M, c)
         if best == 0.0:
             return False
         if piv != c:
-            for j in range(n):
-                M[c, j], M[piv, j] = M[piv, j], M[c, j]
             for j in range(m):
                 R[c, j], R[piv, j] = R[piv, j], R[c, j]
         inv = 1.0 / M[c, c]
@@ -112,6 +124,48 @@ def lu_solve(M: Array, R: Array) -> bool:
                 s -= M[c, k] * R[k, j]
             R[c, j] = s * inv
     return True
+
+
+@njit(cache=True)
+def lu_factor(M: Array, piv: NDArray[np.int64]) -> bool:
+    """In place LU of the small dense ``M`` with partial pivoting, for solving with
+    :func:`lu_apply` as often as wanted (Rosenbrock's stages): rows swapped, ``piv``
+    records them, L's multipliers below the diagonal.  False if a pivot is 0 or not
+    finite."""
+    n = M.shape[0]
+    for c in range(n):
+        p, best = _pivot(M, c)
+        piv[c] = p
+        if best == 0.0 or not math.isfinite(best):
+            return False
+        inv = 1.0 / M[c, c]
+        for r in range(c + 1, n):
+            f = M[r, c] * inv
+            M[r, c] = f
+            if f != 0.0:
+                for j in range(c + 1, n):
+                    M[r, j] -= f * M[c, j]
+    return True
+
+
+@njit(cache=True)
+def lu_apply(M: Array, piv: NDArray[np.int64], b: Array) -> None:
+    """Solve ``M x = b`` in place with the factors of :func:`lu_factor`."""
+    n = M.shape[0]
+    for c in range(n):
+        p = piv[c]
+        if p != c:
+            b[c], b[p] = b[p], b[c]
+    for r in range(1, n):
+        s = b[r]
+        for k in range(r):
+            s -= M[r, k] * b[k]
+        b[r] = s
+    for r in range(n - 1, -1, -1):
+        s = b[r]
+        for k in range(r + 1, n):
+            s -= M[r, k] * b[k]
+        b[r] = s / M[r, r]
 
 
 @njit(cache=True)

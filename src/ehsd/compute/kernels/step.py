@@ -16,7 +16,7 @@ import numpy as np
 from numba import prange
 from numpy.typing import NDArray
 
-from ehsd.compute.jit import njit  # numba's njit, cached where the installation can write
+from ehsd.compute.jit import UNCOUNTED, njit
 from ehsd.compute.kernels.events import (
     EXTREMA,
     TAIL,
@@ -71,16 +71,6 @@ from ehsd.compute.reversal import MIN_RTOL
 __all__ = ["Grid", "StepWork", "interval_work", "step_metrics", "step_metrics_serial"]
 
 Array = NDArray[np.float64]
-
-#: numba's option for a kernel compiled without its reference counting (NRT), for those
-#: that read the work records (:class:`StepWork`) and allocate nothing: numba counts a
-#: reference for every array read from a record, which cost the batched step figures 6 %
-#: (the 100 × 100 grid, 20 calls interleaved with the kernels before the split, which
-#: passed the arrays loose, in one process: min over min 1.063–1.068, the median of the
-#: pairs 1.03–1.06; without the counting 0.99–1.01 and 0.97–0.98, where the same tree
-#: against itself gives 1.00–1.01).  Its callees are compiled the same way, so one that
-#: allocated would fail to compile rather than leak; the arrays are the caller's.
-_UNCOUNTED = {"_nrt": False}
 
 
 class Grid(NamedTuple):
@@ -198,7 +188,7 @@ def _step_work(n):  # type: ignore[no-untyped-def]
     )
 
 
-@njit(cache=True, **_UNCOUNTED)
+@njit(cache=True, **UNCOUNTED)
 def _steady_state(A0, b0, cy0, cv0, ws):  # type: ignore[no-untyped-def]
     """Balance the design into ``ws`` and solve its steady state ``ws.x_ss``; returns
     y_ss (NaN when A is singular)."""
@@ -221,7 +211,7 @@ def _steady_state(A0, b0, cy0, cv0, ws):  # type: ignore[no-untyped-def]
     return dot(ws.rows[0], ws.x_ss)
 
 
-@njit(cache=True, **_UNCOUNTED)
+@njit(cache=True, **UNCOUNTED)
 def _itae_rows(ws, n):  # type: ignore[no-untyped-def]
     """ws.itae_rows = (c_y A⁻¹, c_y A⁻²), by two solves with Aᵀ."""
     for r in range(n):
@@ -238,7 +228,7 @@ def _itae_rows(ws, n):  # type: ignore[no-untyped-def]
         ws.itae_rows[1, r] = ws.rhs[r, 0]
 
 
-@njit(cache=True, **_UNCOUNTED)
+@njit(cache=True, **UNCOUNTED)
 def _prepare_series(ws, n, h, yss):  # type: ignore[no-untyped-def]
     """The propagators over h/2 and h, the Taylor rows of the error and the velocity and
     the padded copies of the stepping loop (pad entries exactly zero), from rest;
@@ -333,7 +323,7 @@ def _jump(ws, n, grid, mode, nz, kt, e_ext, env, Fprev, itae, fig):  # type: ign
     return m, t_stop, Fprev, itae, env, fig, kt, (e1, v1, a1)
 
 
-@njit(cache=True, **_UNCOUNTED)
+@njit(cache=True, **UNCOUNTED)
 def _run(ws, n, grid, mode):  # type: ignore[no-untyped-def]
     """The stepping loop of one design from rest (``ws`` prepared by
     :func:`_prepare_series`): the events of every interval, the ITAE's lobes, the tail
