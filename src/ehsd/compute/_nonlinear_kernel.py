@@ -14,7 +14,6 @@ across a breakpoint of the load, and follows every figure of the response on the
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
 
 import numpy as np
 from numba import prange
@@ -24,13 +23,14 @@ from ehsd.compute._nonlinear_methods import (
     DOPRI5,
     ERROR_EXPONENT,
     ROSENBROCK,
+    Work,
     dopri5_step,
     rodas4_step,
 )
-from ehsd.compute._nonlinear_model import P_T2A, P_TCW, P_XMAX, rhs
+from ehsd.compute._nonlinear_model import P_T2A, P_TCW, P_XMAX, Design, rhs_of
 from ehsd.compute.jit import UNCOUNTED, njit
 
-__all__ = ["Work", "integrate", "integrate_batch", "integrate_one", "integrate_rosenbrock"]
+__all__ = ["integrate", "integrate_batch", "integrate_one", "integrate_rosenbrock"]
 
 
 @njit(cache=True, inline="always")
@@ -59,71 +59,27 @@ def _next_stop(t: float, t_end: float, lt: np.ndarray, jb: int) -> tuple[float, 
     return t_end, jb
 
 
-class Work(NamedTuple):
-    """The work arrays of one design's step loop, for a state of size n (allocated by
-    :func:`integrate_one`, the loop allocates nothing)."""
-
-    #: (7, n) Dormand–Prince's stages.
-    K: np.ndarray
-    #: (n,) the derivative at the step's start (``K[0]``), both methods.
-    f0: np.ndarray
-    #: (n,) the derivative at the step's end (``K[6]``: first same as last).
-    f1: np.ndarray
-    #: (6, n) Rodas4's stages.
-    U: np.ndarray
-    #: (n, n) Rodas4's Jacobian, kept over a rejected step.
-    J: np.ndarray
-    #: (n, n) Rodas4's step matrix I/(h γ) − J, factored in place.
-    G: np.ndarray
-    #: (n,) its row swaps.
-    piv: np.ndarray
-    #: (n,) the load's rate df/dt over the step (Rodas4).
-    ft: np.ndarray
-    #: (n,) a stage's derivative (Rodas4), the Jacobian's scratch.
-    ftmp: np.ndarray
-    #: (n,) a stage's state.
-    zt: np.ndarray
-    #: (n,) the state after the step.
-    znew: np.ndarray
-    #: (5,) the model's signals at the step's start, at its end, and in a stage.
-    aux: np.ndarray
-    aux1: np.ndarray
-    auxj: np.ndarray
-    #: (TR_N,) the figures followed on the fly (:mod:`~ehsd.compute._nonlinear_figures`).
-    tr: np.ndarray
-
-
 @njit(cache=True)
 def integrate_one(
     method: int,
-    P: np.ndarray,
-    LA: np.ndarray,
-    LB: np.ndarray,
-    LC: np.ndarray,
-    LD: float,
-    FA: np.ndarray,
-    FB: np.ndarray,
-    FC: np.ndarray,
-    FD: float,
-    fsig: int,
+    d: Design,
     z0: np.ndarray,
     scale: np.ndarray,
     y_ss: float,
     band: float,
     t_end: float,
     rtol: float,
-    lt: np.ndarray,
-    lf: np.ndarray,
     out_t: np.ndarray,
     out_z: np.ndarray,
     store: bool,
     fig: np.ndarray,
     max_steps: int,
 ) -> None:
-    """One design's response from ``z0`` over ``[0, t_end]`` by the method of code
-    ``method``: its figures into ``fig``, with ``store`` its samples at ``out_t`` into
+    """The response of the design ``d`` from ``z0`` over ``[0, t_end]`` by the method of
+    code ``method``: its figures into ``fig``, with ``store`` its samples at ``out_t`` into
     ``out_z``; ``fig[F_FAIL]`` is set when ``max_steps`` steps did not reach ``t_end``.
-    Allocates the state and the :class:`Work` and runs :func:`_steps`."""
+    Allocates the state and the :class:`~ehsd.compute._nonlinear_methods.Work` and runs
+    :func:`_steps`."""
     n = z0.size
     K = np.empty((7, n))
     w = Work(
@@ -132,33 +88,19 @@ def integrate_one(
         np.empty(5), np.empty(5), np.empty(5), np.empty(TR_N),
     )  # fmt: skip
     z = z0.copy()
-    _steps(
-        method, P, LA, LB, LC, LD, FA, FB, FC, FD, fsig, z, scale, y_ss, band, t_end, rtol,
-        lt, lf, out_t, out_z, store, fig, max_steps, w,
-    )  # fmt: skip
+    _steps(method, d, z, scale, y_ss, band, t_end, rtol, out_t, out_z, store, fig, max_steps, w)
 
 
 @njit(cache=True, **UNCOUNTED)
 def _steps(
     method: int,
-    P: np.ndarray,
-    LA: np.ndarray,
-    LB: np.ndarray,
-    LC: np.ndarray,
-    LD: float,
-    FA: np.ndarray,
-    FB: np.ndarray,
-    FC: np.ndarray,
-    FD: float,
-    fsig: int,
+    d: Design,
     z: np.ndarray,
     scale: np.ndarray,
     y_ss: float,
     band: float,
     t_end: float,
     rtol: float,
-    lt: np.ndarray,
-    lf: np.ndarray,
     out_t: np.ndarray,
     out_z: np.ndarray,
     store: bool,
@@ -171,10 +113,11 @@ def _steps(
     breakpoint of the load, the figures followed.  Compiled without reference counting
     (:data:`~ehsd.compute.jit.UNCOUNTED`): the arrays are the caller's."""
     n = z.size
-    m = LA.shape[0]
+    m = d.LA.shape[0]
     ix, iw = m + 1, m + 2
+    P, lt = d.P, d.lt
     f0, f1, znew, aux1, tr = w.f0, w.f1, w.znew, w.aux1, w.tr
-    rhs(0.0, z, P, LA, LB, LC, LD, FA, FB, FC, FD, fsig, lt, lf, False, f0, w.aux)
+    rhs_of(0.0, z, d, False, f0, w.aux)
     track_start(tr, z, w.aux, P, m, y_ss, band, out_t, out_z, store)
     # an initial step from the scales: a fraction of the fastest time constant
     tau = min(P[P_T2A], P[P_TCW])
@@ -194,16 +137,10 @@ def _steps(
         hh = min(h, t_stop - t)
         last = hh >= t_stop - t
         if method == ROSENBROCK:
-            err = rodas4_step(
-                t, hh, t_stop, z, f0, P, LA, LB, LC, LD, FA, FB, FC, FD, fsig, lt, lf, scale,
-                rtol, need_jac, w.J, w.G, w.piv, w.U, w.ft, w.ftmp, w.zt, znew, w.auxj,
-            )  # fmt: skip
+            err = rodas4_step(t, hh, t_stop, z, d, scale, rtol, need_jac, w)
             need_jac = False
         else:
-            err = dopri5_step(
-                t, hh, z, P, LA, LB, LC, LD, FA, FB, FC, FD, fsig, lt, lf, scale, rtol, w.K,
-                w.zt, znew, aux1,
-            )  # fmt: skip
+            err = dopri5_step(t, hh, z, d, scale, rtol, w)
         steps += 1
         if not err <= 1.0 and hh > 1e-14 * max(t_end, 1.0):
             h = hh * (max(0.2, 0.9 * err**-expo) if math.isfinite(err) else 0.2)
@@ -214,7 +151,7 @@ def _steps(
         # the derivative at the new point, unless Dormand–Prince's last stage serves (not
         # after the stop or a load step: its value after it)
         if method != DOPRI5 or moved or (last and t_stop < t_end):
-            rhs(t1, znew, P, LA, LB, LC, LD, FA, FB, FC, FD, fsig, lt, lf, False, f1, aux1)
+            rhs_of(t1, znew, d, False, f1, aux1)
         track_step(tr, t, hh, t1, z, f0, znew, f1, aux1, P, m, y_ss, band, out_t, out_z, store)
         t = t1
         for j in range(n):
@@ -259,32 +196,13 @@ def integrate_batch(
     store = out_z.shape[0] == N and out_t.size > 0
     for d in prange(N):
         oz = out_z[d] if store else out_z[0]
+        design = Design(
+            P[d], LA[d], LB[d], LC[d], LD[d], FA[d], FB[d], FC[d], FD[d], fsig, lt, lf
+        )  # fmt: skip
         integrate_one(
-            method,
-            P[d],
-            LA[d],
-            LB[d],
-            LC[d],
-            LD[d],
-            FA[d],
-            FB[d],
-            FC[d],
-            FD[d],
-            fsig,
-            z0[d],
-            scale[d],
-            y_ss[d],
-            band,
-            t_end[d],
-            rtol,
-            lt,
-            lf,
-            out_t,
-            oz,
-            store,
-            figs[d],
-            max_steps,
-        )
+            method, design, z0[d], scale[d], y_ss[d], band, t_end[d], rtol, out_t, oz, store,
+            figs[d], max_steps,
+        )  # fmt: skip
 
 
 @njit(cache=True)

@@ -13,19 +13,56 @@ step-size control, 1 / (order of the embedded solution + 1).
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
-from ehsd.compute._nonlinear_model import jacobian, load, rhs
+from ehsd.compute._nonlinear_model import Design, jacobian_of, load, rhs_of
 from ehsd.compute.jit import njit
 from ehsd.compute.kernels.linalg import lu_apply, lu_factor
 
-__all__ = ["DOPRI5", "ERROR_EXPONENT", "ROSENBROCK", "dopri5_step", "rodas4_step"]
+__all__ = ["DOPRI5", "ERROR_EXPONENT", "ROSENBROCK", "Work", "dopri5_step", "rodas4_step"]
 
 #: The method codes of the driver.
 DOPRI5, ROSENBROCK = 0, 1
 #: The exponent of the step-size control, by method code.
 ERROR_EXPONENT = np.array([0.2, 0.25])
+
+
+class Work(NamedTuple):
+    """The work arrays of one design's step loop and of its method's step, for a state of
+    size n (allocated by :func:`~ehsd.compute._nonlinear_kernel.integrate_one`: the loop
+    allocates nothing)."""
+
+    #: (7, n) Dormand–Prince's stages.
+    K: np.ndarray
+    #: (n,) the derivative at the step's start (``K[0]``), both methods.
+    f0: np.ndarray
+    #: (n,) the derivative at the step's end (``K[6]``: first same as last).
+    f1: np.ndarray
+    #: (6, n) Rodas4's stages.
+    U: np.ndarray
+    #: (n, n) Rodas4's Jacobian, kept over a rejected step.
+    J: np.ndarray
+    #: (n, n) Rodas4's step matrix I/(h γ) − J, factored in place.
+    G: np.ndarray
+    #: (n,) its row swaps.
+    piv: np.ndarray
+    #: (n,) the load's rate df/dt over the step (Rodas4).
+    ft: np.ndarray
+    #: (n,) a stage's derivative (Rodas4), the Jacobian's scratch.
+    ftmp: np.ndarray
+    #: (n,) a stage's state.
+    zt: np.ndarray
+    #: (n,) the state after the step.
+    znew: np.ndarray
+    #: (5,) the model's signals at the step's start, at its end, and in a stage.
+    aux: np.ndarray
+    aux1: np.ndarray
+    auxj: np.ndarray
+    #: (TR_N,) the figures followed on the fly (:mod:`~ehsd.compute._nonlinear_figures`).
+    tr: np.ndarray
+
 
 # Dormand–Prince 5(4) tableau
 _C = np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0, 1.0])
@@ -45,31 +82,13 @@ _E = np.array([71 / 57600, 0, -71 / 16695, 71 / 1920, -17253 / 339200, 22 / 525,
 
 @njit(cache=True, inline="always")
 def dopri5_step(
-    t: float,
-    hh: float,
-    z: np.ndarray,
-    P: np.ndarray,
-    LA: np.ndarray,
-    LB: np.ndarray,
-    LC: np.ndarray,
-    LD: float,
-    FA: np.ndarray,
-    FB: np.ndarray,
-    FC: np.ndarray,
-    FD: float,
-    fsig: int,
-    lt: np.ndarray,
-    lf: np.ndarray,
-    scale: np.ndarray,
-    rtol: float,
-    K: np.ndarray,
-    zt: np.ndarray,
-    znew: np.ndarray,
-    aux1: np.ndarray,
+    t: float, hh: float, z: np.ndarray, d: Design, scale: np.ndarray, rtol: float, w: Work
 ) -> float:
-    """A Dormand–Prince 5(4) step from ``(t, z)`` with ``K[0]`` = f(t, z): the stages into
-    ``K`` (``K[6]``, the derivative at the new state, first same as last), ``aux1`` that of
-    the last stage; ``zt`` is scratch.  Returns the error norm."""
+    """A Dormand–Prince 5(4) step of the design ``d`` from ``(t, z)`` with ``w.K[0]`` =
+    f(t, z): the stages into ``w.K`` (``K[6]``, the derivative at the new state
+    ``w.znew``, first same as last), ``w.aux1`` the signals of the last stage; ``w.zt``
+    is scratch.  Returns the error norm."""
+    K, zt, znew = w.K, w.zt, w.znew
     n = z.size
     for s in range(1, 7):
         for j in range(n):
@@ -80,7 +99,7 @@ def dopri5_step(
         if s == 6:
             for j in range(n):
                 znew[j] = zt[j]
-        rhs(t + _C[s] * hh, zt, P, LA, LB, LC, LD, FA, FB, FC, FD, fsig, lt, lf, True, K[s], aux1)
+        rhs_of(t + _C[s] * hh, zt, d, True, K[s], w.aux1)
     err = 0.0
     for j in range(n):
         e = 0.0
@@ -142,46 +161,27 @@ def rodas4_step(
     hh: float,
     t_stop: float,
     z: np.ndarray,
-    f0: np.ndarray,
-    P: np.ndarray,
-    LA: np.ndarray,
-    LB: np.ndarray,
-    LC: np.ndarray,
-    LD: float,
-    FA: np.ndarray,
-    FB: np.ndarray,
-    FC: np.ndarray,
-    FD: float,
-    fsig: int,
-    lt: np.ndarray,
-    lf: np.ndarray,
+    d: Design,
     scale: np.ndarray,
     rtol: float,
     need_jac: bool,
-    J: np.ndarray,
-    G: np.ndarray,
-    piv: np.ndarray,
-    U: np.ndarray,
-    ft: np.ndarray,
-    ftmp: np.ndarray,
-    zt: np.ndarray,
-    znew: np.ndarray,
-    auxj: np.ndarray,
+    w: Work,
 ) -> float:
-    """A Rodas4 step from ``(t, z)`` with ``f0`` = f(t, z), inside the load's piece that
-    ends at ``t_stop``: the Jacobian ``J`` at the step's start when ``need_jac`` (else the
-    one kept over a rejection), the stages into ``U``; ``G``, ``piv``, ``ft``, ``ftmp``,
-    ``zt`` and ``auxj`` are scratch.  Returns the error norm (inf if the step's matrix is
-    singular)."""
+    """A Rodas4 step of the design ``d`` from ``(t, z)`` with ``w.f0`` = f(t, z), inside
+    the load's piece that ends at ``t_stop``, to ``w.znew``: the Jacobian ``w.J`` at the
+    step's start when ``need_jac`` (else the one kept over a rejection), the stages into
+    ``w.U``; ``G``, ``piv``, ``ft``, ``ftmp``, ``zt`` and ``auxj`` of ``w`` are scratch.
+    Returns the error norm (inf if the step's matrix is singular)."""
+    f0, J, G, piv, U, ft, ftmp, zt = w.f0, w.J, w.G, w.piv, w.U, w.ft, w.ftmp, w.zt
     n = z.size
     if need_jac:  # at the step's start (kept over rejections)
-        jacobian(z, P, LA, LB, LC, LD, FA, FB, FC, FD, fsig, load(t, lt, lf, False), J, zt, ftmp)
+        jacobian_of(z, d, load(t, d.lt, d.lf, False), J, zt, ftmp)
     # the load's rate (piecewise linear in time: exact by a difference inside the piece)
     for j in range(n):
         ft[j] = 0.0
-    if lt.size > 0:
+    if d.lt.size > 0:
         dt = 0.5 * (t_stop - t)
-        rhs(t + dt, z, P, LA, LB, LC, LD, FA, FB, FC, FD, fsig, lt, lf, True, ftmp, auxj)
+        rhs_of(t + dt, z, d, True, ftmp, w.auxj)
         for j in range(n):
             ft[j] = (ftmp[j] - f0[j]) / dt
     gi = 1.0 / (hh * _RG)
@@ -201,25 +201,7 @@ def rodas4_step(
                 for r in range(s):
                     a += _RA[s, r] * U[r, j]
                 zt[j] = a
-            rhs(
-                t + _RALPHA[s] * hh,
-                zt,
-                P,
-                LA,
-                LB,
-                LC,
-                LD,
-                FA,
-                FB,
-                FC,
-                FD,
-                fsig,
-                lt,
-                lf,
-                True,
-                ftmp,
-                auxj,
-            )
+            rhs_of(t + _RALPHA[s] * hh, zt, d, True, ftmp, w.auxj)
         for j in range(n):
             b = ftmp[j] + hh * _RGAMMA[s] * ft[j]
             for r in range(s):
@@ -231,7 +213,7 @@ def rodas4_step(
         a = z[j]
         for r in range(6):
             a += _RM[r] * U[r, j]
-        znew[j] = a
+        w.znew[j] = a
         sc = scale[j] + rtol * max(abs(z[j]), abs(a))
         q = U[5, j] / sc
         err += q * q

@@ -12,12 +12,23 @@ the correcting link's realisation ``(LA, LB, LC, LD)``, the additional feedback'
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
 from ehsd.compute.jit import njit
 
-__all__ = ["CAVITATION_BAND", "N_P", "jacobian", "load", "orifice", "rhs"]
+__all__ = [
+    "CAVITATION_BAND",
+    "N_P",
+    "Design",
+    "jacobian",
+    "jacobian_of",
+    "load",
+    "orifice",
+    "rhs",
+    "rhs_of",
+]
 
 
 # ------------------------------------------------------------------ parameter slots
@@ -401,3 +412,42 @@ def jacobian(
             J[m + 7 + j, c] = FB[j] * dsig[c]
         for k in range(mf):
             J[m + 7 + j, m + 7 + k] += FA[j, k]
+
+
+class Design(NamedTuple):
+    """One design's model as the compiled loop carries it: the arguments of :func:`rhs`
+    and :func:`jacobian` that do not change over a response."""
+
+    #: (N_P,) the parameter row (slots ``P_*``).
+    P: np.ndarray
+    #: The correcting link's realisation: (m, m), (m,), (m,) and its feedthrough.
+    LA: np.ndarray
+    LB: np.ndarray
+    LC: np.ndarray
+    LD: float
+    #: The additional feedback's realisation: (mf, mf), (mf,), (mf,) and its feedthrough.
+    FA: np.ndarray
+    FB: np.ndarray
+    FC: np.ndarray
+    FD: float
+    #: The feedback's signal: 0 none, 1 velocity, 2 acceleration.
+    fsig: int
+    #: The load table: its times and its changes of force (:func:`load`).
+    lt: np.ndarray
+    lf: np.ndarray
+
+
+@njit(cache=True, inline="always")
+def rhs_of(t: float, z: np.ndarray, d: Design, left: bool, dz: np.ndarray, aux: np.ndarray) -> None:
+    """:func:`rhs` of the design ``d``."""
+    rhs(
+        t, z, d.P, d.LA, d.LB, d.LC, d.LD, d.FA, d.FB, d.FC, d.FD, d.fsig, d.lt, d.lf, left, dz, aux
+    )
+
+
+@njit(cache=True, inline="always")
+def jacobian_of(
+    z: np.ndarray, d: Design, ld: float, J: np.ndarray, de: np.ndarray, dsig: np.ndarray
+) -> None:
+    """:func:`jacobian` of the design ``d``."""
+    jacobian(z, d.P, d.LA, d.LB, d.LC, d.LD, d.FA, d.FB, d.FC, d.FD, d.fsig, ld, J, de, dsig)
