@@ -61,6 +61,7 @@ import time
 import warnings
 from collections import Counter
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 from unittest import mock
 
@@ -69,10 +70,13 @@ import numba
 import numpy as np
 import scipy
 import scipy.signal
-from bench_step_metrics import _reversals  # the one reference count (same directory)
 from scipy.optimize import differential_evolution
 
 import ehsd
+
+# the tests' independent reference of the reversal count (tests/reference_helpers.py)
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from reference_helpers import reference_reversals
 
 STEP = 27.0  # V, section 4 of the paper (tune's default step)
 BAND = 0.02  # settling band (tune's default)
@@ -101,7 +105,7 @@ def count_reversals(y: np.ndarray, tol: float) -> int:
     s = np.sign(d[nz])
     turns = nz[1:][s[1:] != s[:-1]]  # first sample index after each local extremum
     points = np.concatenate([y[:1], y[turns], y[-1:]])
-    return _reversals(points, tol)
+    return reference_reversals(points, tol)
 
 
 class Reference:
