@@ -9,7 +9,9 @@ Which blocks run, in README.md and docs/**/*.md:
 * a ``console`` block is a terminal session: each ``$ COMMAND`` runs in order in one
   temporary directory (with a copy of ``examples/``); the lines after it are its output,
   and when they start with ``ehsd: error:`` the command must fail with exit status 2 and
-  print that line exactly, else it must succeed;
+  print that line exactly, else it must succeed and print every line shown, in the order
+  shown (an excerpt: ``...`` stands for lines left out, ``  # ...`` ends a line with the
+  page's annotation);
 * an ``sh`` block runs its ``ehsd ...`` lines (its other lines — pip, pytest, the
   benchmarks, dask's daemons — set up or test the project and are not run here).
 
@@ -224,6 +226,45 @@ def test_the_docs_examples_run_as_shown(
             if "output" in block.marks and shown:  # the words, as a terminal wraps them
                 printed = done.stdout if done.stdout.strip() else done.stderr
                 assert printed.split() == "\n".join(shown).split(), said
+            elif shown:  # an excerpt: each line shown is printed, in the order shown
+                stale = _not_printed(shown, done.stdout + "\n" + done.stderr)
+                assert stale is None, f"{said}\nnot printed (in this order): {stale!r}"
+
+
+def _not_printed(shown: list[str], printed: str) -> str | None:
+    """The first line of an excerpt ``shown`` whose words are not a run of the words of
+    ``printed`` after the run of the line before it (``...`` stands for what is left out,
+    ``  # ...`` at a line's end is the page's annotation; a line of prose the page wraps
+    is matched line by line), or None when all are."""
+    words = printed.split()
+    at = 0
+    for line in shown:
+        line = re.sub(r"\s{2,}#\s.*$", "", line)  # the page's annotation after a line
+        want = [word for word in line.split() if word != "..."]
+        if not want:
+            continue
+        found = next(
+            (k for k in range(at, len(words) - len(want) + 1) if words[k : k + len(want)] == want),
+            None,
+        )
+        if found is None:
+            return line
+        at = found + len(want)
+    return None
+
+
+def test_an_excerpt_is_checked_line_by_line_in_order() -> None:
+    """A shown excerpt passes when its lines are printed in order (rows cut, prose wrapped
+    at other places, ``...`` between), and fails on a changed number or a swapped order."""
+    printed = "table\n  a  1.5  x\n  b  2.5  y\n  c  3.5  z\nthe verdict: it settles in 4.41 s\n"
+    assert (
+        _not_printed(["...", "  a  1.5  x", "  c  3.5  z", "the verdict: it", "settles"], printed)
+        is None
+    )
+    assert _not_printed(["... it settles in 4.41 s"], printed) is None
+    assert _not_printed(["  b  2.5  y   # the second row"], printed) is None
+    assert _not_printed(["  a  1.5  x", "  c  3.6  z"], printed) == "  c  3.6  z"
+    assert _not_printed(["  c  3.5  z", "  a  1.5  x"], printed) == "  a  1.5  x"
 
 
 def test_the_blocks_are_found() -> None:
