@@ -32,9 +32,20 @@ ALLOWED: dict[str, set[str]] = {
     "compute": {"errors", "model"},
     "design": {"errors", "model", "compute"},
     "config": {"errors", "model", "compute", "design"},
-    "report": {"errors", "model", "compute", "design"},
-    "serve": {"errors", "model", "compute", "design", "config", "report"},
-    "cli": {"errors", "model", "compute", "design", "config", "report", "serve", "__init__"},
+    "identify": {"errors", "model", "compute", "design", "config"},
+    "report": {"errors", "model", "compute", "design", "identify"},
+    "serve": {"errors", "model", "compute", "design", "config", "report", "identify"},
+    "cli": {
+        "errors",
+        "model",
+        "compute",
+        "design",
+        "config",
+        "identify",
+        "report",
+        "serve",
+        "__init__",
+    },
 }
 
 #: Libraries of the outer layers, which the core never imports.
