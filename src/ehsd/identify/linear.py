@@ -145,7 +145,7 @@ def fit_linear(
 
     def residual(x: FloatArray) -> FloatArray:
         y = simulate(x[None, :p])[0]
-        return y + x[p] - data.y
+        return np.asarray(y + x[p] - data.y, dtype=np.float64)
 
     def jacobian(x: FloatArray) -> FloatArray:
         rows = np.repeat(x[None, :p], p + 1, axis=0)
