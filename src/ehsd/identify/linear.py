@@ -3,9 +3,12 @@
 The model is ehsd's exact simulation of the closed loop (:func:`ehsd.compute.simulation.
 forced_response`, exact for an input linear between samples) with the link and the
 feedback that were in the loop during the test.  The free parameters are fitted in the
-logarithm of their ratio to the starting drive's value (every one of them is positive, and
-a step in the logarithm is a relative step, so parameters of any unit are scaled alike),
-with scipy's bounded ``least_squares`` (trust region reflective).  The Jacobian is a
+logarithm of their SI values (every one of them is positive, and a step in the logarithm
+is a relative step, so parameters of any unit are scaled alike), with scipy's bounded
+``least_squares`` (trust region reflective).  Not in the logarithm of their ratio to the
+start: a search that starts at x = 0 is stopped by scipy's ``xtol`` test, which is
+relative to |x|, before its first step when the trust region's first trial, of radius 1,
+is rejected (seen on 9 of 100 synthetic logs).  The Jacobian is a
 forward difference whose 1 + p simulations are one batched call of the compiled kernel.
 
 The intervals are the Jacobian's (Wald): with the residual variance s² = RSS/(N − p), the
@@ -133,9 +136,7 @@ def fit_linear(
 
     def simulate(theta: FloatArray) -> FloatArray:
         """The responses (rows) of the designs whose log-parameters are the rows of theta."""
-        batch = drive.replace(
-            **{name: start[j] * np.exp(theta[:, j]) for j, name in enumerate(free)}
-        )
+        batch = drive.replace(**{name: np.exp(theta[:, j]) for j, name in enumerate(free)})
         return np.concatenate(
             [forced_response(batch, link, t, u).y for t, u in zip(data.t, data.u, strict=True)],
             axis=-1,
@@ -156,15 +157,17 @@ def fit_linear(
         J[:, p] = 1.0
         return J
 
-    x0 = np.zeros(p + 1)
-    x0[p] = float(np.mean(data.y[: max(1, data.y.size // 100)]))
+    # the search in log(value / 1 SI unit), not from 0 (see the module's description)
+    x0 = np.concatenate([np.log(start), [float(np.mean(data.y[: max(1, data.y.size // 100)]))]])
+    spread = float(np.std(data.y)) or 1.0
     box = (
-        np.concatenate([np.full(p, -math.log(bounds)), [-np.inf]]),
-        np.concatenate([np.full(p, math.log(bounds)), [np.inf]]),
+        np.concatenate([np.log(start / bounds), [-np.inf]]),
+        np.concatenate([np.log(start * bounds), [np.inf]]),
     )
     result = optimize.least_squares(
-        residual, x0, jac=jacobian, bounds=box, method="trf", x_scale="jac", xtol=1e-12,
-        ftol=1e-12, gtol=1e-12, max_nfev=200,
+        residual, x0, jac=jacobian, bounds=box, method="trf",
+        x_scale=np.concatenate([np.ones(p), [spread]]), xtol=1e-12, ftol=1e-12, gtol=1e-12,
+        max_nfev=200,
     )  # fmt: skip
     return _result(drive, free, start, data, result, p)
 
@@ -213,8 +216,8 @@ def _result(
         corr = cov / np.outer(sd, sd)
     q = float(stats.t.ppf(0.975, dof))
     theta = result.x[:p]
-    values = start * np.exp(theta)
-    low, high = start * np.exp(theta - q * sd), start * np.exp(theta + q * sd)
+    values = np.exp(theta)
+    low, high = np.exp(theta - q * sd), np.exp(theta + q * sd)
     weak = set()
     for i in range(p):
         for j in range(i + 1, p):
