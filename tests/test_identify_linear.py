@@ -62,3 +62,28 @@ def test_the_intervals_hold_the_true_values_in_95_percent_of_logs() -> None:
         fit = fit_linear(_start(FREE, 1.1), LINK, [_log(100 + seed, 3.0, 1e-6, 1e-6)], FREE)
         held += (fit.low <= true) & (true <= fit.high)
     assert np.all((182 <= held) & (held <= 198)), dict(zip(FREE, held, strict=True))
+
+
+@pytest.mark.parametrize(("coulomb", "explained"), [(0.0, True), (300.0, False)])
+def test_a_drive_with_friction_fitted_by_the_linear_structure_is_a_poor_fit(
+    coulomb: float, explained: bool
+) -> None:
+    """A 0.1 V step of the nonlinear physical drive (the current far below I_max, 1 µm of
+    sensor noise): without friction the linear structure explains it; with 300 N of
+    Coulomb friction the residuals are correlated and the verdict says so."""
+    from ehsd.compute.nonlinear import nonlinear_step
+    from ehsd.model.derivation import derive
+    from ehsd.model.physical_presets import physical_preset
+
+    link = ehsd.RealPD(k=1, T=0.0, T_in=1.17e-4)
+    physical = physical_preset("paper").replace(F_c=coulomb, F_s=1.5 * coulomb)
+    _, response = nonlinear_step(physical, link, 0.1, samples=2001, t_end=2.0)
+    assert response is not None
+    y = response.state("y")[0]
+    u = np.full_like(response.t, 0.1)
+    u[0] = 0.0
+    noise = 1e-6 * np.random.default_rng(0).standard_normal(y.size)
+    log = Log("step", response.t, {"u": u, "y": y - y[0] + noise})
+    fit = fit_linear(derive(physical).drive, link, [log], FREE)
+    assert ("poor fit" in fit.verdict) is not explained, fit.verdict
+    assert (fit.experiments[0] > 99.0) is explained

@@ -21,6 +21,7 @@ the value).  Parameters the data cannot tell apart are named: a correlation abov
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 
@@ -30,6 +31,7 @@ from scipy import optimize, stats
 from ehsd.compute.simulation import forced_response
 from ehsd.errors import ParameterError
 from ehsd.identify.logs import Log
+from ehsd.identify.validate import ResidualTest, fit_percent, residual_test
 from ehsd.model.links import Link
 from ehsd.model.parameters import DriveParameters
 from ehsd.model.records import FloatArray
@@ -74,6 +76,13 @@ class LinearFit:
         The parameters the data cannot tell apart (empty when all are determined).
     drive
         The starting drive with the estimates put in.
+    experiments
+        Each log's fit [%] (MATLAB's ``compare``), in the order given.
+    residual_tests
+        Each log's :func:`~ehsd.identify.validate.residual_test` (``resid``).
+    verdict
+        Whether the structure explains the data: the first log whose residuals fail,
+        else that all pass.
     nfev
         Simulations the search made (each a batch of 1 + p designs for the Jacobian).
     """
@@ -89,6 +98,9 @@ class LinearFit:
     offset: float
     unidentifiable: tuple[str, ...]
     drive: DriveParameters
+    experiments: tuple[float, ...]
+    residual_tests: tuple[ResidualTest, ...]
+    verdict: str
     nfev: int
 
 
@@ -228,7 +240,13 @@ def _result(
     for direction in vt[~keep]:
         weak |= {free[j] for j in range(p) if abs(direction[j]) > 0.1}
     y = data.y
-    fit = 100.0 * (1.0 - np.linalg.norm(r) / np.linalg.norm(y - np.mean(y)))
+    fit = fit_percent(y, y - r)
+    cuts = np.cumsum([0] + [u.size for u in data.u])
+    parts = [slice(int(a), int(b)) for a, b in itertools.pairwise(cuts)]
+    experiments = tuple(fit_percent(y[k], y[k] - r[k]) for k in parts)
+    tests = tuple(residual_test(r[k], u) for k, u in zip(parts, data.u, strict=True))
+    failed = [i for i, test in enumerate(tests) if not (test.white and test.independent)]
+    verdict = f"log {failed[0] + 1}: {tests[failed[0]].verdict}" if failed else tests[0].verdict
     return LinearFit(
         names=free,
         values=values,
@@ -241,5 +259,8 @@ def _result(
         offset=float(result.x[p]),
         unidentifiable=tuple(name for name in free if name in weak),
         drive=drive.replace(**{name: float(v) for name, v in zip(free, values, strict=True)}),
+        experiments=experiments,
+        residual_tests=tests,
+        verdict=verdict,
         nfev=int(result.nfev),
     )
