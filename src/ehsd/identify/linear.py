@@ -36,7 +36,7 @@ from ehsd.model.links import Link
 from ehsd.model.parameters import DriveParameters
 from ehsd.model.records import FloatArray
 
-__all__ = ["LINEAR", "MAX_CORRELATION", "SINGULAR", "LinearFit", "fit_linear"]
+__all__ = ["LINEAR", "MAX_CORRELATION", "SINGULAR", "LinearFit", "Wald", "fit_linear", "wald"]
 
 #: The paper's nine parameters of the linear model.
 LINEAR = ("k_eb", "T_cw", "k_Qi", "T_2a", "T_1a", "F", "T_c", "zeta_c", "k_fb")
@@ -181,7 +181,7 @@ def fit_linear(
         x_scale=np.concatenate([np.ones(p), [spread]]), xtol=1e-12, ftol=1e-12, gtol=1e-12,
         max_nfev=200,
     )  # fmt: skip
-    return _result(drive, free, start, data, result, p)
+    return _result(drive, free, data, result)
 
 
 @dataclass(frozen=True)
@@ -203,22 +203,29 @@ class _Data:
         )
 
 
-def _result(
-    drive: DriveParameters,
-    free: tuple[str, ...],
-    start: FloatArray,
-    data: _Data,
-    result: optimize.OptimizeResult,
-    p: int,
-) -> LinearFit:
-    """The estimates, the Jacobian's intervals and the fit of a finished search."""
+@dataclass(frozen=True)
+class Wald:
+    """The Jacobian's (Wald) intervals of a least-squares fit in the logarithms of the
+    first p parameters (see the module's description)."""
+
+    values: FloatArray
+    low: FloatArray
+    high: FloatArray
+    covariance: FloatArray
+    correlation: FloatArray
+    sigma: float
+    weak: tuple[str, ...]
+
+
+def wald(result: optimize.OptimizeResult, free: tuple[str, ...]) -> Wald:
+    """The estimates of the log-parameters ``free`` (the first ``len(free)`` of
+    ``result.x``), their 95 % intervals and the names the data cannot tell apart."""
+    p = len(free)
     r = result.fun
     J = result.jac
-    n = r.size
-    dof = max(n - (p + 1), 1)
+    dof = max(r.size - J.shape[1], 1)
     s2 = float(r @ r) / dof
-    # the covariance of (log-parameters, offset) by the SVD of J (a near-singular J is
-    # reported, its pseudo-inverse used)
+    # the covariance by the SVD of J (a near-singular J is reported, its pseudo-inverse used)
     _, sv, vt = np.linalg.svd(J, full_matrices=False)
     keep = sv > SINGULAR * sv[0]
     inv = (vt[keep].T / sv[keep] ** 2) @ vt[keep]
@@ -239,8 +246,20 @@ def _result(
             weak.add(free[i])
     for direction in vt[~keep]:
         weak |= {free[j] for j in range(p) if abs(direction[j]) > 0.1}
+    names = tuple(name for name in free if name in weak)
+    return Wald(values, low, high, cov, corr, math.sqrt(s2), names)
+
+
+def _result(
+    drive: DriveParameters,
+    free: tuple[str, ...],
+    data: _Data,
+    result: optimize.OptimizeResult,
+) -> LinearFit:
+    """The estimates, the Jacobian's intervals and the fit of a finished search."""
+    w = wald(result, free)
+    r = result.fun
     y = data.y
-    fit = fit_percent(y, y - r)
     cuts = np.cumsum([0] + [u.size for u in data.u])
     parts = [slice(int(a), int(b)) for a, b in itertools.pairwise(cuts)]
     experiments = tuple(fit_percent(y[k], y[k] - r[k]) for k in parts)
@@ -249,16 +268,16 @@ def _result(
     verdict = f"log {failed[0] + 1}: {tests[failed[0]].verdict}" if failed else tests[0].verdict
     return LinearFit(
         names=free,
-        values=values,
-        low=low,
-        high=high,
-        covariance=cov,
-        correlation=corr,
-        fit_percent=float(fit),
-        sigma=math.sqrt(s2),
-        offset=float(result.x[p]),
-        unidentifiable=tuple(name for name in free if name in weak),
-        drive=drive.replace(**{name: float(v) for name, v in zip(free, values, strict=True)}),
+        values=w.values,
+        low=w.low,
+        high=w.high,
+        covariance=w.covariance,
+        correlation=w.correlation,
+        fit_percent=fit_percent(y, y - r),
+        sigma=w.sigma,
+        offset=float(result.x[len(free)]),
+        unidentifiable=w.weak,
+        drive=drive.replace(**{name: float(v) for name, v in zip(free, w.values, strict=True)}),
         experiments=experiments,
         residual_tests=tests,
         verdict=verdict,
