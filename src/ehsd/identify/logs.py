@@ -39,7 +39,9 @@ __all__ = [
     "REQUIRED",
     "Log",
     "LogError",
+    "Table",
     "read_log",
+    "read_table",
 ]
 
 #: The columns a log may have, with their SI units.
@@ -160,6 +162,40 @@ def read_log(path: str | os.PathLike[str], *, resample: bool = False) -> Log:
     >>> round(log.sample_time, 12), round(float(log.y[-1]), 12)   # s, m
     (0.001, 0.0034)
     """
+    table = read_table(path, COLUMNS, REQUIRED)
+    path, lines, head, names, units, data = (
+        table.path,
+        table.lines,
+        table.head,
+        table.names,
+        table.units,
+        table.data,
+    )
+    t = data[:, names.index("t")]
+    _check_times(path, lines, head, t)
+    columns = {name: data[:, j].copy() for j, name in enumerate(names) if name != "t"}
+    t, columns, resampled = _uniform(path, lines, head, t, columns, resample)
+    return Log(str(path), t, columns, dict(zip(names, units, strict=True)), resampled)
+
+
+@dataclass(frozen=True)
+class Table:
+    """A CSV table of a measurement, in SI: what :func:`read_table` returns."""
+
+    path: Path
+    lines: list[str]
+    head: int
+    names: list[str]
+    units: list[str]
+    data: FloatArray
+
+
+def read_table(
+    path: str | os.PathLike[str], columns: dict[str, str], required: tuple[str, ...]
+) -> Table:
+    """A CSV table whose header names columns of ``columns`` (name → SI unit), each with
+    its unit in brackets, converted to SI; the ``required`` ones must be there.  Raises
+    :class:`LogError` for every defect of :func:`read_log` but those of the time stamps."""
     path = Path(path)
     try:
         size = path.stat().st_size
@@ -179,24 +215,21 @@ def read_log(path: str | os.PathLike[str], *, resample: bool = False) -> Log:
     lines = text.splitlines()
     head = next((k for k, line in enumerate(lines) if line.strip() and not _comment(line)), None)
     if head is None:
-        raise LogError(
-            path, "", "has no header: expected a first line such as 't [s], u [V], y [m]'"
-        )
-    names, units, scales = _header(path, head + 1, lines[head])
+        example = ", ".join(f"{n} [{columns[n]}]" if columns[n] else n for n in required)
+        raise LogError(path, "", f"has no header: expected a first line such as '{example}'")
+    names, units, scales = _header(path, head + 1, lines[head], columns, required)
     data = _numbers(path, lines, head, len(names))
     data *= np.asarray(scales)
-    t = data[:, names.index("t")]
-    _check_times(path, lines, head, t)
-    columns = {name: data[:, j].copy() for j, name in enumerate(names) if name != "t"}
-    t, columns, resampled = _uniform(path, lines, head, t, columns, resample)
-    return Log(str(path), t, columns, dict(zip(names, units, strict=True)), resampled)
+    return Table(path, lines, head, names, units, data)
 
 
 def _comment(line: str) -> bool:
     return line.lstrip().startswith("#")
 
 
-def _header(path: Path, lineno: int, line: str) -> tuple[list[str], list[str], list[float]]:
+def _header(
+    path: Path, lineno: int, line: str, columns: dict[str, str], required: tuple[str, ...]
+) -> tuple[list[str], list[str], list[float]]:
     """The names, the written units and the factors to SI of the header's columns."""
     names: list[str] = []
     units: list[str] = []
@@ -209,30 +242,31 @@ def _header(path: Path, lineno: int, line: str) -> tuple[list[str], list[str], l
                 "its unit in brackets, such as 'y [mm]'"
             )  # fmt: skip
         name, unit = match.group(1), (match.group(2) or "").strip()
-        if name not in COLUMNS:
+        if name not in columns:
             raise LogError(
-                path, f"column {cell.strip()!r}", f"unknown: expected one of {', '.join(COLUMNS)}"
+                path, f"column {cell.strip()!r}", f"unknown: expected one of {', '.join(columns)}"
             )
         if name in names:
             raise LogError(path, f"column {cell.strip()!r}", "appears twice: expected it once")
         names.append(name)
         units.append(unit)
-        scales.append(_scale(path, cell.strip(), name, unit))
-    missing = [name for name in REQUIRED if name not in names]
+        scales.append(_scale(path, cell.strip(), unit, columns[name]))
+    missing = [name for name in required if name not in names]
     if missing:
         raise LogError(
             path, f"line {lineno}", f"no column {', '.join(missing)}: expected at least "
-            f"{', '.join(REQUIRED)} (the time, the command and the position)"
+            f"{', '.join(required)}"
         )  # fmt: skip
     return names, units, scales
 
 
-def _scale(path: Path, cell: str, name: str, unit: str) -> float:
-    """The factor from ``unit`` to the SI unit of column ``name``."""
-    if not unit:
+def _scale(path: Path, cell: str, unit: str, si: str) -> float:
+    """The factor from ``unit`` to the column's SI unit ``si`` (1 for the same name: a
+    column in dB stays in dB)."""
+    if not unit or unit == si:
         return 1.0
     try:
-        return to_si(name, f"1 {unit}", COLUMNS[name])
+        return to_si(cell, f"1 {unit}", si)
     except UnitError as exc:
         raise LogError(path, f"column {cell!r}", f"expected {exc.expected}") from None
 

@@ -1,0 +1,158 @@
+"""A measured frequency response of the drive, read and fitted by the linear structure.
+
+A frequency-response file is a CSV file like a log (:func:`~ehsd.identify.logs.
+read_table`): ``f [Hz], mag [dB], phase [deg]`` and optionally ``coherence``, as a
+frequency-response analyser or a valve's test bench writes it.  The magnitude is
+20 log₁₀ |Y/U| of the position over the command, re 1 m/V; the phase may be in ``deg``
+or ``rad``.  Frequencies must be positive and strictly increasing, coherences in (0, 1].
+
+:func:`fit_frequency` fits the free parameters to it in the natural logarithm of the
+magnitude and in the phase (both in nepers and radians, so one unit of each weighs the
+same), each point weighted by √(γ²/(1 − γ²)) when the coherence γ² is given (the inverse
+of the standard deviation of an H1 estimate's log-magnitude and phase, Bendat & Piersol,
+*Random Data*, 4th ed., 2010, sec. 9.2, up to the number of averages, which cancels);
+the model is ehsd's closed-loop response :func:`~ehsd.compute.frequency.
+closed_loop_response`, its Jacobian a batched forward difference as in
+:func:`~ehsd.identify.linear.fit_linear`, whose intervals it shares.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import optimize
+
+from ehsd.compute.frequency import closed_loop_response
+from ehsd.errors import ParameterError
+from ehsd.identify.linear import LINEAR, Wald, wald
+from ehsd.identify.logs import LogError, read_table
+from ehsd.model.links import Link
+from ehsd.model.parameters import DriveParameters
+from ehsd.model.records import FloatArray
+
+__all__ = ["FREQUENCY_COLUMNS", "FrequencyFit", "FrequencyResponse", "fit_frequency", "read_frf"]
+
+#: The columns of a frequency-response file, with their SI units (the magnitude in dB).
+FREQUENCY_COLUMNS = {"f": "Hz", "mag": "dB", "phase": "rad", "coherence": ""}
+#: The largest coherence used in a weight (a coherence of 1 would weigh infinitely).
+_MAX_COHERENCE = 0.9999
+_STEP = 1e-6
+
+
+@dataclass(frozen=True)
+class FrequencyResponse:
+    """A measured frequency response: ``f`` [Hz], ``H`` = Y/U [m/V] (complex) and the
+    coherence (None when the file has none)."""
+
+    path: str
+    f: FloatArray
+    H: np.ndarray
+    coherence: FloatArray | None
+
+
+def read_frf(path: str | os.PathLike[str]) -> FrequencyResponse:
+    """Read a frequency-response file (see the module's description).
+
+    Raises
+    ------
+    LogError
+        For a defect of the table (as :func:`~ehsd.identify.logs.read_log`), frequencies
+        not positive or not increasing, or a coherence outside (0, 1].
+    """
+    table = read_table(path, FREQUENCY_COLUMNS, ("f", "mag", "phase"))
+    col = {name: table.data[:, j] for j, name in enumerate(table.names)}
+    f = col["f"]
+    lines = [k + 1 for k in range(table.head + 1, len(table.lines)) if table.lines[k].strip()]
+    lines = [n for n in lines if not table.lines[n - 1].lstrip().startswith("#")]
+    bad = np.flatnonzero((f <= 0) | np.concatenate([[False], np.diff(f) <= 0]))
+    if bad.size:
+        k = int(bad[0])
+        raise LogError(
+            table.path, f"line {lines[k]}", f"f = {f[k]:.6g} Hz: expected positive "
+            "frequencies, strictly increasing"
+        )  # fmt: skip
+    coherence = col.get("coherence")
+    if coherence is not None:
+        bad = np.flatnonzero((coherence <= 0) | (coherence > 1))
+        if bad.size:
+            k = int(bad[0])
+            raise LogError(
+                table.path, f"line {lines[k]}", f"coherence {coherence[k]:.6g}: expected a "
+                "value in (0, 1]"
+            )  # fmt: skip
+    H = 10.0 ** (col["mag"] / 20.0) * np.exp(1j * col["phase"])
+    return FrequencyResponse(str(table.path), f, H, coherence)
+
+
+@dataclass(frozen=True)
+class FrequencyFit:
+    """The result of :func:`fit_frequency`: the estimates with their Wald intervals
+    (:class:`~ehsd.identify.linear.Wald`), the drive with them put in, and the fit of the
+    complex response [%] (100 (1 − ‖H − Ĥ‖/‖H − H̄‖))."""
+
+    names: tuple[str, ...]
+    wald: Wald
+    drive: DriveParameters
+    fit_percent: float
+    nfev: int
+
+
+def fit_frequency(
+    drive: DriveParameters,
+    link: Link,
+    measured: FrequencyResponse,
+    free: tuple[str, ...],
+    *,
+    bounds: float = 10.0,
+) -> FrequencyFit:
+    """Fit the free parameters of ``drive`` to a measured frequency response, the link
+    that was in the loop held (see the module's description).
+
+    Raises
+    ------
+    ParameterError
+        For an unknown or repeated free parameter, or a drive that is a batch.
+    """
+    unknown = [name for name in free if name not in LINEAR]
+    if unknown or len(set(free)) != len(free) or not free:
+        raise ParameterError("free", ", ".join(free), f"distinct names of {', '.join(LINEAR)}")
+    if drive.size != 1:
+        raise ParameterError("drive", f"a batch of {drive.size}", "a single drive")
+    start = np.array([float(np.ravel(getattr(drive, name))[0]) for name in free])
+    omega = 2.0 * math.pi * measured.f
+    if measured.coherence is None:
+        weight = np.ones(omega.size)
+    else:
+        g = np.minimum(measured.coherence, _MAX_COHERENCE)
+        weight = np.sqrt(g / (1.0 - g))
+    log_mag = np.log(np.abs(measured.H))
+    phase = np.angle(measured.H)
+    p = len(free)
+
+    def residuals(theta: FloatArray) -> FloatArray:
+        """Rows: the weighted residuals of the designs whose log-parameters are theta's."""
+        batch = drive.replace(**{name: np.exp(theta[:, j]) for j, name in enumerate(free)})
+        W = np.asarray(closed_loop_response(batch, link, omega)).reshape(theta.shape[0], -1)
+        d_phase = np.angle(W * np.exp(-1j * phase))  # wrapped into (−π, π]
+        return np.concatenate([weight * (np.log(np.abs(W)) - log_mag), weight * d_phase], axis=1)
+
+    def jacobian(x: FloatArray) -> FloatArray:
+        rows = np.repeat(x[None, :], p + 1, axis=0)
+        rows[1:] += _STEP * np.eye(p)
+        r = residuals(rows)
+        return np.asarray(((r[1:] - r[0]) / _STEP).T)
+
+    box = (np.log(start / bounds), np.log(start * bounds))
+    result = optimize.least_squares(
+        lambda x: residuals(x[None, :])[0], np.log(start), jac=jacobian, bounds=box,
+        method="trf", x_scale=1.0, xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=200,
+    )  # fmt: skip
+    w = wald(result, free)
+    fitted = drive.replace(**{name: float(v) for name, v in zip(free, w.values, strict=True)})
+    H_hat = np.asarray(closed_loop_response(fitted, link, omega)).ravel()
+    H = measured.H
+    fit = 100.0 * (1.0 - np.linalg.norm(H - H_hat) / np.linalg.norm(H - H.mean()))
+    return FrequencyFit(free, w, fitted, float(fit), int(result.nfev))
