@@ -13,8 +13,9 @@ import pytest
 
 import ehsd
 from ehsd.compute.frequency import closed_loop_response
-from ehsd.identify.frequency import fit_frequency, read_frf
-from ehsd.identify.logs import LogError
+from ehsd.identification.frequency import FrequencyResponse, fit_frequency, read_frf
+from ehsd.identification.linear import interchanged
+from ehsd.identification.logs import LogError
 
 DRIVE = ehsd.preset("paper")
 LINK = ehsd.RealPD(k=6, T=0.04)
@@ -70,7 +71,7 @@ def test_a_noisy_response_with_its_coherence_holds_the_truth(tmp_path: Path) -> 
         rng = np.random.default_rng(seed)
         noisy = H * np.exp(0.01 * (rng.standard_normal(F.size) + 1j * rng.standard_normal(F.size)))
         path = _write(tmp_path, noisy, np.full(F.size, 0.99))
-        fit = fit_frequency(_start(1.1), LINK, read_frf(path), FREE)
+        fit = fit_frequency(_start(1.1), LINK, read_frf(path), FREE, starts=1)
         held += int(np.sum((fit.wald.low <= true) & (true <= fit.wald.high)))
     assert 0.85 <= held / (40 * len(FREE)) <= 1.0
 
@@ -98,3 +99,24 @@ def test_a_file_without_phase_names_the_column(tmp_path: Path) -> None:
     path.write_text("f [Hz], mag [dB]\n" + "\n".join(f"{k + 1}, -40" for k in range(25)) + "\n")
     with pytest.raises(LogError, match="no column phase: expected at least f, mag, phase"):
         read_frf(path)
+
+
+def test_the_valve_and_cylinder_factors_interchanged_fit_alike_and_the_configured_labelling_is_kept() -> (
+    None
+):
+    """u → y sees the product of the amplifier's and the cylinder's second-order factors:
+    the interchanged labelling has the same response (to rounding), and a search that
+    ends there is given back in the labelling nearest the configured drive."""
+    free = ("T_2a", "T_1a", "T_c", "zeta_c")
+    x = np.log([float(getattr(DRIVE, n)) for n in free])
+    swapped = dict(zip(free, np.exp(interchanged(free)(x)), strict=True))
+    assert swapped["T_2a"] == pytest.approx(float(DRIVE.T_c), rel=1e-12)
+    omega = np.logspace(0, 4, 50)
+    W = ehsd.closed_loop_response(DRIVE, LINK, omega)
+    W_swapped = ehsd.closed_loop_response(DRIVE.replace(**swapped), LINK, omega)
+    assert np.max(np.abs(np.asarray(W_swapped) / np.asarray(W) - 1)) < 1e-9
+    # from the swapped drive the search stays there; configured at the true one, it is mapped
+    measured = FrequencyResponse("measured", omega / (2 * np.pi), np.asarray(W).ravel(), None)
+    fit = fit_frequency(DRIVE.replace(**swapped), LINK, measured, free, starts=1)
+    assert fit.wald.values[0] == pytest.approx(float(DRIVE.T_c), rel=1e-6)
+    assert not fit.relabelled

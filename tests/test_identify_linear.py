@@ -9,8 +9,8 @@ import pytest
 
 import ehsd
 from ehsd.compute.simulation import forced_response
-from ehsd.identify.linear import LINEAR, fit_linear
-from ehsd.identify.logs import Log
+from ehsd.identification.linear import LINEAR, fit_linear
+from ehsd.identification.logs import Log
 
 DRIVE = ehsd.preset("paper")
 LINK = ehsd.RealPD(k=6, T=0.04)
@@ -59,7 +59,9 @@ def test_the_intervals_hold_the_true_values_in_95_percent_of_logs() -> None:
     true = np.array([float(getattr(DRIVE, n)) for n in FREE])
     held = np.zeros(len(FREE), dtype=int)
     for seed in range(200):
-        fit = fit_linear(_start(FREE, 1.1), LINK, [_log(100 + seed, 3.0, 1e-6, 1e-6)], FREE)
+        fit = fit_linear(
+            _start(FREE, 1.1), LINK, [_log(100 + seed, 3.0, 1e-6, 1e-6)], FREE, starts=1
+        )
         held += (fit.low <= true) & (true <= fit.high)
     assert np.all((182 <= held) & (held <= 198)), dict(zip(FREE, held, strict=True))
 

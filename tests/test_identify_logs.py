@@ -8,8 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ehsd.identify import logs
-from ehsd.identify.logs import LogError, read_log
+from ehsd.identification import logs
+from ehsd.identification.logs import LogError, read_log
 
 
 def _write(tmp_path: Path, header: str, rows: list[str], name: str = "test.csv") -> Path:

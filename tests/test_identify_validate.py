@@ -9,7 +9,7 @@ import pytest
 from scipy import signal
 
 from ehsd.errors import ParameterError
-from ehsd.identify.validate import Z99, fit_percent, residual_test
+from ehsd.identification.validate import Z99, fit_percent, residual_test
 
 
 def test_fit_percent_is_one_minus_the_normalised_error() -> None:

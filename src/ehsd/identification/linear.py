@@ -11,40 +11,32 @@ relative to |x|, before its first step when the trust region's first trial, of r
 is rejected (seen on 9 of 100 synthetic logs).  The Jacobian is a
 forward difference whose 1 + p simulations are one batched call of the compiled kernel.
 
-The intervals are the Jacobian's (Wald): with the residual variance s² = RSS/(N − p), the
-covariance of the log-parameters is s² (JᵀJ)⁻¹ and each 95 % interval is
-θ̂ ± t₀.₉₇₅,N−p · σ_θ, mapped back through the exponential (so it is not symmetric about
-the value).  Parameters the data cannot tell apart are named: a correlation above
-:data:`MAX_CORRELATION`, a singular value of the scaled Jacobian below
-:data:`SINGULAR` of the largest, or an interval wider than the value.
+Several starts and the intervals: :mod:`ehsd.identification.search`.  The position's
+offset is estimated with the parameters; a held-out log is compared with
+:func:`compare`, its offset alone estimated (the mean of the difference).
 """
 
 from __future__ import annotations
 
 import itertools
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import optimize, stats
-
 from ehsd.compute.simulation import forced_response
 from ehsd.errors import ParameterError
-from ehsd.identify.logs import Log
-from ehsd.identify.validate import ResidualTest, fit_percent, residual_test
+from ehsd.identification.logs import Log
+from ehsd.identification.search import Search, search, wald
+from ehsd.identification.validate import ResidualTest, fit_percent, residual_test
 from ehsd.model.links import Link
 from ehsd.model.parameters import DriveParameters
 from ehsd.model.records import FloatArray
 
-__all__ = ["LINEAR", "MAX_CORRELATION", "SINGULAR", "LinearFit", "Wald", "fit_linear", "wald"]
+__all__ = ["LINEAR", "LinearFit", "compare", "fit_linear", "interchanged"]
 
 #: The paper's nine parameters of the linear model.
 LINEAR = ("k_eb", "T_cw", "k_Qi", "T_2a", "T_1a", "F", "T_c", "zeta_c", "k_fb")
-#: A correlation of two estimates above this names them as not told apart by the data.
-MAX_CORRELATION = 0.99
-#: A singular value of the scaled Jacobian below this fraction of the largest marks the
-#: directions the data do not determine.
-SINGULAR = 1e-6
 #: The relative step of the forward differences, in the logarithm of a parameter.
 _STEP = 1e-6
 
@@ -69,8 +61,8 @@ class LinearFit:
         MATLAB's ``compare`` fit, 100 (1 − ‖y − ŷ‖ / ‖y − ȳ‖), over all logs.
     sigma
         The residuals' standard deviation [m].
-    offset
-        The position's offset estimated with the parameters [m] (the log's ``y`` minus
+    offsets
+        Each log's position offset, estimated with the parameters [m] (its ``y`` minus
         the model's response from rest).
     unidentifiable
         The parameters the data cannot tell apart (empty when all are determined).
@@ -79,12 +71,19 @@ class LinearFit:
     experiments
         Each log's fit [%] (MATLAB's ``compare``), in the order given.
     residual_tests
-        Each log's :func:`~ehsd.identify.validate.residual_test` (``resid``).
+        Each log's :func:`~ehsd.identification.validate.residual_test` (``resid``).
     verdict
         Whether the structure explains the data: the first log whose residuals fail,
         else that all pass.
+    relabelled
+        The data fit the valve's and the cylinder's second-order factors interchanged
+        equally, and the labelling nearest the configured drive is given
+        (:func:`interchanged`).
+    starts, agreeing
+        The searches made (:func:`~ehsd.identification.search.search`) and how many of
+        them reached the best cost.
     nfev
-        Simulations the search made (each a batch of 1 + p designs for the Jacobian).
+        Batched simulations made (a Jacobian's 1 + p designs are one).
     """
 
     names: tuple[str, ...]
@@ -95,12 +94,15 @@ class LinearFit:
     correlation: FloatArray
     fit_percent: float
     sigma: float
-    offset: float
+    offsets: tuple[float, ...]
     unidentifiable: tuple[str, ...]
     drive: DriveParameters
     experiments: tuple[float, ...]
     residual_tests: tuple[ResidualTest, ...]
     verdict: str
+    relabelled: bool
+    starts: int
+    agreeing: int
     nfev: int
 
 
@@ -111,6 +113,7 @@ def fit_linear(
     free: tuple[str, ...] = LINEAR,
     *,
     bounds: float = 10.0,
+    starts: int = 4,
 ) -> LinearFit:
     """Fit the free parameters of ``drive`` to the logs, the others held.
 
@@ -127,6 +130,8 @@ def fit_linear(
         The parameters to estimate, of :data:`LINEAR`.
     bounds
         Each free parameter is searched within ``[value / bounds, value * bounds]``.
+    starts
+        The searches, from the drive and from the best Sobol points of the box.
 
     Returns
     -------
@@ -154,34 +159,42 @@ def fit_linear(
             axis=-1,
         )
 
-    p = len(free)
+    p, m = len(free), len(logs)
+    # each log's offset: the indicator of its samples
+    which = np.repeat(np.arange(m), [u.size for u in data.u])
+    indicator = (which[:, None] == np.arange(m)[None, :]).astype(np.float64)
 
-    def residual(x: FloatArray) -> FloatArray:
-        y = simulate(x[None, :p])[0]
-        return np.asarray(y + x[p] - data.y, dtype=np.float64)
+    def rows(x: FloatArray) -> FloatArray:
+        """The residuals of the points that are the rows of x (log-parameters, offsets)."""
+        with np.errstate(over="ignore", invalid="ignore"):
+            return simulate(x[:, :p]) + x[:, p + which] - data.y
 
     def jacobian(x: FloatArray) -> FloatArray:
-        rows = np.repeat(x[None, :p], p + 1, axis=0)
-        rows[1:] += _STEP * np.eye(p)
-        y = simulate(rows)
-        J = np.empty((data.y.size, p + 1))
-        J[:, :p] = ((y[1:] - y[0]) / _STEP).T
-        J[:, p] = 1.0
-        return J
+        points = np.repeat(x[None, :p], p + 1, axis=0)
+        points[1:] += _STEP * np.eye(p)
+        y = simulate(points)
+        return np.concatenate([((y[1:] - y[0]) / _STEP).T, indicator], axis=1)
+
+    def offsets(trial: FloatArray) -> FloatArray:
+        """The candidate starts with each log's offset that fits them best (the mean)."""
+        miss = data.y - simulate(trial[:, :p])
+        with np.errstate(invalid="ignore"):
+            trial[:, p:] = (miss @ indicator) / indicator.sum(axis=0)
+        return trial
 
     # the search in log(value / 1 SI unit), not from 0 (see the module's description)
-    x0 = np.concatenate([np.log(start), [float(np.mean(data.y[: max(1, data.y.size // 100)]))]])
+    first = [float(log.y[0]) for log in logs]
+    x0 = np.concatenate([np.log(start), first])
     spread = float(np.std(data.y)) or 1.0
     box = (
-        np.concatenate([np.log(start / bounds), [-np.inf]]),
-        np.concatenate([np.log(start * bounds), [np.inf]]),
+        np.concatenate([np.log(start / bounds), np.full(m, -np.inf)]),
+        np.concatenate([np.log(start * bounds), np.full(m, np.inf)]),
     )
-    result = optimize.least_squares(
-        residual, x0, jac=jacobian, bounds=box, method="trf",
-        x_scale=np.concatenate([np.ones(p), [spread]]), xtol=1e-12, ftol=1e-12, gtol=1e-12,
-        max_nfev=200,
+    found = search(
+        rows, x0, box, jacobian=jacobian, x_scale=np.concatenate([np.ones(p), np.full(m, spread)]),
+        starts=starts, candidates=offsets, equivalent=interchanged(free),
     )  # fmt: skip
-    return _result(drive, free, data, result)
+    return _result(drive, free, data, found)
 
 
 @dataclass(frozen=True)
@@ -203,60 +216,14 @@ class _Data:
         )
 
 
-@dataclass(frozen=True)
-class Wald:
-    """The Jacobian's (Wald) intervals of a least-squares fit in the logarithms of the
-    first p parameters (see the module's description)."""
-
-    values: FloatArray
-    low: FloatArray
-    high: FloatArray
-    covariance: FloatArray
-    correlation: FloatArray
-    sigma: float
-    weak: tuple[str, ...]
-
-
-def wald(result: optimize.OptimizeResult, free: tuple[str, ...]) -> Wald:
-    """The estimates of the log-parameters ``free`` (the first ``len(free)`` of
-    ``result.x``), their 95 % intervals and the names the data cannot tell apart."""
-    p = len(free)
-    r = result.fun
-    J = result.jac
-    dof = max(r.size - J.shape[1], 1)
-    s2 = float(r @ r) / dof
-    # the covariance by the SVD of J (a near-singular J is reported, its pseudo-inverse used)
-    _, sv, vt = np.linalg.svd(J, full_matrices=False)
-    keep = sv > SINGULAR * sv[0]
-    inv = (vt[keep].T / sv[keep] ** 2) @ vt[keep]
-    cov = s2 * inv[:p, :p]
-    sd = np.sqrt(np.maximum(np.diag(cov), 0.0))
-    with np.errstate(invalid="ignore", divide="ignore"):
-        corr = cov / np.outer(sd, sd)
-    q = float(stats.t.ppf(0.975, dof))
-    theta = result.x[:p]
-    values = np.exp(theta)
-    low, high = np.exp(theta - q * sd), np.exp(theta + q * sd)
-    weak = set()
-    for i in range(p):
-        for j in range(i + 1, p):
-            if abs(corr[i, j]) > MAX_CORRELATION:
-                weak |= {free[i], free[j]}
-        if high[i] - low[i] > values[i]:
-            weak.add(free[i])
-    for direction in vt[~keep]:
-        weak |= {free[j] for j in range(p) if abs(direction[j]) > 0.1}
-    names = tuple(name for name in free if name in weak)
-    return Wald(values, low, high, cov, corr, math.sqrt(s2), names)
-
-
 def _result(
     drive: DriveParameters,
     free: tuple[str, ...],
     data: _Data,
-    result: optimize.OptimizeResult,
+    found: Search,
 ) -> LinearFit:
     """The estimates, the Jacobian's intervals and the fit of a finished search."""
+    result = found.result
     w = wald(result, free)
     r = result.fun
     y = data.y
@@ -275,11 +242,46 @@ def _result(
         correlation=w.correlation,
         fit_percent=fit_percent(y, y - r),
         sigma=w.sigma,
-        offset=float(result.x[len(free)]),
+        offsets=tuple(float(v) for v in result.x[len(free) :]),
         unidentifiable=w.weak,
         drive=drive.replace(**{name: float(v) for name, v in zip(free, w.values, strict=True)}),
         experiments=experiments,
         residual_tests=tests,
         verdict=verdict,
-        nfev=int(result.nfev),
+        relabelled=found.relabelled,
+        starts=found.starts,
+        agreeing=found.agreeing,
+        nfev=found.nfev,
     )
+
+
+def compare(drive: DriveParameters, link: Link, log: Log) -> tuple[float, FloatArray]:
+    """MATLAB's ``compare`` of a model with a log it was not fitted to: the fit [%] and
+    the model's response, offset by the mean difference (the only thing estimated)."""
+    t, u = log.t - log.t[0], log.u - log.u[0]
+    y_hat = np.asarray(forced_response(drive, link, t, u).y, dtype=np.float64).ravel()
+    y_hat = y_hat + float(np.mean(log.y - y_hat))
+    return fit_percent(log.y, y_hat), y_hat
+
+
+def interchanged(free: tuple[str, ...]) -> Callable[[FloatArray], FloatArray | None]:
+    """The other labelling of the two second-order factors of a point in the log-search.
+
+    The amplifier's 1/(T_2a² s² + T_1a s + 1) and the cylinder's 1/(T_c² s² + 2ζ_c T_c s + 1)
+    are factors of one product in u → y: T_2a ↔ T_c with T_1a ↔ 2ζ_c T_c gives the same
+    response whenever the link feeds back the position alone.  None when the four are not
+    all free (the fixed ones break the symmetry).
+    """
+    names = ("T_2a", "T_1a", "T_c", "zeta_c")
+    if not set(names) <= set(free):
+        return lambda x: None
+    a, b, c, z = (free.index(name) for name in names)
+
+    def other(x: FloatArray) -> FloatArray:
+        y = np.array(x, dtype=np.float64)
+        y[a], y[c] = x[c], x[a]
+        y[b] = math.log(2.0) + x[z] + x[c]
+        y[z] = x[b] - math.log(2.0) - x[a]
+        return y
+
+    return other

@@ -1,6 +1,6 @@
 """A measured frequency response of the drive, read and fitted by the linear structure.
 
-A frequency-response file is a CSV file like a log (:func:`~ehsd.identify.logs.
+A frequency-response file is a CSV file like a log (:func:`~ehsd.identification.logs.
 read_table`): ``f [Hz], mag [dB], phase [deg]`` and optionally ``coherence``, as a
 frequency-response analyser or a valve's test bench writes it.  The magnitude is
 20 log₁₀ |Y/U| of the position over the command, re 1 m/V; the phase may be in ``deg``
@@ -13,7 +13,7 @@ of the standard deviation of an H1 estimate's log-magnitude and phase, Bendat & 
 *Random Data*, 4th ed., 2010, sec. 9.2, up to the number of averages, which cancels);
 the model is ehsd's closed-loop response :func:`~ehsd.compute.frequency.
 closed_loop_response`, its Jacobian a batched forward difference as in
-:func:`~ehsd.identify.linear.fit_linear`, whose intervals it shares.
+:func:`~ehsd.identification.linear.fit_linear`, whose intervals it shares.
 """
 
 from __future__ import annotations
@@ -23,12 +23,12 @@ import os
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import optimize
 
 from ehsd.compute.frequency import closed_loop_response
 from ehsd.errors import ParameterError
-from ehsd.identify.linear import LINEAR, Wald, wald
-from ehsd.identify.logs import LogError, read_table
+from ehsd.identification.linear import LINEAR, interchanged
+from ehsd.identification.search import Wald, search, wald
+from ehsd.identification.logs import LogError, read_table
 from ehsd.model.links import Link
 from ehsd.model.parameters import DriveParameters
 from ehsd.model.records import FloatArray
@@ -59,7 +59,7 @@ def read_frf(path: str | os.PathLike[str]) -> FrequencyResponse:
     Raises
     ------
     LogError
-        For a defect of the table (as :func:`~ehsd.identify.logs.read_log`), frequencies
+        For a defect of the table (as :func:`~ehsd.identification.logs.read_log`), frequencies
         not positive or not increasing, or a coherence outside (0, 1].
     """
     table = read_table(path, FREQUENCY_COLUMNS, ("f", "mag", "phase"))
@@ -90,13 +90,16 @@ def read_frf(path: str | os.PathLike[str]) -> FrequencyResponse:
 @dataclass(frozen=True)
 class FrequencyFit:
     """The result of :func:`fit_frequency`: the estimates with their Wald intervals
-    (:class:`~ehsd.identify.linear.Wald`), the drive with them put in, and the fit of the
+    (:class:`~ehsd.identification.search.Wald`), the drive with them put in, and the fit of the
     complex response [%] (100 (1 − ‖H − Ĥ‖/‖H − H̄‖))."""
 
     names: tuple[str, ...]
     wald: Wald
     drive: DriveParameters
     fit_percent: float
+    relabelled: bool
+    starts: int
+    agreeing: int
     nfev: int
 
 
@@ -107,6 +110,7 @@ def fit_frequency(
     free: tuple[str, ...],
     *,
     bounds: float = 10.0,
+    starts: int = 4,
 ) -> FrequencyFit:
     """Fit the free parameters of ``drive`` to a measured frequency response, the link
     that was in the loop held (see the module's description).
@@ -135,9 +139,11 @@ def fit_frequency(
     def residuals(theta: FloatArray) -> FloatArray:
         """Rows: the weighted residuals of the designs whose log-parameters are theta's."""
         batch = drive.replace(**{name: np.exp(theta[:, j]) for j, name in enumerate(free)})
-        W = np.asarray(closed_loop_response(batch, link, omega)).reshape(theta.shape[0], -1)
-        d_phase = np.angle(W * np.exp(-1j * phase))  # wrapped into (−π, π]
-        return np.concatenate([weight * (np.log(np.abs(W)) - log_mag), weight * d_phase], axis=1)
+        with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+            W = np.asarray(closed_loop_response(batch, link, omega)).reshape(theta.shape[0], -1)
+            d_phase = np.angle(W * np.exp(-1j * phase))  # wrapped into (−π, π]
+            magnitude = np.log(np.abs(W)) - log_mag
+        return np.concatenate([weight * magnitude, weight * d_phase], axis=1)
 
     def jacobian(x: FloatArray) -> FloatArray:
         rows = np.repeat(x[None, :], p + 1, axis=0)
@@ -146,13 +152,15 @@ def fit_frequency(
         return np.asarray(((r[1:] - r[0]) / _STEP).T)
 
     box = (np.log(start / bounds), np.log(start * bounds))
-    result = optimize.least_squares(
-        lambda x: residuals(x[None, :])[0], np.log(start), jac=jacobian, bounds=box,
-        method="trf", x_scale=1.0, xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=200,
+    found = search(
+        residuals, np.log(start), box, jacobian=jacobian, starts=starts,
+        equivalent=interchanged(free),
     )  # fmt: skip
-    w = wald(result, free)
+    w = wald(found.result, free)
     fitted = drive.replace(**{name: float(v) for name, v in zip(free, w.values, strict=True)})
     H_hat = np.asarray(closed_loop_response(fitted, link, omega)).ravel()
     H = measured.H
     fit = 100.0 * (1.0 - np.linalg.norm(H - H_hat) / np.linalg.norm(H - H.mean()))
-    return FrequencyFit(free, w, fitted, float(fit), int(result.nfev))
+    return FrequencyFit(
+        free, w, fitted, float(fit), found.relabelled, found.starts, found.agreeing, found.nfev
+    )
