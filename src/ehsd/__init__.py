@@ -67,6 +67,7 @@ if TYPE_CHECKING:  # the names for type checkers; at run time :func:`__getattr__
     from ehsd.design.sweep import SweepResult, sweep
     from ehsd.design.tuning import TuneResult, default_bounds, tune
     from ehsd.errors import ConfigError, EhsdError, OutputError, ParameterError, UnitError
+    from ehsd.identification.api import Identification, identify
     from ehsd.model.links import (
         LINK_TYPES,
         PID,
@@ -127,6 +128,7 @@ __all__ = [
     "EhsdError",
     "ElasticSupport",
     "IdealPD",
+    "Identification",
     "Lag",
     "LeadLag",
     "Limit",
@@ -172,6 +174,7 @@ __all__ = [
     "following_error",
     "forced_response",
     "high_frequency_gain",
+    "identify",
     "load_config",
     "make_link",
     "margins",
@@ -255,6 +258,7 @@ _EXPORTS: dict[str, tuple[str, ...]] = {
     "ehsd.design.sweep": ("SweepResult", "sweep"),
     "ehsd.design.tuning": ("TuneResult", "default_bounds", "tune"),
     "ehsd.errors": ("ConfigError", "EhsdError", "OutputError", "ParameterError", "UnitError"),
+    "ehsd.identification.api": ("Identification", "identify"),
     "ehsd.model.links": (
         "LINK_TYPES",
         "PID",

@@ -1,7 +1,8 @@
 """The ``ehsd`` application: its commands, one module each, loaded when they run.
 
 ``study`` (the main job), ``simulate``, ``tf``, ``sweep``, ``tune``, ``check-robust``,
-``choose``, ``derive`` (the linear model of a physical drive) and ``warmup``.  A thin
+``choose``, ``derive`` (the linear model of a physical drive), ``identify`` (the model
+from the drive's logs) and ``warmup``.  A thin
 layer over the public API: each command parses its flags, asks :mod:`ehsd.config` for
 the request and the library for the result, and prints it; no bound, default or
 objective is decided here.
@@ -51,6 +52,7 @@ COMMANDS: Mapping[str, CommandEntry] = {
     "check-robust": CommandEntry("robust", "The design over the drives within tolerance."),
     "choose": CommandEntry("choose", "Tune every kind of correction, then rank them."),
     "derive": CommandEntry("derive", "The linear model derived from the physical drive."),
+    "identify": CommandEntry("identify", "The drive's model from its own measurements."),
     "warmup": CommandEntry("warmup", "Compile the numerical kernels now (once per install)."),
     "serve": CommandEntry("serve", "The interactive tuner in the browser (a local server)."),
 }
@@ -78,6 +80,7 @@ _EXAMPLES = """Examples:
   ehsd check-robust drive.toml --samples 10000
   ehsd choose                             # every kind of correction, ranked
   ehsd derive examples/feed-drive.toml    # the linear model of a physical drive
+  ehsd identify examples/identify/steps.csv -c examples/identify/rig.toml
   ehsd warmup                             # after installing: compile once, up front
 """
 

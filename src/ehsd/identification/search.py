@@ -13,7 +13,8 @@ nuisance ones such as an offset included), the covariance of the log-parameters 
 s² (JᵀJ)⁻¹ and each 95 % interval is θ̂ ± t₀.₉₇₅,N−n · σ_θ, mapped back through the
 exponential (so it is not symmetric about the value).  Parameters the data cannot tell
 apart are named: a correlation above :data:`MAX_CORRELATION`, a singular value of the
-scaled Jacobian below :data:`SINGULAR` of the largest, or an interval wider than the value.
+Jacobian (its columns scaled to unit length) below :data:`SINGULAR` of the largest, or an
+interval wider than the value.
 """
 
 from __future__ import annotations
@@ -163,10 +164,14 @@ def wald(result: optimize.OptimizeResult, free: tuple[str, ...]) -> Wald:
     J = result.jac
     dof = max(r.size - J.shape[1], 1)
     s2 = float(r @ r) / dof
-    # the covariance by the SVD of J (a near-singular J is reported, its pseudo-inverse used)
-    _, sv, vt = np.linalg.svd(J, full_matrices=False)
+    # the covariance by the SVD of J with its columns scaled to unit length, so that the
+    # test of its singular values does not depend on the units of the nuisance parameters
+    # (an offset in metres); a near-singular J is reported, its pseudo-inverse used
+    norms = np.linalg.norm(J, axis=0)
+    norms[norms == 0] = 1.0
+    _, sv, vt = np.linalg.svd(J / norms, full_matrices=False)
     keep = sv > SINGULAR * sv[0]
-    inv = (vt[keep].T / sv[keep] ** 2) @ vt[keep]
+    inv = ((vt[keep].T / sv[keep] ** 2) @ vt[keep]) / np.outer(norms, norms)
     cov = s2 * inv[:p, :p]
     sd = np.sqrt(np.maximum(np.diag(cov), 0.0))
     with np.errstate(invalid="ignore", divide="ignore"):

@@ -1,0 +1,203 @@
+"""``ehsd identify``: the drive's linear model from its own measurements (:func:`ehsd.identify`)."""
+
+from __future__ import annotations
+
+import sys
+from typing import Annotated
+
+import typer
+
+from ehsd.cli.app import command
+from ehsd.cli.options import JsonOpt, QuietOpt
+from ehsd.cli.output import note, print_json
+from ehsd.errors import ConfigError
+from ehsd.identification.api import DEFAULT_FREE, Identification, identify
+from ehsd.identification.linear import LINEAR
+from ehsd.model.parameters import DRIVE_UNITS
+from ehsd.report.files import atomic_write, check_output_path
+from ehsd.report.text import fmt, link_label
+
+__all__ = ["identify_command", "identification_text"]
+
+_EXAMPLES = """Examples:
+
+\b
+  ehsd identify examples/identify/steps.csv --config examples/identify/rig.toml
+  ehsd identify steps.csv --config rig.toml --validate step-down.csv -o identified.toml
+  ehsd identify steps.csv --free T_c,zeta_c --fix F="91.5 cm^2" --json
+  ehsd identify bode.csv --config rig.toml     # a measured frequency response
+  ehsd check-robust identified.toml            # the intervals as tolerances
+"""
+
+
+def _names(values: list[str] | None) -> tuple[str, ...] | None:
+    """The --free names, repeated or comma-separated."""
+    if not values:
+        return None
+    names = tuple(n.strip() for v in values for n in v.split(",") if n.strip())
+    for name in names:
+        if name not in LINEAR:
+            raise ConfigError(f"--free {name}: expected names of {', '.join(LINEAR)}")
+    return names
+
+
+def _fixes(values: list[str] | None) -> dict[str, str]:
+    """The --fix NAME=VALUE pairs."""
+    out = {}
+    for value in values or ():
+        name, sep, text = value.partition("=")
+        if not sep or name.strip() not in LINEAR or not text.strip():
+            raise ConfigError(
+                f"--fix {value!r}: expected NAME=VALUE with NAME of {', '.join(LINEAR)}, "
+                "e.g. --fix F='91.5 cm^2'"
+            )
+        out[name.strip()] = text.strip()
+    return out
+
+
+def identification_text(result: Identification) -> str:
+    """The fit report: the parameters with their intervals, each file's fit, the verdict."""
+    cfg = result.config
+    fitted = [e for e in result.experiments if not e.held_out]
+    samples = sum(e.samples for e in fitted)
+    what = "log" if fitted[0].kind == "log" else fitted[0].kind
+    lines = [
+        f"identified: the {result.structure} structure (the paper's nine parameters), "
+        f"{len(result.names)} free, from {len(fitted)} {what}{'s' if len(fitted) > 1 else ''} "
+        f"({samples} samples)",
+        f"link in the loop during the test: {link_label(cfg.link)}",
+        f"search: {result.starts} starts, {result.agreeing} reached the best cost; "
+        f"{result.nfev} batched simulations",
+        "",
+        f"  {'parameter':<9} {'start':>11} {'estimate':>12}   {'95 % interval':<34}{'± %':>7}  unit",
+    ]
+    rows = zip(result.names, result.start, result.values, result.low, result.high, strict=True)
+    for name, start, value, low, high in rows:
+        half = 50.0 * (high - low) / value
+        interval = f"[{fmt(low)}, {fmt(high)}]"
+        flag = "  not determined" if name in result.unidentifiable else ""
+        lines.append(
+            f"  {name:<9} {fmt(start):>11} {fmt(value):>12}   {interval:<34}"
+            f"{half:>7.3g}  {DRIVE_UNITS[name] or '-'}{flag}"
+        )
+    lines.append(f"  intervals: {result.interval}; ± %: half the interval over the estimate")
+    held = [n for n in LINEAR if n not in result.names]
+    if held:
+        shown = ", ".join(
+            f"{n} = {fmt(float(getattr(cfg.drive, n)))} {DRIVE_UNITS[n]}".rstrip() for n in held
+        )
+        lines.append(f"  held: {shown}")
+    lines += ["", "fit (NRMSE, MATLAB's compare) and residuals (resid):"]
+    width = max(len(e.path) for e in result.experiments)
+    for e in result.experiments:
+        remark = "held out: compared, not fitted" if e.held_out else e.verdict
+        lines.append(f"  {e.path:<{width}}  {e.fit_percent:7.3f} %   {remark}")
+    unit = "m" if fitted[0].kind == "log" else "(log-magnitude and phase)"
+    lines += ["", f"residual standard deviation: {fmt(result.sigma, 4)} {unit}"]
+    lines.append(f"verdict: {result.verdict}")
+    if result.relabelled:
+        lines.append(
+            "note: the valve's and the cylinder's second-order factors fit these data "
+            "interchanged as well; the labelling nearest the configured drive is given"
+        )
+    if result.agreeing < result.starts:
+        lines.append(
+            f"note: {result.starts - result.agreeing} of {result.starts} starts ended in "
+            "other minima (a worse cost): check the estimates against what the drive can be"
+        )
+    for a, b, r in result.correlated:
+        lines.append(
+            f"warning: {a} and {b} are correlated by {r:+.4f}: the data cannot tell them apart"
+        )
+    if result.unidentifiable:
+        lines.append(
+            f"warning: not determined by the data: {', '.join(result.unidentifiable)} "
+            "(fix them with --fix, or test with an excitation that moves them)"
+        )
+    return "\n".join(lines) + "\n"
+
+
+@command("identify", epilog=_EXAMPLES)
+def identify_command(
+    data: Annotated[
+        list[str],
+        typer.Argument(
+            metavar="LOG...",
+            help="CSV logs of a test (t, u, y; optional i, v, p_a, p_b, F_load; units in "
+            "brackets), fitted jointly, or one frequency response (f [Hz], mag [dB], phase "
+            "[deg], optional coherence).",
+            show_default=False,
+        ),
+    ],
+    config: Annotated[
+        str | None,
+        typer.Option(
+            "--config",
+            "-c",
+            metavar="CONFIG",
+            help="The nominal drive the fit starts from and the link that was in the loop "
+            "(default: the paper's drive and link).",
+        ),
+    ] = None,
+    free: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--free",
+            metavar="NAME[,NAME]",
+            help=f"The parameters to estimate (default: {','.join(DEFAULT_FREE)}).",
+        ),
+    ] = None,
+    fix: Annotated[
+        list[str] | None,
+        typer.Option("--fix", metavar="NAME=VALUE", help="Hold a parameter at VALUE (with units)."),
+    ] = None,
+    validate: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--validate", metavar="LOG", help="A log compared with the model, not fitted."
+        ),
+    ] = None,
+    starts: Annotated[
+        int, typer.Option("--starts", min=1, max=64, help="Searches from several starts.")
+    ] = 4,
+    resample: Annotated[
+        bool, typer.Option("--resample", help="Interpolate unevenly sampled logs onto a grid.")
+    ] = False,
+    output: Annotated[
+        str | None,
+        typer.Option(
+            "--output",
+            "-o",
+            metavar="FILE",
+            help="Write the identified drive's configuration, its intervals as [tolerances].",
+        ),
+    ] = None,
+    json_out: JsonOpt = False,
+    quiet: QuietOpt = False,
+) -> None:
+    """Identify the drive's linear model from its own measurements.
+
+    Fits the free parameters of the paper's linear model as output error (the exact
+    simulation of the closed loop with the configured link) to the logs, or to a
+    measured frequency response in log-magnitude and phase; prints each estimate with
+    its 95 % interval, each file's fit in % and the residuals' whiteness and
+    independence from the input against their 99 % bands, and says whether the
+    structure explains the data.  With -o the identified configuration, which every
+    command reads; its [tolerances] are 3 sigma of the estimates.
+    """
+    if output is not None:
+        check_output_path(output, what="--output")
+    if sys.stderr.isatty():  # progress on a terminal
+        files = f"{len(data)} file{'s' if len(data) > 1 else ''}"
+        note(f"fitting {files} from {starts} starts…", quiet or json_out)
+    result = identify(
+        data, config, free=_names(free), fix=_fixes(fix), validate=validate or (),
+        starts=starts, resample=resample,
+    )  # fmt: skip
+    if json_out:
+        print_json(result.to_dict())
+    elif not quiet:
+        sys.stdout.write(identification_text(result))
+    if output is not None:
+        written = atomic_write(output, result.toml(), what="--output")
+        note(f"wrote {written}", quiet)

@@ -1,0 +1,427 @@
+"""``ehsd.identify``: the drive's linear model from its own measurements, with confidence.
+
+One call reads the files (time-domain logs, fitted jointly, or one measured frequency
+response: :mod:`ehsd.identification.logs`, :mod:`ehsd.identification.frequency`), fits the
+free parameters with the link that was in the loop during the test (the configuration's),
+and returns an :class:`Identification`: the values with their 95 % intervals, the
+covariance and correlation, each experiment's fit and residual test, held-out logs'
+fit, and the verdict.  :meth:`Identification.toml` is the drive configuration every
+command reads, its intervals as ``[tolerances]``.
+
+The default free parameters are those a position test of the closed loop determines:
+u → y sees the loop's gain only as the product k_eb·k_Qi/F, so ``k_Qi`` stands for it and
+``k_eb`` (the electronics) and ``F`` (the piston's area) stay as configured; with them the
+two lags and the two second-order factors and ``k_fb`` (the static gain is 1/k_fb).
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+import tomli_w
+
+from ehsd import __version__
+from ehsd.config.document import Config, load_config
+from ehsd.config.physical import SECTIONS as PHYSICAL_SECTIONS
+from ehsd.config.units import to_si
+from ehsd.errors import ParameterError
+from ehsd.identification.frequency import FrequencyResponse, fit_frequency, read_frf
+from ehsd.identification.linear import LINEAR, compare, fit_linear
+from ehsd.identification.logs import Log, read_log
+from ehsd.identification.search import MAX_CORRELATION
+from ehsd.identification.validate import ResidualTest
+from ehsd.model.parameters import DRIVE_UNITS
+from ehsd.model.records import FloatArray
+
+__all__ = ["DEFAULT_FREE", "Experiment", "Identification", "identify", "is_frequency_file"]
+
+#: What a position test of the closed loop determines (see the module's description).
+DEFAULT_FREE = ("k_Qi", "T_cw", "T_2a", "T_1a", "T_c", "zeta_c", "k_fb")
+#: A tolerance written for ``check-robust`` is 3 σ of a normal scatter; at and above this
+#: relative width the parameter is left out of ``[tolerances]`` (and said so).
+_MAX_TOLERANCE = 1.0
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """One data file's comparison with the identified model.
+
+    ``fit_percent`` is MATLAB's ``compare`` (NRMSE fit; of the complex response for a
+    frequency response); ``verdict`` the residual test's (``resid``) in a few words,
+    empty for a frequency response and a held-out log; ``held_out``: not fitted, only compared.
+    """
+
+    path: str
+    kind: str
+    samples: int
+    fit_percent: float
+    verdict: str
+    held_out: bool = False
+
+
+@dataclass(frozen=True)
+class Identification:
+    """The result of :func:`identify`.
+
+    Attributes
+    ----------
+    structure
+        ``"linear"``: the paper's nine parameters.
+    names, units
+        The free parameters and their SI units.
+    start, values, low, high
+        The configured value, the estimate and its 95 % interval of each (SI).
+    interval
+        How the intervals were found (Wald: from the Jacobian).
+    covariance, correlation
+        Of the estimates of log(value): σ of a log is the relative standard error.
+    sigma
+        The residuals' standard deviation (m for logs; nepers/radians for a response).
+    fit_percent
+        The fit over all the fitted data.
+    experiments
+        Each file's :class:`Experiment`, the held-out ones last.
+    unidentifiable
+        The parameters the data cannot tell apart.
+    correlated
+        The pairs whose estimates correlate above 0.99, with their correlation.
+    verdict
+        Whether the structure explains the data (the residual tests of the logs).
+    relabelled
+        The valve's and the cylinder's second-order factors fit the data interchanged as
+        well; the labelling nearest the configuration is given.
+    starts, agreeing, nfev
+        The searches made, how many reached the best cost, the batched simulations.
+    config
+        The configuration the fit started from, with the identified drive in place.
+    """
+
+    structure: str
+    names: tuple[str, ...]
+    units: tuple[str, ...]
+    start: FloatArray
+    values: FloatArray
+    low: FloatArray
+    high: FloatArray
+    interval: str
+    covariance: FloatArray
+    correlation: FloatArray
+    sigma: float
+    fit_percent: float
+    experiments: tuple[Experiment, ...]
+    unidentifiable: tuple[str, ...]
+    correlated: tuple[tuple[str, str, float], ...]
+    verdict: str
+    relabelled: bool
+    starts: int
+    agreeing: int
+    nfev: int
+    config: Config
+
+    @property
+    def relative_error(self) -> FloatArray:
+        """Each estimate's relative standard error (σ of its logarithm)."""
+        return np.sqrt(np.maximum(np.diag(self.covariance), 0.0))
+
+    def tolerances(self) -> dict[str, float]:
+        """The ``[tolerances]`` of :meth:`toml`: 3 σ relative, for a normal scatter, of
+        each determined free parameter whose width is below 1."""
+        out = {}
+        for name, rel in zip(self.names, self.relative_error, strict=True):
+            if name not in self.unidentifiable and 3.0 * rel < _MAX_TOLERANCE:
+                out[name] = float(3.0 * rel)
+        return out
+
+    def to_dict(self) -> dict[str, Any]:
+        """The result as plain JSON-able values (SI)."""
+        rows = zip(
+            self.names, self.units, self.start, self.values, self.low, self.high, strict=True
+        )
+        return {
+            "structure": self.structure,
+            "interval": self.interval,
+            "parameters": {
+                name: {
+                    "unit": unit,
+                    "start": float(s),
+                    "value": float(v),
+                    "low": float(lo),
+                    "high": float(hi),
+                    "relative_error": float(e),
+                }
+                for (name, unit, s, v, lo, hi), e in zip(rows, self.relative_error, strict=True)
+            },
+            "correlation": self.correlation.tolist(),
+            "sigma": self.sigma,
+            "fit_percent": self.fit_percent,
+            "experiments": [e.__dict__ for e in self.experiments],
+            "unidentifiable": list(self.unidentifiable),
+            "correlated": [list(pair) for pair in self.correlated],
+            "verdict": self.verdict,
+            "relabelled": self.relabelled,
+            "starts": self.starts,
+            "agreeing": self.agreeing,
+            "simulations": self.nfev,
+            "drive": {name: float(getattr(self.config.drive, name)) for name in LINEAR},
+            "tolerances": self.tolerances(),
+        }
+
+    def toml(self) -> str:
+        """The configuration with the identified ``[drive]`` (all nine parameters, every
+        digit) and the intervals as ``[tolerances]``; the other sections as configured
+        (the physical ones left out: the drive is now the identified linear model)."""
+        raw = {
+            key: value
+            for key, value in self.config.raw.items()
+            if key not in ("drive", "tolerances", *PHYSICAL_SECTIONS)
+        }
+        drive = {name: float(getattr(self.config.drive, name)) for name in LINEAR}
+        if "link" not in raw:
+            raw = {"link": self.config.link.describe(), **raw}
+        tolerances: dict[str, Any] = {n: f"±{100 * w:.3g} %" for n, w in self.tolerances().items()}
+        if tolerances:
+            tolerances["distribution"] = "normal"
+        document = {"drive": drive, **raw}
+        if tolerances:
+            document["tolerances"] = tolerances
+        files = ", ".join(e.path for e in self.experiments if not e.held_out)
+        lines = [
+            f"# The drive identified by ehsd {__version__} (ehsd identify) from {files}",
+            f"# fit {self.fit_percent:.2f} %; {self.verdict}",
+            "# [drive]: the nine parameters in SI; [tolerances]: 3 sigma of each estimate,",
+            "# a normal scatter (the estimates' correlations are not carried over).",
+        ]
+        if self.unidentifiable:
+            lines.append(f"# not determined by the data: {', '.join(self.unidentifiable)}")
+        left = [
+            n for n in self.names if n not in self.tolerances() and n not in self.unidentifiable
+        ]
+        lines += [f"# {n}: its interval is wider than ±100 %, no tolerance written" for n in left]
+        return "\n".join(lines) + "\n" + tomli_w.dumps(document)
+
+
+def is_frequency_file(path: str | os.PathLike[str]) -> bool:
+    """Whether a data file is a frequency response (its first column is ``f``)."""
+    try:
+        with open(path, encoding="utf-8") as handle:
+            for line in handle:
+                if line.strip() and not line.lstrip().startswith("#"):
+                    return line.split(",")[0].split("[")[0].strip() == "f"
+    except (OSError, UnicodeDecodeError):
+        return False  # the log reader says what is wrong with it
+    return False
+
+
+def _configuration(config: Config | str | os.PathLike[str] | None) -> Config:
+    if config is None:
+        return Config()
+    if isinstance(config, Config):
+        return config
+    return load_config(config)
+
+
+def _fixed(config: Config, fix: Mapping[str, object]) -> Config:
+    """The configuration with the ``fix`` values (SI numbers or strings with units)."""
+    changes = {}
+    for name, value in fix.items():
+        if name not in LINEAR:
+            raise ParameterError(f"fix {name}", value, f"one of {', '.join(LINEAR)}")
+        changes[name] = to_si(f"fix {name}", value, DRIVE_UNITS[name])
+    if not changes:
+        return config
+    return replace(config, drive=config.drive.replace(**changes))
+
+
+def _read(
+    data: Sequence[str | os.PathLike[str] | Log | FrequencyResponse], resample: bool
+) -> list[Any]:
+    out: list[Any] = []
+    for item in data:
+        if isinstance(item, (Log, FrequencyResponse)):
+            out.append(item)
+        elif is_frequency_file(item):
+            out.append(read_frf(item))
+        else:
+            out.append(read_log(item, resample=resample))
+    return out
+
+
+def identify(
+    data: Sequence[str | os.PathLike[str] | Log | FrequencyResponse] | str | os.PathLike[str],
+    config: Config | str | os.PathLike[str] | None = None,
+    *,
+    free: Sequence[str] | None = None,
+    fix: Mapping[str, object] | None = None,
+    validate: Sequence[str | os.PathLike[str] | Log] = (),
+    starts: int = 4,
+    bounds: float = 10.0,
+    resample: bool = False,
+) -> Identification:
+    """Identify the drive's linear model from logs of a test or a frequency response.
+
+    Parameters
+    ----------
+    data
+        Logs (CSV files or :class:`~ehsd.identification.logs.Log`), fitted jointly, or one
+        frequency response (a file whose first column is ``f``).
+    config
+        The drive the fit starts from and the link that was in the loop during the
+        test (a :class:`~ehsd.config.document.Config` or a file; default: the paper's).
+    free
+        The parameters to estimate (default :data:`DEFAULT_FREE`); the others are held.
+    fix
+        Values to hold instead of the configured ones, by name (``{"F": "91.5 cm^2"}``).
+    validate
+        Logs not fitted, only compared with the identified model (fit % of each).
+    starts
+        Searches from several starts (:func:`ehsd.identification.search.search`).
+    bounds
+        Each free parameter is searched within a factor ``bounds`` of its start.
+    resample
+        Interpolate logs sampled unevenly onto a uniform grid (else an error).
+
+    Examples
+    --------
+    >>> import ehsd
+    >>> result = ehsd.identify("examples/identify/steps.csv")  # doctest: +SKIP
+    """
+    if isinstance(data, (str, os.PathLike)):
+        data = [data]
+    if not data:
+        raise ParameterError("data", "none", "at least one log or frequency response")
+    names = tuple(DEFAULT_FREE if free is None else free)
+    cfg = _fixed(_configuration(config), fix or {})
+    held = set(fix or ()) & set(names)
+    if held:
+        raise ParameterError("free", ", ".join(sorted(held)), "parameters not also fixed")
+    items = _read(data, resample)
+    responses = [item for item in items if isinstance(item, FrequencyResponse)]
+    held_out = _read(validate, resample)
+    if responses and (len(items) > 1 or held_out):
+        raise ParameterError(
+            "data", ", ".join(_name(i) for i in items), "one frequency response alone, or logs"
+        )
+    if any(isinstance(item, FrequencyResponse) for item in held_out):
+        raise ParameterError("validate", ", ".join(map(_name, held_out)), "time-domain logs")
+    start = np.array([float(getattr(cfg.drive, n)) for n in names])
+    if responses:
+        return _from_frequency(cfg, names, start, responses[0], starts, bounds)
+    return _from_logs(cfg, names, start, items, held_out, starts, bounds)
+
+
+def _summary(test: ResidualTest) -> str:
+    """The residual test in a few words: how many lags fall outside the 99 % bands."""
+    auto = "white" if test.white else "correlated"
+    cross = "independent of u" if test.independent else "correlated with u"
+    return (
+        f"residuals {auto} ({test.auto_outside} of {test.lags.size - 1} lags outside 99 %), "
+        f"{cross} ({test.cross_outside} of {test.cross_lags.size})"
+    )
+
+
+def _name(item: Any) -> str:
+    return str(getattr(item, "path", item))
+
+
+def _from_logs(
+    cfg: Config,
+    names: tuple[str, ...],
+    start: FloatArray,
+    logs: list[Log],
+    held_out: list[Log],
+    starts: int,
+    bounds: float,
+) -> Identification:
+    fit = fit_linear(cfg.drive, cfg.link, logs, names, bounds=bounds, starts=starts)
+    experiments = [
+        Experiment(log.path, "log", len(log), fit_pc, _summary(test))
+        for log, fit_pc, test in zip(logs, fit.experiments, fit.residual_tests, strict=True)
+    ]
+    for log in held_out:
+        fit_pc, _ = compare(fit.drive, cfg.link, log)
+        experiments.append(Experiment(log.path, "log", len(log), fit_pc, "", held_out=True))
+    return _identification(cfg, names, start, fit, fit.fit_percent, tuple(experiments), fit.verdict)
+
+
+def _from_frequency(
+    cfg: Config,
+    names: tuple[str, ...],
+    start: FloatArray,
+    measured: FrequencyResponse,
+    starts: int,
+    bounds: float,
+) -> Identification:
+    fit = fit_frequency(cfg.drive, cfg.link, measured, names, bounds=bounds, starts=starts)
+    experiment = Experiment(
+        measured.path, "frequency response", measured.f.size, fit.fit_percent, ""
+    )
+    verdict = "a frequency response: no residual test (fit % of the complex response)"
+    w = fit.wald
+    record = _Fitted(
+        w.values, w.low, w.high, w.covariance, w.correlation, w.sigma, w.weak,
+        fit.drive, fit.relabelled, fit.starts, fit.agreeing, fit.nfev,
+    )  # fmt: skip
+    return _identification(cfg, names, start, record, fit.fit_percent, (experiment,), verdict)
+
+
+@dataclass(frozen=True)
+class _Fitted:
+    """The fields both fits give (a :class:`~ehsd.identification.linear.LinearFit` has them)."""
+
+    values: FloatArray
+    low: FloatArray
+    high: FloatArray
+    covariance: FloatArray
+    correlation: FloatArray
+    sigma: float
+    unidentifiable: tuple[str, ...]
+    drive: Any
+    relabelled: bool
+    starts: int
+    agreeing: int
+    nfev: int
+
+
+def _identification(
+    cfg: Config,
+    names: tuple[str, ...],
+    start: FloatArray,
+    fit: Any,
+    fit_percent: float,
+    experiments: tuple[Experiment, ...],
+    verdict: str,
+) -> Identification:
+    corr = fit.correlation
+    correlated = tuple(
+        (names[i], names[j], float(corr[i, j]))
+        for i in range(len(names))
+        for j in range(i + 1, len(names))
+        if abs(corr[i, j]) > MAX_CORRELATION
+    )
+    return Identification(
+        structure="linear",
+        names=names,
+        units=tuple(DRIVE_UNITS[n] for n in names),
+        start=start,
+        values=fit.values,
+        low=fit.low,
+        high=fit.high,
+        interval="Wald (from the Jacobian, t quantile with N − n degrees of freedom)",
+        covariance=fit.covariance,
+        correlation=corr,
+        sigma=fit.sigma,
+        fit_percent=fit_percent,
+        experiments=experiments,
+        unidentifiable=fit.unidentifiable,
+        correlated=correlated,
+        verdict=verdict,
+        relabelled=fit.relabelled,
+        starts=fit.starts,
+        agreeing=fit.agreeing,
+        nfev=fit.nfev,
+        config=replace(cfg, drive=fit.drive),
+    )
