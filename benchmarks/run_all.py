@@ -26,8 +26,10 @@ The figures (issue 13), each measured in this run, each section in a fresh inter
     Whole-process wall times of the commands, warm (``ehsd warmup`` first), min and
     median of several runs, each in a fresh working directory, beside the process floor
     (``python -c "import numba"``, ``ehsd simulate --json``).
-``sampled``, ``nonlinear``, ``serve``, ``startup``, ``symbolic``, ``tune``
-    The headline figures of the other benchmarks, with the targets the documentation states.
+``sampled``, ``nonlinear``, ``serve``, ``startup``, ``symbolic``, ``tune``, ``identify``
+    The headline figures of the other benchmarks, with the targets the documentation states
+    (``identify``: the reference's cost extrapolated, ``bench_identify.py`` without
+    ``--quick`` runs it).
 
 Every number is measured in the run; ratios against a peer come from the same process.
 The machine (CPU model, cores, OS, versions), the date and the load average before and
@@ -678,6 +680,29 @@ def section_tune(quick: bool) -> Record:
     }
 
 
+def section_identify(quick: bool) -> Record:
+    from bench_identify import measure
+
+    progress("identify: ehsd.identify against solve_ivp + least_squares")
+    r = measure(repeat=2 if quick else 3, quick=True)
+    seconds = r["ehsd_s"]["min"]
+    return {
+        "rows": [
+            row(
+                f"identify, {r['parameters']} parameters, 10 s at 1 kHz, whole call"
+                f" ({r['ehsd_starts']} starts)",
+                f"{_s(seconds)} (one start {_s(r['ehsd_single_start_s']['min'])})",
+                "≤ 2 s, ≥ 20×",
+                f"{r['ratio']:.0f}× (solve_ivp LSODA + least_squares, one start, {r['reference']})",
+                seconds <= 2.0 and r["ratio"] >= 20,
+                seconds=seconds,
+                ratio=r["ratio"],
+            )
+        ],
+        "checks": [],
+    }
+
+
 SECTIONS: dict[str, Callable[[bool], Record]] = {
     "step": section_step,
     "memory": section_memory,
@@ -690,6 +715,7 @@ SECTIONS: dict[str, Callable[[bool], Record]] = {
     "startup": section_startup,
     "symbolic": section_symbolic,
     "tune": section_tune,
+    "identify": section_identify,
 }
 
 

@@ -82,9 +82,9 @@ def test_the_written_configuration_is_read_by_every_command_with_its_tolerances(
     tol = ehsd.tolerances(cfg)
     assert tol is not None and tol.distribution == "normal"
     for name, width in result.tolerances().items():
-        assert tol.relative[name] == pytest.approx(width, rel=2e-3)  # written to 3 digits
+        assert tol.relative[name] == pytest.approx(width, rel=1e-3)  # written to 4 digits
     assert tol.relative["T_c"] == pytest.approx(
-        3 * result.relative_error[result.names.index("T_c")], rel=2e-3
+        3 * result.relative_error[result.names.index("T_c")], rel=1e-3
     )
     doc = run_json(capsys, "check-robust", str(out), "--samples", "64")
     assert doc["samples"] == 64

@@ -101,9 +101,7 @@ def test_a_file_without_phase_names_the_column(tmp_path: Path) -> None:
         read_frf(path)
 
 
-def test_the_valve_and_cylinder_factors_interchanged_fit_alike_and_the_configured_labelling_is_kept() -> (
-    None
-):
+def test_the_valve_and_cylinder_factors_interchanged_fit_alike_and_the_labelling_is_kept() -> None:
     """u → y sees the product of the amplifier's and the cylinder's second-order factors:
     the interchanged labelling has the same response (to rounding), and a search that
     ends there is given back in the labelling nearest the configured drive."""

@@ -6,9 +6,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy import signal
 
 import ehsd
-from ehsd.compute.simulation import forced_response
 from ehsd.identification.linear import LINEAR, fit_linear
 from ehsd.identification.logs import Log
 
@@ -18,15 +18,27 @@ LINK = ehsd.RealPD(k=6, T=0.04)
 FREE = ("T_cw", "T_2a", "T_1a", "T_c", "zeta_c", "k_fb")
 
 
+def _held(t: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """The closed loop's response to the command held between samples: scipy's exact ZOH
+    discretisation (``cont2discrete`` + ``dlsim``), independent of ehsd's simulation."""
+    ss = ehsd.closed_loop(DRIVE, LINK)
+    h = float(t[1] - t[0])
+    system = (ss.A[0], ss.B[0][:, None], ss.C[0][None, :], np.zeros((1, 1)))
+    discrete = signal.cont2discrete(system, h, method="zoh")
+    _, y, _ = signal.dlsim((*discrete[:4], h), u, t)
+    return np.asarray(y).ravel()
+
+
 def _log(seed: int, seconds: float, noise: float, quantum: float = 0.0) -> Log:
-    """A test of random steps of ±0.5 V every second after 0.5 s at rest, at 1 kHz, the
-    position with white noise of ``noise`` [m] and an encoder's ``quantum`` [m]."""
+    """A test of random steps of ±0.5 V every 0.25 s after 0.5 s at rest, at 1 kHz, held
+    between samples (a digital controller's command), the position with white noise of
+    ``noise`` [m] and an encoder's ``quantum`` [m]."""
     rng = np.random.default_rng(seed)
     t = np.arange(round(seconds * 1000)) * 1e-3
     u = np.zeros_like(t)
     for k in range(500, t.size, 250):
         u[k:] = rng.uniform(-0.5, 0.5)
-    y = forced_response(DRIVE, LINK, t, u).y + noise * rng.standard_normal(t.size)
+    y = _held(t, u) + noise * rng.standard_normal(t.size)
     if quantum:
         y = quantum * np.round(y / quantum)
     return Log("synthetic", t, {"u": u, "y": y})
@@ -66,26 +78,79 @@ def test_the_intervals_hold_the_true_values_in_95_percent_of_logs() -> None:
     assert np.all((182 <= held) & (held <= 198)), dict(zip(FREE, held, strict=True))
 
 
+NONLINEAR_LINK = ehsd.RealPD(k=1, T=0.0, T_in=1.17e-4)
+
+
+def _nonlinear_log(physical: object, step: float, noise: float = 0.0) -> Log:
+    """A step of the nonlinear physical drive with ``NONLINEAR_LINK`` after 0.1 s at rest,
+    logged at 1 kHz (the command held from the sample where it steps, as the model's)."""
+    from ehsd.compute.nonlinear import nonlinear_step
+
+    _, response = nonlinear_step(physical, NONLINEAR_LINK, step, samples=2001, t_end=2.0)  # type: ignore[arg-type]
+    assert response is not None
+    y = np.concatenate([np.full(100, response.state("y")[0][0]), response.state("y")[0]])
+    t = np.arange(y.size) * 1e-3
+    u = np.where(t >= 0.1 - 1e-9, step, 0.0)
+    y = y + noise * np.random.default_rng(0).standard_normal(y.size)
+    return Log("step", t, {"u": u, "y": y})
+
+
+def test_a_small_step_of_the_physical_drive_gives_its_linearisation() -> None:
+    """A 5 mV step of the nonlinear physical drive (no noise): the linear structure's
+    estimates are the linearisation at rest of :func:`ehsd.model.derivation.derive` within
+    1 % (the valve's flow is nearly linear this close to its null), from the nominal drive
+    30 % off."""
+    from ehsd.model.derivation import derive
+    from ehsd.model.physical_presets import physical_preset
+
+    nominal = physical_preset("paper")
+    physical = nominal.replace(beta_e=0.7 * nominal.beta_e, m=1.3 * nominal.m)
+    true = derive(physical).drive
+    fit = fit_linear(_start(FREE, 1.3), NONLINEAR_LINK, [_nonlinear_log(physical, 0.005)], FREE)
+    expected = np.array([float(getattr(true, n)) for n in FREE])
+    assert np.all(np.abs(fit.values / expected - 1) < 0.01), dict(
+        zip(FREE, fit.values / expected, strict=True)
+    )
+
+
 @pytest.mark.parametrize(("coulomb", "explained"), [(0.0, True), (300.0, False)])
 def test_a_drive_with_friction_fitted_by_the_linear_structure_is_a_poor_fit(
     coulomb: float, explained: bool
 ) -> None:
-    """A 0.1 V step of the nonlinear physical drive (the current far below I_max, 1 µm of
+    """A 50 mV step of the nonlinear physical drive (the current far below I_max, 1 µm of
     sensor noise): without friction the linear structure explains it; with 300 N of
-    Coulomb friction the residuals are correlated and the verdict says so."""
-    from ehsd.compute.nonlinear import nonlinear_step
+    Coulomb friction the residuals are correlated and the verdict says so.  (At 0.1 V
+    the frictionless drive's valve is already far enough from its null for a few
+    cross-correlation lags to leave their band.)"""
     from ehsd.model.derivation import derive
     from ehsd.model.physical_presets import physical_preset
 
-    link = ehsd.RealPD(k=1, T=0.0, T_in=1.17e-4)
     physical = physical_preset("paper").replace(F_c=coulomb, F_s=1.5 * coulomb)
-    _, response = nonlinear_step(physical, link, 0.1, samples=2001, t_end=2.0)
-    assert response is not None
-    y = response.state("y")[0]
-    u = np.full_like(response.t, 0.1)
-    u[0] = 0.0
-    noise = 1e-6 * np.random.default_rng(0).standard_normal(y.size)
-    log = Log("step", response.t, {"u": u, "y": y - y[0] + noise})
-    fit = fit_linear(derive(physical).drive, link, [log], FREE)
+    log = _nonlinear_log(physical, 0.05, noise=1e-6)
+    fit = fit_linear(derive(physical).drive, NONLINEAR_LINK, [log], FREE)
     assert ("poor fit" in fit.verdict) is not explained, fit.verdict
     assert (fit.experiments[0] > 99.0) is explained
+
+
+@pytest.mark.parametrize("intersample", ["zoh", "foh"])
+def test_the_response_to_a_held_or_linear_command_is_the_references(intersample: str) -> None:
+    """A held command against scipy's exact ZOH discretisation of the same closed loop
+    (``cont2discrete`` + ``dlsim``), a linear one against python-control's
+    ``forced_response`` (linear between samples), on a random command: 1e-9 of the
+    largest position."""
+    import control as ct
+    from scipy import signal
+
+    from ehsd.identification.linear import response
+
+    t = np.arange(2000) * 1e-3
+    u = np.random.default_rng(5).uniform(-1, 1, t.size)
+    ss = ehsd.closed_loop(DRIVE, LINK)
+    A, B, C = ss.A[0], ss.B[0][:, None], ss.C[0][None, :]
+    if intersample == "zoh":
+        discrete = signal.cont2discrete((A, B, C, np.zeros((1, 1))), 1e-3, method="zoh")
+        _, expected, _ = signal.dlsim((*discrete[:4], 0.001), u, t)
+    else:
+        expected = ct.forced_response(ct.ss(A, B, C, 0), t, u).outputs
+    got = response(DRIVE, LINK, t, u, intersample)
+    assert np.max(np.abs(np.ravel(got) - np.ravel(expected))) < 1e-9 * np.max(np.abs(expected))

@@ -7,7 +7,11 @@ simulated by ehsd's nonlinear physical model and logged at 1 kHz as a data logge
 the position by a 1 µm encoder with 1 µm of noise, the valve current with 1 mA of noise.
 
 - ``steps.csv``: a 0.2 V step at 0.1 s (the identification experiment);
-- ``step-down.csv``: a −0.4 V step from another position (the validation experiment).
+- ``step-down.csv``: a −0.4 V step from another position (the validation experiment);
+- ``bode.csv``: a frequency-response analyser's measurement of the same loop, 0.5–100 Hz,
+  40 lines a decade: the linearisation of the rig's drive at rest (the analyser's small
+  sine), its magnitude and phase scattered as an H1 estimate of 20 averages with the
+  coherence written beside them (falling where the response is small).
 """
 
 from __future__ import annotations
@@ -54,6 +58,29 @@ def write(name: str, step: float, y_start: float | None, seconds: float, seed: i
     (HERE / name).write_text(header + "t [ms],u [V],y [mm],i [mA]\n" + rows + "\n")
 
 
+def write_bode(name: str, seed: int) -> None:
+    """The analyser's file (see the module's description)."""
+    from ehsd.model.derivation import derive
+
+    link = ehsd.load_config(HERE / "rig.toml").link
+    f = np.logspace(np.log10(0.5), 2, 93)
+    H = np.asarray(ehsd.closed_loop_response(derive(true_drive()).drive, link, 2 * np.pi * f))
+    H = H.ravel()
+    level = np.abs(H) / np.abs(H[0])
+    coherence = np.maximum(level**2 / (level**2 + 1e-5), 0.02)  # the analyser's noise floor
+    rng = np.random.default_rng(seed)
+    sd = np.sqrt((1 - coherence) / (2 * 20 * coherence))  # of an H1 estimate's log|H|, phase
+    H = H * np.exp(sd * rng.standard_normal(f.size) + 1j * sd * rng.standard_normal(f.size))
+    header = f"# {name}: the rig's frequency response, position over command (make_logs.py)\n"
+    rows = "\n".join(
+        f"{a:.4f},{20 * np.log10(abs(h)):.4f},{np.degrees(np.angle(h)):.3f},{c:.5f}"
+        for a, h, c in zip(f, H, coherence)
+    )
+    text = header + "f [Hz],mag [dB],phase [deg],coherence\n" + rows + "\n"
+    (HERE / name).write_text(text)
+
+
 if __name__ == "__main__":
     write("steps.csv", 0.2, None, 1.4, seed=1)
     write("step-down.csv", -0.4, 0.2, 1.4, seed=2)
+    write_bode("bode.csv", seed=3)

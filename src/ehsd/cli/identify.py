@@ -12,12 +12,12 @@ from ehsd.cli.options import JsonOpt, QuietOpt
 from ehsd.cli.output import note, print_json
 from ehsd.errors import ConfigError
 from ehsd.identification.api import DEFAULT_FREE, Identification, identify
-from ehsd.identification.linear import LINEAR
+from ehsd.identification.linear import INTERSAMPLE, LINEAR
 from ehsd.model.parameters import DRIVE_UNITS
 from ehsd.report.files import atomic_write, check_output_path
 from ehsd.report.text import fmt, link_label
 
-__all__ = ["identify_command", "identification_text"]
+__all__ = ["identification_text", "identify_command"]
 
 _EXAMPLES = """Examples:
 
@@ -69,7 +69,8 @@ def identification_text(result: Identification) -> str:
         f"search: {result.starts} starts, {result.agreeing} reached the best cost; "
         f"{result.nfev} batched simulations",
         "",
-        f"  {'parameter':<9} {'start':>11} {'estimate':>12}   {'95 % interval':<34}{'± %':>7}  unit",
+        f"  {'parameter':<9} {'start':>11} {'estimate':>12}   {'95 % interval':<34}"
+        f"{'± %':>7}  unit",
     ]
     rows = zip(result.names, result.start, result.values, result.low, result.high, strict=True)
     for name, start, value, low, high in rows:
@@ -160,6 +161,14 @@ def identify_command(
     starts: Annotated[
         int, typer.Option("--starts", min=1, max=64, help="Searches from several starts.")
     ] = 4,
+    intersample: Annotated[
+        str,
+        typer.Option(
+            "--intersample",
+            metavar="zoh|foh",
+            help="The command between samples: held (a digital controller's) or linear.",
+        ),
+    ] = "zoh",
     resample: Annotated[
         bool, typer.Option("--resample", help="Interpolate unevenly sampled logs onto a grid.")
     ] = False,
@@ -185,6 +194,10 @@ def identify_command(
     structure explains the data.  With -o the identified configuration, which every
     command reads; its [tolerances] are 3 sigma of the estimates.
     """
+    if intersample not in INTERSAMPLE:
+        raise ConfigError(
+            f"--intersample {intersample!r}: expected one of {', '.join(INTERSAMPLE)}"
+        )
     if output is not None:
         check_output_path(output, what="--output")
     if sys.stderr.isatty():  # progress on a terminal
@@ -192,7 +205,7 @@ def identify_command(
         note(f"fitting {files} from {starts} starts…", quiet or json_out)
     result = identify(
         data, config, free=_names(free), fix=_fixes(fix), validate=validate or (),
-        starts=starts, resample=resample,
+        starts=starts, resample=resample, intersample=intersample,
     )  # fmt: skip
     if json_out:
         print_json(result.to_dict())

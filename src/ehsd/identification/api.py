@@ -182,7 +182,7 @@ class Identification:
         drive = {name: float(getattr(self.config.drive, name)) for name in LINEAR}
         if "link" not in raw:
             raw = {"link": self.config.link.describe(), **raw}
-        tolerances: dict[str, Any] = {n: f"±{100 * w:.3g} %" for n, w in self.tolerances().items()}
+        tolerances: dict[str, Any] = {n: f"±{100 * w:.4g} %" for n, w in self.tolerances().items()}
         if tolerances:
             tolerances["distribution"] = "normal"
         document = {"drive": drive, **raw}
@@ -260,6 +260,7 @@ def identify(
     starts: int = 4,
     bounds: float = 10.0,
     resample: bool = False,
+    intersample: str = "zoh",
 ) -> Identification:
     """Identify the drive's linear model from logs of a test or a frequency response.
 
@@ -283,6 +284,9 @@ def identify(
         Each free parameter is searched within a factor ``bounds`` of its start.
     resample
         Interpolate logs sampled unevenly onto a uniform grid (else an error).
+    intersample
+        The command between its samples: ``"zoh"`` held (a digital controller's output,
+        as MATLAB's ``iddata`` assumes) or ``"foh"`` linear (an analogue command logged).
 
     Examples
     --------
@@ -310,7 +314,7 @@ def identify(
     start = np.array([float(getattr(cfg.drive, n)) for n in names])
     if responses:
         return _from_frequency(cfg, names, start, responses[0], starts, bounds)
-    return _from_logs(cfg, names, start, items, held_out, starts, bounds)
+    return _from_logs(cfg, names, start, items, held_out, starts, bounds, intersample)
 
 
 def _summary(test: ResidualTest) -> str:
@@ -335,14 +339,17 @@ def _from_logs(
     held_out: list[Log],
     starts: int,
     bounds: float,
+    intersample: str,
 ) -> Identification:
-    fit = fit_linear(cfg.drive, cfg.link, logs, names, bounds=bounds, starts=starts)
+    fit = fit_linear(
+        cfg.drive, cfg.link, logs, names, bounds=bounds, starts=starts, intersample=intersample
+    )
     experiments = [
         Experiment(log.path, "log", len(log), fit_pc, _summary(test))
         for log, fit_pc, test in zip(logs, fit.experiments, fit.residual_tests, strict=True)
     ]
     for log in held_out:
-        fit_pc, _ = compare(fit.drive, cfg.link, log)
+        fit_pc, _ = compare(fit.drive, cfg.link, log, intersample)
         experiments.append(Experiment(log.path, "log", len(log), fit_pc, "", held_out=True))
     return _identification(cfg, names, start, fit, fit.fit_percent, tuple(experiments), fit.verdict)
 

@@ -27,8 +27,8 @@ import numpy as np
 from ehsd.compute.frequency import closed_loop_response
 from ehsd.errors import ParameterError
 from ehsd.identification.linear import LINEAR, interchanged
-from ehsd.identification.search import Wald, search, wald
 from ehsd.identification.logs import LogError, read_table
+from ehsd.identification.search import Wald, search, wald
 from ehsd.model.links import Link
 from ehsd.model.parameters import DriveParameters
 from ehsd.model.records import FloatArray

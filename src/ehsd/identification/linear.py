@@ -1,8 +1,10 @@
 """The linear structure fitted to logs: the paper's parameters as output error.
 
 The model is ehsd's exact simulation of the closed loop (:func:`ehsd.compute.simulation.
-forced_response`, exact for an input linear between samples) with the link and the
-feedback that were in the loop during the test.  The free parameters are fitted in the
+forced_response`) with the link and the feedback that were in the loop during the test,
+the command held between its samples (``"zoh"``, a digital controller's output and the
+default of MATLAB's ``iddata``) or linear between them (``"foh"``): :func:`response`.
+The free parameters are fitted in the
 logarithm of their SI values (every one of them is positive, and a step in the logarithm
 is a relative step, so parameters of any unit are scaled alike), with scipy's bounded
 ``least_squares`` (trust region reflective).  Not in the logarithm of their ratio to the
@@ -24,6 +26,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+
 from ehsd.compute.simulation import forced_response
 from ehsd.errors import ParameterError
 from ehsd.identification.logs import Log
@@ -33,10 +36,20 @@ from ehsd.model.links import Link
 from ehsd.model.parameters import DriveParameters
 from ehsd.model.records import FloatArray
 
-__all__ = ["LINEAR", "LinearFit", "compare", "fit_linear", "interchanged"]
+__all__ = [
+    "INTERSAMPLE",
+    "LINEAR",
+    "LinearFit",
+    "compare",
+    "fit_linear",
+    "interchanged",
+    "response",
+]
 
 #: The paper's nine parameters of the linear model.
 LINEAR = ("k_eb", "T_cw", "k_Qi", "T_2a", "T_1a", "F", "T_c", "zeta_c", "k_fb")
+#: How the command behaves between its samples: held, or linear (see :func:`response`).
+INTERSAMPLE = ("zoh", "foh")
 #: The relative step of the forward differences, in the logarithm of a parameter.
 _STEP = 1e-6
 
@@ -114,6 +127,7 @@ def fit_linear(
     *,
     bounds: float = 10.0,
     starts: int = 4,
+    intersample: str = "zoh",
 ) -> LinearFit:
     """Fit the free parameters of ``drive`` to the logs, the others held.
 
@@ -132,6 +146,8 @@ def fit_linear(
         Each free parameter is searched within ``[value / bounds, value * bounds]``.
     starts
         The searches, from the drive and from the best Sobol points of the box.
+    intersample
+        The command between its samples, of :data:`INTERSAMPLE` (:func:`response`).
 
     Returns
     -------
@@ -148,6 +164,8 @@ def fit_linear(
         raise ParameterError("free", ", ".join(free), f"distinct names of {', '.join(LINEAR)}")
     if drive.size != 1:
         raise ParameterError("drive", f"a batch of {drive.size}", "a single drive")
+    if intersample not in INTERSAMPLE:
+        raise ParameterError("intersample", intersample, f"one of {', '.join(INTERSAMPLE)}")
     start = np.array([float(np.ravel(getattr(drive, name))[0]) for name in free])
     data = _Data.of(logs)
 
@@ -155,7 +173,7 @@ def fit_linear(
         """The responses (rows) of the designs whose log-parameters are the rows of theta."""
         batch = drive.replace(**{name: np.exp(theta[:, j]) for j, name in enumerate(free)})
         return np.concatenate(
-            [forced_response(batch, link, t, u).y for t, u in zip(data.t, data.u, strict=True)],
+            [response(batch, link, t, u, intersample) for t, u in zip(data.t, data.u, strict=True)],
             axis=-1,
         )
 
@@ -177,8 +195,8 @@ def fit_linear(
 
     def offsets(trial: FloatArray) -> FloatArray:
         """The candidate starts with each log's offset that fits them best (the mean)."""
-        miss = data.y - simulate(trial[:, :p])
-        with np.errstate(invalid="ignore"):
+        with np.errstate(over="ignore", invalid="ignore"):
+            miss = data.y - simulate(trial[:, :p])
             trial[:, p:] = (miss @ indicator) / indicator.sum(axis=0)
         return trial
 
@@ -255,13 +273,33 @@ def _result(
     )
 
 
-def compare(drive: DriveParameters, link: Link, log: Log) -> tuple[float, FloatArray]:
+def compare(
+    drive: DriveParameters, link: Link, log: Log, intersample: str = "zoh"
+) -> tuple[float, FloatArray]:
     """MATLAB's ``compare`` of a model with a log it was not fitted to: the fit [%] and
     the model's response, offset by the mean difference (the only thing estimated)."""
     t, u = log.t - log.t[0], log.u - log.u[0]
-    y_hat = np.asarray(forced_response(drive, link, t, u).y, dtype=np.float64).ravel()
+    y_hat = np.asarray(response(drive, link, t, u, intersample), dtype=np.float64).ravel()
     y_hat = y_hat + float(np.mean(log.y - y_hat))
     return fit_percent(log.y, y_hat), y_hat
+
+
+def response(
+    drive: DriveParameters, link: Link, t: FloatArray, u: FloatArray, intersample: str = "zoh"
+) -> FloatArray:
+    """The position Δy at the samples ``t`` (uniform, from 0) of the response from rest to
+    the command ``u``, exact for the command held between samples (``"zoh"``) or linear
+    between them (``"foh"``).
+
+    The held command's response is the velocity of the response to its integral: that
+    integral is linear between the samples, which :func:`~ehsd.compute.simulation.
+    forced_response` simulates exactly, and the piston's velocity is a state (y' = v).
+    """
+    if intersample == "foh":
+        return np.asarray(forced_response(drive, link, t, u).y)
+    h = float(t[1] - t[0])
+    integral = np.concatenate([[0.0], np.cumsum(u[:-1]) * h])
+    return np.asarray(forced_response(drive, link, t, integral).v)
 
 
 def interchanged(free: tuple[str, ...]) -> Callable[[FloatArray], FloatArray | None]:

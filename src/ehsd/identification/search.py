@@ -85,7 +85,8 @@ def search(
         nuisance parameters set as the data want them); None: the box is finite.
     equivalent
         Another labelling of a point's parameters that may fit the data equally (None where
-        there is none).  When it does fit equally (its cost within a relative 1e-9) and is
+        there is none).  When it does fit equally (its cost within a relative 1e-9 and
+        1e-12 of the start's) and is
         nearer the configured start, the result is that point's: data that cannot tell two
         labellings apart leave the one the configuration implies.
     """
@@ -119,14 +120,17 @@ def search(
     results = [solve(point) for point in points]
     costs = np.array([r.cost for r in results])
     best = int(np.argmin(costs))
-    agreeing = int(np.sum(costs <= costs[best] * (1.0 + _SAME) + 1e-300))
+    # costs equal to rounding: relative to the best, and to the start's (a noiseless fit
+    # ends at a cost of rounding errors, which differ between equivalent points)
+    floor = 1e-12 * 0.5 * float(np.sum(residual(points[0]) ** 2))
+    agreeing = int(np.sum(costs <= costs[best] * (1.0 + _SAME) + floor))
     evaluations += sum(int(r.nfev) + int(r.njev) for r in results)
     result = results[best]
     other = None if equivalent is None else equivalent(result.x)
     relabelled = False
     if other is not None and _nearer(other, result.x, points[0], box):
         cost = 0.5 * float(np.sum(residual(other) ** 2))
-        if cost <= result.cost * (1.0 + 1e-9) + 1e-300:
+        if cost <= result.cost * (1.0 + 1e-9) + floor:
             result = solve(other)
             evaluations += int(result.nfev) + int(result.njev)
             relabelled = True
@@ -179,7 +183,8 @@ def wald(result: optimize.OptimizeResult, free: tuple[str, ...]) -> Wald:
     q = float(stats.t.ppf(0.975, dof))
     theta = result.x[:p]
     values = np.exp(theta)
-    low, high = np.exp(theta - q * sd), np.exp(theta + q * sd)
+    with np.errstate(over="ignore"):  # an interval without bound: the data do not bound it
+        low, high = np.exp(theta - q * sd), np.exp(theta + q * sd)
     weak = set()
     for i in range(p):
         for j in range(i + 1, p):
