@@ -31,6 +31,7 @@ nav:
       - The digital link: guide/digital.md
       - The configuration file: guide/config.md
       - The physical drive: guide/physical.md
+      - Identify the drive from its logs: guide/identify.md
       - The web tuner (serve): guide/serve.md
       - Python: guide/python.md
       - Dask: guide/dask.md

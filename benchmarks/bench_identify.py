@@ -6,9 +6,12 @@ T = 0.04 s (random command steps of ±0.5 V every 0.25 s after 0.5 s at rest; th
 position with 1 µm of white noise and a 1 µm encoder), from a start 30 % off in every
 parameter.  One run:
 
-(a) ehsd: ``ehsd.identify([log], config, free=LINEAR)``, the whole call (its default four
-    starts, the intervals, the residual tests); the first call (compile or cache load)
-    apart, then best of ``--repeat``.  The single-start fit is timed too.
+The command is taken linear between samples (``intersample="foh"``) on both sides, as
+``solve_ivp`` needs a continuous input.
+
+(a) ehsd: ``ehsd.identify([log], config, free=LINEAR, intersample="foh")``, the whole call
+    (its default four starts, the intervals, the residual tests); the first call (compile
+    or cache load) apart, then best of ``--repeat``.  The single-start fit is timed too.
 (b) the reference, what a user without ehsd would write: the same closed loop as a state
     space (``ehsd.closed_loop``: the model is not what is timed), simulated by
     ``solve_ivp`` (LSODA, rtol 1e-8, atol 1e-12 m, the command interpolated linearly as
@@ -18,7 +21,10 @@ parameter.  One run:
     differences, one start, with an offset.  By default it runs to convergence; with
     ``--quick`` its cost is extrapolated: the time of a few of its simulations times the
     simulations ehsd's own single-start search needed (the same optimiser).
-(c) prints both times, the ratio, how the two estimates agree, and the machine with its
+(c) a second reference, the stronger one for a linear model: ``scipy.signal.lsim`` (an
+    exact discretisation, ``interp=True``) in place of ``solve_ivp``, the same
+    ``least_squares``, timed per simulation and extrapolated the same way.
+(d) prints both times, the ratios, how the estimates agree, and the machine with its
     load average.
 
 Usage::
@@ -38,6 +44,7 @@ from typing import Any
 from unittest import mock
 
 import numpy as np
+from scipy import signal
 from scipy.integrate import solve_ivp
 from scipy.optimize import least_squares
 
@@ -56,7 +63,7 @@ def make_log(seconds: float = 10.0, seed: int = 0) -> Log:
     u = np.zeros_like(t)
     for k in range(500, t.size, 250):
         u[k:] = rng.uniform(-0.5, 0.5)
-    y = ehsd.forced_response(DRIVE, LINK, t, u).y + 1e-6 * rng.standard_normal(t.size)
+    y = ehsd.forced_response(DRIVE, LINK, t, u).y.ravel() + 1e-6 * rng.standard_normal(t.size)
     return Log("benchmark", t, {"u": u, "y": 1e-6 * np.round(y / 1e-6)})
 
 
@@ -76,6 +83,13 @@ def _plain_simulate(theta: np.ndarray, t: np.ndarray, u: np.ndarray) -> np.ndarr
         f, (t[0], t[-1]), np.zeros(A.shape[0]), t_eval=t, method="LSODA", rtol=1e-8, atol=1e-12
     )
     return np.asarray(C @ sol.y)
+
+
+def _lsim_simulate(theta: np.ndarray, t: np.ndarray, u: np.ndarray) -> np.ndarray:
+    drive = DRIVE.replace(**{n: float(np.exp(v)) for n, v in zip(LINEAR, theta, strict=True)})
+    ss = ehsd.closed_loop(drive, LINK)
+    system = signal.StateSpace(ss.A[0], ss.B[0][:, None], ss.C[0][None, :], np.zeros((1, 1)))
+    return np.asarray(signal.lsim(system, u, t, interp=True)[1])
 
 
 def plain_fit(log: Log, max_nfev: int | None = None) -> tuple[np.ndarray, int]:
@@ -104,7 +118,7 @@ def _designs_simulated(log: Log) -> int:
         return inner(drive, *args)
 
     with mock.patch.object(linear, "forced_response", counted):
-        fit_linear(_start(), LINK, [log], LINEAR, starts=1)
+        fit_linear(_start(), LINK, [log], LINEAR, starts=1, intersample="foh")
     return count[0]
 
 
@@ -124,13 +138,13 @@ def measure(repeat: int = 3, quick: bool = False) -> dict[str, Any]:
     log = make_log()
     cfg = ehsd.Config(drive=_start(), link=LINK)
     t0 = time.perf_counter()
-    ehsd.identify([log], cfg, free=LINEAR)
+    ehsd.identify([log], cfg, free=LINEAR, intersample="foh")
     first = time.perf_counter() - t0
     ours, single = [], []
     result = None
     for _ in range(repeat):
         t0 = time.perf_counter()
-        result = ehsd.identify([log], cfg, free=LINEAR)
+        result = ehsd.identify([log], cfg, free=LINEAR, intersample="foh")
         ours.append(time.perf_counter() - t0)
         t0 = time.perf_counter()
         fit_linear(_start(), LINK, [log], LINEAR, starts=1)
@@ -153,6 +167,11 @@ def measure(repeat: int = 3, quick: bool = False) -> dict[str, Any]:
         plain = time.perf_counter() - t0
         mode = f"run to convergence, {count} simulations"
         agreement = _agreement(values, result)
+    x = np.log([float(getattr(_start(), n)) for n in LINEAR])
+    t0 = time.perf_counter()
+    for _ in range(5):
+        _lsim_simulate(x, log.t, log.u)
+    lsim = (time.perf_counter() - t0) / 5 * designs
     load = os.getloadavg()
     return {
         "samples": len(log),
@@ -165,6 +184,8 @@ def measure(repeat: int = 3, quick: bool = False) -> dict[str, Any]:
         "reference": mode,
         "ratio": plain / min(ours),
         "ratio_single_start": plain / min(single),
+        "lsim_s": lsim,
+        "ratio_lsim": lsim / min(ours),
         "estimates_agree_log": agreement,
         "ehsd_designs_simulated": designs,
         "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores",
@@ -193,6 +214,10 @@ def main() -> None:
     print(
         f"  ratio: {r['ratio']:.0f}× the whole call, {r['ratio_single_start']:.0f}× one start "
         "(target: ≤ 2 s, ≥ 20×)"
+    )
+    print(
+        f"  scipy.signal.lsim + least_squares (extrapolated): {r['lsim_s']:.1f} s, "
+        f"ratio {r['ratio_lsim']:.1f}×"
     )
     if r["estimates_agree_log"] is not None:
         print(f"  the estimates agree to {r['estimates_agree_log']:.2g} in log")
