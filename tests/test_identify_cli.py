@@ -156,3 +156,23 @@ def test_the_api_takes_logs_in_memory_and_one_path(result: ehsd.Identification) 
     single = ehsd.identify(STEPS, RIG)
     assert np.array_equal(single.values, result.values)
     assert json.dumps(single.to_dict())  # plain values
+
+
+def test_samples_at_the_current_limit_are_left_out_and_counted(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    """With the valve's limit at 250 mA the step's 39 samples above 247.5 mA (|i| ≥ 99 %
+    of it, counted here from the log itself) are left out, with a warning; at 10 mA more
+    than a fifth of the log sits at it, and the log is refused in one line."""
+    current = read_log(STEPS).columns["i"]
+    expected = int(np.sum(np.abs(current) >= 0.99 * 0.25))
+    status, out, _ = run(capsys, "identify", STEPS, "-c", RIG, "--current-limit", "250 mA")
+    assert status == 0
+    assert f"warning: {STEPS}: {expected} samples at the current limit 0.25 A" in out
+    result = ehsd.identify(STEPS, RIG, current_limit=0.25)
+    assert sum(e.samples for e in result.experiments) == len(current)
+    assert result.warnings and str(expected) in result.warnings[0]
+    assert_usage_error(
+        *run(capsys, "identify", STEPS, "-c", RIG, "--current-limit", "10 mA"),
+        STEPS, "column 'i'", "% of the samples are at the current limit 0.01 A",
+    )  # fmt: skip

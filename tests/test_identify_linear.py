@@ -154,3 +154,19 @@ def test_the_response_to_a_held_or_linear_command_is_the_references(intersample:
         expected = ct.forced_response(ct.ss(A, B, C, 0), t, u).outputs
     got = response(DRIVE, LINK, t, u, intersample)
     assert np.max(np.abs(np.ravel(got) - np.ravel(expected))) < 1e-9 * np.max(np.abs(expected))
+
+
+def test_excluded_samples_do_not_count() -> None:
+    """A noiseless log with 50 samples corrupted by 1 mm: left out, the fit is exact again
+    (1e-6); counted, it is not."""
+    log = _log(7, 4.0, 0.0)
+    y = log.y.copy()
+    bad = np.zeros(y.size, bool)
+    bad[1200:1250] = True
+    y[bad] += 1e-3
+    corrupted = Log("corrupted", log.t, {"u": log.u, "y": y})
+    true = np.array([float(getattr(DRIVE, n)) for n in FREE])
+    left_out = fit_linear(_start(FREE, 1.2), LINK, [corrupted], FREE, exclude=[bad], starts=1)
+    counted = fit_linear(_start(FREE, 1.2), LINK, [corrupted], FREE, starts=1)
+    assert np.all(np.abs(left_out.values / true - 1) < 1e-6)
+    assert np.max(np.abs(counted.values / true - 1)) > 1e-3

@@ -10,6 +10,7 @@ import typer
 from ehsd.cli.app import command
 from ehsd.cli.options import JsonOpt, QuietOpt
 from ehsd.cli.output import note, print_json
+from ehsd.config.units import to_si
 from ehsd.errors import ConfigError
 from ehsd.identification.api import DEFAULT_FREE, Identification, identify
 from ehsd.identification.linear import INTERSAMPLE, LINEAR
@@ -106,6 +107,7 @@ def identification_text(result: Identification) -> str:
             f"note: {result.starts - result.agreeing} of {result.starts} starts ended in "
             "other minima (a worse cost): check the estimates against what the drive can be"
         )
+    lines += [f"warning: {line}" for line in result.warnings]
     for a, b, r in result.correlated:
         lines.append(
             f"warning: {a} and {b} are correlated by {r:+.4f}: the data cannot tell them apart"
@@ -169,6 +171,15 @@ def identify_command(
             help="The command between samples: held (a digital controller's) or linear.",
         ),
     ] = "zoh",
+    current_limit: Annotated[
+        str | None,
+        typer.Option(
+            "--current-limit",
+            metavar="CURRENT",
+            help="The valve's current limit (default: the physical drive's I_max): samples "
+            "at it are left out of the fit.",
+        ),
+    ] = None,
     resample: Annotated[
         bool, typer.Option("--resample", help="Interpolate unevenly sampled logs onto a grid.")
     ] = False,
@@ -203,9 +214,10 @@ def identify_command(
     if sys.stderr.isatty():  # progress on a terminal
         files = f"{len(data)} file{'s' if len(data) > 1 else ''}"
         note(f"fitting {files} from {starts} starts…", quiet or json_out)
+    limit = None if current_limit is None else to_si("--current-limit", current_limit, "A")
     result = identify(
         data, config, free=_names(free), fix=_fixes(fix), validate=validate or (),
-        starts=starts, resample=resample, intersample=intersample,
+        starts=starts, resample=resample, intersample=intersample, current_limit=limit,
     )  # fmt: skip
     if json_out:
         print_json(result.to_dict())

@@ -31,16 +31,29 @@ from ehsd.config.units import to_si
 from ehsd.errors import ParameterError
 from ehsd.identification.frequency import FrequencyResponse, fit_frequency, read_frf
 from ehsd.identification.linear import LINEAR, compare, fit_linear
-from ehsd.identification.logs import Log, read_log
+from ehsd.identification.logs import Log, LogError, read_log
 from ehsd.identification.search import MAX_CORRELATION
 from ehsd.identification.validate import ResidualTest
 from ehsd.model.parameters import DRIVE_UNITS
 from ehsd.model.records import FloatArray
 
-__all__ = ["DEFAULT_FREE", "Experiment", "Identification", "identify", "is_frequency_file"]
+__all__ = [
+    "DEFAULT_FREE",
+    "MAX_SATURATED",
+    "SATURATION",
+    "Experiment",
+    "Identification",
+    "identify",
+    "is_frequency_file",
+    "saturated",
+]
 
 #: What a position test of the closed loop determines (see the module's description).
 DEFAULT_FREE = ("k_Qi", "T_cw", "T_2a", "T_1a", "T_c", "zeta_c", "k_fb")
+#: A sample whose |i| reaches this fraction of the current limit is saturated.
+SATURATION = 0.99
+#: A log with more saturated samples than this share is refused.
+MAX_SATURATED = 0.2
 #: A tolerance written for ``check-robust`` is 3 σ of a normal scatter; at and above this
 #: relative width the parameter is left out of ``[tolerances]`` (and said so).
 _MAX_TOLERANCE = 1.0
@@ -98,6 +111,8 @@ class Identification:
         The searches made, how many reached the best cost, the batched simulations.
     config
         The configuration the fit started from, with the identified drive in place.
+    warnings
+        What the data made the fit leave out (saturated samples), one line each.
     """
 
     structure: str
@@ -121,6 +136,7 @@ class Identification:
     agreeing: int
     nfev: int
     config: Config
+    warnings: tuple[str, ...] = ()
 
     @property
     def relative_error(self) -> FloatArray:
@@ -168,6 +184,7 @@ class Identification:
             "simulations": self.nfev,
             "drive": {name: float(getattr(self.config.drive, name)) for name in LINEAR},
             "tolerances": self.tolerances(),
+            "warnings": list(self.warnings),
         }
 
     def toml(self) -> str:
@@ -261,6 +278,7 @@ def identify(
     bounds: float = 10.0,
     resample: bool = False,
     intersample: str = "zoh",
+    current_limit: float | None = None,
 ) -> Identification:
     """Identify the drive's linear model from logs of a test or a frequency response.
 
@@ -287,6 +305,10 @@ def identify(
     intersample
         The command between its samples: ``"zoh"`` held (a digital controller's output,
         as MATLAB's ``iddata`` assumes) or ``"foh"`` linear (an analogue command logged).
+    current_limit
+        The valve's current limit [A] (default: the physical sections' ``I_max``, else
+        none): a log's samples at it are left out of the fit, with a warning
+        (:func:`saturated`).
 
     Examples
     --------
@@ -314,7 +336,11 @@ def identify(
     start = np.array([float(getattr(cfg.drive, n)) for n in names])
     if responses:
         return _from_frequency(cfg, names, start, responses[0], starts, bounds)
-    return _from_logs(cfg, names, start, items, held_out, starts, bounds, intersample)
+    if current_limit is None and cfg.physical is not None:
+        current_limit = float(cfg.physical.I_max)
+    return _from_logs(
+        cfg, names, start, items, held_out, starts, bounds, intersample, current_limit
+    )
 
 
 def _summary(test: ResidualTest) -> str:
@@ -324,6 +350,39 @@ def _summary(test: ResidualTest) -> str:
     return (
         f"residuals {auto} ({test.auto_outside} of {test.lags.size - 1} lags outside 99 %), "
         f"{cross} ({test.cross_outside} of {test.cross_lags.size})"
+    )
+
+
+def saturated(log: Log, current_limit: float | None) -> tuple[np.ndarray | None, str | None]:
+    """The samples of ``log`` at the valve's current limit (|i| ≥ 99 % of it) and the
+    warning that says how many are left out of the fit; (None, None) without an ``i``
+    column, a limit, or a saturated sample.
+
+    Raises
+    ------
+    LogError
+        When more than :data:`MAX_SATURATED` of the samples are saturated: the linear
+        structure cannot describe such a test.
+    """
+    i = log.columns.get("i")
+    if i is None or current_limit is None:
+        return None, None
+    mask = np.abs(i) >= SATURATION * current_limit
+    count = int(mask.sum())
+    if count == 0:
+        return None, None
+    share = count / mask.size
+    first = int(np.argmax(mask))
+    if share > MAX_SATURATED:
+        raise LogError(
+            log.path, "column 'i'", f"{100 * share:.0f} % of the samples are at the current "
+            f"limit {current_limit:g} A (from t = {log.t[first]:g} s): expected a test within "
+            "the valve's limit (a smaller command)"
+        )  # fmt: skip
+    return mask, (
+        f"{log.path}: {count} samples at the current limit {current_limit:g} A (from t = "
+        f"{log.t[first]:g} s) left out of the fit; the response just after them still "
+        "carries the saturation: a smaller command avoids it"
     )
 
 
@@ -340,10 +399,14 @@ def _from_logs(
     starts: int,
     bounds: float,
     intersample: str,
+    current_limit: float | None,
 ) -> Identification:
+    checks = [saturated(log, current_limit) for log in logs]
+    warnings = tuple(w for _, w in checks if w is not None)
     fit = fit_linear(
-        cfg.drive, cfg.link, logs, names, bounds=bounds, starts=starts, intersample=intersample
-    )
+        cfg.drive, cfg.link, logs, names, bounds=bounds, starts=starts,
+        intersample=intersample, exclude=[m for m, _ in checks],
+    )  # fmt: skip
     experiments = [
         Experiment(log.path, "log", len(log), fit_pc, _summary(test))
         for log, fit_pc, test in zip(logs, fit.experiments, fit.residual_tests, strict=True)
@@ -351,7 +414,9 @@ def _from_logs(
     for log in held_out:
         fit_pc, _ = compare(fit.drive, cfg.link, log, intersample)
         experiments.append(Experiment(log.path, "log", len(log), fit_pc, "", held_out=True))
-    return _identification(cfg, names, start, fit, fit.fit_percent, tuple(experiments), fit.verdict)
+    return _identification(
+        cfg, names, start, fit, fit.fit_percent, tuple(experiments), fit.verdict, warnings
+    )
 
 
 def _from_frequency(
@@ -401,6 +466,7 @@ def _identification(
     fit_percent: float,
     experiments: tuple[Experiment, ...],
     verdict: str,
+    warnings: tuple[str, ...] = (),
 ) -> Identification:
     corr = fit.correlation
     correlated = tuple(
@@ -431,4 +497,5 @@ def _identification(
         agreeing=fit.agreeing,
         nfev=fit.nfev,
         config=replace(cfg, drive=fit.drive),
+        warnings=warnings,
     )

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -128,6 +128,7 @@ def fit_linear(
     bounds: float = 10.0,
     starts: int = 4,
     intersample: str = "zoh",
+    exclude: Sequence[np.ndarray | None] | None = None,
 ) -> LinearFit:
     """Fit the free parameters of ``drive`` to the logs, the others held.
 
@@ -148,6 +149,9 @@ def fit_linear(
         The searches, from the drive and from the best Sobol points of the box.
     intersample
         The command between its samples, of :data:`INTERSAMPLE` (:func:`response`).
+    exclude
+        Per log, the samples left out of the fit (True), or None for none: the simulation
+        runs through them, their residuals are not counted.
 
     Returns
     -------
@@ -167,7 +171,7 @@ def fit_linear(
     if intersample not in INTERSAMPLE:
         raise ParameterError("intersample", intersample, f"one of {', '.join(INTERSAMPLE)}")
     start = np.array([float(np.ravel(getattr(drive, name))[0]) for name in free])
-    data = _Data.of(logs)
+    data = _Data.of(logs, exclude)
 
     def simulate(theta: FloatArray) -> FloatArray:
         """The responses (rows) of the designs whose log-parameters are the rows of theta."""
@@ -178,25 +182,26 @@ def fit_linear(
         )
 
     p, m = len(free), len(logs)
+    keep, which = data.keep, data.which[data.keep]
     # each log's offset: the indicator of its samples
-    which = np.repeat(np.arange(m), [u.size for u in data.u])
     indicator = (which[:, None] == np.arange(m)[None, :]).astype(np.float64)
+    y_kept = data.y[keep]
 
     def rows(x: FloatArray) -> FloatArray:
         """The residuals of the points that are the rows of x (log-parameters, offsets)."""
         with np.errstate(over="ignore", invalid="ignore"):
-            return simulate(x[:, :p]) + x[:, p + which] - data.y
+            return simulate(x[:, :p])[:, keep] + x[:, p + which] - y_kept
 
     def jacobian(x: FloatArray) -> FloatArray:
         points = np.repeat(x[None, :p], p + 1, axis=0)
         points[1:] += _STEP * np.eye(p)
-        y = simulate(points)
+        y = simulate(points)[:, keep]
         return np.concatenate([((y[1:] - y[0]) / _STEP).T, indicator], axis=1)
 
     def offsets(trial: FloatArray) -> FloatArray:
         """The candidate starts with each log's offset that fits them best (the mean)."""
         with np.errstate(over="ignore", invalid="ignore"):
-            miss = data.y - simulate(trial[:, :p])
+            miss = y_kept - simulate(trial[:, :p])[:, keep]
             trial[:, p:] = (miss @ indicator) / indicator.sum(axis=0)
         return trial
 
@@ -217,20 +222,35 @@ def fit_linear(
 
 @dataclass(frozen=True)
 class _Data:
-    """The logs' time axes from 0, inputs from their first sample, and the positions."""
+    """The logs' time axes from 0, inputs from their first sample, the positions, and the
+    samples fitted (``keep``: all but the excluded ones, over the logs joined)."""
 
     t: list[FloatArray]
     u: list[FloatArray]
     y: FloatArray
+    keep: np.ndarray
+    which: np.ndarray
 
     @classmethod
-    def of(cls, logs: list[Log]) -> _Data:
+    def of(cls, logs: list[Log], exclude: Sequence[np.ndarray | None] | None) -> _Data:
         if not logs:
             raise ParameterError("logs", "none", "at least one log")
+        masks = list(exclude) if exclude is not None else [None] * len(logs)
+        if len(masks) != len(logs):
+            raise ParameterError("exclude", f"{len(masks)} masks", f"one per log ({len(logs)})")
+        keep = np.concatenate(
+            [
+                np.ones(len(log), bool) if m is None else ~np.asarray(m, bool)
+                for log, m in zip(logs, masks, strict=True)
+            ]
+        )
+        which = np.repeat(np.arange(len(logs)), [len(log) for log in logs])
         return cls(
             [log.t - log.t[0] for log in logs],
             [log.u - log.u[0] for log in logs],
             np.concatenate([log.y for log in logs]),
+            keep,
+            which,
         )
 
 
@@ -244,11 +264,12 @@ def _result(
     result = found.result
     w = wald(result, free)
     r = result.fun
-    y = data.y
-    cuts = np.cumsum([0] + [u.size for u in data.u])
+    y = data.y[data.keep]
+    cuts = np.cumsum([0] + [int(np.sum(data.which[data.keep] == k)) for k in range(len(data.u))])
     parts = [slice(int(a), int(b)) for a, b in itertools.pairwise(cuts)]
+    inputs = [u[data.keep[data.which == k]] for k, u in enumerate(data.u)]
     experiments = tuple(fit_percent(y[k], y[k] - r[k]) for k in parts)
-    tests = tuple(residual_test(r[k], u) for k, u in zip(parts, data.u, strict=True))
+    tests = tuple(residual_test(r[k], u) for k, u in zip(parts, inputs, strict=True))
     failed = [i for i, test in enumerate(tests) if not (test.white and test.independent)]
     verdict = f"log {failed[0] + 1}: {tests[failed[0]].verdict}" if failed else tests[0].verdict
     return LinearFit(
