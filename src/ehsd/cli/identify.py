@@ -76,11 +76,11 @@ def identification_text(result: Identification) -> str:
     rows = zip(result.names, result.start, result.values, result.low, result.high, strict=True)
     for name, start, value, low, high in rows:
         half = 50.0 * (high - low) / value
-        interval = f"[{fmt(low)}, {fmt(high)}]"
+        interval = f"[{fmt(low, 5)}, {fmt(high, 5)}]"
         flag = "  not determined" if name in result.unidentifiable else ""
         lines.append(
-            f"  {name:<9} {fmt(start):>11} {fmt(value):>12}   {interval:<34}"
-            f"{half:>7.3g}  {DRIVE_UNITS[name] or '-'}{flag}"
+            f"  {name:<9} {fmt(start):>11} {fmt(value, 5):>12}   {interval:<34}"
+            f"{half:>7.2g}  {DRIVE_UNITS[name] or '-'}{flag}"
         )
     lines.append(f"  intervals: {result.interval}; ± %: half the interval over the estimate")
     held = [n for n in LINEAR if n not in result.names]
