@@ -28,6 +28,7 @@ _EXAMPLES = """Examples:
   ehsd identify steps.csv --free T_c,zeta_c --fix F="91.5 cm^2" --json
   ehsd identify bode.csv --config rig.toml     # a measured frequency response
   ehsd check-robust identified.toml            # the intervals as tolerances
+  ehsd identify --design-experiment -c rig.toml -o test.csv   # the test to run first
 """
 
 
@@ -123,7 +124,7 @@ def identification_text(result: Identification) -> str:
 @command("identify", epilog=_EXAMPLES)
 def identify_command(
     data: Annotated[
-        list[str],
+        list[str] | None,
         typer.Argument(
             metavar="LOG...",
             help="CSV logs of a test (t, u, y; optional i, v, p_a, p_b, F_load; units in "
@@ -131,7 +132,7 @@ def identify_command(
             "[deg], optional coherence).",
             show_default=False,
         ),
-    ],
+    ] = None,
     config: Annotated[
         str | None,
         typer.Option(
@@ -192,6 +193,26 @@ def identify_command(
             help="Write the identified drive's configuration, its intervals as [tolerances].",
         ),
     ] = None,
+    design: Annotated[
+        bool,
+        typer.Option(
+            "--design-experiment",
+            help="Write a test signal (-o FILE.csv) sized to the valve, with the intervals "
+            "it is expected to give, instead of fitting logs.",
+        ),
+    ] = False,
+    signal: Annotated[
+        str, typer.Option("--signal", metavar="multisine|chirp|prbs", help="The test signal.")
+    ] = "multisine",
+    duration: Annotated[str, typer.Option("--duration", help="The test's length.")] = "10 s",
+    rate: Annotated[str, typer.Option("--rate", help="The sample rate.")] = "1 kHz",
+    band: Annotated[
+        str | None,
+        typer.Option("--band", metavar="LOW:HIGH", help="The band (default: from the drive)."),
+    ] = None,
+    noise: Annotated[
+        str, typer.Option("--noise", help="The position sensor's noise (standard deviation).")
+    ] = "1 um",
     json_out: JsonOpt = False,
     quiet: QuietOpt = False,
 ) -> None:
@@ -204,7 +225,22 @@ def identify_command(
     independence from the input against their 99 % bands, and says whether the
     structure explains the data.  With -o the identified configuration, which every
     command reads; its [tolerances] are 3 sigma of the estimates.
+
+    With --design-experiment it writes the test instead: a multisine (chirp or PRBS)
+    over the band that determines the parameters, sized so that the linear model's valve
+    current and flow stay within 80 % of their limits, and prints the 95 % intervals a
+    fit of that test is expected to give.
     """
+    if design:
+        from ehsd.cli.experiment import ExperimentFlags, design_command
+
+        if data:
+            raise ConfigError("--design-experiment takes no LOG: it writes the test to -o")
+        flags = ExperimentFlags(signal, duration, rate, band, noise, current_limit)
+        design_command(config, flags, _names(free), output, json_out, quiet)
+        return
+    if not data:
+        raise ConfigError("missing LOG: give the test's logs (or --design-experiment)")
     if intersample not in INTERSAMPLE:
         raise ConfigError(
             f"--intersample {intersample!r}: expected one of {', '.join(INTERSAMPLE)}"
