@@ -79,6 +79,7 @@ def test_the_written_configuration_is_read_by_every_command_with_its_tolerances(
     for name, value in zip(result.names, result.values, strict=True):
         assert float(getattr(cfg.drive, name)) == float(value)  # every digit kept
     assert cfg.link.describe() == ehsd.load_config(RIG).link.describe()
+    assert f"ehsd {ehsd.__version__} (ehsd identify)" in out.read_text()
     tol = ehsd.tolerances(cfg)
     assert tol is not None and tol.distribution == "normal"
     for name, width in result.tolerances().items():

@@ -12,6 +12,7 @@ from ehsd.config.document import Config, load_config
 from ehsd.config.units import to_si
 from ehsd.errors import ConfigError
 from ehsd.identification.experiment import SIGNALS, ExperimentDesign, design_experiment
+from ehsd.identification.linear import DEFAULT_FREE
 from ehsd.model.parameters import DRIVE_UNITS
 from ehsd.report.files import atomic_write, check_output_path
 from ehsd.report.text import fmt, link_label
@@ -119,11 +120,10 @@ def design_command(
     check_output_path(output, what="--output")
     cfg = Config() if config is None else load_config(config)
     current, flow, travel, origin = _limits(cfg, flags)
-    extra = {} if free is None else {"free": free}
     design = design_experiment(
         cfg.drive, cfg.link, kind=flags.signal, duration=flags.duration, rate=flags.rate,
         band=flags.band, noise=flags.noise, current_limit=current, flow_limit=flow,
-        travel_limit=travel, **extra,
+        travel_limit=travel, free=DEFAULT_FREE if free is None else free,
     )  # fmt: skip
     if json_out:
         print_json(_record(design, origin))

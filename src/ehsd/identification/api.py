@@ -17,6 +17,7 @@ two lags and the two second-order factors and ``k_fb`` (the static gain is 1/k_f
 from __future__ import annotations
 
 import os
+from importlib import metadata
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
 from typing import Any
@@ -24,13 +25,12 @@ from typing import Any
 import numpy as np
 import tomli_w
 
-from ehsd import __version__
 from ehsd.config.document import Config, load_config
 from ehsd.config.physical import SECTIONS as PHYSICAL_SECTIONS
 from ehsd.config.units import to_si
 from ehsd.errors import ParameterError
 from ehsd.identification.frequency import FrequencyResponse, fit_frequency, read_frf
-from ehsd.identification.linear import LINEAR, compare, fit_linear
+from ehsd.identification.linear import DEFAULT_FREE, LINEAR, compare, fit_linear
 from ehsd.identification.logs import Log, LogError, read_log
 from ehsd.identification.search import MAX_CORRELATION
 from ehsd.identification.validate import ResidualTest
@@ -48,8 +48,6 @@ __all__ = [
     "saturated",
 ]
 
-#: What a position test of the closed loop determines (see the module's description).
-DEFAULT_FREE = ("k_Qi", "T_cw", "T_2a", "T_1a", "T_c", "zeta_c", "k_fb")
 #: A sample whose |i| reaches this fraction of the current limit is saturated.
 SATURATION = 0.99
 #: A log with more saturated samples than this share is refused.
@@ -191,6 +189,10 @@ class Identification:
         """The configuration with the identified ``[drive]`` (all nine parameters, every
         digit) and the intervals as ``[tolerances]``; the other sections as configured
         (the physical ones left out: the drive is now the identified linear model)."""
+        try:  # the installed distribution's (ehsd.__version__ would be an import cycle)
+            version = metadata.version("ehsd")
+        except metadata.PackageNotFoundError:
+            version = "(not installed)"
         raw = {
             key: value
             for key, value in self.config.raw.items()
@@ -207,7 +209,7 @@ class Identification:
             document["tolerances"] = tolerances
         files = ", ".join(e.path for e in self.experiments if not e.held_out)
         lines = [
-            f"# The drive identified by ehsd {__version__} (ehsd identify) from {files}",
+            f"# The drive identified by ehsd {version} (ehsd identify) from {files}",
             f"# fit {self.fit_percent:.2f} %; {self.verdict}",
             "# [drive]: the nine parameters in SI; [tolerances]: 3 sigma of each estimate,",
             "# a normal scatter (the estimates' correlations are not carried over).",

@@ -39,7 +39,7 @@ from scipy import signal, stats
 
 from ehsd.compute.frequency import bandwidth
 from ehsd.errors import ParameterError
-from ehsd.identification.linear import LINEAR, response
+from ehsd.identification.linear import DEFAULT_FREE, LINEAR, response
 from ehsd.model.links import Link
 from ehsd.model.parameters import DriveParameters
 from ehsd.model.records import FloatArray
@@ -138,7 +138,7 @@ def _signal(kind: str, t: FloatArray, band: tuple[float, float], period: int) ->
     else:
         clock = 2.5 * f2
         hold = max(1, round(rate / clock))
-        bits = int(math.ceil(math.log2(t.size / hold + 1)))
+        bits = math.ceil(math.log2(t.size / hold + 1))
         seq = signal.max_len_seq(max(bits, 4))[0] * 2.0 - 1.0
         u = np.resize(np.repeat(seq, hold), t.size)
     return np.asarray(u / np.max(np.abs(u)), dtype=np.float64)
@@ -172,7 +172,7 @@ def design_experiment(
     current_limit: float = 1.0,
     flow_limit: float | None = None,
     travel_limit: float = math.inf,
-    free: tuple[str, ...] = ("k_Qi", "T_cw", "T_2a", "T_1a", "T_c", "zeta_c", "k_fb"),
+    free: tuple[str, ...] = DEFAULT_FREE,
     periods: int = 5,
 ) -> ExperimentDesign:
     """Design a test of ``drive`` in the loop with ``link`` (see the module's description).

@@ -37,6 +37,7 @@ from ehsd.model.parameters import DriveParameters
 from ehsd.model.records import FloatArray
 
 __all__ = [
+    "DEFAULT_FREE",
     "INTERSAMPLE",
     "LINEAR",
     "LinearFit",
@@ -48,6 +49,9 @@ __all__ = [
 
 #: The paper's nine parameters of the linear model.
 LINEAR = ("k_eb", "T_cw", "k_Qi", "T_2a", "T_1a", "F", "T_c", "zeta_c", "k_fb")
+#: What a position test of the closed loop determines: u → y sees the loop's gain only as
+#: k_eb·k_Qi/F, so ``k_Qi`` stands for it, ``k_eb`` and ``F`` are held as configured.
+DEFAULT_FREE = ("k_Qi", "T_cw", "T_2a", "T_1a", "T_c", "zeta_c", "k_fb")
 #: How the command behaves between its samples: held, or linear (see :func:`response`).
 INTERSAMPLE = ("zoh", "foh")
 #: The relative step of the forward differences, in the logarithm of a parameter.
@@ -190,7 +194,7 @@ def fit_linear(
     def rows(x: FloatArray) -> FloatArray:
         """The residuals of the points that are the rows of x (log-parameters, offsets)."""
         with np.errstate(over="ignore", invalid="ignore"):
-            return simulate(x[:, :p])[:, keep] + x[:, p + which] - y_kept
+            return np.asarray(simulate(x[:, :p])[:, keep] + x[:, p + which] - y_kept)
 
     def jacobian(x: FloatArray) -> FloatArray:
         points = np.repeat(x[None, :p], p + 1, axis=0)
