@@ -177,3 +177,38 @@ def test_samples_at_the_current_limit_are_left_out_and_counted(
         *run(capsys, "identify", STEPS, "-c", RIG, "--current-limit", "10 mA"),
         STEPS, "column 'i'", "% of the samples are at the current limit 0.01 A",
     )  # fmt: skip
+
+
+def test_the_report_is_what_a_test_engineer_files(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    """The report's files, its page self-contained (no script, nothing fetched), one
+    comparison and one residual figure per log, the data as written: the residual is the
+    measured position minus the model's, the model's fit % the table's."""
+    import csv
+
+    target = tmp_path / "report"
+    status, _, err = run(
+        capsys, "identify", STEPS, "-c", RIG, "--validate", DOWN, "--report", str(target), "-q"
+    )
+    assert status == 0 and err == ""
+    names = {p.relative_to(target).as_posix() for p in target.rglob("*") if p.is_file()}
+    figures = {f"figures/{n}-{kind}.{ext}" for n in ("1-steps", "2-step-down")
+               for kind in ("compare", "resid") for ext in ("png", "svg")}  # fmt: skip
+    assert figures | {"report.html", "identification.json", "identified.toml",
+                      "data/1-steps.csv", "data/2-step-down.csv"} <= names  # fmt: skip
+    page = (target / "report.html").read_text()
+    assert "<script" not in page and "http" not in page.replace("http://www.w3.org", "")
+    assert page.count("<figure") == 4 and "held out" in page
+    with open(target / "data" / "2-step-down.csv") as handle:
+        rows = list(csv.DictReader(handle))
+    y = np.array([float(r["y_m"]) for r in rows])
+    model = np.array([float(r["y_model_m"]) for r in rows])
+    residual = np.array([float(r["residual_m"]) for r in rows])
+    assert np.allclose(residual, y - model, atol=1e-12)
+    fit = 100 * (1 - np.linalg.norm(y - model) / np.linalg.norm(y - y.mean()))
+    doc = json.loads((target / "identification.json").read_text())
+    assert fit == pytest.approx(doc["experiments"][1]["fit_percent"], abs=1e-6)
+    assert_usage_error(
+        *run(capsys, "identify", STEPS, "-c", RIG, "--report", str(tmp_path)), str(tmp_path)
+    )  # a directory ehsd did not write is not replaced without --force

@@ -3,19 +3,20 @@
 from __future__ import annotations
 
 import sys
+from pathlib import Path
 from typing import Annotated
 
 import typer
 
 from ehsd.cli.app import command
-from ehsd.cli.options import JsonOpt, QuietOpt
+from ehsd.cli.options import ForceOpt, JsonOpt, QuietOpt
 from ehsd.cli.output import note, print_json
 from ehsd.config.units import to_si
 from ehsd.errors import ConfigError
 from ehsd.identification.api import DEFAULT_FREE, Identification, identify
 from ehsd.identification.linear import INTERSAMPLE, LINEAR
 from ehsd.model.parameters import DRIVE_UNITS
-from ehsd.report.files import atomic_write, check_output_path
+from ehsd.report.files import atomic_write, check_output_directory, check_output_path
 from ehsd.report.text import fmt, link_label
 
 __all__ = ["identification_text", "identify_command"]
@@ -27,6 +28,7 @@ _EXAMPLES = """Examples:
   ehsd identify steps.csv --config rig.toml --validate step-down.csv -o identified.toml
   ehsd identify steps.csv --free T_c,zeta_c --fix F="91.5 cm^2" --json
   ehsd identify bode.csv --config rig.toml     # a measured frequency response
+  ehsd identify steps.csv -c rig.toml --validate down.csv --report id-report
   ehsd check-robust identified.toml            # the intervals as tolerances
   ehsd identify --design-experiment -c rig.toml -o test.csv   # the test to run first
 """
@@ -93,7 +95,7 @@ def identification_text(result: Identification) -> str:
     lines += ["", "fit (NRMSE, MATLAB's compare) and residuals (resid):"]
     width = max(len(e.path) for e in result.experiments)
     for e in result.experiments:
-        remark = "held out: compared, not fitted" if e.held_out else e.verdict
+        remark = f"held out: {e.verdict}" if e.held_out else e.verdict
         lines.append(f"  {e.path:<{width}}  {e.fit_percent:7.3f} %   {remark}")
     unit = "m" if fitted[0].kind == "log" else "(log-magnitude and phase)"
     lines += ["", f"residual standard deviation: {fmt(result.sigma, 4)} {unit}"]
@@ -213,6 +215,15 @@ def identify_command(
     noise: Annotated[
         str, typer.Option("--noise", help="The position sensor's noise (standard deviation).")
     ] = "1 um",
+    report: Annotated[
+        str | None,
+        typer.Option(
+            "--report",
+            metavar="DIR",
+            help="Write the report (HTML, figures, data) into DIR.",
+        ),
+    ] = None,
+    force: ForceOpt = False,
     json_out: JsonOpt = False,
     quiet: QuietOpt = False,
 ) -> None:
@@ -247,6 +258,8 @@ def identify_command(
         )
     if output is not None:
         check_output_path(output, what="--output")
+    if report is not None:
+        check_output_directory(report, force=force, what="the identification report")
     if sys.stderr.isatty():  # progress on a terminal
         files = f"{len(data)} file{'s' if len(data) > 1 else ''}"
         note(f"fitting {files} from {starts} starts…", quiet or json_out)
@@ -262,3 +275,8 @@ def identify_command(
     if output is not None:
         written = atomic_write(output, result.toml(), what="--output")
         note(f"wrote {written}", quiet)
+    if report is not None:
+        from ehsd.report.identification import write_identification_report
+
+        folder = write_identification_report(result, Path(report))
+        note(f"wrote {folder}/report.html", quiet)

@@ -17,23 +17,24 @@ two lags and the two second-order factors and ``k_fb`` (the static gain is 1/k_f
 from __future__ import annotations
 
 import os
-from importlib import metadata
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
+from importlib import metadata
 from typing import Any
 
 import numpy as np
 import tomli_w
 
+from ehsd.compute.frequency import closed_loop_response
 from ehsd.config.document import Config, load_config
 from ehsd.config.physical import SECTIONS as PHYSICAL_SECTIONS
 from ehsd.config.units import to_si
 from ehsd.errors import ParameterError
 from ehsd.identification.frequency import FrequencyResponse, fit_frequency, read_frf
-from ehsd.identification.linear import DEFAULT_FREE, LINEAR, compare, fit_linear
+from ehsd.identification.linear import DEFAULT_FREE, LINEAR, compare, fit_linear, response
 from ehsd.identification.logs import Log, LogError, read_log
 from ehsd.identification.search import MAX_CORRELATION
-from ehsd.identification.validate import ResidualTest
+from ehsd.identification.validate import ResidualTest, residual_test
 from ehsd.model.parameters import DRIVE_UNITS
 from ehsd.model.records import FloatArray
 
@@ -41,6 +42,7 @@ __all__ = [
     "DEFAULT_FREE",
     "MAX_SATURATED",
     "SATURATION",
+    "Curve",
     "Experiment",
     "Identification",
     "identify",
@@ -71,6 +73,27 @@ class Experiment:
     samples: int
     fit_percent: float
     verdict: str
+    held_out: bool = False
+
+
+@dataclass(frozen=True)
+class Curve:
+    """What a data file and the identified model say, for the figures of the report.
+
+    For a log: ``x`` the time from its start [s], ``measured`` and ``model`` the position
+    [m] (the model with the offset estimated), ``command`` the command [V] and ``test``
+    the residual test.  For a frequency response: ``x`` the frequency [Hz], ``measured``
+    and ``model`` the complex response [m/V], ``coherence`` (or None).
+    """
+
+    path: str
+    kind: str
+    x: FloatArray
+    measured: np.ndarray
+    model: np.ndarray
+    command: FloatArray | None = None
+    test: ResidualTest | None = None
+    coherence: FloatArray | None = None
     held_out: bool = False
 
 
@@ -111,6 +134,9 @@ class Identification:
         The configuration the fit started from, with the identified drive in place.
     warnings
         What the data made the fit leave out (saturated samples), one line each.
+    curves
+        Each file's measured and modelled response (:class:`Curve`), in the order of
+        ``experiments``.
     """
 
     structure: str
@@ -135,6 +161,7 @@ class Identification:
     nfev: int
     config: Config
     warnings: tuple[str, ...] = ()
+    curves: tuple[Curve, ...] = ()
 
     @property
     def relative_error(self) -> FloatArray:
@@ -413,12 +440,23 @@ def _from_logs(
         Experiment(log.path, "log", len(log), fit_pc, _summary(test))
         for log, fit_pc, test in zip(logs, fit.experiments, fit.residual_tests, strict=True)
     ]
+    curves = []
+    for log, offset, test in zip(logs, fit.offsets, fit.residual_tests, strict=True):
+        t, u = log.t - log.t[0], log.u - log.u[0]
+        y_hat = np.ravel(response(fit.drive, cfg.link, t, u, intersample)) + offset
+        curves.append(Curve(log.path, "log", t, log.y, y_hat, log.u, test))
     for log in held_out:
-        fit_pc, _ = compare(fit.drive, cfg.link, log, intersample)
-        experiments.append(Experiment(log.path, "log", len(log), fit_pc, "", held_out=True))
+        fit_pc, y_hat = compare(fit.drive, cfg.link, log, intersample)
+        test = residual_test(log.y - y_hat, log.u - log.u[0])
+        experiments.append(
+            Experiment(log.path, "log", len(log), fit_pc, _summary(test), held_out=True)
+        )
+        t = log.t - log.t[0]
+        curves.append(Curve(log.path, "log", t, log.y, y_hat, log.u, test, held_out=True))
     return _identification(
-        cfg, names, start, fit, fit.fit_percent, tuple(experiments), fit.verdict, warnings
-    )
+        cfg, names, start, fit, fit.fit_percent, tuple(experiments), fit.verdict, warnings,
+        tuple(curves),
+    )  # fmt: skip
 
 
 def _from_frequency(
@@ -439,7 +477,14 @@ def _from_frequency(
         w.values, w.low, w.high, w.covariance, w.correlation, w.sigma, w.weak,
         fit.drive, fit.relabelled, fit.starts, fit.agreeing, fit.nfev,
     )  # fmt: skip
-    return _identification(cfg, names, start, record, fit.fit_percent, (experiment,), verdict)
+    model = np.ravel(closed_loop_response(fit.drive, cfg.link, 2 * np.pi * measured.f))
+    curve = Curve(
+        measured.path, "frequency response", measured.f, measured.H, model,
+        coherence=measured.coherence,
+    )  # fmt: skip
+    return _identification(
+        cfg, names, start, record, fit.fit_percent, (experiment,), verdict, (), (curve,)
+    )
 
 
 @dataclass(frozen=True)
@@ -469,6 +514,7 @@ def _identification(
     experiments: tuple[Experiment, ...],
     verdict: str,
     warnings: tuple[str, ...] = (),
+    curves: tuple[Curve, ...] = (),
 ) -> Identification:
     corr = fit.correlation
     correlated = tuple(
@@ -500,4 +546,5 @@ def _identification(
         nfev=fit.nfev,
         config=replace(cfg, drive=fit.drive),
         warnings=warnings,
+        curves=curves,
     )
