@@ -125,7 +125,7 @@ def _tables(result: Identification) -> tuple[Table, Table]:
                 e.verdict or "–",
             ]
             for e in result.experiments
-        ],  # fmt: skip
+        ],
         numeric=[False, False, True, True, False],
     )
     return parameters, experiments
@@ -134,7 +134,7 @@ def _tables(result: Identification) -> tuple[Table, Table]:
 def identification_files(result: Identification, title: str) -> dict[str, bytes | str]:
     """Every file of the report, by its path in the directory."""
     files: dict[str, bytes | str] = {}
-    figures = []
+    figures: list[dict[str, Any]] = []
     for index, curve in enumerate(result.curves):
         name = _name(index, curve)
         if curve.kind == "log":
