@@ -212,3 +212,24 @@ def test_the_report_is_what_a_test_engineer_files(
     assert_usage_error(
         *run(capsys, "identify", STEPS, "-c", RIG, "--report", str(tmp_path)), str(tmp_path)
     )  # a directory ehsd did not write is not replaced without --force
+
+
+def test_the_delay_is_estimated(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    """The rig's step with its command written 4 samples early: ``--delay auto`` finds the
+    4 samples (the residual is smallest there, the profile says so), and the estimates
+    are those of the log as it was."""
+    from test_identify_linear import _early
+
+    path = tmp_path / "late.csv"
+    log = _early(read_log(STEPS), 4)
+    rows = "".join(f"{t},{u},{y}\n" for t, u, y in zip(log.t, log.u, log.y, strict=True))
+    path.write_text("t [s],u [V],y [m]\n" + rows)
+    late = ehsd.identify(str(path), RIG, delay="auto")
+    assert late.delay == 4
+    sigma = dict(late.delay_profile)
+    assert sigma[4] < min(sigma[3], sigma[5])
+    on_time = ehsd.identify(STEPS, RIG)
+    assert np.allclose(late.values, on_time.values, rtol=1e-4)
+    status, out, _ = run(capsys, "identify", str(path), "-c", RIG, "--delay", "auto")
+    assert status == 0 and "delay of the command: 4 samples (4 ms), estimated" in out
+    assert_usage_error(*run(capsys, "identify", str(path), "--delay", "x"), "--delay 'x'")

@@ -170,3 +170,19 @@ def test_excluded_samples_do_not_count() -> None:
     counted = fit_linear(_start(FREE, 1.2), LINK, [corrupted], FREE, starts=1)
     assert np.all(np.abs(left_out.values / true - 1) < 1e-6)
     assert np.max(np.abs(counted.values / true - 1)) > 1e-3
+
+
+def _early(log: Log, delay: int) -> Log:
+    """The log with its command ``delay`` samples early: the loop saw it that much later."""
+    u = np.concatenate([log.u[delay:], np.full(delay, log.u[-1])])
+    return Log(log.path, log.t, {"u": u, "y": log.y})
+
+
+def test_a_known_delay_is_taken_out_exactly() -> None:
+    """A noiseless log whose command reached the loop 3 samples late: with delay=3 the
+    parameters to 1e-6; with none the fit is poor."""
+    log = _early(_log(4, 4.0, 0.0), 3)
+    true = np.array([float(getattr(DRIVE, n)) for n in FREE])
+    fit = fit_linear(_start(FREE, 1.2), LINK, [log], FREE, delay=3)
+    assert np.all(np.abs(fit.values / true - 1) < 1e-6) and fit.delay == 3
+    assert "poor fit" in fit_linear(_start(FREE, 1.2), LINK, [log], FREE, starts=1).verdict

@@ -27,6 +27,7 @@ _EXAMPLES = """Examples:
   ehsd identify examples/identify/steps.csv --config examples/identify/rig.toml
   ehsd identify steps.csv --config rig.toml --validate step-down.csv -o identified.toml
   ehsd identify steps.csv --free T_c,zeta_c --fix F="91.5 cm^2" --json
+  ehsd identify steps.csv -c rig.toml --delay auto   # the logger's dead time estimated
   ehsd identify bode.csv --config rig.toml     # a measured frequency response
   ehsd identify steps.csv -c rig.toml --validate down.csv --report id-report
   ehsd check-robust identified.toml            # the intervals as tolerances
@@ -57,6 +58,19 @@ def _fixes(values: list[str] | None) -> dict[str, str]:
             )
         out[name.strip()] = text.strip()
     return out
+
+
+def _delay_line(result: Identification) -> str:
+    """The command's delay: as given, or estimated with the residuals around it."""
+    d = result.delay
+    head = f"  delay of the command: {d} samples ({fmt(d * result.sample_time * 1e3, 4)} ms)"
+    if len(result.delay_profile) <= 1:
+        return head + ", as given"
+    sigma = dict(result.delay_profile)
+    around = [f"{fmt(sigma[k] * 1e6, 3)} µm at {k}" for k in (d - 1, d + 1) if k in sigma]
+    return f"{head}, estimated: residual {fmt(sigma[d] * 1e6, 3)} µm" + (
+        f" against {' and '.join(around)}" if around else ""
+    )
 
 
 def identification_text(result: Identification) -> str:
@@ -92,6 +106,8 @@ def identification_text(result: Identification) -> str:
             f"{n} = {fmt(float(getattr(cfg.drive, n)))} {DRIVE_UNITS[n]}".rstrip() for n in held
         )
         lines.append(f"  held: {shown}")
+    if result.delay or len(result.delay_profile) > 1:
+        lines.append(_delay_line(result))
     lines += ["", "fit (NRMSE, MATLAB's compare) and residuals (resid):"]
     width = max(len(e.path) for e in result.experiments)
     for e in result.experiments:
@@ -174,6 +190,14 @@ def identify_command(
             help="The command between samples: held (a digital controller's) or linear.",
         ),
     ] = "zoh",
+    delay: Annotated[
+        str,
+        typer.Option(
+            "--delay",
+            metavar="N|auto",
+            help="The command's dead time in samples, or auto: estimated.",
+        ),
+    ] = "0",
     current_limit: Annotated[
         str | None,
         typer.Option(
@@ -264,9 +288,12 @@ def identify_command(
         files = f"{len(data)} file{'s' if len(data) > 1 else ''}"
         note(f"fitting {files} from {starts} starts…", quiet or json_out)
     limit = None if current_limit is None else to_si("--current-limit", current_limit, "A")
+    if delay != "auto" and not delay.isdigit():
+        raise ConfigError(f"--delay {delay!r}: expected a whole number of samples or auto")
     result = identify(
         data, config, free=_names(free), fix=_fixes(fix), validate=validate or (),
         starts=starts, resample=resample, intersample=intersample, current_limit=limit,
+        delay=delay if delay == "auto" else int(delay),
     )  # fmt: skip
     if json_out:
         print_json(result.to_dict())

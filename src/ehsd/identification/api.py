@@ -31,7 +31,15 @@ from ehsd.config.physical import SECTIONS as PHYSICAL_SECTIONS
 from ehsd.config.units import to_si
 from ehsd.errors import ParameterError
 from ehsd.identification.frequency import FrequencyResponse, fit_frequency, read_frf
-from ehsd.identification.linear import DEFAULT_FREE, LINEAR, compare, fit_linear, response
+from ehsd.identification.linear import (
+    DEFAULT_FREE,
+    LINEAR,
+    LinearFit,
+    compare,
+    delayed,
+    fit_linear,
+    response,
+)
 from ehsd.identification.logs import Log, LogError, read_log
 from ehsd.identification.search import MAX_CORRELATION
 from ehsd.identification.validate import ResidualTest, residual_test
@@ -40,6 +48,7 @@ from ehsd.model.records import FloatArray
 
 __all__ = [
     "DEFAULT_FREE",
+    "MAX_DELAY",
     "MAX_SATURATED",
     "SATURATION",
     "Curve",
@@ -54,6 +63,8 @@ __all__ = [
 SATURATION = 0.99
 #: A log with more saturated samples than this share is refused.
 MAX_SATURATED = 0.2
+#: The largest delay ``delay="auto"`` tries [samples].
+MAX_DELAY = 50
 #: A tolerance written for ``check-robust`` is 3 σ of a normal scatter; at and above this
 #: relative width the parameter is left out of ``[tolerances]`` (and said so).
 _MAX_TOLERANCE = 1.0
@@ -137,6 +148,10 @@ class Identification:
     curves
         Each file's measured and modelled response (:class:`Curve`), in the order of
         ``experiments``.
+    delay, delay_profile, sample_time
+        The command's delay [samples] (of the smallest residual, with ``delay="auto"``),
+        the residual's standard deviation at each delay tried, and the logs' sample time
+        [s] (0 for a frequency response).
     """
 
     structure: str
@@ -162,6 +177,9 @@ class Identification:
     config: Config
     warnings: tuple[str, ...] = ()
     curves: tuple[Curve, ...] = ()
+    delay: int = 0
+    delay_profile: tuple[tuple[int, float], ...] = ()
+    sample_time: float = 0.0
 
     @property
     def relative_error(self) -> FloatArray:
@@ -210,6 +228,9 @@ class Identification:
             "drive": {name: float(getattr(self.config.drive, name)) for name in LINEAR},
             "tolerances": self.tolerances(),
             "warnings": list(self.warnings),
+            "delay_samples": self.delay,
+            "delay_s": self.delay * self.sample_time,
+            "delay_profile": [list(row) for row in self.delay_profile],
         }
 
     def toml(self) -> str:
@@ -308,6 +329,7 @@ def identify(
     resample: bool = False,
     intersample: str = "zoh",
     current_limit: float | None = None,
+    delay: int | str = 0,
 ) -> Identification:
     """Identify the drive's linear model from logs of a test or a frequency response.
 
@@ -338,6 +360,9 @@ def identify(
         The valve's current limit [A] (default: the physical sections' ``I_max``, else
         none): a log's samples at it are left out of the fit, with a warning
         (:func:`saturated`).
+    delay
+        The samples the command takes to reach the loop (a controller's or a logger's dead
+        time), or ``"auto"``: estimated as the delay of the smallest residual.
 
     Examples
     --------
@@ -367,9 +392,12 @@ def identify(
         return _from_frequency(cfg, names, start, responses[0], starts, bounds)
     if current_limit is None and cfg.physical is not None:
         current_limit = float(cfg.physical.I_max)
-    return _from_logs(
-        cfg, names, start, items, held_out, starts, bounds, intersample, current_limit
-    )
+    if delay != "auto" and (isinstance(delay, bool) or not isinstance(delay, int) or delay < 0):
+        raise ParameterError("delay", delay, "a whole number of samples, 0 or more, or 'auto'")
+    if delay != 0 and len({round(log.sample_time, 12) for log in items + held_out}) > 1:
+        raise ParameterError("delay", delay, "logs of one sample time (a delay in samples)")
+    options = _Options(starts, bounds, intersample, current_limit, delay)
+    return _from_logs(cfg, names, start, items, held_out, options)
 
 
 def _summary(test: ResidualTest) -> str:
@@ -419,44 +447,79 @@ def _name(item: Any) -> str:
     return str(getattr(item, "path", item))
 
 
+@dataclass(frozen=True)
+class _Options:
+    """How :func:`identify` fits logs."""
+
+    starts: int
+    bounds: float
+    intersample: str
+    current_limit: float | None
+    delay: int | str
+
+
+def _fit_logs(
+    cfg: Config, names: tuple[str, ...], logs: list[Log], masks: list[Any], options: _Options
+) -> tuple[LinearFit, tuple[tuple[int, float], ...]]:
+    """The fit at the given delay, or (``"auto"``) at the delay of the smallest residual:
+    from 0 up, each delay's fit started from the last one's, until the residual has grown
+    twice in a row or :data:`MAX_DELAY` is reached, then that delay's search from the
+    configured drive as for a given one; with the profile (delay, σ)."""
+
+    def at(delay: int, drive: Any, starts: int) -> LinearFit:
+        return fit_linear(
+            drive, cfg.link, logs, names, bounds=options.bounds, starts=starts,
+            intersample=options.intersample, exclude=masks, delay=delay,
+        )  # fmt: skip
+
+    if options.delay != "auto":
+        fit = at(int(options.delay), cfg.drive, options.starts)
+        return fit, ((fit.delay, fit.sigma),)
+    fits = [at(0, cfg.drive, options.starts)]
+    rising = 0
+    while rising < 2 and len(fits) <= MAX_DELAY:
+        fits.append(at(len(fits), fits[-1].drive, 1))
+        rising = rising + 1 if fits[-1].sigma > fits[-2].sigma else 0
+    best = min(fits, key=lambda f: f.sigma)
+    # the chosen delay's own search from the configured drive, its starts and its labelling
+    final = at(best.delay, cfg.drive, options.starts)
+    return final, tuple((f.delay, f.sigma if f is not best else final.sigma) for f in fits)
+
+
 def _from_logs(
     cfg: Config,
     names: tuple[str, ...],
     start: FloatArray,
     logs: list[Log],
     held_out: list[Log],
-    starts: int,
-    bounds: float,
-    intersample: str,
-    current_limit: float | None,
+    options: _Options,
 ) -> Identification:
-    checks = [saturated(log, current_limit) for log in logs]
+    checks = [saturated(log, options.current_limit) for log in logs]
     warnings = tuple(w for _, w in checks if w is not None)
-    fit = fit_linear(
-        cfg.drive, cfg.link, logs, names, bounds=bounds, starts=starts,
-        intersample=intersample, exclude=[m for m, _ in checks],
-    )  # fmt: skip
+    fit, profile = _fit_logs(cfg, names, logs, [m for m, _ in checks], options)
+    intersample, delay = options.intersample, fit.delay
     experiments = [
         Experiment(log.path, "log", len(log), fit_pc, _summary(test))
         for log, fit_pc, test in zip(logs, fit.experiments, fit.residual_tests, strict=True)
     ]
     curves = []
     for log, offset, test in zip(logs, fit.offsets, fit.residual_tests, strict=True):
-        t, u = log.t - log.t[0], log.u - log.u[0]
+        t, u = log.t - log.t[0], delayed(log.u - log.u[0], delay)
         y_hat = np.ravel(response(fit.drive, cfg.link, t, u, intersample)) + offset
         curves.append(Curve(log.path, "log", t, log.y, y_hat, log.u, test))
     for log in held_out:
-        fit_pc, y_hat = compare(fit.drive, cfg.link, log, intersample)
+        fit_pc, y_hat = compare(fit.drive, cfg.link, log, intersample, delay)
         test = residual_test(log.y - y_hat, log.u - log.u[0])
         experiments.append(
             Experiment(log.path, "log", len(log), fit_pc, _summary(test), held_out=True)
         )
         t = log.t - log.t[0]
         curves.append(Curve(log.path, "log", t, log.y, y_hat, log.u, test, held_out=True))
-    return _identification(
+    result = _identification(
         cfg, names, start, fit, fit.fit_percent, tuple(experiments), fit.verdict, warnings,
         tuple(curves),
     )  # fmt: skip
+    return replace(result, delay=delay, delay_profile=profile, sample_time=logs[0].sample_time)
 
 
 def _from_frequency(

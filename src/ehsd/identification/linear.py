@@ -42,6 +42,7 @@ __all__ = [
     "LINEAR",
     "LinearFit",
     "compare",
+    "delayed",
     "fit_linear",
     "interchanged",
     "response",
@@ -92,6 +93,8 @@ class LinearFit:
     verdict
         Whether the structure explains the data: the first log whose residuals fail,
         else that all pass.
+    delay
+        The command's delay the fit assumed [samples].
     relabelled
         The data fit the valve's and the cylinder's second-order factors interchanged
         equally, and the labelling nearest the configured drive is given
@@ -118,6 +121,7 @@ class LinearFit:
     residual_tests: tuple[ResidualTest, ...]
     verdict: str
     relabelled: bool
+    delay: int
     starts: int
     agreeing: int
     nfev: int
@@ -133,6 +137,7 @@ def fit_linear(
     starts: int = 4,
     intersample: str = "zoh",
     exclude: Sequence[np.ndarray | None] | None = None,
+    delay: int = 0,
 ) -> LinearFit:
     """Fit the free parameters of ``drive`` to the logs, the others held.
 
@@ -156,6 +161,9 @@ def fit_linear(
     exclude
         Per log, the samples left out of the fit (True), or None for none: the simulation
         runs through them, their residuals are not counted.
+    delay
+        The samples the command takes to reach the loop (a controller's or a logger's dead
+        time): the model's command is the log's, ``delay`` samples later (:func:`delayed`).
 
     Returns
     -------
@@ -175,7 +183,9 @@ def fit_linear(
     if intersample not in INTERSAMPLE:
         raise ParameterError("intersample", intersample, f"one of {', '.join(INTERSAMPLE)}")
     start = np.array([float(np.ravel(getattr(drive, name))[0]) for name in free])
-    data = _Data.of(logs, exclude)
+    if isinstance(delay, bool) or not isinstance(delay, int) or delay < 0:
+        raise ParameterError("delay", delay, "a whole number of samples, 0 or more")
+    data = _Data.of(logs, exclude, delay)
 
     def simulate(theta: FloatArray) -> FloatArray:
         """The responses (rows) of the designs whose log-parameters are the rows of theta."""
@@ -221,7 +231,7 @@ def fit_linear(
         rows, x0, box, jacobian=jacobian, x_scale=np.concatenate([np.ones(p), np.full(m, spread)]),
         starts=starts, candidates=offsets, equivalent=interchanged(free),
     )  # fmt: skip
-    return _result(drive, free, data, found)
+    return _result(drive, free, data, found, delay)
 
 
 @dataclass(frozen=True)
@@ -236,7 +246,9 @@ class _Data:
     which: np.ndarray
 
     @classmethod
-    def of(cls, logs: list[Log], exclude: Sequence[np.ndarray | None] | None) -> _Data:
+    def of(
+        cls, logs: list[Log], exclude: Sequence[np.ndarray | None] | None, delay: int = 0
+    ) -> _Data:
         if not logs:
             raise ParameterError("logs", "none", "at least one log")
         masks = list(exclude) if exclude is not None else [None] * len(logs)
@@ -251,7 +263,7 @@ class _Data:
         which = np.repeat(np.arange(len(logs)), [len(log) for log in logs])
         return cls(
             [log.t - log.t[0] for log in logs],
-            [log.u - log.u[0] for log in logs],
+            [delayed(log.u - log.u[0], delay) for log in logs],
             np.concatenate([log.y for log in logs]),
             keep,
             which,
@@ -263,6 +275,7 @@ def _result(
     free: tuple[str, ...],
     data: _Data,
     found: Search,
+    delay: int,
 ) -> LinearFit:
     """The estimates, the Jacobian's intervals and the fit of a finished search."""
     result = found.result
@@ -292,18 +305,27 @@ def _result(
         residual_tests=tests,
         verdict=verdict,
         relabelled=found.relabelled,
+        delay=delay,
         starts=found.starts,
         agreeing=found.agreeing,
         nfev=found.nfev,
     )
 
 
+def delayed(u: FloatArray, delay: int) -> FloatArray:
+    """The command ``u`` as it reaches the loop ``delay`` samples later (the first value
+    held before it)."""
+    if delay == 0:
+        return u
+    return np.concatenate([np.full(min(delay, u.size), u[0]), u[: max(u.size - delay, 0)]])
+
+
 def compare(
-    drive: DriveParameters, link: Link, log: Log, intersample: str = "zoh"
+    drive: DriveParameters, link: Link, log: Log, intersample: str = "zoh", delay: int = 0
 ) -> tuple[float, FloatArray]:
     """MATLAB's ``compare`` of a model with a log it was not fitted to: the fit [%] and
     the model's response, offset by the mean difference (the only thing estimated)."""
-    t, u = log.t - log.t[0], log.u - log.u[0]
+    t, u = log.t - log.t[0], delayed(log.u - log.u[0], delay)
     y_hat = np.asarray(response(drive, link, t, u, intersample), dtype=np.float64).ravel()
     y_hat = y_hat + float(np.mean(log.y - y_hat))
     return fit_percent(log.y, y_hat), y_hat
