@@ -13,11 +13,11 @@ from ehsd.cli.options import ForceOpt, JsonOpt, QuietOpt
 from ehsd.cli.output import note, print_json
 from ehsd.config.units import to_si
 from ehsd.errors import ConfigError
-from ehsd.identification.api import DEFAULT_FREE, Identification, identify
+from ehsd.identification.api import DEFAULT_FREE, PROFILE_ABOVE, Identification, identify
 from ehsd.identification.linear import INTERSAMPLE, LINEAR
 from ehsd.model.parameters import DRIVE_UNITS
 from ehsd.report.files import atomic_write, check_output_directory, check_output_path
-from ehsd.report.text import fmt, link_label
+from ehsd.report.text import bound_text, fmt, link_label
 
 __all__ = ["identification_text", "identify_command"]
 
@@ -100,6 +100,16 @@ def identification_text(result: Identification) -> str:
             f"{half:>7.2g}  {DRIVE_UNITS[name] or '-'}{flag}"
         )
     lines.append(f"  intervals: {result.interval}; ± %: half the interval over the estimate")
+    if result.profiled:
+        lines.append(
+            "  profile-likelihood 95 % intervals (no linearisation; where the Wald interval "
+            f"is wider than ±{100 * PROFILE_ABOVE:g} % or the data cannot tell it apart):"
+        )
+        for name in result.profiled:
+            j = result.names.index(name)
+            low, high = float(result.profile_low[j]), float(result.profile_high[j])  # type: ignore[index]
+            text = f"[{bound_text(low)}, {bound_text(high)}]"
+            lines.append(f"    {name:<7} {text}")
     held = [n for n in LINEAR if n not in result.names]
     if held:
         shown = ", ".join(
@@ -198,6 +208,15 @@ def identify_command(
             help="The command's dead time in samples, or auto: estimated.",
         ),
     ] = "0",
+    profile: Annotated[
+        str,
+        typer.Option(
+            "--profile",
+            metavar="auto|all|none|NAME[,NAME]",
+            help="Profile-likelihood intervals too: auto where the Wald interval is wider "
+            "than ±10 % or the data cannot tell the parameter apart.",
+        ),
+    ] = "auto",
     current_limit: Annotated[
         str | None,
         typer.Option(
@@ -294,6 +313,7 @@ def identify_command(
         data, config, free=_names(free), fix=_fixes(fix), validate=validate or (),
         starts=starts, resample=resample, intersample=intersample, current_limit=limit,
         delay=delay if delay == "auto" else int(delay),
+        profile=profile if profile in ("auto", "all", "none") else _names([profile]) or (),
     )  # fmt: skip
     if json_out:
         print_json(result.to_dict())

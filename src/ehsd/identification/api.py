@@ -16,6 +16,7 @@ two lags and the two second-order factors and ``k_fb`` (the static gain is 1/k_f
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
@@ -41,6 +42,7 @@ from ehsd.identification.linear import (
     response,
 )
 from ehsd.identification.logs import Log, LogError, read_log
+from ehsd.identification.profile import Profile, profile_intervals
 from ehsd.identification.search import MAX_CORRELATION
 from ehsd.identification.validate import ResidualTest, residual_test
 from ehsd.model.parameters import DRIVE_UNITS
@@ -50,6 +52,7 @@ __all__ = [
     "DEFAULT_FREE",
     "MAX_DELAY",
     "MAX_SATURATED",
+    "PROFILE_ABOVE",
     "SATURATION",
     "Curve",
     "Experiment",
@@ -63,6 +66,8 @@ __all__ = [
 SATURATION = 0.99
 #: A log with more saturated samples than this share is refused.
 MAX_SATURATED = 0.2
+#: ``profile="auto"`` profiles the parameters whose Wald interval is wider than ± this.
+PROFILE_ABOVE = 0.1
 #: The largest delay ``delay="auto"`` tries [samples].
 MAX_DELAY = 50
 #: A tolerance written for ``check-robust`` is 3 σ of a normal scatter; at and above this
@@ -152,6 +157,9 @@ class Identification:
         The command's delay [samples] (of the smallest residual, with ``delay="auto"``),
         the residual's standard deviation at each delay tried, and the logs' sample time
         [s] (0 for a frequency response).
+    profile_low, profile_high
+        The profile-likelihood 95 % intervals (NaN where not profiled; 0 or ∞ where a
+        bound lies beyond the search box), or None.
     """
 
     structure: str
@@ -180,11 +188,25 @@ class Identification:
     delay: int = 0
     delay_profile: tuple[tuple[int, float], ...] = ()
     sample_time: float = 0.0
+    profile_low: FloatArray | None = None
+    profile_high: FloatArray | None = None
 
     @property
     def relative_error(self) -> FloatArray:
         """Each estimate's relative standard error (σ of its logarithm)."""
         return np.sqrt(np.maximum(np.diag(self.covariance), 0.0))
+
+    def _profiles(self) -> tuple[FloatArray, FloatArray]:
+        nan = np.full(len(self.names), np.nan)
+        if self.profile_low is None or self.profile_high is None:
+            return nan, nan
+        return self.profile_low, self.profile_high
+
+    @property
+    def profiled(self) -> tuple[str, ...]:
+        """The parameters with a profile-likelihood interval."""
+        low, _ = self._profiles()
+        return tuple(n for n, v in zip(self.names, low, strict=True) if not math.isnan(v))
 
     def tolerances(self) -> dict[str, float]:
         """The ``[tolerances]`` of :meth:`toml`: 3 σ relative, for a normal scatter, of
@@ -213,6 +235,11 @@ class Identification:
                     "relative_error": float(e),
                 }
                 for (name, unit, s, v, lo, hi), e in zip(rows, self.relative_error, strict=True)
+            },
+            "profile": {
+                name: [_finite(lo), _finite(hi)]
+                for name, lo, hi in zip(self.names, *self._profiles(), strict=True)
+                if not math.isnan(lo)
             },
             "correlation": self.correlation.tolist(),
             "sigma": self.sigma,
@@ -269,6 +296,11 @@ class Identification:
         ]
         lines += [f"# {n}: its interval is wider than ±100 %, no tolerance written" for n in left]
         return "\n".join(lines) + "\n" + tomli_w.dumps(document)
+
+
+def _finite(value: float) -> float | None:
+    """A bound for JSON: None where it is unbounded (0 or ∞)."""
+    return None if value == 0.0 or math.isinf(value) else float(value)
 
 
 def is_frequency_file(path: str | os.PathLike[str]) -> bool:
@@ -330,6 +362,7 @@ def identify(
     intersample: str = "zoh",
     current_limit: float | None = None,
     delay: int | str = 0,
+    profile: str | Sequence[str] = "auto",
 ) -> Identification:
     """Identify the drive's linear model from logs of a test or a frequency response.
 
@@ -363,6 +396,11 @@ def identify(
     delay
         The samples the command takes to reach the loop (a controller's or a logger's dead
         time), or ``"auto"``: estimated as the delay of the smallest residual.
+    profile
+        The parameters given profile-likelihood intervals as well
+        (:mod:`ehsd.identification.profile`): ``"auto"`` those whose Wald interval is
+        wider than ±:data:`PROFILE_ABOVE` or that the data cannot tell apart, ``"all"``,
+        ``"none"``, or names (logs only).
 
     Examples
     --------
@@ -396,7 +434,11 @@ def identify(
         raise ParameterError("delay", delay, "a whole number of samples, 0 or more, or 'auto'")
     if delay != 0 and len({round(log.sample_time, 12) for log in items + held_out}) > 1:
         raise ParameterError("delay", delay, "logs of one sample time (a delay in samples)")
-    options = _Options(starts, bounds, intersample, current_limit, delay)
+    if isinstance(profile, str) and profile not in ("auto", "all", "none"):
+        raise ParameterError("profile", profile, "auto, all, none or names of the free ones")
+    if not isinstance(profile, str) and not set(profile) <= set(names):
+        raise ParameterError("profile", ", ".join(profile), f"names of {', '.join(names)}")
+    options = _Options(starts, bounds, intersample, current_limit, delay, profile)
     return _from_logs(cfg, names, start, items, held_out, options)
 
 
@@ -456,6 +498,7 @@ class _Options:
     intersample: str
     current_limit: float | None
     delay: int | str
+    profile: str | Sequence[str] = "none"
 
 
 def _fit_logs(
@@ -519,7 +562,46 @@ def _from_logs(
         cfg, names, start, fit, fit.fit_percent, tuple(experiments), fit.verdict, warnings,
         tuple(curves),
     )  # fmt: skip
-    return replace(result, delay=delay, delay_profile=profile, sample_time=logs[0].sample_time)
+    profiled = _profiles(cfg, names, start, logs, [m for m, _ in checks], options, fit)
+    return replace(
+        result, delay=delay, delay_profile=profile, sample_time=logs[0].sample_time,
+        profile_low=profiled.low, profile_high=profiled.high,
+    )  # fmt: skip
+
+
+def _profiles(
+    cfg: Config,
+    names: tuple[str, ...],
+    start: FloatArray,
+    logs: list[Log],
+    masks: list[Any],
+    options: _Options,
+    fit: LinearFit,
+) -> Profile:
+    """The profile intervals the options ask for (see :func:`identify`)."""
+    if options.profile == "none":
+        chosen: tuple[str, ...] = ()
+    elif options.profile == "all":
+        chosen = names
+    elif options.profile == "auto":
+        wide = 0.5 * (fit.high - fit.low) / fit.values > PROFILE_ABOVE
+        chosen = tuple(n for n, w in zip(names, wide, strict=True) if w or n in fit.unidentifiable)
+    else:
+        chosen = tuple(options.profile)
+    if not chosen:
+        nan = np.full(len(names), np.nan)
+        return Profile(nan, nan.copy(), 0)
+
+    def refit(name: str, value: float) -> LinearFit:
+        others = tuple(n for n in names if n != name)
+        return fit_linear(
+            fit.drive.replace(**{name: value}), cfg.link, logs, others, bounds=options.bounds,
+            starts=1, intersample=options.intersample, exclude=masks, delay=fit.delay,
+            around=cfg.drive,
+        )  # fmt: skip
+
+    box = (start / options.bounds, start * options.bounds)
+    return profile_intervals(fit, refit, chosen, box)
 
 
 def _from_frequency(

@@ -104,6 +104,9 @@ class LinearFit:
         them reached the best cost.
     nfev
         Batched simulations made (a Jacobian's 1 + p designs are one).
+    rss, dof
+        The residual sum of squares [m²] and its degrees of freedom (the samples fitted
+        less the parameters and offsets).
     """
 
     names: tuple[str, ...]
@@ -125,6 +128,8 @@ class LinearFit:
     starts: int
     agreeing: int
     nfev: int
+    rss: float
+    dof: int
 
 
 def fit_linear(
@@ -138,6 +143,7 @@ def fit_linear(
     intersample: str = "zoh",
     exclude: Sequence[np.ndarray | None] | None = None,
     delay: int = 0,
+    around: DriveParameters | None = None,
 ) -> LinearFit:
     """Fit the free parameters of ``drive`` to the logs, the others held.
 
@@ -153,7 +159,8 @@ def fit_linear(
     free
         The parameters to estimate, of :data:`LINEAR`.
     bounds
-        Each free parameter is searched within ``[value / bounds, value * bounds]``.
+        Each free parameter is searched within ``[value / bounds, value * bounds]`` of
+        its value in ``around`` (default: in ``drive``).
     starts
         The searches, from the drive and from the best Sobol points of the box.
     intersample
@@ -164,6 +171,9 @@ def fit_linear(
     delay
         The samples the command takes to reach the loop (a controller's or a logger's dead
         time): the model's command is the log's, ``delay`` samples later (:func:`delayed`).
+    around
+        The drive the search box is centred on (a profile's refits keep the box of the
+        fit they refit, whatever their start).
 
     Returns
     -------
@@ -183,6 +193,8 @@ def fit_linear(
     if intersample not in INTERSAMPLE:
         raise ParameterError("intersample", intersample, f"one of {', '.join(INTERSAMPLE)}")
     start = np.array([float(np.ravel(getattr(drive, name))[0]) for name in free])
+    reference = drive if around is None else around
+    centre = np.array([float(np.ravel(getattr(reference, name))[0]) for name in free])
     if isinstance(delay, bool) or not isinstance(delay, int) or delay < 0:
         raise ParameterError("delay", delay, "a whole number of samples, 0 or more")
     data = _Data.of(logs, exclude, delay)
@@ -201,15 +213,21 @@ def fit_linear(
     indicator = (which[:, None] == np.arange(m)[None, :]).astype(np.float64)
     y_kept = data.y[keep]
 
+    # an unstable trial design's residuals, held finite and small enough to square and sum
+    big = 1e3 * (float(np.max(np.abs(y_kept))) + 1.0)
+
     def rows(x: FloatArray) -> FloatArray:
         """The residuals of the points that are the rows of x (log-parameters, offsets)."""
         with np.errstate(over="ignore", invalid="ignore"):
-            return np.asarray(simulate(x[:, :p])[:, keep] + x[:, p + which] - y_kept)
+            r = simulate(x[:, :p])[:, keep] + x[:, p + which] - y_kept
+        return np.clip(np.nan_to_num(r, nan=big, posinf=big, neginf=-big), -big, big)
 
     def jacobian(x: FloatArray) -> FloatArray:
         points = np.repeat(x[None, :p], p + 1, axis=0)
         points[1:] += _STEP * np.eye(p)
-        y = simulate(points)[:, keep]
+        with np.errstate(over="ignore", invalid="ignore"):
+            y = simulate(points)[:, keep]
+        y = np.clip(np.nan_to_num(y, nan=big, posinf=big, neginf=-big), -big, big)
         return np.concatenate([((y[1:] - y[0]) / _STEP).T, indicator], axis=1)
 
     def offsets(trial: FloatArray) -> FloatArray:
@@ -224,8 +242,8 @@ def fit_linear(
     x0 = np.concatenate([np.log(start), first])
     spread = float(np.std(data.y)) or 1.0
     box = (
-        np.concatenate([np.log(start / bounds), np.full(m, -np.inf)]),
-        np.concatenate([np.log(start * bounds), np.full(m, np.inf)]),
+        np.concatenate([np.log(centre / bounds), np.full(m, -np.inf)]),
+        np.concatenate([np.log(centre * bounds), np.full(m, np.inf)]),
     )
     found = search(
         rows, x0, box, jacobian=jacobian, x_scale=np.concatenate([np.ones(p), np.full(m, spread)]),
@@ -309,6 +327,8 @@ def _result(
         starts=found.starts,
         agreeing=found.agreeing,
         nfev=found.nfev,
+        rss=float(r @ r),
+        dof=max(r.size - result.x.size, 1),
     )
 
 

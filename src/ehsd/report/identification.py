@@ -24,7 +24,7 @@ from ehsd.report.data import csv_text, json_text
 from ehsd.report.figures.rendering import new_figure, render_formats
 from ehsd.report.files import write_directory
 from ehsd.report.html import Table, code, data_uri, render
-from ehsd.report.text import fmt, link_label
+from ehsd.report.text import bound_text, fmt, link_label
 
 __all__ = ["identification_files", "write_identification_report"]
 
@@ -100,18 +100,33 @@ def _name(index: int, curve: Curve) -> str:
 
 def _tables(result: Identification) -> tuple[Table, Table]:
     rows = []
+    profiled = result.profiled
     for name, start, value, low, high in zip(
         result.names, result.start, result.values, result.low, result.high, strict=True
     ):
         flag = "not determined" if name in result.unidentifiable else ""
+        j = result.names.index(name)
+        profile = "–"
+        if name in profiled:
+            lo, hi = float(result.profile_low[j]), float(result.profile_high[j])  # type: ignore[index]
+            profile = f"{bound_text(lo)} … {bound_text(hi)}"
         rows.append([
             code(name), fmt(start), fmt(value, 5), f"{fmt(low, 5)} … {fmt(high, 5)}",
-            fmt(50.0 * (high - low) / value, 2), DRIVE_UNITS[name] or "–", flag,
+            fmt(50.0 * (high - low) / value, 2), profile, DRIVE_UNITS[name] or "–", flag,
         ])  # fmt: skip
     parameters = Table(
-        ["parameter", "configured", "estimate", "95 % interval", "± %", "unit", ""],
+        [
+            "parameter",
+            "configured",
+            "estimate",
+            "95 % interval (Wald)",
+            "± %",
+            "95 % interval (profile)",
+            "unit",
+            "",
+        ],
         rows,
-        numeric=[False, True, True, True, True, False, False],
+        numeric=[False, True, True, True, True, True, False, False],
         classes=["unstable" if r[-1] else "" for r in rows],
     )
     experiments = Table(

@@ -22,6 +22,7 @@ if TYPE_CHECKING:
     from ehsd.compute.stability import GainLimit
 
 __all__ = [
+    "bound_text",
     "cap",
     "design_name",
     "escape",
@@ -118,6 +119,18 @@ def table_number(x: Any, digits: int = 4) -> str:
         return "—"
     v = float(x)
     return sig(v, digits) if math.isfinite(v) else ("∞" if v > 0 else "—")
+
+
+def bound_text(value: float) -> str:
+    """A profile-likelihood bound to 4 digits (it is found to 0.1 %), or ``unbounded`` for
+    one beyond the search box (0 or ∞).
+
+    Examples
+    --------
+    >>> bound_text(0.00137850326), bound_text(float("inf")), bound_text(0.0)
+    ('0.001379', 'unbounded', 'unbounded')
+    """
+    return "unbounded" if value == 0.0 or math.isinf(value) else fmt(value, 4)
 
 
 def fmt(value: Any, digits: int = 6) -> str:
