@@ -220,7 +220,7 @@ def fit_linear(
         """The residuals of the points that are the rows of x (log-parameters, offsets)."""
         with np.errstate(over="ignore", invalid="ignore"):
             r = simulate(x[:, :p])[:, keep] + x[:, p + which] - y_kept
-        return np.clip(np.nan_to_num(r, nan=big, posinf=big, neginf=-big), -big, big)
+        return np.asarray(np.clip(np.nan_to_num(r, nan=big, posinf=big, neginf=-big), -big, big))
 
     def jacobian(x: FloatArray) -> FloatArray:
         points = np.repeat(x[None, :p], p + 1, axis=0)
