@@ -4,16 +4,34 @@ from __future__ import annotations
 
 import sys
 from pathlib import Path
-from typing import Annotated
-
-import typer
 
 from ehsd.cli.app import command
+from ehsd.cli.identify_options import (
+    BandOpt,
+    ConfigOpt,
+    CurrentLimitOpt,
+    DataOpt,
+    DelayOpt,
+    DesignOpt,
+    DurationOpt,
+    FixOpt,
+    FreeOpt,
+    IntersampleOpt,
+    NoiseOpt,
+    OutputOpt,
+    ProfileOpt,
+    RateOpt,
+    ReportOpt,
+    ResampleOpt,
+    SignalOpt,
+    StartsOpt,
+    ValidateOpt,
+)
 from ehsd.cli.options import ForceOpt, JsonOpt, QuietOpt
 from ehsd.cli.output import note, print_json
 from ehsd.config.units import to_si
 from ehsd.errors import ConfigError
-from ehsd.identification.api import DEFAULT_FREE, PROFILE_ABOVE, Identification, identify
+from ehsd.identification.api import PROFILE_ABOVE, Identification, identify
 from ehsd.identification.linear import INTERSAMPLE, LINEAR
 from ehsd.model.parameters import DRIVE_UNITS
 from ehsd.report.files import atomic_write, check_output_directory, check_output_path
@@ -151,121 +169,25 @@ def identification_text(result: Identification) -> str:
 
 @command("identify", epilog=_EXAMPLES)
 def identify_command(
-    data: Annotated[
-        list[str] | None,
-        typer.Argument(
-            metavar="LOG...",
-            help="CSV logs of a test (t, u, y; optional i, v, p_a, p_b, F_load; units in "
-            "brackets), fitted jointly, or one frequency response (f [Hz], mag [dB], phase "
-            "[deg], optional coherence).",
-            show_default=False,
-        ),
-    ] = None,
-    config: Annotated[
-        str | None,
-        typer.Option(
-            "--config",
-            "-c",
-            metavar="CONFIG",
-            help="The nominal drive the fit starts from and the link that was in the loop "
-            "(default: the paper's drive and link).",
-        ),
-    ] = None,
-    free: Annotated[
-        list[str] | None,
-        typer.Option(
-            "--free",
-            metavar="NAME[,NAME]",
-            help=f"The parameters to estimate (default: {','.join(DEFAULT_FREE)}).",
-        ),
-    ] = None,
-    fix: Annotated[
-        list[str] | None,
-        typer.Option("--fix", metavar="NAME=VALUE", help="Hold a parameter at VALUE (with units)."),
-    ] = None,
-    validate: Annotated[
-        list[str] | None,
-        typer.Option(
-            "--validate", metavar="LOG", help="A log compared with the model, not fitted."
-        ),
-    ] = None,
-    starts: Annotated[
-        int, typer.Option("--starts", min=1, max=64, help="Searches from several starts.")
-    ] = 4,
-    intersample: Annotated[
-        str,
-        typer.Option(
-            "--intersample",
-            metavar="zoh|foh",
-            help="The command between samples: held (a digital controller's) or linear.",
-        ),
-    ] = "zoh",
-    delay: Annotated[
-        str,
-        typer.Option(
-            "--delay",
-            metavar="N|auto",
-            help="The command's dead time in samples, or auto: estimated.",
-        ),
-    ] = "0",
-    profile: Annotated[
-        str,
-        typer.Option(
-            "--profile",
-            metavar="auto|all|none|NAME[,NAME]",
-            help="Profile-likelihood intervals too: auto where the Wald interval is wider "
-            "than ±10 % or the data cannot tell the parameter apart.",
-        ),
-    ] = "auto",
-    current_limit: Annotated[
-        str | None,
-        typer.Option(
-            "--current-limit",
-            metavar="CURRENT",
-            help="The valve's current limit (default: the physical drive's I_max): samples "
-            "at it are left out of the fit.",
-        ),
-    ] = None,
-    resample: Annotated[
-        bool, typer.Option("--resample", help="Interpolate unevenly sampled logs onto a grid.")
-    ] = False,
-    output: Annotated[
-        str | None,
-        typer.Option(
-            "--output",
-            "-o",
-            metavar="FILE",
-            help="Write the identified drive's configuration, its intervals as [tolerances].",
-        ),
-    ] = None,
-    design: Annotated[
-        bool,
-        typer.Option(
-            "--design-experiment",
-            help="Write a test signal (-o FILE.csv) sized to the valve, with the intervals "
-            "it is expected to give, instead of fitting logs.",
-        ),
-    ] = False,
-    signal: Annotated[
-        str, typer.Option("--signal", metavar="multisine|chirp|prbs", help="The test signal.")
-    ] = "multisine",
-    duration: Annotated[str, typer.Option("--duration", help="The test's length.")] = "10 s",
-    rate: Annotated[str, typer.Option("--rate", help="The sample rate.")] = "1 kHz",
-    band: Annotated[
-        str | None,
-        typer.Option("--band", metavar="LOW:HIGH", help="The band (default: from the drive)."),
-    ] = None,
-    noise: Annotated[
-        str, typer.Option("--noise", help="The position sensor's noise (standard deviation).")
-    ] = "1 um",
-    report: Annotated[
-        str | None,
-        typer.Option(
-            "--report",
-            metavar="DIR",
-            help="Write the report (HTML, figures, data) into DIR.",
-        ),
-    ] = None,
+    data: DataOpt = None,
+    config: ConfigOpt = None,
+    free: FreeOpt = None,
+    fix: FixOpt = None,
+    validate: ValidateOpt = None,
+    starts: StartsOpt = 4,
+    intersample: IntersampleOpt = "zoh",
+    delay: DelayOpt = "0",
+    profile: ProfileOpt = "auto",
+    current_limit: CurrentLimitOpt = None,
+    resample: ResampleOpt = False,
+    output: OutputOpt = None,
+    design: DesignOpt = False,
+    signal: SignalOpt = "multisine",
+    duration: DurationOpt = "10 s",
+    rate: RateOpt = "1 kHz",
+    band: BandOpt = None,
+    noise: NoiseOpt = "1 um",
+    report: ReportOpt = None,
     force: ForceOpt = False,
     json_out: JsonOpt = False,
     quiet: QuietOpt = False,
