@@ -9,9 +9,12 @@ parameter.  One run:
 The command is taken linear between samples (``intersample="foh"``) on both sides, as
 ``solve_ivp`` needs a continuous input.
 
-(a) ehsd: ``ehsd.identify([log], config, free=LINEAR, intersample="foh")``, the whole call
-    (its default four starts, the intervals, the residual tests); the first call (compile
-    or cache load) apart, then best of ``--repeat``.  The single-start fit is timed too.
+(a) ehsd: ``ehsd.identify([log], config, free=LINEAR, intersample="foh", profile="none")``,
+    the whole call (its default four starts, the Wald intervals, the residual tests; not the
+    profile-likelihood intervals, which the reference does not compute either: with three
+    of the nine gains undetermined, ``profile="auto"`` walks each of them to the edges of
+    the search box, some 60 s more); the first call (compile or cache load) apart, then best
+    of ``--repeat``.  The single-start fit is timed too.
 (b) the reference, what a user without ehsd would write: the same closed loop as a state
     space (``ehsd.closed_loop``: the model is not what is timed), simulated by
     ``solve_ivp`` (LSODA, rtol 1e-8, atol 1e-12 m, the command interpolated linearly as
@@ -138,13 +141,13 @@ def measure(repeat: int = 3, quick: bool = False) -> dict[str, Any]:
     log = make_log()
     cfg = ehsd.Config(drive=_start(), link=LINK)
     t0 = time.perf_counter()
-    ehsd.identify([log], cfg, free=LINEAR, intersample="foh")
+    ehsd.identify([log], cfg, free=LINEAR, intersample="foh", profile="none")
     first = time.perf_counter() - t0
     ours, single = [], []
     result = None
     for _ in range(repeat):
         t0 = time.perf_counter()
-        result = ehsd.identify([log], cfg, free=LINEAR, intersample="foh")
+        result = ehsd.identify([log], cfg, free=LINEAR, intersample="foh", profile="none")
         ours.append(time.perf_counter() - t0)
         t0 = time.perf_counter()
         fit_linear(_start(), LINK, [log], LINEAR, starts=1)

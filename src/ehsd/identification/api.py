@@ -31,7 +31,12 @@ from ehsd.config.document import Config, load_config
 from ehsd.config.physical import SECTIONS as PHYSICAL_SECTIONS
 from ehsd.config.units import to_si
 from ehsd.errors import ParameterError
-from ehsd.identification.frequency import FrequencyResponse, fit_frequency, read_frf
+from ehsd.identification.frequency import (
+    FrequencyFit,
+    FrequencyResponse,
+    fit_frequency,
+    read_frf,
+)
 from ehsd.identification.linear import (
     DEFAULT_FREE,
     LINEAR,
@@ -559,7 +564,7 @@ def _from_logs(
         t = log.t - log.t[0]
         curves.append(Curve(log.path, "log", t, log.y, y_hat, log.u, test, held_out=True))
     result = _identification(
-        cfg, names, start, fit, fit.fit_percent, tuple(experiments), fit.verdict, warnings,
+        cfg, names, start, fit, tuple(experiments), fit.verdict, warnings,
         tuple(curves),
     )  # fmt: skip
     profiled = _profiles(cfg, names, start, logs, [m for m, _ in checks], options, fit)
@@ -617,51 +622,27 @@ def _from_frequency(
         measured.path, "frequency response", measured.f.size, fit.fit_percent, ""
     )
     verdict = "a frequency response: no residual test (fit % of the complex response)"
-    w = fit.wald
-    record = _Fitted(
-        w.values, w.low, w.high, w.covariance, w.correlation, w.sigma, w.weak,
-        fit.drive, fit.relabelled, fit.starts, fit.agreeing, fit.nfev,
-    )  # fmt: skip
     model = np.ravel(closed_loop_response(fit.drive, cfg.link, 2 * np.pi * measured.f))
     curve = Curve(
         measured.path, "frequency response", measured.f, measured.H, model,
         coherence=measured.coherence,
     )  # fmt: skip
-    return _identification(
-        cfg, names, start, record, fit.fit_percent, (experiment,), verdict, (), (curve,)
-    )
-
-
-@dataclass(frozen=True)
-class _Fitted:
-    """The fields both fits give (a :class:`~ehsd.identification.linear.LinearFit` has them)."""
-
-    values: FloatArray
-    low: FloatArray
-    high: FloatArray
-    covariance: FloatArray
-    correlation: FloatArray
-    sigma: float
-    unidentifiable: tuple[str, ...]
-    drive: Any
-    relabelled: bool
-    starts: int
-    agreeing: int
-    nfev: int
+    return _identification(cfg, names, start, fit, (experiment,), verdict, (), (curve,))
 
 
 def _identification(
     cfg: Config,
     names: tuple[str, ...],
     start: FloatArray,
-    fit: Any,
-    fit_percent: float,
+    fit: LinearFit | FrequencyFit,
     experiments: tuple[Experiment, ...],
     verdict: str,
     warnings: tuple[str, ...] = (),
     curves: tuple[Curve, ...] = (),
 ) -> Identification:
-    corr = fit.correlation
+    """The record of a finished fit (``fit.wald``: its estimates and intervals)."""
+    w = fit.wald
+    corr = w.correlation
     correlated = tuple(
         (names[i], names[j], float(corr[i, j]))
         for i in range(len(names))
@@ -673,16 +654,16 @@ def _identification(
         names=names,
         units=tuple(DRIVE_UNITS[n] for n in names),
         start=start,
-        values=fit.values,
-        low=fit.low,
-        high=fit.high,
+        values=w.values,
+        low=w.low,
+        high=w.high,
         interval="Wald (from the Jacobian, t quantile with N − n degrees of freedom)",
-        covariance=fit.covariance,
+        covariance=w.covariance,
         correlation=corr,
-        sigma=fit.sigma,
-        fit_percent=fit_percent,
+        sigma=w.sigma,
+        fit_percent=fit.fit_percent,
         experiments=experiments,
-        unidentifiable=fit.unidentifiable,
+        unidentifiable=w.weak,
         correlated=correlated,
         verdict=verdict,
         relabelled=fit.relabelled,

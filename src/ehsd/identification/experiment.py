@@ -39,7 +39,8 @@ from scipy import signal, stats
 
 from ehsd.compute.frequency import bandwidth
 from ehsd.errors import ParameterError
-from ehsd.identification.linear import DEFAULT_FREE, LINEAR, response
+from ehsd.identification.linear import DEFAULT_FREE, response, start_values
+from ehsd.identification.search import forward_points
 from ehsd.model.links import Link
 from ehsd.model.parameters import DriveParameters
 from ehsd.model.records import FloatArray
@@ -236,13 +237,9 @@ def _expected(
     noise: float,
 ) -> tuple[FloatArray, FloatArray]:
     """The configured values and the expected relative 95 % half-widths."""
-    unknown = [n for n in free if n not in LINEAR]
-    if unknown or not free:
-        raise ParameterError("free", ", ".join(free), f"names of {', '.join(LINEAR)}")
-    x = np.log([float(np.ravel(getattr(drive, n))[0]) for n in free])
+    x = np.log(start_values(drive, free))
     p = len(free)
-    points = np.repeat(x[None, :], p + 1, axis=0)
-    points[1:] += _STEP * np.eye(p)
+    points = forward_points(x, _STEP)
     batch = drive.replace(**{n: np.exp(points[:, j]) for j, n in enumerate(free)})
     y = response(batch, link, t, u)
     J = np.concatenate([((y[1:] - y[0]) / _STEP).T, np.ones((t.size, 1))], axis=1)

@@ -25,10 +25,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from ehsd.compute.frequency import closed_loop_response
-from ehsd.errors import ParameterError
-from ehsd.identification.linear import LINEAR, interchanged
+from ehsd.identification.linear import interchanged, start_values
 from ehsd.identification.logs import LogError, read_table
-from ehsd.identification.search import Wald, search, wald
+from ehsd.identification.search import Wald, forward_points, search, wald
 from ehsd.model.links import Link
 from ehsd.model.parameters import DriveParameters
 from ehsd.model.records import FloatArray
@@ -67,22 +66,21 @@ def read_frf(path: str | os.PathLike[str]) -> FrequencyResponse:
     f = col["f"]
     lines = [k + 1 for k in range(table.head + 1, len(table.lines)) if table.lines[k].strip()]
     lines = [n for n in lines if not table.lines[n - 1].lstrip().startswith("#")]
-    bad = np.flatnonzero((f <= 0) | np.concatenate([[False], np.diff(f) <= 0]))
-    if bad.size:
-        k = int(bad[0])
-        raise LogError(
-            table.path, f"line {lines[k]}", f"f = {f[k]:.6g} Hz: expected positive "
-            "frequencies, strictly increasing"
-        )  # fmt: skip
+
+    def refuse(bad: np.ndarray, what: str, expected: str, values: FloatArray) -> None:
+        """The one-line error of the first bad row, if any."""
+        rows = np.flatnonzero(bad)
+        if rows.size:
+            k = int(rows[0])
+            message = f"{what.format(values[k])}: expected {expected}"
+            raise LogError(table.path, f"line {lines[k]}", message)
+
+    increasing = np.concatenate([[True], np.diff(f) > 0])
+    refuse((f <= 0) | ~increasing, "f = {:.6g} Hz", "positive frequencies, strictly increasing", f)
     coherence = col.get("coherence")
     if coherence is not None:
-        bad = np.flatnonzero((coherence <= 0) | (coherence > 1))
-        if bad.size:
-            k = int(bad[0])
-            raise LogError(
-                table.path, f"line {lines[k]}", f"coherence {coherence[k]:.6g}: expected a "
-                "value in (0, 1]"
-            )  # fmt: skip
+        out = (coherence <= 0) | (coherence > 1)
+        refuse(out, "coherence {:.6g}", "a value in (0, 1]", coherence)
     H = 10.0 ** (col["mag"] / 20.0) * np.exp(1j * col["phase"])
     return FrequencyResponse(str(table.path), f, H, coherence)
 
@@ -120,12 +118,7 @@ def fit_frequency(
     ParameterError
         For an unknown or repeated free parameter, or a drive that is a batch.
     """
-    unknown = [name for name in free if name not in LINEAR]
-    if unknown or len(set(free)) != len(free) or not free:
-        raise ParameterError("free", ", ".join(free), f"distinct names of {', '.join(LINEAR)}")
-    if drive.size != 1:
-        raise ParameterError("drive", f"a batch of {drive.size}", "a single drive")
-    start = np.array([float(np.ravel(getattr(drive, name))[0]) for name in free])
+    start = start_values(drive, free)
     omega = 2.0 * math.pi * measured.f
     if measured.coherence is None:
         weight = np.ones(omega.size)
@@ -134,7 +127,6 @@ def fit_frequency(
         weight = np.sqrt(g / (1.0 - g))
     log_mag = np.log(np.abs(measured.H))
     phase = np.angle(measured.H)
-    p = len(free)
 
     def residuals(theta: FloatArray) -> FloatArray:
         """Rows: the weighted residuals of the designs whose log-parameters are theta's."""
@@ -146,9 +138,7 @@ def fit_frequency(
         return np.concatenate([weight * magnitude, weight * d_phase], axis=1)
 
     def jacobian(x: FloatArray) -> FloatArray:
-        rows = np.repeat(x[None, :], p + 1, axis=0)
-        rows[1:] += _STEP * np.eye(p)
-        r = residuals(rows)
+        r = residuals(forward_points(x, _STEP))
         return np.asarray(((r[1:] - r[0]) / _STEP).T)
 
     box = (np.log(start / bounds), np.log(start * bounds))

@@ -30,7 +30,7 @@ import numpy as np
 from ehsd.compute.simulation import forced_response
 from ehsd.errors import ParameterError
 from ehsd.identification.logs import Log
-from ehsd.identification.search import Search, search, wald
+from ehsd.identification.search import Search, Wald, forward_points, search, wald
 from ehsd.identification.validate import ResidualTest, fit_percent, residual_test
 from ehsd.model.links import Link
 from ehsd.model.parameters import DriveParameters
@@ -46,6 +46,7 @@ __all__ = [
     "fit_linear",
     "interchanged",
     "response",
+    "start_values",
 ]
 
 #: The paper's nine parameters of the linear model.
@@ -67,23 +68,16 @@ class LinearFit:
     ----------
     names
         The free parameters, in the order of the arrays.
-    values
-        Their estimates (SI).
-    low, high
-        Their 95 % intervals (SI).
-    covariance
-        The covariance of the estimates of ``log(value)`` (p × p).
-    correlation
-        Their correlation matrix.
+    wald
+        Their estimates with the Jacobian's intervals
+        (:class:`~ehsd.identification.search.Wald`); ``values``, ``low``, ``high``
+        (SI), ``covariance`` and ``correlation`` (of the estimates of ``log(value)``),
+        ``sigma`` and ``unidentifiable`` are its fields.
     fit_percent
         MATLAB's ``compare`` fit, 100 (1 − ‖y − ŷ‖ / ‖y − ȳ‖), over all logs.
-    sigma
-        The residuals' standard deviation [m].
     offsets
         Each log's position offset, estimated with the parameters [m] (its ``y`` minus
         the model's response from rest).
-    unidentifiable
-        The parameters the data cannot tell apart (empty when all are determined).
     drive
         The starting drive with the estimates put in.
     experiments
@@ -110,15 +104,9 @@ class LinearFit:
     """
 
     names: tuple[str, ...]
-    values: FloatArray
-    low: FloatArray
-    high: FloatArray
-    covariance: FloatArray
-    correlation: FloatArray
+    wald: Wald
     fit_percent: float
-    sigma: float
     offsets: tuple[float, ...]
-    unidentifiable: tuple[str, ...]
     drive: DriveParameters
     experiments: tuple[float, ...]
     residual_tests: tuple[ResidualTest, ...]
@@ -130,6 +118,57 @@ class LinearFit:
     nfev: int
     rss: float
     dof: int
+
+    @property
+    def values(self) -> FloatArray:
+        """The estimates (SI)."""
+        return self.wald.values
+
+    @property
+    def low(self) -> FloatArray:
+        """The lower 95 % bounds (SI)."""
+        return self.wald.low
+
+    @property
+    def high(self) -> FloatArray:
+        """The upper 95 % bounds (SI)."""
+        return self.wald.high
+
+    @property
+    def covariance(self) -> FloatArray:
+        """The covariance of the estimates of ``log(value)``."""
+        return self.wald.covariance
+
+    @property
+    def correlation(self) -> FloatArray:
+        """Their correlation matrix."""
+        return self.wald.correlation
+
+    @property
+    def sigma(self) -> float:
+        """The residuals' standard deviation [m]."""
+        return self.wald.sigma
+
+    @property
+    def unidentifiable(self) -> tuple[str, ...]:
+        """The parameters the data cannot tell apart (empty when all are determined)."""
+        return self.wald.weak
+
+
+def start_values(drive: DriveParameters, free: tuple[str, ...]) -> FloatArray:
+    """The values of the parameters ``free`` of a single drive, where a search starts.
+
+    Raises
+    ------
+    ParameterError
+        For an unknown or repeated name, no name, or a drive that is a batch.
+    """
+    unknown = [name for name in free if name not in LINEAR]
+    if unknown or len(set(free)) != len(free) or not free:
+        raise ParameterError("free", ", ".join(free), f"distinct names of {', '.join(LINEAR)}")
+    if drive.size != 1:
+        raise ParameterError("drive", f"a batch of {drive.size}", "a single drive")
+    return np.array([float(np.ravel(getattr(drive, name))[0]) for name in free])
 
 
 def fit_linear(
@@ -185,16 +224,10 @@ def fit_linear(
     ParameterError
         For an unknown or repeated free parameter, or a drive that is a batch.
     """
-    unknown = [name for name in free if name not in LINEAR]
-    if unknown or len(set(free)) != len(free) or not free:
-        raise ParameterError("free", ", ".join(free), f"distinct names of {', '.join(LINEAR)}")
-    if drive.size != 1:
-        raise ParameterError("drive", f"a batch of {drive.size}", "a single drive")
+    start = start_values(drive, free)
     if intersample not in INTERSAMPLE:
         raise ParameterError("intersample", intersample, f"one of {', '.join(INTERSAMPLE)}")
-    start = np.array([float(np.ravel(getattr(drive, name))[0]) for name in free])
-    reference = drive if around is None else around
-    centre = np.array([float(np.ravel(getattr(reference, name))[0]) for name in free])
+    centre = start if around is None else start_values(around, free)
     if isinstance(delay, bool) or not isinstance(delay, int) or delay < 0:
         raise ParameterError("delay", delay, "a whole number of samples, 0 or more")
     data = _Data.of(logs, exclude, delay)
@@ -216,18 +249,17 @@ def fit_linear(
     # an unstable trial design's residuals, held finite and small enough to square and sum
     big = 1e3 * (float(np.max(np.abs(y_kept))) + 1.0)
 
+    def finite(a: FloatArray) -> FloatArray:
+        return np.asarray(np.clip(np.nan_to_num(a, nan=big, posinf=big, neginf=-big), -big, big))
+
     def rows(x: FloatArray) -> FloatArray:
         """The residuals of the points that are the rows of x (log-parameters, offsets)."""
         with np.errstate(over="ignore", invalid="ignore"):
-            r = simulate(x[:, :p])[:, keep] + x[:, p + which] - y_kept
-        return np.asarray(np.clip(np.nan_to_num(r, nan=big, posinf=big, neginf=-big), -big, big))
+            return finite(simulate(x[:, :p])[:, keep] + x[:, p + which] - y_kept)
 
     def jacobian(x: FloatArray) -> FloatArray:
-        points = np.repeat(x[None, :p], p + 1, axis=0)
-        points[1:] += _STEP * np.eye(p)
         with np.errstate(over="ignore", invalid="ignore"):
-            y = simulate(points)[:, keep]
-        y = np.clip(np.nan_to_num(y, nan=big, posinf=big, neginf=-big), -big, big)
+            y = finite(simulate(forward_points(x[:p], _STEP))[:, keep])
         return np.concatenate([((y[1:] - y[0]) / _STEP).T, indicator], axis=1)
 
     def offsets(trial: FloatArray) -> FloatArray:
@@ -309,15 +341,9 @@ def _result(
     verdict = f"log {failed[0] + 1}: {tests[failed[0]].verdict}" if failed else tests[0].verdict
     return LinearFit(
         names=free,
-        values=w.values,
-        low=w.low,
-        high=w.high,
-        covariance=w.covariance,
-        correlation=w.correlation,
+        wald=w,
         fit_percent=fit_percent(y, y - r),
-        sigma=w.sigma,
         offsets=tuple(float(v) for v in result.x[len(free) :]),
-        unidentifiable=w.weak,
         drive=drive.replace(**{name: float(v) for name, v in zip(free, w.values, strict=True)}),
         experiments=experiments,
         residual_tests=tests,

@@ -28,7 +28,16 @@ from scipy import optimize, stats
 
 from ehsd.model.records import FloatArray
 
-__all__ = ["MAX_CORRELATION", "SINGULAR", "SOBOL", "Search", "Wald", "search", "wald"]
+__all__ = [
+    "MAX_CORRELATION",
+    "SINGULAR",
+    "SOBOL",
+    "Search",
+    "Wald",
+    "forward_points",
+    "search",
+    "wald",
+]
 
 #: A correlation of two estimates above this names them as not told apart by the data.
 MAX_CORRELATION = 0.99
@@ -144,6 +153,14 @@ def _nearer(
     finite = np.isfinite(box[0]) & np.isfinite(box[1])
     inside = bool(np.all((box[0] <= a) & (a <= box[1])))
     return inside and float(np.sum((a - x0)[finite] ** 2)) < float(np.sum((b - x0)[finite] ** 2))
+
+
+def forward_points(x: FloatArray, step: float) -> FloatArray:
+    """The rows whose simulations give a forward-difference Jacobian at ``x``: ``x``
+    itself, then ``x`` with each coordinate in turn increased by ``step``."""
+    points = np.repeat(np.asarray(x, dtype=np.float64)[None, :], x.size + 1, axis=0)
+    points[1:] += step * np.eye(x.size)
+    return points
 
 
 @dataclass(frozen=True)
